@@ -1,0 +1,116 @@
+"""Co-simulation semantics of a discrete-time model, shared by both FMUs and the
+in-process backend (plain Python: no FMI, no numpy).
+
+A model supplies a pure step ``advance(state, input_end) -> state`` over a fixed step h
+whose integrator is implicit in the input at the step end (and interpolates it linearly
+from ``state``'s own input value), and ``outputs(state) -> dict``.
+
+:class:`SampledComponent` turns it into something a co-simulation master can drive, with
+one of two input semantics (:class:`InputMode`):
+
+``SAMPLE`` (standard FMI, the default)
+    The input set at communication point t is the value *at t*.  The step [t-h, t] that
+    ends at t is kept pending until the next ``do_step``: reading outputs at t after
+    setting the input at t re-runs the pending step with that end value, so outputs
+    depend directly on inputs (feedthrough), and a master can solve the algebraic loop
+    at t.  ``do_step(t, h)`` accepts the pending step and starts the next one with the
+    input held until a new value is set.
+
+``STEP_END``
+    The input set before ``do_step(t, h)`` is the value at t + h (linearly interpolated
+    from the previous accepted value over the step).  This is what a master that
+    iterates whole steps with rollback needs.
+
+Both give the same discrete trajectory when the master makes inputs and outputs agree.
+"""
+from __future__ import annotations
+
+import copy
+from enum import Enum
+from typing import Any, Callable, Generic, Mapping, TypeVar
+
+S = TypeVar("S")
+
+
+class InputMode(Enum):
+    SAMPLE = "sample"
+    STEP_END = "step-end"
+
+
+class SampledComponent(Generic[S]):
+    """Fixed-step component with a pure ``advance`` and FMI-style input semantics.
+
+    initial(u0) -> state at the start point for input value u0
+    advance(state, u_end) -> state one step later, input u_end at the step end
+    outputs(state) -> output values
+    """
+
+    def __init__(
+        self,
+        initial: Callable[[float], S],
+        advance: Callable[[S, float], S],
+        outputs: Callable[[S], dict[str, float]],
+        input_mode: InputMode = InputMode.SAMPLE,
+        start_input: float = 0.0,
+        copy_state: Callable[[S], S] = copy.deepcopy,
+    ) -> None:
+        self._initial, self._advance, self._outputs = initial, advance, outputs
+        self._copy = copy_state
+        self.input_mode = input_mode
+        self._input = float(start_input)  # latest input value set
+        self._accepted: S | None = None  # state at the last accepted point (None: not started)
+        self._pending: S | None = None  # SAMPLE: state at the current point, given the input
+
+    @property
+    def started(self) -> bool:
+        return self._accepted is not None
+
+    def start(self) -> None:
+        """Fix the start state (STEP_END) from the input value set so far.  In SAMPLE mode
+        the start state keeps following the input until the first step."""
+        if self.input_mode is InputMode.STEP_END:
+            self._accepted = self._initial(self._input)
+
+    # -- inputs and outputs --------------------------------------------------------
+    def set_input(self, value: float) -> None:
+        self._input = float(value)
+        self._pending = None  # SAMPLE: recompute lazily with the new value
+
+    def current(self) -> S:
+        """The state at the current communication point, given the latest input."""
+        if self.input_mode is InputMode.STEP_END:
+            if self._accepted is None:
+                self._accepted = self._initial(self._input)
+            return self._accepted
+        if self._pending is None:
+            if self._accepted is None:
+                self._pending = self._initial(self._input)
+            else:
+                self._pending = self._advance(self._accepted, self._input)
+        return self._pending
+
+    def outputs(self) -> dict[str, float]:
+        return self._outputs(self.current())
+
+    # -- stepping ------------------------------------------------------------------
+    def do_step(self) -> None:
+        """Advance one step (see the module docstring for what the input means)."""
+        if self.input_mode is InputMode.STEP_END:
+            self._accepted = self._advance(self.current(), self._input)
+            return
+        self._accepted = self.current()
+        self._pending = None  # next outputs: the new step with the input held
+
+    # -- state ---------------------------------------------------------------------
+    def get_state(self) -> dict[str, Any]:
+        return {
+            "accepted": None if self._accepted is None else self._copy(self._accepted),
+            "pending": None if self._pending is None else self._copy(self._pending),
+            "input": self._input,
+        }
+
+    def set_state(self, state: Mapping[str, Any]) -> None:
+        acc, pend = state["accepted"], state["pending"]
+        self._accepted = None if acc is None else self._copy(acc)
+        self._pending = None if pend is None else self._copy(pend)
+        self._input = float(state["input"])

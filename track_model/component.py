@@ -1,0 +1,96 @@
+"""The track as a fixed-step co-simulation component: input P, outputs w0, z, u_rail.
+
+The rail response at the contact is pluggable (:class:`RailResponse`): the paper's
+quasi-static receptance (Eq. 5, w0 = alpha(0; v) P) or a dynamic realisation of the
+moving Green's function.  The irregularity is sampled under the wheel at x = v t.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from cosim_component import InputMode, SampledComponent
+
+from .irregularity import Irregularity, NoIrregularity
+from .params import TrackParams, check_speed
+from .receptance import alpha0
+
+
+class RailResponse(Protocol):
+    """Rail deflection under the moving load, as a discrete-time system in P [N]."""
+
+    def initial(self, P: float) -> Any:
+        """Internal state at the start for a contact force P (any object, copyable)."""
+
+    def deflection(self, r: Any, P: float) -> float:
+        """w0 [m] for internal state r and the current force P."""
+
+    def advance(self, r: Any, P_start: float, P_end: float) -> Any:
+        """Internal state one step later, P linear from P_start to P_end over the step."""
+
+
+@dataclass(frozen=True)
+class QuasiStaticResponse:
+    """Eq. 5: w0 = alpha(0; v) P; the track is a spring of stiffness 1/alpha(0) (no memory)."""
+
+    alpha0: float
+
+    def initial(self, P: float) -> None:
+        return None
+
+    def deflection(self, r: None, P: float) -> float:
+        return self.alpha0 * P
+
+    def advance(self, r: None, P_start: float, P_end: float) -> None:
+        return None
+
+
+@dataclass(frozen=True, eq=False)
+class TrackState:
+    """Step count n (t = n h), contact force P [N] and response state r at that instant."""
+
+    n: int
+    P: float
+    r: Any
+
+    def copy(self) -> "TrackState":
+        r = self.r.copy() if isinstance(self.r, np.ndarray) else self.r
+        return TrackState(self.n, self.P, r)
+
+
+@dataclass(frozen=True, eq=False)
+class TrackSetup:
+    """Track, speed v [m/s], irregularity, rail response and step h [s]."""
+
+    params: TrackParams
+    v: float
+    irregularity: Irregularity = NoIrregularity()
+    response: RailResponse | None = None  # default: quasi-static
+    h: float = 1e-4
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "v", check_speed(self.params, self.v))
+        if self.response is None:
+            object.__setattr__(self, "response", QuasiStaticResponse(alpha0(self.params, self.v)))
+
+
+def make_track_component(
+    setup: TrackSetup, input_mode: InputMode = InputMode.SAMPLE
+) -> SampledComponent[TrackState]:
+    """A :class:`SampledComponent` for the track (input P, outputs w0, z, u_rail)."""
+    resp, h, v, irr = setup.response, setup.h, setup.v, setup.irregularity
+
+    def initial(P: float) -> TrackState:
+        return TrackState(0, P, resp.initial(P))
+
+    def advance(s: TrackState, P_end: float) -> TrackState:
+        return TrackState(s.n + 1, P_end, resp.advance(s.r, s.P, P_end))
+
+    def outputs(s: TrackState) -> dict[str, float]:
+        w0 = resp.deflection(s.r, s.P)
+        z = irr(v * (s.n * h))
+        return {"w0": w0, "z": z, "u_rail": w0 + z}
+
+    return SampledComponent(initial, advance, outputs, input_mode, copy_state=TrackState.copy)

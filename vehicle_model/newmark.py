@@ -1,0 +1,132 @@
+"""Time stepping of the full coupled vehicle equations (not the paper's modal Eq. 13).
+
+Newmark's average-acceleration rule (the trapezoidal rule: second order, A-stable, no
+numerical damping) with the contact force evaluated implicitly at the end of the step:
+
+    M a1 + C v1 + K x1 = G - e_w P1,   P1 = law(x1_w - u1)
+    x1 = x0 + h v0 + h^2/4 (a0 + a1),  v1 = v0 + h/2 (a0 + a1)
+
+The coupled equations are integrated as they are, so non-classical damping (the
+paper's c1, c2) is handled exactly; modal data are in :mod:`vehicle_model.modal`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contact import solve_implicit_contact, static_compression, contact_force
+from .linear import LinearVehicle
+from .params import ContactLaw, ContactParams, InitialState
+
+
+@dataclass(frozen=True, eq=False)
+class VehicleState:
+    """Displacements x [m], velocities v [m/s], accelerations a [m/s^2], the rail input
+    u [m] the state was computed with, and the contact force P [N] at that instant."""
+
+    x: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    u: float
+    P: float
+
+    def copy(self) -> "VehicleState":
+        return VehicleState(self.x.copy(), self.v.copy(), self.a.copy(), self.u, self.P)
+
+
+class NewmarkStepper:
+    """Advance a :class:`VehicleState` by a fixed step ``h`` [s] (matrices factored once)."""
+
+    def __init__(self, vehicle: LinearVehicle, contact: ContactParams, h: float) -> None:
+        if not h > 0:
+            raise ValueError(f"`h` must be > 0 s, got {h!r}")
+        self.vehicle, self.contact, self.h = vehicle, contact, float(h)
+        M, C, K = vehicle.M, vehicle.C, vehicle.K
+        k_eff = K + (2.0 / h) * C + (4.0 / (h * h)) * M
+        self._k_eff_inv = np.linalg.inv(k_eff)
+        self._s_vec = self._k_eff_inv @ vehicle.e_w  # x1 = x_pred - s_vec * P1
+        self._s = float(self._s_vec[vehicle.wheel])
+        self._M, self._C, self._G = M, C, vehicle.G
+
+    def advance(self, state: VehicleState, u_end: float) -> VehicleState:
+        """One step from ``state`` to t + h with rail input ``u_end`` [m] at the step end."""
+        h = self.h
+        x0, v0, a0 = state.x, state.v, state.a
+        rhs = self._G + self._M @ ((4.0 / (h * h)) * x0 + (4.0 / h) * v0 + a0) + self._C @ (
+            (2.0 / h) * x0 + v0
+        )
+        x_pred = self._k_eff_inv @ rhs
+        w = self.vehicle.wheel
+        P1 = solve_implicit_contact(self.contact, float(x_pred[w]) - u_end, self._s)
+        x1 = x_pred - self._s_vec * P1
+        a1 = (4.0 / (h * h)) * (x1 - x0 - h * v0) - a0
+        v1 = v0 + 0.5 * h * (a0 + a1)
+        return VehicleState(x1, v1, a1, float(u_end), P1)
+
+
+def _accelerations(vehicle: LinearVehicle, x: np.ndarray, v: np.ndarray, P: float) -> np.ndarray:
+    rhs = vehicle.G - vehicle.K @ x - vehicle.C @ v - vehicle.e_w * P
+    return np.linalg.solve(vehicle.M, rhs)
+
+
+def rest_state(vehicle: LinearVehicle, contact: ContactParams, u0: float) -> VehicleState:
+    """The paper's start: zero deflections and velocities, loads applied suddenly at t = 0.
+
+    The wheel of a permanent contact starts on the rail surface (x_w = u0) with P = 0;
+    the other laws give P from the initial compression -u0.
+    """
+    n = vehicle.n
+    x = np.zeros(n)
+    v = np.zeros(n)
+    if contact.law is ContactLaw.PERMANENT:
+        x[vehicle.wheel] = u0
+        P = 0.0
+    else:
+        P = contact_force(contact, -u0)
+    return VehicleState(x, v, _accelerations(vehicle, x, v, P), float(u0), P)
+
+
+def static_state(vehicle: LinearVehicle, contact: ContactParams, u0: float) -> VehicleState:
+    """Static equilibrium K x = G - e_w P with the wheel resting on the rail at u0 [m].
+
+    The augmented system [K e_w; e_w^T 0] [x; P] = [G; x_w] gives P affine in the wheel
+    position x_w = u0 + xi; the contact law then fixes xi (unique since dP/dxi <= 0).
+    """
+    n, w = vehicle.n, vehicle.wheel
+    A = np.zeros((n + 1, n + 1))
+    A[:n, :n] = vehicle.K
+    A[:n, n] = vehicle.e_w
+    A[n, :n] = vehicle.e_w
+    try:
+        lu = np.linalg.inv(A)
+    except np.linalg.LinAlgError:
+        raise ValueError("vehicle has no static equilibrium on the wheel: `K` with the wheel fixed is singular") from None
+    b = np.concatenate([vehicle.G, [u0]])
+    sol0 = lu @ b
+    dsol = lu[:, n]  # derivative of (x, P) with respect to the wheel position
+    P_a, P_b = float(sol0[n]), float(dsol[n])
+    if P_a <= 0.0:
+        raise ValueError(f"vehicle has no static contact: the static wheel load {P_a:g} N is not > 0 N")
+    xi = 0.0
+    if contact.law is not ContactLaw.PERMANENT:
+        # fixed point xi = compression(P_a + P_b xi); P_b <= 0, contraction in practice
+        for _ in range(200):
+            xi_new = static_compression(contact, max(P_a + P_b * xi, 0.0))
+            if abs(xi_new - xi) <= 1e-15 * max(xi_new, 1e-300):
+                xi = xi_new
+                break
+            xi = xi_new
+    sol = sol0 + dsol * xi
+    x = sol[:n].copy()
+    zeros = np.zeros(n)
+    return VehicleState(x, zeros.copy(), zeros.copy(), float(u0), float(sol[n]))
+
+
+def initial_state(
+    vehicle: LinearVehicle, contact: ContactParams, initial: InitialState, u0: float = 0.0
+) -> VehicleState:
+    """Initial state for ``initial`` (rest or static) on a rail at displacement u0 [m]."""
+    if initial is InitialState.STATIC:
+        return static_state(vehicle, contact, u0)
+    return rest_state(vehicle, contact, u0)
