@@ -1,9 +1,10 @@
 """Co-simulation semantics of a discrete-time model, shared by both FMUs and the
 in-process backend (plain Python: no FMI, no numpy).
 
-A model supplies a pure step ``advance(state, input_end) -> state`` over a fixed step h
-whose integrator is implicit in the input at the step end (and interpolates it linearly
-from ``state``'s own input value), and ``outputs(state) -> dict``.
+A model supplies a pure step ``advance(state, input_end, t_end, h) -> state`` from
+t_end - h to t_end, whose integrator is implicit in the input at the step end (and
+interpolates it linearly from ``state``'s own input value), and ``outputs(state) -> dict``.
+Steps may vary in length; time is passed in, never accumulated.
 
 :class:`SampledComponent` turns it into something a co-simulation master can drive, with
 one of two input semantics (:class:`InputMode`):
@@ -41,14 +42,14 @@ class SampledComponent(Generic[S]):
     """Fixed-step component with a pure ``advance`` and FMI-style input semantics.
 
     initial(u0) -> state at the start point for input value u0
-    advance(state, u_end) -> state one step later, input u_end at the step end
+    advance(state, u_end, t_end, h) -> state at t_end, input u_end at the step end
     outputs(state) -> output values
     """
 
     def __init__(
         self,
         initial: Callable[[float], S],
-        advance: Callable[[S, float], S],
+        advance: Callable[[S, float, float, float], S],
         outputs: Callable[[S], dict[str, float]],
         input_mode: InputMode = InputMode.SAMPLE,
         start_input: float = 0.0,
@@ -60,6 +61,7 @@ class SampledComponent(Generic[S]):
         self._input = float(start_input)  # latest input value set
         self._accepted: S | None = None  # state at the last accepted point (None: not started)
         self._pending: S | None = None  # SAMPLE: state at the current point, given the input
+        self._step: tuple[float, float] | None = None  # SAMPLE: (t_end, h) of the pending step
 
     @property
     def started(self) -> bool:
@@ -86,20 +88,22 @@ class SampledComponent(Generic[S]):
             if self._accepted is None:
                 self._pending = self._initial(self._input)
             else:
-                self._pending = self._advance(self._accepted, self._input)
+                t_end, h = self._step
+                self._pending = self._advance(self._accepted, self._input, t_end, h)
         return self._pending
 
     def outputs(self) -> dict[str, float]:
         return self._outputs(self.current())
 
     # -- stepping ------------------------------------------------------------------
-    def do_step(self) -> None:
-        """Advance one step (see the module docstring for what the input means)."""
+    def do_step(self, t: float, h: float) -> None:
+        """Advance from t to t + h (see the module docstring for what the input means)."""
         if self.input_mode is InputMode.STEP_END:
-            self._accepted = self._advance(self.current(), self._input)
+            self._accepted = self._advance(self.current(), self._input, t + h, h)
             return
         self._accepted = self.current()
         self._pending = None  # next outputs: the new step with the input held
+        self._step = (t + h, h)
 
     # -- state ---------------------------------------------------------------------
     def get_state(self) -> dict[str, Any]:
@@ -107,6 +111,7 @@ class SampledComponent(Generic[S]):
             "accepted": None if self._accepted is None else self._copy(self._accepted),
             "pending": None if self._pending is None else self._copy(self._pending),
             "input": self._input,
+            "step": self._step,
         }
 
     def set_state(self, state: Mapping[str, Any]) -> None:
@@ -114,3 +119,4 @@ class SampledComponent(Generic[S]):
         self._accepted = None if acc is None else self._copy(acc)
         self._pending = None if pend is None else self._copy(pend)
         self._input = float(state["input"])
+        self._step = state["step"]

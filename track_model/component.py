@@ -27,8 +27,8 @@ class RailResponse(Protocol):
     def deflection(self, r: Any, P: float) -> float:
         """w0 [m] for internal state r and the current force P."""
 
-    def advance(self, r: Any, P_start: float, P_end: float) -> Any:
-        """Internal state one step later, P linear from P_start to P_end over the step."""
+    def advance(self, r: Any, P_start: float, P_end: float, h: float) -> Any:
+        """Internal state one step of h [s] later, P linear from P_start to P_end."""
 
 
 @dataclass(frozen=True)
@@ -43,32 +43,31 @@ class QuasiStaticResponse:
     def deflection(self, r: None, P: float) -> float:
         return self.alpha0 * P
 
-    def advance(self, r: None, P_start: float, P_end: float) -> None:
+    def advance(self, r: None, P_start: float, P_end: float, h: float) -> None:
         return None
 
 
 @dataclass(frozen=True, eq=False)
 class TrackState:
-    """Step count n (t = n h), contact force P [N] and response state r at that instant."""
+    """Time t [s], contact force P [N] and response state r at that instant."""
 
-    n: int
+    t: float
     P: float
     r: Any
 
     def copy(self) -> "TrackState":
         r = self.r.copy() if isinstance(self.r, np.ndarray) else self.r
-        return TrackState(self.n, self.P, r)
+        return TrackState(self.t, self.P, r)
 
 
 @dataclass(frozen=True, eq=False)
 class TrackSetup:
-    """Track, speed v [m/s], irregularity, rail response and step h [s]."""
+    """Track, speed v [m/s], irregularity and rail response; the wheel is at x = v t."""
 
     params: TrackParams
     v: float
     irregularity: Irregularity = NoIrregularity()
     response: RailResponse | None = None  # default: quasi-static
-    h: float = 1e-4
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "v", check_speed(self.params, self.v))
@@ -80,17 +79,17 @@ def make_track_component(
     setup: TrackSetup, input_mode: InputMode = InputMode.SAMPLE
 ) -> SampledComponent[TrackState]:
     """A :class:`SampledComponent` for the track (input P, outputs w0, z, u_rail)."""
-    resp, h, v, irr = setup.response, setup.h, setup.v, setup.irregularity
+    resp, v, irr = setup.response, setup.v, setup.irregularity
 
     def initial(P: float) -> TrackState:
-        return TrackState(0, P, resp.initial(P))
+        return TrackState(0.0, P, resp.initial(P))
 
-    def advance(s: TrackState, P_end: float) -> TrackState:
-        return TrackState(s.n + 1, P_end, resp.advance(s.r, s.P, P_end))
+    def advance(s: TrackState, P_end: float, t_end: float, h: float) -> TrackState:
+        return TrackState(t_end, P_end, resp.advance(s.r, s.P, P_end, h))
 
     def outputs(s: TrackState) -> dict[str, float]:
         w0 = resp.deflection(s.r, s.P)
-        z = irr(v * (s.n * h))
+        z = irr(v * s.t)
         return {"w0": w0, "z": z, "u_rail": w0 + z}
 
     return SampledComponent(initial, advance, outputs, input_mode, copy_state=TrackState.copy)

@@ -13,12 +13,11 @@ from .params import ContactParams, InitialState
 
 @dataclass(frozen=True, eq=False)
 class VehicleSetup:
-    """Everything that defines a vehicle run: model, contact, start and step h [s]."""
+    """Everything that defines a vehicle run: model, contact law, initial state."""
 
     vehicle: LinearVehicle
     contact: ContactParams
     initial: InitialState = InitialState.REST
-    h: float = 1e-4
 
 
 def vehicle_outputs(state: VehicleState) -> dict[str, float]:
@@ -33,7 +32,7 @@ def make_vehicle_component(
     setup: VehicleSetup, input_mode: InputMode = InputMode.SAMPLE
 ) -> SampledComponent[VehicleState]:
     """A :class:`SampledComponent` stepping the vehicle with Newmark's rule."""
-    stepper = NewmarkStepper(setup.vehicle, setup.contact, setup.h)
+    stepper = NewmarkStepper(setup.vehicle, setup.contact)
     return SampledComponent(
         initial=partial(initial_state, setup.vehicle, setup.contact, setup.initial),
         advance=stepper.advance,

@@ -36,30 +36,38 @@ class VehicleState:
 
 
 class NewmarkStepper:
-    """Advance a :class:`VehicleState` by a fixed step ``h`` [s] (matrices factored once)."""
+    """Advance a :class:`VehicleState` by a step h [s]; the effective stiffness is
+    factored once per distinct h."""
 
-    def __init__(self, vehicle: LinearVehicle, contact: ContactParams, h: float) -> None:
-        if not h > 0:
-            raise ValueError(f"`h` must be > 0 s, got {h!r}")
-        self.vehicle, self.contact, self.h = vehicle, contact, float(h)
-        M, C, K = vehicle.M, vehicle.C, vehicle.K
-        k_eff = K + (2.0 / h) * C + (4.0 / (h * h)) * M
-        self._k_eff_inv = np.linalg.inv(k_eff)
-        self._s_vec = self._k_eff_inv @ vehicle.e_w  # x1 = x_pred - s_vec * P1
-        self._s = float(self._s_vec[vehicle.wheel])
-        self._M, self._C, self._G = M, C, vehicle.G
+    def __init__(self, vehicle: LinearVehicle, contact: ContactParams) -> None:
+        self.vehicle, self.contact = vehicle, contact
+        self._M, self._C, self._G = vehicle.M, vehicle.C, vehicle.G
+        self._factors: dict[float, tuple[np.ndarray, np.ndarray, float]] = {}
 
-    def advance(self, state: VehicleState, u_end: float) -> VehicleState:
-        """One step from ``state`` to t + h with rail input ``u_end`` [m] at the step end."""
-        h = self.h
+    def _factor(self, h: float) -> tuple[np.ndarray, np.ndarray, float]:
+        f = self._factors.get(h)
+        if f is None:
+            if not h > 0:
+                raise ValueError(f"`h` must be > 0 s, got {h!r}")
+            veh = self.vehicle
+            k_eff = veh.K + (2.0 / h) * veh.C + (4.0 / (h * h)) * veh.M
+            k_inv = np.linalg.inv(k_eff)
+            s_vec = k_inv @ veh.e_w  # x1 = x_pred - s_vec * P1
+            f = (k_inv, s_vec, float(s_vec[veh.wheel]))
+            self._factors[h] = f
+        return f
+
+    def advance(self, state: VehicleState, u_end: float, t_end: float, h: float) -> VehicleState:
+        """One step of length h [s] from ``state`` with rail input ``u_end`` [m] at its end."""
+        k_inv, s_vec, s = self._factor(h)
         x0, v0, a0 = state.x, state.v, state.a
         rhs = self._G + self._M @ ((4.0 / (h * h)) * x0 + (4.0 / h) * v0 + a0) + self._C @ (
             (2.0 / h) * x0 + v0
         )
-        x_pred = self._k_eff_inv @ rhs
+        x_pred = k_inv @ rhs
         w = self.vehicle.wheel
-        P1 = solve_implicit_contact(self.contact, float(x_pred[w]) - u_end, self._s)
-        x1 = x_pred - self._s_vec * P1
+        P1 = solve_implicit_contact(self.contact, float(x_pred[w]) - u_end, s)
+        x1 = x_pred - s_vec * P1
         a1 = (4.0 / (h * h)) * (x1 - x0 - h * v0) - a0
         v1 = v0 + 0.5 * h * (a0 + a1)
         return VehicleState(x1, v1, a1, float(u_end), P1)
