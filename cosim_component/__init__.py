@@ -65,24 +65,27 @@ class SampledComponent(Generic[S]):
 
     @property
     def started(self) -> bool:
+        """Whether the start state is fixed (STEP_END: by :meth:`start`; SAMPLE: by the
+        first step)."""
         return self._accepted is not None
 
     def start(self) -> None:
-        """Fix the start state (STEP_END) from the input value set so far.  In SAMPLE mode
-        the start state keeps following the input until the first step."""
-        if self.input_mode is InputMode.STEP_END:
-            self._accepted = self._initial(self._input)
+        """Fix the start state from the input value set so far (the value at the start
+        time).  Required before the first step in STEP_END mode; in SAMPLE mode the start
+        state keeps following the input until the first step, so this is a no-op."""
+        if self.input_mode is InputMode.STEP_END and self._accepted is None:
+            self._accepted = self.current()
+            self._pending = None
 
     # -- inputs and outputs --------------------------------------------------------
     def set_input(self, value: float) -> None:
         self._input = float(value)
-        self._pending = None  # SAMPLE: recompute lazily with the new value
+        if self.input_mode is InputMode.SAMPLE or self._accepted is None:
+            self._pending = None  # recompute lazily with the new value
 
     def current(self) -> S:
         """The state at the current communication point, given the latest input."""
-        if self.input_mode is InputMode.STEP_END:
-            if self._accepted is None:
-                self._accepted = self._initial(self._input)
+        if self.input_mode is InputMode.STEP_END and self._accepted is not None:
             return self._accepted
         if self._pending is None:
             if self._accepted is None:
@@ -99,7 +102,9 @@ class SampledComponent(Generic[S]):
     def do_step(self, t: float, h: float) -> None:
         """Advance from t to t + h (see the module docstring for what the input means)."""
         if self.input_mode is InputMode.STEP_END:
-            self._accepted = self._advance(self.current(), self._input, t + h, h)
+            if self._accepted is None:
+                raise RuntimeError("STEP_END component: call start() before the first step")
+            self._accepted = self._advance(self._accepted, self._input, t + h, h)
             return
         self._accepted = self.current()
         self._pending = None  # next outputs: the new step with the input held

@@ -1,0 +1,1 @@
+"""Coupling of two subsystems: schemes, interface updates, convergence measures."""

@@ -1,0 +1,86 @@
+"""Coupling configuration: choices as Enums, validated at construction."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+
+class CouplingMode(Enum):
+    ITERATE = "iterate"  # step iteration with rollback (the paper's Fig. 3, per step)
+    LOOP_SOLVE = "loop-solve"  # solve the algebraic loop at the communication point
+
+
+class Ordering(Enum):
+    GAUSS_SEIDEL = "gauss-seidel"  # track, then vehicle with the track's fresh output
+    JACOBI = "jacobi"  # both with the previous guesses
+
+
+class UpdateKind(Enum):
+    FIXED_POINT = "fixed-point"
+    RELAXATION = "relaxation"
+    AITKEN = "aitken"
+    IQN_ILS = "iqn-ils"
+
+
+class OnNonConvergence(Enum):
+    ERROR = "error"  # raise ConvergenceError (default)
+    WARN = "warn"  # log a warning, flag the step in the output, go on
+
+
+def _choice(enum_type, name, value):
+    if isinstance(value, enum_type):
+        return value
+    for m in enum_type:
+        if value == m.value:
+            return m
+    allowed = " | ".join(f'"{m.value}"' for m in enum_type)
+    raise ValueError(f"`{name}` must be one of {allowed}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class CouplingConfig:
+    """How the master couples track and vehicle.
+
+    rtol    relative tolerance on the interface values (-)
+    atol_P  absolute tolerance on the contact force [N] (the paper's eps)
+    atol_u  absolute tolerance on the rail displacement [m] (Jacobi only)
+    omega   relaxation factor: constant (relaxation) or initial (aitken, iqn-ils)
+    reuse   steps whose secant information IQN-ILS reuses
+    extrapolation  order (0, 1, 2) of the predictor for each step's first guess
+    """
+
+    mode: CouplingMode = CouplingMode.ITERATE
+    ordering: Ordering = Ordering.GAUSS_SEIDEL
+    update: UpdateKind = UpdateKind.IQN_ILS
+    rtol: float = 1e-10
+    atol_P: float = 1e-6
+    atol_u: float = 1e-16
+    max_iterations: int = 50
+    omega: float = 0.01
+    reuse: int = 4
+    extrapolation: int = 2
+    on_nonconvergence: OnNonConvergence = OnNonConvergence.ERROR
+
+    def __post_init__(self) -> None:
+        for name, enum_type in (
+            ("mode", CouplingMode),
+            ("ordering", Ordering),
+            ("update", UpdateKind),
+            ("on_nonconvergence", OnNonConvergence),
+        ):
+            object.__setattr__(self, name, _choice(enum_type, name, getattr(self, name)))
+        for name, unit in (("rtol", "-"), ("atol_P", "N"), ("atol_u", "m")):
+            x = getattr(self, name)
+            if not (isinstance(x, (int, float)) and math.isfinite(x) and x >= 0):
+                raise ValueError(f"`{name}` must be a finite number >= 0 {unit}, got {x!r}")
+        if self.rtol == 0 and (self.atol_P == 0 or self.atol_u == 0):
+            raise ValueError("`rtol` and the absolute tolerances must not all be 0")
+        if not (isinstance(self.max_iterations, int) and self.max_iterations >= 1):
+            raise ValueError(f"`max_iterations` must be an integer >= 1, got {self.max_iterations!r}")
+        if not (isinstance(self.omega, (int, float)) and 0 < self.omega <= 1):
+            raise ValueError(f"`omega` must be in (0, 1], got {self.omega!r}")
+        if not (isinstance(self.reuse, int) and self.reuse >= 0):
+            raise ValueError(f"`reuse` must be an integer >= 0 steps, got {self.reuse!r}")
+        if self.extrapolation not in (0, 1, 2):
+            raise ValueError(f"`extrapolation` must be 0, 1 or 2, got {self.extrapolation!r}")

@@ -1,0 +1,25 @@
+"""Convergence measures for the interface residual (preCICE-style, one object each)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ConvergenceMeasure:
+    """Converged when |x_new - x_old| <= atol + rtol*|x_new| for every interface value.
+
+    rtol  relative tolerance (-)
+    atol  absolute tolerance per interface value, in that value's unit (the paper's eps)
+    The returned residual is max_i |x_new - x_old|_i / (atol_i + rtol*|x_new|_i): <= 1 means
+    converged.
+    """
+
+    rtol: float
+    atol: tuple[float, ...]
+
+    def measure(self, old: np.ndarray, new: np.ndarray) -> tuple[float, bool]:
+        bound = np.asarray(self.atol) + self.rtol * np.abs(new)
+        ratio = float(np.max(np.abs(new - old) / bound))
+        return ratio, ratio <= 1.0
