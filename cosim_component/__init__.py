@@ -120,8 +120,10 @@ class SampledComponent(Generic[S]):
         }
 
     def set_state(self, state: Mapping[str, Any]) -> None:
-        acc, pend = state["accepted"], state["pending"]
-        self._accepted = None if acc is None else self._copy(acc)
-        self._pending = None if pend is None else self._copy(pend)
+        """Restore a snapshot of :meth:`get_state`.  The snapshot's model states are
+        taken as they are (not copied again): model states are immutable values, and
+        the snapshot was deep-copied when it was taken, so restoring it any number of
+        times gives the same result."""
+        self._accepted, self._pending = state["accepted"], state["pending"]
         self._input = float(state["input"])
         self._step = state["step"]

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import partial
+from functools import lru_cache, partial
 
 from cosim_component import InputMode, SampledComponent
 
@@ -20,12 +20,16 @@ class VehicleSetup:
     initial: InitialState = InitialState.REST
 
 
+@lru_cache(maxsize=None)
+def output_names(n: int) -> tuple[str, ...]:
+    """Names of the vehicle outputs: P and w[1]..w[n]."""
+    return ("P",) + tuple(f"w[{i}]" for i in range(1, n + 1))
+
+
 def vehicle_outputs(state: VehicleState) -> dict[str, float]:
     """P [N] and w[1..n] [m] of a state."""
-    out = {"P": state.P}
-    for i, x in enumerate(state.x, start=1):
-        out[f"w[{i}]"] = float(x)
-    return out
+    names = output_names(len(state.x))
+    return dict(zip(names, (state.P, *state.x.tolist())))
 
 
 def make_vehicle_component(

@@ -22,17 +22,40 @@ from .params import ContactLaw, ContactParams, InitialState
 
 @dataclass(frozen=True, eq=False)
 class VehicleState:
-    """Displacements x [m], velocities v [m/s], accelerations a [m/s^2], the rail input
-    u [m] the state was computed with, and the contact force P [N] at that instant."""
+    """X = [x; v; a]: displacements [m], velocities [m/s] and accelerations [m/s^2]
+    stacked; u [m] the rail input the state was computed with; P [N] the contact force
+    at that instant.  States are values: X is read-only and never changed in place."""
 
-    x: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
+    X: np.ndarray
     u: float
     P: float
 
+    def __post_init__(self) -> None:
+        self.X.setflags(write=False)
+
+    @classmethod
+    def of(cls, x: np.ndarray, v: np.ndarray, a: np.ndarray, u: float, P: float) -> "VehicleState":
+        return cls(np.concatenate((x, v, a)), float(u), float(P))
+
+    @property
+    def n(self) -> int:
+        return self.X.size // 3
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.X[: self.n]
+
+    @property
+    def v(self) -> np.ndarray:
+        return self.X[self.n : 2 * self.n]
+
+    @property
+    def a(self) -> np.ndarray:
+        return self.X[2 * self.n :]
+
     def copy(self) -> "VehicleState":
-        return VehicleState(self.x.copy(), self.v.copy(), self.a.copy(), self.u, self.P)
+        """A deep copy."""
+        return VehicleState(self.X.copy(), self.u, self.P)
 
 
 class NewmarkStepper:
@@ -41,36 +64,45 @@ class NewmarkStepper:
 
     def __init__(self, vehicle: LinearVehicle, contact: ContactParams) -> None:
         self.vehicle, self.contact = vehicle, contact
-        self._M, self._C, self._G = vehicle.M, vehicle.C, vehicle.G
-        self._factors: dict[float, tuple[np.ndarray, np.ndarray, float]] = {}
+        self._factors: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
+        # the prediction does not depend on the input: reuse it while a master iterates
+        self._last: tuple[VehicleState, float, np.ndarray] | None = None
 
-    def _factor(self, h: float) -> tuple[np.ndarray, np.ndarray, float]:
+    def _factor(self, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """Per-h matrices: [x1; v1; a1] = X_pred(x0, v0, a0) - sv * P1, affine in P1."""
         f = self._factors.get(h)
         if f is None:
             if not h > 0:
                 raise ValueError(f"`h` must be > 0 s, got {h!r}")
             veh = self.vehicle
-            k_eff = veh.K + (2.0 / h) * veh.C + (4.0 / (h * h)) * veh.M
-            k_inv = np.linalg.inv(k_eff)
+            M, C, n = veh.M, veh.C, veh.n
+            k_inv = np.linalg.inv(veh.K + (2.0 / h) * C + (4.0 / (h * h)) * M)
+            # x_pred = k_inv (G + M (4/h^2 x0 + 4/h v0 + a0) + C (2/h x0 + v0)) = g0 + S [x0; v0; a0]
+            S = k_inv @ np.hstack([(4.0 / (h * h)) * M + (2.0 / h) * C, (4.0 / h) * M + C, M])
+            g0 = k_inv @ veh.G
+            # a = 4/h^2 (x1 - x0 - h v0) - a0 ;  v = v0 + h/2 (a0 + a)
+            eye, zero = np.eye(n), np.zeros((n, n))
+            A_x = (4.0 / (h * h)) * (S - np.hstack([eye, h * eye, zero])) - np.hstack([zero, zero, eye])
+            V_x = np.hstack([zero, eye, 0.5 * h * eye]) + 0.5 * h * A_x
+            T = np.vstack([S, V_x, A_x])  # X_pred = t0 + T X0
+            t0 = np.concatenate([g0, 0.5 * h * (4.0 / (h * h)) * g0, (4.0 / (h * h)) * g0])
             s_vec = k_inv @ veh.e_w  # x1 = x_pred - s_vec * P1
-            f = (k_inv, s_vec, float(s_vec[veh.wheel]))
+            sv = np.concatenate([s_vec, (2.0 / h) * s_vec, (4.0 / (h * h)) * s_vec])
+            f = (T, t0, sv, float(s_vec[veh.wheel]))
             self._factors[h] = f
         return f
 
     def advance(self, state: VehicleState, u_end: float, t_end: float, h: float) -> VehicleState:
         """One step of length h [s] from ``state`` with rail input ``u_end`` [m] at its end."""
-        k_inv, s_vec, s = self._factor(h)
-        x0, v0, a0 = state.x, state.v, state.a
-        rhs = self._G + self._M @ ((4.0 / (h * h)) * x0 + (4.0 / h) * v0 + a0) + self._C @ (
-            (2.0 / h) * x0 + v0
-        )
-        x_pred = k_inv @ rhs
-        w = self.vehicle.wheel
-        P1 = solve_implicit_contact(self.contact, float(x_pred[w]) - u_end, s)
-        x1 = x_pred - s_vec * P1
-        a1 = (4.0 / (h * h)) * (x1 - x0 - h * v0) - a0
-        v1 = v0 + 0.5 * h * (a0 + a1)
-        return VehicleState(x1, v1, a1, float(u_end), P1)
+        T, t0, sv, s = self._factor(h)
+        last = self._last
+        if last is not None and last[0] is state and last[1] == h:
+            X_pred = last[2]
+        else:
+            X_pred = t0 + T @ state.X
+            self._last = (state, h, X_pred)
+        P1 = solve_implicit_contact(self.contact, float(X_pred[self.vehicle.wheel]) - u_end, s)
+        return VehicleState(X_pred - sv * P1, float(u_end), P1)
 
 
 def _accelerations(vehicle: LinearVehicle, x: np.ndarray, v: np.ndarray, P: float) -> np.ndarray:
@@ -92,7 +124,7 @@ def rest_state(vehicle: LinearVehicle, contact: ContactParams, u0: float) -> Veh
         P = 0.0
     else:
         P = contact_force(contact, -u0)
-    return VehicleState(x, v, _accelerations(vehicle, x, v, P), float(u0), P)
+    return VehicleState.of(x, v, _accelerations(vehicle, x, v, P), u0, P)
 
 
 def static_state(vehicle: LinearVehicle, contact: ContactParams, u0: float) -> VehicleState:
@@ -128,7 +160,7 @@ def static_state(vehicle: LinearVehicle, contact: ContactParams, u0: float) -> V
     sol = sol0 + dsol * xi
     x = sol[:n].copy()
     zeros = np.zeros(n)
-    return VehicleState(x, zeros.copy(), zeros.copy(), float(u0), float(sol[n]))
+    return VehicleState.of(x, zeros, zeros, u0, float(sol[n]))
 
 
 def initial_state(

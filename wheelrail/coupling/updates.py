@@ -95,6 +95,14 @@ class IQNILS(InterfaceUpdate):
             self._old.appendleft(self._cols)
         self._cols, self._last = [], None
 
+    def _newest(self) -> tuple[np.ndarray, np.ndarray] | None:
+        if self._cols:
+            return self._cols[-1]
+        for step_cols in self._old if self.reuse > 0 else ():
+            if step_cols:
+                return step_cols[-1]
+        return None
+
     def _columns(self) -> tuple[np.ndarray, np.ndarray] | None:
         cols = list(reversed(self._cols))
         if self.reuse > 0:
@@ -124,6 +132,12 @@ class IQNILS(InterfaceUpdate):
             if float(np.linalg.norm(dv)) > 0.0:
                 self._cols.append((dv, x_tilde - xt_old))
         self._last = (r, x_tilde.copy())
+        if r.size == 1:  # one interface value: the QR filter keeps only the newest column
+            col = self._newest()
+            if col is None:
+                return x + self.omega0 * r
+            v, w = col
+            return x_tilde - w * (r / v)
         cols = self._columns()
         if cols is None:
             return x + self.omega0 * r
