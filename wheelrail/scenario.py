@@ -76,7 +76,7 @@ class Scenario:
     gravity: str = "wheel"
     initial: str = "rest"
     # time
-    step: float = 1e-4
+    step: float = 8e-5  # [s]: 0.6 s in 7500 steps; meets 1e-3 on all six built-ins (docs/accuracy.md)
     tend: float = 0.6
     # coupling
     coupling: str = "iterate"

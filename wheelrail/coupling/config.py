@@ -82,5 +82,11 @@ class CouplingConfig:
             raise ValueError(f"`omega` must be in (0, 1], got {self.omega!r}")
         if not (isinstance(self.reuse, int) and self.reuse >= 0):
             raise ValueError(f"`reuse` must be an integer >= 0 steps, got {self.reuse!r}")
+        if self.update is UpdateKind.AITKEN and self.ordering is Ordering.JACOBI:
+            # The Jacobi loop's iteration matrix [[0, -dP/du], [du/dP, 0]] has eigenvalues
+            # +-i sqrt(gain): no real relaxation factor contracts it usefully.
+            raise ValueError(
+                '`update` = "aitken" needs `ordering` = "gauss-seidel"; use "iqn-ils" with "jacobi"'
+            )
         if self.extrapolation not in (0, 1, 2):
             raise ValueError(f"`extrapolation` must be 0, 1 or 2, got {self.extrapolation!r}")
