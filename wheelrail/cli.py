@@ -13,6 +13,10 @@ from typing import Sequence
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
+#: Modules adding sub-commands: each has ``register(subparsers) -> {name: handler}``,
+#: a handler taking the parsed arguments and returning an exit code.
+COMMAND_MODULES: tuple[str, ...] = ()
+
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit 2
@@ -63,6 +67,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--fmu-dir", default=None, help="folder holding Track.fmu and Vehicle.fmu")
     r.add_argument("--no-plot", action="store_true", help="skip plot.png")
     return p
+
+
+def _extra_commands(sub) -> dict:  # noqa: ANN001
+    import importlib
+
+    handlers: dict = {}
+    for mod in COMMAND_MODULES:
+        handlers.update(importlib.import_module(mod).register(sub))
+    return handlers
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
@@ -116,9 +129,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    extra = _extra_commands(sub)
+    args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    commands = {"build": _cmd_build, "list": _cmd_list, "run": _cmd_run}
+    commands = {"build": _cmd_build, "list": _cmd_list, "run": _cmd_run, **extra}
     from .coupling.schemes import ConvergenceError
 
     try:
