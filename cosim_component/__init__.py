@@ -62,6 +62,8 @@ class SampledComponent(Generic[S]):
         self._accepted: S | None = None  # state at the last accepted point (None: not started)
         self._pending: S | None = None  # SAMPLE: state at the current point, given the input
         self._step: tuple[float, float] | None = None  # SAMPLE: (t_end, h) of the pending step
+        self._out_state: S | None = None
+        self._out_values: dict[str, float] = {}
 
     @property
     def started(self) -> bool:
@@ -96,7 +98,10 @@ class SampledComponent(Generic[S]):
         return self._pending
 
     def outputs(self) -> dict[str, float]:
-        return self._outputs(self.current())
+        cur = self.current()
+        if cur is not self._out_state:  # states are immutable: outputs cached per state
+            self._out_state, self._out_values = cur, self._outputs(cur)
+        return self._out_values
 
     # -- stepping ------------------------------------------------------------------
     def do_step(self, t: float, h: float) -> None:

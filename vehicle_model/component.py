@@ -28,8 +28,8 @@ def output_names(n: int) -> tuple[str, ...]:
 
 def vehicle_outputs(state: VehicleState) -> dict[str, float]:
     """P [N] and w[1..n] [m] of a state."""
-    names = output_names(len(state.x))
-    return dict(zip(names, (state.P, *state.x.tolist())))
+    n = state.X.size // 3
+    return dict(zip(output_names(n), (state.P, *state.X[:n].tolist())))
 
 
 def make_vehicle_component(

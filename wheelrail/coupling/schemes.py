@@ -113,24 +113,31 @@ class CouplingScheme(ABC):
     def _solve(self, t: float, evaluate) -> StepStats:
         """Iterate x <- update(x, F(x)) until the measure says converged."""
         cfg, scale = self.config, self._scale
+        measure, update = self.measure.measure, self.update.update
         self.update.begin_step()
         x = self._predict()
         residuals: list[float] = []
         for k in range(1, cfg.max_iterations + 1):
             x_t = evaluate(x, k)
-            res, ok = self.measure.measure(x, x_t)
+            res, ok = measure(x, x_t)
             residuals.append(res)
             if ok:
-                self._history = (self._history + [x])[-3:]
+                self._remember(x)
                 return StepStats(k, True, residuals)
-            if not np.all(np.isfinite(x_t)):
+            if not np.isfinite(x_t).all():
                 break
-            x = self.update.update(x / scale, x_t / scale) * scale
+            x = update(x / scale, x_t / scale) * scale
         if cfg.on_nonconvergence is OnNonConvergence.ERROR:
             raise ConvergenceError(t, len(residuals), residuals)
         log.warning("coupling step at t = %.6g s not converged after %d iterations", t, len(residuals))
-        self._history = (self._history + [x])[-3:]
+        self._remember(x)
         return StepStats(len(residuals), False, residuals)
+
+    def _remember(self, x: np.ndarray) -> None:
+        hist = self._history
+        hist.append(x)
+        if len(hist) > 3:
+            del hist[0]
 
     def initialize(self, t0: float) -> StepStats:
         """Solve the loop at the start time (before the first step), then start both."""
