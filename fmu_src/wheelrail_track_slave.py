@@ -1,0 +1,114 @@
+"""Track.fmu: the rail on a Pasternak-Winkler foundation under the moving wheel.
+
+Input P [N]; outputs w0, z, u_rail = w0 + z [m].  The rail response is chosen by the
+``track_model`` parameter from :data:`RAIL_RESPONSES`.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+#: The project packages this FMU carries in its resources folder.
+_OWN_PACKAGES = ("fmu_src", "cosim_component", "track_model", "vehicle_model")
+
+
+def _forget_stale_packages() -> None:
+    """Another FMU in this process may have imported the same packages from its own
+    resources folder, since deleted (fmpy's simulate_fmu removes its extraction folder):
+    forget them all so that they are imported again from this FMU's resources."""
+    loaded = [sys.modules[name] for name in _OWN_PACKAGES if name in sys.modules]
+    if any(not Path(getattr(m, "__file__", None) or "").is_file() for m in loaded):
+        for name in [m for m in sys.modules if m.split(".")[0] in _OWN_PACKAGES]:
+            del sys.modules[name]
+
+
+_forget_stale_packages()
+
+# The imports below must follow the bootstrap above.  # noqa: E402
+from typing import Callable, Mapping
+
+from pythonfmu import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
+
+from cosim_component import InputMode
+from fmu_src.component_slave import ComponentSlave
+from fmu_src.variables import TRACK_VARIABLES, Value, parse_choice
+from track_model.component import RailResponse, TrackSetup, make_track_component
+from track_model.irregularity import Corrugation, Irregularity, read_profile_csv
+from track_model.params import TrackParams, check_speed
+from vehicle_model.params import InitialState
+
+
+try:  # imported now, not when first used: see _forget_stale_packages
+    from track_model.realisation import dynamic_response
+except ModuleNotFoundError as exc:
+    if exc.name != "track_model.realisation":
+        raise
+    dynamic_response = None
+
+
+def _quasi_static(params: TrackParams, v: float, preload: bool) -> RailResponse | None:
+    return None  # TrackSetup's default: QuasiStaticResponse(alpha0(params, v))
+
+
+def _dynamic(params: TrackParams, v: float, preload: bool) -> RailResponse:
+    if dynamic_response is None:
+        raise ValueError(
+            '`track_model` = "dynamic" needs track_model.realisation, which this FMU does not '
+            'include; use "quasi-static"'
+        )
+    return dynamic_response(params, v, preload=preload)
+
+
+#: track_model name -> factory(params, v, preload) of the rail response (None: quasi-static).
+RAIL_RESPONSES: dict[str, Callable[[TrackParams, float, bool], RailResponse | None]] = {
+    "quasi-static": _quasi_static,
+    "dynamic": _dynamic,
+}
+
+
+def _irregularity(p: Mapping[str, Value]) -> Irregularity:
+    if p["profile_file"]:
+        return read_profile_csv(p["profile_file"])
+    return Corrugation(e=p["e"], x_z1=p["x_z1"], x_z2=p["x_z2"], wavelength=p["wavelength"])
+
+
+class Track(ComponentSlave):
+    author = "wheelrail"
+    description = (
+        "Euler-Bernoulli rail on a Pasternak shear layer and a viscoelastic Winkler layer (Eq. 1) "
+        "under the moving contact force P, with the rail irregularity z(v t) under the wheel. "
+        "Input P [N]; outputs w0 [m] (rail deflection at the contact), z [m], u_rail = w0 + z [m]. "
+        "Input over a step (parameter input_mode): "
+        '"sample" (default, standard FMI): the P set at communication point t is the value at t; '
+        "doStep(t, h) accepts the state at t and holds P until a new value is set at t + h, which "
+        "re-evaluates the step to t + h with P interpolated linearly from its value at t, so "
+        "outputs read after setting P follow it (direct feedthrough: a master may solve the "
+        "algebraic loop at each communication point). "
+        '"step-end": the P set before doStep(t, h) is the value at t + h, interpolated linearly '
+        "from the previous accepted value over the step; outputs change only in doStep (for "
+        "masters that iterate whole steps with rollback). Both give the same trajectory when the "
+        "master makes inputs and outputs agree."
+    )
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.6, step_size=1e-4)
+    input_name = "P"
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(TRACK_VARIABLES, **kwargs)
+
+    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None) -> None:
+        if start_time != 0.0:
+            self.log(f"start time {start_time} s: the wheel starts at x = 0 at t = 0", Fmi2Status.warning)
+
+    def make_component(self, p: Mapping[str, Value]):
+        params = TrackParams(**{name: p[name] for name in ("E", "I", "rho", "K0", "c", "G_P", "H_P")})
+        v = check_speed(params, p["v"])
+        irregularity = _irregularity(p)
+        factory = RAIL_RESPONSES.get(p["track_model"])
+        if factory is None:
+            allowed = " | ".join(f'"{name}"' for name in RAIL_RESPONSES)
+            raise ValueError(f"`track_model` must be one of {allowed}, got {p['track_model']!r}")
+        preload = parse_choice(InitialState, "initial", p["initial"]) is InitialState.STATIC
+        mode = parse_choice(InputMode, "input_mode", p["input_mode"])
+        setup = TrackSetup(params, v, irregularity, factory(params, v, preload))
+        return make_track_component(setup, mode)

@@ -1,0 +1,91 @@
+"""Vehicle.fmu: the paper's chain oscillator of N masses with a wheel-rail contact law.
+
+Input u_rail [m]; outputs P [N] and w[1..N] [m].  N is read from the FMU's resources
+(:data:`fmu_src.variables.VEHICLE_CONFIG`, written by the builder), so one script serves
+every N and two Vehicle FMUs of different N can share a process.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+#: The project packages this FMU carries in its resources folder.
+_OWN_PACKAGES = ("fmu_src", "cosim_component", "track_model", "vehicle_model")
+
+
+def _forget_stale_packages() -> None:
+    """Another FMU in this process may have imported the same packages from its own
+    resources folder, since deleted (fmpy's simulate_fmu removes its extraction folder):
+    forget them all so that they are imported again from this FMU's resources."""
+    loaded = [sys.modules[name] for name in _OWN_PACKAGES if name in sys.modules]
+    if any(not Path(getattr(m, "__file__", None) or "").is_file() for m in loaded):
+        for name in [m for m in sys.modules if m.split(".")[0] in _OWN_PACKAGES]:
+            del sys.modules[name]
+
+
+_forget_stale_packages()
+
+# The imports below must follow the bootstrap above.  # noqa: E402
+import json
+from pathlib import Path
+from typing import Mapping
+
+from pythonfmu import DefaultExperiment
+
+from cosim_component import InputMode
+from fmu_src.component_slave import ComponentSlave
+from fmu_src.variables import VEHICLE_CONFIG, Value, parse_choice, vehicle_variables
+from vehicle_model.component import VehicleSetup, make_vehicle_component
+from vehicle_model.linear import chain_vehicle
+from vehicle_model.params import ChainParams, ContactParams, InitialState
+
+#: Table 1's three masses: wheel, bogie, car body.
+DEFAULT_MASSES = 3
+
+
+def configured_masses(resources: str | None) -> int:
+    """N from the resources folder's config file, or the default without one."""
+    path = Path(resources, VEHICLE_CONFIG) if resources else None
+    if path is None or not path.is_file():
+        return DEFAULT_MASSES
+    return int(json.loads(path.read_text())["n_masses"])
+
+
+class Vehicle(ComponentSlave):
+    author = "wheelrail"
+    description = (
+        "Moving oscillator: a chain of N masses (mass 1 = wheel) joined by springs k[i] and "
+        "dashpots c[i] (Fig. 2, Eqs. 7-17), integrated with Newmark's average-acceleration rule "
+        "with the contact force implicit at the step end; contact permanent, linear or Hertz "
+        "with loss of contact. Input u_rail [m]; outputs P [N] (contact force), w[1..N] [m]. "
+        "Input over a step (parameter input_mode): "
+        '"sample" (default, standard FMI): the u_rail set at communication point t is the value '
+        "at t; doStep(t, h) accepts the state at t and holds u_rail until a new value is set at "
+        "t + h, which re-evaluates the step to t + h with u_rail interpolated linearly from its "
+        "value at t, so outputs read after setting u_rail follow it (direct feedthrough: a master "
+        "may solve the algebraic loop at each communication point). "
+        '"step-end": the u_rail set before doStep(t, h) is the value at t + h, interpolated '
+        "linearly from the previous accepted value over the step; outputs change only in doStep "
+        "(for masters that iterate whole steps with rollback). Both give the same trajectory when "
+        "the master makes inputs and outputs agree."
+    )
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.6, step_size=1e-4)
+    input_name = "u_rail"
+
+    def __init__(self, **kwargs) -> None:
+        self.n_masses = configured_masses(kwargs.get("resources"))
+        super().__init__(vehicle_variables(self.n_masses), **kwargs)
+
+    def make_component(self, p: Mapping[str, Value]):
+        n = self.n_masses
+        chain = ChainParams(
+            m=tuple(p[f"m[{i}]"] for i in range(1, n + 1)),
+            k=tuple(p[f"k[{i}]"] for i in range(1, n)),
+            c=tuple(p[f"c[{i}]"] for i in range(1, n)),
+            g=p["g"],
+            gravity=p["gravity"],
+        )
+        contact = ContactParams(law=p["contact"], C_H=p["C_H"], k_c=p["k_c"])
+        initial = parse_choice(InitialState, "initial", p["initial"])
+        mode = parse_choice(InputMode, "input_mode", p["input_mode"])
+        return make_vehicle_component(VehicleSetup(chain_vehicle(chain), contact, initial), mode)

@@ -1,0 +1,160 @@
+"""Shared fixtures: FMUs built once per session, and instances driven through fmpy.
+
+* ``fmu_build(n_masses=3)`` -> :class:`BuiltFmus` (Track.fmu, Vehicle.fmu), built once per N
+  per session into a temporary folder.
+* ``fmu_dir`` -> the folder holding the N = 3 build.
+* ``open_fmu(path, name=None, values=None)`` -> :class:`FmuInstance`: instantiated through
+  fmpy's FMU2Slave with a logger, in initialisation mode, with ``values`` set; freed at
+  teardown.  Each FMU is extracted once per session.
+"""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterator, Mapping, Sequence
+
+import pytest
+
+#: fmi2Status codes as fmpy reports them.
+FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
+
+
+@dataclass(frozen=True)
+class BuiltFmus:
+    track: Path
+    vehicle: Path
+    n_masses: int
+
+    @property
+    def folder(self) -> Path:
+        return self.track.parent
+
+
+@pytest.fixture(scope="session")
+def fmu_build(tmp_path_factory) -> Callable[[int], BuiltFmus]:
+    """Factory: the FMUs for a vehicle of ``n_masses`` masses, built once per N."""
+    from fmu_src.build import build_fmus
+
+    cache: dict[int, BuiltFmus] = {}
+
+    def build(n_masses: int = 3) -> BuiltFmus:
+        if n_masses not in cache:
+            folder = tmp_path_factory.mktemp(f"fmus_n{n_masses}")
+            track, vehicle = build_fmus(folder, n_masses)
+            cache[n_masses] = BuiltFmus(track, vehicle, n_masses)
+        return cache[n_masses]
+
+    return build
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(fmu_build) -> Path:
+    """Folder with Track.fmu and Vehicle.fmu (N = 3)."""
+    return fmu_build(3).folder
+
+
+class FmuInstance:
+    """One FMU instance through fmpy's FMU2Slave, with its log messages collected."""
+
+    def __init__(self, path: Path, unzip_dir: str, name: str) -> None:
+        from fmpy import read_model_description
+        from fmpy.fmi2 import (
+            FMU2Slave,
+            calloc,
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+            free,
+        )
+
+        md = read_model_description(str(path))
+        self.name = name
+        self.variables = {v.name: v for v in md.modelVariables}
+        self.messages: list[tuple[int, str, str]] = []  # (status, category, message)
+
+        def logger(env, instance, status, category, message) -> None:
+            self.messages.append((status, (category or b"").decode(), (message or b"").decode()))
+
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.fmu = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=unzip_dir,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        # loggingOn=True: pythonfmu 0.7 drops every log message, errors included, without it
+        self.fmu.instantiate(loggingOn=True, callbacks=self._callbacks)
+        self._freed = False
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+
+    def vr(self, names: Sequence[str]) -> list[int]:
+        return [self.variables[n].valueReference for n in names]
+
+    def set(self, values: Mapping[str, float | str]) -> None:
+        reals = {k: v for k, v in values.items() if self.variables[k].type == "Real"}
+        strings = {k: v for k, v in values.items() if self.variables[k].type == "String"}
+        if reals:
+            self.fmu.setReal(self.vr(list(reals)), [float(v) for v in reals.values()])
+        if strings:
+            self.fmu.setString(self.vr(list(strings)), list(strings.values()))
+
+    def get(self, names: Sequence[str]) -> list[float]:
+        return self.fmu.getReal(self.vr(names))
+
+    def get_string(self, name: str) -> str:
+        return self.fmu.getString(self.vr([name]))[0].decode()
+
+    def init(self) -> None:
+        self.fmu.exitInitializationMode()
+
+    def step(self, t: float, h: float) -> None:
+        self.fmu.doStep(t, h)
+
+    def errors(self) -> list[str]:
+        return [m for status, _, m in self.messages if status == FMI2_ERROR]
+
+    def free(self) -> None:
+        if not self._freed:
+            self._freed = True
+            self.fmu.freeInstance()
+
+
+@pytest.fixture(scope="session")
+def _unzipped(tmp_path_factory) -> Callable[[Path], str]:
+    from fmpy import extract
+
+    cache: dict[Path, str] = {}
+
+    def unzip(path: Path) -> str:
+        path = Path(path).resolve()
+        if path not in cache:
+            cache[path] = extract(str(path), unzipdir=str(tmp_path_factory.mktemp(path.stem)))
+        return cache[path]
+
+    return unzip
+
+
+_names = itertools.count()
+
+
+@pytest.fixture
+def open_fmu(_unzipped) -> Iterator[Callable[..., FmuInstance]]:
+    """Factory: an instance of the FMU at ``path`` in initialisation mode with ``values`` set."""
+    opened: list[FmuInstance] = []
+
+    def open_(path: Path, name: str | None = None, values: Mapping[str, float | str] | None = None) -> FmuInstance:
+        inst = FmuInstance(Path(path), _unzipped(path), name or f"{Path(path).stem}{next(_names)}")
+        opened.append(inst)
+        if values:
+            inst.set(values)
+        return inst
+
+    yield open_
+    for inst in reversed(opened):
+        inst.free()
