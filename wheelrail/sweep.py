@@ -1,0 +1,269 @@
+"""Parameter sweeps on Dask distributed: expand a sweep file, run each case on a worker,
+append one row per finished case, resume where an interrupted sweep stopped.
+
+The client is the only writer.  For each finished case it writes ``DIR/cases/<id>.toml``
+and then appends the row (the commit point), so a case counts as done exactly when its row
+exists, and rerunning the same command skips it.  Cases run as Dask tasks with
+``retries=`` (an exception the worker does not turn into an error row, i.e. OSError or
+MemoryError, is retried) and the scheduler's ``allowed-failures`` (a worker that dies
+mid-case gets the case rescheduled on another worker); a case still failing after that is
+recorded with status "error" like any other failure.
+"""
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import logging
+import os
+import socket
+import sys
+import time
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterator, Mapping, Sequence
+
+from .output import atomic_write_bytes, summary
+from .sweep_spec import FIELD_TYPES, Axis, Case, SweepSpec, expand, load_sweep, parse_sweep, scenario_toml
+from .sweep_store import Column, SweepLock, StoreFormat, open_store, read_results, remove_stale_temporaries
+
+__all__ = [
+    "SweepOptions", "SweepReport", "run_sweep", "run_case", "load_sweep", "parse_sweep", "expand",
+    "read_results", "StoreFormat",
+]
+
+log = logging.getLogger(__name__)
+
+#: Summary numbers copied into each row (see sweep_store.METRIC_COLUMNS for units).
+METRIC_KEYS = (
+    "w0_bar_max", "P_max", "P_min", "contact_loss_s", "iterations_mean", "iterations_max",
+    "steps", "flagged_steps", "wall_s",
+)
+#: Tasks kept in flight per worker thread: enough to keep workers busy between
+#: completions, few enough that Ctrl-C and a lost scheduler drop little queued work.
+IN_FLIGHT_PER_THREAD = 4
+
+CaseFunction = Callable[[Mapping[str, Any], "str | None"], dict]
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """Where and how a sweep runs.  ``workers``: local worker processes (default: one per
+    core); ``scheduler``: the address of an existing cluster instead; ``retries``: extra
+    attempts per case (Dask ``retries=`` and, locally, ``allowed-failures``)."""
+
+    out_dir: Path
+    fmt: StoreFormat = StoreFormat.PARQUET
+    backend: str | None = None
+    scheduler: str | None = None
+    workers: int | None = None
+    retries: int = 2
+    fmu_dir: str | None = None
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        if self.workers is not None and self.workers < 1:
+            raise ValueError(f"--workers must be >= 1, got {self.workers}")
+        if self.workers is not None and self.scheduler:
+            raise ValueError("--workers sizes the local cluster; with --scheduler, start the workers with `dask worker`")
+        if self.retries < 0:
+            raise ValueError(f"--retries must be >= 0, got {self.retries}")
+        if self.backend not in (None, "fmu", "direct"):
+            raise ValueError(f'--backend must be "fmu" or "direct", got {self.backend!r}')
+
+
+@dataclass(frozen=True)
+class SweepReport:
+    name: str
+    results: Path
+    total: int
+    skipped: int  # already done before this run
+    ok: int
+    warnings: int
+    errors: int
+    wall_s: float
+
+    def line(self) -> str:
+        ran = self.ok + self.warnings + self.errors
+        return (
+            f"sweep {self.name}: {self.total} cases, {self.skipped} already done, {ran} run "
+            f"({self.ok} ok, {self.warnings} warning, {self.errors} error) in {self.wall_s:.1f} s -> {self.results}"
+        )
+
+
+# -- on the worker ---------------------------------------------------------------------------
+def _now() -> str:
+    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+
+
+def error_record(exc: BaseException, case_s: float = float("nan")) -> dict[str, Any]:
+    message = " ".join(f"{type(exc).__name__}: {exc}".split())
+    return {"status": "error", "error": message, "case_s": case_s, "finished_at": _now()}
+
+
+def run_case(scenario: Mapping[str, Any], fmu_dir: str | None = None) -> dict[str, Any]:
+    """Run one case and return its record (status, error, metrics, timings).  Failures of
+    the case itself become an "error" record; OSError and MemoryError (the machine, not the
+    case) propagate so that Dask retries the case."""
+    from .runner import run_scenario
+    from .scenario import from_dict
+
+    start = time.perf_counter()
+    worker = f"{socket.gethostname()}:{os.getpid()}"
+    try:
+        scn = from_dict(scenario)
+        s = summary(scn, run_scenario(scn, fmu_dir=fmu_dir).result)
+    except (OSError, MemoryError):
+        raise
+    except Exception as exc:  # noqa: BLE001 -- any failure of the case is a result
+        return {**error_record(exc, time.perf_counter() - start), "worker": worker}
+    record = {k: s[k] for k in METRIC_KEYS}
+    record.update(
+        status=s["status"], error=s["message"], case_s=time.perf_counter() - start,
+        worker=worker, finished_at=_now(),
+    )
+    return record
+
+
+# -- on the client ---------------------------------------------------------------------------
+def _axis_column(axis: Axis) -> Column:
+    if axis.linked:
+        return Column(axis.name, "string" if all(isinstance(x, str) for x in axis.labels) else "int")
+    if axis.sample_range is not None:
+        return Column(axis.name, "int" if axis.sample_range.integer else "float")
+    kind = FIELD_TYPES[axis.name]
+    return Column(axis.name, {"float": "float", "int": "int", "str": "string"}.get(kind, "json"))
+
+
+def param_columns(spec: SweepSpec) -> tuple[Column, ...]:
+    return tuple(_axis_column(a) for a in spec.axes)
+
+
+def make_row(case: Case, record: Mapping[str, Any]) -> dict[str, Any]:
+    return {"case_id": case.case_id, **dict(case.params), **record, "scenario": dict(case.scenario)}
+
+
+def _local_workers(options: SweepOptions, n_cases: int) -> int:
+    from dask.system import CPU_COUNT
+
+    return max(1, min(options.workers or CPU_COUNT, n_cases))
+
+
+@contextlib.contextmanager
+def _client(options: SweepOptions, n_cases: int) -> Iterator[Any]:
+    import dask
+    from distributed import Client, LocalCluster
+
+    if options.scheduler:
+        with Client(options.scheduler, timeout="30s") as client:
+            log.info("connected to %s (%d threads)", options.scheduler, sum(client.nthreads().values()))
+            yield client
+        return
+    n = _local_workers(options, n_cases)
+    with dask.config.set({"distributed.scheduler.allowed-failures": options.retries}):
+        cluster = LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0"
+        )
+    with cluster, Client(cluster) as client:
+        log.info("local cluster: %d worker processes, dashboard %s", n, client.dashboard_link)
+        yield client
+
+
+def _prebuild_fmus(cases: Sequence[Case], options: SweepOptions) -> None:
+    """Build (or find) the FMUs once, before local workers would race to build them."""
+    from .fmu_backend import ensure_fmus
+
+    sizes = sorted({len(c.scenario["m"]) for c in cases if c.scenario.get("backend") == "fmu"})
+    for n in sizes:
+        log.info("FMUs for N = %d: %s", n, ensure_fmus(n, options.fmu_dir)[0].parent)
+
+
+def _finish(out_dir: Path, store: Any, case: Case, record: Mapping[str, Any]) -> None:
+    header = (f"case {case.case_id} of sweep {out_dir.name}", "reproduce: wheelrail run THIS_FILE")
+    atomic_write_bytes(out_dir / "cases" / f"{case.case_id}.toml", scenario_toml(case.scenario, header).encode())
+    store.append(make_row(case, record))
+
+
+def _run_cases(
+    client: Any, todo: Sequence[Case], options: SweepOptions, on_done: Callable[[Case, Mapping[str, Any]], None],
+    case_fn: CaseFunction,
+) -> None:
+    from distributed import as_completed
+
+    token = uuid.uuid4().hex[:8]
+    by_key: dict[str, Case] = {}
+    queue = iter(todo)
+    done = as_completed()
+
+    def submit_next() -> None:
+        case = next(queue, None)
+        if case is None:
+            return
+        key = f"wheelrail-case-{case.case_id}-{token}"
+        by_key[key] = case
+        done.add(client.submit(case_fn, dict(case.scenario), options.fmu_dir, key=key, retries=options.retries, pure=False))
+
+    threads = sum(client.nthreads().values()) or 1
+    for _ in range(max(8, IN_FLIGHT_PER_THREAD * threads)):
+        submit_next()
+    lost = 0
+    for future in done:
+        case = by_key.pop(future.key)
+        if future.status == "finished":
+            on_done(case, future.result())
+        elif future.status == "error":
+            on_done(case, error_record(future.exception()))
+        else:  # cancelled: the scheduler or the connection went away
+            lost += 1
+        future.release()
+        submit_next()
+    if lost:
+        raise RuntimeError(f"{lost} cases were cancelled by the cluster; rerun the same command to finish them")
+
+
+def run_sweep(spec: SweepSpec, options: SweepOptions, case_fn: CaseFunction = run_case) -> SweepReport:
+    """Run the sweep's unfinished cases and append their rows to ``options.out_dir``.
+
+    ``case_fn(scenario_dict, fmu_dir) -> record`` runs one case on a worker; the default
+    is :func:`run_case` (tests pass a wrapper, e.g. one that kills its worker once).
+    """
+    from tqdm import tqdm
+
+    start = time.perf_counter()
+    if options.backend:
+        spec = spec.with_overrides(backend=options.backend)
+    cases = expand(spec)
+    out = Path(options.out_dir)
+    lock = SweepLock(out)
+    try:
+        info = {"name": spec.name, "mode": spec.mode, "param_keys": list(spec.param_keys), "cases": len(cases)}
+        store = open_store(out, options.fmt, param_columns(spec), info)
+        (out / "cases").mkdir(exist_ok=True)
+        remove_stale_temporaries(out / "cases")
+        finished = store.done_ids()
+        todo = [c for c in cases if c.case_id not in finished]
+        counts = {"ok": 0, "warning": 0, "error": 0}
+        log.info("%d cases, %d already done", len(cases), len(cases) - len(todo))
+        if todo:
+            if not options.scheduler:
+                _prebuild_fmus(todo, options)
+            with tqdm(
+                total=len(cases), initial=len(cases) - len(todo), desc=spec.name, unit="case",
+                file=sys.stderr, disable=not options.progress, dynamic_ncols=True,
+            ) as bar:
+
+                def on_done(case: Case, record: Mapping[str, Any]) -> None:
+                    _finish(out, store, case, record)
+                    counts[record["status"] if record["status"] in counts else "error"] += 1
+                    bar.update(1)
+                    if counts["error"]:
+                        bar.set_postfix(errors=counts["error"], refresh=False)
+
+                with _client(options, len(todo)) as client:
+                    _run_cases(client, todo, options, on_done, case_fn)
+    finally:
+        lock.release()
+    return SweepReport(
+        spec.name, out / options.fmt.filename, len(cases), len(cases) - len(todo),
+        counts["ok"], counts["warning"], counts["error"], time.perf_counter() - start,
+    )
