@@ -115,6 +115,10 @@ TRACK_VARIABLES: tuple[Var, ...] = (
         f"Start of a track with memory: {_choices(InitialState)} (undeflected, or in "
         "equilibrium under the start value of P); no effect on the quasi-static track",
         InitialState.REST.value),
+    Var("hold", PARAMETER, FIXED, None,
+        'How the rail response takes P over a step: "linear" (first-order hold from the '
+        'previous accepted value, second order) | "end" (held at the step-end value, first '
+        'order; needed by rigid permanent contact against the dynamic track)', "linear"),
     _INPUT_MODE,
     Var("P", INPUT, CONTINUOUS, "N", "Contact force on the rail at the wheel, positive in compression", 0.0),
     Var("w0", OUTPUT, CONTINUOUS, "m", "Rail deflection under the wheel, positive down", depends_on=("P",)),

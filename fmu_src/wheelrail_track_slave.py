@@ -110,5 +110,5 @@ class Track(ComponentSlave):
             raise ValueError(f"`track_model` must be one of {allowed}, got {p['track_model']!r}")
         preload = parse_choice(InitialState, "initial", p["initial"]) is InitialState.STATIC
         mode = parse_choice(InputMode, "input_mode", p["input_mode"])
-        setup = TrackSetup(params, v, irregularity, factory(params, v, preload))
+        setup = TrackSetup(params, v, irregularity, factory(params, v, preload), hold=str(p["hold"]))
         return make_track_component(setup, mode)

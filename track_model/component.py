@@ -60,19 +60,36 @@ class TrackState:
         return TrackState(self.t, self.P, r)
 
 
+#: How the rail response takes the contact force over a step (see TrackSetup).
+HOLDS = ("linear", "end")
+
+
 @dataclass(frozen=True, eq=False)
 class TrackSetup:
-    """Track, speed v [m/s], irregularity and rail response; the wheel is at x = v t."""
+    """Track, speed v [m/s], irregularity and rail response; the wheel is at x = v t.
+
+    hold: how the contact force is taken over a step by the rail response --
+    "linear" (first-order hold from the previous accepted value, second order) or "end"
+    (held at the step-end value, first order).  "end" is what rigid permanent contact
+    against the dynamic track needs: there P solves a first-kind Volterra equation
+    (w0 = h * P prescribed), and its product-trapezoidal discretisation is unstable
+    (the weight of P_n exceeds that of P_{n+1} because h(t) ~ sqrt(t)); see
+    docs/dynamic-track.md.  The quasi-static response ignores it.
+    """
 
     params: TrackParams
     v: float
     irregularity: Irregularity = NoIrregularity()
     response: RailResponse | None = None  # default: quasi-static
+    hold: str = "linear"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "v", check_speed(self.params, self.v))
         if self.response is None:
             object.__setattr__(self, "response", QuasiStaticResponse(alpha0(self.params, self.v)))
+        if self.hold not in HOLDS:
+            allowed = " | ".join(f'"{h}"' for h in HOLDS)
+            raise ValueError(f"`hold` must be one of {allowed}, got {self.hold!r}")
 
 
 def make_track_component(
@@ -80,12 +97,13 @@ def make_track_component(
 ) -> SampledComponent[TrackState]:
     """A :class:`SampledComponent` for the track (input P, outputs w0, z, u_rail)."""
     resp, v, irr = setup.response, setup.v, setup.irregularity
+    linear = setup.hold == "linear"
 
     def initial(P: float) -> TrackState:
         return TrackState(0.0, P, resp.initial(P))
 
     def advance(s: TrackState, P_end: float, t_end: float, h: float) -> TrackState:
-        return TrackState(t_end, P_end, resp.advance(s.r, s.P, P_end, h))
+        return TrackState(t_end, P_end, resp.advance(s.r, s.P if linear else P_end, P_end, h))
 
     def outputs(s: TrackState) -> dict[str, float]:
         w0 = resp.deflection(s.r, s.P)

@@ -165,7 +165,7 @@ class FMUSubsystem:
 def track_parameters(s: Scenario, input_mode: InputMode) -> dict[str, Any]:
     params: dict[str, Any] = {
         "E": s.E, "I": s.I, "rho": s.rho, "K0": s.K0, "c": s.c, "G_P": s.G_P, "H_P": s.H_P,
-        "v": s.v, "track_model": s.track_model, "input_mode": input_mode.value,
+        "v": s.v, "track_model": s.track_model, "hold": s.track_hold, "input_mode": input_mode.value,
         "e": s.e if s.irregularity == "corrugation" else 0.0,
         "x_z1": s.x_z1, "x_z2": s.x_z2, "wavelength": s.wavelength,
         "profile_file": str(Path(s.profile_file).resolve()) if s.irregularity == "profile" else "",

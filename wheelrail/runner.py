@@ -33,7 +33,7 @@ def track_setup(scenario: Scenario) -> TrackSetup:
             scenario.track_params(), scenario.v, preload=scenario.initial == "static"
         )
     return TrackSetup(
-        scenario.track_params(), scenario.v, scenario.irregularity_model(), response
+        scenario.track_params(), scenario.v, scenario.irregularity_model(), response, scenario.track_hold
     )
 
 

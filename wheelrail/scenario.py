@@ -29,6 +29,7 @@ SCENARIO_DIR = Path(__file__).parent / "scenarios"
 
 _CHOICES: dict[str, tuple[str, ...]] = {
     "track_model": ("quasi-static", "dynamic"),
+    "track_hold": ("linear", "end"),
     "irregularity": ("none", "corrugation", "profile"),
     "contact": ("permanent", "linear", "hertz"),
     "gravity": ("wheel", "each"),
@@ -58,6 +59,7 @@ class Scenario:
     H_P: float = 0.3
     v: float = 100.0
     track_model: str = "quasi-static"
+    track_hold: str = "linear"  # how the rail response takes P over a step (TrackSetup.hold)
     # irregularity (Eq. 18)
     irregularity: str = "none"
     e: float = 0.35e-3
