@@ -96,14 +96,16 @@ def alpha_quadrature(
     exponential window method of Kausel & Roësset (1992).  At the load point x = v t
     the window factor e^{eta t} cancels against the phase of Eq. 4, so the windowed
     integral equals the real-line one as long as the line does not cross a root of D
-    (Cauchy).  The default eta is a tenth of beta*v, well inside the pole-free strip
-    for the paper's parameters; the tests vary it.  This evaluation shares no code
-    with :func:`alpha_residues`.
+    (Cauchy).  The default eta is a tenth of beta*v for Omega = 0, well inside the
+    pole-free strip for the paper's parameters below ~0.99 v_cr; the tests vary it.
+    For Omega != 0 a root can lie much closer to the real axis (~0.02 beta for Table 1),
+    so the default there is eta = 0 (the real line); pass eta explicitly to shift.
+    This evaluation shares no code with :func:`alpha_residues`.
     """
     v = check_speed(params, v)
     beta = foundation_wavenumber(params)
     if eta is None:
-        eta = 0.1 * beta * v
+        eta = 0.1 * beta * v if Omega == 0 else 0.0
     shift = eta / v if v > 0 else 0.0
     EI, K1, K0, rho, c = params.EI, params.K1, params.K0, params.rho, params.c
 

@@ -8,7 +8,7 @@ from cosim_component import InputMode, SampledComponent
 
 from .linear import LinearVehicle
 from .newmark import NewmarkStepper, VehicleState, initial_state
-from .params import ContactParams, InitialState
+from .params import ContactParams, InitialState, parse_enum
 
 
 @dataclass(frozen=True, eq=False)
@@ -18,6 +18,9 @@ class VehicleSetup:
     vehicle: LinearVehicle
     contact: ContactParams
     initial: InitialState = InitialState.REST
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "initial", parse_enum(InitialState, "initial", self.initial))
 
 
 @lru_cache(maxsize=None)

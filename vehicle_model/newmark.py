@@ -17,7 +17,7 @@ import numpy as np
 
 from .contact import solve_implicit_contact, static_compression, contact_force
 from .linear import LinearVehicle
-from .params import ContactLaw, ContactParams, InitialState
+from .params import ContactLaw, ContactParams, InitialState, parse_enum
 
 
 @dataclass(frozen=True, eq=False)
@@ -166,7 +166,8 @@ def static_state(vehicle: LinearVehicle, contact: ContactParams, u0: float) -> V
 def initial_state(
     vehicle: LinearVehicle, contact: ContactParams, initial: InitialState, u0: float = 0.0
 ) -> VehicleState:
-    """Initial state for ``initial`` (rest or static) on a rail at displacement u0 [m]."""
-    if initial is InitialState.STATIC:
+    """Initial state for ``initial`` (rest or static, Enum or its string value) on a rail
+    at displacement u0 [m]."""
+    if parse_enum(InitialState, "initial", initial) is InitialState.STATIC:
         return static_state(vehicle, contact, u0)
     return rest_state(vehicle, contact, u0)
