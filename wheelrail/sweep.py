@@ -150,6 +150,24 @@ def _local_workers(options: SweepOptions, n_cases: int) -> int:
 
 
 @contextlib.contextmanager
+def _workers_ignore_sigint() -> Iterator[None]:
+    """Start worker processes with SIGINT ignored (an ignored signal stays ignored across
+    exec), so that Ctrl-C in a terminal, which reaches the whole process group, stops the
+    client, which then shuts the cluster down, instead of every worker at once."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextlib.contextmanager
 def _client(options: SweepOptions, n_cases: int) -> Iterator[Any]:
     import dask
     from distributed import Client, LocalCluster
@@ -160,10 +178,12 @@ def _client(options: SweepOptions, n_cases: int) -> Iterator[Any]:
             yield client
         return
     n = _local_workers(options, n_cases)
-    with dask.config.set({"distributed.scheduler.allowed-failures": options.retries}):
-        cluster = LocalCluster(
-            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0"
-        )
+    # allowed-failures: deaths of a worker running a case before the case counts as failed;
+    # worker-saturation 1.0: a worker holds only the case it runs, so a case that kills its
+    # worker costs no other case one of its attempts
+    config = {"distributed.scheduler.allowed-failures": options.retries, "distributed.scheduler.worker-saturation": 1.0}
+    with dask.config.set(config), _workers_ignore_sigint():
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0")
     with cluster, Client(cluster) as client:
         log.info("local cluster: %d worker processes, dashboard %s", n, client.dashboard_link)
         yield client
@@ -178,10 +198,25 @@ def _prebuild_fmus(cases: Sequence[Case], options: SweepOptions) -> None:
         log.info("FMUs for N = %d: %s", n, ensure_fmus(n, options.fmu_dir)[0].parent)
 
 
-def _finish(out_dir: Path, store: Any, case: Case, record: Mapping[str, Any]) -> None:
-    header = (f"case {case.case_id} of sweep {out_dir.name}", "reproduce: wheelrail run THIS_FILE")
+def _finish(out_dir: Path, name: str, store: Any, case: Case, record: Mapping[str, Any]) -> None:
+    header = (f"case {case.case_id} of sweep {name}", "reproduce: wheelrail run THIS_FILE")
     atomic_write_bytes(out_dir / "cases" / f"{case.case_id}.toml", scenario_toml(case.scenario, header).encode())
     store.append(make_row(case, record))
+
+
+def _outcome(future: Any) -> dict[str, Any] | None:
+    """The record of a completed future; None if it was cancelled (the cluster went away).
+    A result lost with its worker is recomputed, and ``result()`` waits for it."""
+    if future.cancelled():
+        return None
+    try:
+        return future.result()
+    except Exception as exc:  # noqa: BLE001
+        if future.status == "error":  # the task failed: after its retries, or KilledWorker
+            return error_record(exc)
+        if future.cancelled():
+            return None
+        raise  # the client's own trouble (e.g. the connection): no row, the case stays to do
 
 
 def _run_cases(
@@ -209,12 +244,11 @@ def _run_cases(
     lost = 0
     for future in done:
         case = by_key.pop(future.key)
-        if future.status == "finished":
-            on_done(case, future.result())
-        elif future.status == "error":
-            on_done(case, error_record(future.exception()))
-        else:  # cancelled: the scheduler or the connection went away
+        record = _outcome(future)
+        if record is None:
             lost += 1
+        else:
+            on_done(case, record)
         future.release()
         submit_next()
     if lost:
@@ -253,7 +287,7 @@ def run_sweep(spec: SweepSpec, options: SweepOptions, case_fn: CaseFunction = ru
             ) as bar:
 
                 def on_done(case: Case, record: Mapping[str, Any]) -> None:
-                    _finish(out, store, case, record)
+                    _finish(out, spec.name, store, case, record)
                     counts[record["status"] if record["status"] in counts else "error"] += 1
                     bar.update(1)
                     if counts["error"]:

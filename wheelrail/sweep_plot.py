@@ -23,6 +23,7 @@ UNITS = {
     "iterations_max": "-", "steps": "-", "flagged_steps": "-", "wall_s": "s", "case_s": "s",
 }
 NUMERIC_METRICS = tuple(c.name for c in METRIC_COLUMNS if c.kind in ("float", "int"))
+NONNEGATIVE = ("contact_loss_s", "flagged_steps")  # their colour scale starts at 0
 AGGREGATES = {"max": np.nanmax, "min": np.nanmin, "mean": np.nanmean}
 #: Above this many cells per row, a sweep is drawn as a scatter (random sampling).
 SPARSE_CELLS_PER_ROW = 2
@@ -113,12 +114,17 @@ def heatmap_png(hm: HeatMap, title: str = "") -> bytes:
         ax.set_xlabel(hm.x)
         ax.set_ylabel(hm.y)
     else:
-        art = ax.imshow(np.ma.masked_invalid(hm.values), origin="lower", cmap="viridis", aspect="auto")
+        finite = hm.values[np.isfinite(hm.values)]
+        vmin = vmax = None
+        if hm.metric in NONNEGATIVE and finite.size and (finite >= 0).all():
+            vmin, vmax = 0.0, max(float(finite.max()), 1e-3)  # all zero: no contact loss anywhere
+        art = ax.imshow(
+            np.ma.masked_invalid(hm.values), origin="lower", cmap="viridis", aspect="auto", vmin=vmin, vmax=vmax
+        )
         for i, j in zip(*np.nonzero(hm.failed)):
             ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, hatch="xx", color="0.5", lw=0))
             ax.text(j, i, "error", ha="center", va="center", fontsize=8, color="0.3")
         if hm.values.size <= ANNOTATE_MAX_CELLS:
-            finite = hm.values[np.isfinite(hm.values)]
             mid = (finite.min() + finite.max()) / 2 if finite.size else 0.0
             for (i, j), v in np.ndenumerate(hm.values):
                 if np.isfinite(v):

@@ -125,7 +125,7 @@ def _is_number(x: Any) -> bool:
 
 def _unknown_key(key: str, where: str) -> ValueError:
     near = difflib.get_close_matches(key, FIELD_TYPES, n=1)
-    hint = f"; did you mean `{near[0]}`?" if near else "; see the fields of wheelrail.scenario.Scenario"
+    hint = f"; did you mean `{near[0]}`?" if near else f"; allowed keys: {', '.join(FIELD_TYPES)}"
     return ValueError(f"{where}: unknown scenario key `{key}`{hint}")
 
 

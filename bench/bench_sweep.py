@@ -1,0 +1,148 @@
+"""Sweep benchmark: the distributed path against a serial loop in one process.
+
+    python bench/bench_sweep.py [--cases 16] [--tend 0.3] [--workers 2] [--short 64] [--backend direct]
+
+Prints, side by side:
+
+* the speed-up on ``--cases`` cases of ``--tend`` s (paper-fig8c over a v x wavelength grid)
+  with ``--workers`` local worker processes against ``run_case`` in a loop in this process,
+  both end to end (``run_sweep`` starting its own LocalCluster) and on a cluster already up;
+* the per-case overhead of the distributed path, from ``--short`` trivially short cases
+  (10 steps): extra worker-seconds per case over the serial loop, and the client's cost of
+  appending one row (parquet part file / csv line, each fsync'd);
+* the memory (peak RSS) of a worker process running one full case, and the time per case,
+  for sizing a large study (docs/sweeps.md).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from wheelrail.sweep import SweepOptions, run_case, run_sweep
+from wheelrail.sweep_spec import expand, parse_sweep
+from wheelrail.sweep_store import StoreFormat, columns_for, open_store
+
+
+def grid_spec(n: int, tend: float, backend: str):
+    """n cases: v in a range x two wavelengths (the corrugation from x = 1 m is reached)."""
+    speeds = [40.0 + 80.0 * i / max(1, n // 2 - 1) for i in range(max(1, n // 2))]
+    return parse_sweep({
+        "scenario": "paper-fig8c", "tend": tend, "x_z1": 1.0, "backend": backend,
+        "grid": {"v": speeds, "wavelength": [1.0, 0.5]},
+    }, name=f"bench{n}")
+
+
+def serial(spec) -> float:
+    start = time.perf_counter()
+    for case in expand(spec):
+        record = run_case(case.scenario)
+        assert record["status"] == "ok", record
+    return time.perf_counter() - start
+
+
+def distributed(spec, workers: int, scheduler: str | None, fmt: StoreFormat = StoreFormat.PARQUET) -> float:
+    with tempfile.TemporaryDirectory() as tmp:
+        options = SweepOptions(Path(tmp), fmt, workers=None if scheduler else workers, scheduler=scheduler, progress=False)
+        start = time.perf_counter()
+        report = run_sweep(spec, options)
+        wall = time.perf_counter() - start
+    assert report.ok == report.total, report
+    return wall
+
+
+def append_cost(fmt: StoreFormat, n: int = 200) -> tuple[float, float]:
+    with tempfile.TemporaryDirectory() as tmp:
+        case = expand(grid_spec(2, 0.01, "direct"))[0]
+        store = open_store(Path(tmp), fmt, (), {"param_keys": []})
+        row = {"case_id": case.case_id, "status": "ok", "error": "", "P_max": 1.0, "scenario": dict(case.scenario)}
+        start = time.perf_counter()
+        for i in range(n):
+            store.append({**row, "case_id": f"{i:016x}"})
+        per_row = (time.perf_counter() - start) / n
+        size = sum(p.stat().st_size for p in Path(tmp).rglob("*") if p.is_file() and p.name != "sweep.json")
+    return per_row, size / n
+
+
+MEMORY_PROBE = """
+import resource, sys, time
+from wheelrail.sweep import run_case
+from wheelrail.sweep_spec import expand, parse_sweep
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+spec = parse_sweep({"scenario": "paper-fig8c", "backend": sys.argv[1]})
+t = time.perf_counter(); rec = run_case(expand(spec)[0].scenario); t = time.perf_counter() - t
+print(base, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, t, rec["status"])
+"""
+
+
+def _peak_rss_mib() -> float:
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def memory_probe(backend: str) -> tuple[float, float, float, str]:
+    """(RSS after imports, peak RSS, seconds, status) of one full paper-fig8c case (0.6 s)."""
+    out = subprocess.run([sys.executable, "-c", MEMORY_PROBE, backend], capture_output=True, text=True, check=True)
+    base, peak, secs, status = out.stdout.split()
+    return int(base) / 1024, int(peak) / 1024, float(secs), status
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", type=int, default=16)
+    ap.add_argument("--tend", type=float, default=0.3)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--short", type=int, default=64, help="trivially short cases for the overhead")
+    ap.add_argument("--backend", choices=("direct", "fmu"), default="direct")
+    args = ap.parse_args()
+    from distributed import Client, LocalCluster
+
+    print(f"cores {os.cpu_count()}, load average {os.getloadavg()[0]:.2f} at start")
+    spec = grid_spec(args.cases, args.tend, args.backend)
+    short = grid_spec(args.short, 0.0008, args.backend)  # 10 steps of 8e-5 s
+    serial(grid_spec(2, 0.01, args.backend))  # warm-up: imports, caches
+    t_serial = serial(spec)
+    t_end_to_end = distributed(spec, args.workers, None)
+    start = time.perf_counter()
+    with LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+        t_startup = time.perf_counter() - start
+        addr = cluster.scheduler_address
+        distributed(grid_spec(2, 0.01, args.backend), args.workers, addr)  # warm the workers' imports
+        t_warm = distributed(spec, args.workers, addr)
+        t_short_serial = serial(short)
+        t_short_dist = distributed(short, args.workers, addr)
+        t_short_csv = distributed(short, args.workers, addr, StoreFormat.CSV)
+        with Client(addr) as client:
+            worker_rss = sorted(client.run(_peak_rss_mib).values())
+    pq_row, pq_size = append_cost(StoreFormat.PARQUET)
+    csv_row, csv_size = append_cost(StoreFormat.CSV)
+    base, peak, full_s, status = memory_probe(args.backend)
+
+    n, w = args.cases, args.workers
+    print(f"\n{n} cases of tend {args.tend} s ({args.backend} backend), {w} workers")
+    print(f"  {'serial loop, one process':44s} {t_serial:7.2f} s   {t_serial / n:6.3f} s/case")
+    print(f"  {'run_sweep end to end (own LocalCluster)':44s} {t_end_to_end:7.2f} s   speed-up {t_serial / t_end_to_end:4.2f}x")
+    print(f"  {'run_sweep on a running cluster':44s} {t_warm:7.2f} s   speed-up {t_serial / t_warm:4.2f}x")
+    print(f"  {'LocalCluster start-up':44s} {t_startup:7.2f} s")
+    m = args.short
+    overhead = (t_short_dist * w - t_short_serial) / m
+    overhead_csv = (t_short_csv * w - t_short_serial) / m
+    print(f"\n{m} trivially short cases (10 steps), running cluster")
+    print(f"  {'serial loop':44s} {t_short_serial:7.2f} s   {t_short_serial / m * 1e3:6.1f} ms/case")
+    print(f"  {'distributed, parquet':44s} {t_short_dist:7.2f} s   overhead {overhead * 1e3:6.1f} worker-ms/case")
+    print(f"  {'distributed, csv':44s} {t_short_csv:7.2f} s   overhead {overhead_csv * 1e3:6.1f} worker-ms/case")
+    print(f"  {'client: append one row, parquet part':44s} {pq_row * 1e3:7.2f} ms   {pq_size / 1024:5.1f} KiB/row")
+    print(f"  {'client: append one row, csv line':44s} {csv_row * 1e3:7.2f} ms   {csv_size / 1024:5.1f} KiB/row")
+    print(f"\none full paper-fig8c case (tend 0.6 s, {args.backend}) in a fresh process: {full_s:.2f} s, {status}")
+    print(f"  RSS after imports {base:.0f} MiB, peak {peak:.0f} MiB")
+    print(f"  Dask worker processes after the runs above: peak RSS {', '.join(f'{r:.0f}' for r in worker_rss)} MiB")
+    print(f"load average {os.getloadavg()[0]:.2f} at end")
+
+
+if __name__ == "__main__":
+    main()
