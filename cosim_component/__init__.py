@@ -33,6 +33,11 @@ from typing import Any, Callable, Generic, Mapping, TypeVar
 S = TypeVar("S")
 
 
+class StepRefused(ValueError):
+    """Raised by a component's ``do_step`` to refuse that step (its state is unchanged); an
+    FMU reports the message and fmi2Discard."""
+
+
 class InputMode(Enum):
     SAMPLE = "sample"
     STEP_END = "step-end"

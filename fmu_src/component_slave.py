@@ -8,7 +8,8 @@ and builds the component.  Everything FMI-specific lives here:
   physics.  A ``ValueError`` from the physics is logged with status fmi2Error and every
   later ``doStep`` is refused (pythonfmu 0.7 turns any Python exception into fmi2Fatal and
   ignores return values other than ``do_step``'s, so this is the closest honest report;
-  ``do_step`` returning False gives fmi2Discard).
+  ``do_step`` returning False gives fmi2Discard).  A component may refuse one step by
+  raising :class:`cosim_component.StepRefused` (logged as an error, fmi2Discard).
 * Outputs are computed from the component on demand, so in "sample" mode fmi2GetReal after
   fmi2SetReal of the input returns the updated outputs.
 * FMU state = parameter/input values + the component's own state (deep copies), so
@@ -20,15 +21,19 @@ import math
 import pickle
 from typing import Any, Mapping, Sequence
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
-from cosim_component import SampledComponent
+from cosim_component import SampledComponent, StepRefused
 
 from .variables import INPUT, OUTPUT, PARAMETER, Value, Var
 
 _CAUSALITY = {PARAMETER: Fmi2Causality.parameter, INPUT: Fmi2Causality.input, OUTPUT: Fmi2Causality.output}
-_VARIABILITY = {"fixed": Fmi2Variability.fixed, "continuous": Fmi2Variability.continuous}
+_VARIABILITY = {
+    "fixed": Fmi2Variability.fixed,
+    "discrete": Fmi2Variability.discrete,
+    "continuous": Fmi2Variability.continuous,
+}
 
 
 class ComponentSlave(Fmi2Slave):
@@ -43,6 +48,7 @@ class ComponentSlave(Fmi2Slave):
         self._component: SampledComponent | None = None
         self._initialised = False  # exit_initialization_mode has run
         self._error: str | None = None  # why initialisation failed
+        self._provisional_cache: tuple[tuple, SampledComponent | None] | None = None
         for var in self._table:
             self._register(var)
 
@@ -53,7 +59,7 @@ class ComponentSlave(Fmi2Slave):
 
     # -- registration ---------------------------------------------------------------
     def _register(self, var: Var) -> None:
-        kind = String if var.is_string else Real
+        kind = String if var.is_string else Integer if var.is_integer else Real
         if var.causality == OUTPUT:
             getter, setter = (lambda: self._output(var.name)), (lambda value: self._refuse_set(var))
         else:
@@ -94,12 +100,15 @@ class ComponentSlave(Fmi2Slave):
         return component.outputs()[name]
 
     def _provisional(self) -> SampledComponent | None:
-        try:
-            component = self.make_component(self._values)
-        except ValueError:
-            return None
-        component.set_input(self._values[self.input_name])
-        return component
+        key = tuple(self._values.items())  # built once per set of values, not per output read
+        if self._provisional_cache is None or self._provisional_cache[0] != key:
+            try:
+                component = self.make_component(self._values)
+                component.set_input(self._values[self.input_name])
+            except ValueError:
+                component = None
+            self._provisional_cache = (key, component)
+        return self._provisional_cache[1]
 
     # -- FMI life cycle -------------------------------------------------------------
     def exit_initialization_mode(self) -> None:
@@ -113,6 +122,7 @@ class ComponentSlave(Fmi2Slave):
         component.set_input(self._values[self.input_name])
         component.start()
         self._component = component
+        self._provisional_cache = None
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self._component is None:
@@ -126,7 +136,11 @@ class ComponentSlave(Fmi2Slave):
         if not (math.isfinite(step_size) and step_size > 0.0):
             self.log(f"doStep refused: the step size must be finite and > 0 s, got {step_size!r}", Fmi2Status.error)
             return False
-        self._component.do_step(current_time, step_size)
+        try:
+            self._component.do_step(current_time, step_size)
+        except StepRefused as exc:
+            self.log(f"doStep refused: {exc}", Fmi2Status.error)
+            return False
         return True
 
     # -- FMU state ------------------------------------------------------------------

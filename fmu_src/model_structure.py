@@ -22,9 +22,12 @@ from .variables import OUTPUT, UNITS, Var
 _BEFORE_UNITS = ("ModelExchange", "CoSimulation")
 
 
-def complete_model_description(xml: bytes, table: Sequence[Var]) -> bytes:
-    """Return ``xml`` with units and a truthful ModelStructure for the variables of ``table``."""
+def complete_model_description(xml: bytes, table: Sequence[Var], description: str | None = None) -> bytes:
+    """Return ``xml`` with units and a truthful ModelStructure for the variables of ``table``
+    (and the model's ``description`` replaced, if given)."""
     root = ET.fromstring(xml)
+    if description is not None:
+        root.set("description", description)
     by_name = {v.name: v for v in table}
     scalars = root.find("ModelVariables").findall("ScalarVariable")
     index = {sv.get("name"): i for i, sv in enumerate(scalars, start=1)}

@@ -7,19 +7,19 @@ physics packages, never pythonfmu's builder.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
-from typing import Union
+from typing import Any, Mapping, Union
 
 from cosim_component import InputMode
 from track_model.irregularity import Corrugation
 from track_model.params import TrackParams
 from vehicle_model.params import ChainParams, ContactParams, Gravity, InitialState
 
-Value = Union[float, str]
+Value = Union[float, int, str]
 
 PARAMETER, INPUT, OUTPUT = "parameter", "input", "output"
-FIXED, CONTINUOUS = "fixed", "continuous"
+FIXED, DISCRETE, CONTINUOUS = "fixed", "discrete", "continuous"
 
 #: The paper's vehicle speed [m/s] (Section 3); not part of TrackParams.
 DEFAULT_SPEED = 100.0
@@ -27,8 +27,11 @@ DEFAULT_SPEED = 100.0
 #: The rail responses the Track FMU knows by name (see wheelrail_track_slave.RAIL_RESPONSES).
 TRACK_MODELS = ("quasi-static", "dynamic")
 
-#: Resource file of the Vehicle FMU holding the number of masses it was built for.
+#: Resource file of the Vehicle FMU: {"n_masses": N} for the chain, or {"linear": {...}}
+#: for a general linear vehicle (the data of wheelrail.vehicle_file.VehicleSpec.to_config).
 VEHICLE_CONFIG = "wheelrail_vehicle_config.json"
+#: The key of a general linear vehicle in VEHICLE_CONFIG.
+LINEAR_CONFIG = "linear"
 
 #: Exponents of the SI base units of every unit used (FMI 2.0 UnitDefinitions/BaseUnit).
 #: N/m1.5 has a half-integer exponent of m, which BaseUnit (integers) cannot express.
@@ -41,6 +44,7 @@ UNITS: dict[str, dict[str, int] | None] = {
     "m/s": {"m": 1, "s": -1},
     "m/s2": {"m": 1, "s": -2},
     "m": {"m": 1},
+    "s": {"s": 1},
     "N": {"kg": 1, "m": 1, "s": -2},
     "kg": {"kg": 1},
     "N/m": {"kg": 1, "s": -2},
@@ -52,7 +56,8 @@ UNITS: dict[str, dict[str, int] | None] = {
 @dataclass(frozen=True)
 class Var:
     """One FMU variable.  ``default`` is the start value (None for outputs); its type
-    (float or str) gives the FMI type.  ``depends_on`` names the inputs an output depends
+    (float, int or str) gives the FMI type (Real, Integer, String), and ``integer`` marks an
+    Integer output.  ``depends_on`` names the inputs an output depends
     on directly (feedthrough) for ModelStructure/Outputs."""
 
     name: str
@@ -62,10 +67,15 @@ class Var:
     description: str
     default: Value | None = None
     depends_on: tuple[str, ...] = ()
+    integer: bool = False
 
     @property
     def is_string(self) -> bool:
         return isinstance(self.default, str)
+
+    @property
+    def is_integer(self) -> bool:
+        return self.integer or (isinstance(self.default, int) and not isinstance(self.default, bool))
 
 
 def _choices(enum_type: type[Enum]) -> str:
@@ -168,4 +178,31 @@ def vehicle_variables(n_masses: int = 3) -> tuple[Var, ...]:
         Var(f"w[{i}]", OUTPUT, CONTINUOUS, "m", f"Displacement of mass {i}, positive down", depends_on=("u_rail",))
         for i in range(1, n + 1)
     ]
+    return tuple(rows)
+
+
+def linear_vehicle_variables(config: Mapping[str, Any]) -> tuple[Var, ...]:
+    """The Vehicle FMU's variables for a general linear vehicle (``config`` as written by
+    wheelrail.vehicle_file.VehicleSpec.to_config): the chain's interface without the
+    chain's m, k, c and gravity, whose matrices are in the FMU's resources instead; ``g``
+    only when the static loads come from gravity; w[i] described by the DOF names."""
+    n, contact = len(config["dofs"]), config["contact"]
+    defaults = {"C_H": contact["C_H"], "k_c": contact["k_c"], "contact": contact["law"],
+                "initial": config["initial"], "g": config["g"]}
+    skip = {"gravity"} | ({"g"} if config["gravity"] is None else set())
+    rows = []
+    for var in vehicle_variables(n):
+        name = var.name.split("[")[0]
+        if name in ("m", "k", "c") or var.name in skip:
+            continue
+        if var.name in defaults:
+            var = replace(var, default=defaults[var.name])
+        if var.name == "g":
+            var = replace(var, description=var.description + f' for the static loads ("{config["gravity"]}")')
+        if name == "w":
+            i = int(var.name[2:-1])
+            what = config["dofs"][i - 1] + (" (wheel in contact)" if i - 1 == config["wheel"] else "")
+            detail = config["dof_descriptions"][i - 1]
+            var = replace(var, description=f"Displacement of DOF {i}, {what}{': ' + detail if detail else ''}; positive down")
+        rows.append(var)
     return tuple(rows)

@@ -1,8 +1,10 @@
-"""Vehicle.fmu: the paper's chain oscillator of N masses with a wheel-rail contact law.
+"""Vehicle.fmu: the paper's chain oscillator of N masses, or a general linear vehicle,
+with a wheel-rail contact law.
 
-Input u_rail [m]; outputs P [N] and w[1..N] [m].  N is read from the FMU's resources
-(:data:`fmu_src.variables.VEHICLE_CONFIG`, written by the builder), so one script serves
-every N and two Vehicle FMUs of different N can share a process.
+Input u_rail [m]; outputs P [N] and w[1..N] [m].  What the FMU is, N or the general
+vehicle's matrices, is read from the FMU's resources (:data:`fmu_src.variables.VEHICLE_CONFIG`,
+written by the builder), so one script serves every build and Vehicle FMUs of different
+builds can share a process.
 """
 from __future__ import annotations
 
@@ -28,27 +30,48 @@ _forget_stale_packages()
 # The imports below must follow the bootstrap above.  # noqa: E402
 import json
 from pathlib import Path
-from typing import Mapping
+from typing import Any, Mapping
+
+import numpy as np
 
 from pythonfmu import DefaultExperiment
 
 from cosim_component import InputMode
 from fmu_src.component_slave import ComponentSlave
-from fmu_src.variables import VEHICLE_CONFIG, Value, parse_choice, vehicle_variables
+from fmu_src.variables import (
+    LINEAR_CONFIG, VEHICLE_CONFIG, Value, linear_vehicle_variables, parse_choice, vehicle_variables,
+)
 from vehicle_model.component import VehicleSetup, make_vehicle_component
-from vehicle_model.linear import chain_vehicle
-from vehicle_model.params import ChainParams, ContactParams, InitialState
+from vehicle_model.linear import LinearVehicle, chain_vehicle, gravity_loads
+from vehicle_model.params import ChainParams, ContactParams, Gravity, InitialState, check_number
 
 #: Table 1's three masses: wheel, bogie, car body.
 DEFAULT_MASSES = 3
 
 
-def configured_masses(resources: str | None) -> int:
-    """N from the resources folder's config file, or the default without one."""
+def configured_vehicle(resources: str | None) -> dict[str, Any]:
+    """The resources folder's config: {"n_masses": N} or {"linear": {...}}; N = 3 without one."""
     path = Path(resources, VEHICLE_CONFIG) if resources else None
     if path is None or not path.is_file():
-        return DEFAULT_MASSES
-    return int(json.loads(path.read_text())["n_masses"])
+        return {"n_masses": DEFAULT_MASSES}
+    return json.loads(path.read_text())
+
+
+def configured_masses(resources: str | None) -> int:
+    """The number of degrees of freedom the FMU was built for."""
+    config = configured_vehicle(resources)
+    linear = config.get(LINEAR_CONFIG)
+    return len(linear["dofs"]) if linear else int(config["n_masses"])
+
+
+def linear_vehicle(config: Mapping[str, Any], g: float | None) -> LinearVehicle:
+    """The general linear vehicle of a build's config; G from gravity and ``g`` if not explicit."""
+    M = np.array(config["M"], dtype=float)
+    if config["G"] is not None:
+        G = np.array(config["G"], dtype=float)
+    else:
+        G = gravity_loads(M, g, Gravity(config["gravity"]), config["wheel"])
+    return LinearVehicle(M, np.array(config["C"], dtype=float), np.array(config["K"], dtype=float), G, config["wheel"])
 
 
 class Vehicle(ComponentSlave):
@@ -73,10 +96,20 @@ class Vehicle(ComponentSlave):
     input_name = "u_rail"
 
     def __init__(self, **kwargs) -> None:
+        config = configured_vehicle(kwargs.get("resources"))
+        self.linear = config.get(LINEAR_CONFIG)  # None: the chain
         self.n_masses = configured_masses(kwargs.get("resources"))
-        super().__init__(vehicle_variables(self.n_masses), **kwargs)
+        table = vehicle_variables(self.n_masses) if self.linear is None else linear_vehicle_variables(self.linear)
+        super().__init__(table, **kwargs)
 
     def make_component(self, p: Mapping[str, Value]):
+        contact = ContactParams(law=p["contact"], C_H=p["C_H"], k_c=p["k_c"])
+        initial = parse_choice(InitialState, "initial", p["initial"])
+        mode = parse_choice(InputMode, "input_mode", p["input_mode"])
+        if self.linear is not None:
+            g = check_number("g", p["g"], "m/s2") if "g" in p else None
+            vehicle = linear_vehicle(self.linear, g)
+            return make_vehicle_component(VehicleSetup(vehicle, contact, initial), mode)
         n = self.n_masses
         chain = ChainParams(
             m=tuple(p[f"m[{i}]"] for i in range(1, n + 1)),
@@ -85,7 +118,4 @@ class Vehicle(ComponentSlave):
             g=p["g"],
             gravity=p["gravity"],
         )
-        contact = ContactParams(law=p["contact"], C_H=p["C_H"], k_c=p["k_c"])
-        initial = parse_choice(InitialState, "initial", p["initial"])
-        mode = parse_choice(InputMode, "input_mode", p["input_mode"])
         return make_vehicle_component(VehicleSetup(chain_vehicle(chain), contact, initial), mode)

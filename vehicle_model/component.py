@@ -7,17 +7,20 @@ from functools import lru_cache, partial
 from cosim_component import InputMode, SampledComponent
 
 from .linear import LinearVehicle
+from .load import ExtraLoad
 from .newmark import NewmarkStepper, VehicleState, initial_state
 from .params import ContactParams, InitialState, parse_enum
 
 
 @dataclass(frozen=True, eq=False)
 class VehicleSetup:
-    """Everything that defines a vehicle run: model, contact law, initial state."""
+    """Everything that defines a vehicle run: model, contact law, initial state, and an
+    optional external load F(t) [N] on one degree of freedom (None: none)."""
 
     vehicle: LinearVehicle
     contact: ContactParams
     initial: InitialState = InitialState.REST
+    extra: ExtraLoad | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "initial", parse_enum(InitialState, "initial", self.initial))
@@ -39,11 +42,23 @@ def make_vehicle_component(
     setup: VehicleSetup, input_mode: InputMode = InputMode.SAMPLE
 ) -> SampledComponent[VehicleState]:
     """A :class:`SampledComponent` stepping the vehicle with Newmark's rule."""
-    stepper = NewmarkStepper(setup.vehicle, setup.contact)
+    stepper = NewmarkStepper(setup.vehicle, setup.contact, setup.extra)
     return SampledComponent(
-        initial=partial(initial_state, setup.vehicle, setup.contact, setup.initial),
+        initial=partial(_initial, setup),
         advance=stepper.advance,
         outputs=vehicle_outputs,
         input_mode=input_mode,
         copy_state=VehicleState.copy,
     )
+
+
+def _initial(setup: VehicleSetup, u0: float) -> VehicleState:
+    """The initial state on a rail at u0 [m]; with an external load, under G + e_j F(t0)."""
+    vehicle, extra = setup.vehicle, setup.extra
+    if extra is not None:
+        F0 = extra.at(extra.t0)
+        if F0 != 0.0:
+            G = vehicle.G.copy()
+            G[extra.dof] += F0
+            vehicle = LinearVehicle(vehicle.M, vehicle.C, vehicle.K, G, vehicle.wheel)
+    return initial_state(vehicle, setup.contact, setup.initial, u0)

@@ -99,3 +99,20 @@ def chain_vehicle(params: ChainParams) -> LinearVehicle:
     else:
         G = np.array(params.m) * params.g
     return LinearVehicle(M=M, C=C, K=K, G=G, wheel=0)
+
+
+def gravity_loads(M: np.ndarray, g: float, gravity: Gravity, wheel: int) -> np.ndarray:
+    """Static loads G [N] of a general vehicle under gravity g [m/s^2].
+
+    EACH: every degree of freedom carries its own weight, G = g M 1 (the load of a rigid
+    translation; m_i g for a lumped mass matrix).  WHEEL: the paper's Eq. 8 convention,
+    the total weight g 1^T M 1 at the wheel and the other degrees of freedom weightless.
+    All degrees of freedom must be vertical translations for either to be meaningful.
+    """
+    M = np.asarray(M, dtype=float)
+    weights = M @ np.ones(M.shape[0]) * g
+    if gravity is Gravity.EACH:
+        return weights
+    G = np.zeros(M.shape[0])
+    G[wheel] = float(weights.sum())
+    return G

@@ -17,6 +17,7 @@ import numpy as np
 
 from .contact import solve_implicit_contact, static_compression, contact_force
 from .linear import LinearVehicle
+from .load import ExtraLoad
 from .params import ContactLaw, ContactParams, InitialState, parse_enum
 
 
@@ -60,11 +61,19 @@ class VehicleState:
 
 class NewmarkStepper:
     """Advance a :class:`VehicleState` by a step h [s]; the effective stiffness is
-    factored once per distinct h."""
+    factored once per distinct h.
 
-    def __init__(self, vehicle: LinearVehicle, contact: ContactParams) -> None:
-        self.vehicle, self.contact = vehicle, contact
+    ``extra`` is an optional external load F(t) on one degree of freedom, taken at the
+    step end like G and P: it shifts the prediction by a fixed vector times F, so without
+    it (or with F = 0) every step is bit for bit what it was.
+    """
+
+    def __init__(self, vehicle: LinearVehicle, contact: ContactParams, extra: ExtraLoad | None = None) -> None:
+        if extra is not None and extra.dof >= vehicle.n:
+            raise ValueError(f"external load `dof` must be an index in 0..{vehicle.n - 1}, got {extra.dof}")
+        self.vehicle, self.contact, self.extra = vehicle, contact, extra
         self._factors: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
+        self._load: dict[float, np.ndarray] = {}  # per h: change of [x1; v1; a1] per N of extra load
         # the prediction does not depend on the input: reuse it while a master iterates
         self._last: tuple[VehicleState, float, np.ndarray] | None = None
 
@@ -90,6 +99,9 @@ class NewmarkStepper:
             sv = np.concatenate([s_vec, (2.0 / h) * s_vec, (4.0 / (h * h)) * s_vec])
             f = (T, t0, sv, float(s_vec[veh.wheel]))
             self._factors[h] = f
+            if self.extra is not None:
+                f_vec = k_inv @ np.eye(n)[self.extra.dof]  # x1 = x_pred + f_vec * F1
+                self._load[h] = np.concatenate([f_vec, (2.0 / h) * f_vec, (4.0 / (h * h)) * f_vec])
         return f
 
     def advance(self, state: VehicleState, u_end: float, t_end: float, h: float) -> VehicleState:
@@ -101,6 +113,10 @@ class NewmarkStepper:
         else:
             X_pred = t0 + T @ state.X
             self._last = (state, h, X_pred)
+        if self.extra is not None:
+            F1 = self.extra.at(t_end)
+            if F1 != 0.0:
+                X_pred = X_pred + self._load[h] * F1  # a new array: the cached prediction stays
         P1 = solve_implicit_contact(self.contact, float(X_pred[self.vehicle.wheel]) - u_end, s)
         return VehicleState(X_pred - sv * P1, float(u_end), P1)
 

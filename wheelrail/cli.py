@@ -15,7 +15,7 @@ EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
 #: Modules adding sub-commands: each has ``register(subparsers) -> {name: handler}``,
 #: a handler taking the parsed arguments and returning an exit code.
-COMMAND_MODULES: tuple[str, ...] = ("wheelrail.sweep_cli",)
+COMMAND_MODULES: tuple[str, ...] = ("wheelrail.sweep_cli", "wheelrail.ssp_cli")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -51,9 +51,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="store_true", help="log progress details")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    b = sub.add_parser("build", help="build Track.fmu and Vehicle.fmu")
+    b = sub.add_parser("build", help="build Track.fmu and Vehicle.fmu, or WheelRail.fmu (--coupled)")
     b.add_argument("--out", default=".", help="output folder (default: .)")
-    b.add_argument("--masses", type=_masses, default=3, help="number of vehicle masses N (default 3)")
+    b.add_argument("--masses", type=_masses, default=None, help="number of vehicle masses N (default 3)")
+    b.add_argument("--vehicle", metavar="FILE.toml", default=None,
+                   help="Vehicle.fmu of this general linear vehicle (docs/vehicles.md) instead of the chain")
+    b.add_argument("--coupled", nargs="?", const="paper-fig8c", default=None, metavar="SCENARIO",
+                   help="build WheelRail.fmu, track and vehicle coupled inside one FMU, "
+                        "parameter defaults from SCENARIO (default paper-fig8c)")
 
     sub.add_parser("list", help="list the built-in scenarios")
 
@@ -79,9 +84,24 @@ def _extra_commands(sub) -> dict:  # noqa: ANN001
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
-    from fmu_src.build import build_fmus
+    from fmu_src.build import build_coupled_fmu, build_fmus
 
-    track, vehicle = build_fmus(Path(args.out), n_masses=args.masses)
+    if args.masses is not None and (args.vehicle or args.coupled):
+        raise ValueError("--masses applies to the chain only, not to --vehicle or --coupled")
+    if args.coupled is not None:
+        from .scenario import resolve
+
+        scenario = resolve(args.coupled)
+        if args.vehicle:
+            scenario = scenario.replace(vehicle_file=args.vehicle)
+        print(build_coupled_fmu(scenario, Path(args.out)))
+        return EXIT_OK
+    spec = None
+    if args.vehicle:
+        from .vehicle_file import load_vehicle_toml
+
+        spec = load_vehicle_toml(args.vehicle).to_config()
+    track, vehicle = build_fmus(Path(args.out), n_masses=args.masses or 3, vehicle=spec)
     print(track)
     print(vehicle)
     return EXIT_OK

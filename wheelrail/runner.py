@@ -9,6 +9,7 @@ from typing import Callable
 from cosim_component import InputMode
 from track_model.component import TrackSetup, make_track_component
 from vehicle_model.component import VehicleSetup, make_vehicle_component
+from vehicle_model.load import ExtraLoad
 from vehicle_model.params import InitialState
 
 from .coupling.config import CouplingMode
@@ -37,15 +38,17 @@ def track_setup(scenario: Scenario) -> TrackSetup:
     )
 
 
-def vehicle_setup(scenario: Scenario) -> VehicleSetup:
-    return VehicleSetup(scenario.vehicle(), scenario.contact_params(), InitialState(scenario.initial))
+def vehicle_setup(scenario: Scenario, extra: ExtraLoad | None = None) -> VehicleSetup:
+    """The vehicle of ``scenario``, with an optional external load on one DOF."""
+    return VehicleSetup(scenario.vehicle(), scenario.contact_params(), InitialState(scenario.initial), extra)
 
 
-def direct_subsystems(scenario: Scenario) -> tuple[Subsystem, Subsystem]:
-    """The in-process backend: the physics components the FMUs wrap, without FMI."""
+def direct_subsystems(scenario: Scenario, extra: ExtraLoad | None = None) -> tuple[Subsystem, Subsystem]:
+    """The in-process backend: the physics components the FMUs wrap, without FMI
+    (``extra``: an external load on one vehicle DOF, as in WheelRail.fmu's F_ext)."""
     mode = input_mode_for(scenario)
     track = DirectSubsystem("Track", "P", make_track_component(track_setup(scenario), mode))
-    vehicle = DirectSubsystem("Vehicle", "u_rail", make_vehicle_component(vehicle_setup(scenario), mode))
+    vehicle = DirectSubsystem("Vehicle", "u_rail", make_vehicle_component(vehicle_setup(scenario, extra), mode))
     return track, vehicle
 
 

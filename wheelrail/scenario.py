@@ -24,6 +24,7 @@ from vehicle_model.linear import LinearVehicle, chain_vehicle
 from vehicle_model.params import ChainParams, ContactParams
 
 from .coupling.config import CouplingConfig
+from .vehicle_file import VehicleSpec, load_vehicle_toml
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 
@@ -77,6 +78,9 @@ class Scenario:
     k_c: float = 1.5e9
     gravity: str = "wheel"
     initial: str = "rest"
+    # a general linear vehicle (docs/vehicles.md); when set it replaces m, k, c_vehicle,
+    # gravity and g; the contact keys and `initial` still apply
+    vehicle_file: str = ""
     # time
     step: float = 8e-5  # [s]: 0.6 s in 7500 steps; meets 1e-3 on all six built-ins (docs/accuracy.md)
     tend: float = 0.6
@@ -124,6 +128,8 @@ class Scenario:
         self.track_params()
         check_speed(self.track_params(), self.v)
         self.chain_params()
+        if self.vehicle_file:
+            self.vehicle_spec()
         self.contact_params()
         self.coupling_config()
         if self.irregularity == "corrugation":
@@ -142,8 +148,13 @@ class Scenario:
     def chain_params(self) -> ChainParams:
         return ChainParams(self.m, self.k, self.c_vehicle, self.g, self.gravity)
 
+    def vehicle_spec(self) -> VehicleSpec | None:
+        """The vehicle file's contents, or None for the chain of m, k, c_vehicle."""
+        return load_vehicle_toml(self.vehicle_file) if self.vehicle_file else None
+
     def vehicle(self) -> LinearVehicle:
-        return chain_vehicle(self.chain_params())
+        spec = self.vehicle_spec()
+        return chain_vehicle(self.chain_params()) if spec is None else spec.linear_vehicle()
 
     def contact_params(self) -> ContactParams:
         return ContactParams(self.contact, self.C_H, self.k_c)
@@ -170,9 +181,17 @@ class Scenario:
             on_nonconvergence=self.on_nonconvergence,
         )
 
+    def body_dof(self) -> int:
+        """0-based index of the car body, where WheelRail.fmu's F_ext acts: the top mass
+        of the chain (mass N), or the vehicle file's `body`."""
+        spec = self.vehicle_spec()
+        return len(self.m) - 1 if spec is None else spec.body
+
     @property
     def n_masses(self) -> int:
-        return len(self.m)
+        """Number of vehicle degrees of freedom (outputs w[1..n])."""
+        spec = self.vehicle_spec()
+        return len(self.m) if spec is None else spec.n
 
     @property
     def P0(self) -> float:
@@ -224,6 +243,9 @@ def load_toml(path: str | Path) -> Scenario:
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"scenario file {p.name}: invalid TOML: {exc}") from None
     data.setdefault("name", p.stem)
+    vehicle = data.get("vehicle_file")
+    if isinstance(vehicle, str) and vehicle and (p.parent / vehicle).is_file():
+        data["vehicle_file"] = str((p.parent / vehicle).resolve())  # relative to the scenario file
     return from_dict(data)
 
 
@@ -240,9 +262,13 @@ def builtin(name: str) -> Scenario:
 
 
 def resolve(spec: str) -> Scenario:
-    """A built-in name or a path to a TOML file."""
+    """A built-in name, a path to a TOML file or an SSP archive (.ssp, see wheelrail.ssp)."""
     if spec in builtin_names():
         return builtin(spec)
+    if spec.endswith(".ssp"):
+        from .ssp import load_ssp
+
+        return load_ssp(spec)
     if spec.endswith(".toml") or Path(spec).exists():
         return load_toml(spec)
     raise ValueError(f"unknown scenario {spec!r}; built-ins: {', '.join(builtin_names())}, or a .toml file")

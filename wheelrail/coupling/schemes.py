@@ -13,8 +13,10 @@ the interface unknown is (Gauss–Seidel: P; Jacobi: P and u_rail).
 """
 from __future__ import annotations
 
+import copy
 import logging
 from abc import ABC, abstractmethod
+from typing import Any
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -132,6 +134,16 @@ class CouplingScheme(ABC):
         log.warning("coupling step at t = %.6g s not converged after %d iterations", t, len(residuals))
         self._remember(x)
         return StepStats(len(residuals), False, residuals)
+
+    def memory(self) -> Any:
+        """What the scheme carries from step to step (accepted interface values for the
+        prediction, the update's secant data), as a deep copy: with both subsystems'
+        states it is everything needed to repeat a step exactly."""
+        return copy.deepcopy((self._history, self.update))
+
+    def restore_memory(self, memory: Any) -> None:
+        """Go back to a :meth:`memory` snapshot (it stays reusable)."""
+        self._history, self.update = copy.deepcopy(memory)
 
     def _remember(self, x: np.ndarray) -> None:
         hist = self._history

@@ -1,0 +1,113 @@
+"""WheelRail.fmu's variable table, from a scenario, and the scenario from its values.
+
+Every model and coupling key of :class:`wheelrail.scenario.Scenario` is a parameter with
+the scenario's value as default (except name, description, tend, backend and
+vehicle_file, which the build fixes); the rows of keys the Track and Vehicle FMUs share
+are taken from their tables, so names, units and descriptions match.  This module is
+shipped inside WheelRail.fmu, which carries the fmpy-free part of the wheelrail package.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any, Mapping
+
+from wheelrail.coupled import STATS_OUTPUTS
+from wheelrail.scenario import _CHOICES, Scenario, from_dict
+
+from .variables import (
+    CONTINUOUS, DISCRETE, FIXED, INPUT, OUTPUT, PARAMETER, TRACK_VARIABLES, Value, Var, vehicle_variables,
+)
+
+#: Resource file of WheelRail.fmu: {"scenario": {...}, "vehicle_file": NAME or null}.
+COUPLED_CONFIG = "wheelrail_coupled_config.json"
+
+#: Scenario key -> Track FMU variable of the same meaning.
+_TRACK_KEYS = {k: k for k in ("E", "I", "rho", "K0", "c", "G_P", "H_P", "v", "track_model",
+                              "e", "x_z1", "x_z2", "wavelength", "profile_file")} | {"track_hold": "hold"}
+#: Scenario keys the build fixes: not parameters.
+FIXED_KEYS = ("name", "description", "tend", "backend", "vehicle_file")
+_CHAIN_KEYS = ("m", "k", "c", "gravity", "g")  # Vehicle FMU names; c -> c_vehicle here
+_CONTACT_KEYS = ("C_H", "k_c", "contact")
+#: (scenario key, unit, description) of the keys neither component FMU has.
+_OWN: tuple[tuple[str, str | None, str], ...] = (
+    ("irregularity", None, "Rail irregularity: {}; e, x_z1, x_z2, wavelength apply to \"corrugation\", "
+                           "profile_file to \"profile\""),
+    ("initial", None, "Start: {} (zero deflections and velocities, the paper; or static equilibrium "
+                      "of vehicle and track)"),
+    ("step", "s", "Internal step of the master [s] (> 0); a host communication step must be a whole "
+                  "multiple of it"),
+    ("coupling", None, 'Coupling scheme: {} (step iteration with rollback, or loop solve at each point)'),
+    ("ordering", None, "Exchange order: {}"),
+    ("update", None, "Interface update: {}"),
+    ("rtol", None, "Relative tolerance of the coupling iteration (-)"),
+    ("atol_P", "N", "Absolute tolerance on the contact force"),
+    ("atol_u", "m", "Absolute tolerance on the rail displacement (Jacobi ordering)"),
+    ("max_iterations", None, "Maximum coupling iterations per internal step (>= 1)"),
+    ("omega", None, "Relaxation factor: constant (relaxation) or initial (aitken, iqn-ils), in (0, 1]"),
+    ("reuse", None, "IQN-ILS: number of previous steps whose secant data are reused (>= 0)"),
+    ("extrapolation", None, "Order of the prediction of the interface value from past steps: 0, 1 or 2"),
+    ("on_nonconvergence", None, "A non-converged internal step: {} (refuse the communication step "
+                                "with fmi2Discard, or accept it and count it in unconverged_steps)"),
+)
+_STATS = {
+    "iterations_last": "Coupling iterations of the last internal step",
+    "iterations_total": "Coupling iterations of all internal steps so far",
+    "steps": "Internal steps taken so far",
+    "unconverged_steps": 'Internal steps accepted without convergence (on_nonconvergence = "warn")',
+}
+
+
+def _choices(key: str) -> str:
+    return " | ".join(f'"{c}"' for c in _CHOICES[key])
+
+
+def coupled_variables(scenario: Scenario) -> tuple[Var, ...]:
+    """Parameters (defaults from ``scenario``), input F_ext and the outputs."""
+    s, n, general = scenario.to_dict(), scenario.n_masses, bool(scenario.vehicle_file)
+    track = {v.name: v for v in TRACK_VARIABLES}
+    rows = [replace(track[name], name=key, default=s[key]) for key, name in _TRACK_KEYS.items() if name in track]
+    for var in vehicle_variables(max(n, 1)):
+        base, _, index = var.name.partition("[")
+        if base in _CONTACT_KEYS or (not general and base in _CHAIN_KEYS):
+            key = "c_vehicle" if base == "c" else base
+            default = s[key][int(index[:-1]) - 1] if index else s[key]
+            rows.append(replace(var, name=key + ("[" + index if index else ""), default=default))
+    for key, unit, text in _OWN:
+        default = s[key]
+        if isinstance(default, float) or key in ("rtol", "atol_P", "atol_u", "omega", "step"):
+            default = float(default)
+        rows.append(Var(key, PARAMETER, FIXED, unit, text.format(_choices(key)) if key in _CHOICES else text, default))
+    done = {r.name.partition("[")[0] for r in rows} | set(FIXED_KEYS) | ({"m", "k", "c_vehicle", "gravity", "g"} if general else set())
+    for key in (k for k in s if k not in done):  # keys added to Scenario later: plain rows
+        rows.append(Var(key, PARAMETER, FIXED, None, f"Scenario key `{key}` (see wheelrail.scenario)", s[key]))
+    body = "mass N, the top of the chain" if not general else f"DOF {scenario.body_dof() + 1}, the vehicle file's `body`"
+    rows.append(Var("F_ext", INPUT, CONTINUOUS, "N",
+                    f"External vertical force on the car body ({body}), positive down; the value set at "
+                    "communication point t is held over the step to t + H", 0.0))
+    rows += [
+        Var("P", OUTPUT, CONTINUOUS, "N", "Contact force, positive in compression"),
+        Var("w0", OUTPUT, CONTINUOUS, "m", "Rail deflection under the wheel, positive down"),
+        Var("z", OUTPUT, CONTINUOUS, "m", "Rail irregularity under the wheel at x = v t, positive down"),
+        Var("u_rail", OUTPUT, CONTINUOUS, "m", "Rail surface displacement under the wheel, w0 + z, positive down"),
+    ]
+    rows += [Var(f"w[{i}]", OUTPUT, CONTINUOUS, "m", f"Displacement of vehicle DOF {i}, positive down")
+             for i in range(1, n + 1)]
+    rows += [Var(name, OUTPUT, DISCRETE, None, _STATS[name], integer=True) for name in STATS_OUTPUTS]
+    return tuple(rows)
+
+
+def scenario_from_values(base: Mapping[str, Any], values: Mapping[str, Value]) -> Scenario:
+    """The scenario ``base`` with the parameter ``values`` (ValueError naming the key)."""
+    data = dict(base)
+    arrays: dict[str, dict[int, Value]] = {}
+    for name, value in values.items():
+        if name == "F_ext":
+            continue
+        key, _, index = name.partition("[")
+        if index:
+            arrays.setdefault(key, {})[int(index[:-1])] = value
+        else:
+            data[key] = value
+    for key, items in arrays.items():
+        data[key] = [items[i] for i in sorted(items)]
+    return from_dict(data)

@@ -1,0 +1,85 @@
+"""WheelRail.fmu: track and vehicle coupled by wheelrail's iterating master, in one FMU.
+
+For hosts without a loop solver (libcosim, fmpy's simulate_fmu, ...): inside every
+communication step the FMU runs :class:`wheelrail.coupled.CoupledSystem`, the in-process
+backend of ``wheelrail run`` with the scenario's internal step.  The scenario it was built
+from (the parameter defaults) is read from the resources (:data:`COUPLED_CONFIG`).
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+#: The project packages this FMU carries in its resources folder.
+_OWN_PACKAGES = ("fmu_src", "cosim_component", "track_model", "vehicle_model", "wheelrail")
+
+
+def _forget_stale_packages() -> None:
+    """Another FMU in this process may have imported the same packages from its own
+    resources folder, since deleted (fmpy's simulate_fmu removes its extraction folder):
+    forget them all so that they are imported again from this FMU's resources."""
+    loaded = [sys.modules[name] for name in _OWN_PACKAGES if name in sys.modules]
+    if any(not Path(getattr(m, "__file__", None) or "").is_file() for m in loaded):
+        for name in [m for m in sys.modules if m.split(".")[0] in _OWN_PACKAGES]:
+            del sys.modules[name]
+
+
+_forget_stale_packages()
+
+# The imports below must follow the bootstrap above.  # noqa: E402
+import json
+from typing import Any, Mapping
+
+from pythonfmu import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
+
+from fmu_src.component_slave import ComponentSlave
+from fmu_src.coupled_variables import COUPLED_CONFIG, coupled_variables, scenario_from_values
+from fmu_src.variables import Value
+from wheelrail.coupled import CoupledSystem
+from wheelrail.scenario import from_dict
+
+try:  # imported now, not when first used: see _forget_stale_packages
+    import track_model.realisation  # noqa: F401  (the dynamic track, in builds that have it)
+except ModuleNotFoundError as exc:
+    if exc.name != "track_model.realisation":
+        raise
+
+DESCRIPTION = (
+    "Railway vehicle-track interaction as one FMU: the rail on a Pasternak-Winkler foundation "
+    "(Eq. 1) and the moving vehicle with Hertz contact, coupled inside the FMU by wheelrail's "
+    "iterating master (coupling, update, tolerances: parameters), so hosts without a loop solver "
+    "get the stable coupled solution. Each doStep(t, H) runs H/step internal steps; H must be a "
+    "whole multiple of the parameter step, or the step is refused (fmi2Discard) with a logged error; "
+    "a coupling failure refuses the step too, leaving the FMU at t. Input F_ext [N]: an external "
+    "vertical force on the car body, held over each communication step at the value set at its "
+    "start. Outputs: P [N], w0, z, u_rail, w[1..N] [m] and the coupling statistics."
+)
+
+
+def configured_scenario(resources: str | None) -> dict[str, Any]:
+    """The build's scenario (a dict), its vehicle file resolved inside ``resources``."""
+    config = json.loads(Path(resources, COUPLED_CONFIG).read_text())
+    scenario = dict(config["scenario"])
+    if config.get("vehicle_file"):
+        scenario["vehicle_file"] = str(Path(resources, config["vehicle_file"]))
+    return scenario
+
+
+class WheelRail(ComponentSlave):
+    author = "wheelrail"
+    input_name = "F_ext"
+
+    def __init__(self, **kwargs) -> None:
+        self._base = configured_scenario(kwargs.get("resources"))
+        scenario = from_dict(self._base)
+        super().__init__(coupled_variables(scenario), **kwargs)
+        self.description = DESCRIPTION + f" Built from scenario {scenario.name!r}: {scenario.description}"
+        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=scenario.tend, step_size=scenario.step)
+
+    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None) -> None:
+        if start_time != 0.0:
+            self.log(f"start time {start_time} s: the wheel starts at x = 0 at t = 0", Fmi2Status.warning)
+
+    def make_component(self, p: Mapping[str, Value]) -> CoupledSystem:
+        return CoupledSystem(scenario_from_values(self._base, p))
