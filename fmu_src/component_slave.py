@@ -21,7 +21,7 @@ import math
 import pickle
 from typing import Any, Mapping, Sequence
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
 from cosim_component import SampledComponent, StepRefused
@@ -59,7 +59,7 @@ class ComponentSlave(Fmi2Slave):
 
     # -- registration ---------------------------------------------------------------
     def _register(self, var: Var) -> None:
-        kind = String if var.is_string else Integer if var.is_integer else Real
+        kind = String if var.is_string else Boolean if var.is_boolean else Integer if var.is_integer else Real
         if var.causality == OUTPUT:
             getter, setter = (lambda: self._output(var.name)), (lambda value: self._refuse_set(var))
         else:

@@ -16,7 +16,7 @@ from track_model.irregularity import Corrugation
 from track_model.params import TrackParams
 from vehicle_model.params import ChainParams, ContactParams, Gravity, InitialState
 
-Value = Union[float, int, str]
+Value = Union[float, int, bool, str]
 
 PARAMETER, INPUT, OUTPUT = "parameter", "input", "output"
 FIXED, DISCRETE, CONTINUOUS = "fixed", "discrete", "continuous"
@@ -56,8 +56,8 @@ UNITS: dict[str, dict[str, int] | None] = {
 @dataclass(frozen=True)
 class Var:
     """One FMU variable.  ``default`` is the start value (None for outputs); its type
-    (float, int or str) gives the FMI type (Real, Integer, String), and ``integer`` marks an
-    Integer output.  ``depends_on`` names the inputs an output depends
+    (float, int, bool or str) gives the FMI type (Real, Integer, Boolean, String), and
+    ``integer`` marks an Integer output.  ``depends_on`` names the inputs an output depends
     on directly (feedthrough) for ModelStructure/Outputs."""
 
     name: str
@@ -72,6 +72,10 @@ class Var:
     @property
     def is_string(self) -> bool:
         return isinstance(self.default, str)
+
+    @property
+    def is_boolean(self) -> bool:
+        return isinstance(self.default, bool)
 
     @property
     def is_integer(self) -> bool:

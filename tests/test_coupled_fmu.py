@@ -34,7 +34,6 @@ from wheelrail.scenario import Scenario, builtin
 
 from conftest import FMI2_DISCARD, RESILIENT_WHEEL_TOML
 
-libcosim = pytest.importorskip("libcosimpy")
 
 NS = 1_000_000_000  # libcosim's time unit
 
@@ -100,7 +99,8 @@ def test_every_scenario_key_is_a_parameter_with_units(coupled_fmu):
         for name in names:
             assert name in params, name
             var = params[name]
-            start = var.start if var.type == "String" else float(var.start)
+            start = {"String": var.start, "Boolean": var.start in ("true", "1", True)}.get(var.type)
+            start = float(var.start) if start is None else start
             expected = value[int(name[name.index("[") + 1:-1]) - 1] if "[" in name else value
             assert start == expected, name
             if var.type == "Real" and isinstance(expected, float) and f.name not in ("rtol", "omega"):
@@ -283,7 +283,7 @@ def test_bad_parameter_is_an_error(coupled_fmu, open_fmu):
     assert err.value.status == FMI2_DISCARD
 
 
-def test_cli_builds_the_coupled_fmu_with_a_vehicle_file(tmp_path):
+def test_cli_builds_the_coupled_fmu_with_a_vehicle_file(tmp_path, open_fmu):
     root = Path(__file__).resolve().parents[1]
     out = subprocess.run(
         [sys.executable, "-m", "wheelrail.cli", "build", "--coupled", "paper-fig8c", "--vehicle",
@@ -298,3 +298,11 @@ def test_cli_builds_the_coupled_fmu_with_a_vehicle_file(tmp_path):
     with zipfile.ZipFile(fmu) as z:
         config = json.loads(z.read("resources/wheelrail_coupled_config.json"))
         assert config["vehicle_file"] in {Path(n).name for n in z.namelist()}
+    # and it runs the file's vehicle like the direct backend
+    inst = _instance(open_fmu, fmu)
+    for k in range(10):
+        inst.step(k * 8e-4, 8e-4)
+    direct = run_scenario(builtin("paper-fig8c").replace(vehicle_file=str(RESILIENT_WHEEL_TOML), tend=0.008),
+                          backend="direct").result
+    got = inst.get(["P", "w[1]", "w[4]"])
+    assert got == [direct.P[-1], direct.w[0, -1], direct.w[3, -1]]
