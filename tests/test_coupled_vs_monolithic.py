@@ -46,3 +46,23 @@ def test_convergence_order_in_the_communication_step():
     errs = [max_bar_error("fig7b", step=h, tend=0.3) for h in steps]
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all(orders > 1.9) and np.all(orders < 2.1), (errs, orders)
+
+
+def test_contact_loss_and_impact_match_the_reference():
+    """A 2 mm corrugation makes the undamped wheel lift off twice (reference: 0.2481–0.2513 s
+    and 0.3692–0.3715 s).  The bracketed quasi-Newton update converges through the loss and
+    the impact; the deflections agree within 1e-3 and the intervals within a step."""
+    from wheelrail.output import contact_loss_intervals
+
+    s = builtin("paper-fig7c").replace(e=2e-3, tend=0.4)
+    res = run_scenario(s, backend="direct").result
+    ref = reference_run(**{**paper_case("fig7c"), "corrugation": (2e-3, 20.0, 40.0, 1.0), "t_end": 0.4}, t_eval=res.t)
+    ws = s.w_static
+    assert np.max(np.abs(res.w0 - ref["w0"])) / ws < 1e-3
+    assert max(np.max(np.abs(res.w[i] - ref["x"][i])) for i in range(3)) / ws < 1e-3
+    ours = contact_loss_intervals(res.t, res.P)
+    theirs = ref["loss_intervals"]
+    assert len(ours) == len(theirs) == 2
+    for (a, b), (ra, rb) in zip(ours, theirs):
+        assert abs(a - ra) <= s.step and abs(b - rb) <= s.step
+    assert res.iterations[1:].max() <= 20

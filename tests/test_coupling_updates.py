@@ -102,3 +102,23 @@ def test_iqn_ils_nonlinear_scalar_problem():
 def test_relaxation_factor_is_validated(bad):
     with pytest.raises(ValueError, match="omega"):
         ConstantRelaxation(bad)
+
+
+def test_bracketed_update_handles_a_saturating_loop():
+    """F(x) = max(0, 1 - 70 x)-like loop whose root sits on the kink (P = 0 once the wheel
+    lifts off): a secant learned in contact overshoots; the bracket catches it."""
+    from wheelrail.coupling.updates import Bracketed
+
+    F = lambda x: np.maximum(-0.5 - 70.0 * x, 0.0)  # noqa: E731  (root x* = 0, on the kink)
+    upd = Bracketed(IQNILS(reuse=1, omega0=0.01))
+    iterate(upd, lambda x: 1.0 - 70.0 * x, [0.0])  # learn the in-contact secant first
+    x, k, _ = iterate(upd, F, [0.2], tol=1e-14)
+    assert abs(x[0]) < 1e-12 and k <= 6
+
+
+def test_bracketed_update_keeps_quasi_newton_speed_inside_the_bracket():
+    from wheelrail.coupling.updates import Bracketed
+
+    F, xs = scalar_loop(70.0)
+    x, k, _ = iterate(Bracketed(IQNILS(reuse=0, omega0=0.01)), F, [0.0])
+    assert x[0] == pytest.approx(xs, rel=1e-10) and k <= 4

@@ -96,6 +96,7 @@ class Scenario:
     reuse: int = 4
     extrapolation: int = 2
     on_nonconvergence: str = "error"
+    bracket: bool = True
     backend: str = "fmu"
 
     def __post_init__(self) -> None:
@@ -111,6 +112,9 @@ class Scenario:
             elif f.type == "int":
                 if isinstance(val, bool) or not isinstance(val, int):
                     raise ValueError(f"scenario key `{f.name}` must be an integer, got {val!r}")
+            elif f.type == "bool":
+                if not isinstance(val, bool):
+                    raise ValueError(f"scenario key `{f.name}` must be true or false, got {val!r}")
             elif f.type == "str":
                 if not isinstance(val, str):
                     raise ValueError(f"scenario key `{f.name}` must be a string, got {val!r}")
@@ -132,8 +136,7 @@ class Scenario:
             self.vehicle_spec()
         self.contact_params()
         self.coupling_config()
-        if self.irregularity == "corrugation":
-            Corrugation(self.e, self.x_z1, self.x_z2, self.wavelength)
+        Corrugation(self.e, self.x_z1, self.x_z2, self.wavelength)  # validated even when unused
         if self.irregularity == "profile":
             self.irregularity_model()
         if not (math.isfinite(self.step) and self.step > 0):
@@ -179,6 +182,7 @@ class Scenario:
             reuse=self.reuse,
             extrapolation=self.extrapolation,
             on_nonconvergence=self.on_nonconvergence,
+            bracket=self.bracket,
         )
 
     def body_dof(self) -> int:

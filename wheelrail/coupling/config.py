@@ -48,6 +48,8 @@ class CouplingConfig:
     omega   relaxation factor: constant (relaxation) or initial (aitken, iqn-ils)
     reuse   steps whose secant information IQN-ILS reuses
     extrapolation  order (0, 1, 2) of the predictor for each step's first guess
+    bracket  safeguard the Gauss–Seidel update by the bracket each evaluation gives when
+             the loop is monotone (true for the package's track and vehicle models)
     """
 
     mode: CouplingMode = CouplingMode.ITERATE
@@ -61,6 +63,7 @@ class CouplingConfig:
     reuse: int = 4
     extrapolation: int = 2
     on_nonconvergence: OnNonConvergence = OnNonConvergence.ERROR
+    bracket: bool = True
 
     def __post_init__(self) -> None:
         for name, enum_type in (
@@ -88,5 +91,7 @@ class CouplingConfig:
             raise ValueError(
                 '`update` = "aitken" needs `ordering` = "gauss-seidel"; use "iqn-ils" with "jacobi"'
             )
+        if not isinstance(self.bracket, bool):
+            raise ValueError(f"`bracket` must be true or false, got {self.bracket!r}")
         if self.extrapolation not in (0, 1, 2):
             raise ValueError(f"`extrapolation` must be 0, 1 or 2, got {self.extrapolation!r}")

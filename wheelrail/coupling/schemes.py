@@ -24,7 +24,7 @@ import numpy as np
 from ..subsystem import Subsystem
 from .config import CouplingConfig, CouplingMode, OnNonConvergence, Ordering, UpdateKind
 from .convergence import ConvergenceMeasure
-from .updates import IQNILS, Aitken, ConstantRelaxation, FixedPoint, InterfaceUpdate
+from .updates import IQNILS, Aitken, Bracketed, ConstantRelaxation, FixedPoint, InterfaceUpdate
 
 log = logging.getLogger(__name__)
 
@@ -49,7 +49,16 @@ class StepStats:
 
 
 def make_update(config: CouplingConfig) -> InterfaceUpdate:
-    """The interface update named by the configuration."""
+    """The interface update named by the configuration (bracketed for the scalar
+    Gauss–Seidel loop unless ``config.bracket`` is off; never for the plain fixed point,
+    which is there to show what the unaccelerated iteration does)."""
+    update = _make_update(config)
+    if config.bracket and config.ordering is Ordering.GAUSS_SEIDEL and config.update is not UpdateKind.FIXED_POINT:
+        return Bracketed(update)
+    return update
+
+
+def _make_update(config: CouplingConfig) -> InterfaceUpdate:
     kind = config.update
     if kind is UpdateKind.FIXED_POINT:
         return FixedPoint()

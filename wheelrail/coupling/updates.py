@@ -144,3 +144,69 @@ class IQNILS(InterfaceUpdate):
         V, W = cols
         a, *_ = np.linalg.lstsq(V, -r, rcond=None)
         return x_tilde + W @ a
+
+
+class Bracketed(InterfaceUpdate):
+    """Safeguard for a scalar loop x = F(x) with F non-increasing (a positive track
+    compliance in series with a positive contact stiffness: P -> u_rail -> P).
+
+    Then each evaluation brackets the root: r = F(x) - x > 0 means x < x* <= F(x), and
+    r < 0 means F(x) <= x* < x.  The wrapped update proposes the next guess; a proposal
+    outside the current bracket (a quasi-Newton step taken with a secant from another
+    contact regime, e.g. at contact loss or regain) is replaced by a regula-falsi point
+    between the evaluated guesses on either side (Illinois variant); with guesses on one
+    side only, by the far bound (an image F(x)); else by the bracket's midpoint.  The
+    bracket is reset every step.
+    """
+
+    def __init__(self, inner: InterfaceUpdate) -> None:
+        self.inner = inner
+        self.begin_step()
+
+    def begin_step(self) -> None:
+        self.inner.begin_step()
+        self._lo, self._hi = -np.inf, np.inf  # the bracket
+        self._below: list[float] | None = None  # [x, r] of the best guess with r > 0
+        self._above: list[float] | None = None  # [x, r] of the best guess with r < 0
+        self._side = 0  # side replaced last by a safeguard step (Illinois)
+
+    def _record(self, xv: float, r: float) -> None:
+        if r > 0:
+            self._lo, self._hi = max(self._lo, xv), min(self._hi, xv + r)
+            if self._below is None or xv >= self._below[0]:
+                self._below = [xv, r]
+        elif r < 0:
+            self._lo, self._hi = max(self._lo, xv + r), min(self._hi, xv)
+            if self._above is None or xv <= self._above[0]:
+                self._above = [xv, r]
+
+    def _safe_point(self) -> float:
+        lo, hi, b, a = self._lo, self._hi, self._below, self._above
+        if b is not None and a is not None and b[1] != a[1]:
+            x = b[0] - b[1] * (a[0] - b[0]) / (a[1] - b[1])
+            if lo < x < hi:
+                return x
+        # one side evaluated only: its image F(x) is the far bound; evaluate there (it is
+        # the root itself when the loop saturates, e.g. P = 0 once the wheel lifts off)
+        if a is None and b is not None:
+            return hi
+        if b is None and a is not None:
+            return lo
+        return 0.5 * (lo + hi)
+
+    def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
+        xv = float(x[0])
+        r = float(x_tilde[0]) - xv
+        side = 1 if r > 0 else -1
+        if self._side == side:  # Illinois: the same end retained twice, halve the other's weight
+            other = self._above if side > 0 else self._below
+            if other is not None:
+                other[1] *= 0.5
+        self._record(xv, r)
+        proposal = self.inner.update(x, x_tilde)
+        p = float(proposal[0])
+        if self._lo < self._hi and not (self._lo < p < self._hi):
+            self._side = side
+            return np.array([self._safe_point()])
+        self._side = 0
+        return proposal

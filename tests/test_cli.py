@@ -1,0 +1,117 @@
+"""The command line: outputs of `run`, `list`, `build`, and one-line errors with exit code 2."""
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wheelrail.cli import main
+from wheelrail.scenario import builtin, builtin_names
+
+PAPER = [f"paper-fig{f}{c}" for f in (7, 8) for c in "abc"]
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "wheelrail.cli", *args], capture_output=True, text=True, timeout=300
+    )
+
+
+def test_list_names_every_builtin_with_one_line(capsys):
+    assert main(["list"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == len(builtin_names())
+    for name in PAPER + [p + "-dynamic" for p in PAPER] + ["paper-fig5", "paper-fig5-quasistatic"]:
+        assert any(line.split()[0] == name for line in lines), name
+
+
+def test_run_writes_timeseries_summary_and_plot(tmp_path, capsys):
+    out = tmp_path / "fig7c"
+    code = main(["run", "paper-fig7c", "--out", str(out), "--backend", "direct", "--tend", "0.25", "--step", "1e-4"])
+    assert code == 0
+    with open(out / "timeseries.csv") as f:
+        rows = list(csv.reader(f))
+    header = rows[0]
+    for col in ["t", "w0", "w1", "w2", "w3", "P", "z", "w0_bar", "w1_bar", "w2_bar", "w3_bar", "iterations"]:
+        assert col in header
+    data = np.array(rows[1:], dtype=float)
+    assert data.shape[0] == 2501
+    summ = json.loads((out / "summary.json").read_text())
+    for key in ["P0", "w_static", "w0_bar_max", "w1_bar_max", "w2_bar_max", "w3_bar_max", "P_max",
+                "contact_loss", "iterations_mean", "iterations_max", "steps", "wall_s", "scenario"]:
+        assert key in summ, key
+    s = builtin("paper-fig7c")
+    assert summ["P0"] == pytest.approx(s.P0)
+    assert summ["w_static"] == pytest.approx(s.w_static)
+    col = {name: i for i, name in enumerate(header)}
+    np.testing.assert_allclose(data[:, col["w0_bar"]], data[:, col["w0"]] / s.w_static, rtol=1e-12)
+    assert summ["w0_bar_max"] == pytest.approx(data[:, col["w0_bar"]].max())
+    assert summ["scenario"]["tend"] == 0.25 and summ["scenario"]["name"] == "paper-fig7c"
+    assert summ["steps"] == 2500 and summ["contact_loss"] == []
+    png = (out / "plot.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+
+def test_run_a_toml_scenario(tmp_path):
+    f = tmp_path / "deep.toml"
+    f.write_text('scenario = "paper-fig7c"\ne = 2e-3\ntend = 0.3\nstep = 1e-4\nbackend = "direct"\n')
+    code = main(["run", str(f), "--out", str(tmp_path / "o"), "--no-plot"])
+    assert code == 0
+    summ = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summ["scenario"]["e"] == 2e-3
+    # a 2 mm bump makes the undamped wheel jump (reference: tests/reference/monolithic.py)
+    assert len(summ["contact_loss"]) >= 1
+
+
+@pytest.mark.parametrize(
+    "toml, needle",
+    [
+        ("vv = 3\n", "unknown scenario key `vv`"),
+        ('contact = "glue"\n', "`contact` must be one of"),
+        ("v = 700.0\n", "`v` must be"),
+        ("m = [0.0, 1.0, 1.0]\n", "`m[1]` must be"),
+        ('gravity = 3\n', "`gravity` must be"),
+        ("tend = 0.10005\nstep = 1e-4\n", "whole number of steps"),
+        ("e = -1\n", "`e` must be"),
+        ("v = [1, 2\n", "invalid TOML"),
+    ],
+)
+def test_bad_scenarios_give_one_line_and_exit_2(tmp_path, toml, needle):
+    f = tmp_path / "bad.toml"
+    f.write_text(toml)
+    proc = run_cli("run", str(f), "--backend", "direct", "--out", str(tmp_path / "o"))
+    assert proc.returncode == 2, proc.stderr
+    err = proc.stderr.strip()
+    assert needle in err and len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["run", "no-such-scenario"], "unknown scenario"),
+        (["run", "paper-fig7c", "--step", "-1"], "--step"),
+        (["run", "paper-fig7c", "--backend", "excel"], "--backend"),
+        (["build", "--masses", "0"], "--masses"),
+        (["frobnicate"], "invalid choice"),
+    ],
+)
+def test_bad_arguments_give_one_line_and_exit_2(args, needle):
+    proc = run_cli(*args)
+    assert proc.returncode == 2
+    err = proc.stderr.strip()
+    assert needle in err and "Traceback" not in err
+
+
+def test_build_writes_both_fmus(tmp_path):
+    proc = run_cli("build", "--out", str(tmp_path), "--masses", "2")
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "Track.fmu").is_file() and (tmp_path / "Vehicle.fmu").is_file()
+    from fmpy import read_model_description
+
+    names = {v.name for v in read_model_description(str(tmp_path / "Vehicle.fmu")).modelVariables}
+    assert {"m[1]", "m[2]", "k[1]", "c[1]", "w[1]", "w[2]", "P", "u_rail"} <= names and "m[3]" not in names
