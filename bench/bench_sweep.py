@@ -25,7 +25,7 @@ from pathlib import Path
 
 from wheelrail.sweep import SweepOptions, run_case, run_sweep
 from wheelrail.sweep_spec import expand, parse_sweep
-from wheelrail.sweep_store import StoreFormat, columns_for, open_store
+from wheelrail.sweep_store import StoreFormat, open_store, read_results
 
 
 def grid_spec(n: int, tend: float, backend: str):
@@ -45,14 +45,16 @@ def serial(spec) -> float:
     return time.perf_counter() - start
 
 
-def distributed(spec, workers: int, scheduler: str | None, fmt: StoreFormat = StoreFormat.PARQUET) -> float:
+def distributed(spec, workers: int, scheduler: str | None, fmt: StoreFormat = StoreFormat.PARQUET) -> tuple[float, float]:
+    """(wall time of run_sweep, mean time of one case on its worker) [s]."""
     with tempfile.TemporaryDirectory() as tmp:
         options = SweepOptions(Path(tmp), fmt, workers=None if scheduler else workers, scheduler=scheduler, progress=False)
         start = time.perf_counter()
         report = run_sweep(spec, options)
         wall = time.perf_counter() - start
+        rows = read_results(tmp)[0]
     assert report.ok == report.total, report
-    return wall
+    return wall, sum(r["case_s"] for r in rows) / len(rows)
 
 
 def append_cost(fmt: StoreFormat, n: int = 200) -> tuple[float, float]:
@@ -99,6 +101,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--short", type=int, default=64, help="trivially short cases for the overhead")
     ap.add_argument("--backend", choices=("direct", "fmu"), default="direct")
+    ap.add_argument("--repeat", type=int, default=3, help="best of N for the timed runs (a shared machine is noisy)")
     args = ap.parse_args()
     from distributed import Client, LocalCluster
 
@@ -106,17 +109,22 @@ def main() -> None:
     spec = grid_spec(args.cases, args.tend, args.backend)
     short = grid_spec(args.short, 0.0008, args.backend)  # 10 steps of 8e-5 s
     serial(grid_spec(2, 0.01, args.backend))  # warm-up: imports, caches
-    t_serial = serial(spec)
-    t_end_to_end = distributed(spec, args.workers, None)
+    best = min
+    t_end_to_end = best(distributed(spec, args.workers, None)[0] for _ in range(args.repeat))
     start = time.perf_counter()
     with LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
         t_startup = time.perf_counter() - start
         addr = cluster.scheduler_address
         distributed(grid_spec(2, 0.01, args.backend), args.workers, addr)  # warm the workers' imports
-        t_warm = distributed(spec, args.workers, addr)
-        t_short_serial = serial(short)
-        t_short_dist = distributed(short, args.workers, addr)
-        t_short_csv = distributed(short, args.workers, addr, StoreFormat.CSV)
+        serial_runs, warm_runs = [], []
+        for _ in range(args.repeat):  # interleaved, so that a burst of load hits both
+            serial_runs.append(serial(spec))
+            warm_runs.append(distributed(spec, args.workers, addr))
+        t_serial = best(serial_runs)
+        t_warm, t_case_worker = best(warm_runs)
+        t_short_serial = best(serial(short) for _ in range(args.repeat))
+        t_short_dist = best(distributed(short, args.workers, addr)[0] for _ in range(args.repeat))
+        t_short_csv = best(distributed(short, args.workers, addr, StoreFormat.CSV)[0] for _ in range(args.repeat))
         with Client(addr) as client:
             worker_rss = sorted(client.run(_peak_rss_mib).values())
     pq_row, pq_size = append_cost(StoreFormat.PARQUET)
@@ -124,10 +132,11 @@ def main() -> None:
     base, peak, full_s, status = memory_probe(args.backend)
 
     n, w = args.cases, args.workers
-    print(f"\n{n} cases of tend {args.tend} s ({args.backend} backend), {w} workers")
+    print(f"\n{n} cases of tend {args.tend} s ({args.backend} backend), {w} workers, best of {args.repeat}")
     print(f"  {'serial loop, one process':44s} {t_serial:7.2f} s   {t_serial / n:6.3f} s/case")
     print(f"  {'run_sweep end to end (own LocalCluster)':44s} {t_end_to_end:7.2f} s   speed-up {t_serial / t_end_to_end:4.2f}x")
     print(f"  {'run_sweep on a running cluster':44s} {t_warm:7.2f} s   speed-up {t_serial / t_warm:4.2f}x")
+    print(f"  {'  one case on its worker (mean)':44s} {t_case_worker:7.3f} s   vs {t_serial / n:.3f} s serial")
     print(f"  {'LocalCluster start-up':44s} {t_startup:7.2f} s")
     m = args.short
     overhead = (t_short_dist * w - t_short_serial) / m

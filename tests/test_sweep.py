@@ -146,16 +146,18 @@ def test_csv_store_drops_torn_lines_and_repairs_the_tail(tmp_path):
         store.append({"case_id": f"id{i}", "status": "ok", "error": "", "P_max": 1.5 + i, "scenario": {"v": 1.0}})
     data = store.path.read_bytes()
     store.path.write_bytes(data[:-7])  # a write cut short by a kill
-    assert store.done_ids() == {"id0", "id1"}
+    assert set(store.statuses()) == {"id0", "id1"}
     lines = data.split(b"\n")
     store.path.write_bytes(b"\n".join([lines[0], lines[1].replace(b"1.5", b"9.5"), lines[2], b""]))  # corrupt
-    assert store.done_ids() == {"id1"}
+    assert set(store.statuses()) == {"id1"}
     store.path.write_bytes(data[:-7])
     store.prepare()  # the next writer cuts the torn tail off before it appends
     store.append({"case_id": "id9", "status": "error", "error": "a\nb", "scenario": {}})
     rows = store.rows()
     assert [r["case_id"] for r in rows] == ["id0", "id1", "id9"]
     assert rows[2]["error"] == "a b" and math.isnan(rows[2]["P_max"]) and rows[0]["scenario"] == {"v": 1.0}
+    store.append({"case_id": "id9", "status": "ok", "error": "", "scenario": {}})  # a retried case
+    assert [r["status"] for r in store.rows()] == ["ok", "ok", "ok"] and store.statuses()["id9"] == "ok"
 
 
 # -- running -------------------------------------------------------------------------------
@@ -232,6 +234,22 @@ def test_failing_case_is_recorded_and_the_sweep_goes_on(tmp_path, scheduler_addr
     assert rows[60.0]["status"] == rows[100.0]["status"] == "ok" and rows[60.0]["error"] == ""
     # the error is reproduced by `wheelrail run` on the stored scenario: exit 2, one line
     assert main(["run", str(out / "cases" / f"{bad['case_id']}.toml"), "--out", str(tmp_path / "r")]) == 2
+
+    # a longer grid resumes into the same folder; other fixed settings do not
+    longer = parse_sweep({"scenario": "paper-fig8c", **SHORT, "grid": {"v": [60.0, 700.0, 100.0, 80.0], "wavelength": [1.0]}})
+    report = run_sweep(longer, SweepOptions(out, StoreFormat.CSV, scheduler=scheduler_address, progress=False))
+    assert (report.skipped, report.ok, len(read_results(out)[0])) == (3, 1, 4)
+    other = parse_sweep({"scenario": "paper-fig8c", **SHORT, "tend": 0.02, "grid": {"v": [60.0]}})
+    with pytest.raises(ValueError, match=r"other fixed settings \(tend: 0.04 -> 0.02\)"):
+        run_sweep(other, SweepOptions(out, StoreFormat.CSV, scheduler=scheduler_address, progress=False))
+    with pytest.raises(ValueError, match="holds csv results; pass --format csv"):
+        run_sweep(longer, SweepOptions(out, StoreFormat.PARQUET, scheduler=scheduler_address, progress=False))
+    # --retry-errors runs the error case again (still an error) and leaves one row per case
+    retry = SweepOptions(out, StoreFormat.CSV, scheduler=scheduler_address, progress=False, retry_errors=True)
+    report = run_sweep(longer, retry)
+    assert (report.skipped, report.errors) == (3, 1)
+    rows = read_results(out)[0]
+    assert len(rows) == 4 and len(out.joinpath("results.csv").read_text().splitlines()) == 1 + 5
 
 
 def _kill_worker_once(scenario: dict, fmu_dir: str | None, marker_dir: str, victims: tuple[float, ...],
@@ -328,8 +346,12 @@ def test_interrupted_sweep_resumes_without_duplicates_or_gaps(tmp_path, how, fmt
     assert done.returncode == 0, done.stderr
     assert f"{len(first)} already done, {16 - len(first)} run" in done.stdout
     rows = read_results(out)[0]
-    ids = [r["case_id"] for r in rows]
+    if fmt == "csv":  # the raw file, not the reader (which would hide a duplicate)
+        ids = [line.split(",", 1)[0] for line in (out / "results.csv").read_text().splitlines()[1:]]
+    else:
+        ids = [p.stem.removeprefix("part-") for p in (out / "results.parquet").glob("part-*.parquet")]
     assert len(ids) == len(set(ids)) == 16 and set(ids) == expected  # no duplicate, no gap
+    assert {r["case_id"] for r in rows} == expected and all(r["status"] == "ok" for r in rows)
     again = by_id(rows)
     assert all(again[cid] == row for cid, row in first.items())  # finished cases were not rerun
     assert sorted(p.stem for p in (out / "cases").glob("*.toml")) == sorted(expected)

@@ -25,7 +25,7 @@ from typing import Any, Callable, Iterator, Mapping, Sequence
 
 from .output import atomic_write_bytes, summary
 from .sweep_spec import FIELD_TYPES, Axis, Case, SweepSpec, expand, load_sweep, parse_sweep, scenario_toml
-from .sweep_store import Column, SweepLock, StoreFormat, open_store, read_results, remove_stale_temporaries
+from .sweep_store import Column, StoreFormat, SweepLock, open_store, read_manifest, read_results, remove_stale_temporaries
 
 __all__ = [
     "SweepOptions", "SweepReport", "run_sweep", "run_case", "load_sweep", "parse_sweep", "expand",
@@ -42,6 +42,8 @@ METRIC_KEYS = (
 #: Tasks kept in flight per worker thread: enough to keep workers busy between
 #: completions, few enough that Ctrl-C and a lost scheduler drop little queued work.
 IN_FLIGHT_PER_THREAD = 4
+MIN_IN_FLIGHT = 8  # before any worker has joined an external cluster
+CLUSTER_CHECK_S = 5.0  # how often the in-flight target follows the cluster's size [s]
 
 CaseFunction = Callable[[Mapping[str, Any], "str | None"], dict]
 
@@ -60,6 +62,7 @@ class SweepOptions:
     retries: int = 2
     fmu_dir: str | None = None
     progress: bool = True
+    retry_errors: bool = False  # run the cases whose row says "error" again
 
     def __post_init__(self) -> None:
         if self.workers is not None and self.workers < 1:
@@ -230,17 +233,20 @@ def _run_cases(
     queue = iter(todo)
     done = as_completed()
 
-    def submit_next() -> None:
-        case = next(queue, None)
-        if case is None:
-            return
-        key = f"wheelrail-case-{case.case_id}-{token}"
-        by_key[key] = case
-        done.add(client.submit(case_fn, dict(case.scenario), options.fmu_dir, key=key, retries=options.retries, pure=False))
+    def top_up(target: int) -> None:
+        while len(by_key) < target:
+            case = next(queue, None)
+            if case is None:
+                return
+            key = f"wheelrail-case-{case.case_id}-{token}"
+            by_key[key] = case
+            done.add(client.submit(case_fn, dict(case.scenario), options.fmu_dir, key=key, retries=options.retries, pure=False))
 
-    threads = sum(client.nthreads().values()) or 1
-    for _ in range(max(8, IN_FLIGHT_PER_THREAD * threads)):
-        submit_next()
+    def in_flight_target() -> int:  # follows workers that join or leave the cluster
+        return max(MIN_IN_FLIGHT, IN_FLIGHT_PER_THREAD * sum(client.nthreads().values()))
+
+    target, checked = in_flight_target(), time.monotonic()
+    top_up(target)
     lost = 0
     for future in done:
         case = by_key.pop(future.key)
@@ -250,9 +256,24 @@ def _run_cases(
         else:
             on_done(case, record)
         future.release()
-        submit_next()
+        if time.monotonic() - checked > CLUSTER_CHECK_S:
+            target, checked = in_flight_target(), time.monotonic()
+        top_up(target)
     if lost:
         raise RuntimeError(f"{lost} cases were cancelled by the cluster; rerun the same command to finish them")
+
+
+def check_same_base(out_dir: Path, spec: SweepSpec) -> None:
+    """Refuse to resume into a folder whose sweep fixed other settings: its rows would mix
+    with the new ones under the same parameter values (extending the grid is fine)."""
+    manifest = read_manifest(out_dir)
+    old = (manifest or {}).get("base")
+    if old is None or old == dict(spec.base):
+        return
+    changed = [k for k in dict.fromkeys([*old, *spec.base]) if old.get(k) != spec.base.get(k)]
+    shown = ", ".join(f"{k}: {old.get(k)!r} -> {spec.base.get(k)!r}" for k in changed[:3])
+    more = f" and {len(changed) - 3} more" if len(changed) > 3 else ""
+    raise ValueError(f"{out_dir} holds a sweep with other fixed settings ({shown}{more}); use another --out")
 
 
 def run_sweep(spec: SweepSpec, options: SweepOptions, case_fn: CaseFunction = run_case) -> SweepReport:
@@ -270,11 +291,17 @@ def run_sweep(spec: SweepSpec, options: SweepOptions, case_fn: CaseFunction = ru
     out = Path(options.out_dir)
     lock = SweepLock(out)
     try:
-        info = {"name": spec.name, "mode": spec.mode, "param_keys": list(spec.param_keys), "cases": len(cases)}
+        check_same_base(out, spec)
+        info = {
+            "name": spec.name, "mode": spec.mode, "param_keys": list(spec.param_keys), "cases": len(cases),
+            "base": dict(spec.base),
+        }
         store = open_store(out, options.fmt, param_columns(spec), info)
         (out / "cases").mkdir(exist_ok=True)
         remove_stale_temporaries(out / "cases")
-        finished = store.done_ids()
+        finished = {
+            cid for cid, status in store.statuses().items() if not (options.retry_errors and status == "error")
+        }
         todo = [c for c in cases if c.case_id not in finished]
         counts = {"ok": 0, "warning": 0, "error": 0}
         log.info("%d cases, %d already done", len(cases), len(cases) - len(todo))

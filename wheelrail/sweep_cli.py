@@ -35,6 +35,7 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
     s.add_argument("--format", choices=("parquet", "csv"), default="parquet", help="results format (default parquet)")
     s.add_argument("--retries", type=_count("--retries", 0), default=2, help="extra attempts per case (default 2)")
     s.add_argument("--fmu-dir", default=None, help="folder holding Track.fmu and Vehicle.fmu")
+    s.add_argument("--retry-errors", action="store_true", help="run the cases recorded as errors again")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     p = sub.add_parser("plot-sweep", help="heat map of a metric over two keys of a sweep (PNG)")
@@ -87,6 +88,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         retries=args.retries,
         fmu_dir=args.fmu_dir,
         progress=not args.no_progress,
+        retry_errors=args.retry_errors,
     )
     _quiet_dask(getattr(args, "verbose", False))
     with _sigterm_as_interrupt():

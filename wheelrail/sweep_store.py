@@ -78,7 +78,7 @@ def columns_for(params: Sequence[Column]) -> tuple[Column, ...]:
 class ResultStore(Protocol):
     path: Path
 
-    def done_ids(self) -> set[str]: ...
+    def statuses(self) -> dict[str, str]: ...
 
     def append(self, row: Mapping[str, Any]) -> None: ...
 
@@ -189,14 +189,17 @@ class CsvStore:
         self._write(f"{body},{zlib.crc32(body.encode()):08x}\n".encode())
 
     def rows(self) -> list[dict[str, Any]]:
-        lines, _ = self._lines()
-        out = []
-        for fields in csv.reader(lines):
-            out.append({c.name: _csv_value(f, c.kind) for c, f in zip(self.columns, fields)})
-        return out
+        """One row per case; a later row of a case (``--retry-errors``) replaces the earlier."""
+        out: dict[str, dict[str, Any]] = {}
+        for fields in csv.reader(self._lines()[0]):
+            row = {c.name: _csv_value(f, c.kind) for c, f in zip(self.columns, fields)}
+            out[row["case_id"]] = row
+        return list(out.values())
 
-    def done_ids(self) -> set[str]:
-        return {line.split(",", 1)[0] for line in self._lines()[0]}
+    def statuses(self) -> dict[str, str]:
+        """case_id -> status of every case with a row (the last row of a case wins)."""
+        at = [c.name for c in self.columns].index("status")
+        return {fields[0]: fields[at] for fields in csv.reader(self._lines()[0])}
 
 
 # -- Parquet -----------------------------------------------------------------------------
@@ -233,8 +236,16 @@ class ParquetStore:
         atomic_write_bytes(self._part(str(row["case_id"])), buf.getvalue())
         _fsync_dir(self.path)
 
-    def done_ids(self) -> set[str]:
-        return {p.name[len("part-"):-len(".parquet")] for p in self.path.glob("part-*.parquet")}
+    def statuses(self) -> dict[str, str]:
+        """case_id -> status of every case with a part (a rerun replaces the part)."""
+        import pyarrow.dataset as ds
+
+        if not any(self.path.glob("part-*.parquet")):
+            return {}
+        table = ds.dataset(self.path, format="parquet", schema=_arrow_schema(self.columns)).to_table(
+            columns=["case_id", "status"]
+        )
+        return dict(zip(table.column("case_id").to_pylist(), table.column("status").to_pylist()))
 
     def rows(self) -> list[dict[str, Any]]:
         import pyarrow.dataset as ds
@@ -259,7 +270,7 @@ def _store(out_dir: Path, fmt: StoreFormat, columns: Sequence[Column]) -> CsvSto
     return cls(out_dir / fmt.filename, columns)
 
 
-def _read_manifest(out_dir: Path) -> dict[str, Any] | None:
+def read_manifest(out_dir: Path) -> dict[str, Any] | None:
     path = out_dir / MANIFEST
     if not path.is_file():
         return None
@@ -296,7 +307,7 @@ def open_store(
     """The folder's store, ready to append to (call with the folder's lock held).  A folder
     written by a sweep with other columns or in the other format raises ValueError."""
     columns = columns_for(params)
-    manifest = _read_manifest(out_dir)
+    manifest = read_manifest(out_dir)
     if manifest is not None:
         if manifest.get("format") != fmt.value:
             raise ValueError(
@@ -323,7 +334,7 @@ def open_store(
 def read_results(out_dir: str | Path) -> tuple[list[dict[str, Any]], tuple[str, ...]]:
     """The rows of a sweep folder (any state, even while it runs) and its parameter keys."""
     d = Path(out_dir)
-    manifest = _read_manifest(d)
+    manifest = read_manifest(d)
     if manifest is None:
         raise ValueError(f"{d} is not a sweep folder (no {MANIFEST})")
     fmt = StoreFormat(manifest["format"])
