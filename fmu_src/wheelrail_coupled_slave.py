@@ -39,11 +39,7 @@ from fmu_src.variables import Value
 from wheelrail.coupled import CoupledSystem
 from wheelrail.scenario import from_dict
 
-try:  # imported now, not when first used: see _forget_stale_packages
-    import track_model.realisation  # noqa: F401  (the dynamic track, in builds that have it)
-except ModuleNotFoundError as exc:
-    if exc.name != "track_model.realisation":
-        raise
+import track_model.realisation  # noqa: F401,E402  imported now, not when first used: see _forget_stale_packages
 
 DESCRIPTION = (
     "Railway vehicle-track interaction as one FMU: the rail on a Pasternak-Winkler foundation "

@@ -36,15 +36,8 @@ from fmu_src.variables import TRACK_VARIABLES, Value, parse_choice
 from track_model.component import RailResponse, TrackSetup, make_track_component
 from track_model.irregularity import Corrugation, Irregularity, read_profile_csv
 from track_model.params import TrackParams, check_speed
+from track_model.realisation import dynamic_response  # imported now: see _forget_stale_packages
 from vehicle_model.params import InitialState
-
-
-try:  # imported now, not when first used: see _forget_stale_packages
-    from track_model.realisation import dynamic_response
-except ModuleNotFoundError as exc:
-    if exc.name != "track_model.realisation":
-        raise
-    dynamic_response = None
 
 
 def _quasi_static(params: TrackParams, v: float, preload: bool) -> RailResponse | None:
@@ -52,11 +45,6 @@ def _quasi_static(params: TrackParams, v: float, preload: bool) -> RailResponse 
 
 
 def _dynamic(params: TrackParams, v: float, preload: bool) -> RailResponse:
-    if dynamic_response is None:
-        raise ValueError(
-            '`track_model` = "dynamic" needs track_model.realisation, which this FMU does not '
-            'include; use "quasi-static"'
-        )
     return dynamic_response(params, v, preload=preload)
 
 

@@ -1,7 +1,6 @@
 """Track.fmu through fmpy's FMU2Slave against the track physics in process."""
 from __future__ import annotations
 
-import importlib.util
 import math
 
 import pytest
@@ -162,14 +161,6 @@ def test_v_at_critical_velocity_is_refused(track):
     assert any("`v`" in m and "v_cr" in m for m in inst.errors())
 
 
-@pytest.mark.skipif(importlib.util.find_spec("track_model.realisation") is not None,
-                    reason="the dynamic track exists")
-def test_dynamic_track_without_its_module_is_refused(track):
-    inst = track({"track_model": "dynamic"})
-    inst.init()
-    assert any("`track_model`" in m and "quasi-static" in m for m in inst.errors())
-
-
 def test_nan_input_is_refused_then_recoverable(track):
     inst = track()
     inst.init()
@@ -199,8 +190,6 @@ def test_setting_an_output_is_refused_not_fatal(track):
     assert inst.get(["w0"]) == [alpha0(TrackParams(), 100.0) * P0]
 
 
-@pytest.mark.skipif(importlib.util.find_spec("track_model.realisation") is None,
-                    reason="no dynamic track in this tree")
 @pytest.mark.parametrize("initial", ["rest", "static"])
 def test_dynamic_track_matches_in_process(track, initial):
     from cosim_component import InputMode

@@ -18,7 +18,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import integrate
 
 from .params import TrackParams, check_speed
 
@@ -102,6 +101,8 @@ def alpha_quadrature(
     so the default there is eta = 0 (the real line); pass eta explicitly to shift.
     This evaluation shares no code with :func:`alpha_residues`.
     """
+    from scipy import integrate  # not at import: scipy.integrate crashes Py_Finalize of embedded hosts
+
     v = check_speed(params, v)
     beta = foundation_wavenumber(params)
     if eta is None:
