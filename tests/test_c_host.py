@@ -1,0 +1,198 @@
+"""The FMUs outside any Python process: a C host (tests/c_host/host.c), compiled here with
+gcc, dlopens an FMU's linux64 binary and calls fmi2Instantiate, SetupExperiment,
+Enter/ExitInitializationMode, SetReal/SetString, DoStep, GetReal, Terminate and
+FreeInstance for 100 steps.  As any non-Python tool must, it runs with libpython preloaded
+(LD_PRELOAD) and PYTHONHOME/PYTHONPATH naming a Python that has numpy and scipy.
+
+Its outputs must equal fmpy's for the same parameters and inputs.
+
+Known problem (pythonfmu 0.7, not this project's code): after the run, at process exit,
+the FMU binary's exit-time finaliser reads the already destroyed interpreter guard, which
+corrupts the heap once numpy is loaded; the host then dies with SIGSEGV or SIGABRT although
+every FMI call returned fmi2OK.  The host writes and closes its results before
+fmi2Terminate, so the tests assert on those and report the exit status as a warning;
+``HOST_EXIT=_exit`` (leave through _exit) avoids the crash.  See docs/interop.md.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import sysconfig
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+import pytest
+
+from cosim_component import InputMode
+from wheelrail.fmu_backend import track_parameters, vehicle_parameters
+from wheelrail.scenario import builtin
+
+HOST_SOURCE = Path(__file__).parent / "c_host" / "host.c"
+N_STEPS = 100
+STEP = 1e-4  # [s]
+#: Host and fmpy run the same Python code on the same inputs: agreement to round-off.
+RTOL = 1e-12
+
+
+def libpython() -> Path:
+    """The running interpreter's shared libpython3.x.so (what a C host must preload)."""
+    if not sysconfig.get_config_var("Py_ENABLE_SHARED"):
+        pytest.skip("this Python is built without a shared libpython")
+    lib = Path(sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("INSTSONAME"))
+    if not lib.is_file():
+        pytest.skip(f"{lib} does not exist")
+    return lib
+
+
+def host_environment() -> dict[str, str]:
+    """Environment for the host: libpython preloaded, this interpreter's standard library
+    (PYTHONHOME) and the folders holding numpy and scipy (PYTHONPATH)."""
+    import numpy
+    import scipy
+
+    paths = dict.fromkeys(str(Path(m.__file__).resolve().parents[1]) for m in (numpy, scipy))
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
+    env.update(
+        LD_PRELOAD=str(libpython()),
+        PYTHONHOME=sys.base_prefix,
+        PYTHONPATH=os.pathsep.join(paths),
+        PYTHONNOUSERSITE="1",
+    )
+    return env
+
+
+@pytest.fixture(scope="module")
+def host(tmp_path_factory) -> Path:
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        pytest.skip("gcc is not installed")
+    exe = tmp_path_factory.mktemp("c_host") / "host"
+    subprocess.run([gcc, "-std=c11", "-Wall", "-Wextra", "-Werror", "-O1", "-o", str(exe), str(HOST_SOURCE), "-ldl"],
+                   check=True, capture_output=True, text=True)
+    return exe
+
+
+@dataclass(frozen=True)
+class Case:
+    """One FMU driven with the given parameters and input sequence; outputs recorded."""
+
+    fmu: Path
+    parameters: Mapping[str, float | str]
+    input_name: str
+    inputs: np.ndarray  # N_STEPS values: the input set before doStep(t_k, STEP)
+    outputs: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class HostRun:
+    returncode: int
+    stdout: str
+    stderr: str
+    results: np.ndarray  # rows: k, t, outputs...
+
+    @property
+    def exit_status(self) -> str:
+        if self.returncode < 0:
+            return f"killed by {signal.Signals(-self.returncode).name}"
+        return f"exit code {self.returncode}"
+
+
+def _t() -> np.ndarray:
+    return STEP * np.arange(N_STEPS)
+
+
+@pytest.fixture(scope="module")
+def track_case(fmu_dir) -> Case:
+    """The dynamic track (track_model = "dynamic", which imports scipy) with a corrugation
+    from x = 0, under a force oscillating about the static load."""
+    s = builtin("paper-fig8b-dynamic").replace(irregularity="corrugation", x_z1=0.0)
+    P = s.P0 * (1.0 + 0.1 * np.sin(2 * np.pi * 50.0 * _t()))
+    return Case(fmu_dir / "Track.fmu", track_parameters(s, InputMode.SAMPLE), "P", P, ("w0", "z", "u_rail"))
+
+
+@pytest.fixture(scope="module")
+def vehicle_case(fmu_dir) -> Case:
+    """The 3-mass chain with Hertz contact on a rail surface moving sinusoidally."""
+    s = builtin("paper-fig8b")
+    u = 1e-4 * np.sin(2 * np.pi * 50.0 * _t())
+    return Case(fmu_dir / "Vehicle.fmu", vehicle_parameters(s, InputMode.SAMPLE), "u_rail", u,
+                ("P", "w[1]", "w[2]", "w[3]"))
+
+
+def run_host(host: Path, case: Case, unzipped: str, workdir: Path, exit_mode: str | None = None) -> HostRun:
+    from fmpy import read_model_description
+
+    md = read_model_description(case.fmu)
+    vr = {v.name: v for v in md.modelVariables}
+    identifier = md.coSimulation.modelIdentifier
+    inputs = workdir / "inputs.txt"
+    np.savetxt(inputs, case.inputs, fmt="%.17g")
+    out = workdir / "outputs.txt"
+    args = [
+        str(host), str(Path(unzipped, "binaries", "linux64", f"{identifier}.so")), identifier, md.guid,
+        Path(unzipped, "resources").as_uri(), repr(STEP), str(N_STEPS), str(vr[case.input_name].valueReference),
+        str(inputs), str(out), ",".join(str(vr[n].valueReference) for n in case.outputs),
+    ]
+    for name, value in case.parameters.items():
+        kind = "s" if vr[name].type == "String" else "r"
+        args.append(f"{kind}:{vr[name].valueReference}={value if kind == 's' else repr(float(value))}")
+    env = host_environment()
+    if exit_mode:
+        env["HOST_EXIT"] = exit_mode
+    proc = subprocess.run(args, capture_output=True, text=True, env=env, cwd=workdir, timeout=300)
+    results = np.loadtxt(out, ndmin=2) if out.is_file() else np.empty((0, 2 + len(case.outputs)))
+    return HostRun(proc.returncode, proc.stdout, proc.stderr, results)
+
+
+def run_fmpy(case: Case, open_fmu) -> np.ndarray:
+    """The same calls through fmpy in this process."""
+    inst = open_fmu(case.fmu, values=case.parameters)
+    inst.init()
+    rows = [[0, 0.0, *inst.get(case.outputs)]]
+    for k, u in enumerate(case.inputs):
+        inst.set({case.input_name: float(u)})
+        inst.step(k * STEP, STEP)
+        rows.append([k + 1, (k + 1) * STEP, *inst.get(case.outputs)])
+    assert inst.errors() == []
+    return np.array(rows)
+
+
+def _check_against_fmpy(run: HostRun, expected: np.ndarray, name: str) -> None:
+    assert "stepped 100" in run.stdout, run.stdout + run.stderr
+    assert "freed failures=0" in run.stdout, run.stdout + run.stderr  # every FMI call returned OK
+    assert run.results.shape == expected.shape
+    assert np.all(np.isfinite(run.results))
+    scale = np.max(np.abs(expected[:, 2:]), axis=0)
+    assert np.all(scale > 0)
+    diff = np.max(np.abs(run.results[:, 2:] - expected[:, 2:]), axis=0) / scale
+    assert np.all(diff <= RTOL), f"{name}: relative differences {diff}"
+    if run.returncode != 0:
+        warnings.warn(
+            f"C host on {name}: {run.exit_status} at process exit, after all 100 steps, "
+            "fmi2Terminate and fmi2FreeInstance returned fmi2OK (pythonfmu 0.7's exit-time "
+            "finaliser; see docs/interop.md)",
+            stacklevel=2,
+        )
+
+
+@pytest.mark.parametrize("case_name", ["track_case", "vehicle_case"])
+def test_c_host_equals_fmpy(case_name: str, request, host: Path, _unzipped, open_fmu, tmp_path: Path) -> None:
+    case = request.getfixturevalue(case_name)
+    run = run_host(host, case, _unzipped(case.fmu), tmp_path)
+    expected = run_fmpy(case, open_fmu)
+    _check_against_fmpy(run, expected, case.fmu.name)
+    assert run.returncode in (0, -signal.SIGSEGV, -signal.SIGABRT), run.exit_status + run.stderr
+
+
+def test_c_host_leaving_through_exit_is_clean(host: Path, vehicle_case: Case, _unzipped, tmp_path: Path) -> None:
+    """The workaround for the crash at exit: the host skips the exit handlers."""
+    run = run_host(host, vehicle_case, _unzipped(vehicle_case.fmu), tmp_path, exit_mode="_exit")
+    assert run.returncode == 0, run.exit_status + run.stderr
+    assert "freed failures=0" in run.stdout
+    assert run.results.shape == (N_STEPS + 1, 2 + len(vehicle_case.outputs))
