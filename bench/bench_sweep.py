@@ -10,8 +10,9 @@ Prints, side by side:
 * the per-case overhead of the distributed path, from ``--short`` trivially short cases
   (10 steps): extra worker-seconds per case over the serial loop, and the client's cost of
   appending one row (parquet part file / csv line, each fsync'd);
-* the memory (peak RSS) of a worker process running one full case, and the time per case,
-  for sizing a large study (docs/sweeps.md).
+* the memory (peak RSS) and time of one full case in a fresh process, per backend (the FMU
+  one when fmu_src.build is there; its first run builds the FMUs into the cache), and of
+  the Dask worker processes, for sizing a large study (docs/sweeps.md).
 """
 from __future__ import annotations
 
@@ -71,20 +72,26 @@ def append_cost(fmt: StoreFormat, n: int = 200) -> tuple[float, float]:
 
 
 MEMORY_PROBE = """
-import resource, sys, time
+import sys, time
+from pathlib import Path
 from wheelrail.sweep import run_case
 from wheelrail.sweep_spec import expand, parse_sweep
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+def hwm():
+    return next(int(l.split()[1]) for l in Path("/proc/self/status").read_text().splitlines() if l.startswith("VmHWM:"))
+base = hwm()
 spec = parse_sweep({"scenario": "paper-fig8c", "backend": sys.argv[1]})
 t = time.perf_counter(); rec = run_case(expand(spec)[0].scenario); t = time.perf_counter() - t
-print(base, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, t, rec["status"])
+print(base, hwm(), t, rec["status"])
 """
 
 
 def _peak_rss_mib() -> float:
-    import resource
-
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    """VmHWM of this process [MiB] (getrusage's ru_maxrss would include the parent's, since
+    Linux carries it across fork and exec)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
 
 
 def memory_probe(backend: str) -> tuple[float, float, float, str]:
@@ -92,6 +99,14 @@ def memory_probe(backend: str) -> tuple[float, float, float, str]:
     out = subprocess.run([sys.executable, "-c", MEMORY_PROBE, backend], capture_output=True, text=True, check=True)
     base, peak, secs, status = out.stdout.split()
     return int(base) / 1024, int(peak) / 1024, float(secs), status
+
+
+def _have_fmu_builder() -> bool:
+    try:
+        import fmu_src.build  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 def main() -> None:
@@ -129,7 +144,7 @@ def main() -> None:
             worker_rss = sorted(client.run(_peak_rss_mib).values())
     pq_row, pq_size = append_cost(StoreFormat.PARQUET)
     csv_row, csv_size = append_cost(StoreFormat.CSV)
-    base, peak, full_s, status = memory_probe(args.backend)
+    probes = {be: memory_probe(be) for be in ("direct", "fmu") if be == "direct" or _have_fmu_builder()}
 
     n, w = args.cases, args.workers
     print(f"\n{n} cases of tend {args.tend} s ({args.backend} backend), {w} workers, best of {args.repeat}")
@@ -147,8 +162,9 @@ def main() -> None:
     print(f"  {'distributed, csv':44s} {t_short_csv:7.2f} s   overhead {overhead_csv * 1e3:6.1f} worker-ms/case")
     print(f"  {'client: append one row, parquet part':44s} {pq_row * 1e3:7.2f} ms   {pq_size / 1024:5.1f} KiB/row")
     print(f"  {'client: append one row, csv line':44s} {csv_row * 1e3:7.2f} ms   {csv_size / 1024:5.1f} KiB/row")
-    print(f"\none full paper-fig8c case (tend 0.6 s, {args.backend}) in a fresh process: {full_s:.2f} s, {status}")
-    print(f"  RSS after imports {base:.0f} MiB, peak {peak:.0f} MiB")
+    print("\none full paper-fig8c case (tend 0.6 s, 7500 steps) in a fresh process")
+    for be, (base, peak, full_s, status) in probes.items():
+        print(f"  {be:6s} backend: {full_s:5.2f} s ({status}), RSS after imports {base:.0f} MiB, peak {peak:.0f} MiB")
     print(f"  Dask worker processes after the runs above: peak RSS {', '.join(f'{r:.0f}' for r in worker_rss)} MiB")
     print(f"load average {os.getloadavg()[0]:.2f} at end")
 

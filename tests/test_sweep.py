@@ -128,6 +128,9 @@ def test_linked_axis_sets_keys_together():
     cases = expand(spec)
     assert [dict(c.params)["vehicle"] for c in cases] == ["light", "heavy", "light", "heavy"]
     assert cases[1].scenario["m"] == [1200.0, 2500.0, 8000.0] and cases[1].scenario["v"] == 60.0
+    for key in ("m", "v"):  # --backend-style overrides of a swept key are refused
+        with pytest.raises(ValueError, match=f"`{key}` is swept"):
+            spec.with_overrides(**{key: 1.0})
 
 
 def test_case_toml_round_trips(tmp_path):

@@ -1,9 +1,10 @@
 """Parameter sweeps on Dask distributed: expand a sweep file, run each case on a worker,
 append one row per finished case, resume where an interrupted sweep stopped.
 
-The client is the only writer.  For each finished case it writes ``DIR/cases/<id>.toml``
-and then appends the row (the commit point), so a case counts as done exactly when its row
-exists, and rerunning the same command skips it.  Cases run as Dask tasks with
+The client is the only writer.  For the cases that finished since it last looked it
+writes ``DIR/cases/<id>.toml`` and then appends their rows (the commit point, one write and
+one fsync per batch), so a case counts as done exactly when its row exists, and rerunning
+the same command skips it.  Cases run as Dask tasks with
 ``retries=`` (an exception the worker does not turn into an error row, i.e. OSError or
 MemoryError, is retried) and the scheduler's ``allowed-failures`` (a worker that dies
 mid-case gets the case rescheduled on another worker); a case still failing after that is
@@ -23,9 +24,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping, Sequence
 
-from .output import atomic_write_bytes, summary
+from .output import summary
 from .sweep_spec import FIELD_TYPES, Axis, Case, SweepSpec, expand, load_sweep, parse_sweep, scenario_toml
-from .sweep_store import Column, StoreFormat, SweepLock, open_store, read_manifest, read_results, remove_stale_temporaries
+from .sweep_store import (
+    Column, StoreFormat, SweepLock, open_store, read_manifest, read_results, remove_stale_temporaries, replace_file,
+)
 
 __all__ = [
     "SweepOptions", "SweepReport", "run_sweep", "run_case", "load_sweep", "parse_sweep", "expand",
@@ -201,10 +204,12 @@ def _prebuild_fmus(cases: Sequence[Case], options: SweepOptions) -> None:
         log.info("FMUs for N = %d: %s", n, ensure_fmus(n, options.fmu_dir)[0].parent)
 
 
-def _finish(out_dir: Path, name: str, store: Any, case: Case, record: Mapping[str, Any]) -> None:
-    header = (f"case {case.case_id} of sweep {name}", "reproduce: wheelrail run THIS_FILE")
-    atomic_write_bytes(out_dir / "cases" / f"{case.case_id}.toml", scenario_toml(case.scenario, header).encode())
-    store.append(make_row(case, record))
+def _finish(out_dir: Path, name: str, store: Any, finished: Sequence[tuple[Case, Mapping[str, Any]]]) -> None:
+    """Write the cases' TOML files, then their rows: the rows are the commit point."""
+    for case, _ in finished:
+        header = (f"case {case.case_id} of sweep {name}", "reproduce: wheelrail run THIS_FILE")
+        replace_file(out_dir / "cases" / f"{case.case_id}.toml", scenario_toml(case.scenario, header).encode())
+    store.append_many([make_row(case, record) for case, record in finished])
 
 
 def _outcome(future: Any) -> dict[str, Any] | None:
@@ -222,10 +227,20 @@ def _outcome(future: Any) -> dict[str, Any] | None:
         raise  # the client's own trouble (e.g. the connection): no row, the case stays to do
 
 
-def _run_cases(
-    client: Any, todo: Sequence[Case], options: SweepOptions, on_done: Callable[[Case, Mapping[str, Any]], None],
-    case_fn: CaseFunction,
-) -> None:
+def _outcomes(client: Any, futures: Sequence[Any]) -> list[dict[str, Any] | None]:
+    """The records of a batch of completed futures, the finished ones in one gather."""
+    ok = [f for f in futures if f.status == "finished"]
+    try:
+        gathered = dict(zip((f.key for f in ok), client.gather(ok))) if ok else {}
+    except Exception:  # noqa: BLE001 -- e.g. a result lost with its worker: one by one
+        gathered = {}
+    return [gathered[f.key] if f.key in gathered else _outcome(f) for f in futures]
+
+
+OnDone = Callable[[Sequence[tuple[Case, Mapping[str, Any]]]], None]
+
+
+def _run_cases(client: Any, todo: Sequence[Case], options: SweepOptions, on_done: OnDone, case_fn: CaseFunction) -> None:
     from distributed import as_completed
 
     token = uuid.uuid4().hex[:8]
@@ -248,14 +263,16 @@ def _run_cases(
     target, checked = in_flight_target(), time.monotonic()
     top_up(target)
     lost = 0
-    for future in done:
-        case = by_key.pop(future.key)
-        record = _outcome(future)
-        if record is None:
-            lost += 1
-        else:
-            on_done(case, record)
-        future.release()
+    for batch in done.batches():  # all that completed meanwhile: one gather, one write
+        finished = []
+        for future, record in zip(batch, _outcomes(client, batch)):
+            case = by_key.pop(future.key)
+            if record is None:
+                lost += 1
+            else:
+                finished.append((case, record))
+            future.release()
+        on_done(finished)
         if time.monotonic() - checked > CLUSTER_CHECK_S:
             target, checked = in_flight_target(), time.monotonic()
         top_up(target)
@@ -299,9 +316,10 @@ def run_sweep(spec: SweepSpec, options: SweepOptions, case_fn: CaseFunction = ru
         store = open_store(out, options.fmt, param_columns(spec), info)
         (out / "cases").mkdir(exist_ok=True)
         remove_stale_temporaries(out / "cases")
-        finished = {
-            cid for cid, status in store.statuses().items() if not (options.retry_errors and status == "error")
-        }
+        if options.retry_errors:
+            finished = {cid for cid, status in store.statuses().items() if status != "error"}
+        else:
+            finished = store.done_ids()
         todo = [c for c in cases if c.case_id not in finished]
         counts = {"ok": 0, "warning": 0, "error": 0}
         log.info("%d cases, %d already done", len(cases), len(cases) - len(todo))
@@ -313,10 +331,11 @@ def run_sweep(spec: SweepSpec, options: SweepOptions, case_fn: CaseFunction = ru
                 file=sys.stderr, disable=not options.progress, dynamic_ncols=True,
             ) as bar:
 
-                def on_done(case: Case, record: Mapping[str, Any]) -> None:
-                    _finish(out, spec.name, store, case, record)
-                    counts[record["status"] if record["status"] in counts else "error"] += 1
-                    bar.update(1)
+                def on_done(finished: Sequence[tuple[Case, Mapping[str, Any]]]) -> None:
+                    _finish(out, spec.name, store, finished)
+                    for _, record in finished:
+                        counts[record["status"] if record["status"] in counts else "error"] += 1
+                    bar.update(len(finished))
                     if counts["error"]:
                         bar.set_postfix(errors=counts["error"], refresh=False)
 

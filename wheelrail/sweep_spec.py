@@ -103,7 +103,7 @@ class SweepSpec:
     def with_overrides(self, **changes: Any) -> "SweepSpec":
         """The same sweep with scalar overrides (e.g. ``backend``) applied to every case."""
         for key, value in changes.items():
-            if any(key == a.name or (a.linked and any(key in t for t in a.values)) for a in self.axes):
+            if any(key == a.name or (a.linked and any(key in dict(t) for t in a.values)) for a in self.axes):
                 raise ValueError(f"`{key}` is swept in the sweep file and cannot also be set for all cases")
         base = {**self.base, **{k: normalize(k, v, "override") for k, v in changes.items()}}
         return SweepSpec(self.name, base, self.axes, self.mode, self.samples, self.seed)

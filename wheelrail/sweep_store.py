@@ -80,7 +80,9 @@ class ResultStore(Protocol):
 
     def statuses(self) -> dict[str, str]: ...
 
-    def append(self, row: Mapping[str, Any]) -> None: ...
+    def done_ids(self) -> set[str]: ...
+
+    def append_many(self, rows: Sequence[Mapping[str, Any]]) -> None: ...
 
     def rows(self) -> list[dict[str, Any]]: ...
 
@@ -180,13 +182,21 @@ class CsvStore:
         finally:
             os.close(fd)
 
-    def append(self, row: Mapping[str, Any]) -> None:
+    def _line(self, row: Mapping[str, Any]) -> str:
         buf = io.StringIO()
         csv.writer(buf, lineterminator="").writerow(
             _csv_field(_encode(row.get(c.name), c.kind)) for c in self.columns
         )
         body = buf.getvalue()
-        self._write(f"{body},{zlib.crc32(body.encode()):08x}\n".encode())
+        return f"{body},{zlib.crc32(body.encode()):08x}\n"
+
+    def append_many(self, rows: Sequence[Mapping[str, Any]]) -> None:
+        """Whole lines in one write and one fsync (a crash can cut only the last line)."""
+        if rows:
+            self._write("".join(self._line(r) for r in rows).encode())
+
+    def append(self, row: Mapping[str, Any]) -> None:
+        self.append_many([row])
 
     def rows(self) -> list[dict[str, Any]]:
         """One row per case; a later row of a case (``--retry-errors``) replaces the earlier."""
@@ -200,6 +210,9 @@ class CsvStore:
         """case_id -> status of every case with a row (the last row of a case wins)."""
         at = [c.name for c in self.columns].index("status")
         return {fields[0]: fields[at] for fields in csv.reader(self._lines()[0])}
+
+    def done_ids(self) -> set[str]:
+        return {line.split(",", 1)[0] for line in self._lines()[0]}
 
 
 # -- Parquet -----------------------------------------------------------------------------
@@ -225,16 +238,26 @@ class ParquetStore:
     def _part(self, cid: str) -> Path:
         return self.path / f"part-{cid}.parquet"
 
-    def append(self, row: Mapping[str, Any]) -> None:
+    def append_many(self, rows: Sequence[Mapping[str, Any]]) -> None:
+        """A part per row, each fsync'd before its os.replace; the folder fsync'd once."""
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        record = {c.name: _encode(row.get(c.name), c.kind) for c in self.columns}
-        table = pa.Table.from_pylist([record], schema=_arrow_schema(self.columns))
-        buf = io.BytesIO()
-        pq.write_table(table, buf)
-        atomic_write_bytes(self._part(str(row["case_id"])), buf.getvalue())
-        _fsync_dir(self.path)
+        schema = _arrow_schema(self.columns)
+        for row in rows:
+            record = {c.name: _encode(row.get(c.name), c.kind) for c in self.columns}
+            buf = io.BytesIO()
+            pq.write_table(pa.Table.from_pylist([record], schema=schema), buf)
+            atomic_write_bytes(self._part(str(row["case_id"])), buf.getvalue())
+        if rows:
+            _fsync_dir(self.path)
+
+    def append(self, row: Mapping[str, Any]) -> None:
+        self.append_many([row])
+
+    def done_ids(self) -> set[str]:
+        """From the file names alone: fast for many parts."""
+        return {p.name[len("part-"):-len(".parquet")] for p in self.path.glob("part-*.parquet")}
 
     def statuses(self) -> dict[str, str]:
         """case_id -> status of every case with a part (a rerun replaces the part)."""
@@ -340,6 +363,14 @@ def read_results(out_dir: str | Path) -> tuple[list[dict[str, Any]], tuple[str, 
     fmt = StoreFormat(manifest["format"])
     columns = [Column(n, k) for n, k in manifest["columns"]]
     return _store(d, fmt, columns).rows(), tuple(manifest.get("param_keys", ()))
+
+
+def replace_file(path: Path, data: bytes) -> None:
+    """Write ``path`` via a temporary file and os.replace: readers see the old or the new
+    file, never part of one.  No fsync: for files a crash may lose (they can be rebuilt)."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
 
 
 def remove_stale_temporaries(folder: Path, patterns: Iterable[str] = (".*.toml.*",)) -> None:
