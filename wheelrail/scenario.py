@@ -43,6 +43,9 @@ _CHOICES: dict[str, tuple[str, ...]] = {
 }
 
 
+_TP, _CORR, _CHAIN, _CONTACT, _CC = TrackParams(), Corrugation(), ChainParams(), ContactParams(), CouplingConfig()
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A complete run description (SI units).  Defaults: Table 1, v = 100 m/s, N = 3,
@@ -50,33 +53,34 @@ class Scenario:
 
     name: str = "custom"
     description: str = ""
-    # track (Eq. 1, Table 1)
-    E: float = 210e9
-    I: float = 3055e-8
-    rho: float = 60.0
-    K0: float = 4.08e6
-    c: float = 1.56e3
-    G_P: float = 43.3e6
-    H_P: float = 0.3
+    # track (Eq. 1, Table 1: the TrackParams defaults)
+    E: float = _TP.E
+    I: float = _TP.I
+    rho: float = _TP.rho
+    K0: float = _TP.K0
+    c: float = _TP.c
+    G_P: float = _TP.G_P
+    H_P: float = _TP.H_P
     v: float = 100.0
     track_model: str = "quasi-static"
     track_hold: str = "linear"  # how the rail response takes P over a step (TrackSetup.hold)
-    # irregularity (Eq. 18)
+    # irregularity (Eq. 18: the Corrugation defaults)
     irregularity: str = "none"
-    e: float = 0.35e-3
-    x_z1: float = 20.0
-    x_z2: float = 40.0
-    wavelength: float = 1.0
+    e: float = _CORR.e
+    x_z1: float = _CORR.x_z1
+    x_z2: float = _CORR.x_z2
+    wavelength: float = _CORR.wavelength
     profile_file: str = ""
-    # vehicle (Fig. 2, Table 1); c_vehicle are the dashpots c1..c_{N-1}
-    m: tuple[float, ...] = (1125.0, 2000.0, 6875.0)
-    k: tuple[float, ...] = (6.3e6, 390e3)
-    c_vehicle: tuple[float, ...] = (23e3, 20e3)
-    g: float = 9.81
-    contact: str = "hertz"
-    C_H: float = 98.92e9
-    k_c: float = 1.5e9
-    gravity: str = "wheel"
+    # vehicle (Fig. 2, Table 1: the ChainParams / ContactParams defaults); c_vehicle are
+    # the dashpots c1..c_{N-1}
+    m: tuple[float, ...] = _CHAIN.m
+    k: tuple[float, ...] = _CHAIN.k
+    c_vehicle: tuple[float, ...] = _CHAIN.c
+    g: float = _CHAIN.g
+    contact: str = _CONTACT.law.value
+    C_H: float = _CONTACT.C_H
+    k_c: float = _CONTACT.k_c
+    gravity: str = _CHAIN.gravity.value
     initial: str = "rest"
     # a general linear vehicle (docs/vehicles.md); when set it replaces m, k, c_vehicle,
     # gravity and g; the contact keys and `initial` still apply
@@ -84,19 +88,19 @@ class Scenario:
     # time
     step: float = 8e-5  # [s]: 0.6 s in 7500 steps; meets 1e-3 on all six built-ins (docs/accuracy.md)
     tend: float = 0.6
-    # coupling
-    coupling: str = "iterate"
-    ordering: str = "gauss-seidel"
-    update: str = "iqn-ils"
-    rtol: float = 1e-10
-    atol_P: float = 1e-6
-    atol_u: float = 1e-16
-    max_iterations: int = 50
-    omega: float = 0.01
-    reuse: int = 4
-    extrapolation: int = 2
-    on_nonconvergence: str = "error"
-    bracket: bool = True
+    # coupling (the CouplingConfig defaults)
+    coupling: str = _CC.mode.value
+    ordering: str = _CC.ordering.value
+    update: str = _CC.update.value
+    rtol: float = _CC.rtol
+    atol_P: float = _CC.atol_P
+    atol_u: float = _CC.atol_u
+    max_iterations: int = _CC.max_iterations
+    omega: float = _CC.omega
+    reuse: int = _CC.reuse
+    extrapolation: int = _CC.extrapolation
+    on_nonconvergence: str = _CC.on_nonconvergence.value
+    bracket: bool = _CC.bracket
     backend: str = "fmu"
 
     def __post_init__(self) -> None:

@@ -5,6 +5,8 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
+from vehicle_model.params import parse_enum as _choice
+
 
 class CouplingMode(Enum):
     ITERATE = "iterate"  # step iteration with rollback (the paper's Fig. 3, per step)
@@ -26,16 +28,6 @@ class UpdateKind(Enum):
 class OnNonConvergence(Enum):
     ERROR = "error"  # raise ConvergenceError (default)
     WARN = "warn"  # log a warning, flag the step in the output, go on
-
-
-def _choice(enum_type, name, value):
-    if isinstance(value, enum_type):
-        return value
-    for m in enum_type:
-        if value == m.value:
-            return m
-    allowed = " | ".join(f'"{m.value}"' for m in enum_type)
-    raise ValueError(f"`{name}` must be one of {allowed}, got {value!r}")
 
 
 @dataclass(frozen=True)
