@@ -191,6 +191,13 @@ class _Files:
         else:
             self._folder, self.ssd_name = self.path.parent, self.path.name
 
+    def __enter__(self) -> "_Files":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._zip is not None:
+            self._zip.close()
+
     def read(self, name: str, what: str) -> bytes:
         """The bytes of ``name`` (relative, or a file: URI / absolute path); ``what`` names
         the referrer in the error message."""
@@ -373,17 +380,17 @@ def _vehicle_keys(values: Mapping[str, Any], data: dict[str, Any]) -> None:
 def load_ssp(path: str | Path) -> Scenario:
     """The scenario of an SSP holding wheelrail's Track and Vehicle FMUs (see the module
     docstring).  Raises ValueError naming what does not fit."""
-    files = _Files(path)
-    try:
-        root = ET.fromstring(files.read(files.ssd_name, "SSP"))
-    except ET.ParseError as exc:
-        raise ValueError(f"SSP {Path(path).name}: invalid XML in {files.ssd_name}: {exc}") from None
-    if root.tag != _q(SSD, "SystemStructureDescription"):
-        raise ValueError(f"SSP {Path(path).name}: {files.ssd_name} is not an SSP 1.0 SystemStructureDescription")
-    system = root.find(_q(SSD, "System"))
-    if system is None:
-        raise ValueError(f"SSP {Path(path).name}: no ssd:System")
-    comps = _components(system, files)
+    with _Files(path) as files:
+        try:
+            root = ET.fromstring(files.read(files.ssd_name, "SSP"))
+        except ET.ParseError as exc:
+            raise ValueError(f"SSP {Path(path).name}: invalid XML in {files.ssd_name}: {exc}") from None
+        if root.tag != _q(SSD, "SystemStructureDescription"):
+            raise ValueError(f"SSP {Path(path).name}: {files.ssd_name} is not an SSP 1.0 SystemStructureDescription")
+        system = root.find(_q(SSD, "System"))
+        if system is None:
+            raise ValueError(f"SSP {Path(path).name}: no ssd:System")
+        comps = _components(system, files)
     _check_connections(system, comps)
     data: dict[str, Any] = {"name": root.get("name") or Path(path).stem}
     data.update(_annotation(root))
