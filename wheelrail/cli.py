@@ -15,7 +15,7 @@ EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
 #: Modules adding sub-commands: each has ``register(subparsers) -> {name: handler}``,
 #: a handler taking the parsed arguments and returning an exit code.
-COMMAND_MODULES: tuple[str, ...] = ("wheelrail.sweep_cli", "wheelrail.ssp_cli")
+COMMAND_MODULES: tuple[str, ...] = ("wheelrail.sweep_cli", "wheelrail.ssp_cli", "wheelrail.report_cli")
 
 
 class _Parser(argparse.ArgumentParser):
