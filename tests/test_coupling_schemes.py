@@ -156,3 +156,11 @@ def test_modes_and_orderings_converge_to_the_same_answer():
         scale = base.w_static
         assert np.max(np.abs(res.w0 - ref.w0)) / scale < 1e-8, changes
         assert np.max(np.abs(res.w - ref.w)) / scale < 1e-8, changes
+
+
+def test_convergence_error_survives_pickling():
+    import pickle
+
+    err = pickle.loads(pickle.dumps(ConvergenceError(0.25, 7, [3.0, 2.0, 1.5])))
+    assert (err.t, err.iterations, err.residuals) == (0.25, 7, [3.0, 2.0, 1.5])
+    assert "t = 0.25 s" in str(err)

@@ -40,6 +40,9 @@ class ConvergenceError(RuntimeError):
             f"residual/tolerance history (last 8): [{hist}]"
         )
 
+    def __reduce__(self):  # picklable, so it crosses process and Dask worker boundaries
+        return (type(self), (self.t, self.iterations, self.residuals))
+
 
 @dataclass
 class StepStats:

@@ -7,6 +7,7 @@ that interface quantities of different units are comparable.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+import math
 from collections import deque
 
 import numpy as np
@@ -151,12 +152,13 @@ class Bracketed(InterfaceUpdate):
     compliance in series with a positive contact stiffness: P -> u_rail -> P).
 
     Then each evaluation brackets the root: r = F(x) - x > 0 means x < x* <= F(x), and
-    r < 0 means F(x) <= x* < x.  The wrapped update proposes the next guess; a proposal
-    outside the current bracket (a quasi-Newton step taken with a secant from another
-    contact regime, e.g. at contact loss or regain) is replaced by a regula-falsi point
-    between the evaluated guesses on either side (Illinois variant); with guesses on one
-    side only, by the far bound (an image F(x)); else by the bracket's midpoint.  The
-    bracket is reset every step.
+    r < 0 means F(x) <= x* < x.  The wrapped update proposes the next guess; it is taken
+    when it lies inside the bracket and the bracket keeps shrinking (at least halving
+    over two updates).  Otherwise -- a quasi-Newton step taken with a secant from another
+    contact regime, e.g. at contact loss or regain -- the next guess is the Illinois
+    regula-falsi point between the evaluated guesses on either side, after trying each
+    bound that is an image F(x) (the root itself when the loop saturates at P = 0);
+    failing those, the midpoint.  The bracket is reset every step.
     """
 
     def __init__(self, inner: InterfaceUpdate) -> None:
@@ -168,45 +170,55 @@ class Bracketed(InterfaceUpdate):
         self._lo, self._hi = -np.inf, np.inf  # the bracket
         self._below: list[float] | None = None  # [x, r] of the best guess with r > 0
         self._above: list[float] | None = None  # [x, r] of the best guess with r < 0
-        self._side = 0  # side replaced last by a safeguard step (Illinois)
+        self._replaced = 0  # +1 / -1: which end the last evaluation replaced (Illinois)
+        self._widths: list[float] = []
+        self._image_lo = self._image_hi = False  # a bound is an image F(x), not yet evaluated
 
-    def _record(self, xv: float, r: float) -> None:
+    def _record(self, xv: float, xt: float) -> None:
+        r = xt - xv
         if r > 0:
-            self._lo, self._hi = max(self._lo, xv), min(self._hi, xv + r)
+            if xv >= self._lo:
+                self._lo, self._image_lo = xv, False
+            if xt < self._hi:
+                self._hi, self._image_hi = xt, True
             if self._below is None or xv >= self._below[0]:
-                self._below = [xv, r]
+                if self._replaced == 1 and self._above is not None:
+                    self._above[1] *= 0.5  # the same end twice in a row: Illinois
+                self._below, self._replaced = [xv, r], 1
         elif r < 0:
-            self._lo, self._hi = max(self._lo, xv + r), min(self._hi, xv)
+            if xt > self._lo:
+                self._lo, self._image_lo = xt, True
+            if xv <= self._hi:
+                self._hi, self._image_hi = xv, False
             if self._above is None or xv <= self._above[0]:
-                self._above = [xv, r]
+                if self._replaced == -1 and self._below is not None:
+                    self._below[1] *= 0.5
+                self._above, self._replaced = [xv, r], -1
 
     def _safe_point(self) -> float:
         lo, hi, b, a = self._lo, self._hi, self._below, self._above
+        # an image bound not evaluated yet: where the loop saturates (P = 0 once the wheel
+        # lifts off) it is the root itself, else it tightens the bracket from the far side
+        if self._image_lo and math.isfinite(lo):
+            return lo
+        if self._image_hi and math.isfinite(hi):
+            return hi
         if b is not None and a is not None and b[1] != a[1]:
             x = b[0] - b[1] * (a[0] - b[0]) / (a[1] - b[1])
             if lo < x < hi:
                 return x
-        # one side evaluated only: its image F(x) is the far bound; evaluate there (it is
-        # the root itself when the loop saturates, e.g. P = 0 once the wheel lifts off)
-        if a is None and b is not None:
-            return hi
-        if b is None and a is not None:
-            return lo
         return 0.5 * (lo + hi)
 
     def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
-        xv = float(x[0])
-        r = float(x_tilde[0]) - xv
-        side = 1 if r > 0 else -1
-        if self._side == side:  # Illinois: the same end retained twice, halve the other's weight
-            other = self._above if side > 0 else self._below
-            if other is not None:
-                other[1] *= 0.5
-        self._record(xv, r)
+        self._record(float(x[0]), float(x_tilde[0]))
         proposal = self.inner.update(x, x_tilde)
+        lo, hi = self._lo, self._hi
+        if not lo < hi:
+            return proposal
+        widths = self._widths
+        widths.append(hi - lo)
+        stalled = len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]
         p = float(proposal[0])
-        if self._lo < self._hi and not (self._lo < p < self._hi):
-            self._side = side
+        if stalled or not (lo < p < hi):
             return np.array([self._safe_point()])
-        self._side = 0
         return proposal
