@@ -72,6 +72,7 @@ class NewmarkStepper:
         if extra is not None and extra.dof >= vehicle.n:
             raise ValueError(f"external load `dof` must be an index in 0..{vehicle.n - 1}, got {extra.dof}")
         self.vehicle, self.contact, self.extra = vehicle, contact, extra
+        self._wheel = vehicle.wheel
         self._factors: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
         self._load: dict[float, np.ndarray] = {}  # per h: change of [x1; v1; a1] per N of extra load
         # the prediction does not depend on the input: reuse it while a master iterates
@@ -106,7 +107,7 @@ class NewmarkStepper:
 
     def advance(self, state: VehicleState, u_end: float, t_end: float, h: float) -> VehicleState:
         """One step of length h [s] from ``state`` with rail input ``u_end`` [m] at its end."""
-        T, t0, sv, s = self._factor(h)
+        T, t0, sv, s = self._factors[h] if h in self._factors else self._factor(h)
         last = self._last
         if last is not None and last[0] is state and last[1] == h:
             X_pred = last[2]
@@ -117,7 +118,7 @@ class NewmarkStepper:
             F1 = self.extra.at(t_end)
             if F1 != 0.0:
                 X_pred = X_pred + self._load[h] * F1  # a new array: the cached prediction stays
-        P1 = solve_implicit_contact(self.contact, float(X_pred[self.vehicle.wheel]) - u_end, s)
+        P1 = solve_implicit_contact(self.contact, X_pred.item(self._wheel) - u_end, s)
         return VehicleState(X_pred - sv * P1, float(u_end), P1)
 
 

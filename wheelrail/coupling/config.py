@@ -44,7 +44,7 @@ class CouplingConfig:
              the loop is monotone (true for the package's track and vehicle models)
     """
 
-    mode: CouplingMode = CouplingMode.ITERATE
+    mode: CouplingMode = CouplingMode.LOOP_SOLVE
     ordering: Ordering = Ordering.GAUSS_SEIDEL
     update: UpdateKind = UpdateKind.IQN_ILS
     rtol: float = 1e-10

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import logging
+import math
 from abc import ABC, abstractmethod
 from typing import Any
 from dataclasses import dataclass, field
@@ -119,7 +120,7 @@ class CouplingScheme(ABC):
         if not hist:
             return np.zeros(self._scale.size)
         if order >= 2 and len(hist) >= 3:
-            return 3.0 * hist[-1] - 3.0 * hist[-2] + hist[-3]
+            return 3.0 * (hist[-1] - hist[-2]) + hist[-3]
         if order >= 1 and len(hist) >= 2:
             return 2.0 * hist[-1] - hist[-2]
         return hist[-1].copy()
@@ -138,9 +139,11 @@ class CouplingScheme(ABC):
             if ok:
                 self._remember(x)
                 return StepStats(k, True, residuals)
-            if not np.isfinite(x_t).all():
+            if not (math.isfinite(x_t[0]) if x_t.size == 1 else np.isfinite(x_t).all()):
                 break
-            x = update(x / scale, x_t / scale) * scale
+            # scaling matters only between quantities of different units (Jacobi): every
+            # update is invariant to the scale of a single interface value
+            x = update(x, x_t) if x.size == 1 else update(x / scale, x_t / scale) * scale
         if cfg.on_nonconvergence is OnNonConvergence.ERROR:
             raise ConvergenceError(t, len(residuals), residuals)
         log.warning("coupling step at t = %.6g s not converged after %d iterations", t, len(residuals))

@@ -130,7 +130,7 @@ class IQNILS(InterfaceUpdate):
         if self._last is not None:
             r_old, xt_old = self._last
             dv = r - r_old
-            if dv.any():
+            if (dv[0] != 0.0) if dv.size == 1 else dv.any():
                 self._cols.append((dv, x_tilde - xt_old))
         self._last = (r, x_tilde.copy())
         if r.size == 1:  # one interface value: the QR filter keeps only the newest column
