@@ -38,6 +38,51 @@ def grid_spec(n: int, tend: float, backend: str):
     }, name=f"bench{n}")
 
 
+CLK_TCK = os.sysconf("SC_CLK_TCK")
+
+
+def _busy_jiffies() -> int:
+    """Non-idle CPU time of the whole machine [jiffies] (/proc/stat)."""
+    fields = [int(x) for x in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    return sum(fields) - fields[3] - fields[4]  # minus idle and iowait
+
+
+def _tree_jiffies(root: int) -> int:
+    """utime + stime of ``root`` and all its descendants alive now [jiffies]."""
+    parent, ticks = {}, {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            rest = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        pid = int(stat.parent.name)
+        parent[pid] = int(rest[1])
+        ticks[pid] = sum(int(x) for x in rest[11:15])  # utime, stime, and of waited-for children
+    tree, frontier = {root}, [root]
+    while frontier:
+        kids = [p for p, pp in parent.items() if pp in frontier and p not in tree]
+        tree.update(kids)
+        frontier = kids
+    return sum(ticks.get(p, 0) for p in tree)
+
+
+class OtherLoad:
+    """Cores used by processes outside this benchmark's tree while it timed something: a
+    shared machine makes a speed-up meaningless unless this is near 0."""
+
+    def __init__(self) -> None:
+        self.samples: list[float] = []
+
+    def __enter__(self) -> "OtherLoad":
+        self._t, self._busy, self._own = time.perf_counter(), _busy_jiffies(), _tree_jiffies(os.getpid())
+        return self
+
+    def __exit__(self, *exc) -> None:  # noqa: ANN002
+        dt = time.perf_counter() - self._t
+        other = (_busy_jiffies() - self._busy) - (_tree_jiffies(os.getpid()) - self._own)
+        self.samples.append(max(0.0, other / CLK_TCK / dt))
+
+
 def serial(spec) -> float:
     start = time.perf_counter()
     for case in expand(spec):
@@ -125,17 +170,20 @@ def main() -> None:
     short = grid_spec(args.short, 0.0008, args.backend)  # 10 steps of 8e-5 s
     serial(grid_spec(2, 0.01, args.backend))  # warm-up: imports, caches
     best = min
-    t_end_to_end = best(distributed(spec, args.workers, None)[0] for _ in range(args.repeat))
     start = time.perf_counter()
     with LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
         t_startup = time.perf_counter() - start
         addr = cluster.scheduler_address
         distributed(grid_spec(2, 0.01, args.backend), args.workers, addr)  # warm the workers' imports
-        serial_runs, warm_runs = [], []
-        for _ in range(args.repeat):  # interleaved, so that a burst of load hits both
-            serial_runs.append(serial(spec))
-            warm_runs.append(distributed(spec, args.workers, addr))
-        t_serial = best(serial_runs)
+        serial_runs, warm_runs, e2e_runs, other = [], [], [], OtherLoad()
+        for _ in range(args.repeat):  # interleaved, so that a burst of load hits all three
+            with other:
+                serial_runs.append(serial(spec))
+            with other:
+                warm_runs.append(distributed(spec, args.workers, addr))
+            with other:  # run_sweep starting (and stopping) its own LocalCluster
+                e2e_runs.append(distributed(spec, args.workers, None)[0])
+        t_serial, t_end_to_end = best(serial_runs), best(e2e_runs)
         t_warm, t_case_worker = best(warm_runs)
         t_short_serial = best(serial(short) for _ in range(args.repeat))
         t_short_dist = best(distributed(short, args.workers, addr)[0] for _ in range(args.repeat))
@@ -153,6 +201,11 @@ def main() -> None:
     print(f"  {'run_sweep on a running cluster':44s} {t_warm:7.2f} s   speed-up {t_serial / t_warm:4.2f}x")
     print(f"  {'  one case on its worker (mean)':44s} {t_case_worker:7.3f} s   vs {t_serial / n:.3f} s serial")
     print(f"  {'LocalCluster start-up':44s} {t_startup:7.2f} s")
+    print("  each repeat: serial / on a running cluster / end to end [s], speed-ups, other processes' cores")
+    for i, (ts, (tw, _), te) in enumerate(zip(serial_runs, warm_runs, e2e_runs)):
+        o = other.samples[3 * i:3 * i + 3]
+        print(f"    {i + 1}: {ts:6.2f} / {tw:6.2f} / {te:6.2f}   {ts / tw:4.2f}x / {ts / te:4.2f}x   "
+              f"other {o[0]:.2f} / {o[1]:.2f} / {o[2]:.2f}")
     m = args.short
     overhead = (t_short_dist * w - t_short_serial) / m
     overhead_csv = (t_short_csv * w - t_short_serial) / m

@@ -204,9 +204,10 @@ def test_eight_cases_on_two_workers_equal_serial_runs(tmp_path):
     again = json.loads((tmp_path / "rerun" / "summary.json").read_text())
     assert all(again[k] == rows[cid][k] for k in METRIC_KEYS if k != "wall_s")
 
-    # rerunning the same sweep recomputes nothing; plot-sweep draws the map
+    # rerunning the same sweep recomputes nothing (and restores a lost case file)
+    (out / "cases" / f"{cid}.toml").unlink()
     report = run_sweep(spec, SweepOptions(out, StoreFormat.PARQUET, backend="direct", workers=2, progress=False))
-    assert (report.skipped, report.ok) == (8, 0)
+    assert (report.skipped, report.ok) == (8, 0) and (out / "cases" / f"{cid}.toml").is_file()
     png = tmp_path / "map.png"
     assert main(["plot-sweep", str(out), "--x", "v", "--y", "wavelength", "--metric", "P_max", "--out", str(png)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000

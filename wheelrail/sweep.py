@@ -204,11 +204,22 @@ def _prebuild_fmus(cases: Sequence[Case], options: SweepOptions) -> None:
         log.info("FMUs for N = %d: %s", n, ensure_fmus(n, options.fmu_dir)[0].parent)
 
 
+def _write_case_file(out_dir: Path, name: str, case: Case) -> None:
+    header = (f"case {case.case_id} of sweep {name}", "reproduce: wheelrail run THIS_FILE")
+    replace_file(out_dir / "cases" / f"{case.case_id}.toml", scenario_toml(case.scenario, header).encode())
+
+
+def _restore_case_files(out_dir: Path, name: str, done: Sequence[Case]) -> None:
+    """Write again the TOML files of done cases that a crash lost (they are not fsync'd)."""
+    for case in done:
+        if not (out_dir / "cases" / f"{case.case_id}.toml").is_file():
+            _write_case_file(out_dir, name, case)
+
+
 def _finish(out_dir: Path, name: str, store: Any, finished: Sequence[tuple[Case, Mapping[str, Any]]]) -> None:
     """Write the cases' TOML files, then their rows: the rows are the commit point."""
     for case, _ in finished:
-        header = (f"case {case.case_id} of sweep {name}", "reproduce: wheelrail run THIS_FILE")
-        replace_file(out_dir / "cases" / f"{case.case_id}.toml", scenario_toml(case.scenario, header).encode())
+        _write_case_file(out_dir, name, case)
     store.append_many([make_row(case, record) for case, record in finished])
 
 
@@ -321,6 +332,7 @@ def run_sweep(spec: SweepSpec, options: SweepOptions, case_fn: CaseFunction = ru
         else:
             finished = store.done_ids()
         todo = [c for c in cases if c.case_id not in finished]
+        _restore_case_files(out, spec.name, [c for c in cases if c.case_id in finished])
         counts = {"ok": 0, "warning": 0, "error": 0}
         log.info("%d cases, %d already done", len(cases), len(cases) - len(todo))
         if todo:
