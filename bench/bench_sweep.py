@@ -24,7 +24,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from wheelrail.sweep import SweepOptions, run_case, run_sweep
+from wheelrail.sweep import SweepOptions, local_cluster, run_case, run_sweep
 from wheelrail.sweep_spec import expand, parse_sweep
 from wheelrail.sweep_store import StoreFormat, open_store, read_results
 
@@ -163,7 +163,7 @@ def main() -> None:
     ap.add_argument("--backend", choices=("direct", "fmu"), default="direct")
     ap.add_argument("--repeat", type=int, default=3, help="best of N for the timed runs (a shared machine is noisy)")
     args = ap.parse_args()
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     print(f"cores {os.cpu_count()}, load average {os.getloadavg()[0]:.2f} at start")
     spec = grid_spec(args.cases, args.tend, args.backend)
@@ -171,7 +171,7 @@ def main() -> None:
     serial(grid_spec(2, 0.01, args.backend))  # warm-up: imports, caches
     best = min
     start = time.perf_counter()
-    with LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+    with local_cluster(args.workers) as cluster:  # the cluster run_sweep starts, kept running
         t_startup = time.perf_counter() - start
         addr = cluster.scheduler_address
         distributed(grid_spec(2, 0.01, args.backend), args.workers, addr)  # warm the workers' imports

@@ -174,9 +174,30 @@ def _workers_ignore_sigint() -> Iterator[None]:
 
 
 @contextlib.contextmanager
-def _client(options: SweepOptions, n_cases: int) -> Iterator[Any]:
+def local_cluster(n_workers: int, retries: int = 2) -> Iterator[Any]:
+    """A LocalCluster of single-threaded worker processes set up for sweeps.
+
+    allowed-failures: deaths of a worker running a case before the case counts as failed;
+    worker-saturation 1.0: a worker holds only the case it runs, so a case that kills its
+    worker costs no other case one of its attempts; no profiler: its 10 ms stack sampling
+    costs a case ~4 % (measured with bench/bench_sweep.py)."""
     import dask
-    from distributed import Client, LocalCluster
+    from distributed import LocalCluster
+
+    config = {
+        "distributed.scheduler.allowed-failures": retries,
+        "distributed.scheduler.worker-saturation": 1.0,
+        "distributed.worker.profile.enabled": False,
+    }
+    with dask.config.set(config), _workers_ignore_sigint():
+        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=":0")
+    with cluster:
+        yield cluster
+
+
+@contextlib.contextmanager
+def _client(options: SweepOptions, n_cases: int) -> Iterator[Any]:
+    from distributed import Client
 
     if options.scheduler:
         with Client(options.scheduler, timeout="30s") as client:
@@ -184,13 +205,7 @@ def _client(options: SweepOptions, n_cases: int) -> Iterator[Any]:
             yield client
         return
     n = _local_workers(options, n_cases)
-    # allowed-failures: deaths of a worker running a case before the case counts as failed;
-    # worker-saturation 1.0: a worker holds only the case it runs, so a case that kills its
-    # worker costs no other case one of its attempts
-    config = {"distributed.scheduler.allowed-failures": options.retries, "distributed.scheduler.worker-saturation": 1.0}
-    with dask.config.set(config), _workers_ignore_sigint():
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0")
-    with cluster, Client(cluster) as client:
+    with local_cluster(n, options.retries) as cluster, Client(cluster) as client:
         log.info("local cluster: %d worker processes, dashboard %s", n, client.dashboard_link)
         yield client
 
