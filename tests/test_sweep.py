@@ -1,7 +1,7 @@
 """Parameter sweeps on Dask distributed: expansion, the append-only store, equality with
 serial runs, failing cases, killed workers, kill/Ctrl-C and resume, plot-sweep.
 
-Cases are short (tend 0.02-0.05 s, direct backend) so the file runs in well under a minute
+Cases are short (tend 0.02-0.1 s, direct backend) so the file runs in well under a minute
 on 2 cores; most of the time is Dask starting local clusters.
 """
 from __future__ import annotations
@@ -308,7 +308,7 @@ def _wait_for_rows(out: Path, proc: subprocess.Popen, n: int, timeout: float = 6
 
 def _sixteen_cases(tmp_path: Path) -> tuple[Path, set[str]]:
     path = write(tmp_path / "sixteen.toml", """scenario = "paper-fig8c"
-tend = 0.05
+tend = 0.1
 x_z1 = 1.0
 [grid]
 v = [40.0, 60.0, 80.0, 100.0]
