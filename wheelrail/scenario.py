@@ -28,7 +28,7 @@ from .vehicle_file import VehicleSpec, load_vehicle_toml
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 
-_CHOICES: dict[str, tuple[str, ...]] = {
+CHOICES: dict[str, tuple[str, ...]] = {
     "track_model": ("quasi-static", "dynamic"),
     "track_hold": ("linear", "end"),
     "irregularity": ("none", "corrugation", "profile"),
@@ -106,8 +106,8 @@ class Scenario:
     def __post_init__(self) -> None:
         for f in fields(self):
             val = getattr(self, f.name)
-            if f.name in _CHOICES and val not in _CHOICES[f.name]:
-                allowed = " | ".join(f'"{c}"' for c in _CHOICES[f.name])
+            if f.name in CHOICES and val not in CHOICES[f.name]:
+                allowed = " | ".join(f'"{c}"' for c in CHOICES[f.name])
                 raise ValueError(f"scenario key `{f.name}` must be one of {allowed}, got {val!r}")
             if f.type == "float":
                 if isinstance(val, bool) or not isinstance(val, (int, float)):

@@ -43,7 +43,7 @@ try:
 except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib  # type: ignore[no-redef]
 
-from .scenario import _CHOICES as SCENARIO_CHOICES  # the allowed strings of each choice key
+from .scenario import CHOICES as SCENARIO_CHOICES  # the allowed strings of each choice key
 from .scenario import Scenario, resolve
 
 log = logging.getLogger(__name__)
