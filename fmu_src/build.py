@@ -39,6 +39,8 @@ ROOT = HERE.parent
 PACKAGES = ("cosim_component", "track_model", "vehicle_model")
 #: The part of fmu_src the slaves import at run time (not the builder).
 RUNTIME_MODULES = ("__init__.py", "variables.py", "component_slave.py")
+#: The module each slave imports first (see its docstring), shipped at the resources' top.
+BOOTSTRAP = "wheelrail_fmu_bootstrap.py"
 TRACK_SCRIPT = HERE / "wheelrail_track_slave.py"
 VEHICLE_SCRIPT = HERE / "wheelrail_vehicle_slave.py"
 COUPLED_SCRIPT = HERE / "wheelrail_coupled_slave.py"
@@ -128,6 +130,10 @@ def _build(
         staged_script = stage / script.name
         shutil.copy2(script, staged_script)
         files = [ROOT / pkg for pkg in PACKAGES] + [_stage_modules(stage / "fmu_src", HERE, runtime)]
+        # the bootstrap sits beside the script: pythonfmu imports the script at build time too,
+        # and it lands at the top of the resources
+        shutil.copy2(HERE / BOOTSTRAP, stage / BOOTSTRAP)
+        files.append(stage / BOOTSTRAP)
         if wheelrail:
             files.append(_stage_modules(stage / "wheelrail", ROOT / "wheelrail", WHEELRAIL_RUNTIME))
         for name, content in configs.items():
@@ -140,6 +146,7 @@ def _build(
             built = FmuBuilder.build_FMU(staged_script, dest=dest, project_files=files, **OPTIONS)
         finally:
             _forget(stage, script.stem)
+            _forget(stage, Path(BOOTSTRAP).stem)
     _rewrite_model_description(Path(built), table, description)
     log.info("built %s", built)
     return Path(built)

@@ -12,7 +12,7 @@ from dataclasses import replace
 from typing import Any, Mapping
 
 from wheelrail.coupled import STATS_OUTPUTS
-from wheelrail.scenario import _CHOICES, Scenario, from_dict
+from wheelrail.scenario import CHOICES, Scenario, from_dict
 
 from .variables import (
     CONTINUOUS, DISCRETE, FIXED, INPUT, OUTPUT, PARAMETER, TRACK_VARIABLES, Value, Var, vehicle_variables,
@@ -58,7 +58,7 @@ _STATS = {
 
 
 def _choices(key: str) -> str:
-    return " | ".join(f'"{c}"' for c in _CHOICES[key])
+    return " | ".join(f'"{c}"' for c in CHOICES[key])
 
 
 def coupled_variables(scenario: Scenario) -> tuple[Var, ...]:
@@ -76,7 +76,7 @@ def coupled_variables(scenario: Scenario) -> tuple[Var, ...]:
         default = s[key]
         if isinstance(default, float) or key in ("rtol", "atol_P", "atol_u", "omega", "step"):
             default = float(default)
-        rows.append(Var(key, PARAMETER, FIXED, unit, text.format(_choices(key)) if key in _CHOICES else text, default))
+        rows.append(Var(key, PARAMETER, FIXED, unit, text.format(_choices(key)) if key in CHOICES else text, default))
     done = {r.name.partition("[")[0] for r in rows} | set(FIXED_KEYS) | ({"m", "k", "c_vehicle", "gravity", "g"} if general else set())
     for key in (k for k in s if k not in done):  # keys added to Scenario later: plain rows
         rows.append(Var(key, PARAMETER, FIXED, None, f"Scenario key `{key}` (see wheelrail.scenario)", s[key]))

@@ -5,24 +5,11 @@ Input P [N]; outputs w0, z, u_rail = w0 + z [m].  The rail response is chosen by
 """
 from __future__ import annotations
 
-import sys
-from pathlib import Path
+from wheelrail_fmu_bootstrap import forget_stale_packages
 
 #: The project packages this FMU carries in its resources folder.
-_OWN_PACKAGES = ("fmu_src", "cosim_component", "track_model", "vehicle_model")
-
-
-def _forget_stale_packages() -> None:
-    """Another FMU in this process may have imported the same packages from its own
-    resources folder, since deleted (fmpy's simulate_fmu removes its extraction folder):
-    forget them all so that they are imported again from this FMU's resources."""
-    loaded = [sys.modules[name] for name in _OWN_PACKAGES if name in sys.modules]
-    if any(not Path(getattr(m, "__file__", None) or "").is_file() for m in loaded):
-        for name in [m for m in sys.modules if m.split(".")[0] in _OWN_PACKAGES]:
-            del sys.modules[name]
-
-
-_forget_stale_packages()
+OWN_PACKAGES = ("fmu_src", "cosim_component", "track_model", "vehicle_model")
+forget_stale_packages(OWN_PACKAGES)
 
 # The imports below must follow the bootstrap above.  # noqa: E402
 from typing import Callable, Mapping
@@ -36,7 +23,7 @@ from fmu_src.variables import TRACK_VARIABLES, Value, parse_choice
 from track_model.component import RailResponse, TrackSetup, make_track_component
 from track_model.irregularity import Corrugation, Irregularity, read_profile_csv
 from track_model.params import TrackParams, check_speed
-from track_model.realisation import dynamic_response  # imported now: see _forget_stale_packages
+from track_model.realisation import dynamic_response  # imported now: see wheelrail_fmu_bootstrap
 from vehicle_model.params import InitialState
 
 

@@ -148,7 +148,7 @@ def test_nothing_inside_imports_fmpy(coupled_fmu, tmp_path):
 
 def test_libcosim_runs_paper_fig8c_as_wheelrail_run_does(coupled_fmu):
     s = builtin("paper-fig8c")
-    assert s.coupling == CouplingMode.ITERATE.value and s.contact == "hertz" and s.irregularity == "corrugation"
+    assert s.coupling == CouplingMode.LOOP_SOLVE.value and s.contact == "hertz" and s.irregularity == "corrugation"
     direct = run_scenario(s, backend="direct").result
     every = 5  # host step 4e-4 s = 5 internal steps of 8e-5 s
     cosim = Cosim(every * s.step)
