@@ -7,7 +7,7 @@ import pytest
 from wheelrail.coupling.config import CouplingConfig
 from wheelrail.coupling.schemes import ConvergenceError
 from wheelrail.master import simulate
-from wheelrail.runner import direct_subsystems, run_scenario
+from wheelrail.runner import run_scenario
 from wheelrail.scenario import builtin
 
 

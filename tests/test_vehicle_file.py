@@ -2,7 +2,6 @@
 scenario key vehicle_file in the direct backend."""
 from __future__ import annotations
 
-import textwrap
 from pathlib import Path
 
 import numpy as np

@@ -150,7 +150,7 @@ def static_state(vehicle: LinearVehicle, contact: ContactParams, u0: float) -> V
     The augmented system [K e_w; e_w^T 0] [x; P] = [G; x_w] gives P affine in the wheel
     position x_w = u0 + xi; the contact law then fixes xi (unique since dP/dxi <= 0).
     """
-    n, w = vehicle.n, vehicle.wheel
+    n = vehicle.n
     A = np.zeros((n + 1, n + 1))
     A[:n, :n] = vehicle.K
     A[:n, n] = vehicle.e_w

@@ -1,7 +1,6 @@
 """Run a scenario: build the two subsystems (FMU or in-process) and couple them."""
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -16,8 +15,6 @@ from .coupling.config import CouplingMode
 from .master import SimulationResult, simulate, step_count
 from .scenario import Scenario
 from .subsystem import DirectSubsystem, Subsystem
-
-log = logging.getLogger(__name__)
 
 
 def input_mode_for(scenario: Scenario) -> InputMode:
