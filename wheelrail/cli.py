@@ -36,14 +36,19 @@ def _positive_float(name: str):
     return parse
 
 
-def _masses(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--masses must be an integer >= 1, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"--masses must be an integer >= 1, got {text!r}")
-    return n
+def positive_int(name: str):
+    """An argparse type: an integer >= 1, the error naming the option ``name``."""
+
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer >= 1, got {text!r}") from None
+        if n < 1:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer >= 1, got {text!r}")
+        return n
+
+    return parse
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -53,7 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("build", help="build Track.fmu and Vehicle.fmu, or WheelRail.fmu (--coupled)")
     b.add_argument("--out", default=".", help="output folder (default: .)")
-    b.add_argument("--masses", type=_masses, default=None, help="number of vehicle masses N (default 3)")
+    b.add_argument("--masses", type=positive_int("--masses"), default=None, help="number of vehicle masses N (default 3)")
     b.add_argument("--vehicle", metavar="FILE.toml", default=None,
                    help="Vehicle.fmu of this general linear vehicle (docs/vehicles.md) instead of the chain")
     b.add_argument("--coupled", nargs="?", const="paper-fig8c", default=None, metavar="SCENARIO",

@@ -5,14 +5,7 @@ import argparse
 from pathlib import Path
 
 
-def _workers(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--workers must be an integer >= 1, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"--workers must be an integer >= 1, got {text!r}")
-    return n
+from .cli import positive_int
 
 
 def register(subparsers) -> dict:  # noqa: ANN001
@@ -22,7 +15,7 @@ def register(subparsers) -> dict:  # noqa: ANN001
     )
     p.add_argument("--out", default="docs/paper", help="output folder (default: docs/paper)")
     p.add_argument("--quick", action="store_true", help="coarser steps (2e-4 s), every case")
-    p.add_argument("--workers", type=_workers, default=2, help="worker processes (default 2)")
+    p.add_argument("--workers", type=positive_int("--workers"), default=2, help="worker processes (default 2)")
     return {"report": _cmd_report}
 
 

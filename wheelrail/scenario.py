@@ -241,15 +241,21 @@ def from_dict(data: Mapping[str, Any], base: Mapping[str, Any] | None = None) ->
     return Scenario(**merged)
 
 
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """The table of a TOML file; a one-line ValueError naming the ``what`` file otherwise."""
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"{what} file {str(path)!r} does not exist")
+    try:
+        return tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{what} file {p.name}: invalid TOML: {exc}") from None
+
+
 def load_toml(path: str | Path) -> Scenario:
     """Read a scenario TOML file (flat keys; ``scenario = "NAME"`` starts from a built-in)."""
     p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"scenario file {str(path)!r} does not exist")
-    try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"scenario file {p.name}: invalid TOML: {exc}") from None
+    data = read_toml(p, "scenario")
     data.setdefault("name", p.stem)
     vehicle = data.get("vehicle_file")
     if isinstance(vehicle, str) and vehicle and (p.parent / vehicle).is_file():

@@ -38,13 +38,8 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python < 3.11
-    import tomli as tomllib  # type: ignore[no-redef]
-
 from .scenario import CHOICES as SCENARIO_CHOICES  # the allowed strings of each choice key
-from .scenario import Scenario, resolve
+from .scenario import Scenario, read_toml, resolve
 
 log = logging.getLogger(__name__)
 
@@ -268,13 +263,7 @@ def parse_sweep(data: Mapping[str, Any], name: str = "sweep", base_dir: Path | s
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and parse a SWEEP.toml file."""
     p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"sweep file {str(path)!r} does not exist")
-    try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"sweep file {p.name}: invalid TOML: {exc}") from None
-    return parse_sweep(data, p.stem, p.parent)
+    return parse_sweep(read_toml(p, "sweep"), p.stem, p.parent)
 
 
 # -- expansion -------------------------------------------------------------------------------
