@@ -36,6 +36,22 @@ _VARIABILITY = {
 }
 
 
+def input_semantics(name: str) -> str:
+    """The FMU description's account of how input ``name`` is treated over a step."""
+    return (
+        "Input over a step (parameter input_mode): "
+        f'"sample" (default, standard FMI): the {name} set at communication point t is the value '
+        f"at t; doStep(t, h) accepts the state at t and holds {name} until a new value is set at "
+        f"t + h, which re-evaluates the step to t + h with {name} interpolated linearly from its "
+        f"value at t, so outputs read after setting {name} follow it (direct feedthrough: a master "
+        "may solve the algebraic loop at each communication point). "
+        f'"step-end": the {name} set before doStep(t, h) is the value at t + h, interpolated '
+        "linearly from the previous accepted value over the step; outputs change only in doStep "
+        "(for masters that iterate whole steps with rollback). Both give the same trajectory when "
+        "the master makes inputs and outputs agree."
+    )
+
+
 class ComponentSlave(Fmi2Slave):
     """Base of the Track and Vehicle slaves (see the module docstring)."""
 

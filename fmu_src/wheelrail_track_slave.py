@@ -18,7 +18,7 @@ from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 from cosim_component import InputMode
-from fmu_src.component_slave import ComponentSlave
+from fmu_src.component_slave import ComponentSlave, input_semantics
 from fmu_src.variables import TRACK_VARIABLES, Value, parse_choice
 from track_model.component import RailResponse, TrackSetup, make_track_component
 from track_model.irregularity import Corrugation, Irregularity, read_profile_csv
@@ -54,16 +54,7 @@ class Track(ComponentSlave):
         "Euler-Bernoulli rail on a Pasternak shear layer and a viscoelastic Winkler layer (Eq. 1) "
         "under the moving contact force P, with the rail irregularity z(v t) under the wheel. "
         "Input P [N]; outputs w0 [m] (rail deflection at the contact), z [m], u_rail = w0 + z [m]. "
-        "Input over a step (parameter input_mode): "
-        '"sample" (default, standard FMI): the P set at communication point t is the value at t; '
-        "doStep(t, h) accepts the state at t and holds P until a new value is set at t + h, which "
-        "re-evaluates the step to t + h with P interpolated linearly from its value at t, so "
-        "outputs read after setting P follow it (direct feedthrough: a master may solve the "
-        "algebraic loop at each communication point). "
-        '"step-end": the P set before doStep(t, h) is the value at t + h, interpolated linearly '
-        "from the previous accepted value over the step; outputs change only in doStep (for "
-        "masters that iterate whole steps with rollback). Both give the same trajectory when the "
-        "master makes inputs and outputs agree."
+        + input_semantics("P")
     )
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.6, step_size=1e-4)
     input_name = "P"

@@ -24,7 +24,7 @@ import numpy as np
 from pythonfmu import DefaultExperiment
 
 from cosim_component import InputMode
-from fmu_src.component_slave import ComponentSlave
+from fmu_src.component_slave import ComponentSlave, input_semantics
 from fmu_src.variables import (
     LINEAR_CONFIG, VEHICLE_CONFIG, Value, linear_vehicle_variables, parse_choice, vehicle_variables,
 )
@@ -68,16 +68,7 @@ class Vehicle(ComponentSlave):
         "dashpots c[i] (Fig. 2, Eqs. 7-17), integrated with Newmark's average-acceleration rule "
         "with the contact force implicit at the step end; contact permanent, linear or Hertz "
         "with loss of contact. Input u_rail [m]; outputs P [N] (contact force), w[1..N] [m]. "
-        "Input over a step (parameter input_mode): "
-        '"sample" (default, standard FMI): the u_rail set at communication point t is the value '
-        "at t; doStep(t, h) accepts the state at t and holds u_rail until a new value is set at "
-        "t + h, which re-evaluates the step to t + h with u_rail interpolated linearly from its "
-        "value at t, so outputs read after setting u_rail follow it (direct feedthrough: a master "
-        "may solve the algebraic loop at each communication point). "
-        '"step-end": the u_rail set before doStep(t, h) is the value at t + h, interpolated '
-        "linearly from the previous accepted value over the step; outputs change only in doStep "
-        "(for masters that iterate whole steps with rollback). Both give the same trajectory when "
-        "the master makes inputs and outputs agree."
+        + input_semantics("u_rail")
     )
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.6, step_size=1e-4)
     input_name = "u_rail"
