@@ -12,8 +12,8 @@ import argparse
 import tempfile
 
 from fmu_src.build import build_fmus
-from wheelrail.runner import run_scenario
-from wheelrail.scenario import builtin
+from wheelrail.host.run import run_scenario
+from wheelrail.model.scenario_files import builtin
 
 
 def best_wall(scenario, backend: str, fmu_dir, repeat: int) -> tuple[float, float, int]:

@@ -15,8 +15,8 @@ import tempfile
 import tracemalloc
 
 from fmu_src.build import build_fmus
-from wheelrail.runner import run_scenario
-from wheelrail.scenario import builtin
+from wheelrail.host.run import run_scenario
+from wheelrail.model.scenario_files import builtin
 
 
 def best(scenario, backend, fmu_dir, repeat):

@@ -24,9 +24,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from wheelrail.sweep import SweepOptions, local_cluster, run_case, run_sweep
-from wheelrail.sweep_spec import expand, parse_sweep
-from wheelrail.sweep_store import StoreFormat, open_store, read_results
+from wheelrail.sweep.run import SweepOptions, local_cluster, run_case, run_sweep
+from wheelrail.sweep.spec import expand, parse_sweep
+from wheelrail.sweep.store import StoreFormat, open_store, read_results
 
 
 def grid_spec(n: int, tend: float, backend: str):
@@ -119,8 +119,8 @@ def append_cost(fmt: StoreFormat, n: int = 200) -> tuple[float, float]:
 MEMORY_PROBE = """
 import sys, time
 from pathlib import Path
-from wheelrail.sweep import run_case
-from wheelrail.sweep_spec import expand, parse_sweep
+from wheelrail.sweep.run import run_case
+from wheelrail.sweep.spec import expand, parse_sweep
 def hwm():
     return next(int(l.split()[1]) for l in Path("/proc/self/status").read_text().splitlines() if l.startswith("VmHWM:"))
 base = hwm()

@@ -1,8 +1,8 @@
-"""pythonfmu slaves wrapping the physics as Track.fmu and Vehicle.fmu, and their builder.
+"""pythonfmu slaves wrapping the physics as Track.fmu, Vehicle.fmu and WheelRail.fmu, and
+their builder (:mod:`fmu_src.build`).
 
-``build_fmus(out_dir, n_masses=3)`` (from :mod:`fmu_src.build`) writes both FMUs.  This
-package is also shipped inside the FMUs (only ``variables`` and ``component_slave``), so
-importing it must stay light: the builder is loaded on first use.
+This package is shipped inside the FMUs, so importing it must stay light: the builder
+(which imports pythonfmu's builder) is loaded on first use of :func:`build_fmus`.
 """
 from __future__ import annotations
 

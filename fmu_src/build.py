@@ -3,17 +3,19 @@ coupled-system WheelRail.fmu, with pythonfmu.
 
     python -m fmu_src.build --out DIR [--masses N]
 
-Each FMU carries in its resources the slave script, the packages it imports
-(cosim_component, track_model, vehicle_model and the runtime part of fmu_src) and
-pythonfmu itself, so a host needs only a Python with numpy and scipy.  The Vehicle FMU also
-carries a small JSON config: N, or the general vehicle's matrices.  WheelRail.fmu also
-carries the fmpy-free part of the wheelrail package (:data:`WHEELRAIL_RUNTIME`) and its
-scenario.  After pythonfmu has written the FMU, its modelDescription.xml is completed with
-units and a truthful ModelStructure (:mod:`fmu_src.model_structure`).
+Each FMU carries in its resources the slave script and the packages of every layer the
+slaves import -- the physics (track_model, vehicle_model), wheelrail's foundation, its
+co-simulation core and its model (:data:`SHIPPED`), and fmu_src itself -- plus pythonfmu,
+so a host needs only a Python with numpy and scipy.  The Vehicle FMU also carries a small
+JSON config: N, or the general vehicle's matrices; WheelRail.fmu its scenario.  After
+pythonfmu has written the FMU, its modelDescription.xml is completed with units, a truthful
+ModelStructure and the build record (:mod:`fmu_src.model_structure`), and the finished file
+replaces the target atomically (a killed build leaves no partial FMU).
 """
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import logging
 import shutil
@@ -21,64 +23,76 @@ import sys
 import tempfile
 import zipfile
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 from pythonfmu import FmuBuilder
 
-from .model_structure import complete_model_description
-from .variables import LINEAR_CONFIG, TRACK_VARIABLES, VEHICLE_CONFIG, Var, linear_vehicle_variables, vehicle_variables
+from wheelrail import __version__
+from wheelrail.atomic import atomic_path
+from wheelrail.model.build_record import CHAIN, FILE, BuildRecord
+from wheelrail.model.fmu_variables import (
+    LINEAR_CONFIG, TRACK_VARIABLES, VEHICLE_CONFIG, Var, linear_vehicle_variables, vehicle_variables,
+)
+from wheelrail.model.scenario import Scenario
+from wheelrail.model.vehicle_file import VehicleSpec, resolve_vehicle_path
 
-if TYPE_CHECKING:
-    from wheelrail.scenario import Scenario
+from .model_structure import complete_model_description
 
 log = logging.getLogger(__name__)
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-#: Physics packages the slaves import, shipped whole.
-PACKAGES = ("cosim_component", "track_model", "vehicle_model")
-#: The part of fmu_src the slaves import at run time (not the builder).
-RUNTIME_MODULES = ("__init__.py", "variables.py", "component_slave.py")
+#: What every FMU ships, relative to the project root: whole packages, and of wheelrail the
+#: layers below fmu_src (foundation, co-simulation core, model).  tests/test_layers.py checks
+#: that the slaves import nothing outside them.
+SHIPPED = ("track_model", "vehicle_model", "fmu_src", "wheelrail/__init__.py", "wheelrail/errors.py",
+           "wheelrail/choices.py", "wheelrail/atomic.py", "wheelrail/cosim", "wheelrail/model")
 #: The module each slave imports first (see its docstring), shipped at the resources' top.
 BOOTSTRAP = "wheelrail_fmu_bootstrap.py"
 TRACK_SCRIPT = HERE / "wheelrail_track_slave.py"
 VEHICLE_SCRIPT = HERE / "wheelrail_vehicle_slave.py"
 COUPLED_SCRIPT = HERE / "wheelrail_coupled_slave.py"
-#: WheelRail.fmu's part of fmu_src, and of wheelrail: what runs the master, without fmpy.
-COUPLED_RUNTIME_MODULES = RUNTIME_MODULES + ("coupled_variables.py",)
-WHEELRAIL_RUNTIME = ("__init__.py", "scenario.py", "runner.py", "master.py", "subsystem.py",
-                     "coupled.py", "vehicle_file.py", "coupling")
 #: Name of the vehicle file inside WheelRail.fmu's resources.
 COUPLED_VEHICLE_FILE = "wheelrail_coupled_vehicle.toml"
 #: FMU options: the slaves save and restore their full state, serialisable with pickle.
 OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
+_IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc")
 
 
-def build_fmus(
-    out_dir: str | Path, n_masses: int = 3, vehicle: Mapping[str, Any] | None = None
-) -> tuple[Path, Path]:
-    """Write ``out_dir``/Track.fmu and ``out_dir``/Vehicle.fmu: a chain of ``n_masses``, or
-    the general linear ``vehicle`` (wheelrail.vehicle_file.VehicleSpec.to_config data)."""
-    vehicle_table = vehicle_variables(n_masses)  # validates n_masses first
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    track = _build(TRACK_SCRIPT, out / "Track.fmu", TRACK_VARIABLES, {})
-    if vehicle is None:
-        built = _build(VEHICLE_SCRIPT, out / "Vehicle.fmu", vehicle_table, {VEHICLE_CONFIG: {"n_masses": n_masses}})
-    else:
-        built = build_vehicle_fmu(vehicle, out / "Vehicle.fmu")
-    return track, built
+def source_digest() -> str:
+    """Hash of the sources every FMU carries, so cached builds follow code changes."""
+    h = hashlib.sha256()
+    for entry in SHIPPED:
+        path = ROOT / entry
+        for f in sorted(path.rglob("*")) if path.is_dir() else [path]:
+            if f.is_file() and "__pycache__" not in f.parts and f.suffix != ".pyc":
+                h.update(str(f.relative_to(ROOT)).encode())
+                h.update(f.read_bytes())
+    return h.hexdigest()[:16]
 
 
-def build_vehicle_fmu(vehicle: Mapping[str, Any], dest: str | Path) -> Path:
+def build_track_fmu(dest: str | Path) -> Path:
+    """Write Track.fmu (file ``dest``)."""
+    return _build(TRACK_SCRIPT, Path(dest), TRACK_VARIABLES, {}, BuildRecord("Track"))
+
+
+def build_chain_vehicle_fmu(n_masses: int, dest: str | Path) -> Path:
+    """Write a Vehicle FMU (file ``dest``) of the paper's chain of ``n_masses`` masses."""
+    table = vehicle_variables(n_masses)  # validates n_masses first
+    record = BuildRecord("Vehicle", CHAIN, n_masses)
+    return _build(VEHICLE_SCRIPT, Path(dest), table, {VEHICLE_CONFIG: {"n_masses": n_masses}}, record)
+
+
+def build_vehicle_fmu(spec: VehicleSpec, dest: str | Path) -> Path:
     """Write a Vehicle FMU (file ``dest``) of a general linear vehicle: the chain's interface,
-    its matrices in the resources (see :func:`fmu_src.variables.linear_vehicle_variables`)."""
+    its matrices in the resources (see :func:`wheelrail.model.fmu_variables.linear_vehicle_variables`)."""
+    vehicle = spec.to_config()
     table = linear_vehicle_variables(vehicle)
-    what = f"{vehicle['name']}: {vehicle['description']}" if vehicle["description"] else vehicle["name"]
+    what = f"{spec.name}: {spec.description}" if spec.description else spec.name
     description = (
-        f"General linear vehicle M x'' + C x' + K x = G - e_w P ({what}); {len(vehicle['dofs'])} "
-        f"degrees of freedom ({', '.join(vehicle['dofs'])}), wheel in contact: "
-        f"{vehicle['dofs'][vehicle['wheel']]} (w[{vehicle['wheel'] + 1}]); matrices in the resources "
+        f"General linear vehicle M x'' + C x' + K x = G - e_w P ({what}); {spec.n} "
+        f"degrees of freedom ({', '.join(spec.dofs)}), wheel in contact: "
+        f"{spec.dofs[spec.wheel]} (w[{spec.wheel + 1}]); matrices in the resources "
         f"({VEHICLE_CONFIG}). Integrated with Newmark's average-acceleration rule, the contact force "
         "implicit at the step end; contact permanent, linear or Hertz with loss of contact. "
         "Input u_rail [m]; outputs P [N], w[1..N] [m]. Input over a step (parameter input_mode): "
@@ -86,11 +100,29 @@ def build_vehicle_fmu(vehicle: Mapping[str, Any], dest: str | Path) -> Path:
         'setting it follow it (direct feedthrough); "step-end": the value set before doStep(t, h) '
         "is the value at t + h, for masters that iterate whole steps with rollback."
     )
-    return _build(VEHICLE_SCRIPT, Path(dest), table, {VEHICLE_CONFIG: {LINEAR_CONFIG: dict(vehicle)}},
+    record = BuildRecord("Vehicle", FILE, spec.n, spec.digest())
+    return _build(VEHICLE_SCRIPT, Path(dest), table, {VEHICLE_CONFIG: {LINEAR_CONFIG: vehicle}}, record,
                   description=description)
 
 
-def build_coupled_fmu(scenario: "Scenario", out_dir: str | Path) -> Path:
+def build_fmus(out_dir: str | Path, n_masses: int = 3, vehicle: VehicleSpec | None = None) -> tuple[Path, Path]:
+    """Write ``out_dir``/Track.fmu and ``out_dir``/Vehicle.fmu: a chain of ``n_masses``, or
+    the general linear ``vehicle`` (a :class:`~wheelrail.model.vehicle_file.VehicleSpec`)."""
+    if vehicle is None:
+        vehicle_variables(n_masses)  # refuse a bad N before building anything
+    out = Path(out_dir)
+    track = build_track_fmu(out / "Track.fmu")
+    if vehicle is None:
+        return track, build_chain_vehicle_fmu(n_masses, out / "Vehicle.fmu")
+    return track, build_vehicle_fmu(vehicle, out / "Vehicle.fmu")
+
+
+def build_scenario_fmus(scenario: Scenario, out_dir: str | Path) -> tuple[Path, Path]:
+    """Track.fmu and the Vehicle.fmu that ``scenario`` needs (its chain or its vehicle file)."""
+    return build_fmus(out_dir, scenario.n_masses, scenario.vehicle_spec())
+
+
+def build_coupled_fmu(scenario: Scenario, out_dir: str | Path) -> Path:
     """Write ``out_dir``/WheelRail.fmu: ``scenario``'s track and vehicle coupled inside one
     FMU by wheelrail's master, the scenario's values as parameter defaults."""
     from .coupled_variables import COUPLED_CONFIG, coupled_variables
@@ -101,67 +133,68 @@ def build_coupled_fmu(scenario: "Scenario", out_dir: str | Path) -> Path:
         data["profile_file"] = str(Path(data["profile_file"]).resolve())
     extra: dict[str, Path] = {}
     if scenario.vehicle_file:
-        from wheelrail.vehicle_file import resolve_vehicle_path
-
         extra[COUPLED_VEHICLE_FILE] = resolve_vehicle_path(scenario.vehicle_file)
     data["vehicle_file"] = ""
     config = {"scenario": data, "vehicle_file": COUPLED_VEHICLE_FILE if extra else None}
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    return _build(COUPLED_SCRIPT, out / "WheelRail.fmu", table, {COUPLED_CONFIG: config},
-                  runtime=COUPLED_RUNTIME_MODULES, extra=extra, wheelrail=True)
+    vehicle = BuildRecord.vehicle_of(scenario)
+    record = BuildRecord("WheelRail", vehicle.vehicle, vehicle.n_dofs, vehicle.vehicle_digest)
+    return _build(COUPLED_SCRIPT, Path(out_dir) / "WheelRail.fmu", table, {COUPLED_CONFIG: config}, record,
+                  extra=extra)
+
+
+def _stage(stage: Path, script: Path, configs: Mapping[str, Any], extra: Mapping[str, Path]) -> list[Path]:
+    """Copy into ``stage`` the script, the bootstrap, the shipped packages, the JSON configs
+    and the extra files; the paths pythonfmu's builder puts into the resources."""
+    shutil.copy2(script, stage / script.name)
+    # the bootstrap sits beside the script: pythonfmu imports the script at build time too,
+    # and it lands at the top of the resources
+    shutil.copy2(HERE / BOOTSTRAP, stage / BOOTSTRAP)
+    files = [stage / BOOTSTRAP]
+    wheelrail = stage / "wheelrail"
+    wheelrail.mkdir()
+    for entry in SHIPPED:
+        source, target = ROOT / entry, stage / entry
+        if source.is_dir():
+            shutil.copytree(source, target, ignore=_IGNORE)
+        else:
+            shutil.copy2(source, target)
+        if target.parent == stage:
+            files.append(target)
+    files.append(wheelrail)
+    for name, content in configs.items():
+        (stage / name).write_text(json.dumps(content))
+        files.append(stage / name)
+    for name, source in extra.items():
+        shutil.copy2(source, stage / name)
+        files.append(stage / name)
+    return files
 
 
 def _build(
     script: Path,
     dest: Path,
     table: Sequence[Var],
-    configs: dict[str, dict],
-    runtime: Sequence[str] = RUNTIME_MODULES,
+    configs: Mapping[str, Any],
+    record: BuildRecord,
     extra: Mapping[str, Path] | None = None,
-    wheelrail: bool = False,
     description: str | None = None,
 ) -> Path:
-    """Stage the script, the packages, ``runtime`` modules of fmu_src, the JSON ``configs``,
-    ``extra`` files (name in resources -> source) and, with ``wheelrail``, the package's
-    :data:`WHEELRAIL_RUNTIME`; build with pythonfmu; complete the modelDescription."""
+    """Stage, build with pythonfmu into a temporary folder, complete the modelDescription
+    (units, ModelStructure, build record), then move the FMU to ``dest`` atomically."""
+    record = BuildRecord(**{**record.__dict__, "source": source_digest(), "version": __version__})
     with tempfile.TemporaryDirectory(prefix="wheelrail_fmu_") as tmp:
-        stage = Path(tmp)
-        staged_script = stage / script.name
-        shutil.copy2(script, staged_script)
-        files = [ROOT / pkg for pkg in PACKAGES] + [_stage_modules(stage / "fmu_src", HERE, runtime)]
-        # the bootstrap sits beside the script: pythonfmu imports the script at build time too,
-        # and it lands at the top of the resources
-        shutil.copy2(HERE / BOOTSTRAP, stage / BOOTSTRAP)
-        files.append(stage / BOOTSTRAP)
-        if wheelrail:
-            files.append(_stage_modules(stage / "wheelrail", ROOT / "wheelrail", WHEELRAIL_RUNTIME))
-        for name, content in configs.items():
-            (stage / name).write_text(json.dumps(content))
-            files.append(stage / name)
-        for name, source in (extra or {}).items():
-            shutil.copy2(source, stage / name)
-            files.append(stage / name)
+        stage, out = Path(tmp) / "stage", Path(tmp) / "out"
+        stage.mkdir()
+        files = _stage(stage, script, configs, extra or {})
         try:
-            built = FmuBuilder.build_FMU(staged_script, dest=dest, project_files=files, **OPTIONS)
+            built = Path(FmuBuilder.build_FMU(stage / script.name, dest=out, project_files=files, **OPTIONS))
         finally:
             _forget(stage, script.stem)
             _forget(stage, Path(BOOTSTRAP).stem)
-    _rewrite_model_description(Path(built), table, description)
-    log.info("built %s", built)
-    return Path(built)
-
-
-def _stage_modules(folder: Path, source: Path, names: Sequence[str]) -> Path:
-    """Copy the modules (and subpackages) ``names`` of package ``source`` into ``folder``."""
-    folder.mkdir()
-    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
-    for name in names:
-        if (source / name).is_dir():
-            shutil.copytree(source / name, folder / name, ignore=ignore)
-        else:
-            shutil.copy2(source / name, folder / name)
-    return folder
+        with atomic_path(dest) as target:
+            _finish(built, target, table, record, description)
+    log.info("built %s", dest)
+    return dest
 
 
 def _forget(stage: Path, module: str) -> None:
@@ -172,15 +205,14 @@ def _forget(stage: Path, module: str) -> None:
     sys.modules.pop(module, None)
 
 
-def _rewrite_model_description(fmu: Path, table: Sequence[Var], description: str | None = None) -> None:
-    tmp = fmu.with_suffix(".tmp")
-    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
+def _finish(built: Path, target: Path, table: Sequence[Var], record: BuildRecord, description: str | None) -> None:
+    """Copy the FMU ``built`` to ``target`` with its modelDescription completed."""
+    with zipfile.ZipFile(built) as src, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
         for item in src.infolist():
             data = src.read(item.filename)
             if item.filename == "modelDescription.xml":
-                data = complete_model_description(data, table, description)
+                data = complete_model_description(data, table, record, description)
             dst.writestr(item, data)
-    tmp.replace(fmu)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

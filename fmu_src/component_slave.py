@@ -1,4 +1,4 @@
-"""A pythonfmu slave around one :class:`cosim_component.SampledComponent`.
+"""A pythonfmu slave around one :class:`wheelrail.cosim.component.SampledComponent`.
 
 Subclasses give the variable table, the name of the single input, and
 ``make_component(values)``, which validates the parameters through the physics dataclasses
@@ -9,7 +9,7 @@ and builds the component.  Everything FMI-specific lives here:
   later ``doStep`` is refused (pythonfmu 0.7 turns any Python exception into fmi2Fatal and
   ignores return values other than ``do_step``'s, so this is the closest honest report;
   ``do_step`` returning False gives fmi2Discard).  A component may refuse one step by
-  raising :class:`cosim_component.StepRefused` (logged as an error, fmi2Discard).
+  raising :class:`wheelrail.errors.StepRefused` (logged as an error, fmi2Discard).
 * Outputs are computed from the component on demand, so in "sample" mode fmi2GetReal after
   fmi2SetReal of the input returns the updated outputs.
 * FMU state = parameter/input values + the component's own state (deep copies), so
@@ -24,9 +24,9 @@ from typing import Any, Mapping, Sequence
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
-from cosim_component import SampledComponent, StepRefused
-
-from .variables import INPUT, OUTPUT, PARAMETER, Value, Var
+from wheelrail.cosim.component import SampledComponent
+from wheelrail.errors import ScenarioError, StepRefused
+from wheelrail.model.fmu_variables import INPUT, OUTPUT, PARAMETER, Value, Var
 
 _CAUSALITY = {PARAMETER: Fmi2Causality.parameter, INPUT: Fmi2Causality.input, OUTPUT: Fmi2Causality.output}
 _VARIABILITY = {
@@ -72,6 +72,17 @@ class ComponentSlave(Fmi2Slave):
     def make_component(self, values: Mapping[str, Value]) -> SampledComponent:
         """Validate ``values`` (ValueError naming the parameter) and build the component."""
         raise NotImplementedError
+
+    def explain(self, exc: ValueError) -> str:
+        """The message of an invalid-parameter error in this FMU's own names: a scenario
+        key becomes the parameter that carries it (e.g. `track_hold` -> `hold`)."""
+        text = str(exc)
+        key = getattr(exc, "key", None)
+        if isinstance(exc, ScenarioError) and key is not None:
+            names = [v.name for v in self._table if v.key == key and v.causality == PARAMETER]
+            name = names[0].partition("[")[0] if names else key
+            text = text.replace(f"scenario key `{key}`", f"parameter `{name}`").replace(f"`{key}`", f"`{name}`")
+        return text
 
     # -- registration ---------------------------------------------------------------
     def _register(self, var: Var) -> None:
@@ -132,8 +143,8 @@ class ComponentSlave(Fmi2Slave):
         try:
             component = self.make_component(self._values)
         except ValueError as exc:
-            self._error = str(exc)
-            self.log(f"invalid parameter: {exc}", Fmi2Status.error)
+            self._error = self.explain(exc)
+            self.log(f"invalid parameter: {self._error}", Fmi2Status.error)
             return
         component.set_input(self._values[self.input_name])
         component.start()

@@ -11,22 +11,20 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Any, Mapping
 
-from wheelrail.coupled import STATS_OUTPUTS
-from wheelrail.scenario import CHOICES, Scenario, from_dict
-
-from .variables import (
+from wheelrail.choices import allowed
+from wheelrail.cosim.coupled import STATS_OUTPUTS
+from wheelrail.model.choices import FIELD_CHOICES
+from wheelrail.model.fmu_variables import (
     CONTINUOUS, DISCRETE, FIXED, INPUT, OUTPUT, PARAMETER, TRACK_VARIABLES, Value, Var, vehicle_variables,
 )
+from wheelrail.model.scenario import Scenario, build
 
 #: Resource file of WheelRail.fmu: {"scenario": {...}, "vehicle_file": NAME or null}.
 COUPLED_CONFIG = "wheelrail_coupled_config.json"
 
-#: Scenario key -> Track FMU variable of the same meaning.
-_TRACK_KEYS = {k: k for k in ("E", "I", "rho", "K0", "c", "G_P", "H_P", "v", "track_model",
-                              "e", "x_z1", "x_z2", "wavelength", "profile_file")} | {"track_hold": "hold"}
 #: Scenario keys the build fixes: not parameters.
 FIXED_KEYS = ("name", "description", "tend", "backend", "vehicle_file")
-_CHAIN_KEYS = ("m", "k", "c", "gravity", "g")  # Vehicle FMU names; c -> c_vehicle here
+_CHAIN_KEYS = ("m", "k", "c_vehicle", "gravity", "g")
 _CONTACT_KEYS = ("C_H", "k_c", "contact")
 #: (scenario key, unit, description) of the keys neither component FMU has.
 _OWN: tuple[tuple[str, str | None, str], ...] = (
@@ -58,28 +56,29 @@ _STATS = {
 
 
 def _choices(key: str) -> str:
-    return " | ".join(f'"{c}"' for c in CHOICES[key])
+    return allowed(FIELD_CHOICES[key])
 
 
 def coupled_variables(scenario: Scenario) -> tuple[Var, ...]:
     """Parameters (defaults from ``scenario``), input F_ext and the outputs."""
     s, n, general = scenario.to_dict(), scenario.n_masses, bool(scenario.vehicle_file)
-    track = {v.name: v for v in TRACK_VARIABLES}
-    rows = [replace(track[name], name=key, default=s[key]) for key, name in _TRACK_KEYS.items() if name in track]
+    rows = [replace(var, name=var.key, default=s[var.key]) for var in TRACK_VARIABLES
+            if var.causality == PARAMETER and var.key not in (None, "initial")]
     for var in vehicle_variables(max(n, 1)):
-        base, _, index = var.name.partition("[")
-        if base in _CONTACT_KEYS or (not general and base in _CHAIN_KEYS):
-            key = "c_vehicle" if base == "c" else base
-            default = s[key][int(index[:-1]) - 1] if index else s[key]
-            rows.append(replace(var, name=key + ("[" + index if index else ""), default=default))
+        _, _, index = var.name.partition("[")
+        if var.key in _CONTACT_KEYS or (not general and var.key in _CHAIN_KEYS):
+            default = s[var.key][int(index[:-1]) - 1] if index else s[var.key]
+            rows.append(replace(var, name=var.key + ("[" + index if index else ""), default=default))
     for key, unit, text in _OWN:
         default = s[key]
         if isinstance(default, float) or key in ("rtol", "atol_P", "atol_u", "omega", "step"):
             default = float(default)
-        rows.append(Var(key, PARAMETER, FIXED, unit, text.format(_choices(key)) if key in CHOICES else text, default))
+        rows.append(Var(key, PARAMETER, FIXED, unit, text.format(_choices(key)) if key in FIELD_CHOICES else text,
+                        default, key=key))
     done = {r.name.partition("[")[0] for r in rows} | set(FIXED_KEYS) | ({"m", "k", "c_vehicle", "gravity", "g"} if general else set())
     for key in (k for k in s if k not in done):  # keys added to Scenario later: plain rows
-        rows.append(Var(key, PARAMETER, FIXED, None, f"Scenario key `{key}` (see wheelrail.scenario)", s[key]))
+        rows.append(Var(key, PARAMETER, FIXED, None, f"Scenario key `{key}` (see wheelrail.model.scenario)", s[key],
+                        key=key))
     body = "mass N, the top of the chain" if not general else f"DOF {scenario.body_dof() + 1}, the vehicle file's `body`"
     rows.append(Var("F_ext", INPUT, CONTINUOUS, "N",
                     f"External vertical force on the car body ({body}), positive down; the value set at "
@@ -110,4 +109,4 @@ def scenario_from_values(base: Mapping[str, Any], values: Mapping[str, Value]) -
             data[key] = value
     for key, items in arrays.items():
         data[key] = [items[i] for i in sorted(items)]
-    return from_dict(data)
+    return build(data)

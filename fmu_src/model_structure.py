@@ -9,22 +9,48 @@ InitialUnknowns.  :func:`complete_model_description` adds, from the variable tab
 * ModelStructure/Outputs with the direct (feedthrough) dependencies of each output on the
   inputs, e.g. Track ``w0`` on ``P``; an output without any gets ``dependencies=""``;
 * ModelStructure/InitialUnknowns: every output (initial = "calculated"), without a
-  ``dependencies`` attribute, i.e. it may depend on every input and parameter.
+  ``dependencies`` attribute, i.e. it may depend on every input and parameter;
+* VendorAnnotations with wheelrail's build record (:mod:`wheelrail.model.build_record`).
 """
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from typing import Sequence
 
-from .variables import OUTPUT, UNITS, Var
+from wheelrail.model.build_record import BuildRecord
+from wheelrail.model.fmu_variables import OUTPUT, Var
 
-#: Children of fmiModelDescription that precede UnitDefinitions (FMI 2.0 schema order).
+#: Children of fmiModelDescription that precede UnitDefinitions, and VendorAnnotations
+#: (FMI 2.0 schema order).
 _BEFORE_UNITS = ("ModelExchange", "CoSimulation")
+_BEFORE_VENDOR = ("ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions", "LogCategories",
+                  "DefaultExperiment")
+
+#: Exponents of the SI base units of every unit used (FMI 2.0 UnitDefinitions/BaseUnit).
+#: N/m1.5 has a half-integer exponent of m, which BaseUnit (integers) cannot express.
+UNITS: dict[str, dict[str, int] | None] = {
+    "Pa": {"kg": 1, "m": -1, "s": -2},
+    "m4": {"m": 4},
+    "kg/m": {"kg": 1, "m": -1},
+    "N/m2": {"kg": 1, "m": -1, "s": -2},
+    "N.s/m2": {"kg": 1, "m": -1, "s": -1},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "m": {"m": 1},
+    "s": {"s": 1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "kg": {"kg": 1},
+    "N/m": {"kg": 1, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "N/m1.5": None,
+}
 
 
-def complete_model_description(xml: bytes, table: Sequence[Var], description: str | None = None) -> bytes:
-    """Return ``xml`` with units and a truthful ModelStructure for the variables of ``table``
-    (and the model's ``description`` replaced, if given)."""
+def complete_model_description(
+    xml: bytes, table: Sequence[Var], record: BuildRecord, description: str | None = None
+) -> bytes:
+    """Return ``xml`` with units, a truthful ModelStructure for the variables of ``table``
+    and the build ``record`` (and the model's ``description`` replaced, if given)."""
     root = ET.fromstring(xml)
     if description is not None:
         root.set("description", description)
@@ -36,6 +62,7 @@ def complete_model_description(xml: bytes, table: Sequence[Var], description: st
         raise ValueError(f"modelDescription and variable table disagree on {sorted(missing)}")
 
     _add_units(root, scalars, by_name)
+    _add_record(root, record)
 
     old = root.find("ModelStructure")
     if old is not None:
@@ -72,3 +99,12 @@ def _add_units(root: ET.Element, scalars: list[ET.Element], by_name: dict[str, V
             ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in base.items()})
     position = max(i for i, child in enumerate(root) if child.tag in _BEFORE_UNITS) + 1
     root.insert(position, units)
+
+
+def _add_record(root: ET.Element, record: BuildRecord) -> None:
+    vendor = root.find("VendorAnnotations")
+    if vendor is None:
+        vendor = ET.Element("VendorAnnotations")
+        position = max(i for i, child in enumerate(root) if child.tag in _BEFORE_VENDOR) + 1
+        root.insert(position, vendor)
+    vendor.append(record.to_element())

@@ -1,8 +1,8 @@
 """WheelRail.fmu: track and vehicle coupled by wheelrail's iterating master, in one FMU.
 
 For hosts without a loop solver (libcosim, fmpy's simulate_fmu, ...): inside every
-communication step the FMU runs :class:`wheelrail.coupled.CoupledSystem`, the in-process
-backend of ``wheelrail run`` with the scenario's internal step.  The scenario it was built
+communication step the FMU runs :class:`wheelrail.cosim.coupled.CoupledSystem`, the
+in-process backend of ``wheelrail run`` with the scenario's internal step.  The scenario it was built
 from (the parameter defaults) is read from the resources (:data:`COUPLED_CONFIG`).
 """
 from __future__ import annotations
@@ -10,7 +10,7 @@ from __future__ import annotations
 from wheelrail_fmu_bootstrap import forget_stale_packages
 
 #: The project packages this FMU carries in its resources folder.
-OWN_PACKAGES = ("fmu_src", "cosim_component", "track_model", "vehicle_model", "wheelrail")
+OWN_PACKAGES = ("fmu_src", "track_model", "vehicle_model", "wheelrail")
 forget_stale_packages(OWN_PACKAGES)
 
 # The imports below must follow the bootstrap above.  # noqa: E402
@@ -23,9 +23,9 @@ from pythonfmu.enums import Fmi2Status
 
 from fmu_src.component_slave import ComponentSlave
 from fmu_src.coupled_variables import COUPLED_CONFIG, coupled_variables, scenario_from_values
-from fmu_src.variables import Value
-from wheelrail.coupled import CoupledSystem
-from wheelrail.scenario import from_dict
+from wheelrail.model.assemble import coupled_system
+from wheelrail.model.fmu_variables import Value
+from wheelrail.model.scenario import build
 
 import track_model.realisation  # noqa: F401,E402  imported now, not when first used: see wheelrail_fmu_bootstrap
 
@@ -33,9 +33,9 @@ DESCRIPTION = (
     "Railway vehicle-track interaction as one FMU: the rail on a Pasternak-Winkler foundation "
     "(Eq. 1) and the moving vehicle with Hertz contact, coupled inside the FMU by wheelrail's "
     "iterating master (coupling, update, tolerances: parameters), so hosts without a loop solver "
-    "get the stable coupled solution. Each doStep(t, H) runs H/step internal steps; H must be a "
-    "whole multiple of the parameter step, or the step is refused (fmi2Discard) with a logged error; "
-    "a coupling failure refuses the step too, leaving the FMU at t. Input F_ext [N]: an external "
+    "get the stable coupled solution. Each doStep(t, H) runs n = ceil(H/step) equal internal steps "
+    "of H/n <= step (exactly H/step steps of the parameter step when H is a whole multiple of it); "
+    "a coupling failure refuses the step (fmi2Discard), leaving the FMU at t. Input F_ext [N]: an external "
     "vertical force on the car body, held over each communication step at the value set at its "
     "start. Outputs: P [N], w0, z, u_rail, w[1..N] [m] and the coupling statistics."
 )
@@ -56,7 +56,7 @@ class WheelRail(ComponentSlave):
 
     def __init__(self, **kwargs) -> None:
         self._base = configured_scenario(kwargs.get("resources"))
-        scenario = from_dict(self._base)
+        scenario = build(self._base)
         super().__init__(coupled_variables(scenario), **kwargs)
         self.description = DESCRIPTION + f" Built from scenario {scenario.name!r}: {scenario.description}"
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=scenario.tend, step_size=scenario.step)
@@ -65,5 +65,5 @@ class WheelRail(ComponentSlave):
         if start_time != 0.0:
             self.log(f"start time {start_time} s: the wheel starts at x = 0 at t = 0", Fmi2Status.warning)
 
-    def make_component(self, p: Mapping[str, Value]) -> CoupledSystem:
-        return CoupledSystem(scenario_from_values(self._base, p))
+    def make_component(self, p: Mapping[str, Value]):
+        return coupled_system(scenario_from_values(self._base, p))

@@ -1,51 +1,33 @@
 """Track.fmu: the rail on a Pasternak-Winkler foundation under the moving wheel.
 
-Input P [N]; outputs w0, z, u_rail = w0 + z [m].  The rail response is chosen by the
-``track_model`` parameter from :data:`RAIL_RESPONSES`.
+Input P [N]; outputs w0, z, u_rail = w0 + z [m].  The parameters are mapped to scenario keys
+(:func:`wheelrail.model.fmu_parameters.track_keys`) and the track is built exactly as the
+in-process backend builds it (:func:`wheelrail.model.assemble.track_setup`).
 """
 from __future__ import annotations
 
 from wheelrail_fmu_bootstrap import forget_stale_packages
 
 #: The project packages this FMU carries in its resources folder.
-OWN_PACKAGES = ("fmu_src", "cosim_component", "track_model", "vehicle_model")
+OWN_PACKAGES = ("fmu_src", "track_model", "vehicle_model", "wheelrail")
 forget_stale_packages(OWN_PACKAGES)
 
 # The imports below must follow the bootstrap above.  # noqa: E402
-from typing import Callable, Mapping
+from typing import Mapping
 
 from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from cosim_component import InputMode
 from fmu_src.component_slave import ComponentSlave, input_semantics
-from fmu_src.variables import TRACK_VARIABLES, Value, parse_choice
-from track_model.component import RailResponse, TrackSetup, make_track_component
-from track_model.irregularity import Corrugation, Irregularity, read_profile_csv
-from track_model.params import TrackParams, check_speed
-from track_model.realisation import dynamic_response  # imported now: see wheelrail_fmu_bootstrap
-from vehicle_model.params import InitialState
+from wheelrail.choices import parse_choice
+from wheelrail.cosim.component import InputMode
+from wheelrail.cosim.direct import track_component
+from wheelrail.model.assemble import track_setup
+from wheelrail.model.fmu_parameters import track_keys
+from wheelrail.model.fmu_variables import TRACK_VARIABLES, Value
+from wheelrail.model.scenario import build
 
-
-def _quasi_static(params: TrackParams, v: float, preload: bool) -> RailResponse | None:
-    return None  # TrackSetup's default: QuasiStaticResponse(alpha0(params, v))
-
-
-def _dynamic(params: TrackParams, v: float, preload: bool) -> RailResponse:
-    return dynamic_response(params, v, preload=preload)
-
-
-#: track_model name -> factory(params, v, preload) of the rail response (None: quasi-static).
-RAIL_RESPONSES: dict[str, Callable[[TrackParams, float, bool], RailResponse | None]] = {
-    "quasi-static": _quasi_static,
-    "dynamic": _dynamic,
-}
-
-
-def _irregularity(p: Mapping[str, Value]) -> Irregularity:
-    if p["profile_file"]:
-        return read_profile_csv(p["profile_file"])
-    return Corrugation(e=p["e"], x_z1=p["x_z1"], x_z2=p["x_z2"], wavelength=p["wavelength"])
+import track_model.realisation  # noqa: F401,E402  imported now, not when first used: see wheelrail_fmu_bootstrap
 
 
 class Track(ComponentSlave):
@@ -67,14 +49,5 @@ class Track(ComponentSlave):
             self.log(f"start time {start_time} s: the wheel starts at x = 0 at t = 0", Fmi2Status.warning)
 
     def make_component(self, p: Mapping[str, Value]):
-        params = TrackParams(**{name: p[name] for name in ("E", "I", "rho", "K0", "c", "G_P", "H_P")})
-        v = check_speed(params, p["v"])
-        irregularity = _irregularity(p)
-        factory = RAIL_RESPONSES.get(p["track_model"])
-        if factory is None:
-            allowed = " | ".join(f'"{name}"' for name in RAIL_RESPONSES)
-            raise ValueError(f"`track_model` must be one of {allowed}, got {p['track_model']!r}")
-        preload = parse_choice(InitialState, "initial", p["initial"]) is InitialState.STATIC
         mode = parse_choice(InputMode, "input_mode", p["input_mode"])
-        setup = TrackSetup(params, v, irregularity, factory(params, v, preload), hold=str(p["hold"]))
-        return make_track_component(setup, mode)
+        return track_component(track_setup(build(track_keys(p))), mode)

@@ -2,35 +2,39 @@
 with a wheel-rail contact law.
 
 Input u_rail [m]; outputs P [N] and w[1..N] [m].  What the FMU is, N or the general
-vehicle's matrices, is read from the FMU's resources (:data:`fmu_src.variables.VEHICLE_CONFIG`,
-written by the builder), so one script serves every build and Vehicle FMUs of different
-builds can share a process.
+vehicle's matrices, is read from the FMU's resources
+(:data:`wheelrail.model.fmu_variables.VEHICLE_CONFIG`, written by the builder), so one script
+serves every build and Vehicle FMUs of different builds can share a process.  The
+parameters are mapped to scenario keys (:func:`wheelrail.model.fmu_parameters.vehicle_keys`)
+and the vehicle is built as the in-process backend builds it.
 """
 from __future__ import annotations
 
 from wheelrail_fmu_bootstrap import forget_stale_packages
 
 #: The project packages this FMU carries in its resources folder.
-OWN_PACKAGES = ("fmu_src", "cosim_component", "track_model", "vehicle_model")
+OWN_PACKAGES = ("fmu_src", "track_model", "vehicle_model", "wheelrail")
 forget_stale_packages(OWN_PACKAGES)
 
 # The imports below must follow the bootstrap above.  # noqa: E402
+import dataclasses
 import json
 from pathlib import Path
 from typing import Any, Mapping
 
-import numpy as np
-
 from pythonfmu import DefaultExperiment
 
-from cosim_component import InputMode
 from fmu_src.component_slave import ComponentSlave, input_semantics
-from fmu_src.variables import (
-    LINEAR_CONFIG, VEHICLE_CONFIG, Value, linear_vehicle_variables, parse_choice, vehicle_variables,
+from wheelrail.choices import parse_choice
+from wheelrail.cosim.component import InputMode
+from wheelrail.cosim.direct import vehicle_component
+from wheelrail.model.assemble import vehicle_setup
+from wheelrail.model.fmu_parameters import vehicle_keys
+from wheelrail.model.fmu_variables import (
+    LINEAR_CONFIG, VEHICLE_CONFIG, Value, linear_vehicle_variables, vehicle_variables,
 )
-from vehicle_model.component import VehicleSetup, make_vehicle_component
-from vehicle_model.linear import LinearVehicle, chain_vehicle, gravity_loads
-from vehicle_model.params import ChainParams, ContactParams, Gravity, InitialState, check_number
+from wheelrail.model.scenario import build
+from wheelrail.model.vehicle_file import spec_from_config
 
 #: Table 1's three masses: wheel, bogie, car body.
 DEFAULT_MASSES = 3
@@ -42,23 +46,6 @@ def configured_vehicle(resources: str | None) -> dict[str, Any]:
     if path is None or not path.is_file():
         return {"n_masses": DEFAULT_MASSES}
     return json.loads(path.read_text())
-
-
-def configured_masses(resources: str | None) -> int:
-    """The number of degrees of freedom the FMU was built for."""
-    config = configured_vehicle(resources)
-    linear = config.get(LINEAR_CONFIG)
-    return len(linear["dofs"]) if linear else int(config["n_masses"])
-
-
-def linear_vehicle(config: Mapping[str, Any], g: float | None) -> LinearVehicle:
-    """The general linear vehicle of a build's config; G from gravity and ``g`` if not explicit."""
-    M = np.array(config["M"], dtype=float)
-    if config["G"] is not None:
-        G = np.array(config["G"], dtype=float)
-    else:
-        G = gravity_loads(M, g, Gravity(config["gravity"]), config["wheel"])
-    return LinearVehicle(M, np.array(config["C"], dtype=float), np.array(config["K"], dtype=float), G, config["wheel"])
 
 
 class Vehicle(ComponentSlave):
@@ -75,25 +62,16 @@ class Vehicle(ComponentSlave):
 
     def __init__(self, **kwargs) -> None:
         config = configured_vehicle(kwargs.get("resources"))
-        self.linear = config.get(LINEAR_CONFIG)  # None: the chain
-        self.n_masses = configured_masses(kwargs.get("resources"))
-        table = vehicle_variables(self.n_masses) if self.linear is None else linear_vehicle_variables(self.linear)
+        linear = config.get(LINEAR_CONFIG)  # None: the chain
+        self.spec = None if linear is None else spec_from_config(linear)
+        table = vehicle_variables(int(config["n_masses"])) if linear is None else linear_vehicle_variables(linear)
         super().__init__(table, **kwargs)
 
     def make_component(self, p: Mapping[str, Value]):
-        contact = ContactParams(law=p["contact"], C_H=p["C_H"], k_c=p["k_c"])
-        initial = parse_choice(InitialState, "initial", p["initial"])
         mode = parse_choice(InputMode, "input_mode", p["input_mode"])
-        if self.linear is not None:
-            g = check_number("g", p["g"], "m/s2") if "g" in p else None
-            vehicle = linear_vehicle(self.linear, g)
-            return make_vehicle_component(VehicleSetup(vehicle, contact, initial), mode)
-        n = self.n_masses
-        chain = ChainParams(
-            m=tuple(p[f"m[{i}]"] for i in range(1, n + 1)),
-            k=tuple(p[f"k[{i}]"] for i in range(1, n)),
-            c=tuple(p[f"c[{i}]"] for i in range(1, n)),
-            g=p["g"],
-            gravity=p["gravity"],
-        )
-        return make_vehicle_component(VehicleSetup(chain_vehicle(chain), contact, initial), mode)
+        scenario = build(vehicle_keys(p))
+        vehicle = None
+        if self.spec is not None:  # the FMU's matrices; its `g` parameter when loads come from gravity
+            spec = dataclasses.replace(self.spec, g=p["g"]) if "g" in p else self.spec
+            vehicle = spec.linear_vehicle()
+        return vehicle_component(vehicle_setup(scenario, vehicle=vehicle), mode)

@@ -161,23 +161,23 @@ def open_fmu(_unzipped) -> Iterator[Callable[..., FmuInstance]]:
 
 
 #: The shipped general-vehicle example (docs/vehicles.md).
-RESILIENT_WHEEL_TOML = Path(__file__).resolve().parents[1] / "wheelrail" / "examples" / "resilient_wheel_vehicle.toml"
+RESILIENT_WHEEL_TOML = Path(__file__).resolve().parents[1] / "wheelrail" / "model" / "vehicles" / "resilient_wheel_vehicle.toml"
 
 
 @pytest.fixture(scope="session")
 def vehicle_toml_fmu(tmp_path_factory) -> Path:
     """Vehicle.fmu of the resilient-wheel example vehicle file, built once per session."""
     from fmu_src.build import build_vehicle_fmu
-    from wheelrail.vehicle_file import load_vehicle_toml
+    from wheelrail.model.vehicle_file import load_vehicle_toml
 
     folder = tmp_path_factory.mktemp("fmu_vehicle_toml")
-    return build_vehicle_fmu(load_vehicle_toml(RESILIENT_WHEEL_TOML).to_config(), folder / "Vehicle.fmu")
+    return build_vehicle_fmu(load_vehicle_toml(RESILIENT_WHEEL_TOML), folder / "Vehicle.fmu")
 
 
 @pytest.fixture(scope="session")
 def coupled_fmu(tmp_path_factory) -> Path:
     """WheelRail.fmu (the coupled-system FMU) of paper-fig8c, built once per session."""
     from fmu_src.build import build_coupled_fmu
-    from wheelrail.scenario import builtin
+    from wheelrail.model.scenario_files import builtin
 
     return build_coupled_fmu(builtin("paper-fig8c"), tmp_path_factory.mktemp("fmu_coupled"))

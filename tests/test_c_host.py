@@ -29,9 +29,9 @@ from typing import Mapping
 import numpy as np
 import pytest
 
-from cosim_component import InputMode
-from wheelrail.fmu_backend import track_parameters, vehicle_parameters
-from wheelrail.scenario import builtin
+from wheelrail.cosim.component import InputMode
+from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
+from wheelrail.model.scenario_files import builtin
 
 HOST_SOURCE = Path(__file__).parent / "c_host" / "host.c"
 N_STEPS = 100

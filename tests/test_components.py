@@ -14,12 +14,14 @@ from typing import Callable
 import numpy as np
 import pytest
 
-from cosim_component import InputMode, SampledComponent
-from track_model.component import TrackSetup, make_track_component
+from wheelrail.cosim.component import InputMode, SampledComponent
+from track_model.track import TrackSetup
+from wheelrail.cosim.direct import track_component as make_track_component
 from track_model.irregularity import Corrugation
 from track_model.params import TrackParams
 from track_model.receptance import alpha0
-from vehicle_model.component import VehicleSetup, make_vehicle_component
+from vehicle_model.vehicle import VehicleSetup
+from wheelrail.cosim.direct import vehicle_component as make_vehicle_component
 from vehicle_model.linear import chain_vehicle
 from vehicle_model.newmark import NewmarkStepper, initial_state
 from vehicle_model.params import ChainParams, ContactParams, InitialState

@@ -27,10 +27,13 @@ from fmpy.validation import validate_fmu
 
 from fmu_src.coupled_variables import FIXED_KEYS
 from vehicle_model.load import ExtraLoad
-from wheelrail.coupling.config import CouplingMode
-from wheelrail.master import simulate
-from wheelrail.runner import direct_subsystems, run_scenario
-from wheelrail.scenario import Scenario, builtin
+from wheelrail.cosim.coupling.config import CouplingMode
+from wheelrail.cosim.master import simulate
+from wheelrail.model.assemble import run_plan
+from wheelrail.host.run import run_scenario
+from wheelrail.model.assemble import direct_subsystems
+from wheelrail.model.scenario import Scenario
+from wheelrail.model.scenario_files import builtin
 
 from conftest import FMI2_DISCARD, RESILIENT_WHEEL_TOML
 
@@ -78,8 +81,7 @@ class Cosim:
 def _direct_with_load(s: Scenario, force) -> "object":
     """wheelrail's master over the in-process subsystems with F(t) on the car body."""
     track, vehicle = direct_subsystems(s, ExtraLoad(s.body_dof(), force))
-    return simulate(track, vehicle, s.n_masses, s.coupling_config(), 0.0, s.tend, s.step,
-                    P_scale=s.P0, u_scale=s.w_static)
+    return simulate(track, vehicle, run_plan(s))
 
 
 # -- the FMU -------------------------------------------------------------------------------
@@ -229,16 +231,36 @@ def _instance(open_fmu, path, values=None):
     return inst
 
 
-def test_a_step_that_is_not_a_multiple_of_step_is_refused(coupled_fmu, open_fmu):
-    inst = _instance(open_fmu, coupled_fmu)
+def test_any_communication_step_is_taken_in_equal_substeps(coupled_fmu, open_fmu):
+    """H = 1e-4 s against the internal step 8e-5 s (libcosim's default grid): each host step
+    is two internal steps of 5e-5 s, so the FMU follows the direct run at step 5e-5 s --
+    exactly, since the internal grid is then k * 5e-5 s, the direct run's own."""
+    s = builtin("paper-fig8c").replace(tend=0.01, x_z1=0.0)  # corrugation from the start
+    inst = _instance(open_fmu, coupled_fmu, {"x_z1": 0.0})
+    H, n = 1e-4, 100
     vr = inst.vr(["steps"])
-    with pytest.raises(FMICallException) as err:
-        inst.step(0.0, 1e-4)  # step = 8e-5 s
-    assert err.value.status == FMI2_DISCARD
-    assert any("whole multiple" in m and "`step`" in m for m in inst.errors())
-    assert inst.fmu.getInteger(vr) == [0]
-    inst.step(0.0, 1.6e-4)  # a whole multiple still works after the refusal
-    assert inst.fmu.getInteger(vr) == [2]
+    got = []
+    for k in range(n):
+        inst.step(k * H, H)
+        got.append(inst.get(["P", "w0"]))
+    assert inst.fmu.getInteger(vr) == [2 * n]
+    direct = run_scenario(s.replace(step=5e-5), backend="direct").result
+    P, w0 = np.array(got).T
+    np.testing.assert_array_equal(P, direct.P[2::2])
+    np.testing.assert_array_equal(w0, direct.w0[2::2])
+
+
+def test_a_whole_multiple_keeps_the_internal_step(coupled_fmu, open_fmu):
+    """H = 2 h: exactly the steps of the direct run at the scenario's own step."""
+    s = builtin("paper-fig8c").replace(tend=0.008, x_z1=0.0)
+    inst = _instance(open_fmu, coupled_fmu, {"x_z1": 0.0})
+    H = 2 * s.step
+    got = []
+    for k in range(50):
+        inst.step(k * H, H)
+        got.append(inst.get(["P"])[0])
+    direct = run_scenario(s, backend="direct").result
+    np.testing.assert_array_equal(got, direct.P[2::2])
 
 
 def test_static_start_under_a_constant_F_ext(coupled_fmu, open_fmu):

@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wheelrail.runner import run_scenario
-from wheelrail.scenario import builtin
+from wheelrail.host.run import run_scenario
+from wheelrail.model.scenario_files import builtin
 
 try:
     from reference.monolithic import paper_case, reference_run
@@ -52,7 +52,7 @@ def test_contact_loss_and_impact_match_the_reference():
     """A 2 mm corrugation makes the undamped wheel lift off twice (reference: 0.2481–0.2513 s
     and 0.3692–0.3715 s).  The bracketed quasi-Newton update converges through the loss and
     the impact; the deflections agree within 1e-3 and the intervals within a step."""
-    from wheelrail.output import contact_loss_intervals
+    from wheelrail.io.results import contact_loss_intervals
 
     s = builtin("paper-fig7c").replace(e=2e-3, tend=0.4)
     res = run_scenario(s, backend="direct").result

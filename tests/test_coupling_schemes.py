@@ -4,11 +4,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wheelrail.coupling.config import CouplingConfig
-from wheelrail.coupling.schemes import ConvergenceError
-from wheelrail.master import simulate
-from wheelrail.runner import run_scenario
-from wheelrail.scenario import builtin
+from wheelrail.cosim.coupling.config import CouplingConfig
+from wheelrail.errors import ConvergenceError
+from wheelrail.cosim.master import RunPlan, simulate
+from wheelrail.host.run import run_scenario
+from wheelrail.model.scenario_files import builtin
 
 
 class FakeTrack:
@@ -93,7 +93,7 @@ def exact_P(track: FakeTrack, veh: FakeVehicle, t: float) -> float:
 def test_schemes_solve_the_loop_exactly(mode, ordering, update):
     tr, ve = FakeTrack(5e-8), FakeVehicle(1.4e9, 1e-3)  # loop gain 70
     cfg = CouplingConfig(mode=mode, ordering=ordering, update=update, rtol=1e-12, atol_u=1e-20)
-    res = simulate(tr, ve, 1, cfg, 0.0, 0.01, 1e-3, P_scale=1e5, u_scale=5e-3)
+    res = simulate(tr, ve, RunPlan(1, cfg, 0.0, 0.01, 1e-3, P_scale=1e5, u_scale=5e-3))
     expected = [exact_P(tr, ve, t) for t in res.t]
     np.testing.assert_allclose(res.P, expected, rtol=1e-11)
     assert res.iterations[1:].max() <= 8
@@ -108,7 +108,7 @@ def test_non_convergence_is_an_error_with_time_iterations_and_history():
     tr, ve = FakeTrack(5e-8), FakeVehicle(1.4e9, 1e-3)
     cfg = CouplingConfig(update="fixed-point", max_iterations=6, atol_P=1e-6)
     with pytest.raises(ConvergenceError) as info:
-        simulate(tr, ve, 1, cfg, 0.0, 0.01, 1e-3, P_scale=1e5, u_scale=5e-3)
+        simulate(tr, ve, RunPlan(1, cfg, 0.0, 0.01, 1e-3, P_scale=1e5, u_scale=5e-3))
     err = info.value
     assert err.t == 0.0 and err.iterations == 6 and len(err.residuals) == 6
     assert min(err.residuals) > 1e6  # residual/tolerance never approaches 1: gain 70 diverges
@@ -118,7 +118,7 @@ def test_non_convergence_is_an_error_with_time_iterations_and_history():
 def test_non_convergence_warns_and_flags_when_asked(caplog):
     tr, ve = FakeTrack(5e-8), FakeVehicle(1.4e9, 1e-3)
     cfg = CouplingConfig(update="relaxation", omega=0.005, max_iterations=3, on_nonconvergence="warn")
-    res = simulate(tr, ve, 1, cfg, 0.0, 0.005, 1e-3, P_scale=1e5, u_scale=5e-3)
+    res = simulate(tr, ve, RunPlan(1, cfg, 0.0, 0.005, 1e-3, P_scale=1e5, u_scale=5e-3))
     assert res.flagged.all() and res.status == "warning"
     assert "not converged" in caplog.text
 

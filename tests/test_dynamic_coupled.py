@@ -9,14 +9,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wheelrail.coupling.schemes import ConvergenceError
-from wheelrail.runner import run_scenario
-from wheelrail.scenario import builtin
+from wheelrail.errors import ConvergenceError
+from wheelrail.host.run import run_scenario
+from wheelrail.model.scenario_files import builtin
 
 try:
-    from reference.finite_beam import fig5_reference
+    from wheelrail.report.finite_beam import fig5_reference
 except ImportError:  # pragma: no cover
-    from tests.reference.finite_beam import fig5_reference
+    from wheelrail.report.finite_beam import fig5_reference
 
 
 def _fig5_errors(name: str) -> tuple[float, float]:

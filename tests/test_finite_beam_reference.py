@@ -17,7 +17,7 @@ from scipy import integrate, optimize
 from track_model.params import TrackParams
 
 try:  # tests/ on sys.path (pytest rootdir-relative "prepend" import mode)
-    from reference.finite_beam import (
+    from wheelrail.report.finite_beam import (
         FIG5_REFERENCE_MAX,
         FIG5_REFERENCE_VALUES,
         bending_group_velocity,
@@ -28,7 +28,7 @@ try:  # tests/ on sys.path (pytest rootdir-relative "prepend" import mode)
         quasi_static_alpha0,
     )
 except ImportError:  # pragma: no cover - repository root on sys.path instead
-    from tests.reference.finite_beam import (  # type: ignore[no-redef]
+    from wheelrail.report.finite_beam import (  # type: ignore[no-redef]
         FIG5_REFERENCE_MAX,
         FIG5_REFERENCE_VALUES,
         bending_group_velocity,

@@ -27,9 +27,9 @@ import numpy as np
 import pytest
 
 from conftest import FMI2_DISCARD, FMI2_ERROR, FMI2_OK, FmuInstance
-from cosim_component import InputMode
-from wheelrail.fmu_backend import track_parameters, vehicle_parameters
-from wheelrail.scenario import builtin
+from wheelrail.cosim.component import InputMode
+from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
+from wheelrail.model.scenario_files import builtin
 
 CYCLES = 100
 WARM_UP = 10

@@ -13,7 +13,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from fmu_src.build import build_fmus
-from fmu_src.variables import TRACK_VARIABLES, vehicle_variables
+from wheelrail.model.fmu_variables import TRACK_VARIABLES, vehicle_variables
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -107,7 +107,7 @@ def test_fmus_run_from_their_own_resources(fmu_dir, tmp_path):
             r = simulate_fmu({str(fmu_dir)!r} + "/" + name + ".fmu", stop_time=0.01, output=out)
             res[name] = [float(r[o][-1]) for o in out]
         res["files"] = {{m: sys.modules[m].__file__ for m in
-                        ("track_model", "vehicle_model", "cosim_component", "fmu_src")}}
+                        ("track_model", "vehicle_model", "wheelrail", "wheelrail.cosim.component", "fmu_src")}}
         print(json.dumps(res))
         """
     )

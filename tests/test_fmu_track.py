@@ -192,8 +192,9 @@ def test_setting_an_output_is_refused_not_fatal(track):
 
 @pytest.mark.parametrize("initial", ["rest", "static"])
 def test_dynamic_track_matches_in_process(track, initial):
-    from cosim_component import InputMode
-    from track_model.component import TrackSetup, make_track_component
+    from wheelrail.cosim.component import InputMode
+    from track_model.track import TrackSetup
+    from wheelrail.cosim.direct import track_component as make_track_component
     from track_model.realisation import dynamic_response
 
     inst = track({"track_model": "dynamic", "initial": initial, "P": P0})

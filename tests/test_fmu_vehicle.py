@@ -6,12 +6,13 @@ import math
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from cosim_component import InputMode
-from fmu_src.variables import OUTPUT, vehicle_variables
+from wheelrail.cosim.component import InputMode
+from wheelrail.model.fmu_variables import OUTPUT, vehicle_variables
 from track_model.irregularity import Corrugation
 from track_model.params import TrackParams
 from track_model.receptance import alpha0
-from vehicle_model.component import VehicleSetup, make_vehicle_component
+from vehicle_model.vehicle import VehicleSetup
+from wheelrail.cosim.direct import vehicle_component as make_vehicle_component
 from vehicle_model.linear import chain_vehicle
 from vehicle_model.params import ChainParams, ContactParams, InitialState
 

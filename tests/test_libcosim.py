@@ -17,12 +17,13 @@ import pytest
 
 pytest.importorskip("libcosimpy")
 
-from cosim_component import InputMode  # noqa: E402
+from wheelrail.cosim.component import InputMode  # noqa: E402
 from libcosim_support import run_track_vehicle  # noqa: E402
 from track_model.receptance import alpha0  # noqa: E402
-from wheelrail.fmu_backend import track_parameters, vehicle_parameters  # noqa: E402
-from wheelrail.runner import run_scenario  # noqa: E402
-from wheelrail.scenario import Scenario, builtin  # noqa: E402
+from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters  # noqa: E402
+from wheelrail.host.run import run_scenario  # noqa: E402
+from wheelrail.model.scenario import Scenario
+from wheelrail.model.scenario_files import builtin  # noqa: E402
 
 #: First part of paper-fig8b-dynamic: the rise to the first force peak (t ~ 0.024 s) and
 #: the start of the unloading; long enough to show the coupling error, short enough for CI.

@@ -12,8 +12,9 @@ import math
 import numpy as np
 import pytest
 
-from cosim_component import InputMode
-from track_model.component import TrackSetup, TrackState, make_track_component
+from wheelrail.cosim.component import InputMode
+from track_model.track import TrackSetup, TrackState
+from wheelrail.cosim.direct import track_component as make_track_component
 from track_model.green import alpha_array, green_function_modal, step_response_ewm
 from track_model.params import TrackParams
 from track_model.realisation import (
@@ -27,9 +28,9 @@ from track_model.realisation import (
 from track_model.receptance import alpha0, alpha_residues
 
 try:  # tests/ on sys.path (pytest rootdir-relative "prepend" import mode)
-    from reference.finite_beam import FIG5_REFERENCE_VALUES
+    from wheelrail.report.finite_beam import FIG5_REFERENCE_VALUES
 except ImportError:  # pragma: no cover - repository root on sys.path instead
-    from tests.reference.finite_beam import FIG5_REFERENCE_VALUES  # type: ignore[no-redef]
+    from wheelrail.report.finite_beam import FIG5_REFERENCE_VALUES  # type: ignore[no-redef]
 
 TABLE1 = TrackParams()
 FIG5 = TrackParams(G_P=0.0)

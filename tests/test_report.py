@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from wheelrail.cli import main
-from wheelrail.report_cases import QUICK_STEP
-from wheelrail.report_markdown import FIGURES
+from wheelrail.report.cases import QUICK_STEP
+from wheelrail.report.markdown import FIGURES
 
 TRACKS = ("quasi-static", "dynamic")
 DAMPINGS = ("undamped", "damped")
@@ -122,8 +122,8 @@ def test_numbers_are_finite_and_consistent(claims):
 
 
 def test_quasi_static_fig7c_matches_a_direct_run(claims):
-    from wheelrail.runner import run_scenario
-    from wheelrail.scenario import builtin
+    from wheelrail.host.run import run_scenario
+    from wheelrail.model.scenario_files import builtin
 
     s = builtin("paper-fig7c").replace(step=QUICK_STEP)
     r = run_scenario(s, backend="direct").result

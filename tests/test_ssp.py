@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from wheelrail.cli import main
-from wheelrail.runner import run_scenario
-from wheelrail.scenario import builtin, builtin_names
-from wheelrail.ssp import SSD_NAME, export_ssp, load_ssp
+from wheelrail.host.run import run_scenario
+from wheelrail.model.scenario_files import builtin, builtin_names
+from wheelrail.io.ssp import export_ssp, load_ssp
+from wheelrail.io.ssp.format import SSD_NAME
 
 #: libcosim step for the exported paper-fig8b-dynamic: the explicit coupling's error is
 #: first order in the step (test_libcosim), 5e-6 s keeps it to a few per cent.
@@ -40,10 +41,10 @@ def test_libcosim_runs_the_exported_ssp(fmu_dir: Path, tmp_path: Path) -> None:
     parameter values, fixed step from the OSP annotation) and runs it: finite values,
     identical to libcosim driven slave by slave, close to wheelrail's iterating master."""
     pytest.importorskip("libcosimpy")
-    from cosim_component import InputMode
+    from wheelrail.cosim.component import InputMode
     from libcosim_support import run, run_track_vehicle, ssp_execution
     from libcosimpy.CosimObserver import CosimObserver
-    from wheelrail.fmu_backend import track_parameters, vehicle_parameters
+    from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
 
     base = builtin("paper-fig8b-dynamic").replace(tend=LIBCOSIM_TEND)
     scenario = base.replace(step=LIBCOSIM_STEP)

@@ -24,12 +24,12 @@ except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib  # type: ignore[no-redef]
 
 from wheelrail.cli import main
-from wheelrail.output import summary
-from wheelrail.runner import run_scenario
-from wheelrail.scenario import from_dict, load_toml
-from wheelrail.sweep import METRIC_KEYS, SweepOptions, run_case, run_sweep
-from wheelrail.sweep_spec import case_id, expand, load_sweep, parse_sweep, scenario_toml
-from wheelrail.sweep_store import CsvStore, StoreFormat, read_results
+from wheelrail.io.results import summary
+from wheelrail.host.run import run_scenario
+from wheelrail.model.scenario_files import from_dict, load_toml
+from wheelrail.sweep.run import METRIC_KEYS, SweepOptions, run_case, run_sweep
+from wheelrail.sweep.spec import case_id, expand, load_sweep, parse_sweep, scenario_toml
+from wheelrail.sweep.store import CsvStore, StoreFormat, read_results
 
 ISSUE_EXAMPLE = """\
 scenario = "paper-fig8c"
@@ -141,7 +141,7 @@ def test_case_toml_round_trips(tmp_path):
 
 # -- the store -------------------------------------------------------------------------------
 def test_csv_store_drops_torn_lines_and_repairs_the_tail(tmp_path):
-    from wheelrail.sweep_store import columns_for
+    from wheelrail.sweep.store import columns_for
 
     store = CsvStore(tmp_path / "results.csv", columns_for(()))
     store.prepare()
@@ -233,7 +233,7 @@ def test_failing_case_is_recorded_and_the_sweep_goes_on(tmp_path, scheduler_addr
     rows = {r["v"]: r for r in read_results(out)[0]}
     assert set(rows) == {60.0, 700.0, 100.0}
     bad = rows[700.0]
-    assert bad["status"] == "error" and "ValueError" in bad["error"] and "v_cr" in bad["error"]
+    assert bad["status"] == "error" and "ScenarioError" in bad["error"] and "v_cr" in bad["error"]
     assert math.isnan(bad["P_max"]) and bad["scenario"]["v"] == 700.0
     assert rows[60.0]["status"] == rows[100.0]["status"] == "ok" and rows[60.0]["error"] == ""
     # the error is reproduced by `wheelrail run` on the stored scenario: exit 2, one line

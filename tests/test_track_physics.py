@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from track_model.irregularity import Corrugation, NoIrregularity, ProfileIrregularity, read_profile_csv
+from track_model.irregularity import Corrugation, NoIrregularity
 from track_model.params import TrackParams, check_speed
 from track_model.receptance import alpha0, alpha_quadrature, alpha_residues, receptance_integral
 
@@ -306,68 +306,3 @@ def test_no_irregularity_and_zero_depth() -> None:
 def test_corrugation_refuses_bad_parameters(kwargs: dict, name: str) -> None:
     with pytest.raises(ValueError, match=rf"`{name}` must be"):
         Corrugation(**kwargs)
-
-
-# ------------------------------------------------------------------ CSV profiles
-def write(tmp_path: Path, text: str, name: str = "profile.csv") -> Path:
-    path = tmp_path / name
-    path.write_text(text)
-    return path
-
-
-@pytest.mark.parametrize("header", ["", "x,z\n", "x [m]; z [m]\n"])
-def test_profile_csv_read_and_linear_interpolation(tmp_path: Path, header: str) -> None:
-    """Linear interpolation between the rows, the rows themselves exactly, zero outside."""
-    rows = [(10.0, 0.0), (10.5, -2e-4), (11.0, 1e-4), (12.0, 0.0)]
-    text = header + "# a comment\n" + "\n".join(f"{x}, {z}" for x, z in rows) + "\n\n"
-    prof = read_profile_csv(write(tmp_path, text))
-    assert isinstance(prof, ProfileIrregularity)
-    for x, z in rows:
-        assert prof(x) == z
-    assert prof(10.25) == pytest.approx(-1e-4, rel=1e-12)
-    assert prof(10.75) == pytest.approx(-0.5e-4, rel=1e-12)
-    assert prof(11.5) == pytest.approx(0.5e-4, rel=1e-12)
-    assert prof(11.1) == pytest.approx(1e-4 * 0.9, rel=1e-12)
-    assert prof(9.999) == 0.0 and prof(12.001) == 0.0 and prof(-5.0) == 0.0 and prof(1e6) == 0.0
-
-
-def test_profile_csv_accepts_semicolons_and_scientific_notation(tmp_path: Path) -> None:
-    prof = read_profile_csv(write(tmp_path, "0;0\n1.0e0;-3.5E-4\n2;0\n"))
-    assert prof(0.5) == pytest.approx(-1.75e-4, rel=1e-12)
-
-
-def test_profile_csv_missing_file(tmp_path: Path) -> None:
-    with pytest.raises(ValueError, match=r"`profile_file` must name an existing CSV file"):
-        read_profile_csv(tmp_path / "nope.csv")
-
-
-@pytest.mark.parametrize(
-    "text, lineno",
-    [
-        ("x,z\n0,0\n1,abc\n2,0\n", 3),
-        ("0,0\n1,2,3\n", 2),
-        ("0,0\n1\n", 2),
-        ("0,0\nx,z\n1,0\n", 2),  # a header only as the first line
-    ],
-)
-def test_profile_csv_malformed_line_is_named(tmp_path: Path, text: str, lineno: int) -> None:
-    with pytest.raises(ValueError, match=rf"`profile_file` profile.csv line {lineno}: expected two numbers"):
-        read_profile_csv(write(tmp_path, text))
-
-
-@pytest.mark.parametrize("text", ["0,0\n1,1\n1,2\n", "0,0\n2,1\n1,2\n"])
-def test_profile_csv_non_increasing_x(tmp_path: Path, text: str) -> None:
-    with pytest.raises(ValueError, match=r"`profile_file` x values must be strictly increasing"):
-        read_profile_csv(write(tmp_path, text))
-
-
-@pytest.mark.parametrize("text", ["0,0\n1,nan\n2,0\n", "0,0\nnan,1\n2,0\n", "0,0\n1,inf\n"])
-def test_profile_csv_non_finite_values(tmp_path: Path, text: str) -> None:
-    with pytest.raises(ValueError, match=r"`profile_file` values must be finite"):
-        read_profile_csv(write(tmp_path, text))
-
-
-@pytest.mark.parametrize("text", ["", "x,z\n", "0,0\n"])
-def test_profile_csv_needs_two_rows(tmp_path: Path, text: str) -> None:
-    with pytest.raises(ValueError, match=r"`profile_file` must hold at least two"):
-        read_profile_csv(write(tmp_path, text))

@@ -7,15 +7,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim_component import InputMode
-from vehicle_model.component import VehicleSetup, make_vehicle_component
+from wheelrail.cosim.component import InputMode
+from vehicle_model.vehicle import VehicleSetup
+from wheelrail.cosim.direct import vehicle_component as make_vehicle_component
 from vehicle_model.linear import LinearVehicle, chain_vehicle, gravity_loads
 from vehicle_model.load import ExtraLoad
 from vehicle_model.newmark import NewmarkStepper, initial_state
 from vehicle_model.params import ChainParams, ContactParams, Gravity, InitialState
-from wheelrail.runner import run_scenario
-from wheelrail.scenario import builtin, load_toml
-from wheelrail.vehicle_file import load_vehicle_toml, spec_from_dict
+from wheelrail.host.run import run_scenario
+from wheelrail.model.scenario_files import builtin, load_toml
+from wheelrail.model.vehicle_file import load_vehicle_toml, spec_from_dict
 
 from conftest import RESILIENT_WHEEL_TOML
 

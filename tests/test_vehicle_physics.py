@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from vehicle_model.component import VehicleSetup
+from vehicle_model.vehicle import VehicleSetup
 from vehicle_model.contact import contact_force, solve_implicit_contact, static_compression
 from vehicle_model.linear import LinearVehicle, chain_vehicle
 from vehicle_model.modal import sprung_modal_analysis
@@ -667,7 +667,7 @@ def test_bad_contact_constants(name: str, unit: str, value: float) -> None:
 
 
 def test_unknown_contact_law() -> None:
-    with pytest.raises(ValueError, match=r'`contact` must be one of "permanent" \| "linear" \| "hertz", got \'elastic\''):
+    with pytest.raises(ValueError, match=r'`law` must be one of "permanent" \| "linear" \| "hertz", got \'elastic\''):
         ContactParams(law="elastic")
 
 

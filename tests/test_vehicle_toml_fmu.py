@@ -13,9 +13,10 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from wheelrail.fmu_backend import InterfaceError, check_track_interface, check_vehicle_interface
-from wheelrail.runner import run_scenario
-from wheelrail.scenario import builtin
+from wheelrail.errors import InterfaceError
+from wheelrail.host.interface import check_track_interface, check_vehicle_interface
+from wheelrail.host.run import run_scenario
+from wheelrail.model.scenario_files import builtin
 
 from conftest import RESILIENT_WHEEL_TOML
 
@@ -73,12 +74,14 @@ def test_fmus_equal_direct_with_the_resilient_wheel(toml_fmu_dir, coupling):
 
 def test_the_cache_builds_the_vehicle_fmu_from_the_file(tmp_path, monkeypatch):
     monkeypatch.setenv("WHEELRAIL_CACHE", str(tmp_path))
-    from wheelrail.fmu_backend import ensure_fmus
+    from wheelrail.host.cache import ensure_fmus
+    from wheelrail.model.scenario import Scenario
 
-    track, vehicle = ensure_fmus(4, None, RESILIENT_WHEEL_TOML)
+    scenario = Scenario(vehicle_file=str(RESILIENT_WHEEL_TOML))
+    track, vehicle = ensure_fmus(scenario)
     assert track.parent == vehicle.parent and "-V" in vehicle.parent.name
     assert [v.name for v in read_model_description(str(vehicle)).modelVariables][-1] == "w[4]"
-    assert ensure_fmus(4, None, RESILIENT_WHEEL_TOML) == (track, vehicle)  # cached
+    assert ensure_fmus(scenario) == (track, vehicle)  # cached
 
 
 def test_cli_build_vehicle(tmp_path):
@@ -155,8 +158,8 @@ def test_a_misfit_fmu_is_refused_before_the_run(toml_fmu_dir, fmu_dir, tmp_path)
     _broken_copy(toml_fmu_dir / "Vehicle.fmu", folder / "Vehicle.fmu", _strip_unit("P"))
     with pytest.raises(InterfaceError, match="`P` has no unit"):
         run_scenario(scenario(tend=0.01), backend="fmu", fmu_dir=folder)
-    # and a chain Vehicle.fmu for a vehicle-file scenario: the wrong number of DOFs
-    with pytest.raises(InterfaceError, match=r"`w\[4\]`"):
+    # and a chain Vehicle.fmu for a vehicle-file scenario: its build record says so
+    with pytest.raises(InterfaceError, match=r"built for a chain of 3 masses, the scenario needs a vehicle file of 4 DOFs"):
         run_scenario(scenario(tend=0.01), backend="fmu", fmu_dir=fmu_dir)
 
 

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Protocol
 
 import numpy as np
@@ -65,7 +64,8 @@ class Corrugation:
 
 @dataclass(frozen=True)
 class ProfileIrregularity:
-    """A measured profile: samples (x_i, z_i) linearly interpolated, zero outside."""
+    """A measured profile: samples x_i [m] (increasing), z_i [m] linearly interpolated, zero
+    outside.  Reading one from a file is the model layer's job (wheelrail.model.profile_file)."""
 
     x: tuple[float, ...]
     z: tuple[float, ...]
@@ -74,39 +74,14 @@ class ProfileIrregularity:
         xs = np.asarray(self.x, dtype=float)
         zs = np.asarray(self.z, dtype=float)
         if xs.ndim != 1 or xs.shape != zs.shape or xs.size < 2:
-            raise ValueError("`profile_file` must hold at least two (x, z) rows")
+            raise ValueError(f"`x` and `z` must hold the same number (>= 2) of samples, got {xs.size} and {zs.size}")
         if not (np.all(np.isfinite(xs)) and np.all(np.isfinite(zs))):
-            raise ValueError("`profile_file` values must be finite numbers (x in m, z in m)")
+            raise ValueError("`x` and `z` must be finite numbers in m")
         if np.any(np.diff(xs) <= 0):
-            raise ValueError("`profile_file` x values must be strictly increasing (m)")
+            raise ValueError("`x` must be strictly increasing (m)")
 
     def __call__(self, x: float) -> float:
         xs, zs = self.x, self.z
         if x < xs[0] or x > xs[-1]:
             return 0.0
         return float(np.interp(x, xs, zs))
-
-
-def read_profile_csv(path: str | Path) -> ProfileIrregularity:
-    """Read a CSV of (x [m], z [m]) rows; a non-numeric first line is taken as a header."""
-    p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"`profile_file` must name an existing CSV file of (x, z) rows, got {str(path)!r}")
-    rows: list[tuple[float, float]] = []
-    for lineno, line in enumerate(p.read_text().splitlines(), start=1):
-        text = line.strip()
-        if not text or text.startswith("#"):
-            continue
-        parts = [s.strip() for s in text.replace(";", ",").split(",")]
-        try:
-            if len(parts) != 2:
-                raise ValueError
-            rows.append((float(parts[0]), float(parts[1])))
-        except ValueError:
-            if not rows and lineno == 1:
-                continue  # header line
-            raise ValueError(
-                f"`profile_file` {p.name} line {lineno}: expected two numbers 'x, z' in m, got {text!r}"
-            ) from None
-    xs, zs = zip(*rows) if rows else ((), ())
-    return ProfileIrregularity(tuple(xs), tuple(zs))

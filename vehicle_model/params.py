@@ -29,26 +29,35 @@ def parse_enum(enum_type: type[Enum], name: str, value: object) -> Enum:
     raise ValueError(f"`{name}` must be one of {allowed}, got {value!r}")
 
 
-class ContactLaw(Enum):
+class ContactLaw(str, Enum):
     """Wheel–rail contact law."""
 
     PERMANENT = "permanent"  # Eq. 7: w1 = u_rail, tension allowed
     LINEAR = "linear"  # P = k_c * xi: bilateral linear spring (e.g. linearised Hertz, Fig. 5's k1)
     HERTZ = "hertz"  # Eq. 16: P = C_H * xi^(3/2) * H(xi)
 
+    __str__ = str.__str__  # the value, as in f-strings and messages
+    __format__ = str.__format__
 
-class Gravity(Enum):
+
+class Gravity(str, Enum):
     """Where the weight acts."""
 
     WHEEL = "wheel"  # the paper's Eq. 8: P0 = (m1+...+mN) g at the wheel, sprung masses weightless
     EACH = "each"  # physical: each mass carries its own weight m_i g
 
+    __str__ = str.__str__  # the value, as in f-strings and messages
+    __format__ = str.__format__
 
-class InitialState(Enum):
+
+class InitialState(str, Enum):
     """How a run starts."""
 
     REST = "rest"  # the paper: all deflections and velocities zero, load applied suddenly
     STATIC = "static"  # static equilibrium on the (deflected) rail
+
+    __str__ = str.__str__  # the value, as in f-strings and messages
+    __format__ = str.__format__
 
 
 @dataclass(frozen=True)
@@ -66,7 +75,7 @@ class ContactParams:
     k_c: float = 1.5e9
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "law", parse_enum(ContactLaw, "contact", self.law))
+        object.__setattr__(self, "law", parse_enum(ContactLaw, "law", self.law))
         object.__setattr__(self, "C_H", check_number("C_H", self.C_H, "N/m^1.5"))
         object.__setattr__(self, "k_c", check_number("k_c", self.k_c, "N/m"))
 

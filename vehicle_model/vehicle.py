@@ -1,0 +1,65 @@
+"""The vehicle as a pure discrete-time model: input u_rail, outputs P and w[i].
+
+``VehicleModel(setup)`` gives ``initial(u0)``, ``advance(state, u_end, t_end, h)`` and
+``outputs(state)``; states are immutable :class:`~vehicle_model.newmark.VehicleState`
+values.  The co-simulation core wraps them with FMI input semantics.  Stepping is
+Newmark's rule with the contact force implicit at the step end (:mod:`vehicle_model.newmark`);
+the model object only caches the per-step factorisations.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+from .linear import LinearVehicle
+from .load import ExtraLoad
+from .newmark import NewmarkStepper, VehicleState, initial_state
+from .params import ContactParams, InitialState, parse_enum
+
+
+@dataclass(frozen=True, eq=False)
+class VehicleSetup:
+    """Everything that defines a vehicle run: model, contact law, initial state, and an
+    optional external load F(t) [N] on one degree of freedom (None: none)."""
+
+    vehicle: LinearVehicle
+    contact: ContactParams
+    initial: InitialState = InitialState.REST
+    extra: ExtraLoad | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "initial", parse_enum(InitialState, "initial", self.initial))
+
+
+@lru_cache(maxsize=None)
+def output_names(n: int) -> tuple[str, ...]:
+    """Names of the vehicle outputs: P and w[1]..w[n]."""
+    return ("P",) + tuple(f"w[{i}]" for i in range(1, n + 1))
+
+
+def outputs(state: VehicleState) -> dict[str, float]:
+    """P [N] and w[1..n] [m] of a state."""
+    n = state.X.size // 3
+    return dict(zip(output_names(n), (state.P, *state.X[:n].tolist())))
+
+
+class VehicleModel:
+    """``initial`` / ``advance`` / ``outputs`` of a :class:`VehicleSetup`."""
+
+    def __init__(self, setup: VehicleSetup) -> None:
+        self.setup = setup
+        self._stepper = NewmarkStepper(setup.vehicle, setup.contact, setup.extra)
+        self.advance = self._stepper.advance  # (state, u_end [m], t_end [s], h [s]) -> state
+        self.outputs = outputs
+
+    def initial(self, u0: float) -> VehicleState:
+        """The initial state on a rail at u0 [m]; with an external load, under G + e_j F(t0)."""
+        setup = self.setup
+        vehicle, extra = setup.vehicle, setup.extra
+        if extra is not None:
+            F0 = extra.at(extra.t0)
+            if F0 != 0.0:
+                G = vehicle.G.copy()
+                G[extra.dof] += F0
+                vehicle = LinearVehicle(vehicle.M, vehicle.C, vehicle.K, G, vehicle.wheel)
+        return initial_state(vehicle, setup.contact, setup.initial, u0)

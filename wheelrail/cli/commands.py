@@ -1,0 +1,96 @@
+"""``wheelrail build | list | run``."""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Callable
+
+from .options import integer_at_least, positive_float
+
+EXIT_OK = 0
+
+
+def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: ANN001
+    """Add ``build``, ``list`` and ``run``; the handler by command name."""
+    from ..model.fmu_variables import MAX_CHAIN_MASSES
+
+    b = sub.add_parser("build", help="build Track.fmu and Vehicle.fmu, or WheelRail.fmu (--coupled)")
+    b.add_argument("--out", default=".", help="output folder (default: .)")
+    b.add_argument("--masses", type=integer_at_least("--masses", 1, MAX_CHAIN_MASSES), default=None,
+                   help=f"number of vehicle masses N (1..{MAX_CHAIN_MASSES}, default 3)")
+    b.add_argument("--vehicle", metavar="FILE.toml", default=None,
+                   help="Vehicle.fmu of this general linear vehicle (docs/vehicles.md) instead of the chain")
+    b.add_argument("--coupled", nargs="?", const="paper-fig8c", default=None, metavar="SCENARIO",
+                   help="build WheelRail.fmu, track and vehicle coupled inside one FMU, "
+                        "parameter defaults from SCENARIO (default paper-fig8c)")
+
+    sub.add_parser("list", help="list the built-in scenarios")
+
+    r = sub.add_parser("run", help="run a scenario (built-in name, TOML file or SSP)")
+    r.add_argument("scenario")
+    r.add_argument("--out", default=None, help="output folder (default: out/SCENARIO)")
+    r.add_argument("--backend", choices=("fmu", "direct"), default=None)
+    r.add_argument("--coupling", choices=("iterate", "loop-solve"), default=None)
+    r.add_argument("--step", type=positive_float("--step"), default=None, help="communication step [s]")
+    r.add_argument("--tend", type=positive_float("--tend"), default=None, help="end time [s]")
+    r.add_argument("--fmu-dir", default=None, help="folder holding Track.fmu and Vehicle.fmu (checked against the scenario)")
+    r.add_argument("--no-plot", action="store_true", help="skip plot.png")
+    return {"build": _cmd_build, "list": _cmd_list, "run": _cmd_run}
+
+
+def _cmd_build(args: argparse.Namespace) -> int:
+    from fmu_src.build import build_coupled_fmu, build_fmus
+
+    from ..errors import ScenarioError
+    from ..io.destinations import check_output_folder
+    from ..io.resolve import load_scenario
+    from ..model.vehicle_file import load_vehicle_toml
+
+    if args.masses is not None and (args.vehicle or args.coupled):
+        raise ScenarioError("--masses applies to the chain only, not to --vehicle or --coupled")
+    out = check_output_folder(args.out)
+    if args.coupled is not None:
+        scenario = load_scenario(args.coupled)
+        if args.vehicle:
+            scenario = scenario.replace(vehicle_file=args.vehicle)
+        print(build_coupled_fmu(scenario, out))
+        return EXIT_OK
+    spec = load_vehicle_toml(args.vehicle) if args.vehicle else None
+    for path in build_fmus(out, n_masses=args.masses or 3, vehicle=spec):
+        print(path)
+    return EXIT_OK
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    from ..model.scenario_files import builtin, builtin_names
+
+    for name in builtin_names():
+        print(f"{name:28s} {builtin(name).description}")
+    return EXIT_OK
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from ..cosim.master import step_count
+    from ..host.run import run_scenario
+    from ..io.destinations import check_output_folder
+    from ..io.progress import progress_bar
+    from ..io.resolve import load_scenario
+    from ..io.results import default_out_dir, write_run
+
+    scenario = load_scenario(args.scenario)
+    changes = {
+        k: v
+        for k, v in (("backend", args.backend), ("coupling", args.coupling), ("step", args.step), ("tend", args.tend))
+        if v is not None
+    }
+    if changes:
+        scenario = scenario.replace(**changes)
+    out = check_output_folder(Path(args.out) if args.out else default_out_dir(scenario))
+    with progress_bar(step_count(0.0, scenario.tend, scenario.step), scenario.name) as bar:
+        run = run_scenario(scenario, fmu_dir=args.fmu_dir, progress=bar)
+    summ = write_run(out, scenario, run.result, plot=not args.no_plot)
+    keys = ("w0_bar_max", "P_max", "contact_loss", "iterations_mean", "steps", "wall_s")
+    print(json.dumps({k: summ[k] for k in keys}))
+    print(f"wrote {out}/timeseries.csv, summary.json" + ("" if args.no_plot else ", plot.png"))
+    return EXIT_OK

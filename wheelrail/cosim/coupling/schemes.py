@@ -1,0 +1,202 @@
+"""Coupling schemes: each owns its iteration loop and reports per-step statistics.
+
+* :class:`StepIteration` — save both states, exchange, step both, measure the interface
+  residual, roll back and repeat (the paper's Fig. 3 per communication step).  Needs
+  subsystems in STEP_END input mode (their integrators are implicit in the input at the
+  step end), so the converged iteration is a stable monolithic implicit scheme.
+* :class:`LoopSolve` — with outputs depending directly on inputs (SAMPLE mode), solve the
+  algebraic loop at the communication point by setting inputs and reading outputs, then
+  step each subsystem once.  No rollback.
+
+Both use the same interface update and convergence measure; the ordering decides what
+the interface unknown is (Gauss–Seidel: P; Jacobi: P and u_rail).
+"""
+from __future__ import annotations
+
+import copy
+import logging
+import math
+from abc import ABC, abstractmethod
+from typing import Any
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ...errors import ConvergenceError
+from ..subsystem import Subsystem
+from .config import CouplingConfig, CouplingMode, OnNonConvergence, Ordering, UpdateKind
+from .convergence import ConvergenceMeasure
+from .updates import IQNILS, Aitken, Bracketed, ConstantRelaxation, FixedPoint, InterfaceUpdate
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class StepStats:
+    iterations: int
+    converged: bool
+    residuals: list[float] = field(default_factory=list)
+
+
+def make_update(config: CouplingConfig) -> InterfaceUpdate:
+    """The interface update named by the configuration (bracketed for the scalar
+    Gauss–Seidel loop unless ``config.bracket`` is off; never for the plain fixed point,
+    which is there to show what the unaccelerated iteration does)."""
+    update = _make_update(config)
+    if config.bracket and config.ordering is Ordering.GAUSS_SEIDEL and config.update is not UpdateKind.FIXED_POINT:
+        return Bracketed(update)
+    return update
+
+
+def _make_update(config: CouplingConfig) -> InterfaceUpdate:
+    kind = config.update
+    if kind is UpdateKind.FIXED_POINT:
+        return FixedPoint()
+    if kind is UpdateKind.RELAXATION:
+        return ConstantRelaxation(config.omega)
+    if kind is UpdateKind.AITKEN:
+        return Aitken(omega0=config.omega)
+    return IQNILS(reuse=config.reuse, omega0=config.omega)
+
+
+class CouplingScheme(ABC):
+    """Couples a track (input P, output u_rail) with a vehicle (input u_rail, output P)."""
+
+    def __init__(
+        self,
+        track: Subsystem,
+        vehicle: Subsystem,
+        config: CouplingConfig,
+        P_scale: float,
+        u_scale: float,
+    ) -> None:
+        self.track, self.vehicle, self.config = track, vehicle, config
+        self.update = make_update(config)
+        jacobi = config.ordering is Ordering.JACOBI
+        self._scale = np.array([P_scale, u_scale] if jacobi else [P_scale])
+        atol = (config.atol_P, config.atol_u) if jacobi else (config.atol_P,)
+        self.measure = ConvergenceMeasure(config.rtol, atol)
+        self._history: list[np.ndarray] = []  # accepted interface values, newest last
+
+    # -- the fixed point x -> F(x) -----------------------------------------------
+    def _exchange(self, x: np.ndarray, step: tuple[float, float] | None) -> np.ndarray:
+        """Feed the guess x, optionally step both subsystems, return F(x)."""
+        tr, ve = self.track, self.vehicle
+        if self.config.ordering is Ordering.JACOBI:
+            tr.set_input(float(x[0]))
+            ve.set_input(float(x[1]))
+            if step is not None:
+                tr.do_step(*step)
+                ve.do_step(*step)
+            (u,) = tr.get_outputs(("u_rail",))
+            (P,) = ve.get_outputs(("P",))
+            return np.array([P, u])
+        tr.set_input(float(x[0]))
+        if step is not None:
+            tr.do_step(*step)
+        (u,) = tr.get_outputs(("u_rail",))
+        ve.set_input(u)
+        if step is not None:
+            ve.do_step(*step)
+        (P,) = ve.get_outputs(("P",))
+        return np.array([P])
+
+    def _predict(self) -> np.ndarray:
+        hist, order = self._history, self.config.extrapolation
+        if not hist:
+            return np.zeros(self._scale.size)
+        if order >= 2 and len(hist) >= 3:
+            return 3.0 * (hist[-1] - hist[-2]) + hist[-3]
+        if order >= 1 and len(hist) >= 2:
+            return 2.0 * hist[-1] - hist[-2]
+        return hist[-1].copy()
+
+    def _solve(self, t: float, evaluate) -> StepStats:
+        """Iterate x <- update(x, F(x)) until the measure says converged."""
+        cfg, scale = self.config, self._scale
+        measure, update = self.measure.measure, self.update.update
+        self.update.begin_step()
+        x = self._predict()
+        residuals: list[float] = []
+        for k in range(1, cfg.max_iterations + 1):
+            x_t = evaluate(x, k)
+            res, ok = measure(x, x_t)
+            residuals.append(res)
+            if ok:
+                self._remember(x)
+                return StepStats(k, True, residuals)
+            if not (math.isfinite(x_t[0]) if x_t.size == 1 else np.isfinite(x_t).all()):
+                break
+            # scaling matters only between quantities of different units (Jacobi): every
+            # update is invariant to the scale of a single interface value
+            x = update(x, x_t) if x.size == 1 else update(x / scale, x_t / scale) * scale
+        if cfg.on_nonconvergence is OnNonConvergence.ERROR:
+            raise ConvergenceError(t, len(residuals), residuals)
+        log.warning("coupling step at t = %.6g s not converged after %d iterations", t, len(residuals))
+        self._remember(x)
+        return StepStats(len(residuals), False, residuals)
+
+    def memory(self) -> Any:
+        """What the scheme carries from step to step (accepted interface values for the
+        prediction, the update's secant data), as a deep copy: with both subsystems'
+        states it is everything needed to repeat a step exactly."""
+        return copy.deepcopy((self._history, self.update))
+
+    def restore_memory(self, memory: Any) -> None:
+        """Go back to a :meth:`memory` snapshot (it stays reusable)."""
+        self._history, self.update = copy.deepcopy(memory)
+
+    def _remember(self, x: np.ndarray) -> None:
+        hist = self._history
+        hist.append(x)
+        if len(hist) > 3:
+            del hist[0]
+
+    def initialize(self, t0: float) -> StepStats:
+        """Solve the loop at the start time (before the first step), then start both."""
+        stats = self._solve(t0, lambda x, k: self._exchange(x, None))
+        self.track.start()
+        self.vehicle.start()
+        return stats
+
+    @abstractmethod
+    def advance(self, t: float, h: float) -> StepStats:
+        """Move both subsystems from t to t + h with converged interface values."""
+
+
+class StepIteration(CouplingScheme):
+    """Iterate each step with rollback (subsystems in STEP_END input mode)."""
+
+    def advance(self, t: float, h: float) -> StepStats:
+        tr, ve = self.track, self.vehicle
+        saved = (tr.get_state(), ve.get_state())
+
+        def evaluate(x: np.ndarray, k: int) -> np.ndarray:
+            if k > 1:
+                tr.set_state(saved[0])
+                ve.set_state(saved[1])
+            return self._exchange(x, (t, h))
+
+        try:
+            return self._solve(t + h, evaluate)
+        finally:
+            tr.free_state(saved[0])
+            ve.free_state(saved[1])
+
+
+class LoopSolve(CouplingScheme):
+    """Step once, then solve the algebraic loop at the new communication point
+    (subsystems in SAMPLE input mode, outputs depending directly on inputs)."""
+
+    def advance(self, t: float, h: float) -> StepStats:
+        self.track.do_step(t, h)
+        self.vehicle.do_step(t, h)
+        return self._solve(t + h, lambda x, k: self._exchange(x, None))
+
+
+def make_scheme(
+    track: Subsystem, vehicle: Subsystem, config: CouplingConfig, P_scale: float, u_scale: float
+) -> CouplingScheme:
+    """The scheme named by ``config.mode``."""
+    cls = StepIteration if config.mode is CouplingMode.ITERATE else LoopSolve
+    return cls(track, vehicle, config, P_scale, u_scale)

@@ -1,0 +1,71 @@
+"""Where the FMUs of a scenario come from: a folder the user names, or a content-addressed
+cache built on demand.
+
+:func:`ensure_fmus` takes the scenario, so the FMUs always fit its vehicle: a folder's
+FMUs are checked against the scenario by their build records (refused with
+:class:`~wheelrail.errors.InterfaceError` when built for another vehicle), and the cache
+key holds the digest of the sources and of the vehicle (its chain length, or the contents
+of its vehicle file).  Builds land atomically, so parallel runs may share the cache.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from fmu_src.build import build_scenario_fmus, source_digest
+
+from ..errors import ScenarioError
+from ..model.build_record import BuildRecord
+from ..model.scenario import Scenario
+from .interface import check_build
+
+FMU_NAMES = ("Track.fmu", "Vehicle.fmu")
+
+
+def default_fmu_cache() -> Path:
+    """$WHEELRAIL_CACHE, else $XDG_CACHE_HOME/wheelrail, else ~/.cache/wheelrail; plus /fmus."""
+    base = os.environ.get("WHEELRAIL_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "wheelrail"
+    )
+    return Path(base) / "fmus"
+
+
+def _cache_folder(scenario: Scenario, source: str) -> Path:
+    wanted = BuildRecord.vehicle_of(scenario)
+    kind = f"N{wanted.n_dofs}" if not wanted.vehicle_digest else f"V{wanted.vehicle_digest}"
+    return default_fmu_cache() / f"{source}-{kind}"
+
+
+def check_fmus(scenario: Scenario, track: Path, vehicle: Path, source: str | None = None) -> None:
+    """Refuse Track.fmu and Vehicle.fmu that were not built for ``scenario``."""
+    check_build(track, BuildRecord("Track"), source)
+    check_build(vehicle, BuildRecord.vehicle_of(scenario), source)
+
+
+def ensure_fmus(scenario: Scenario, fmu_dir: str | Path | None = None) -> tuple[Path, Path]:
+    """Paths of Track.fmu and Vehicle.fmu for ``scenario``: from ``fmu_dir`` (checked), else
+    from the cache, built there if needed."""
+    source = source_digest()
+    if fmu_dir is not None:
+        d = Path(fmu_dir)
+        track, vehicle = (d / name for name in FMU_NAMES)
+        for path in (track, vehicle):
+            if not path.is_file():
+                raise ScenarioError(f"--fmu-dir {str(d)!r} holds no {path.name}")
+        check_fmus(scenario, track, vehicle, source)
+        return track, vehicle
+    d = _cache_folder(scenario, source)
+    track, vehicle = (d / name for name in FMU_NAMES)
+    if not (track.is_file() and vehicle.is_file()):
+        d.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".build-", dir=d.parent))
+        try:
+            build_scenario_fmus(scenario, tmp)
+            d.mkdir(parents=True, exist_ok=True)
+            for name in FMU_NAMES:
+                os.replace(tmp / name, d / name)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    return track, vehicle

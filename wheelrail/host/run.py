@@ -1,0 +1,107 @@
+"""Run a scenario: build the two subsystems (FMUs through fmpy, or in-process) and couple them."""
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterator
+
+from fmpy import read_model_description
+
+from ..choices import parse_choice
+from ..cosim.component import InputMode
+from ..cosim.master import SimulationResult, check_memory, simulate
+from ..errors import ScenarioError
+from ..model.assemble import direct_subsystems, input_mode_for, run_plan
+from ..model.choices import Backend
+from ..model.fmu_parameters import track_parameters, vehicle_parameters
+from ..model.scenario import Scenario
+from .cache import ensure_fmus
+from .fmpy_subsystem import FMUSubsystem
+from .interface import check_track_interface, check_vehicle_interface
+
+
+@dataclass
+class RunOutput:
+    scenario: Scenario
+    result: SimulationResult
+
+
+def fmu_subsystems(
+    scenario: Scenario, input_mode: InputMode, fmu_dir: str | Path | None = None
+) -> tuple[FMUSubsystem, FMUSubsystem]:
+    """Check the FMUs (build records and interfaces), then instantiate and parameterise both
+    for ``scenario`` (in initialisation mode)."""
+    track_path, vehicle_path = ensure_fmus(scenario, fmu_dir)
+    needs_state = input_mode is InputMode.STEP_END  # the step iteration rolls back
+    track_params, vehicle_params = track_parameters(scenario, input_mode), vehicle_parameters(scenario, input_mode)
+    check_track_interface(read_model_description(str(track_path)), needs_state, track_params)
+    check_vehicle_interface(
+        read_model_description(str(vehicle_path)), scenario.n_masses, needs_state, vehicle_params
+    )
+    track = FMUSubsystem(track_path, "P", track_params, "Track", scenario.tend)
+    try:
+        vehicle = FMUSubsystem(vehicle_path, "u_rail", vehicle_params, "Vehicle", scenario.tend)
+    except BaseException:
+        track.terminate()
+        raise
+    return track, vehicle
+
+
+@contextlib.contextmanager
+def interrupt_between_steps(progress: Callable[[int], None] | None) -> Iterator[Callable[[int], None]]:
+    """Defer Ctrl-C to the next communication point: SIGINT only sets a flag, and the
+    returned step callback raises KeyboardInterrupt after the step that follows.  An
+    interrupt inside an FMU call would be turned into fmi2Fatal by the FMU (it runs
+    Python in this interpreter) or crash the host; between steps every FMU is consistent
+    and can be terminated and freed.  Without a main thread's signal: no deferral."""
+    pending = threading.Event()
+
+    def step(n: int) -> None:
+        if progress is not None:
+            progress(n)
+        if pending.is_set():
+            raise KeyboardInterrupt
+
+    if threading.current_thread() is not threading.main_thread():
+        yield step
+        return
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: pending.set())
+    try:
+        yield step
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if pending.is_set():
+        raise KeyboardInterrupt
+
+
+def run_scenario(
+    scenario: Scenario,
+    backend: str | Backend | None = None,
+    fmu_dir: str | Path | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> RunOutput:
+    """Run ``scenario`` with the given backend ("fmu" or "direct"; default: the scenario's)."""
+    try:
+        backend = parse_choice(Backend, "backend", backend or scenario.backend)
+    except ValueError as exc:
+        raise ScenarioError(str(exc), key="backend") from None
+    plan = run_plan(scenario)
+    check_memory(plan.n_steps, plan.n_dofs)  # the time grid and its memory, before building anything
+    if backend is Backend.DIRECT:
+        track, vehicle = direct_subsystems(scenario)
+        try:
+            return RunOutput(scenario, simulate(track, vehicle, plan, progress))
+        finally:
+            track.terminate()
+            vehicle.terminate()
+    with interrupt_between_steps(progress) as step:
+        track, vehicle = fmu_subsystems(scenario, input_mode_for(scenario), fmu_dir)
+        try:
+            result = simulate(track, vehicle, plan, step)
+        finally:
+            track.terminate()
+            vehicle.terminate()
+    return RunOutput(scenario, result)

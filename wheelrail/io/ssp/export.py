@@ -1,0 +1,144 @@
+"""SSP 1.0 (System Structure and Parameterization) export of a scenario (and the docstring
+of the whole SSP mapping; reading is :mod:`wheelrail.io.ssp.load`).
+
+:func:`export_ssp` writes ``FILE.ssp``, a zip with
+
+* ``SystemStructure.ssd``: the system with two components, ``Track`` and ``Vehicle``
+  (``resources/Track.fmu``, ``resources/Vehicle.fmu``), their input/output connectors,
+  the connections Vehicle.P -> Track.P and Track.u_rail -> Vehicle.u_rail, the scenario's
+  FMU parameter values as inline ``ssd:ParameterValues`` (an ``ssv:ParameterSet``), and
+  ``ssd:DefaultExperiment`` 0..tend with the Open Simulation Platform annotation
+  ``osp:FixedStepAlgorithm baseStepSize = step`` (what libcosim reads);
+* an annotation ``urn:wheelrail:scenario`` with the scenario keys that are not FMU
+  parameters (name, coupling settings, ...; values as JSON), which other tools ignore;
+* ``resources/``: the two FMUs.
+
+The parameters are those :func:`wheelrail.model.fmu_parameters.parameters` gives, with
+``input_mode = "sample"`` (standard FMI semantics, what a host without a loop solver
+needs); the Vehicle.fmu is the scenario's own (its chain, or its vehicle file).
+
+:func:`load_ssp` reads any SSP (``.ssp`` archive, ``.ssd`` file or an unpacked folder)
+whose system holds these two FMUs so connected, with parameters inline or in ``.ssv``
+files, and maps the parameter values back to a :class:`~wheelrail.scenario.Scenario`:
+unset parameters take the FMU's start values, the Vehicle's ``m[i]``, ``k[i]``, ``c[i]``
+become ``m``, ``k``, ``c_vehicle``, the Track's ``hold`` becomes ``track_hold``, ``e`` and
+``profile_file`` give ``irregularity``.  ``wheelrail run FILE.ssp`` runs that scenario
+with wheelrail's iterating master on wheelrail's own FMUs.  Anything that cannot be
+mapped raises ``ValueError`` naming it.
+"""
+from __future__ import annotations
+
+import json
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+from typing import Any, Mapping
+
+from ...atomic import atomic_path
+from ...cosim.component import InputMode
+from ...errors import InterfaceError
+from ...model.fmu_parameters import TRACK, VEHICLE, parameters, track_keys, vehicle_keys
+from ...model.scenario import Scenario
+from .format import CONNECTIONS, EXPERIMENT_KEYS, OSP, SSC, SSD, SSD_NAME, SSV, WHEELRAIL, FmuInfo, read_fmu_info
+from .format import qname as _q
+
+
+def _ssp_parameters(scenario: Scenario) -> dict[str, dict[str, Any]]:
+    """The FMU parameter values of ``scenario`` with standard FMI input semantics."""
+    return parameters(scenario, InputMode.SAMPLE)
+
+
+def _scenario_extras(scenario: Scenario) -> dict[str, Any]:
+    """Scenario keys that neither an FMU parameter nor the experiment carries."""
+    values = _ssp_parameters(scenario)
+    carried = set(track_keys(values[TRACK])) | set(vehicle_keys(values[VEHICLE]))
+    carried |= {"e", "profile_file", *EXPERIMENT_KEYS}
+    return {k: v for k, v in scenario.to_dict().items() if k not in carried}
+
+
+def _value_element(parent: ET.Element, ns: str, value: Any) -> None:
+    if isinstance(value, str):
+        ET.SubElement(parent, _q(ns, "String"), value=value)
+    elif isinstance(value, bool):
+        ET.SubElement(parent, _q(ns, "Boolean"), value="true" if value else "false")
+    elif isinstance(value, int):
+        ET.SubElement(parent, _q(ns, "Integer"), value=str(value))
+    else:
+        ET.SubElement(parent, _q(ns, "Real"), value=repr(float(value)))
+
+
+def _component(elements: ET.Element, name: str, info: FmuInfo, values: Mapping[str, Any]) -> set[str]:
+    comp = ET.SubElement(elements, _q(SSD, "Component"), name=name,
+                         type="application/x-fmu-sharedlibrary", source=f"resources/{name}.fmu")
+    connectors = ET.SubElement(comp, _q(SSD, "Connectors"))
+    used_units = set()
+    for var in info.variables.values():
+        if var.causality not in ("input", "output"):
+            continue
+        connector = ET.SubElement(connectors, _q(SSD, "Connector"), name=var.name, kind=var.causality)
+        attrs = {"unit": var.unit} if var.unit else {}
+        ET.SubElement(connector, _q(SSC, var.type), attrs)
+        used_units |= {var.unit} if var.unit else set()
+    missing = sorted(set(values) - set(info.variables))
+    if missing:
+        raise InterfaceError(f"{name}.fmu has no parameter {', '.join(missing)}")
+    bindings = ET.SubElement(comp, _q(SSD, "ParameterBindings"))
+    binding = ET.SubElement(bindings, _q(SSD, "ParameterBinding"))
+    inline = ET.SubElement(binding, _q(SSD, "ParameterValues"))
+    pset = ET.SubElement(inline, _q(SSV, "ParameterSet"), version="1.0", name=f"{name}-parameters")
+    params = ET.SubElement(pset, _q(SSV, "Parameters"))
+    for pname, value in values.items():
+        _value_element(ET.SubElement(params, _q(SSV, "Parameter"), name=pname), SSV, value)
+    return used_units
+
+
+def system_structure(scenario: Scenario, infos: Mapping[str, FmuInfo]) -> bytes:
+    """SystemStructure.ssd of ``scenario`` for the FMUs described by ``infos`` (by component)."""
+    root = ET.Element(_q(SSD, "SystemStructureDescription"), version="1.0", name=scenario.name,
+                      generationTool="wheelrail")
+    system = ET.SubElement(root, _q(SSD, "System"), name=scenario.name,
+                           description=scenario.description or scenario.name)
+    elements = ET.SubElement(system, _q(SSD, "Elements"))
+    used: set[str] = set()
+    for name, values in _ssp_parameters(scenario).items():
+        used |= _component(elements, name, infos[name], values)
+    connections = ET.SubElement(system, _q(SSD, "Connections"))
+    for start, start_conn, end, end_conn in CONNECTIONS:
+        ET.SubElement(connections, _q(SSD, "Connection"), startElement=start, startConnector=start_conn,
+                      endElement=end, endConnector=end_conn)
+    if used:
+        units = ET.SubElement(root, _q(SSD, "Units"))
+        all_units = {k: v for info in infos.values() for k, v in info.units.items()}
+        for name in sorted(used):
+            unit = ET.SubElement(units, _q(SSC, "Unit"), name=name)
+            ET.SubElement(unit, _q(SSC, "BaseUnit"), {k: str(e) for k, e in all_units.get(name, {}).items()})
+    experiment = ET.SubElement(root, _q(SSD, "DefaultExperiment"), startTime="0.0", stopTime=repr(scenario.tend))
+    osp = ET.SubElement(ET.SubElement(experiment, _q(SSD, "Annotations")), _q(SSC, "Annotation"),
+                        type="com.opensimulationplatform")
+    ET.SubElement(ET.SubElement(osp, _q(OSP, "Algorithm")), _q(OSP, "FixedStepAlgorithm"),
+                  baseStepSize=repr(scenario.step))
+    annotation = ET.SubElement(ET.SubElement(root, _q(SSD, "Annotations")), _q(SSC, "Annotation"),
+                               type=WHEELRAIL)
+    keys = ET.SubElement(annotation, _q(WHEELRAIL, "Scenario"))
+    for key, value in _scenario_extras(scenario).items():  # values as JSON: types survive
+        ET.SubElement(keys, _q(WHEELRAIL, "Key"), name=key, value=json.dumps(value))
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def export_ssp(scenario: Scenario, out_path: str | Path, fmu_dir: str | Path | None = None) -> Path:
+    """Write the SSP 1.0 archive of ``scenario`` to ``out_path`` (atomically) and return it.
+    The FMUs are the scenario's (its chain or its vehicle file), from ``fmu_dir`` (checked
+    against the scenario) or wheelrail's FMU cache (built if needed)."""
+    from ...host.cache import ensure_fmus  # builds FMUs: pythonfmu only when exporting
+
+    fmus = dict(zip((TRACK, VEHICLE), ensure_fmus(scenario, fmu_dir)))
+    infos = {name: read_fmu_info(path) for name, path in fmus.items()}
+    ssd = system_structure(scenario, infos)
+    out = Path(out_path)
+    with atomic_path(out) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr(SSD_NAME, ssd)
+        for name, path in fmus.items():
+            archive.write(path, f"resources/{name}.fmu")
+    return out
+

@@ -1,0 +1,89 @@
+"""The SSP 1.0 vocabulary wheelrail uses, and what it reads of an FMU's modelDescription.xml.
+
+Shared by the export (:mod:`wheelrail.io.ssp.export`) and the import (:mod:`wheelrail.io.ssp.load`).
+"""
+from __future__ import annotations
+
+import io
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ...errors import ScenarioError
+from ...model.fmu_parameters import TRACK, VEHICLE
+
+SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+WHEELRAIL = "urn:wheelrail:scenario"
+# libcosim's SSP parser matches the literal prefixes "ssd:", "ssc:", "ssv:" and "osp:"
+for _prefix, _uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("osp", OSP), ("wr", WHEELRAIL)):
+    ET.register_namespace(_prefix, _uri)
+
+SSD_NAME = "SystemStructure.ssd"
+#: (start component, connector, end component, connector): the loop wheelrail couples.
+CONNECTIONS = ((VEHICLE, "P", TRACK, "P"), (TRACK, "u_rail", VEHICLE, "u_rail"))
+#: Scenario keys carried by the SSP's experiment, not by the wheelrail annotation.
+EXPERIMENT_KEYS = ("step", "tend")
+
+
+def qname(ns: str, tag: str) -> str:
+    """ElementTree's {namespace}tag."""
+    return f"{{{ns}}}{tag}"
+
+
+# -- the FMUs' model descriptions ---------------------------------------------------------
+@dataclass(frozen=True)
+class FmuVariable:
+    name: str
+    causality: str
+    type: str  # "Real" | "Integer" | "Boolean" | "String"
+    start: Any
+    unit: str | None
+
+
+@dataclass(frozen=True)
+class FmuInfo:
+    """What the SSP code needs of an FMU's modelDescription.xml."""
+
+    model_identifier: str
+    variables: dict[str, FmuVariable]
+    units: dict[str, dict[str, int]] = field(default_factory=dict)  # name -> SI exponents
+
+
+def read_fmu_info(fmu: bytes | str | Path, what: str = "the FMU") -> FmuInfo:
+    """Parse the modelDescription.xml of an FMU (a path or the FMU's bytes); ScenarioError
+    naming ``what`` if it is no FMU."""
+    source = io.BytesIO(fmu) if isinstance(fmu, bytes) else fmu
+    try:
+        with zipfile.ZipFile(source) as archive:
+            root = ET.fromstring(archive.read("modelDescription.xml"))
+    except zipfile.BadZipFile:
+        raise ScenarioError(f"{what} is not an FMU (not a zip archive)") from None
+    except KeyError:
+        raise ScenarioError(f"{what} is not an FMU (no modelDescription.xml)") from None
+    except ET.ParseError as exc:
+        raise ScenarioError(f"{what}: invalid modelDescription.xml: {exc}") from None
+    cs = root.find("CoSimulation")
+    if cs is None:
+        raise ScenarioError(f"{what} has no CoSimulation interface")
+    variables = {}
+    for sv in root.iter("ScalarVariable"):
+        kind = next(iter(sv))
+        start = kind.get("start")
+        if start is not None and kind.tag in ("Real", "Integer"):
+            start = float(start) if kind.tag == "Real" else int(start)
+        elif start is not None and kind.tag == "Boolean":
+            start = start == "true"
+        variables[sv.get("name")] = FmuVariable(
+            sv.get("name"), sv.get("causality", "local"), kind.tag, start, kind.get("unit")
+        )
+    units = {}
+    for unit in root.iter("Unit"):
+        base = unit.find("BaseUnit")
+        units[unit.get("name")] = {k: int(v) for k, v in (base.attrib if base is not None else {}).items()
+                                   if k not in ("factor", "offset")}
+    return FmuInfo(cs.get("modelIdentifier"), variables, units)

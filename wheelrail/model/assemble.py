@@ -1,0 +1,72 @@
+"""A scenario's physics: the track and vehicle setups, the in-process subsystems and the
+coupled system, built the same way for ``wheelrail run --backend direct``, for the slaves
+inside the FMUs and for WheelRail.fmu."""
+from __future__ import annotations
+
+from functools import partial
+
+from track_model.track import TrackSetup
+from vehicle_model.linear import LinearVehicle
+from vehicle_model.load import ExtraLoad
+from vehicle_model.vehicle import VehicleSetup
+
+from ..cosim.component import InputMode
+from ..cosim.coupled import CoupledSetup, CoupledSystem
+from ..cosim.coupling.config import CouplingMode
+from ..cosim.direct import DirectSubsystem, direct_pair
+from ..cosim.master import RunPlan
+from .choices import InitialState, TrackModel
+from .scenario import Scenario
+
+
+def input_mode_for(scenario: Scenario) -> InputMode:
+    """Step iteration needs STEP_END inputs; the loop solve needs SAMPLE (feedthrough)."""
+    return InputMode.STEP_END if scenario.coupling == CouplingMode.ITERATE else InputMode.SAMPLE
+
+
+def track_setup(scenario: Scenario) -> TrackSetup:
+    """The track of ``scenario``: quasi-static (Eq. 5) or dynamic (the moving Green's function,
+    fitted once per (track, v) and cached), with its irregularity under the wheel."""
+    response = None
+    if scenario.track_model == TrackModel.DYNAMIC:
+        from track_model.realisation import dynamic_response  # the vector fit pulls in more scipy
+
+        response = dynamic_response(
+            scenario.track_params(), scenario.v, preload=scenario.initial == InitialState.STATIC
+        )
+    return TrackSetup(
+        scenario.track_params(), scenario.v, scenario.irregularity_model(), response, scenario.track_hold
+    )
+
+
+def vehicle_setup(
+    scenario: Scenario, extra: ExtraLoad | None = None, vehicle: LinearVehicle | None = None
+) -> VehicleSetup:
+    """The vehicle of ``scenario`` (or ``vehicle`` instead of the scenario's own), with an
+    optional external load on one DOF."""
+    return VehicleSetup(vehicle or scenario.vehicle(), scenario.contact_params(), scenario.initial, extra)
+
+
+def direct_subsystems(
+    scenario: Scenario, extra: ExtraLoad | None = None
+) -> tuple[DirectSubsystem, DirectSubsystem]:
+    """The in-process backend: the physics the FMUs wrap, without FMI (``extra``: an
+    external load on one vehicle DOF, as WheelRail.fmu's F_ext)."""
+    return direct_pair(track_setup(scenario), vehicle_setup(scenario, extra), input_mode_for(scenario))
+
+
+def run_plan(scenario: Scenario) -> RunPlan:
+    """The master's plan for ``scenario``: its outputs, coupling and time grid 0..tend."""
+    return RunPlan(
+        n_dofs=scenario.n_masses, config=scenario.coupling_config(), t0=0.0, t_end=scenario.tend,
+        h=scenario.step, P_scale=scenario.P0, u_scale=scenario.w_static,
+    )
+
+
+def coupled_system(scenario: Scenario, t0: float = 0.0) -> CoupledSystem:
+    """What WheelRail.fmu runs: the in-process pair coupled inside, F_ext on the body."""
+    setup = CoupledSetup(
+        subsystems=partial(direct_subsystems, scenario), config=scenario.coupling_config(), h=scenario.step,
+        P_scale=scenario.P0, u_scale=scenario.w_static, n_dofs=scenario.n_masses, body_dof=scenario.body_dof(),
+    )
+    return CoupledSystem(setup, t0)

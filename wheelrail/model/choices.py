@@ -1,0 +1,59 @@
+"""The vocabulary of every scenario choice, each an Enum defined once.
+
+Scenario fields hold these members (str-valued: ``scenario.contact == "hertz"`` holds).
+Physics choices come from the physics packages, coupling choices from the co-simulation
+core; the model adds its own (track model, irregularity, backend).
+"""
+from __future__ import annotations
+
+from enum import Enum
+
+from track_model.track import Hold
+from vehicle_model.params import ContactLaw, Gravity, InitialState
+
+from ..choices import Choice
+from ..cosim.component import InputMode
+from ..cosim.coupling.config import CouplingMode, OnNonConvergence, Ordering, UpdateKind
+
+__all__ = [
+    "TrackModel", "IrregularityKind", "Backend", "Hold", "ContactLaw", "Gravity", "InitialState",
+    "InputMode", "CouplingMode", "Ordering", "UpdateKind", "OnNonConvergence", "FIELD_CHOICES",
+]
+
+
+class TrackModel(Choice):
+    """The rail response at the contact."""
+
+    QUASI_STATIC = "quasi-static"  # Eq. 5: w0 = alpha(0; v) P, a spring
+    DYNAMIC = "dynamic"  # the moving Green's function h(t), realised O(1) per step
+
+
+class IrregularityKind(Choice):
+    """What excites the contact besides the static load."""
+
+    NONE = "none"
+    CORRUGATION = "corrugation"  # Eq. 18 with e, x_z1, x_z2, wavelength
+    PROFILE = "profile"  # a measured (x, z) profile, CSV file `profile_file`
+
+
+class Backend(Choice):
+    """How a run executes the two subsystems."""
+
+    FMU = "fmu"  # Track.fmu and Vehicle.fmu through fmpy
+    DIRECT = "direct"  # the same physics in-process
+
+
+#: Scenario field -> its Enum.
+FIELD_CHOICES: dict[str, type[Enum]] = {
+    "track_model": TrackModel,
+    "track_hold": Hold,
+    "irregularity": IrregularityKind,
+    "contact": ContactLaw,
+    "gravity": Gravity,
+    "initial": InitialState,
+    "coupling": CouplingMode,
+    "ordering": Ordering,
+    "update": UpdateKind,
+    "on_nonconvergence": OnNonConvergence,
+    "backend": Backend,
+}

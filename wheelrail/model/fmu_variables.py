@@ -1,0 +1,197 @@
+"""The Track and Vehicle FMUs' variable tables: one row per variable drives registration,
+units, the ModelStructure and the scenario <-> FMU-parameter mapping, so each name is
+written once.
+
+A parameter row names the scenario key it carries (``key``; for the chain's m[i], k[i],
+c[i] the list key and the 1-based index in the name); :mod:`wheelrail.model.fmu_parameters`
+maps both ways with it.  Defaults are the physics dataclasses' defaults (the paper's
+Table 1) plus v = 100 m/s.  Shipped inside every FMU (it is part of the model layer).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any, Mapping, Union
+
+from track_model.irregularity import Corrugation
+from track_model.params import TrackParams
+from track_model.track import Hold
+from vehicle_model.params import ChainParams, ContactLaw, ContactParams, Gravity, InitialState
+
+from ..choices import allowed as _choices
+from ..cosim.component import InputMode
+from ..errors import ScenarioError
+from .choices import TrackModel
+
+Value = Union[float, int, bool, str]
+
+PARAMETER, INPUT, OUTPUT = "parameter", "input", "output"
+FIXED, DISCRETE, CONTINUOUS = "fixed", "discrete", "continuous"
+
+#: The paper's vehicle speed [m/s] (Section 3); not part of TrackParams.
+DEFAULT_SPEED = 100.0
+
+#: The longest chain an FMU is built for: a railway vehicle's vertical chain has a handful
+#: of masses; beyond this the FMU is a mistake (and N = 1e5 takes minutes to build).
+MAX_CHAIN_MASSES = 100
+
+#: Resource file of the Vehicle FMU: {"n_masses": N} for the chain, or {"linear": {...}}
+#: for a general linear vehicle (the data of wheelrail.model.vehicle_file.VehicleSpec.to_config).
+VEHICLE_CONFIG = "wheelrail_vehicle_config.json"
+#: The key of a general linear vehicle in VEHICLE_CONFIG.
+LINEAR_CONFIG = "linear"
+
+
+@dataclass(frozen=True)
+class Var:
+    """One FMU variable.  ``default`` is the start value (None for outputs); its type
+    (float, int, bool or str) gives the FMI type (Real, Integer, Boolean, String), and
+    ``integer`` marks an Integer output.  ``depends_on`` names the inputs an output depends
+    on directly (feedthrough) for ModelStructure/Outputs.  ``key`` is the scenario key a
+    parameter carries (None: not a scenario key, e.g. input_mode)."""
+
+    name: str
+    causality: str
+    variability: str
+    unit: str | None
+    description: str
+    default: Value | None = None
+    depends_on: tuple[str, ...] = ()
+    integer: bool = False
+    key: str | None = None
+
+    @property
+    def is_string(self) -> bool:
+        return isinstance(self.default, str)
+
+    @property
+    def is_boolean(self) -> bool:
+        return isinstance(self.default, bool)
+
+    @property
+    def is_integer(self) -> bool:
+        return self.integer or (isinstance(self.default, int) and not isinstance(self.default, bool))
+
+
+def _param(name: str, unit: str | None, description: str, default: Value, key: str | None = "") -> Var:
+    """A fixed parameter carrying scenario ``key`` (default: its own name)."""
+    return Var(name, PARAMETER, FIXED, unit, description, default, key=name if key == "" else key)
+
+
+_INPUT_MODE = Var(
+    "input_mode", PARAMETER, FIXED, None,
+    f"How the input is used over a step: {_choices(InputMode)}. "
+    '"sample" (standard FMI): the value set at communication point t is the value at t; '
+    "outputs read after setting it are recomputed (direct feedthrough). "
+    '"step-end": the value set before doStep(t, h) is the value at t + h, '
+    "interpolated linearly from the previous accepted value over the step",
+    InputMode.SAMPLE.value,
+)
+
+_TP, _CORR = TrackParams(), Corrugation()
+
+TRACK_VARIABLES: tuple[Var, ...] = (
+    _param("E", "Pa", "Young's modulus of the rail (> 0)", _TP.E),
+    _param("I", "m4", "Second moment of area of the rail cross-section (> 0)", _TP.I),
+    _param("rho", "kg/m", "Mass of the rail per unit length (> 0)", _TP.rho),
+    _param("K0", "N/m2", "Winkler foundation stiffness per unit length (> 0)", _TP.K0),
+    _param("c", "N.s/m2", "Viscous damping of the foundation per unit length (>= 0)", _TP.c),
+    _param("G_P", "Pa", "Shear modulus of the Pasternak layer, K1 = G_P*H_P (>= 0)", _TP.G_P),
+    _param("H_P", "m", "Height of the Pasternak layer (>= 0)", _TP.H_P),
+    _param("v", "m/s", "Vehicle speed, 0 <= v < v_cr (critical velocity)", DEFAULT_SPEED),
+    _param("e", "m", "Corrugation depth of Eq. 18 (>= 0; 0 = smooth rail)", _CORR.e),
+    _param("x_z1", "m", "Position where the corrugation starts", _CORR.x_z1),
+    _param("x_z2", "m", "Position where the corrugation ends (>= x_z1)", _CORR.x_z2),
+    _param("wavelength", "m", "Corrugation wavelength (> 0; Eq. 18 as printed: 1 m)", _CORR.wavelength),
+    _param("profile_file", None,
+        'CSV file of (x [m], z [m]) rail profile rows, positive down; when set it replaces '
+        'the corrugation; "" = none', ""),
+    _param("track_model", None,
+        'Rail response: "quasi-static" (Eq. 5, w0 = alpha(0; v) P) | "dynamic" '
+        "(the moving Green's function, realised with O(1) cost per step)", TrackModel.QUASI_STATIC.value),
+    _param("initial", None,
+        f"Start of a track with memory: {_choices(InitialState)} (undeflected, or in "
+        "equilibrium under the start value of P); no effect on the quasi-static track",
+        InitialState.REST.value),
+    _param("hold", None,
+        'How the rail response takes P over a step: "linear" (first-order hold from the '
+        'previous accepted value, second order) | "end" (held at the step-end value, first '
+        'order; needed by rigid permanent contact against the dynamic track)', Hold.LINEAR.value,
+        key="track_hold"),
+    _INPUT_MODE,
+    Var("P", INPUT, CONTINUOUS, "N", "Contact force on the rail at the wheel, positive in compression", 0.0),
+    Var("w0", OUTPUT, CONTINUOUS, "m", "Rail deflection under the wheel, positive down", depends_on=("P",)),
+    Var("z", OUTPUT, CONTINUOUS, "m", "Rail irregularity under the wheel at x = v t, positive down"),
+    Var("u_rail", OUTPUT, CONTINUOUS, "m", "Rail surface displacement under the wheel, w0 + z, positive down",
+        depends_on=("P",)),
+)
+
+
+def _chain_default(values: tuple[float, ...], count: int) -> list[float]:
+    """Table 1 values for the first entries; beyond them the last Table 1 value repeats."""
+    return [values[min(i, len(values) - 1)] for i in range(count)]
+
+
+def vehicle_variables(n_masses: int = 3) -> tuple[Var, ...]:
+    """The Vehicle FMU's variables for a chain of ``n_masses`` masses (mass 1 = wheel)."""
+    if isinstance(n_masses, bool) or not isinstance(n_masses, int) or not 1 <= n_masses <= MAX_CHAIN_MASSES:
+        raise ScenarioError(f"`n_masses` must be an integer in 1..{MAX_CHAIN_MASSES}, got {n_masses!r}")
+    chain, contact = ChainParams(), ContactParams()
+    n = n_masses
+    rows: list[Var] = []
+    for i, m in enumerate(_chain_default(chain.m, n), start=1):
+        what = "wheel (unsprung mass)" if i == 1 else f"sprung mass {i}"
+        rows.append(_param(f"m[{i}]", "kg", f"Mass of the {what} (> 0)", m, key="m"))
+    for i, k in enumerate(_chain_default(chain.k, n - 1), start=1):
+        rows.append(_param(f"k[{i}]", "N/m", f"Spring between masses {i} and {i + 1} (> 0)", k, key="k"))
+    for i, c in enumerate(_chain_default(chain.c, n - 1), start=1):
+        rows.append(_param(f"c[{i}]", "N.s/m", f"Dashpot between masses {i} and {i + 1} (>= 0)", c, key="c_vehicle"))
+    rows += [
+        _param("C_H", "N/m1.5", "Hertz contact constant, P = C_H xi^1.5 (> 0)", contact.C_H),
+        _param("k_c", "N/m", 'Linear contact stiffness for contact = "linear" (> 0)', contact.k_c),
+        _param("contact", None,
+            '"permanent" (Eq. 7, wheel on the rail, tension allowed) | "linear" (bilateral spring k_c) '
+            '| "hertz" (Eq. 16, loss of contact)', ContactLaw(contact.law).value),
+        _param("gravity", None,
+            f'{_choices(Gravity)}: the total weight at the wheel (Eq. 8) or each mass its own weight',
+            Gravity.WHEEL.value),
+        _param("initial", None,
+            f"{_choices(InitialState)}: zero deflections and velocities (the paper) or static equilibrium",
+            InitialState.REST.value),
+        _param("g", "m/s2", "Gravitational acceleration (> 0)", chain.g),
+        _INPUT_MODE,
+        Var("u_rail", INPUT, CONTINUOUS, "m", "Rail surface displacement under the wheel, positive down", 0.0),
+        Var("P", OUTPUT, CONTINUOUS, "N", "Contact force, positive in compression", depends_on=("u_rail",)),
+    ]
+    rows += [
+        Var(f"w[{i}]", OUTPUT, CONTINUOUS, "m", f"Displacement of mass {i}, positive down", depends_on=("u_rail",))
+        for i in range(1, n + 1)
+    ]
+    return tuple(rows)
+
+
+def linear_vehicle_variables(config: Mapping[str, Any]) -> tuple[Var, ...]:
+    """The Vehicle FMU's variables for a general linear vehicle (``config`` as written by
+    wheelrail.vehicle_file.VehicleSpec.to_config): the chain's interface without the
+    chain's m, k, c and gravity, whose matrices are in the FMU's resources instead; ``g``
+    only when the static loads come from gravity; w[i] described by the DOF names."""
+    n, contact = len(config["dofs"]), config["contact"]
+    defaults = {"C_H": contact["C_H"], "k_c": contact["k_c"], "contact": contact["law"],
+                "initial": config["initial"], "g": config["g"]}
+    skip = {"gravity"} | ({"g"} if config["gravity"] is None else set())
+    rows = []
+    for var in vehicle_variables(n):
+        name = var.name.split("[")[0]
+        if name in ("m", "k", "c") or var.name in skip:
+            continue
+        if var.name in defaults:
+            var = replace(var, default=defaults[var.name])
+        if var.name == "g":  # the vehicle file's own g, not the scenario's (chain only)
+            var = replace(var, key=None,
+                          description=var.description + f' for the static loads ("{config["gravity"]}")')
+        if name == "w":
+            i = int(var.name[2:-1])
+            what = config["dofs"][i - 1] + (" (wheel in contact)" if i - 1 == config["wheel"] else "")
+            detail = config["dof_descriptions"][i - 1]
+            var = replace(var, description=f"Displacement of DOF {i}, {what}{': ' + detail if detail else ''}; positive down")
+        rows.append(var)
+    return tuple(rows)

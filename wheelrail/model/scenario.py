@@ -1,0 +1,265 @@
+"""Scenarios: every model, irregularity, time and coupling setting in one flat table.
+
+A scenario is a TOML file (or a dict) whose keys are the fields of :class:`Scenario`; the
+built-ins are TOML files in ``wheelrail/model/scenarios`` (:mod:`wheelrail.model.scenario_files`).
+Choice fields hold Enum members (:mod:`wheelrail.model.choices`), which compare equal to
+their strings.  Unknown keys and bad values raise a one-line :class:`ScenarioError` naming
+the key and what is allowed.
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, fields
+from functools import cached_property
+from typing import Any, Callable, Mapping, TypeVar
+
+from track_model.irregularity import Corrugation, Irregularity, NoIrregularity
+from track_model.params import TrackParams, check_speed
+from track_model.receptance import alpha0
+from track_model.track import Hold
+from vehicle_model.linear import LinearVehicle, chain_vehicle
+from vehicle_model.params import ChainParams, ContactLaw, ContactParams, Gravity, InitialState
+
+from ..choices import parse_choice
+from ..cosim.coupling.config import CouplingConfig, CouplingMode, OnNonConvergence, Ordering, UpdateKind
+from ..errors import ScenarioError
+from .choices import FIELD_CHOICES, Backend, IrregularityKind, TrackModel
+from .profile_file import read_profile_csv
+from .vehicle_file import VehicleSpec, load_vehicle_toml
+
+T = TypeVar("T")
+
+_TP, _CORR, _CHAIN, _CONTACT, _CC = TrackParams(), Corrugation(), ChainParams(), ContactParams(), CouplingConfig()
+
+
+def _checked(key: str, build: Callable[[], T]) -> T:
+    """``build()``; a physics ValueError becomes a ScenarioError naming the scenario key: the
+    one the message starts with if it is a scenario key (physics names most of its fields
+    like the scenario), else ``key``."""
+    try:
+        return build()
+    except ScenarioError:
+        raise
+    except ValueError as exc:
+        text = str(exc)
+        match = re.match(r"`(\w+)`", text)
+        if match and match.group(1) in FIELD_NAMES:
+            raise ScenarioError(f"scenario key {text}", key=match.group(1)) from None
+        raise ScenarioError(f"scenario key `{key}`: {text}", key=key) from None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete run description (SI units).  Defaults: Table 1, v = 100 m/s, N = 3,
+    Hertz contact, the paper's gravity (P0 at the wheel), start from rest, 0.6 s."""
+
+    name: str = "custom"
+    description: str = ""
+    # track (Eq. 1, Table 1: the TrackParams defaults)
+    E: float = _TP.E
+    I: float = _TP.I
+    rho: float = _TP.rho
+    K0: float = _TP.K0
+    c: float = _TP.c
+    G_P: float = _TP.G_P
+    H_P: float = _TP.H_P
+    v: float = 100.0
+    track_model: TrackModel = TrackModel.QUASI_STATIC
+    track_hold: Hold = Hold.LINEAR  # how the rail response takes P over a step (TrackSetup.hold)
+    # irregularity (Eq. 18: the Corrugation defaults)
+    irregularity: IrregularityKind = IrregularityKind.NONE
+    e: float = _CORR.e
+    x_z1: float = _CORR.x_z1
+    x_z2: float = _CORR.x_z2
+    wavelength: float = _CORR.wavelength
+    profile_file: str = ""
+    # vehicle (Fig. 2, Table 1: the ChainParams / ContactParams defaults); c_vehicle are
+    # the dashpots c1..c_{N-1}
+    m: tuple[float, ...] = _CHAIN.m
+    k: tuple[float, ...] = _CHAIN.k
+    c_vehicle: tuple[float, ...] = _CHAIN.c
+    g: float = _CHAIN.g
+    contact: ContactLaw = _CONTACT.law
+    C_H: float = _CONTACT.C_H
+    k_c: float = _CONTACT.k_c
+    gravity: Gravity = _CHAIN.gravity
+    initial: InitialState = InitialState.REST
+    # a general linear vehicle (docs/vehicles.md); when set it replaces m, k, c_vehicle,
+    # gravity and g; the contact keys and `initial` still apply
+    vehicle_file: str = ""
+    # time
+    step: float = 8e-5  # [s]: 0.6 s in 7500 steps; meets 1e-3 on all six built-ins (docs/accuracy.md)
+    tend: float = 0.6
+    # coupling (the CouplingConfig defaults)
+    coupling: CouplingMode = _CC.mode
+    ordering: Ordering = _CC.ordering
+    update: UpdateKind = _CC.update
+    rtol: float = _CC.rtol
+    atol_P: float = _CC.atol_P
+    atol_u: float = _CC.atol_u
+    max_iterations: int = _CC.max_iterations
+    omega: float = _CC.omega
+    reuse: int = _CC.reuse
+    extrapolation: int = _CC.extrapolation
+    on_nonconvergence: OnNonConvergence = _CC.on_nonconvergence
+    bracket: bool = _CC.bracket
+    backend: Backend = Backend.FMU
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            object.__setattr__(self, f.name, _typed(f.name, f.type, getattr(self, f.name)))
+        if self.irregularity == IrregularityKind.PROFILE and not self.profile_file:
+            raise ScenarioError('scenario key `profile_file` must name a CSV file when irregularity = "profile"',
+                                key="profile_file")
+        # physics validation (ScenarioError naming the key)
+        params = self.track_params()
+        _checked("v", lambda: check_speed(params, self.v))
+        if self.track_model == TrackModel.DYNAMIC and not self.c > 0:
+            raise ScenarioError(
+                f'scenario key `c` must be > 0 N.s/m^2 for track_model = "dynamic" (an undamped track '
+                f"radiates: its moving Green's function has no stable realisation), got {self.c!r}", key="c")
+        _checked("m", self.chain_params)
+        if self.vehicle_file:
+            self.vehicle_spec()
+        if not self.P0 > 0:
+            raise ScenarioError(f"the vehicle's total static load P0 must be > 0 N, got {self.P0!r}",
+                                key="vehicle_file" if self.vehicle_file else "m")
+        _checked("contact", self.contact_params)
+        _checked("coupling", self.coupling_config)
+        _checked("e", lambda: Corrugation(self.e, self.x_z1, self.x_z2, self.wavelength))  # even when unused
+        if self.irregularity == IrregularityKind.PROFILE:
+            self.irregularity_model()
+        for key in ("step", "tend"):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value > 0):
+                raise ScenarioError(f"scenario key `{key}` must be > 0 s, got {value!r}", key=key)
+
+    # -- physics objects -------------------------------------------------------------
+    def track_params(self) -> TrackParams:
+        return _checked("E", lambda: TrackParams(self.E, self.I, self.rho, self.K0, self.c, self.G_P, self.H_P))
+
+    def chain_params(self) -> ChainParams:
+        return ChainParams(self.m, self.k, self.c_vehicle, self.g, self.gravity)
+
+    @cached_property
+    def _vehicle_spec(self) -> VehicleSpec | None:
+        return load_vehicle_toml(self.vehicle_file) if self.vehicle_file else None
+
+    def vehicle_spec(self) -> VehicleSpec | None:
+        """The vehicle file's contents, or None for the chain of m, k, c_vehicle."""
+        return self._vehicle_spec
+
+    def vehicle(self) -> LinearVehicle:
+        spec = self.vehicle_spec()
+        return chain_vehicle(self.chain_params()) if spec is None else spec.linear_vehicle()
+
+    def contact_params(self) -> ContactParams:
+        return ContactParams(self.contact, self.C_H, self.k_c)
+
+    @cached_property
+    def _irregularity(self) -> Irregularity:
+        if self.irregularity == IrregularityKind.CORRUGATION:
+            return Corrugation(self.e, self.x_z1, self.x_z2, self.wavelength)
+        if self.irregularity == IrregularityKind.PROFILE:
+            return read_profile_csv(self.profile_file)
+        return NoIrregularity()
+
+    def irregularity_model(self) -> Irregularity:
+        return self._irregularity
+
+    def coupling_config(self) -> CouplingConfig:
+        return CouplingConfig(
+            mode=self.coupling,
+            ordering=self.ordering,
+            update=self.update,
+            rtol=self.rtol,
+            atol_P=self.atol_P,
+            atol_u=self.atol_u,
+            max_iterations=self.max_iterations,
+            omega=self.omega,
+            reuse=self.reuse,
+            extrapolation=self.extrapolation,
+            on_nonconvergence=self.on_nonconvergence,
+            bracket=self.bracket,
+        )
+
+    def body_dof(self) -> int:
+        """0-based index of the car body, where WheelRail.fmu's F_ext acts: the top mass
+        of the chain (mass N), or the vehicle file's `body`."""
+        spec = self.vehicle_spec()
+        return len(self.m) - 1 if spec is None else spec.body
+
+    @property
+    def n_masses(self) -> int:
+        """Number of vehicle degrees of freedom (outputs w[1..n])."""
+        spec = self.vehicle_spec()
+        return len(self.m) if spec is None else spec.n
+
+    @cached_property
+    def P0(self) -> float:
+        """Static load (m1 + ... + mN) g [N]."""
+        return self.vehicle().total_load
+
+    @cached_property
+    def w_static(self) -> float:
+        """The paper's normalisation P0 * I(v)/2pi = P0 alpha(0; v) [m]."""
+        return self.P0 * alpha0(self.track_params(), self.v)
+
+    # -- conversion --------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (str, numbers, lists): what a TOML or JSON file holds."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            out[f.name] = value.value if f.name in FIELD_CHOICES else list(value) if isinstance(value, tuple) else value
+        return out
+
+    def replace(self, **changes: Any) -> "Scenario":
+        return build({**self.to_dict(), **changes})
+
+
+def _typed(key: str, kind: str, val: Any) -> Any:
+    """``val`` checked (and normalised) for a field of type ``kind``; ScenarioError otherwise."""
+    if key in FIELD_CHOICES:
+        try:
+            return parse_choice(FIELD_CHOICES[key], key, val, what="scenario key")
+        except ValueError as exc:
+            raise ScenarioError(str(exc), key=key) from None
+    number = isinstance(val, (int, float)) and not isinstance(val, bool)
+    if kind == "float":
+        if not number:
+            raise ScenarioError(f"scenario key `{key}` must be a number, got {val!r}", key=key)
+        return float(val)
+    if kind == "int":
+        if not isinstance(val, int) or isinstance(val, bool):
+            raise ScenarioError(f"scenario key `{key}` must be an integer, got {val!r}", key=key)
+    elif kind == "bool":
+        if not isinstance(val, bool):
+            raise ScenarioError(f"scenario key `{key}` must be true or false, got {val!r}", key=key)
+    elif kind == "str":
+        if not isinstance(val, str):
+            raise ScenarioError(f"scenario key `{key}` must be a string, got {val!r}", key=key)
+    elif kind == "tuple[float, ...]":
+        if number:
+            val = (val,)
+        if isinstance(val, (str, bytes)) or not hasattr(val, "__iter__") or any(
+            isinstance(x, bool) or not isinstance(x, (int, float)) for x in val
+        ):
+            raise ScenarioError(f"scenario key `{key}` must be a list of numbers, got {val!r}", key=key)
+        return tuple(float(x) for x in val)
+    return val
+
+
+FIELD_NAMES = tuple(f.name for f in fields(Scenario))
+#: Scenario key -> its declared type ("float", "int", "bool", "str", "tuple[float, ...]" or an Enum name).
+FIELD_TYPES: dict[str, str] = {f.name: str(f.type) for f in fields(Scenario)}
+
+
+def build(data: Mapping[str, Any]) -> Scenario:
+    """A scenario from a flat mapping of its keys (unknown keys refused, naming them).  A
+    ``scenario = NAME`` parent is resolved by :func:`wheelrail.model.scenario_files.from_dict`."""
+    for key in data:
+        if key not in FIELD_NAMES:
+            raise ScenarioError(f"unknown scenario key `{key}`; allowed keys: {', '.join(FIELD_NAMES)}", key=key)
+    return Scenario(**data)

@@ -1,0 +1,174 @@
+"""Where a study's cases run: a Dask distributed cluster, local or remote.
+
+:func:`connect` gives a client: to an existing scheduler, or to a :func:`local_cluster` of
+single-threaded worker processes.  :func:`run_cases` keeps a bounded number of cases in
+flight, hands each batch of finished records to ``on_done`` as they complete (one gather
+per batch) and tops the queue up as workers join or leave.  Both the sweep and the report
+run their cases through it.
+"""
+from __future__ import annotations
+
+import contextlib
+import logging
+import time
+import uuid
+from dataclasses import dataclass
+from typing import Any, Callable, Iterator, Mapping, Sequence
+
+from .cases import Case, error_record
+
+log = logging.getLogger(__name__)
+
+#: Tasks kept in flight per worker thread: enough to keep workers busy between
+#: completions, few enough that Ctrl-C and a lost scheduler drop little queued work.
+IN_FLIGHT_PER_THREAD = 4
+MIN_IN_FLIGHT = 8  # before any worker has joined an external cluster
+CLUSTER_CHECK_S = 5.0  # how often the in-flight target follows the cluster's size [s]
+
+CaseFunction = Callable[[Mapping[str, Any], "str | None"], dict]
+OnDone = Callable[[Sequence[tuple[Case, Mapping[str, Any]]]], None]
+
+
+@dataclass(frozen=True)
+class ClusterOptions:
+    """``scheduler``: the address of an existing cluster, or None for a local one of
+    ``workers`` processes (default: one per core); ``retries``: extra attempts per case
+    (Dask ``retries=`` and, locally, ``allowed-failures``)."""
+
+    scheduler: str | None = None
+    workers: int | None = None
+    retries: int = 2
+
+
+@contextlib.contextmanager
+def _workers_ignore_sigint() -> Iterator[None]:
+    """Start worker processes with SIGINT ignored (an ignored signal stays ignored across
+    exec), so that Ctrl-C in a terminal, which reaches the whole process group, stops the
+    client, which then shuts the cluster down, instead of every worker at once."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextlib.contextmanager
+def local_cluster(n_workers: int, retries: int = 2) -> Iterator[Any]:
+    """A LocalCluster of single-threaded worker processes set up for studies.
+
+    allowed-failures: deaths of a worker running a case before the case counts as failed;
+    worker-saturation 1.0: a worker holds only the case it runs, so a case that kills its
+    worker costs no other case one of its attempts; no profiler: its 10 ms stack sampling
+    costs a case ~4 % (measured with bench/bench_sweep.py)."""
+    import dask
+    from distributed import LocalCluster
+
+    config = {
+        "distributed.scheduler.allowed-failures": retries,
+        "distributed.scheduler.worker-saturation": 1.0,
+        "distributed.worker.profile.enabled": False,
+    }
+    with dask.config.set(config), _workers_ignore_sigint():
+        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=":0")
+    with cluster:
+        yield cluster
+
+
+def local_workers(options: ClusterOptions, n_cases: int) -> int:
+    """Worker processes of a local cluster: ``workers`` or one per core, at most one per case."""
+    from dask.system import CPU_COUNT
+
+    return max(1, min(options.workers or CPU_COUNT, n_cases))
+
+
+@contextlib.contextmanager
+def connect(options: ClusterOptions, n_cases: int) -> Iterator[Any]:
+    """A Dask client: to ``options.scheduler``, or to a local cluster sized for ``n_cases``."""
+    from distributed import Client
+
+    if options.scheduler:
+        with Client(options.scheduler, timeout="30s") as client:
+            log.info("connected to %s (%d threads)", options.scheduler, sum(client.nthreads().values()))
+            yield client
+        return
+    n = local_workers(options, n_cases)
+    with local_cluster(n, options.retries) as cluster, Client(cluster) as client:
+        log.info("local cluster: %d worker processes, dashboard %s", n, client.dashboard_link)
+        yield client
+
+
+def _outcome(future: Any) -> dict[str, Any] | None:
+    """The record of a completed future; None if it was cancelled (the cluster went away).
+    A result lost with its worker is recomputed, and ``result()`` waits for it."""
+    if future.cancelled():
+        return None
+    try:
+        return future.result()
+    except Exception as exc:  # noqa: BLE001
+        if future.status == "error":  # the task failed: after its retries, or KilledWorker
+            return error_record(exc)
+        if future.cancelled():
+            return None
+        raise  # the client's own trouble (e.g. the connection): no row, the case stays to do
+
+
+def _outcomes(client: Any, futures: Sequence[Any]) -> list[dict[str, Any] | None]:
+    """The records of a batch of completed futures, the finished ones in one gather."""
+    ok = [f for f in futures if f.status == "finished"]
+    try:
+        gathered = dict(zip((f.key for f in ok), client.gather(ok))) if ok else {}
+    except Exception:  # noqa: BLE001 -- e.g. a result lost with its worker: one by one
+        gathered = {}
+    return [gathered[f.key] if f.key in gathered else _outcome(f) for f in futures]
+
+
+def run_cases(
+    client: Any, todo: Sequence[Case], on_done: OnDone, case_fn: CaseFunction,
+    fmu_dir: str | None = None, retries: int = 2,
+) -> None:
+    """Run ``todo`` with ``case_fn(scenario, fmu_dir)`` on the cluster, in this order;
+    ``on_done(batch)`` receives each batch of (case, record) as it completes.  Raises
+    RuntimeError at the end if the cluster cancelled cases (they stay to do)."""
+    from distributed import as_completed
+
+    token = uuid.uuid4().hex[:8]
+    by_key: dict[str, Case] = {}
+    queue = iter(todo)
+    done = as_completed()
+
+    def top_up(target: int) -> None:
+        while len(by_key) < target:
+            case = next(queue, None)
+            if case is None:
+                return
+            key = f"wheelrail-case-{case.case_id}-{token}"
+            by_key[key] = case
+            done.add(client.submit(case_fn, dict(case.scenario), fmu_dir, key=key, retries=retries, pure=False))
+
+    def in_flight_target() -> int:  # follows workers that join or leave the cluster
+        return max(MIN_IN_FLIGHT, IN_FLIGHT_PER_THREAD * sum(client.nthreads().values()))
+
+    target, checked = in_flight_target(), time.monotonic()
+    top_up(target)
+    lost = 0
+    for batch in done.batches():  # all that completed meanwhile: one gather, one write
+        finished = []
+        for future, record in zip(batch, _outcomes(client, batch)):
+            case = by_key.pop(future.key)
+            if record is None:
+                lost += 1
+            else:
+                finished.append((case, record))
+            future.release()
+        on_done(finished)
+        if time.monotonic() - checked > CLUSTER_CHECK_S:
+            target, checked = in_flight_target(), time.monotonic()
+        top_up(target)
+    if lost:
+        raise RuntimeError(f"{lost} cases were cancelled by the cluster; rerun the same command to finish them")
