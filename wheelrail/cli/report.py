@@ -23,6 +23,9 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from ..report.generate import ReportConfig, generate_report
 
     from ..io.destinations import check_output_folder
+    from ..sweep.executor import quiet_dask
+
+    quiet_dask(getattr(args, "verbose", False))
 
     out = check_output_folder(args.out)
     claims = generate_report(ReportConfig(out, quick=args.quick, workers=args.workers))

@@ -55,16 +55,8 @@ def _sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _quiet_dask(verbose: bool) -> None:
-    """Dask logs its cluster's life at INFO; show it only with --verbose."""
-    import logging
-
-    import distributed  # noqa: F401 -- sets up its loggers on import
-
-    logging.getLogger("distributed").setLevel(logging.INFO if verbose else logging.WARNING)
-
-
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    from ..sweep.executor import quiet_dask
     from ..sweep.run import SweepOptions, StoreFormat, load_sweep, run_sweep
 
     from ..io.destinations import check_output_folder
@@ -82,7 +74,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         retry_errors=args.retry_errors,
     )
-    _quiet_dask(getattr(args, "verbose", False))
+    quiet_dask(getattr(args, "verbose", False))
     with _sigterm_as_interrupt():
         report = run_sweep(spec, options)
     print(report.line())

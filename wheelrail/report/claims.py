@@ -72,7 +72,7 @@ def _per_case(results: Mapping[str, Series | Failure], track: str, damping: str)
 
 
 def _fig5(results: Mapping[str, Series | Failure], ref) -> dict[str, Any]:  # noqa: ANN001
-    out: dict[str, Any] = {"reference": "tests/reference/finite_beam.py (finite beam, modal superposition)"}
+    out: dict[str, Any] = {"reference": "wheelrail/report/finite_beam.py (finite beam, modal superposition)"}
     for tm in TRACK_MODELS:
         s = require(results, paper_key("paper-fig5", tm))
         out[tm] = fig5_agreement(s, *ref) if ref is not None else {"w0_bar_max": float(np.max(s.w0)) / s.w_static}

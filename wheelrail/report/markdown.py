@@ -211,7 +211,7 @@ def render(cl: Mapping[str, Any]) -> str:
               "Each variant changes one thing of Fig. 7c (undamped) / Fig. 8c (damped); cells: contact kept or "
               "lost (duration on W), the range of P/P0 on W, and the rise (max_W w0 over the smooth-rail run's "
               "max_W w0, minus 1). Every wavelength fits a whole number of times into the 20 m corrugation (the "
-              "resonance wavelengths of `report_linear.resonance` are rounded to 20/n m): Eq. 18 is cut off at x_z1 "
+              "resonance wavelengths of `wheelrail.report.linear.resonance` are rounded to 20/n m): Eq. 18 is cut off at x_z1 "
               "and x_z2, not tapered, so another wavelength would make z jump there, and on the dynamic track, which "
               "has no instantaneous compliance (h(0) = 0), a jump of the rail surface is taken up by the Hertz spring "
               "alone and unloads the wheel by itself. The study runs with max_iterations = "

@@ -27,7 +27,7 @@ from ..model.scenario import Scenario
 log = logging.getLogger(__name__)
 
 #: Wavelengths [m]; the issue asks for at least 1, 0.5, 0.2 and 0.1 m.  The resonance
-#: wavelengths of both track models (report_linear.resonance) are added at run time.
+#: wavelengths of both track models (wheelrail.report.linear.resonance) are added at run time.
 WAVELENGTHS = (5.0, 2.0, 1.0, 0.5, 0.2, 0.1)
 #: Depths [m]: the paper's 0.35 mm doubled five times.
 DEPTHS = (0.35e-3, 0.7e-3, 1.4e-3, 2.8e-3, 5.6e-3, 11.2e-3)

@@ -7,6 +7,9 @@ from typing import Any, Mapping
 
 TRACKS = ("quasi-static", "dynamic")
 DAMPINGS = ("undamped", "damped")
+#: Largest difference in w_bar from the finite-beam reference called agreement in Fig. 5
+#: (the 1e-2 the multi-contact validation also uses; the dynamic track is ~1e-4 off).
+AGREEMENT = 1e-2
 
 
 def _f(x: float, fmt: str = ".3f") -> str:
@@ -89,7 +92,7 @@ def _hertz_text(cl: Mapping[str, Any]) -> list[str]:
     return [
         f"### Hertz against permanent contact: up to +8 % in the paper, {min(hp):+.2f} % to {max(hp):+.2f} % here", "",
         f"The Hertz spring linearised at the static load has k_H = 1.5 C_H^(2/3) P0^(1/3) = {la['hertz_stiffness_N_per_m']:.3g} N/m "
-        f"(`report_linear.hertz_stiffness`); its compliance is {la['hertz_over_track_compliance']:.1%} of the track's "
+        f"(`wheelrail.report.linear.hertz_stiffness`); its compliance is {la['hertz_over_track_compliance']:.1%} of the track's "
         f"alpha(0; v) = {la['alpha0_m_per_N']:.4g} m/N, and it acts in series with the track. Against a support whose "
         f"compliance is {1.0 / (1.0 + la['hertz_over_track_compliance']):.1%} track, the contact spring can shift the "
         "wheel-track mode and the peak of the sudden-load transient "
@@ -107,21 +110,33 @@ def _hertz_text(cl: Mapping[str, Any]) -> list[str]:
     ]
 
 
+def _lost_cases(cl: Mapping[str, Any]) -> list[str]:
+    """The paper cases (track/damping) that lose contact on the printed corrugation."""
+    return [f"{t}/{d}" for t in TRACKS for d in DAMPINGS if cl[t][d]["corrugation_contact_loss"]]
+
+
 def _loss_text(cl: Mapping[str, Any]) -> list[str]:
     q, d = cl["quasi-static"], cl["dynamic"]
     rq, rd = _res(cl, "quasi-static"), _res(cl, "dynamic")
     eq, ed = _est(cl, "quasi-static", 1.0), _est(cl, "dynamic", 1.0)
     short = [v for v in _losing(cl, "dynamic", "wavelength")]
     short_txt = (", ".join(f"{v:g} m" for v in sorted(short, reverse=True)) if short else "none")
+    lost = _lost_cases(cl)
+    heading = ("### No loss of contact on the printed corrugation" if not lost
+               else f"### Loss of contact on the printed corrugation: {', '.join(lost)} only")
+    verdict = ("Here the contact force stays positive on the whole corrugation" if not lost
+               else f"Here contact is lost only in {', '.join(lost)}")
+    undamped_q = ("Even so the printed corrugation does not reach zero" if not q["undamped"]["corrugation_contact_loss"]
+                  else "Here the printed corrugation does reach zero")
     return [
-        "### No loss of contact on the printed corrugation", "",
-        "The paper reports a loss of contact at t = 0.2 s for both oscillators. Here the contact force stays "
-        f"positive on the whole corrugation: min P/P0 = {q['undamped']['P_min_over_P0']:.3f} (undamped) and "
+        heading, "",
+        f"The paper reports a loss of contact at t = 0.2 s for both oscillators. {verdict}: "
+        f"min P/P0 = {q['undamped']['P_min_over_P0']:.3f} (undamped) and "
         f"{q['damped']['P_min_over_P0']:.3f} (damped) on the quasi-static track, {d['undamped']['P_min_over_P0']:.3f} "
         f"and {d['damped']['P_min_over_P0']:.3f} on the dynamic track. What decides it, from the code:", "",
         f"1. **The corrugation is small for this track.** At 100 m/s the 1 m wavelength of Eq. 18 excites "
         f"{eq['frequency_hz']:.0f} Hz. The wheel-track resonance of the quasi-static model is at {rq['frequency_hz']:.1f} Hz "
-        f"(wavelength {rq['wavelength_m']:.2f} m; `report_linear.resonance`), far below: the wheel hardly moves and "
+        f"(wavelength {rq['wavelength_m']:.2f} m; `wheelrail.report.linear.resonance`), far below: the wheel hardly moves and "
         "the irregularity is taken up by the track spring in series with the contact. The linearised force "
         f"response is abs(T) = {eq['T_N_per_m']:.3g} N/m, so the harmonic part of the corrugation (amplitude e/2) "
         f"moves P by only +-{eq['dP_over_P0']:.3f} P0; its mean part (a lift of e/2) adds a step of the same order. "
@@ -134,8 +149,8 @@ def _loss_text(cl: Mapping[str, Any]) -> list[str]:
         f"stays between {_pmin_range(cl, 'quasi-static', 'damped')} over all wavelengths studied).",
         "3. **The undamped oscillator starts from rest** with the whole load P0 applied suddenly at the wheel "
         "(Eq. 8 and the paper's initial state), so P swings between about 0 and 2 P0 for ever: its margin before the "
-        f"corrugation is min P/P0 = {q['undamped']['P_min_before_over_P0']:.3f} on [0.05, 0.2) s. Even so the printed "
-        f"corrugation does not reach zero; the undamped threshold is {_crit(cl, 'quasi-static', 'undamped')} "
+        f"corrugation is min P/P0 = {q['undamped']['P_min_before_over_P0']:.3f} on [0.05, 0.2) s. {undamped_q}; "
+        f"the undamped threshold is {_crit(cl, 'quasi-static', 'undamped')} "
         "(quasi-static). Starting from static equilibrium removes the margin problem altogether (initial = static: "
         f"min P/P0 = {_row(cl, 'initial', 'static', 'quasi-static', 'undamped')['P_min_over_P0']:.2f}).",
         f"4. **The dynamic track** keeps the rail's inertia: at 100 Hz abs(alpha) = {ed['alpha_r_over_alpha0']:.2f} alpha0 "
@@ -191,7 +206,8 @@ def _rise_text(cl: Mapping[str, Any]) -> list[str]:
         f"Measured against the smooth-rail run in the same window (Fig. 7b/8b), the corrugation raises the peak rail "
         f"deflection by {q['undamped']['corrugation_rise_pct']:+.1f} % / {q['damped']['corrugation_rise_pct']:+.1f} % "
         f"(undamped / damped, quasi-static) and {d['undamped']['corrugation_rise_pct']:+.1f} % / "
-        f"{d['damped']['corrugation_rise_pct']:+.1f} % (dynamic): without a loss of contact there is no impact. "
+        f"{d['damped']['corrugation_rise_pct']:+.1f} % (dynamic)"
+        f"{': without a loss of contact there is no impact' if not _lost_cases(cl) else ''}. "
         "Against the static deflection instead (max_W w0_bar - 1) the undamped numbers are "
         f"{q['undamped']['corrugation_rise_over_static_pct']:+.0f} % and {d['undamped']['corrugation_rise_over_static_pct']:+.0f} %, "
         "close to the paper's +85 %, but the smooth rail reaches the same peak in the same window "
@@ -225,11 +241,16 @@ def _fig5_text(cl: Mapping[str, Any]) -> list[str]:
     q, d = f5["quasi-static"], f5["dynamic"]
     if "w0_max_abs_diff" not in q:
         return []
+    agree = {name: max(f["w0_max_abs_diff"], f["w1_max_abs_diff"]) <= AGREEMENT for name, f in (("q", q), ("d", d))}
+    heading = {(False, True): "only the dynamic track agrees with the reference",
+               (True, True): "both track models agree with the reference",
+               (True, False): "only the quasi-static track agrees with the reference",
+               (False, False): "neither track model agrees with the reference"}[(agree["q"], agree["d"])]
     return [
-        "### Fig. 5: only the dynamic track agrees with the reference", "",
+        f"### Fig. 5: {heading} (within {AGREEMENT:g} in w_bar)", "",
         "The paper validates its approach on Fig. 5 against Dimitrovová's analytical solution. Against the "
-        "independent finite-beam reference (`tests/reference/finite_beam.py`: a 500 m simply supported beam by modal "
-        "superposition, monolithic, Richardson-extrapolated) the dynamic track agrees to "
+        "independent finite-beam reference (`wheelrail/report/finite_beam.py`: a 500 m simply supported beam by modal "
+        "superposition, monolithic, Richardson-extrapolated) the dynamic track differs by "
         f"{max(d['w0_max_abs_diff'], d['w1_max_abs_diff']):.1e} in w_bar over 0-0.6 s. The quasi-static track "
         f"(Eq. 5 as the paper uses it) differs by up to {q['w0_max_abs_diff']:.2f} in w0_bar and "
         f"{q['w1_max_abs_diff']:.2f} in w1_bar: a spring of stiffness 1/alpha(0; v) has neither the foundation "
@@ -275,8 +296,9 @@ def _behaviour_text(cl: Mapping[str, Any]) -> list[str]:
     short = (f"wavelength <= {max(dyn):g} m, >= {100.0 / max(dyn):.0f} Hz" if dyn else "no wavelength studied")
     out += ["", "A variant that reproduces all three statements at once (loss with both oscillators, +85 % within "
             f"25 % undamped and +57 % within 25 % damped): {'; '.join(m) if m else 'none in this study'}. "
-            "The printed model (quasi-static track, 0.35 mm, 1 m, z <= 0, gravity at the wheel, start from rest) keeps "
-            f"contact because a 0.35 mm corrugation at 100 Hz moves the contact force by only +-{eq['dP_over_P0']:.3f} P0 "
+            "The printed model (quasi-static track, 0.35 mm, 1 m, z <= 0, gravity at the wheel, start from rest) "
+            f"{'keeps contact because' if not _lost_cases(cl) else 'is close to the threshold:'} a 0.35 mm corrugation "
+            f"at 100 Hz moves the contact force by only +-{eq['dP_over_P0']:.3f} P0 "
             "against a massless track spring. What loses contact with the damped oscillator is a corrugation "
             f"{_crit(cl, 'quasi-static', 'damped')} deep on that track{_times(cl, 'quasi-static', 'damped')}, or, "
             f"on the dynamic track, one short enough ({short}) to approach the {rd['frequency_hz']:.0f} Hz "
@@ -298,7 +320,7 @@ def reproduce(cl: Mapping[str, Any]) -> list[str]:
         "wheelrail report --out docs/paper          # this document, claims.json and the figures",
         "wheelrail report --out /tmp/r --quick      # coarser steps, every case (the CI check)",
         "```", "",
-        "Code: `wheelrail/report.py` (orchestration), `report_cases.py` (runs), `report_metrics.py` (definitions), "
-        "`report_study.py` (parameter study), `report_linear.py` (linearised force response), `report_figures.py`, "
-        "`report_markdown.py`, `report_text.py`. Fig. 5's reference is `tests/reference/finite_beam.py`.", "",
+        "Code: `wheelrail/report/`: `generate.py` (orchestration), `cases.py` (runs, on the sweep's case runner and "
+        "executor), `metrics.py` (definitions), `study.py` (parameter study), `linear.py` (linearised force response), "
+        "`figures.py`, `markdown.py`, `text.py`. Fig. 5's reference is `wheelrail/report/finite_beam.py`.", "",
     ]

@@ -40,6 +40,13 @@ class ClusterOptions:
     retries: int = 2
 
 
+def quiet_dask(verbose: bool = False) -> None:
+    """Dask logs its cluster's life at INFO; show it only when ``verbose``."""
+    import distributed  # noqa: F401 -- sets up its loggers on import
+
+    logging.getLogger("distributed").setLevel(logging.INFO if verbose else logging.WARNING)
+
+
 @contextlib.contextmanager
 def _workers_ignore_sigint() -> Iterator[None]:
     """Start worker processes with SIGINT ignored (an ignored signal stays ignored across
