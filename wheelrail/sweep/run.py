@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from ..atomic import atomic_write_bytes, remove_stale
 from ..errors import ScenarioError
 from ..model.choices import FIELD_CHOICES
 from ..model.scenario import FIELD_TYPES
@@ -27,7 +28,7 @@ from .cases import METRIC_KEYS, Case, run_case
 from .executor import CaseFunction, ClusterOptions, connect, run_cases
 from .spec import Axis, SweepSpec, expand, load_sweep, parse_sweep, scenario_toml
 from .store import (
-    Column, StoreFormat, SweepLock, open_store, read_manifest, read_results, remove_stale_temporaries, replace_file,
+    Column, StoreFormat, SweepLock, open_store, read_manifest, read_results,
 )
 
 __all__ = [
@@ -134,7 +135,9 @@ def _prebuild_fmus(cases: Sequence[Case], options: SweepOptions) -> None:
 
 def _write_case_file(out_dir: Path, name: str, case: Case) -> None:
     header = (f"case {case.case_id} of sweep {name}", "reproduce: wheelrail run THIS_FILE")
-    replace_file(out_dir / "cases" / f"{case.case_id}.toml", scenario_toml(case.scenario, header).encode())
+    # no fsync: a case file a crash loses is written again on resume (_restore_case_files)
+    atomic_write_bytes(out_dir / "cases" / f"{case.case_id}.toml", scenario_toml(case.scenario, header).encode(),
+                       fsync=False)
 
 
 def _restore_case_files(out_dir: Path, name: str, done: Sequence[Case]) -> None:
@@ -190,7 +193,7 @@ def run_sweep(spec: SweepSpec, options: SweepOptions, case_fn: CaseFunction = ru
         }
         store = open_store(out, options.fmt, param_columns(spec), info)
         (out / "cases").mkdir(exist_ok=True)
-        remove_stale_temporaries(out / "cases")
+        remove_stale(out / "cases", (".*.toml.*",))
         if options.retry_errors:
             finished = {cid for cid, status in store.statuses().items() if status != "error"}
         else:

@@ -24,7 +24,7 @@ import zlib
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Protocol, Sequence
+from typing import Any, Mapping, Sequence
 
 from ..atomic import atomic_write_bytes
 from ..errors import ScenarioError
@@ -74,18 +74,6 @@ SCENARIO_COLUMN = Column("scenario", "json")  # the full scenario dict: `wheelra
 
 def columns_for(params: Sequence[Column]) -> tuple[Column, ...]:
     return (Column("case_id", "string"), *params, *METRIC_COLUMNS, SCENARIO_COLUMN)
-
-
-class ResultStore(Protocol):
-    path: Path
-
-    def statuses(self) -> dict[str, str]: ...
-
-    def done_ids(self) -> set[str]: ...
-
-    def append_many(self, rows: Sequence[Mapping[str, Any]]) -> None: ...
-
-    def rows(self) -> list[dict[str, Any]]: ...
 
 
 def _fsync_dir(folder: Path) -> None:
@@ -364,18 +352,3 @@ def read_results(out_dir: str | Path) -> tuple[list[dict[str, Any]], tuple[str, 
     fmt = StoreFormat(manifest["format"])
     columns = [Column(n, k) for n, k in manifest["columns"]]
     return _store(d, fmt, columns).rows(), tuple(manifest.get("param_keys", ()))
-
-
-def replace_file(path: Path, data: bytes) -> None:
-    """Write ``path`` via a temporary file and os.replace: readers see the old or the new
-    file, never part of one.  No fsync: for files a crash may lose (they can be rebuilt)."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-
-
-def remove_stale_temporaries(folder: Path, patterns: Iterable[str] = (".*.toml.*",)) -> None:
-    """Delete temporaries of atomic writes that a killed process left (lock held)."""
-    for pattern in patterns:
-        for p in folder.glob(pattern):
-            p.unlink(missing_ok=True)
