@@ -28,7 +28,7 @@ from typing import Any, Mapping, Sequence
 from pythonfmu import FmuBuilder
 
 from wheelrail import __version__
-from wheelrail.atomic import atomic_path
+from wheelrail.atomic import atomic_path, remove_stale
 from wheelrail.model.build_record import CHAIN, FILE, BuildRecord
 from wheelrail.model.fmu_variables import (
     LINEAR_CONFIG, TRACK_VARIABLES, VEHICLE_CONFIG, Var, linear_vehicle_variables, vehicle_variables,
@@ -191,6 +191,7 @@ def _build(
         finally:
             _forget(stage, script.stem)
             _forget(stage, Path(BOOTSTRAP).stem)
+        remove_stale(dest.parent, (f".{dest.name}.*",))  # what a killed build of this file left
         with atomic_path(dest) as target:
             _finish(built, target, table, record, description)
     log.info("built %s", dest)

@@ -233,7 +233,10 @@ def load_ssp(path: str | Path) -> Scenario:
         system = root.find(_q(SSD, "System"))
         if system is None:
             raise ScenarioError(f"SSP {Path(path).name}: no ssd:System")
-        comps = _components(system, files)
+        try:
+            comps = _components(system, files)
+        except ScenarioError as exc:
+            raise ScenarioError(f"SSP {Path(path).name}: {exc}", key=exc.key) from None
     _check_connections(system, comps)
     data: dict[str, Any] = {"name": root.get("name") or Path(path).stem}
     data.update(_annotation(root))

@@ -1,0 +1,43 @@
+"""The project's own FMI 2.0 co-simulation binary for pythonfmu slaves (``fmi2_python.c``).
+
+pythonfmu stays the exporter (``Fmi2Slave``, the builder, the FMU layout); only the native
+library in ``binaries/linux64/`` is replaced, by :func:`install_native_library` right after
+pythonfmu has written an FMU.  It drives the slave class unchanged, and differs from
+pythonfmu 0.7's binary in:
+
+* **Interpreter ownership.**  In a Python host (fmpy) it uses the host's interpreter, taking
+  the GIL around every call; in a C host it initialises Python once and never finalises it.
+  No destructor, no exit handler, nothing left in Python that points into the library
+  (linked with ``-z nodelete``): no invalid access at process exit.  It is linked to
+  libpython, so C hosts need no LD_PRELOAD; a C host gets the environment (venv) of the
+  Python that compiled it while that still exists, else PYTHONHOME/PYTHONPATH as usual.
+* **Truthful statuses**, the convention a slave may use (it costs nothing under pythonfmu's
+  binary, which ignores return values other than do_step's):
+
+  - a method returning a non-bool int 0..4, e.g. ``pythonfmu.enums.Fmi2Status.error``,
+    gives that status (``set_real``/``set_*``, ``setup_experiment``,
+    ``enter/exit_initialization_mode``, ``terminate``, ``do_step``, ``_set_fmu_state``);
+    ``do_step`` returning False (or None, as in pythonfmu) gives fmi2Discard;
+  - an exception gives fmi2Error with its message (category ``logStatusError``); an
+    exception whose class or a base class is named ``StepRefused`` gives fmi2Discard; an
+    exception with an int attribute ``fmi2_status`` (1..4) gives that status;
+  - calls in the wrong FMI state, unknown value references and references of another type
+    give fmi2Error with a message, without calling Python and without changing the
+    instance; after the slave reported fmi2Error the instance accepts only getters,
+    FMU-state functions, fmi2Reset and fmi2FreeInstance (FMI 2.0's error state).
+
+* **Logging.**  ``self.log(...)`` messages reach the host's logger as with pythonfmu (only
+  with loggingOn, filtered by fmi2SetDebugLogging's categories); this layer's messages,
+  which explain a non-OK status, always do.  '%' is written '%%' (the message is a format).
+* **GUID.**  fmi2Instantiate checks the GUID against ``resources/../modelDescription.xml``,
+  or ``resources/fmi2_python_guid.txt`` (written by :func:`install_native_library`) when
+  the host extracted no modelDescription.xml; a wrong GUID gives NULL and a logged error.
+* **FMU state.**  ``_get_fmu_state``/``_set_fmu_state``/``_fmu_state_to_bytes``/
+  ``_fmu_state_from_bytes`` as pythonfmu calls them; the serialised form is the slave's bytes
+  plus a 24-byte trailer (FMI state, last successful time).
+"""
+from __future__ import annotations
+
+from .compile import GUID_FILE, SOURCE, compile_native_library, install_native_library, unavailable_reason
+
+__all__ = ["GUID_FILE", "SOURCE", "compile_native_library", "install_native_library", "unavailable_reason"]

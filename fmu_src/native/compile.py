@@ -1,0 +1,198 @@
+"""Compile :data:`SOURCE` (``fmi2_python.c``) into an FMU binary and put it into built FMUs.
+
+* :func:`compile_native_library` ``(model_identifier, out_dir)`` writes
+  ``out_dir/<model_identifier>.so``, linked to this interpreter's libpython (``-lpython3.X``,
+  with an rpath to its LIBDIR: hosts need no LD_PRELOAD), or returns None with a warning.
+* :func:`install_native_library` ``(fmu_path)`` replaces ``binaries/linux64/<id>.so`` in an
+  existing .fmu, and adds ``resources/fmi2_python_guid.txt``; False with a warning when it
+  cannot (the FMU then keeps pythonfmu's binary).
+
+The library is compiled once per (source hash, Python build) into a cache folder
+(``$WHEELRAIL_NATIVE_CACHE``, default ``<tmp>/wheelrail-fmi2-python-<uid>``), so that
+building several FMUs compiles once.  Standard library only.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import warnings
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+SOURCE = HERE / "fmi2_python.c"
+HEADER = HERE / "fmi2_types.h"
+#: The resources file naming the FMU's GUID, for hosts that extract no modelDescription.xml.
+GUID_FILE = "fmi2_python_guid.txt"
+#: The FMI 2.0 platform folder this library is built for.
+PLATFORM = "linux64"
+
+_CFLAGS = ("-std=c11", "-O2", "-Wall", "-Wextra", "-fPIC", "-fvisibility=hidden", "-shared")
+#: nodelete: a host's dlclose never unmaps the library nor libpython, which Python's objects
+#: and threads still use; defs: an unresolved symbol fails the link, not the host.
+_LDFLAGS = ("-Wl,-z,nodelete", "-Wl,-z,defs")
+
+
+class NativeUnavailable(RuntimeError):
+    """Why the native library cannot be built here."""
+
+
+def _compiler() -> list[str]:
+    """The C compiler command: sysconfig's CC if it exists, else cc or gcc on PATH."""
+    candidates = []
+    cc = os.environ.get("CC") or sysconfig.get_config_var("CC")
+    if cc:
+        candidates.append(shlex.split(cc))
+    candidates += [["cc"], ["gcc"]]
+    for command in candidates:
+        if command and shutil.which(command[0]):
+            return [shutil.which(command[0]) or command[0], *command[1:]]
+    raise NativeUnavailable("no C compiler (sysconfig CC, cc or gcc)")
+
+
+def _python_build() -> tuple[Path, Path, str]:
+    """(include dir, LIBDIR, library name for -l) of this interpreter's shared libpython."""
+    include = Path(sysconfig.get_paths()["include"])
+    if not (include / "Python.h").is_file():
+        raise NativeUnavailable(f"no Python headers ({include / 'Python.h'} does not exist)")
+    if not sysconfig.get_config_var("Py_ENABLE_SHARED"):
+        raise NativeUnavailable("this Python has no shared libpython (built without --enable-shared)")
+    libdir = Path(sysconfig.get_config_var("LIBDIR") or "")
+    ldlibrary = sysconfig.get_config_var("LDLIBRARY") or ""
+    if not ldlibrary.startswith("lib") or ".so" not in ldlibrary or not (libdir / ldlibrary).exists():
+        raise NativeUnavailable(f"no shared libpython ({libdir / ldlibrary} does not exist)")
+    return include, libdir, ldlibrary[3:ldlibrary.index(".so")]
+
+
+def _c_string(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _command(output: Path) -> list[str]:
+    include, libdir, lib = _python_build()
+    return [
+        *_compiler(), *_CFLAGS, f"-I{include}", f"-I{HERE}",
+        # a C host gets this interpreter's environment (its venv's packages) if it still exists
+        f"-DFMI2_PYTHON_EXECUTABLE={_c_string(sys.executable)}",
+        "-o", str(output), str(SOURCE),
+        f"-L{libdir}", f"-l{lib}", f"-Wl,-rpath,{libdir}", *_LDFLAGS,
+    ]
+
+
+def cache_dir() -> Path:
+    """Where compiled libraries are kept."""
+    default = Path(tempfile.gettempdir()) / f"wheelrail-fmi2-python-{os.getuid()}"
+    return Path(os.environ.get("WHEELRAIL_NATIVE_CACHE", default))
+
+
+def _key() -> str:
+    digest = hashlib.sha256()
+    for part in (SOURCE.read_bytes(), HEADER.read_bytes(), repr(_command(Path("out.so"))).encode(),
+                 sys.version.encode()):
+        digest.update(part)
+        digest.update(b"\0")
+    return digest.hexdigest()[:20]
+
+
+def compiled_library() -> Path:
+    """The cached library for this source and Python, compiled if missing.  Raises
+    :class:`NativeUnavailable` with the reason when it cannot be built."""
+    if not (sys.platform.startswith("linux") and os.uname().machine == "x86_64"):
+        raise NativeUnavailable(f"only {PLATFORM} (x86_64 Linux) is supported, not {sys.platform}")
+    folder = cache_dir()
+    target = folder / f"fmi2_python-{_key()}.so"
+    folder.mkdir(parents=True, exist_ok=True)
+    if folder.stat().st_uid != os.getuid():  # a library from a folder someone else controls: no
+        raise NativeUnavailable(f"the cache folder {folder} belongs to another user (set WHEELRAIL_NATIVE_CACHE)")
+    if target.is_file():
+        return target
+    fd, tmp_name = tempfile.mkstemp(dir=folder, prefix=".fmi2_python-", suffix=".so")
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        proc = subprocess.run(_command(tmp), capture_output=True, text=True)
+        if proc.returncode != 0:
+            detail = (proc.stderr or proc.stdout).strip().splitlines()[:5]
+            raise NativeUnavailable("compilation failed: " + " | ".join(detail))
+        os.replace(tmp, target)  # atomic: concurrent builds each write their own temporary
+    finally:
+        tmp.unlink(missing_ok=True)
+    return target
+
+
+def unavailable_reason() -> str | None:
+    """None if the library can be built here, else why not (no warning)."""
+    try:
+        compiled_library()
+    except (NativeUnavailable, OSError) as exc:
+        return str(exc)
+    return None
+
+
+def _fallback(reason: object) -> None:
+    warnings.warn(f"fmi2_python native library not used: {reason}; the FMU keeps pythonfmu's binary",
+                  RuntimeWarning, stacklevel=3)
+
+
+def compile_native_library(model_identifier: str, out_dir: Path) -> Path | None:
+    """Write ``out_dir/<model_identifier>.so``; None (with a warning saying why) if no
+    compiler, Python headers or shared libpython exist."""
+    try:
+        library = compiled_library()
+    except (NativeUnavailable, OSError) as exc:
+        _fallback(exc)
+        return None
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    dest = out / f"{model_identifier}.so"
+    shutil.copyfile(library, dest)
+    dest.chmod(0o755)
+    return dest
+
+
+def _model_description(fmu: zipfile.ZipFile) -> tuple[str, str]:
+    """(modelIdentifier of CoSimulation, guid) of an FMU."""
+    root = ET.fromstring(fmu.read("modelDescription.xml"))
+    cs = root.find("CoSimulation")
+    if cs is None or not cs.get("modelIdentifier"):
+        raise ValueError("modelDescription.xml has no CoSimulation modelIdentifier")
+    return cs.get("modelIdentifier"), root.get("guid", "")
+
+
+def install_native_library(fmu_path: Path) -> bool:
+    """Replace ``binaries/linux64/<modelIdentifier>.so`` of the FMU ``fmu_path`` by this
+    library and write ``resources/fmi2_python_guid.txt``.  The FMU is rewritten in its
+    folder and swapped in atomically.  False, with a warning, when the library cannot be
+    built (the FMU is then unchanged)."""
+    fmu_path = Path(fmu_path)
+    with zipfile.ZipFile(fmu_path) as src:
+        identifier, guid = _model_description(src)
+    with tempfile.TemporaryDirectory(prefix="fmi2_python_") as tmp:
+        library = compile_native_library(identifier, Path(tmp))
+        if library is None:
+            return False
+        binary = f"binaries/{PLATFORM}/{identifier}.so"
+        guid_name = f"resources/{GUID_FILE}"
+        fd, tmp_name = tempfile.mkstemp(dir=fmu_path.parent, prefix=f".{fmu_path.stem}-", suffix=".fmu.tmp")
+        os.close(fd)
+        try:
+            with zipfile.ZipFile(fmu_path) as src, zipfile.ZipFile(tmp_name, "w", zipfile.ZIP_DEFLATED) as dst:
+                for item in src.infolist():
+                    if item.filename not in (binary, guid_name):
+                        dst.writestr(item, src.read(item.filename))
+                info = zipfile.ZipInfo(binary, date_time=(2020, 1, 1, 0, 0, 0))
+                info.external_attr = 0o100755 << 16  # a regular, executable file
+                info.compress_type = zipfile.ZIP_DEFLATED
+                dst.writestr(info, library.read_bytes())
+                dst.writestr(guid_name, guid + "\n")
+            os.replace(tmp_name, fmu_path)
+        finally:
+            Path(tmp_name).unlink(missing_ok=True)
+    return True
