@@ -109,3 +109,18 @@ def test_a_killed_build_leaves_no_partial_fmu(after: float, tmp_path: Path) -> N
     assert code == 0, err
     assert sorted(p.name for p in out.iterdir()) == ["Track.fmu", "Vehicle.fmu"]
     assert all(_valid_fmu(f) for f in out.glob("*.fmu"))
+
+
+@pytest.mark.parametrize("delay", [0.8, 2.0, 4.0])
+def test_ctrl_c_at_any_moment_of_a_sweep_is_an_interrupt(delay: float, tmp_path: Path) -> None:
+    """While the cluster starts (SIGINT blocked in the workers' start, held pending in the
+    client), while cases run, or as they finish: always exit 130, never a lost interrupt."""
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text('scenario = "paper-fig8c"\nbackend = "direct"\ntend = 4.0\n[grid]\nv = [40.0, 60.0, 80.0, 100.0]\n')
+    p = Process(["sweep", str(sweep), "--out", str(tmp_path / "o"), "--workers", "2", "--no-progress"], tmp_path)
+    time.sleep(delay)
+    assert p.proc.poll() is None, p.err.decode()
+    p.proc.send_signal(signal.SIGINT)
+    code, err = p.finish(timeout=60)
+    assert code == 130, err
+    assert "Traceback" not in err

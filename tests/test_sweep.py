@@ -306,24 +306,33 @@ def _wait_for_rows(out: Path, proc: subprocess.Popen, n: int, timeout: float = 6
     raise AssertionError(f"fewer than {n} rows after {timeout} s")
 
 
-def _sixteen_cases(tmp_path: Path) -> tuple[Path, set[str]]:
-    path = write(tmp_path / "sixteen.toml", """scenario = "paper-fig8c"
-tend = 0.1
-x_z1 = 1.0
+#: The profile a gated case reads from its FIFO once the test lets it (x, z in m).
+GATE_PROFILE = "x, z\n0, 0\n10, -1e-4\n20, 0\n"
+
+
+def _gated_cases(tmp_path: Path) -> tuple[Path, Path, set[str]]:
+    """Eight cases: four "open" ones, then four "gated" ones whose profile file is a FIFO
+    nobody writes to, so they cannot finish: while they wait, the sweep is provably still
+    running, whatever the machine's speed.  Before the resume the FIFO becomes a file."""
+    fifo = tmp_path / "gate.csv"
+    os.mkfifo(fifo)
+    path = write(tmp_path / "gated.toml", f"""scenario = "paper-fig8c"
+tend = 0.05
 [grid]
+gate = [{{label = "open", irregularity = "corrugation"}},
+        {{label = "gated", irregularity = "profile", profile_file = "{fifo}"}}]
 v = [40.0, 60.0, 80.0, 100.0]
-wavelength = [1.0, 0.5, 0.2, 0.1]
 """)
-    return path, {c.case_id for c in expand(load_sweep(path).with_overrides(backend="direct"))}
+    return path, fifo, {c.case_id for c in expand(load_sweep(path).with_overrides(backend="direct"))}
 
 
 @pytest.mark.parametrize("how, fmt", [("SIGKILL", "csv"), ("SIGINT", "parquet")])
 def test_interrupted_sweep_resumes_without_duplicates_or_gaps(tmp_path, how, fmt):
-    sweep, expected = _sixteen_cases(tmp_path)
+    sweep, fifo, expected = _gated_cases(tmp_path)
     out = tmp_path / "out"
     proc = subprocess.Popen(_cli(sweep, out, fmt), start_new_session=True, stderr=subprocess.PIPE, text=True)
     try:
-        _wait_for_rows(out, proc, 3)
+        _wait_for_rows(out, proc, 3)  # the gated cases cannot have finished: no one wrote to the FIFO
         if how == "SIGKILL":
             os.kill(proc.pid, signal.SIGKILL)  # the sweep process only: no clean-up at all
         else:
@@ -334,7 +343,8 @@ def test_interrupted_sweep_resumes_without_duplicates_or_gaps(tmp_path, how, fmt
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == (-signal.SIGKILL if how == "SIGKILL" else 130), err
     first = by_id(read_results(out)[0])
-    assert 3 <= len(first) < 16 and set(first) <= expected
+    assert 3 <= len(first) <= 4 and set(first) <= expected
+    assert all(r["gate"] == "open" for r in first.values())
 
     deadline = time.monotonic() + 20  # the workers die with their parent, not left running
     while time.monotonic() < deadline:
@@ -346,15 +356,17 @@ def test_interrupted_sweep_resumes_without_duplicates_or_gaps(tmp_path, how, fmt
     else:
         raise AssertionError("worker processes outlived the interrupted sweep")
 
+    fifo.unlink()  # open the gate: the same path, now a plain file
+    fifo.write_text(GATE_PROFILE)
     done = subprocess.run(_cli(sweep, out, fmt), capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
-    assert f"{len(first)} already done, {16 - len(first)} run" in done.stdout
+    assert f"{len(first)} already done, {8 - len(first)} run" in done.stdout
     rows = read_results(out)[0]
     if fmt == "csv":  # the raw file, not the reader (which would hide a duplicate)
         ids = [line.split(",", 1)[0] for line in (out / "results.csv").read_text().splitlines()[1:]]
     else:
         ids = [p.stem.removeprefix("part-") for p in (out / "results.parquet").glob("part-*.parquet")]
-    assert len(ids) == len(set(ids)) == 16 and set(ids) == expected  # no duplicate, no gap
+    assert len(ids) == len(set(ids)) == 8 and set(ids) == expected  # no duplicate, no gap
     assert {r["case_id"] for r in rows} == expected and all(r["status"] == "ok" for r in rows)
     again = by_id(rows)
     assert all(again[cid] == row for cid, row in first.items())  # finished cases were not rerun

@@ -581,10 +581,22 @@ def test_static_state_is_a_fixed_point_of_newmark(gravity: str, law: str) -> Non
     st0 = static_state(veh, ct, 1e-3)
     stepper = NewmarkStepper(veh, ct)
     st = st0
-    for k in range(20):
-        st = stepper.advance(st, 1e-3, (k + 1) * 1e-4, 1e-4)
+    h, steps = 1e-4, 20
+    for k in range(steps):
+        st = stepper.advance(st, 1e-3, (k + 1) * h, h)
     assert st.x == pytest.approx(st0.x, rel=1e-12)
-    assert st.P == pytest.approx(st0.P, rel=1e-9)  # permanent: P = d/s amplifies rounding in d
+    # The tolerance on P follows from the conditioning, not from one machine's rounding.
+    # Permanent contact: P = d/s, with s = [K + 2C/h + 4M/h^2]^-1_ww the wheel's compliance
+    # over a step (~2e-12 m/N).  The prediction d sums terms as large as the absolute
+    # positions |x| (0.19 m for "each"), with a rounding of ~eps |x| per term (3n of them,
+    # positions, and velocities and accelerations, which are difference quotients of
+    # positions); each step adds such an error, so after `steps` steps
+    # |dP| <= steps * 3n * eps * max|x| / s (2e-3 N here, 2e-8 of P0).  SkylakeX's BLAS
+    # kernel gave 2.3e-4 N, Zen's 4e-5 N.  The compliant laws divide by s + 1/k, far less.
+    n = veh.n
+    s = np.linalg.inv(veh.K + (2.0 / h) * veh.C + (4.0 / h**2) * veh.M)[veh.wheel, veh.wheel]
+    tol = steps * 3 * n * np.finfo(float).eps * np.abs(st0.x).max() / s
+    assert abs(st.P - st0.P) <= tol, (st.P - st0.P, tol)
     # v and a are difference quotients of absolute positions (up to 0.19 m for 'each'):
     # rounding ~eps |x| / h ~ 4e-13 m/s and eps |x| / h^2 ~ 4e-9 m/s^2 per step
     assert np.abs(st.v).max() <= 1e-10

@@ -2,11 +2,9 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
-import signal
 import sys
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Callable
 
 from .options import integer_at_least
 
@@ -37,24 +35,6 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
     return {"sweep": _cmd_sweep, "plot-sweep": _cmd_plot_sweep}
 
 
-@contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM (a batch system's stop) shuts the sweep down like Ctrl-C."""
-
-    def handler(signum, frame):  # noqa: ANN001
-        raise KeyboardInterrupt
-
-    try:
-        previous = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from ..sweep.executor import quiet_dask
     from ..sweep.run import SweepOptions, StoreFormat, load_sweep, run_sweep
@@ -75,8 +55,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         retry_errors=args.retry_errors,
     )
     quiet_dask(getattr(args, "verbose", False))
-    with _sigterm_as_interrupt():
-        report = run_sweep(spec, options)
+    report = run_sweep(spec, options)  # Ctrl-C and SIGTERM: KeyboardInterrupt, exit 130
     print(report.line())
     if report.all_failed:
         print(f"wheelrail: error: every case run failed ({report.errors}); see the status and error columns "

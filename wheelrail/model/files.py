@@ -22,7 +22,7 @@ def read_text(path: str | Path, what: str, key: str | None = None) -> str:
     p = Path(path)
     if p.is_dir():
         raise ScenarioError(f"{what} {str(path)!r} is a folder, not a file", key=key)
-    if not p.is_file():
+    if not p.exists():  # a regular file, or a pipe (a shell's <(...), a FIFO)
         raise ScenarioError(f"{what} {str(path)!r} does not exist", key=key)
     try:
         data = p.read_bytes()

@@ -47,22 +47,61 @@ def quiet_dask(verbose: bool = False) -> None:
     logging.getLogger("distributed").setLevel(logging.INFO if verbose else logging.WARNING)
 
 
-@contextlib.contextmanager
-def _workers_ignore_sigint() -> Iterator[None]:
-    """Start worker processes with SIGINT ignored (an ignored signal stays ignored across
-    exec), so that Ctrl-C in a terminal, which reaches the whole process group, stops the
-    client, which then shuts the cluster down, instead of every worker at once."""
+class Interrupts:
+    """Ctrl-C (SIGINT) and SIGTERM while a study runs: the first raises KeyboardInterrupt at
+    once, and every one is remembered, so that an interrupt Dask's threads happen to swallow
+    (one arriving while the cluster shuts down, say) still ends the study as interrupted
+    (:meth:`check`)."""
+
+    def __init__(self) -> None:
+        self.received = False
+
+    def _handler(self, signum, frame) -> None:  # noqa: ANN001
+        first = not self.received
+        self.received = True
+        if first:
+            raise KeyboardInterrupt
+
+    def check(self) -> None:
+        """Raise KeyboardInterrupt if an interrupt arrived."""
+        if self.received:
+            raise KeyboardInterrupt
+
+    @contextlib.contextmanager
+    def installed(self) -> Iterator["Interrupts"]:
+        import signal
+        import threading
+
+        if threading.current_thread() is not threading.main_thread():
+            yield self
+            return
+        previous = {sig: signal.signal(sig, self._handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            yield self
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+        self.check()
+
+
+def _block_sigint() -> Any:
+    """Block SIGINT in this thread; the previous mask (None where signals cannot be blocked).
+    Threads and processes started meanwhile inherit the blocked mask: worker processes
+    never see a Ctrl-C meant for the client (in a terminal it reaches the whole process
+    group), and a Ctrl-C during the start stays pending instead of being lost."""
     import signal
     import threading
 
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        return None
+    return signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+
+
+def _restore_mask(previous: Any) -> None:
+    import signal
+
+    if previous is not None:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 @contextlib.contextmanager
@@ -72,7 +111,9 @@ def local_cluster(n_workers: int, retries: int = 2) -> Iterator[Any]:
     allowed-failures: deaths of a worker running a case before the case counts as failed;
     worker-saturation 1.0: a worker holds only the case it runs, so a case that kills its
     worker costs no other case one of its attempts; no profiler: its 10 ms stack sampling
-    costs a case ~4 % (measured with bench/bench_sweep.py)."""
+    costs a case ~4 % (measured with bench/bench_sweep.py).  The workers start with SIGINT
+    blocked (:func:`_block_sigint`); a Ctrl-C during the start is delivered once the
+    cluster is up, inside ``with``, so the cluster is shut down."""
     import dask
     from distributed import LocalCluster
 
@@ -81,9 +122,15 @@ def local_cluster(n_workers: int, retries: int = 2) -> Iterator[Any]:
         "distributed.scheduler.worker-saturation": 1.0,
         "distributed.worker.profile.enabled": False,
     }
-    with dask.config.set(config), _workers_ignore_sigint():
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=":0")
+    previous = _block_sigint()
+    try:
+        with dask.config.set(config):
+            cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=":0")
+    except BaseException:
+        _restore_mask(previous)
+        raise
     with cluster:
+        _restore_mask(previous)  # a pending Ctrl-C is raised here
         yield cluster
 
 
@@ -137,11 +184,12 @@ def _outcomes(client: Any, futures: Sequence[Any]) -> list[dict[str, Any] | None
 
 def run_cases(
     client: Any, todo: Sequence[Case], on_done: OnDone, case_fn: CaseFunction,
-    fmu_dir: str | None = None, retries: int = 2,
+    fmu_dir: str | None = None, retries: int = 2, interrupts: Interrupts | None = None,
 ) -> None:
     """Run ``todo`` with ``case_fn(scenario, fmu_dir)`` on the cluster, in this order;
-    ``on_done(batch)`` receives each batch of (case, record) as it completes.  Raises
-    RuntimeError at the end if the cluster cancelled cases (they stay to do)."""
+    ``on_done(batch)`` receives each batch of (case, record) as it completes; after each
+    batch an interrupt (``interrupts``) stops the loop.  Raises RuntimeError at the end if
+    the cluster cancelled cases (they stay to do)."""
     from distributed import as_completed
 
     token = uuid.uuid4().hex[:8]
@@ -174,6 +222,8 @@ def run_cases(
                 finished.append((case, record))
             future.release()
         on_done(finished)
+        if interrupts is not None:
+            interrupts.check()
         if time.monotonic() - checked > CLUSTER_CHECK_S:
             target, checked = in_flight_target(), time.monotonic()
         top_up(target)

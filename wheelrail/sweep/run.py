@@ -25,7 +25,7 @@ from ..errors import ScenarioError
 from ..model.choices import FIELD_CHOICES
 from ..model.scenario import FIELD_TYPES
 from .cases import METRIC_KEYS, Case, run_case
-from .executor import CaseFunction, ClusterOptions, connect, run_cases
+from .executor import CaseFunction, ClusterOptions, Interrupts, connect, run_cases
 from .spec import Axis, SweepSpec, expand, load_sweep, parse_sweep, scenario_toml
 from .store import (
     Column, StoreFormat, SweepLock, open_store, read_manifest, read_results,
@@ -171,8 +171,14 @@ def run_sweep(spec: SweepSpec, options: SweepOptions, case_fn: CaseFunction = ru
     """Run the sweep's unfinished cases and append their rows to ``options.out_dir``.
 
     ``case_fn(scenario_dict, fmu_dir) -> record`` runs one case on a worker; the default
-    is :func:`run_case` (tests pass a wrapper, e.g. one that kills its worker once).
+    is :func:`run_case` (tests pass a wrapper, e.g. one that kills its worker once).  Ctrl-C
+    or SIGTERM at any moment ends it with KeyboardInterrupt, the finished rows kept.
     """
+    with Interrupts().installed() as interrupts:
+        return _run_sweep(spec, options, case_fn, interrupts)
+
+
+def _run_sweep(spec: SweepSpec, options: SweepOptions, case_fn: CaseFunction, interrupts: Interrupts) -> SweepReport:
     from tqdm import tqdm
 
     start = time.perf_counter()
@@ -219,7 +225,7 @@ def run_sweep(spec: SweepSpec, options: SweepOptions, case_fn: CaseFunction = ru
                         bar.set_postfix(errors=counts["error"], refresh=False)
 
                 with connect(options.cluster, len(todo)) as client:
-                    run_cases(client, todo, on_done, case_fn, options.fmu_dir, options.retries)
+                    run_cases(client, todo, on_done, case_fn, options.fmu_dir, options.retries, interrupts)
     except BaseException:
         lock.release()
         if created and not any(out.glob(f"{options.fmt.filename}*")):  # nothing of value: no half-made folder
