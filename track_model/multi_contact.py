@@ -1,0 +1,335 @@
+"""Rail response under n moving contacts (paper Eq. 5 generalised; quasi-static and dynamic).
+
+Contact i sits at xi_i = -a_i in the moving frame (contact 1 leads, a_1 = 0); the rail
+deflection under it is u_i = sum_j (h(xi_i - xi_j, .) * P_j)(t), with alpha(Omega; v, xi) of
+:mod:`track_model.offset_receptance` the transform of h(xi, .).  The protocol of
+:class:`track_model.component.RailResponse`, on vectors: ``initial(P) -> state``,
+``deflections(state, P) -> u`` [m] (irregularity not included), ``advance(state, P_start,
+P_end, h) -> state``, plus the compliance d u(t + h) / d P_end a coupling solver needs.
+
+* :class:`QuasiStaticMultiResponse`: u = A P, A_ij = alpha(0; v, xi_i - xi_j) (Eq. 5-6).
+* :class:`DynamicMultiResponse`: one stable rational fit per distinct offset (at most
+  n(n-1)+1), relaxed vector fitting (Gustavsen & Semlyen 1999) as in
+  :mod:`track_model.realisation`, with h(xi, 0) = 0 and the static value alpha(0; v, xi)
+  imposed exactly; each pair (i, j) carries the modes of its offset driven by P_j, advanced
+  exactly for P linear over a step: O(number of modes) per step, no history.
+
+Offsets xi != 0: alpha(Omega; v, xi) ~ e^{i k(Omega) xi} oscillates in Omega, with
+|xi| sqrt(Omega/a)/2pi turns up to Omega (a = sqrt(EI/rho)): the Euler–Bernoulli beam's
+dispersive precursor.  Fitting it to a tolerance tol (max |alpha_fit - alpha| <= tol alpha(0; v)
+over the band where |alpha| can exceed tol alpha(0; v)) takes about one pole pair per turn, so
+far offsets cost more poles; ``coupling_tol`` (default 1e-4) sets the cross terms apart from the
+self term (``tol``, default that of track_model.realisation).
+
+Truncation.  A coupling whose |alpha(Omega; v, xi)| stays below coupling_tol * alpha(0; v) on the
+whole band (sampled to twice its edge, beyond which |alpha| < coupling_tol alpha(0; v) / 2.8) is
+DROPPED: for any harmonic load the neglected response is below that bound, which
+:attr:`DynamicMultiResponse.dropped` records per pair.  Caution: on the lightly damped Table 1
+track (gamma = c/2rho = 13 1/s) waves just above the radiation threshold (41 Hz) carry the
+coupling far: sup |alpha(Omega; 100 m/s, 18 m)| = 0.76 alpha(0) at 45 Hz, 1.3e-2 alpha(0) at 200 m
+(~175 Hz); only the STATIC
+coupling decays fast (1.5e-5 at 18 m).  Couplings that can be neither dropped nor fitted within
+``max_pairs`` raise ``ValueError``.
+"""
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .offset_receptance import (
+    alpha_offset,
+    check_trailing,
+    deflection_line,
+    receptance_matrix,
+)
+from .params import TrackParams, check_positive, check_speed
+from .realisation import (
+    DEFAULT_TOL,
+    _band,
+    _phi12,
+    _relocate,
+    _residues,
+    fit_receptance,
+)
+from .receptance import alpha0
+
+#: Default tolerance of the cross terms, relative to alpha(0; v): 1e-4 keeps each coupling's
+#: error at 1e-4 of the contact's own static deflection (3e-4 of the 2.5 m bogie coupling).
+DEFAULT_COUPLING_TOL = 1e-4
+_MAX_PAIRS = 160  # pole pairs per offset (about one per turn of the phase, ~20 m at 1e-4)
+_DPHASE = 0.2  # rad of phase xi sqrt(Omega/a) between samples: resolves the turns
+_EXTEND = 2.0  # samples reach _EXTEND x the band edge; poles are kept inside that radius
+_N_LOG = 12  # log-spaced starting poles (the resonant part); the rest follow the phase
+_VF_PASSES = 12  # relocation passes per pole count; the best pass is kept
+_N_STEP = 4  # pole pairs added per attempt
+_MAX_ATTEMPTS = 10  # attempts per offset (VF from ~turns + 40 pairs: it converges well before)
+
+
+@dataclass(frozen=True, eq=False)
+class OffsetFit:
+    """alpha(Omega; v, xi) ~ sum r_j/(i Omega - p_j) (+ conjugates where mult = 2) [m/N].
+
+    xi           offset [m] (receiver minus source, moving frame)
+    static       alpha(0; v, xi) [m/N], reproduced exactly; sum r = 0 (h(xi, 0) = 0)
+    alpha_ref    alpha(0; v, 0) [m/N], the scale of the errors
+    alpha_error  max |alpha_fit - alpha| / alpha_ref on the samples and check points
+    sup_alpha    max |alpha(Omega; v, xi)| / alpha_ref over the band (the H-infinity size)
+    omega_max    band edge [rad/s]; dropped: no poles, the coupling is neglected
+    """
+
+    xi: float
+    poles: np.ndarray
+    residues: np.ndarray
+    mult: np.ndarray
+    static: float
+    alpha_ref: float
+    alpha_error: float
+    sup_alpha: float
+    omega_max: float
+
+    @property
+    def dropped(self) -> bool:
+        return self.poles.size == 0
+
+    def receptance(self, Omega: np.ndarray | complex) -> np.ndarray:
+        """Fitted alpha at Omega [rad/s]."""
+        s = 1j * np.asarray(Omega, dtype=complex)[..., None]
+        p, r = self.poles, self.residues
+        both = r / (s - p) + np.where(self.mult == 2, np.conj(r) / (s - np.conj(p)), 0.0)
+        return both.sum(axis=-1)
+
+    def impulse_response(self, t: np.ndarray | float) -> np.ndarray:
+        """Fitted h(xi, t) [m/(N s)], t >= 0."""
+        t = np.asarray(t, dtype=float)[..., None]
+        return (self.mult * (self.residues * np.exp(self.poles * t)).real).sum(axis=-1)
+
+    def step_response(self, t: np.ndarray | float) -> np.ndarray:
+        """Fitted int_0^t h(xi, .) [m/N]; tends to ``static``."""
+        t = np.asarray(t, dtype=float)[..., None]
+        return (self.mult * (self.residues * np.expm1(self.poles * t) / self.poles).real).sum(-1)
+
+
+def _frozen(x) -> np.ndarray:
+    x = np.array(x)
+    x.flags.writeable = False
+    return x
+
+
+def _samples(params: TrackParams, v: float, xi: float, tol: float, a_ref: float):
+    """Fitting frequencies (the realisation band, extended, plus a grid uniform in the phase
+    xi sqrt(Omega/a)) and check frequencies (midpoints, and out to twice the samples)."""
+    om_b, Om = _band(params, v, tol, a_ref)
+    om_hi = _EXTEND * om_b
+    a = math.sqrt(params.EI / params.rho)  # flexural wave constant [m^2/s]
+    n = int(math.sqrt(om_hi / a) * abs(xi) / _DPHASE)
+    phase_grid = np.linspace(0, math.sqrt(om_hi), n + 2) ** 2
+    Om = np.unique(np.r_[Om, np.geomspace(om_b, om_hi, 30), phase_grid])
+    chk = np.r_[np.sqrt(Om[1:-1] * Om[2:]), 0.5 * (Om[1:] + Om[:-1]),
+                np.geomspace(om_hi, 2 * om_hi, 100)]
+    return om_b, Om, chk
+
+
+def _vf_attempt(s, f, chk, f_chk, n_pairs, om_hi, static, gamma):
+    """Relaxed VF from log + phase-spaced starting poles; (error, poles, residues) of the best
+    pass.  Poles right of Re p = -gamma are moved onto it: every mode of Eq. 1 decays at least
+    like e^{-gamma t} (h(xi, t) e^{gamma t} is the Green's function of an undamped track), so
+    alpha is analytic for Re(i Omega) > -gamma."""
+    lo, sc = s.imag[s.imag > 0][0], 1j * chk
+    n_ph = max(n_pairs - _N_LOG, 0)
+    im = np.r_[np.geomspace(lo, om_hi, min(_N_LOG, n_pairs)),
+               np.linspace(math.sqrt(lo), math.sqrt(om_hi), n_ph + 2)[1:-1] ** 2]
+    poles = -im / 50.0 + 1j * im
+    best = (math.inf, None, None)
+    for _ in range(_VF_PASSES):
+        poles = _relocate(s, f, poles, om_hi)
+        poles = np.where(poles.real > -gamma, -gamma + 1j * poles.imag, poles)
+        res = _residues(s, f, poles, static)
+        fit = OffsetFit(0.0, poles, res, np.where(poles.imag > 0, 2.0, 1.0), static, 1, 0, 0, 0)
+        err = max(np.abs(fit.receptance(s / 1j) - f).max(),
+                  np.abs(fit.receptance(sc / 1j) - f_chk).max())
+        if err < best[0] and np.all(poles.real < 0):
+            best = (err, poles, res)
+    return best
+
+
+@functools.lru_cache(maxsize=64)
+def fit_offset_receptance(
+    params: TrackParams, v: float, xi: float, tol: float = DEFAULT_COUPLING_TOL,
+    max_pairs: int = _MAX_PAIRS,
+) -> OffsetFit:
+    """Stable rational fit of alpha(Omega; v, xi) with max error <= tol * alpha(0; v), or a
+    dropped coupling if |alpha(Omega; v, xi)| <= tol * alpha(0; v) on the band (module
+    docstring).  xi = 0 is :func:`track_model.realisation.fit_receptance`.  Pole pairs start at
+    the number of phase turns and grow by 4 (cached per arguments)."""
+    v = check_speed(params, v)
+    if params.c <= 0:
+        raise ValueError("`c` must be > 0 N.s/m^2 for the dynamic realisation, got 0")
+    if not (0 < tol < 0.1):
+        raise ValueError(f"`tol` must be in (0, 0.1) (relative to alpha(0; v)), got {tol!r}")
+    xi, a_ref = float(xi), alpha0(params, v)
+    if xi == 0.0:
+        f0 = fit_receptance(params, v, tol)
+        sup0 = np.abs(alpha_offset(params, v, 0.0, _band(params, v, tol, a_ref)[1])).max() / a_ref
+        return OffsetFit(0.0, f0.poles, f0.residues, f0.mult, a_ref, a_ref, f0.alpha_error,
+                         float(sup0), f0.omega_max)
+    om_b, Om, chk = _samples(params, v, xi, tol, a_ref)
+    f, f_chk = alpha_offset(params, v, xi, Om), alpha_offset(params, v, xi, chk)
+    sup = float(max(np.abs(f).max(), np.abs(f_chk).max()) / a_ref)
+    static = float(deflection_line(params, v, xi))
+    if sup <= tol:
+        empty = _frozen(np.zeros(0, complex))
+        return OffsetFit(xi, empty, empty, _frozen(np.zeros(0)), static, a_ref, sup, sup, om_b)
+    turns = abs(xi) * math.sqrt(_EXTEND * om_b / math.sqrt(params.EI / params.rho)) / (2 * math.pi)
+    start = max(_N_LOG, int(turns))
+    if start > max_pairs:
+        raise ValueError(
+            f"coupling at `xi` = {xi} m: ~{start} pole pairs needed (> max_pairs = {max_pairs}) for "
+            f"`tol` = {tol}; its size sup|alpha| = {sup:.3g} alpha(0): use tol above that to drop it")
+    gamma, best = params.c / (2.0 * params.rho), (math.inf, None, None)
+    for n_pairs in range(start, min(max_pairs, start + _N_STEP * (_MAX_ATTEMPTS - 1)) + 1, _N_STEP):
+        att = _vf_attempt(1j * Om, f, chk, f_chk, n_pairs, _EXTEND * om_b, static, gamma)
+        best = min(best, att, key=lambda b: b[0])
+        if best[0] <= tol * a_ref:
+            p, r = best[1], best[2]
+            return OffsetFit(xi, _frozen(p), _frozen(r), _frozen(np.where(p.imag > 0, 2.0, 1.0)),
+                             static, a_ref, float(best[0] / a_ref), sup, om_b)
+    raise ValueError(f"vector fit at `xi` = {xi} m did not reach `tol` = {tol} with up to "
+                     f"{n_pairs} pole pairs (best {best[0] / a_ref:.3g})")
+
+
+# -- responses -------------------------------------------------------------------------------
+def _check_loads(P, n: int, name: str = "P") -> np.ndarray:
+    x = np.asarray(P, dtype=float)
+    if x.shape != (n,) or not math.isfinite(x.sum()):  # a NaN or inf anywhere reaches the sum
+        raise ValueError(f"`{name}` must be {n} finite contact forces in N, got {P!r}")
+    return x
+
+
+@dataclass(frozen=True, eq=False)
+class QuasiStaticMultiResponse:
+    """u = A P [m] (Eq. 5 for several contacts); no memory, compliance A [m/N]."""
+
+    A: np.ndarray
+
+    @property
+    def n_contacts(self) -> int:
+        return self.A.shape[0]
+
+    def initial(self, P) -> None:
+        _check_loads(P, self.n_contacts)
+
+    def deflections(self, state: None, P) -> np.ndarray:
+        return self.A @ _check_loads(P, self.n_contacts)
+
+    def advance(self, state: None, P_start, P_end, h: float) -> None:
+        return None
+
+    def instantaneous_compliance(self) -> np.ndarray:
+        return self.A
+
+    def step_compliance(self, h: float) -> np.ndarray:
+        """d u(t+h) / d P_end [m/N]."""
+        return self.A
+
+
+@dataclass(frozen=True, eq=False)
+class DynamicMultiResponse:
+    """Dynamic u_i = sum_j h(xi_i - xi_j) * P_j from per-offset fits (module docstring).
+
+    couplings  ((i, j, OffsetFit), ...) kept; dropped: ((i, j, xi, bound), ...) neglected
+    pairs with bound = sup|alpha(Omega; v, xi)| / alpha(0; v).  State: float64 view of the
+    complex modal states of all kept pairs, constant in size.  ``preload=True`` starts from the
+    steady state under P applied forever (u = A P); otherwise from rest (u = 0).
+    """
+
+    n_contacts: int
+    couplings: tuple
+    dropped: tuple = ()
+    preload: bool = False
+    _steps: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        fits = [c[2] for c in self.couplings]
+        cat = (lambda g: np.concatenate([g(f) for f in fits]) if fits else np.zeros(0))
+        object.__setattr__(self, "poles", cat(lambda f: f.poles).astype(complex))
+        object.__setattr__(self, "weights", cat(lambda f: f.mult * f.residues).astype(complex))
+        src = [np.full(c[2].poles.size, c[1]) for c in self.couplings]
+        dst = [np.full(c[2].poles.size, c[0]) for c in self.couplings]
+        object.__setattr__(self, "src", np.concatenate(src).astype(int) if fits else np.zeros(0, int))
+        object.__setattr__(self, "dst", np.concatenate(dst).astype(int) if fits else np.zeros(0, int))
+
+    @property
+    def n_states(self) -> int:
+        return 2 * self.poles.size
+
+    def step_coefficients(self, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(E, G0, G1): x(t+h) = E x + G0 P_src(t) + G1 P_src(t+h), exact for linear P."""
+        key = float(h)
+        coeffs = self._steps.get(key)
+        if coeffs is None:
+            check_positive("h", key, "s")
+            z = self.poles * key
+            phi1, phi2 = _phi12(z)
+            coeffs = (np.exp(z), key * (phi1 - phi2), key * phi2)
+            if len(self._steps) >= 16:
+                self._steps.clear()
+            self._steps[key] = coeffs
+        return coeffs
+
+    def initial(self, P) -> np.ndarray:
+        P = _check_loads(P, self.n_contacts)
+        x = -P[self.src] / self.poles if self.preload else np.zeros_like(self.poles)
+        return x.view(np.float64).copy()
+
+    def deflections(self, state: np.ndarray, P) -> np.ndarray:
+        x = state.view(np.complex128)
+        return np.bincount(self.dst, (self.weights * x).real, minlength=self.n_contacts)
+
+    def advance(self, state: np.ndarray, P_start, P_end, h: float) -> np.ndarray:
+        E, G0, G1 = self.step_coefficients(h)
+        P0 = _check_loads(P_start, self.n_contacts, "P_start")
+        P1 = _check_loads(P_end, self.n_contacts, "P_end")
+        x = E * state.view(np.complex128) + G0 * P0[self.src] + G1 * P1[self.src]
+        return x.view(np.float64)
+
+    def instantaneous_compliance(self) -> np.ndarray:
+        """Zero [m/N]: h(xi, 0) = 0 for every offset (sum r = 0 in every fit)."""
+        return np.zeros((self.n_contacts, self.n_contacts))
+
+    def step_compliance(self, h: float) -> np.ndarray:
+        """d u(t+h) / d P_end [m/N] for a step h [s] (first-order hold): the matrix a coupling
+        solver iterates against; -> 0 like h^{3/2} on the diagonal."""
+        G1 = self.step_coefficients(h)[2]
+        out = np.zeros((self.n_contacts, self.n_contacts))
+        np.add.at(out, (self.dst, self.src), (self.weights * G1).real)
+        return out
+
+
+def quasi_static_multi_response(params: TrackParams, v: float, trailing) -> QuasiStaticMultiResponse:
+    """u = A(v) P for contacts a_i [m] behind contact 1."""
+    A = receptance_matrix(params, v, trailing)
+    A.flags.writeable = False
+    return QuasiStaticMultiResponse(A)
+
+
+def dynamic_multi_response(
+    params: TrackParams, v: float, trailing, *, preload: bool = False, tol: float = DEFAULT_TOL,
+    coupling_tol: float = DEFAULT_COUPLING_TOL,
+) -> DynamicMultiResponse:
+    """Dynamic response for contacts a_i [m] behind contact 1: self term fitted to ``tol``,
+    each distinct offset xi_i - xi_j = a_j - a_i != 0 to ``coupling_tol`` (cached fits)."""
+    v = check_speed(params, v)
+    a = check_trailing(trailing)
+    kept, dropped = [], []
+    for i in range(a.size):
+        for j in range(a.size):
+            xi = float(a[j] - a[i])  # xi_i - xi_j with xi = -a
+            fit = fit_offset_receptance(params, v, xi, float(tol if xi == 0.0 else coupling_tol))
+            if fit.dropped:
+                dropped.append((i, j, xi, fit.sup_alpha))
+            else:
+                kept.append((i, j, fit))
+    return DynamicMultiResponse(a.size, tuple(kept), tuple(dropped), bool(preload))

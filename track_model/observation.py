@@ -1,0 +1,162 @@
+"""Rail deflection and bending moment at FIXED track positions as the contacts pass (Eq. 1).
+
+Post-processing of the contact forces P_j(t_n) of a run: contact j is at x_j(t) = v t - a_j
+(a_j >= 0 behind contact 1).  Independent of the moving-frame realisation
+(:mod:`track_model.multi_contact`): Eq. 1 is Fourier-transformed in x, and each wavenumber mode
+
+    rho q_k'' + c q_k' + kappa_k q_k = sum_j P_j(t) e^{-i k x_j(t)},   kappa_k = EI k^4 + K1 k^2 + K0
+
+is split into its two first-order modes y' = mu y + f (mu_+-, roots of rho mu^2 + c mu + kappa_k;
+q = (y_+ - y_-)/(rho (mu_+ - mu_-))).  With P_j linear over a step (first-order hold) and the
+convected phase e^{-i k v t} exact, a step is exact:
+
+    y(t+h) = e^{mu h} y(t) + h e^{-i k v (t+h)} [(phi1 - phi2)(z) C(P(t)) + phi2(z) C(P(t+h))],
+    z = (mu + i k v) h,   C(P) = sum_j P_j e^{i k a_j}.
+
+Wavenumber quadrature: the uniform grid k_n = n 2pi/L, n = 0..N-1, k_{N-1} <= k_max, with the
+trapezoidal weights (1/L)(1, 2, 2, ...) on k >= 0 (q_{-k} = conj q_k for real loads) is EXACT for a
+ring track of circumference L: the result is the infinite track plus periodic images of the
+response at x +- m L.  The steady bowl decays like e^{-0.64 |x|} (Table 1), so its images vanish
+for L >= 200 m; waves radiated by load changes come back after travelling L, damped by
+e^{-gamma L/c_g} (gamma = c/2rho).  Default L = 2000 m.
+
+Static correction (mode acceleration).  q_k is split as f_k/kappa_k + r_k: the first part is
+summed exactly for the infinite beam (the static deflection and moment lines of fixed loads,
+residues of :mod:`track_model.offset_receptance` at v = 0), and only the dynamic remainder r_k
+goes through the k-quadrature.  For a steadily moving load r_k ~ f_k rho v^2 k^2/kappa_k^2, so
+the moment integrand k^2 r_k decays like k^-4 instead of k^-2 and the truncation error of M is
+about rho v^2 P/(3 pi EI k_max^3) (2.5e-6 N.m per N at v = 100 m/s, k_max = 25 beta: 6e-6 of
+Hetényi's P/4beta); that of w is smaller by ~k_max^2.  A load applied suddenly to the rail at
+rest (preload=False) excites every mode with amplitude f/kappa, which M resolves only like
+P/(pi k_max) right after the onset; that free vibration decays like e^{-gamma t}.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .offset_receptance import check_trailing, dispersion_roots_array
+from .params import TrackParams, check_positive, check_speed
+from .realisation import _phi12
+from .receptance import foundation_wavenumber
+
+
+@dataclass(frozen=True)
+class RingGrid:
+    """Wavenumber grid: ring circumference ``length`` [m] (spacing 2pi/L) and the truncation
+    wavenumber k_max = ``k_max_beta`` * beta [1/m], beta = (K0/4EI)^(1/4)."""
+
+    length: float = 2000.0
+    k_max_beta: float = 25.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "length", check_positive("length", self.length, "m"))
+        object.__setattr__(self, "k_max_beta", check_positive("k_max_beta", self.k_max_beta, "(1)"))
+
+    def wavenumbers(self, params: TrackParams) -> np.ndarray:
+        """k_n = n 2pi/L [1/m], n = 0..N-1."""
+        dk = 2.0 * math.pi / self.length
+        return dk * np.arange(int(self.k_max_beta * foundation_wavenumber(params) / dk) + 1)
+
+
+@dataclass(frozen=True, eq=False)
+class ObservationResult:
+    """t [s] (n_t,), x_obs [m] (n_obs,), w [m] and M [N.m] (n_t, n_obs); w positive
+    downward, M = -EI w'' (sagging positive)."""
+
+    t: np.ndarray
+    x_obs: np.ndarray
+    w: np.ndarray
+    M: np.ndarray
+
+
+def _check_inputs(t, P, x_obs, n_c: int):
+    t = np.asarray(t, dtype=float).ravel()
+    if t.size < 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise ValueError(f"`t` must be finite, strictly increasing times in s, got {t!r}")
+    P = np.asarray(P, dtype=float)
+    if P.ndim == 1 and n_c == 1:
+        P = P[:, None]
+    if P.shape != (t.size, n_c) or not np.all(np.isfinite(P)):
+        raise ValueError(f"`P` must be finite forces in N of shape ({t.size}, {n_c}), got shape {P.shape}")
+    x = np.asarray(x_obs, dtype=float).ravel()
+    if x.size < 1 or not np.all(np.isfinite(x)):
+        raise ValueError(f"`x_obs` must be finite positions in m, got {x_obs!r}")
+    return t, P, x
+
+
+def _static_kernel(params: TrackParams):
+    """Infinite-beam static w and M per unit fixed load at distance d [m] (the f/kappa part):
+    i sum_{Im k > 0} (1, EI k^2) e^{i k |d|}/D'(k), D = EI k^4 + K1 k^2 + K0 (even in k; the
+    residues of :func:`track_model.offset_receptance.deflection_line` at v = 0, roots once)."""
+    ku = dispersion_roots_array(params, 0.0, 0.0)[2:]
+    amp = 1j / (4.0 * params.EI * ku**3 + 2.0 * params.K1 * ku)
+
+    def kernel(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        e = np.exp(1j * ku * np.abs(d)[..., None]) * amp
+        return e.sum(axis=-1).real, params.EI * (e * ku**2).sum(axis=-1).real
+
+    return kernel
+
+
+def observe(
+    params: TrackParams, v: float, trailing, t, P, x_obs, *, preload: bool = True,
+    grid: RingGrid = RingGrid(),
+) -> ObservationResult:
+    """w(x_obs, t_n) [m] and M(x_obs, t_n) [N.m] from contact forces P[n, j] [N] at times t[n]
+    [s], contacts at x_j(t) = v t - a_j (``trailing`` = a_j [m]), forces linear between samples.
+
+    preload=True starts from the steady state under P[0] moving forever (the steady bowl);
+    False from a rail at rest with P[0] applied suddenly at t[0].  Cost per step O(N (n_c +
+    n_obs)), N = k_max L/2pi modes (~5000 by default).  Raises ``ValueError`` if a contact comes
+    farther than L/4 from an observation point (its ring image would be closer than 3L/4).
+    """
+    v = check_speed(params, v)
+    a = check_trailing(trailing)
+    t, P, x = _check_inputs(t, P, x_obs, a.size)
+    L = grid.length
+    span = np.abs(x[None, :, None] - (v * t[:, None, None] - a[None, None, :])).max()
+    if span > L / 4:
+        raise ValueError(f"`length` of the ring grid must be >= 4 x {span:.4g} m (the farthest "
+                         f"contact-observation distance), got {L!r} m")
+    rho, EI, gamma = params.rho, params.EI, params.c / (2.0 * params.rho)
+    k = grid.wavenumbers(params)
+    kappa = EI * k**4 + params.K1 * k**2 + params.K0
+    root = np.sqrt(gamma**2 - kappa / rho + 0j)
+    mu = np.stack((-gamma + root, -gamma - root))  # (2, N)
+    if np.any(np.abs(mu[0] - mu[1]) < 1e-10 * np.abs(mu[0])):
+        raise ValueError("a wavenumber mode is critically damped; change `length` slightly")
+    to_q = 1.0 / (rho * (mu[0] - mu[1]))
+    lam = -1j * k * v
+    Ea = np.exp(1j * np.outer(k, a))  # C(P) = Ea @ P
+    wts = np.full(k.size, 2.0 / L)
+    wts[0] = 1.0 / L
+    Wx = wts * np.exp(1j * np.outer(x, k))  # (n_obs, N)
+    Mx = EI * Wx * k**2
+    static = _static_kernel(params)
+
+    def outputs(n: int, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        f = np.exp(lam * t[n]) * (Ea @ P[n])
+        r = (y[0] - y[1]) * to_q - f / kappa
+        w_s, M_s = static(x[:, None] - (v * t[n] - a)[None, :])
+        return (Wx @ r).real + w_s @ P[n], (Mx @ r).real + M_s @ P[n]
+
+    f0 = np.exp(lam * t[0]) * (Ea @ P[0])
+    y = f0 / (lam - mu) if preload else np.zeros((2, k.size), dtype=complex)
+    w, M = np.empty((t.size, x.size)), np.empty((t.size, x.size))
+    w[0], M[0] = outputs(0, y)
+    cache: dict[float, tuple] = {}
+    C_prev = Ea @ P[0]
+    for n in range(t.size - 1):
+        h = float(t[n + 1] - t[n])
+        if h not in cache:
+            phi1, phi2 = _phi12((mu - lam) * h)
+            cache[h] = (np.exp(mu * h), h * (phi1 - phi2), h * phi2)
+        E, G0, G1 = cache[h]
+        C_next = Ea @ P[n + 1]
+        y = E * y + np.exp(lam * t[n + 1]) * (G0 * C_prev + G1 * C_next)
+        C_prev = C_next
+        w[n + 1], M[n + 1] = outputs(n + 1, y)
+    return ObservationResult(t, x, w, M)
