@@ -14,13 +14,13 @@ from wheelrail.model.scenario_files import builtin
 class FakeTrack:
     """u = a * P + z(t): a quasi-static spring, stateless except the clock."""
 
-    name, input_name = "fake-track", "P"
+    name, input_names = "fake-track", ("P",)
 
     def __init__(self, a: float) -> None:
         self.a, self.P, self.t = a, 0.0, 0.0
 
-    def set_input(self, value):
-        self.P = value
+    def set_inputs(self, values):
+        (self.P,) = values
 
     def get_outputs(self, names):
         w0 = self.a * self.P
@@ -50,13 +50,13 @@ class FakeTrack:
 class FakeVehicle:
     """P = k (W - u) with a fixed wheel position W: a linear spring against the rail."""
 
-    name, input_name = "fake-vehicle", "u_rail"
+    name, input_names = "fake-vehicle", ("u_rail",)
 
     def __init__(self, k: float, W: float) -> None:
         self.k, self.W, self.u = k, W, 0.0
 
-    def set_input(self, value):
-        self.u = value
+    def set_inputs(self, values):
+        (self.u,) = values
 
     def get_outputs(self, names):
         vals = {"P": self.k * (self.W - self.u), "w[1]": self.W}

@@ -1,4 +1,4 @@
-"""The track under the moving wheel as a pure discrete-time model: input P, outputs w0, z, u_rail.
+"""The track under the moving wheel(s) as a pure discrete-time model: input P, outputs w0, z, u_rail.
 
 ``initial(setup, P)``, ``advance(setup, state, P_end, t_end, h)`` and ``outputs(setup, state)``
 are pure functions of immutable values; the co-simulation core wraps them with FMI input
@@ -6,6 +6,12 @@ semantics.  The rail response at the contact is pluggable (:class:`RailResponse`
 paper's quasi-static receptance (Eq. 5, w0 = alpha(0; v) P) or a dynamic realisation of the
 moving Green's function (:mod:`track_model.realisation`).  The irregularity is sampled under
 the wheel at x = v t (Eq. 17–18).
+
+Several contacts (``trailing`` a_i [m], contact i at x = v t - a_i): the input and outputs
+are vectors (P[i], w0[i], z[i], u_rail[i]), the response couples them through the rail
+(:mod:`track_model.multi_contact`: u_i = sum_j alpha(0; v, a_j - a_i) P_j quasi-statically,
+or the per-offset moving Green's functions), and each wheel sees the irregularity at its
+own position.
 """
 from __future__ import annotations
 
@@ -90,11 +96,19 @@ class TrackSetup:
     irregularity: Irregularity = NoIrregularity()
     response: RailResponse | None = None  # default: quasi-static
     hold: Hold = Hold.LINEAR
+    trailing: tuple[float, ...] = (0.0,)  # a_i [m]: how far contact i trails contact 1
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "v", check_speed(self.params, self.v))
+        trailing = tuple(float(a) for a in self.trailing)
+        object.__setattr__(self, "trailing", trailing)
         if self.response is None:
-            object.__setattr__(self, "response", QuasiStaticResponse(alpha0(self.params, self.v)))
+            if len(trailing) > 1:
+                from .multi_contact import quasi_static_multi_response
+
+                object.__setattr__(self, "response", quasi_static_multi_response(self.params, self.v, trailing))
+            else:
+                object.__setattr__(self, "response", QuasiStaticResponse(alpha0(self.params, self.v)))
         try:
             object.__setattr__(self, "hold", Hold(self.hold))
         except ValueError:
@@ -102,23 +116,44 @@ class TrackSetup:
             raise ValueError(f"`hold` must be one of {allowed}, got {self.hold!r}") from None
 
 
-#: Names of the track's outputs, in the order :func:`outputs` gives them.
+    @property
+    def n_contacts(self) -> int:
+        return len(self.trailing)
+
+
+#: Names of the track's outputs, in the order :func:`outputs` gives them (one contact).
 OUTPUT_NAMES = ("w0", "z", "u_rail")
 
 
-def initial(setup: TrackSetup, P: float) -> TrackState:
-    """The state at t = 0 under the contact force P [N] (the response's own start)."""
+def output_names(n_contacts: int = 1) -> tuple[str, ...]:
+    """The track's outputs: w0, z, u_rail for one contact; w0[i], z[i], u_rail[i] (FMI arrays)
+    for several, all w0 first, then all z, then all u_rail."""
+    if n_contacts == 1:
+        return OUTPUT_NAMES
+    return tuple(f"{name}[{i}]" for name in OUTPUT_NAMES for i in range(1, n_contacts + 1))
+
+
+def initial(setup: TrackSetup, P) -> TrackState:  # noqa: ANN001
+    """The state at t = 0 under the contact force P [N] (the response's own start; one
+    value per contact for several)."""
     return TrackState(0.0, P, setup.response.initial(P))
 
 
-def advance(setup: TrackSetup, state: TrackState, P_end: float, t_end: float, h: float) -> TrackState:
+def advance(setup: TrackSetup, state: TrackState, P_end, t_end: float, h: float) -> TrackState:  # noqa: ANN001
     """The state at t_end = state.t + h [s] with the contact force P_end [N] at the step end."""
     P_start = state.P if setup.hold is Hold.LINEAR else P_end
     return TrackState(t_end, P_end, setup.response.advance(state.r, P_start, P_end, h))
 
 
 def outputs(setup: TrackSetup, state: TrackState) -> dict[str, float]:
-    """w0 (rail deflection at the contact), z (irregularity at x = v t) and u_rail = w0 + z [m]."""
-    w0 = setup.response.deflection(state.r, state.P)
-    z = setup.irregularity(setup.v * state.t)
-    return {"w0": w0, "z": z, "u_rail": w0 + z}
+    """w0 (rail deflection at the contact), z (irregularity at x = v t) and u_rail = w0 + z [m];
+    for several contacts w0[i], z[i], u_rail[i], wheel i at x = v t - a_i."""
+    if len(setup.trailing) == 1:
+        w0 = setup.response.deflection(state.r, state.P)
+        z = setup.irregularity(setup.v * state.t)
+        return {"w0": w0, "z": z, "u_rail": w0 + z}
+    w0 = setup.response.deflections(state.r, state.P)
+    x = setup.v * state.t
+    z = [setup.irregularity(x - a) for a in setup.trailing]
+    values = [*w0.tolist(), *z, *(w + zi for w, zi in zip(w0.tolist(), z))]
+    return dict(zip(output_names(len(setup.trailing)), values))

@@ -1,8 +1,9 @@
-"""A general linear vehicle  M x'' + C x' + K x = G - e_w P  with one wheel DOF in contact.
+"""A general linear vehicle  M x'' + C x' + K x = G - E P  with its wheels in contact.
 
 x are absolute displacements [m], positive downward; G are the static loads [N] (positive
-downward); P is the contact force [N], positive in compression, acting upward on the wheel
-degree of freedom ``wheel``.  The paper's chain (Eqs. 8–10) is one instance.
+downward); P_i is the contact force [N] of wheel i, positive in compression, acting upward
+on the wheel degree of freedom ``wheels[i]``; E = [e_w1 .. e_wn] selects the wheel DOFs.
+The paper's chain (Eqs. 8–10) is the one-wheel instance.
 """
 from __future__ import annotations
 
@@ -33,7 +34,8 @@ class LinearVehicle:
     C  damping matrix [N.s/m], symmetric positive semi-definite
     K  stiffness matrix [N/m], symmetric positive semi-definite
     G  static loads [N], positive downward
-    wheel  index of the wheel degree of freedom (0-based)
+    wheel  index of the wheel degree of freedom (0-based): the only one, or the first
+    wheels  indices of every wheel DOF in contact, in contact order (default: (wheel,))
     """
 
     M: np.ndarray
@@ -41,6 +43,7 @@ class LinearVehicle:
     K: np.ndarray
     G: np.ndarray
     wheel: int = 0
+    wheels: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         M = _matrix("M", self.M, None, "kg")
@@ -56,12 +59,19 @@ class LinearVehicle:
         G = np.array(self.G, dtype=float).reshape(-1)
         if G.shape != (n,) or not np.all(np.isfinite(G)):
             raise ValueError(f"`G` must hold {n} finite static loads in N, got {self.G!r}")
-        if not (isinstance(self.wheel, (int, np.integer)) and 0 <= int(self.wheel) < n):
-            raise ValueError(f"`wheel` must be an index in 0..{n - 1}, got {self.wheel!r}")
+        wheels = tuple(self.wheels) or (self.wheel,)
+        for w in wheels:
+            if isinstance(w, bool) or not (isinstance(w, (int, np.integer)) and 0 <= int(w) < n):
+                if not self.wheels:
+                    raise ValueError(f"`wheel` must be an index in 0..{n - 1}, got {w!r}")
+                raise ValueError(f"`wheels` must hold DOF indices in 0..{n - 1}, got {w!r}")
+        if len(set(int(w) for w in wheels)) != len(wheels):
+            raise ValueError(f"`wheels` must be distinct DOFs, got {list(wheels)}")
         for name, val in (("M", M), ("C", C), ("K", K), ("G", G)):
             val.setflags(write=False)
             object.__setattr__(self, name, val)
-        object.__setattr__(self, "wheel", int(self.wheel))
+        object.__setattr__(self, "wheels", tuple(int(w) for w in wheels))
+        object.__setattr__(self, "wheel", int(wheels[0]))
 
     @property
     def n(self) -> int:
@@ -69,11 +79,27 @@ class LinearVehicle:
         return self.M.shape[0]
 
     @property
+    def n_contacts(self) -> int:
+        """Number of wheels in contact."""
+        return len(self.wheels)
+
+    @property
     def e_w(self) -> np.ndarray:
-        """Unit vector of the wheel DOF."""
+        """Unit vector of the (first) wheel DOF."""
         e = np.zeros(self.n)
         e[self.wheel] = 1.0
         return e
+
+    @property
+    def E(self) -> np.ndarray:
+        """n x n_contacts: column i selects wheel i's DOF."""
+        E = np.zeros((self.n, self.n_contacts))
+        E[list(self.wheels), range(self.n_contacts)] = 1.0
+        return E
+
+    def with_loads(self, G: np.ndarray) -> "LinearVehicle":
+        """The same vehicle under other static loads G [N]."""
+        return LinearVehicle(self.M, self.C, self.K, G, self.wheel, self.wheels)
 
     @property
     def total_load(self) -> float:
@@ -101,18 +127,50 @@ def chain_vehicle(params: ChainParams) -> LinearVehicle:
     return LinearVehicle(M=M, C=C, K=K, G=G, wheel=0)
 
 
-def gravity_loads(M: np.ndarray, g: float, gravity: Gravity, wheel: int) -> np.ndarray:
+def wheel_reactions(K: np.ndarray, loads: np.ndarray, wheels: tuple[int, ...]) -> np.ndarray:
+    """Static contact forces [N] on fixed wheels under ``loads`` [N]: the solution of
+    [K E; E^T 0] [x; P] = [loads; 0].  ValueError if the vehicle has no static equilibrium
+    with its wheels held (a DOF without a spring path to a wheel)."""
+    K = np.asarray(K, dtype=float)
+    n, m = K.shape[0], len(wheels)
+    A = np.zeros((n + m, n + m))
+    A[:n, :n] = K
+    for i, w in enumerate(wheels):
+        A[w, n + i] = A[n + i, w] = 1.0
+    try:
+        sol = np.linalg.solve(A, np.concatenate([loads, np.zeros(m)]))
+    except np.linalg.LinAlgError:
+        raise ValueError("vehicle has no static equilibrium on its wheels: `K` with the wheels fixed is singular") from None
+    return sol[n:]
+
+
+def gravity_loads(
+    M: np.ndarray, g: float, gravity: Gravity, wheel: int, K: np.ndarray | None = None,
+    wheels: tuple[int, ...] = (), rotations: tuple[int, ...] = (),
+) -> np.ndarray:
     """Static loads G [N] of a general vehicle under gravity g [m/s^2].
 
-    EACH: every degree of freedom carries its own weight, G = g M 1 (the load of a rigid
-    translation; m_i g for a lumped mass matrix).  WHEEL: the paper's Eq. 8 convention,
-    the total weight g 1^T M 1 at the wheel and the other degrees of freedom weightless.
-    All degrees of freedom must be vertical translations for either to be meaningful.
+    EACH: every degree of freedom carries its own weight, G = g M t with t the rigid
+    vertical translation (1 for a vertical displacement, 0 for the DOFs in ``rotations``,
+    e.g. a frame's pitch): m_i g for a lumped mass matrix.  WHEEL: the paper's Eq. 8 convention,
+    the weight at the wheels and the other degrees of freedom weightless: the total weight
+    g 1^T M 1 at the one wheel, or, with several wheels, at each wheel the static reaction
+    it carries under EACH (:func:`wheel_reactions`, which needs ``K``): 98.1 kN at each
+    wheelset of the paper's bogie, each chain's weight at its wheel for independent chains.
+    Every other DOF must be a vertical translation for either to be meaningful.
     """
     M = np.asarray(M, dtype=float)
-    weights = M @ np.ones(M.shape[0]) * g
+    t = np.ones(M.shape[0])
+    t[list(rotations)] = 0.0
+    weights = M @ t * g
     if gravity is Gravity.EACH:
         return weights
+    wheels = tuple(wheels) or (wheel,)
     G = np.zeros(M.shape[0])
-    G[wheel] = float(weights.sum())
+    if len(wheels) == 1:
+        G[wheels[0]] = float(weights.sum())
+        return G
+    if K is None:
+        raise ValueError("the WHEEL gravity convention with several wheels needs `K` (the static reactions)")
+    G[list(wheels)] = wheel_reactions(K, weights, wheels)
     return G

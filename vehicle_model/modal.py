@@ -42,8 +42,8 @@ class ModalData:
 
 
 def sprung_modal_analysis(vehicle: LinearVehicle) -> ModalData:
-    """Modes of the sprung part with the wheel fixed (Eqs. 11–14)."""
-    keep = [i for i in range(vehicle.n) if i != vehicle.wheel]
+    """Modes of the sprung part with the wheel(s) fixed (Eqs. 11–14)."""
+    keep = [i for i in range(vehicle.n) if i not in vehicle.wheels]
     idx = np.ix_(keep, keep)
     m, k, c = vehicle.M[idx], vehicle.K[idx], vehicle.C[idx]
     if not keep:

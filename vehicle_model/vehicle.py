@@ -19,11 +19,12 @@ from .params import ContactParams, InitialState, parse_enum
 
 @dataclass(frozen=True, eq=False)
 class VehicleSetup:
-    """Everything that defines a vehicle run: model, contact law, initial state, and an
-    optional external load F(t) [N] on one degree of freedom (None: none)."""
+    """Everything that defines a vehicle run: model, contact law (one for every wheel, or
+    one per wheel), initial state, and an optional external load F(t) [N] on one degree of
+    freedom (None: none)."""
 
     vehicle: LinearVehicle
-    contact: ContactParams
+    contact: ContactParams | tuple[ContactParams, ...]
     initial: InitialState = InitialState.REST
     extra: ExtraLoad | None = None
 
@@ -32,14 +33,22 @@ class VehicleSetup:
 
 
 @lru_cache(maxsize=None)
-def output_names(n: int) -> tuple[str, ...]:
-    """Names of the vehicle outputs: P and w[1]..w[n]."""
-    return ("P",) + tuple(f"w[{i}]" for i in range(1, n + 1))
+def force_names(n_contacts: int) -> tuple[str, ...]:
+    """Names of the contact forces: P for one wheel, P[1]..P[n] for several (FMI arrays)."""
+    return ("P",) if n_contacts == 1 else tuple(f"P[{i}]" for i in range(1, n_contacts + 1))
+
+
+@lru_cache(maxsize=None)
+def output_names(n: int, n_contacts: int = 1) -> tuple[str, ...]:
+    """Names of the vehicle outputs: the contact forces, then w[1]..w[n]."""
+    return force_names(n_contacts) + tuple(f"w[{i}]" for i in range(1, n + 1))
 
 
 def outputs(state: VehicleState) -> dict[str, float]:
-    """P [N] and w[1..n] [m] of a state."""
+    """The contact force(s) [N] and w[1..n] [m] of a state."""
     n = state.X.size // 3
+    if isinstance(state.P, tuple):
+        return dict(zip(output_names(n, len(state.P)), (*state.P, *state.X[:n].tolist())))
     return dict(zip(output_names(n), (state.P, *state.X[:n].tolist())))
 
 
@@ -61,5 +70,5 @@ class VehicleModel:
             if F0 != 0.0:
                 G = vehicle.G.copy()
                 G[extra.dof] += F0
-                vehicle = LinearVehicle(vehicle.M, vehicle.C, vehicle.K, G, vehicle.wheel)
+                vehicle = vehicle.with_loads(G)
         return initial_state(vehicle, setup.contact, setup.initial, u0)

@@ -27,11 +27,22 @@ Both give the same discrete trajectory when the master makes inputs and outputs 
 from __future__ import annotations
 
 import copy
-from typing import Any, Callable, Generic, Mapping, TypeVar
+from typing import Any, Callable, Generic, Mapping, TypeVar, Union
 
 from ..choices import Choice
 
 S = TypeVar("S")
+#: An input value: a float, or one float per contact (a tuple, immutable like the states).
+Value = Union[float, tuple]
+
+
+def as_input(value: Any) -> Value:
+    """``value`` as an input: a float, or a tuple of floats for several values."""
+    if isinstance(value, float):
+        return value
+    if isinstance(value, (tuple, list)) or getattr(value, "ndim", 0) > 0:
+        return tuple(float(v) for v in value)
+    return float(value)
 
 
 class InputMode(Choice):
@@ -53,13 +64,13 @@ class SampledComponent(Generic[S]):
         advance: Callable[[S, float, float, float], S],
         outputs: Callable[[S], dict[str, float]],
         input_mode: InputMode = InputMode.SAMPLE,
-        start_input: float = 0.0,
+        start_input: Value = 0.0,
         copy_state: Callable[[S], S] = copy.deepcopy,
     ) -> None:
         self._initial, self._advance, self._outputs = initial, advance, outputs
         self._copy = copy_state
         self.input_mode = input_mode
-        self._input = float(start_input)  # latest input value set
+        self._input = as_input(start_input)  # latest input value set
         self._accepted: S | None = None  # state at the last accepted point (None: not started)
         self._pending: S | None = None  # SAMPLE: state at the current point, given the input
         self._step: tuple[float, float] | None = None  # SAMPLE: (t_end, h) of the pending step
@@ -81,8 +92,8 @@ class SampledComponent(Generic[S]):
             self._pending = None
 
     # -- inputs and outputs --------------------------------------------------------
-    def set_input(self, value: float) -> None:
-        self._input = float(value)
+    def set_input(self, value: Value) -> None:
+        self._input = as_input(value)
         if self.input_mode is InputMode.SAMPLE or self._accepted is None:
             self._pending = None  # recompute lazily with the new value
 
@@ -131,5 +142,5 @@ class SampledComponent(Generic[S]):
         the snapshot was deep-copied when it was taken, so restoring it any number of
         times gives the same result."""
         self._accepted, self._pending = state["accepted"], state["pending"]
-        self._input = float(state["input"])
+        self._input = as_input(state["input"])
         self._step = state["step"]

@@ -14,33 +14,46 @@ from typing import Any, Sequence
 import track_model.track as track
 from track_model.track import TrackSetup, TrackState
 from vehicle_model.newmark import VehicleState
-from vehicle_model.vehicle import VehicleModel, VehicleSetup
+from vehicle_model.vehicle import VehicleModel, VehicleSetup, force_names
 
 from .component import InputMode, SampledComponent
 
 
+def _zeros(n: int) -> float | tuple[float, ...]:
+    return 0.0 if n == 1 else (0.0,) * n
+
+
 def track_component(setup: TrackSetup, input_mode: InputMode = InputMode.SAMPLE) -> SampledComponent[TrackState]:
-    """The track as a :class:`SampledComponent` (input P, outputs w0, z, u_rail)."""
+    """The track as a :class:`SampledComponent` (input P, outputs w0, z, u_rail; per contact
+    for several)."""
     return SampledComponent(
         partial(track.initial, setup), partial(track.advance, setup), partial(track.outputs, setup),
-        input_mode, copy_state=TrackState.copy,
+        input_mode, start_input=_zeros(setup.n_contacts), copy_state=TrackState.copy,
     )
 
 
 def vehicle_component(setup: VehicleSetup, input_mode: InputMode = InputMode.SAMPLE) -> SampledComponent[VehicleState]:
-    """The vehicle as a :class:`SampledComponent` (input u_rail, outputs P, w[1..n])."""
+    """The vehicle as a :class:`SampledComponent` (input u_rail, outputs P, w[1..n]; the
+    contact values per wheel for several)."""
     model = VehicleModel(setup)
-    return SampledComponent(model.initial, model.advance, model.outputs, input_mode, copy_state=VehicleState.copy)
+    return SampledComponent(model.initial, model.advance, model.outputs, input_mode,
+                            start_input=_zeros(setup.vehicle.n_contacts), copy_state=VehicleState.copy)
+
+
+def rail_names(n_contacts: int) -> tuple[str, ...]:
+    """The rail displacement(s) under the wheel(s): u_rail, or u_rail[1..n]."""
+    return ("u_rail",) if n_contacts == 1 else tuple(f"u_rail[{i}]" for i in range(1, n_contacts + 1))
 
 
 class DirectSubsystem:
     """A :class:`SampledComponent` behind the Subsystem interface."""
 
-    def __init__(self, name: str, input_name: str, component: SampledComponent) -> None:
-        self.name, self.input_name, self.component = name, input_name, component
+    def __init__(self, name: str, input_names: tuple[str, ...], component: SampledComponent) -> None:
+        self.name, self.input_names, self.component = name, tuple(input_names), component
+        self._single = len(self.input_names) == 1
 
-    def set_input(self, value: float) -> None:
-        self.component.set_input(value)
+    def set_inputs(self, values: Sequence[float]) -> None:
+        self.component.set_input(float(values[0]) if self._single else tuple(float(v) for v in values))
 
     def get_outputs(self, names: Sequence[str]) -> list[float]:
         out = self.component.outputs()
@@ -69,7 +82,8 @@ def direct_pair(
     track_setup: TrackSetup, vehicle_setup: VehicleSetup, input_mode: InputMode
 ) -> tuple[DirectSubsystem, DirectSubsystem]:
     """Track and vehicle subsystems of the in-process backend."""
+    n = track_setup.n_contacts
     return (
-        DirectSubsystem("Track", "P", track_component(track_setup, input_mode)),
-        DirectSubsystem("Vehicle", "u_rail", vehicle_component(vehicle_setup, input_mode)),
+        DirectSubsystem("Track", force_names(n), track_component(track_setup, input_mode)),
+        DirectSubsystem("Vehicle", rail_names(n), vehicle_component(vehicle_setup, input_mode)),
     )

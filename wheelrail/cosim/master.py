@@ -10,6 +10,7 @@ from typing import Callable
 import numpy as np
 
 from track_model.track import OUTPUT_NAMES as TRACK_OUTPUTS
+from track_model.track import output_names as track_output_names
 from vehicle_model.vehicle import output_names as vehicle_output_names
 
 from ..errors import ConvergenceError, FMUError, ScenarioError, SimulationError
@@ -27,7 +28,8 @@ class SimulationResult:
     """Time series at the communication points and run statistics.
 
     t [s]; w0, z, u_rail [m] (track); P [N] and w (n_masses x n_points) [m] (vehicle);
-    iterations per point; flagged: points accepted without convergence (WARN mode).
+    iterations per point; flagged: points accepted without convergence (WARN mode).  With
+    several contacts w0, z, u_rail and P are n_contacts x n_points, row i wheel i.
     """
 
     t: np.ndarray
@@ -41,6 +43,10 @@ class SimulationResult:
     wall_s: float
     status: str = "ok"
     message: str = ""
+
+    @property
+    def n_contacts(self) -> int:
+        return 1 if self.P.ndim == 1 else self.P.shape[0]
 
 
 @dataclass(frozen=True)
@@ -56,6 +62,7 @@ class RunPlan:
     h: float
     P_scale: float
     u_scale: float
+    n_contacts: int = 1
 
     @property
     def n_steps(self) -> int:
@@ -74,9 +81,9 @@ def step_count(t0: float, t_end: float, h: float) -> int:
     return n
 
 
-def result_bytes(n_steps: int, n_dofs: int) -> int:
+def result_bytes(n_steps: int, n_dofs: int, n_contacts: int = 1) -> int:
     """Memory [bytes] of the recorded series of a run (float64 columns, int and bool flags)."""
-    columns = len(TRACK_OUTPUTS) + 1 + n_dofs  # track outputs, P, w[1..n]
+    columns = (len(TRACK_OUTPUTS) + 1) * n_contacts + n_dofs  # track outputs and P per contact, w[1..n]
     return (n_steps + 1) * (8 * (columns + 2) + 8 + 1)  # + t, a copy of w, iterations, flags
 
 
@@ -88,9 +95,9 @@ def physical_memory() -> int | None:
         return None
 
 
-def check_memory(n_steps: int, n_dofs: int) -> None:
+def check_memory(n_steps: int, n_dofs: int, n_contacts: int = 1) -> None:
     """Refuse (ScenarioError) a run whose series would not fit in memory (see MEMORY_FRACTION)."""
-    need, have = result_bytes(n_steps, n_dofs), physical_memory()
+    need, have = result_bytes(n_steps, n_dofs, n_contacts), physical_memory()
     if have is not None and need > MEMORY_FRACTION * have:
         raise ScenarioError(
             f"`tend`/`step` = {n_steps} steps would need {need / 2**30:.3g} GiB for the time series; "
@@ -107,17 +114,18 @@ def simulate(
     Raises ConvergenceError on a non-converged step unless the config says WARN; any other
     failure while stepping becomes a :class:`SimulationError` carrying the simulated time.
     """
-    n, h, t0 = plan.n_steps, plan.h, plan.t0
-    check_memory(n, plan.n_dofs)
+    n, h, t0, nc = plan.n_steps, plan.h, plan.t0, plan.n_contacts
+    check_memory(n, plan.n_dofs, nc)
     scheme = make_scheme(track, vehicle, plan.config, plan.P_scale, plan.u_scale)
-    w_names = vehicle_output_names(plan.n_dofs)
-    T = np.empty((n + 1, len(TRACK_OUTPUTS)))
+    t_names = track_output_names(nc)
+    w_names = vehicle_output_names(plan.n_dofs, nc)
+    T = np.empty((n + 1, len(t_names)))
     V = np.empty((n + 1, len(w_names)))
     iters = np.zeros(n + 1, dtype=int)
     flagged = np.zeros(n + 1, dtype=bool)
 
     def record(k: int, stats: StepStats) -> None:
-        T[k] = track.get_outputs(TRACK_OUTPUTS)
+        T[k] = track.get_outputs(t_names)
         V[k] = vehicle.get_outputs(w_names)
         iters[k] = stats.iterations
         flagged[k] = not stats.converged
@@ -137,13 +145,17 @@ def simulate(
         raise SimulationError(f"the run failed at t = {t:.6g} s: {type(exc).__name__}: {exc}", t) from exc
     wall = time.perf_counter() - start
     t = t0 + h * np.arange(n + 1)
+    if nc > 1:  # rows per contact
+        w0, z, u_rail, P = T[:, :nc].T.copy(), T[:, nc:2 * nc].T.copy(), T[:, 2 * nc:].T.copy(), V[:, :nc].T.copy()
+    else:
+        w0, z, u_rail, P = T[:, 0], T[:, 1], T[:, 2], V[:, 0]
     return SimulationResult(
         t=t,
-        w0=T[:, 0],
-        z=T[:, 1],
-        u_rail=T[:, 2],
-        P=V[:, 0],
-        w=V[:, 1:].T.copy(),
+        w0=w0,
+        z=z,
+        u_rail=u_rail,
+        P=P,
+        w=V[:, nc:].T.copy(),
         iterations=iters,
         flagged=flagged,
         wall_s=wall,

@@ -1,6 +1,6 @@
 """The small interface the coupling code knows subsystems by.
 
-A subsystem has one coupling input and named outputs.  The in-process backend is
+A subsystem has coupling inputs (one per contact: ``input_names``) and named outputs.  The in-process backend is
 :mod:`wheelrail.cosim.direct`, the FMU backend :mod:`wheelrail.host.fmpy_subsystem`; both
 implement :class:`Subsystem`, so the coupling never branches on the backend.
 """
@@ -13,9 +13,10 @@ class Subsystem(Protocol):
     """What a coupling scheme needs of a subsystem."""
 
     name: str
-    input_name: str
+    input_names: tuple[str, ...]
 
-    def set_input(self, value: float) -> None: ...
+    def set_inputs(self, values: Sequence[float]) -> None:
+        """The coupling inputs, one value per name of ``input_names``."""
 
     def get_outputs(self, names: Sequence[str]) -> list[float]: ...
 

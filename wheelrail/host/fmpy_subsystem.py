@@ -36,7 +36,7 @@ class FMUSubsystem:
     def __init__(
         self,
         path: str | Path,
-        input_name: str,
+        input_names: Sequence[str],
         parameters: Mapping[str, Any],
         instance_name: str | None = None,
         stop_time: float | None = None,
@@ -44,7 +44,7 @@ class FMUSubsystem:
         self.path = Path(path)
         md = read_model_description(str(self.path))
         self.name = instance_name or md.coSimulation.modelIdentifier
-        self.input_name = input_name
+        self.input_names = tuple(input_names)
         self._vars = {v.name: v for v in md.modelVariables}
         self._messages: list[str] = []
         self._unzipdir = extract(str(self.path))
@@ -67,8 +67,10 @@ class FMUSubsystem:
         self._c = self.fmu.component
         self._set_real, self._get_real = raw["fmi2SetReal"], raw["fmi2GetReal"]
         self._do_step = raw["fmi2DoStep"]
-        self._in_vr = (fmi2ValueReference * 1)(self._vr(input_name))
-        self._in_val = (fmi2Real * 1)()
+        n_in = len(self.input_names)
+        self._n_in = n_in
+        self._in_vr = (fmi2ValueReference * n_in)(*(self._vr(name) for name in self.input_names))
+        self._in_val = (fmi2Real * n_in)()
         self._out_cache: dict[tuple[str, ...], tuple[Any, Any]] = {}
 
     # -- helpers ---------------------------------------------------------------------
@@ -118,9 +120,10 @@ class FMUSubsystem:
         self._call(setter, vr, [value])
 
     # -- Subsystem -------------------------------------------------------------------
-    def set_input(self, value: float) -> None:
-        self._in_val[0] = value
-        if self._set_real(self._c, self._in_vr, 1, self._in_val) > 1:
+    def set_inputs(self, values: Sequence[float]) -> None:
+        for i, value in enumerate(values):
+            self._in_val[i] = value
+        if self._set_real(self._c, self._in_vr, self._n_in, self._in_val) > 1:
             raise FMUError(f"{self.name}: {self._messages[-1] if self._messages else 'setReal failed'}")
 
     def get_outputs(self, names: Sequence[str]) -> list[float]:

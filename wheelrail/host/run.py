@@ -11,7 +11,10 @@ from typing import Callable, Iterator
 from fmpy import read_model_description
 
 from ..choices import parse_choice
+from vehicle_model.vehicle import force_names
+
 from ..cosim.component import InputMode
+from ..cosim.direct import rail_names
 from ..cosim.master import SimulationResult, check_memory, simulate
 from ..errors import ScenarioError
 from ..model.assemble import direct_subsystems, input_mode_for, run_plan
@@ -41,9 +44,10 @@ def fmu_subsystems(
     check_vehicle_interface(
         read_model_description(str(vehicle_path)), scenario.n_masses, needs_state, vehicle_params
     )
-    track = FMUSubsystem(track_path, "P", track_params, "Track", scenario.tend)
+    n = scenario.n_contacts
+    track = FMUSubsystem(track_path, force_names(n), track_params, "Track", scenario.tend)
     try:
-        vehicle = FMUSubsystem(vehicle_path, "u_rail", vehicle_params, "Vehicle", scenario.tend)
+        vehicle = FMUSubsystem(vehicle_path, rail_names(n), vehicle_params, "Vehicle", scenario.tend)
     except BaseException:
         track.terminate()
         raise

@@ -28,14 +28,18 @@ def track_setup(scenario: Scenario) -> TrackSetup:
     """The track of ``scenario``: quasi-static (Eq. 5) or dynamic (the moving Green's function,
     fitted once per (track, v) and cached), with its irregularity under the wheel."""
     response = None
-    if scenario.track_model == TrackModel.DYNAMIC:
+    preload = scenario.initial == InitialState.STATIC
+    if scenario.track_model == TrackModel.DYNAMIC and scenario.n_contacts == 1:
         from track_model.realisation import dynamic_response  # the vector fit pulls in more scipy
 
-        response = dynamic_response(
-            scenario.track_params(), scenario.v, preload=scenario.initial == InitialState.STATIC
-        )
+        response = dynamic_response(scenario.track_params(), scenario.v, preload=preload)
+    elif scenario.track_model == TrackModel.DYNAMIC:
+        from track_model.multi_contact import dynamic_multi_response
+
+        response = dynamic_multi_response(scenario.track_params(), scenario.v, scenario.trailing, preload=preload)
     return TrackSetup(
-        scenario.track_params(), scenario.v, scenario.irregularity_model(), response, scenario.track_hold
+        scenario.track_params(), scenario.v, scenario.irregularity_model(), response, scenario.track_hold,
+        scenario.trailing,
     )
 
 
@@ -59,7 +63,7 @@ def run_plan(scenario: Scenario) -> RunPlan:
     """The master's plan for ``scenario``: its outputs, coupling and time grid 0..tend."""
     return RunPlan(
         n_dofs=scenario.n_masses, config=scenario.coupling_config(), t0=0.0, t_end=scenario.tend,
-        h=scenario.step, P_scale=scenario.P0, u_scale=scenario.w_static,
+        h=scenario.step, P_scale=scenario.P0, u_scale=scenario.w_static, n_contacts=scenario.n_contacts,
     )
 
 

@@ -86,8 +86,10 @@ class Scenario:
     gravity: Gravity = _CHAIN.gravity
     initial: InitialState = InitialState.REST
     # a general linear vehicle (docs/vehicles.md); when set it replaces m, k, c_vehicle,
-    # gravity and g; the contact keys and `initial` still apply
+    # gravity and g; the contact keys and `initial` still apply; it may have several wheels
     vehicle_file: str = ""
+    # fixed track positions [m] where the rail deflection and bending moment are recorded
+    x_obs: tuple[float, ...] = ()
     # time
     step: float = 8e-5  # [s]: 0.6 s in 7500 steps; meets 1e-3 on all six built-ins (docs/accuracy.md)
     tend: float = 0.6
@@ -122,6 +124,9 @@ class Scenario:
         _checked("m", self.chain_params)
         if self.vehicle_file:
             self.vehicle_spec()
+        if any(not math.isfinite(x) for x in self.x_obs):
+            raise ScenarioError(f"scenario key `x_obs` must hold finite track positions in m, got {list(self.x_obs)}",
+                                key="x_obs")
         if not self.P0 > 0:
             raise ScenarioError(f"the vehicle's total static load P0 must be > 0 N, got {self.P0!r}",
                                 key="vehicle_file" if self.vehicle_file else "m")
@@ -196,14 +201,29 @@ class Scenario:
         spec = self.vehicle_spec()
         return len(self.m) if spec is None else spec.n
 
+    @property
+    def n_contacts(self) -> int:
+        """Number of wheels in contact with the rail."""
+        spec = self.vehicle_spec()
+        return 1 if spec is None else spec.n_contacts
+
+    @property
+    def trailing(self) -> tuple[float, ...]:
+        """a_i [m]: how far wheel i trails the leading wheel (the vehicle's contact positions)."""
+        spec = self.vehicle_spec()
+        return (0.0,) if spec is None else spec.positions
+
     @cached_property
     def P0(self) -> float:
-        """Static load (m1 + ... + mN) g [N]."""
-        return self.vehicle().total_load
+        """Static load per wheel [N]: (m1 + ... + mN) g for the chain, the vehicle's total
+        static load over its number of wheels for a vehicle file (each wheel's share for a
+        symmetric vehicle)."""
+        return self.vehicle().total_load / self.n_contacts
 
     @cached_property
     def w_static(self) -> float:
-        """The paper's normalisation P0 * I(v)/2pi = P0 alpha(0; v) [m]."""
+        """The paper's normalisation P0 * I(v)/2pi = P0 alpha(0; v) [m]: the single-wheel
+        static deflection under the static load per wheel."""
         return self.P0 * alpha0(self.track_params(), self.v)
 
     # -- conversion --------------------------------------------------------------------

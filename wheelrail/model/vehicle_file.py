@@ -1,13 +1,17 @@
 """Vehicle files: a general linear vehicle  M x'' + C x' + K x = G - e_w P  in TOML.
 
 A vehicle file replaces the paper's chain (scenario keys m, k, c_vehicle, gravity, g) by
-any linear vehicle with one wheel degree of freedom in contact (docs/vehicles.md)::
+any linear vehicle with one or several wheel degrees of freedom in contact
+(docs/vehicles.md)::
 
     name = "resilient-wheel"
     description = "car body - bogie - axle - resilient wheel tyre"
     dofs = ["body", "bogie", "axle", "tyre"]       # matrix order; output w[i] is dofs[i-1]
     dof_descriptions = ["...", "...", "...", "..."] # optional
     wheel = "tyre"            # the DOF in contact: its name, or its 1-BASED index (here 4)
+    # wheels = ["front", "rear"]   # ... or several wheels in contact, the leading one first,
+    # positions = [0.0, 2.5]       #   and how far each trails the first [m] (0, then increasing)
+    # rotations = ["frame_pitch"]  # optional: DOFs that are rotations [rad] (no weight of their own)
     body = "body"             # optional: the DOF WheelRail.fmu's F_ext loads (default: the first)
     M = [[...], ...]          # kg, symmetric positive definite (a flat list: diagonal)
     K = [[...], ...]          # N/m, symmetric positive semi-definite
@@ -48,8 +52,8 @@ from .files import read_toml
 VEHICLES_DIR = Path(__file__).parent / "vehicles"
 
 #: Keys a vehicle file may hold (``contact`` is a table).
-KEYS = ("format", "name", "description", "dofs", "dof_descriptions", "wheel", "body", "M", "K", "C",
-        "G", "gravity", "g", "initial", "contact")
+KEYS = ("format", "name", "description", "dofs", "dof_descriptions", "wheel", "wheels", "positions", "body",
+        "rotations", "M", "K", "C", "G", "gravity", "g", "initial", "contact")
 CONTACT_KEYS = ("law", "C_H", "k_c")
 #: The only format version so far.
 FORMAT = 1
@@ -63,7 +67,10 @@ class VehicleSpec:
 
     dofs / dof_descriptions  names and descriptions of the n degrees of freedom
     M, C, K  mass [kg], damping [N.s/m] and stiffness [N/m] matrices (n x n)
-    wheel    index of the wheel DOF in contact, 0-BASED (the file's is 1-based)
+    wheel    index of the (first) wheel DOF in contact, 0-BASED (the file's is 1-based)
+    wheels   indices of every wheel DOF in contact, 0-BASED, leading wheel first (default: (wheel,))
+    positions  a_i [m]: how far wheel i trails the first (0 for the first, increasing)
+    rotations  indices of DOFs that are rotations [rad], 0-BASED: they carry no weight
     body     index of the car body DOF, 0-BASED: where an external load F_ext acts
     G        explicit static loads [N], positive down, or None to use ``gravity``
     gravity  Gravity convention for G from g (None with explicit G)
@@ -85,8 +92,24 @@ class VehicleSpec:
     g: float = 9.81
     contact: ContactParams = field(default_factory=ContactParams)
     initial: InitialState = InitialState.REST
+    wheels: tuple[int, ...] = ()
+    positions: tuple[float, ...] = ()
+    rotations: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
+        if set(self.rotations) & set(self.wheels or (self.wheel,)):
+            raise ValueError("a wheel in contact must be a vertical displacement, not one of `rotations`")
+        wheels = tuple(self.wheels) or (self.wheel,)
+        object.__setattr__(self, "wheels", wheels)
+        object.__setattr__(self, "wheel", wheels[0])
+        positions = tuple(float(a) for a in self.positions) or (0.0,) * (len(wheels) == 1)
+        if len(positions) != len(wheels):
+            raise ValueError(f"`positions` must hold {len(wheels)} distances in m (one per wheel), got {list(positions)}")
+        if positions[0] != 0.0 or any(not math.isfinite(a) for a in positions) or any(
+            b <= a for a, b in zip(positions, positions[1:])
+        ):
+            raise ValueError(f"`positions` must start at 0 m (the leading wheel) and increase, got {list(positions)}")
+        object.__setattr__(self, "positions", positions)
         if (self.G is None) == (self.gravity is None):
             raise ValueError("give exactly one of `G` (static loads in N) and `gravity` (with `g`)")
         if self.gravity is not None:
@@ -113,15 +136,22 @@ class VehicleSpec:
         """Number of degrees of freedom."""
         return len(self.dofs)
 
+    @property
+    def n_contacts(self) -> int:
+        """Number of wheels in contact."""
+        return len(self.wheels)
+
     def static_loads(self) -> np.ndarray:
         """G [N], positive down: explicit, or from ``gravity`` and ``g``."""
         if self.G is not None:
             return np.array(self.G, dtype=float)
-        return gravity_loads(np.array(self.M), self.g, self.gravity, self.wheel)
+        return gravity_loads(np.array(self.M), self.g, self.gravity, self.wheel, np.array(self.K), self.wheels,
+                             self.rotations)
 
     def linear_vehicle(self) -> LinearVehicle:
         """The vehicle for :mod:`vehicle_model` (the FMU builds the same from :meth:`to_config`)."""
-        return LinearVehicle(np.array(self.M), np.array(self.C), np.array(self.K), self.static_loads(), self.wheel)
+        return LinearVehicle(np.array(self.M), np.array(self.C), np.array(self.K), self.static_loads(), self.wheel,
+                             self.wheels)
 
     def digest(self) -> str:
         """Short hash of the vehicle's contents (:meth:`to_config`): what an FMU was built for."""
@@ -137,6 +167,8 @@ class VehicleSpec:
             "gravity": None if self.gravity is None else self.gravity.value, "g": self.g,
             "contact": {"law": self.contact.law.value, "C_H": self.contact.C_H, "k_c": self.contact.k_c},
             "initial": self.initial.value,
+            **({"wheels": list(self.wheels), "positions": list(self.positions)} if self.n_contacts > 1 else {}),
+            **({"rotations": list(self.rotations)} if self.rotations else {}),
         }
 
 
@@ -155,6 +187,9 @@ def spec_from_config(config: Mapping[str, Any]) -> VehicleSpec:
         gravity=config["gravity"], g=float(config["g"]),
         contact=ContactParams(contact["law"], contact["C_H"], contact["k_c"]),
         initial=config["initial"],
+        wheels=tuple(int(w) for w in config.get("wheels", ())),
+        positions=tuple(float(a) for a in config.get("positions", ())),
+        rotations=tuple(int(r) for r in config.get("rotations", ())),
     )
 
 
@@ -194,10 +229,20 @@ def spec_from_dict(data: Mapping[str, Any], default_name: str = "vehicle") -> Ve
         raise ValueError(f"unknown key `{unknown[0]}`; allowed keys: {', '.join(KEYS)}")
     if data.get("format", FORMAT) != FORMAT:
         raise ValueError(f"`format` must be {FORMAT}, got {data['format']!r}")
-    for key in ("dofs", "wheel", "M", "K", "C"):
+    for key in ("dofs", "M", "K", "C"):
         if key not in data:
             raise ValueError(f"missing key `{key}`")
+    if ("wheel" in data) == ("wheels" in data):
+        raise ValueError("give exactly one of `wheel` (the DOF in contact) and `wheels` (several, with `positions`)")
+    if "positions" in data and "wheels" not in data:
+        raise ValueError("`positions` needs `wheels`")
     dofs = _strings("dofs", data["dofs"])
+    if "wheels" in data:
+        if not isinstance(data["wheels"], list) or not data["wheels"]:
+            raise ValueError(f"`wheels` must be a list of DOF names or 1-based indices, got {data['wheels']!r}")
+        wheels = tuple(_dof_index("wheels", w, dofs) for w in data["wheels"])
+    else:
+        wheels = (_dof_index("wheel", data["wheel"], dofs),)
     n = len(dofs)
     descriptions = _strings("dof_descriptions", data.get("dof_descriptions", [""] * n))
     M = _matrix("M", data["M"], n, "kg", diagonal_ok=True)
@@ -227,7 +272,10 @@ def spec_from_dict(data: Mapping[str, Any], default_name: str = "vehicle") -> Ve
         dofs=dofs,
         dof_descriptions=descriptions,
         M=M, C=C, K=K,
-        wheel=_dof_index("wheel", data["wheel"], dofs),
+        wheel=wheels[0],
+        wheels=wheels,
+        positions=_positions(data, len(wheels)),
+        rotations=tuple(_dof_index("rotations", r, dofs) for r in _list("rotations", data.get("rotations", []))),
         body=_dof_index("body", data.get("body", 1), dofs),
         G=G,
         gravity=gravity,
@@ -235,6 +283,20 @@ def spec_from_dict(data: Mapping[str, Any], default_name: str = "vehicle") -> Ve
         contact=contact_params,
         initial=data.get("initial", InitialState.REST.value),
     )
+
+
+def _positions(data: Mapping[str, Any], n: int) -> tuple[float, ...]:
+    if n == 1 and "positions" not in data:
+        return (0.0,)
+    if "positions" not in data:
+        raise ValueError(f"`positions` must give the {n} wheels' distances behind the first [m], e.g. [0.0, 2.5]")
+    return _vector("positions", data["positions"], n, "m")
+
+
+def _list(key: str, value: object) -> list:
+    if not isinstance(value, list):
+        raise ValueError(f"`{key}` must be a list of DOF names or 1-based indices, got {value!r}")
+    return value
 
 
 def _string(key: str, value: object) -> str:

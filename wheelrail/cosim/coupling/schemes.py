@@ -26,7 +26,7 @@ from ...errors import ConvergenceError
 from ..subsystem import Subsystem
 from .config import CouplingConfig, CouplingMode, OnNonConvergence, Ordering, UpdateKind
 from .convergence import ConvergenceMeasure
-from .updates import IQNILS, Aitken, Bracketed, ConstantRelaxation, FixedPoint, InterfaceUpdate
+from .updates import IQNILS, Aitken, Bracketed, ConstantRelaxation, FixedPoint, InterfaceUpdate, Safeguarded
 
 log = logging.getLogger(__name__)
 
@@ -38,13 +38,14 @@ class StepStats:
     residuals: list[float] = field(default_factory=list)
 
 
-def make_update(config: CouplingConfig) -> InterfaceUpdate:
-    """The interface update named by the configuration (bracketed for the scalar
-    Gauss–Seidel loop unless ``config.bracket`` is off; never for the plain fixed point,
-    which is there to show what the unaccelerated iteration does)."""
+def make_update(config: CouplingConfig, n_contacts: int = 1) -> InterfaceUpdate:
+    """The interface update named by the configuration, safeguarded for the Gauss–Seidel
+    loop unless ``config.bracket`` is off (never for the plain fixed point, which is there
+    to show what the unaccelerated iteration does): by the bracket for one contact, by
+    :class:`~.updates.Safeguarded` for several."""
     update = _make_update(config)
     if config.bracket and config.ordering is Ordering.GAUSS_SEIDEL and config.update is not UpdateKind.FIXED_POINT:
-        return Bracketed(update)
+        return Bracketed(update) if n_contacts == 1 else Safeguarded(update)
     return update
 
 
@@ -60,7 +61,9 @@ def _make_update(config: CouplingConfig) -> InterfaceUpdate:
 
 
 class CouplingScheme(ABC):
-    """Couples a track (input P, output u_rail) with a vehicle (input u_rail, output P)."""
+    """Couples a track (inputs P, outputs u_rail) with a vehicle (inputs u_rail, outputs P),
+    one of each per contact: the vehicle's ``input_names`` are the track's rail outputs, the
+    track's ``input_names`` the vehicle's force outputs."""
 
     def __init__(
         self,
@@ -71,10 +74,14 @@ class CouplingScheme(ABC):
         u_scale: float,
     ) -> None:
         self.track, self.vehicle, self.config = track, vehicle, config
-        self.update = make_update(config)
-        jacobi = config.ordering is Ordering.JACOBI
-        self._scale = np.array([P_scale, u_scale] if jacobi else [P_scale])
-        atol = (config.atol_P, config.atol_u) if jacobi else (config.atol_P,)
+        self._P_names, self._u_names = tuple(track.input_names), tuple(vehicle.input_names)
+        n = len(self._P_names)
+        if len(self._u_names) != n:
+            raise ValueError(f"the track has {n} contact input(s), the vehicle {len(self._u_names)}")
+        self.update = make_update(config, n)
+        self._jacobi = config.ordering is Ordering.JACOBI
+        self._scale = np.array([P_scale] * n + [u_scale] * n if self._jacobi else [P_scale] * n)
+        atol = (config.atol_P,) * n + (config.atol_u,) * n if self._jacobi else (config.atol_P,) * n
         self.measure = ConvergenceMeasure(config.rtol, atol)
         self._history: list[np.ndarray] = []  # accepted interface values, newest last
 
@@ -82,24 +89,24 @@ class CouplingScheme(ABC):
     def _exchange(self, x: np.ndarray, step: tuple[float, float] | None) -> np.ndarray:
         """Feed the guess x, optionally step both subsystems, return F(x)."""
         tr, ve = self.track, self.vehicle
-        if self.config.ordering is Ordering.JACOBI:
-            tr.set_input(float(x[0]))
-            ve.set_input(float(x[1]))
+        if self._jacobi:
+            n = len(self._P_names)
+            tr.set_inputs(x[:n])
+            ve.set_inputs(x[n:])
             if step is not None:
                 tr.do_step(*step)
                 ve.do_step(*step)
-            (u,) = tr.get_outputs(("u_rail",))
-            (P,) = ve.get_outputs(("P",))
-            return np.array([P, u])
-        tr.set_input(float(x[0]))
+            u = tr.get_outputs(self._u_names)
+            P = ve.get_outputs(self._P_names)
+            return np.array([*P, *u])
+        tr.set_inputs(x)
         if step is not None:
             tr.do_step(*step)
-        (u,) = tr.get_outputs(("u_rail",))
-        ve.set_input(u)
+        u = tr.get_outputs(self._u_names)
+        ve.set_inputs(u)
         if step is not None:
             ve.do_step(*step)
-        (P,) = ve.get_outputs(("P",))
-        return np.array([P])
+        return np.array(ve.get_outputs(self._P_names))
 
     def _predict(self) -> np.ndarray:
         hist, order = self._history, self.config.extrapolation
@@ -128,8 +135,8 @@ class CouplingScheme(ABC):
             if not (math.isfinite(x_t[0]) if x_t.size == 1 else np.isfinite(x_t).all()):
                 break
             # scaling matters only between quantities of different units (Jacobi): every
-            # update is invariant to the scale of a single interface value
-            x = update(x, x_t) if x.size == 1 else update(x / scale, x_t / scale) * scale
+            # update is invariant to a common scale of interface values of one unit
+            x = update(x / scale, x_t / scale) * scale if self._jacobi else update(x, x_t)
         if cfg.on_nonconvergence is OnNonConvergence.ERROR:
             raise ConvergenceError(t, len(residuals), residuals)
         log.warning("coupling step at t = %.6g s not converged after %d iterations", t, len(residuals))

@@ -96,6 +96,12 @@ class IQNILS(InterfaceUpdate):
             self._old.appendleft(self._cols)
         self._cols, self._last = [], None
 
+    def forget(self) -> None:
+        """Drop all secant information, this step's and the reused steps' (it belongs to
+        another contact regime)."""
+        self._old.clear()
+        self._cols, self._last = [], None
+
     def _newest(self) -> tuple[np.ndarray, np.ndarray] | None:
         if self._cols:
             return self._cols[-1]
@@ -147,56 +153,48 @@ class IQNILS(InterfaceUpdate):
         return x_tilde + W @ a
 
 
-class Bracketed(InterfaceUpdate):
-    """Safeguard for a scalar loop x = F(x) with F non-increasing (a positive track
-    compliance in series with a positive contact stiffness: P -> u_rail -> P).
+class Bracket:
+    """The bracket of the root of one interface value x = F(x), F non-increasing (a
+    positive track compliance in series with a positive contact stiffness: P -> u_rail -> P).
 
-    Then each evaluation brackets the root: r = F(x) - x > 0 means x < x* <= F(x), and
-    r < 0 means F(x) <= x* < x.  The wrapped update proposes the next guess; it is taken
-    when it lies inside the bracket and the bracket keeps shrinking (at least halving
-    over two updates).  Otherwise -- a quasi-Newton step taken with a secant from another
-    contact regime, e.g. at contact loss or regain -- the next guess is the Illinois
-    regula-falsi point between the evaluated guesses on either side, after trying each
-    bound that is an image F(x) (the root itself when the loop saturates at P = 0);
-    failing those, the midpoint.  The bracket is reset every step.
+    Each evaluation brackets the root: r = F(x) - x > 0 means x < x* <= F(x), and r < 0
+    means F(x) <= x* < x.  :meth:`safe_point` is where to evaluate next when a proposal is
+    not to be trusted: each bound that is an image F(x) first (the root itself when the loop
+    saturates at P = 0), then the Illinois regula-falsi point between the evaluated guesses
+    on either side, failing those the midpoint.
     """
 
-    def __init__(self, inner: InterfaceUpdate) -> None:
-        self.inner = inner
-        self.begin_step()
-
-    def begin_step(self) -> None:
-        self.inner.begin_step()
-        self._lo, self._hi = -np.inf, np.inf  # the bracket
+    def __init__(self) -> None:
+        self.lo, self.hi = -np.inf, np.inf
         self._below: list[float] | None = None  # [x, r] of the best guess with r > 0
         self._above: list[float] | None = None  # [x, r] of the best guess with r < 0
         self._replaced = 0  # +1 / -1: which end the last evaluation replaced (Illinois)
         self._widths: list[float] = []
         self._image_lo = self._image_hi = False  # a bound is an image F(x), not yet evaluated
 
-    def _record(self, xv: float, xt: float) -> None:
+    def record(self, xv: float, xt: float) -> None:
         r = xt - xv
         if r > 0:
-            if xv >= self._lo:
-                self._lo, self._image_lo = xv, False
-            if xt < self._hi:
-                self._hi, self._image_hi = xt, True
+            if xv >= self.lo:
+                self.lo, self._image_lo = xv, False
+            if xt < self.hi:
+                self.hi, self._image_hi = xt, True
             if self._below is None or xv >= self._below[0]:
                 if self._replaced == 1 and self._above is not None:
                     self._above[1] *= 0.5  # the same end twice in a row: Illinois
                 self._below, self._replaced = [xv, r], 1
         elif r < 0:
-            if xt > self._lo:
-                self._lo, self._image_lo = xt, True
-            if xv <= self._hi:
-                self._hi, self._image_hi = xv, False
+            if xt > self.lo:
+                self.lo, self._image_lo = xt, True
+            if xv <= self.hi:
+                self.hi, self._image_hi = xv, False
             if self._above is None or xv <= self._above[0]:
                 if self._replaced == -1 and self._below is not None:
                     self._below[1] *= 0.5
                 self._above, self._replaced = [xv, r], -1
 
-    def _safe_point(self) -> float:
-        lo, hi, b, a = self._lo, self._hi, self._below, self._above
+    def safe_point(self) -> float:
+        lo, hi, b, a = self.lo, self.hi, self._below, self._above
         # an image bound not evaluated yet: where the loop saturates (P = 0 once the wheel
         # lifts off) it is the root itself, else it tightens the bracket from the far side
         if self._image_lo and math.isfinite(lo):
@@ -209,16 +207,190 @@ class Bracketed(InterfaceUpdate):
                 return x
         return 0.5 * (lo + hi)
 
-    def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
-        self._record(float(x[0]), float(x_tilde[0]))
-        proposal = self.inner.update(x, x_tilde)
-        lo, hi = self._lo, self._hi
+    def guard(self, p: float) -> float:
+        """``p`` if it lies inside the bracket and the bracket keeps shrinking (at least
+        halving over two updates), else :meth:`safe_point`; ``p`` while there is no bracket."""
+        lo, hi = self.lo, self.hi
         if not lo < hi:
-            return proposal
+            return p
         widths = self._widths
         widths.append(hi - lo)
         stalled = len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]
-        p = float(proposal[0])
         if stalled or not (lo < p < hi):
-            return np.array([self._safe_point()])
+            return self.safe_point()
+        return p
+
+
+class Bracketed(InterfaceUpdate):
+    """Safeguard for a scalar loop x = F(x) with F non-increasing (:class:`Bracket`).
+
+    The wrapped update proposes the next guess; it is taken when it lies inside the bracket
+    and the bracket keeps shrinking.  Otherwise -- a quasi-Newton step taken with a secant
+    from another contact regime, e.g. at contact loss or regain -- the next guess is the
+    bracket's safe point.  The bracket is reset every step.
+    """
+
+    def __init__(self, inner: InterfaceUpdate) -> None:
+        self.inner = inner
+        self.begin_step()
+
+    def begin_step(self) -> None:
+        self.inner.begin_step()
+        self.bracket = Bracket()
+
+    def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
+        self.bracket.record(float(x[0]), float(x_tilde[0]))
+        proposal = self.inner.update(x, x_tilde)
+        p = float(proposal[0])
+        guarded = self.bracket.guard(p)
+        return proposal if guarded == p else np.array([guarded])
+
+
+#: Updates without halving the smallest residual after which the quasi-Newton model is abandoned
+#: for this step (it belongs to another contact regime) in favour of :class:`_NewtonSearch`.
+STALL_UPDATES = 4
+#: Sufficient decrease of the residual norm a Newton step of length lambda must give (Armijo).
+ARMIJO = 1e-4
+#: Relative size of the finite-difference perturbations of the Jacobian.
+FD_STEP = 1e-7
+
+
+class _NewtonSearch:
+    """Newton's method on G(x) = F(x) - x with a finite-difference Jacobian and Armijo
+    backtracking on |G|, driven one evaluation at a time (each call gets F of the point the
+    previous call returned).  Robust where the quasi-Newton model fails: the Jacobian is that
+    of the current contact regime, and the line search keeps every accepted point better than
+    the last.  Unilateral components (``lower``) stay >= 0."""
+
+    def __init__(self, x: np.ndarray, x_tilde: np.ndarray, lower: np.ndarray) -> None:
+        self.lower = lower
+        self._base(x, x_tilde)
+
+    def _base(self, x: np.ndarray, x_tilde: np.ndarray) -> None:
+        self.x, self.r = x.copy(), x_tilde - x
+        self.norm = float(np.linalg.norm(self.r))
+        scale = max(float(np.abs(x).max()), float(np.abs(x_tilde).max()), 1e-300)
+        self.h = FD_STEP * scale
+        self.columns: list[np.ndarray] = []  # d r / d x_j, one per evaluation
+        self.step: np.ndarray | None = None
+        self.lam = 1.0
+
+    def _probe(self, j: int) -> np.ndarray:
+        e = self.x.copy()
+        e[j] += self.h  # forward difference: also from P = 0 into contact
+        return e
+
+    def first(self) -> np.ndarray:
+        return self._probe(0)
+
+    def _clip(self, p: np.ndarray) -> np.ndarray:
+        return np.where(self.lower, np.maximum(p, 0.0), p)
+
+    def next(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
+        r = x_tilde - x
+        if self.step is None:  # a Jacobian column
+            self.columns.append((r - self.r) / self.h)
+            if len(self.columns) < self.x.size:
+                return self._probe(len(self.columns))
+            J = np.column_stack(self.columns)
+            try:
+                self.step = -np.linalg.solve(J, self.r)
+            except np.linalg.LinAlgError:
+                self.step = np.linalg.lstsq(J, -self.r, rcond=None)[0]
+            return self._clip(self.x + self.step)
+        norm = float(np.linalg.norm(r))
+        if not np.all(np.isfinite(r)) or norm > (1.0 - ARMIJO * self.lam) * self.norm:
+            if self.lam > 1e-6:
+                self.lam *= 0.5
+                return self._clip(self.x + self.lam * self.step)
+        self._base(x, x_tilde)  # accepted (or the search is exhausted): a new base point
+        return self._probe(0)
+
+
+#: Halvings of a step that leaves the contact regime before the new regime is accepted.
+REGIME_HALVINGS = 8
+
+
+class Safeguarded(InterfaceUpdate):
+    """Safeguard for the vector loop x = F(x) of several contacts (x: one contact force per
+    wheel), the n-dimensional counterpart of :class:`Bracketed`.
+
+    The wheels interact through the rail and the vehicle, so there is no bracket of the
+    vector; what breaks a quasi-Newton iteration here is a change of contact regime: a wheel
+    whose image is exactly 0 (it left the rail for that guess; its contact saturates at
+    P = 0) gives secant information of another, flat, map.  So the iteration stays in one
+    regime (the set of wheels whose images are 0) while it can:
+
+    * the wrapped update (IQN-ILS, with the cross-coupling) learns only from evaluations of
+      the current regime and proposes from the last of them;
+    * a proposal whose evaluation changes the regime is halved back towards that point, up
+      to :data:`REGIME_HALVINGS` times; if the regime still changes, the root lies in the new
+      regime: the model is dropped and the iteration goes on there (an impact after a flight,
+      a wheel lifting off while another keeps contact);
+    * in a regime a wheel is off the rail in, that wheel's guess is 0: its root when it is
+      off at the solution, exactly (the scalar safeguard's image bound); unilateral wheels
+      (images 0 and never negative) are never given negative guesses;
+    * when the residual has not halved for :data:`STALL_UPDATES` updates, the last resort is
+      Newton's method with a finite-difference Jacobian and a line search
+      (:class:`_NewtonSearch`) from the best point.
+    """
+
+    def __init__(self, inner: InterfaceUpdate) -> None:
+        self.inner = inner
+        self.begin_step()
+
+    def begin_step(self) -> None:
+        self.inner.begin_step()
+        self._best: tuple[float, np.ndarray, np.ndarray] | None = None  # (merit, x, x_tilde)
+        self._since_best = 0
+        self._zero_seen: np.ndarray | None = None
+        self._negative_seen: np.ndarray | None = None
+        self._anchor: tuple[np.ndarray, np.ndarray] | None = None  # (x, off) of the regime's last point
+        self._trial: np.ndarray | None = None  # the step proposed from the anchor
+        self._halvings = 0
+        self._newton: _NewtonSearch | None = None
+
+    def _track(self, x: np.ndarray, x_tilde: np.ndarray) -> None:
+        merit = float(np.max(np.abs(x_tilde - x)))
+        if self._best is None or merit < self._best[0]:
+            halved = self._best is None or merit < 0.5 * self._best[0]
+            self._best = (merit, x.copy(), x_tilde.copy())
+            self._since_best = 0 if halved else self._since_best + 1
+        else:
+            self._since_best += 1
+
+    def _fresh_model(self) -> None:
+        self.inner.begin_step()
+        if isinstance(self.inner, IQNILS):
+            self.inner.forget()
+
+    def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
+        zero, negative = x_tilde == 0.0, x_tilde < 0.0
+        self._zero_seen = zero if self._zero_seen is None else self._zero_seen | zero
+        self._negative_seen = negative if self._negative_seen is None else self._negative_seen | negative
+        unilateral = self._zero_seen & ~self._negative_seen
+        if self._newton is not None:
+            self._newton.lower = unilateral
+            return self._newton.next(x, x_tilde)
+        off = zero & unilateral
+        if self._anchor is not None and not np.array_equal(off, self._anchor[1]):
+            if self._halvings < REGIME_HALVINGS:  # back towards the regime's last point
+                self._halvings += 1
+                self._trial = 0.5 * self._trial
+                return self._anchor[0] + self._trial
+            self._fresh_model()  # the root is in the new regime
+        self._halvings = 0
+        self._track(x, x_tilde)
+        if self._since_best >= STALL_UPDATES:
+            _, xb, xtb = self._best
+            self._newton = _NewtonSearch(xb, xtb, unilateral)
+            return self._newton.first()
+        proposal = self.inner.update(x, x_tilde)
+        if not np.all(np.isfinite(proposal)):
+            self._fresh_model()
+            proposal = x_tilde.copy()
+        proposal = np.where(off, 0.0, np.where(unilateral, np.maximum(proposal, 0.0), proposal))
+        self._anchor, self._trial = (x.copy(), off), proposal - x
         return proposal
+
+
