@@ -180,8 +180,10 @@ def install_native_library(fmu_path: Path) -> bool:
             return False
         binary = f"binaries/{PLATFORM}/{identifier}.so"
         guid_name = f"resources/{GUID_FILE}"
-        fd, tmp_name = tempfile.mkstemp(dir=fmu_path.parent, prefix=f".{fmu_path.stem}-", suffix=".fmu.tmp")
+        # ".NAME.*" beside the FMU: the project's pattern for temporaries a killed writer leaves
+        fd, tmp_name = tempfile.mkstemp(dir=fmu_path.parent, prefix=f".{fmu_path.name}.")
         os.close(fd)
+        os.chmod(tmp_name, fmu_path.stat().st_mode & 0o7777)  # the FMU keeps its mode (not mkstemp's 0600)
         try:
             with zipfile.ZipFile(fmu_path) as src, zipfile.ZipFile(tmp_name, "w", zipfile.ZIP_DEFLATED) as dst:
                 for item in src.infolist():
