@@ -7,10 +7,13 @@ Each FMU carries in its resources the slave script and the packages of every lay
 slaves import -- the physics (track_model, vehicle_model), wheelrail's foundation, its
 co-simulation core and its model (:data:`SHIPPED`), and fmu_src itself -- plus pythonfmu,
 so a host needs only a Python with numpy and scipy.  The Vehicle FMU also carries a small
-JSON config: N, or the general vehicle's matrices; WheelRail.fmu its scenario.  After
-pythonfmu has written the FMU, its modelDescription.xml is completed with units, a truthful
-ModelStructure and the build record (:mod:`fmu_src.model_structure`), and the finished file
-replaces the target atomically (a killed build leaves no partial FMU).
+JSON config: N, or the general vehicle's matrices; the Track FMU of several contacts their
+number; WheelRail.fmu its scenario.  After pythonfmu has written the FMU, its
+modelDescription.xml is completed with units, a truthful ModelStructure and the build record
+(:mod:`fmu_src.model_structure`), pythonfmu's native library is replaced by wheelrail's own
+(:mod:`fmu_src.native`: no exit-time crash, truthful statuses; pythonfmu's stays, with a
+warning, where no C compiler exists), and the finished file replaces the target atomically
+(a killed build leaves no partial FMU).
 """
 from __future__ import annotations
 
@@ -31,12 +34,13 @@ from wheelrail import __version__
 from wheelrail.atomic import atomic_path, remove_stale
 from wheelrail.model.build_record import CHAIN, FILE, BuildRecord
 from wheelrail.model.fmu_variables import (
-    LINEAR_CONFIG, TRACK_VARIABLES, VEHICLE_CONFIG, Var, linear_vehicle_variables, vehicle_variables,
+    LINEAR_CONFIG, TRACK_CONFIG, VEHICLE_CONFIG, Var, linear_vehicle_variables, track_variables, vehicle_variables,
 )
 from wheelrail.model.scenario import Scenario
 from wheelrail.model.vehicle_file import VehicleSpec, resolve_vehicle_path
 
 from .model_structure import complete_model_description
+from .native import install_native_library
 
 log = logging.getLogger(__name__)
 
@@ -71,9 +75,11 @@ def source_digest() -> str:
     return h.hexdigest()[:16]
 
 
-def build_track_fmu(dest: str | Path) -> Path:
-    """Write Track.fmu (file ``dest``)."""
-    return _build(TRACK_SCRIPT, Path(dest), TRACK_VARIABLES, {}, BuildRecord("Track"))
+def build_track_fmu(dest: str | Path, n_contacts: int = 1) -> Path:
+    """Write Track.fmu (file ``dest``) for ``n_contacts`` wheels."""
+    table = track_variables(n_contacts)  # validates n_contacts first
+    configs = {TRACK_CONFIG: {"contacts": n_contacts}} if n_contacts > 1 else {}
+    return _build(TRACK_SCRIPT, Path(dest), table, configs, BuildRecord("Track", contacts=n_contacts))
 
 
 def build_chain_vehicle_fmu(n_masses: int, dest: str | Path) -> Path:
@@ -100,18 +106,19 @@ def build_vehicle_fmu(spec: VehicleSpec, dest: str | Path) -> Path:
         'setting it follow it (direct feedthrough); "step-end": the value set before doStep(t, h) '
         "is the value at t + h, for masters that iterate whole steps with rollback."
     )
-    record = BuildRecord("Vehicle", FILE, spec.n, spec.digest())
+    record = BuildRecord("Vehicle", FILE, spec.n, spec.digest(), contacts=spec.n_contacts)
     return _build(VEHICLE_SCRIPT, Path(dest), table, {VEHICLE_CONFIG: {LINEAR_CONFIG: vehicle}}, record,
                   description=description)
 
 
 def build_fmus(out_dir: str | Path, n_masses: int = 3, vehicle: VehicleSpec | None = None) -> tuple[Path, Path]:
     """Write ``out_dir``/Track.fmu and ``out_dir``/Vehicle.fmu: a chain of ``n_masses``, or
-    the general linear ``vehicle`` (a :class:`~wheelrail.model.vehicle_file.VehicleSpec`)."""
+    the general linear ``vehicle`` (a :class:`~wheelrail.model.vehicle_file.VehicleSpec`),
+    the Track.fmu with as many contacts as the vehicle has wheels."""
     if vehicle is None:
         vehicle_variables(n_masses)  # refuse a bad N before building anything
     out = Path(out_dir)
-    track = build_track_fmu(out / "Track.fmu")
+    track = build_track_fmu(out / "Track.fmu", 1 if vehicle is None else vehicle.n_contacts)
     if vehicle is None:
         return track, build_chain_vehicle_fmu(n_masses, out / "Vehicle.fmu")
     return track, build_vehicle_fmu(vehicle, out / "Vehicle.fmu")
@@ -191,9 +198,12 @@ def _build(
         finally:
             _forget(stage, script.stem)
             _forget(stage, Path(BOOTSTRAP).stem)
+        _finish(built, built.with_name("completed.fmu"), table, record, description)
+        completed = built.with_name("completed.fmu")
+        install_native_library(completed)  # wheelrail's own binary (pythonfmu's is the fallback)
         remove_stale(dest.parent, (f".{dest.name}.*",))  # what a killed build of this file left
         with atomic_path(dest) as target:
-            _finish(built, target, table, record, description)
+            shutil.copyfile(completed, target)
     log.info("built %s", dest)
     return dest
 

@@ -1,19 +1,25 @@
 """A pythonfmu slave around one :class:`wheelrail.cosim.component.SampledComponent`.
 
-Subclasses give the variable table, the name of the single input, and
-``make_component(values)``, which validates the parameters through the physics dataclasses
-and builds the component.  Everything FMI-specific lives here:
+Subclasses give the variable table and ``make_component(values)``, which validates the
+parameters through the model and physics and builds the component.  The inputs are the
+table's input variables, in order (one per contact).  Everything FMI-specific lives here:
 
 * Parameters are stored until initialisation ends; ``exit_initialization_mode`` builds the
-  physics.  A ``ValueError`` from the physics is logged with status fmi2Error and every
-  later ``doStep`` is refused (pythonfmu 0.7 turns any Python exception into fmi2Fatal and
-  ignores return values other than ``do_step``'s, so this is the closest honest report;
-  ``do_step`` returning False gives fmi2Discard).  A component may refuse one step by
-  raising :class:`wheelrail.errors.StepRefused` (logged as an error, fmi2Discard).
+  physics.  Statuses follow FMI 2.0 under wheelrail's native binary (fmu_src.native, which
+  sets ``native_statuses`` on the slave): an invalid parameter is fmi2Error from
+  exitInitializationMode; setting an output, a step size that is not finite and > 0, or a
+  doStep at another time than the FMU's (time going backwards or skipping ahead: the time
+  after a state restore is the restored one) is fmi2Error; a step that is not taken but can
+  be retried -- a non-finite input, outputs that would not be finite (an overflowing step),
+  a step the component refuses (:class:`wheelrail.errors.StepRefused`) -- is fmi2Discard,
+  the FMU staying at t.  Every refusal is logged with its
+  reason.  Under pythonfmu 0.7's own binary (the fallback where no C compiler exists), which
+  ignores returned statuses but do_step's, the errors are logged, and every later doStep is
+  refused with fmi2Discard: the closest honest report it allows.
 * Outputs are computed from the component on demand, so in "sample" mode fmi2GetReal after
-  fmi2SetReal of the input returns the updated outputs.
-* FMU state = parameter/input values + the component's own state (deep copies), so
-  restoring it reproduces the continuation bit for bit.  Serialised with pickle.
+  fmi2SetReal of an input returns the updated outputs.
+* FMU state = parameter/input values, the time + the component's own state (deep copies),
+  so restoring it reproduces the continuation bit for bit.  Serialised with pickle.
 """
 from __future__ import annotations
 
@@ -26,14 +32,17 @@ from pythonfmu.enums import Fmi2Status
 
 from wheelrail.cosim.component import SampledComponent
 from wheelrail.errors import ScenarioError, StepRefused
-from wheelrail.model.fmu_variables import INPUT, OUTPUT, PARAMETER, Value, Var
+from wheelrail.model.fmu_variables import CALCULATED, INPUT, OUTPUT, PARAMETER, Value, Var
 
-_CAUSALITY = {PARAMETER: Fmi2Causality.parameter, INPUT: Fmi2Causality.input, OUTPUT: Fmi2Causality.output}
+_CAUSALITY = {PARAMETER: Fmi2Causality.parameter, INPUT: Fmi2Causality.input, OUTPUT: Fmi2Causality.output,
+              CALCULATED: Fmi2Causality.calculatedParameter}
 _VARIABILITY = {
     "fixed": Fmi2Variability.fixed,
     "discrete": Fmi2Variability.discrete,
     "continuous": Fmi2Variability.continuous,
 }
+#: Relative and absolute slack of the doStep time check (the host's round-off of t).
+_TIME_RTOL, _TIME_ATOL = 1e-9, 1e-12
 
 
 def input_semantics(name: str) -> str:
@@ -53,17 +62,19 @@ def input_semantics(name: str) -> str:
 
 
 class ComponentSlave(Fmi2Slave):
-    """Base of the Track and Vehicle slaves (see the module docstring)."""
-
-    input_name: str = ""
+    """Base of the Track, Vehicle and WheelRail slaves (see the module docstring)."""
 
     def __init__(self, table: Sequence[Var], **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self._table = tuple(table)
+        self._inputs = tuple(v.name for v in self._table if v.causality == INPUT)
+        self._outputs = tuple(v.name for v in self._table if v.causality == OUTPUT)
         self._values: dict[str, Value] = {v.name: v.default for v in table if v.causality != OUTPUT}
         self._component: SampledComponent | None = None
         self._initialised = False  # exit_initialization_mode has run
         self._error: str | None = None  # why initialisation failed
+        self._time: float | None = None  # the FMU's time (None: not started)
+        self._status = Fmi2Status.ok  # of the current setter call
         self._provisional_cache: tuple[tuple, SampledComponent | None] | None = None
         for var in self._table:
             self._register(var)
@@ -84,11 +95,24 @@ class ComponentSlave(Fmi2Slave):
             text = text.replace(f"scenario key `{key}`", f"parameter `{name}`").replace(f"`{key}`", f"`{name}`")
         return text
 
-    # -- registration ---------------------------------------------------------------
+    # -- statuses ---------------------------------------------------------------------
+    @property
+    def _honoured(self) -> bool:
+        """Whether the native binary reports the statuses this slave returns."""
+        return bool(getattr(self, "native_statuses", False))
+
+    def _refuse(self, message: str, status: Fmi2Status = Fmi2Status.error) -> Fmi2Status | bool:
+        """Log why a call is refused; its status (native binary) or False (fmi2Discard)."""
+        self.log(message, status)
+        return status if self._honoured else False
+
+    # -- registration -----------------------------------------------------------------
     def _register(self, var: Var) -> None:
         kind = String if var.is_string else Boolean if var.is_boolean else Integer if var.is_integer else Real
         if var.causality == OUTPUT:
             getter, setter = (lambda: self._output(var.name)), (lambda value: self._refuse_set(var))
+        elif var.causality == CALCULATED:
+            getter, setter = (lambda: self._values[var.name]), None
         else:
             getter, setter = (lambda: self._values[var.name]), (lambda value: self._set(var, value))
         self.register_variable(
@@ -102,6 +126,31 @@ class ComponentSlave(Fmi2Slave):
             )
         )
 
+    def set_real(self, vrs: Sequence[int], values: Sequence[float]) -> Fmi2Status:
+        self._status = Fmi2Status.ok
+        super().set_real(vrs, values)
+        return self._status
+
+    def set_integer(self, vrs: Sequence[int], values: Sequence[int]) -> Fmi2Status:
+        self._status = Fmi2Status.ok
+        super().set_integer(vrs, values)
+        return self._status
+
+    def set_boolean(self, vrs: Sequence[int], values: Sequence[bool]) -> Fmi2Status:
+        self._status = Fmi2Status.ok
+        super().set_boolean(vrs, values)
+        return self._status
+
+    def set_string(self, vrs: Sequence[int], values: Sequence[str]) -> Fmi2Status:
+        self._status = Fmi2Status.ok
+        super().set_string(vrs, values)
+        return self._status
+
+    def _input_value(self) -> Value | tuple:
+        if len(self._inputs) == 1:
+            return self._values[self._inputs[0]]
+        return tuple(self._values[name] for name in self._inputs)
+
     def _set(self, var: Var, value: Value) -> None:
         if var.causality == PARAMETER and self._initialised:
             self.log(
@@ -109,14 +158,16 @@ class ComponentSlave(Fmi2Slave):
                 f"{value!r} ignored, {self._values[var.name]!r} kept",
                 Fmi2Status.warning,
             )
+            self._status = max(self._status, Fmi2Status.warning)
             return
         self._values[var.name] = value
         if var.causality == INPUT and self._component is not None:
-            self._component.set_input(value)
+            self._component.set_input(self._input_value())
 
     def _refuse_set(self, var: Var) -> None:
         # without a setter pythonfmu would raise, i.e. return fmi2Fatal
         self.log(f"`{var.name}` is an output and cannot be set; ignored", Fmi2Status.error)
+        self._status = Fmi2Status.error
 
     def _output(self, name: str) -> float:
         component = self._component
@@ -131,52 +182,76 @@ class ComponentSlave(Fmi2Slave):
         if self._provisional_cache is None or self._provisional_cache[0] != key:
             try:
                 component = self.make_component(self._values)
-                component.set_input(self._values[self.input_name])
+                component.set_input(self._input_value())
             except ValueError:
                 component = None
             self._provisional_cache = (key, component)
         return self._provisional_cache[1]
 
-    # -- FMI life cycle -------------------------------------------------------------
-    def exit_initialization_mode(self) -> None:
+    # -- FMI life cycle -----------------------------------------------------------------
+    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):  # noqa: ANN001
+        self._time = float(start_time)
+
+    def exit_initialization_mode(self) -> Fmi2Status | None:
         self._initialised = True
         try:
             component = self.make_component(self._values)
         except ValueError as exc:
             self._error = self.explain(exc)
             self.log(f"invalid parameter: {self._error}", Fmi2Status.error)
-            return
-        component.set_input(self._values[self.input_name])
+            return Fmi2Status.error
+        component.set_input(self._input_value())
         component.start()
         self._component = component
         self._provisional_cache = None
+        if self._time is None:
+            self._time = 0.0
+        return None
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
+    def do_step(self, current_time: float, step_size: float) -> Fmi2Status | bool:
         if self._component is None:
             why = self._error or "initialisation has not ended (call fmi2ExitInitializationMode)"
-            self.log(f"doStep refused: {why}", Fmi2Status.error)
-            return False
-        u = self._values[self.input_name]
-        if not math.isfinite(u):
-            self.log(f"doStep refused: input `{self.input_name}` must be finite, got {u!r}", Fmi2Status.error)
-            return False
+            return self._refuse(f"doStep refused: {why}")
+        for name in self._inputs:
+            u = self._values[name]
+            if not math.isfinite(u):
+                return self._refuse(f"doStep refused: input `{name}` must be finite, got {u!r}", Fmi2Status.discard)
         if not (math.isfinite(step_size) and step_size > 0.0):
-            self.log(f"doStep refused: the step size must be finite and > 0 s, got {step_size!r}", Fmi2Status.error)
-            return False
+            return self._refuse(f"doStep refused: the step size must be finite and > 0 s, got {step_size!r}")
+        if self._time is not None and not math.isclose(current_time, self._time, rel_tol=_TIME_RTOL,
+                                                       abs_tol=_TIME_ATOL):
+            return self._refuse(
+                f"doStep refused: from t = {current_time!r} s, but the FMU is at t = {self._time!r} s "
+                "(time may not go backwards or skip ahead; restore an FMU state to go back)"
+            )
+        saved = self._component.get_state()
         try:
             self._component.do_step(current_time, step_size)
+            outputs = self._component.outputs()
         except StepRefused as exc:
-            self.log(f"doStep refused: {exc}", Fmi2Status.error)
-            return False
+            self._component.set_state(saved)
+            return self._refuse(f"doStep refused: {exc}", Fmi2Status.discard)
+        except (ArithmeticError, ValueError) as exc:
+            self._component.set_state(saved)
+            return self._refuse(f"doStep failed at t = {current_time!r} s: {type(exc).__name__}: {exc}")
+        bad = [name for name in self._outputs if not _finite(outputs.get(name, 0.0))]
+        if bad:
+            self._component.set_state(saved)
+            return self._refuse(
+                f"doStep({current_time!r}, {step_size!r}) refused: the outputs {', '.join(bad)} would not be "
+                "finite (the step overflows); the FMU stays at t", Fmi2Status.discard,
+            )
+        self._time = current_time + step_size
         return True
 
-    # -- FMU state ------------------------------------------------------------------
+    # -- FMU state ------------------------------------------------------------------------
     def _get_fmu_state(self) -> dict[str, Any]:
         component = self._component
         return {
             "values": dict(self._values),
             "initialised": self._initialised,
             "error": self._error,
+            "time": self._time,
             "component": None if component is None else component.get_state(),
         }
 
@@ -185,7 +260,7 @@ class ComponentSlave(Fmi2Slave):
             state["values"][v.name] != self._values[v.name] for v in self._table if v.causality == PARAMETER
         )
         self._values = dict(state["values"])
-        self._initialised, self._error = state["initialised"], state["error"]
+        self._initialised, self._error, self._time = state["initialised"], state["error"], state["time"]
         if state["component"] is None:
             self._component = None
             return
@@ -200,3 +275,7 @@ class ComponentSlave(Fmi2Slave):
     @staticmethod
     def _fmu_state_from_bytes(data: bytes) -> dict[str, Any]:
         return pickle.loads(data)
+
+
+def _finite(value: Any) -> bool:
+    return isinstance(value, (int, bool)) or math.isfinite(value)

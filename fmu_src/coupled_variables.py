@@ -23,7 +23,7 @@ from wheelrail.model.scenario import Scenario, build
 COUPLED_CONFIG = "wheelrail_coupled_config.json"
 
 #: Scenario keys the build fixes: not parameters.
-FIXED_KEYS = ("name", "description", "tend", "backend", "vehicle_file")
+FIXED_KEYS = ("name", "description", "tend", "backend", "vehicle_file", "x_obs")
 _CHAIN_KEYS = ("m", "k", "c_vehicle", "gravity", "g")
 _CONTACT_KEYS = ("C_H", "k_c", "contact")
 #: (scenario key, unit, description) of the keys neither component FMU has.

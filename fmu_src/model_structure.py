@@ -18,7 +18,7 @@ import xml.etree.ElementTree as ET
 from typing import Sequence
 
 from wheelrail.model.build_record import BuildRecord
-from wheelrail.model.fmu_variables import OUTPUT, Var
+from wheelrail.model.fmu_variables import CALCULATED, OUTPUT, Var
 
 #: Children of fmiModelDescription that precede UnitDefinitions, and VendorAnnotations
 #: (FMI 2.0 schema order).
@@ -62,6 +62,7 @@ def complete_model_description(
         raise ValueError(f"modelDescription and variable table disagree on {sorted(missing)}")
 
     _add_units(root, scalars, by_name)
+    _add_calculated_starts(scalars, by_name)
     _add_record(root, record)
 
     old = root.find("ModelStructure")
@@ -75,7 +76,7 @@ def complete_model_description(
             deps = " ".join(str(index[name]) for name in var.depends_on)
             ET.SubElement(node, "Unknown", index=str(index[var.name]), dependencies=deps)
         node = ET.SubElement(structure, "InitialUnknowns")
-        for var in outputs:
+        for var in outputs + [v for v in table if v.causality == CALCULATED]:
             ET.SubElement(node, "Unknown", index=str(index[var.name]))
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
@@ -108,3 +109,14 @@ def _add_record(root: ET.Element, record: BuildRecord) -> None:
         position = max(i for i, child in enumerate(root) if child.tag in _BEFORE_VENDOR) + 1
         root.insert(position, vendor)
     vendor.append(record.to_element())
+
+
+def _add_calculated_starts(scalars: list[ET.Element], by_name: dict[str, Var]) -> None:
+    """Calculated parameters with a value known at build time (a vehicle's contact
+    positions): initial = "approx" with that start, so a host can read it from the XML."""
+    for sv in scalars:
+        var = by_name[sv.get("name")]
+        if var.causality == CALCULATED and var.default is not None:
+            sv.set("initial", "approx")
+            kind = next(iter(sv))
+            kind.set("start", repr(float(var.default)))

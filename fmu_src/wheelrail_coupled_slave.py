@@ -52,7 +52,6 @@ def configured_scenario(resources: str | None) -> dict[str, Any]:
 
 class WheelRail(ComponentSlave):
     author = "wheelrail"
-    input_name = "F_ext"
 
     def __init__(self, **kwargs) -> None:
         self._base = configured_scenario(kwargs.get("resources"))
@@ -61,9 +60,12 @@ class WheelRail(ComponentSlave):
         self.description = DESCRIPTION + f" Built from scenario {scenario.name!r}: {scenario.description}"
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=scenario.tend, step_size=scenario.step)
 
-    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None) -> None:
+    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
+        super().setup_experiment(start_time, stop_time, tolerance)
         if start_time != 0.0:
             self.log(f"start time {start_time} s: the wheel starts at x = 0 at t = 0", Fmi2Status.warning)
+            return Fmi2Status.warning
+        return None
 
     def make_component(self, p: Mapping[str, Value]):
         return coupled_system(scenario_from_values(self._base, p))

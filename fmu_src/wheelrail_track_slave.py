@@ -1,8 +1,10 @@
-"""Track.fmu: the rail on a Pasternak-Winkler foundation under the moving wheel.
+"""Track.fmu: the rail on a Pasternak-Winkler foundation under the moving wheel(s).
 
-Input P [N]; outputs w0, z, u_rail = w0 + z [m].  The parameters are mapped to scenario keys
-(:func:`wheelrail.model.fmu_parameters.track_keys`) and the track is built exactly as the
-in-process backend builds it (:func:`wheelrail.model.assemble.track_setup`).
+Input P [N]; outputs w0, z, u_rail = w0 + z [m] -- or, built for n contacts, P[i], w0[i],
+z[i], u_rail[i] with the offsets a[2..n] as parameters.  The number of contacts is read from
+the resources (:data:`TRACK_CONFIG`, written by the builder).  The parameters are mapped to
+scenario keys (:func:`wheelrail.model.fmu_parameters.track_keys`) and the track is built as
+the in-process backend builds it (:func:`wheelrail.model.assemble.track_setup`).
 """
 from __future__ import annotations
 
@@ -13,6 +15,8 @@ OWN_PACKAGES = ("fmu_src", "track_model", "vehicle_model", "wheelrail")
 forget_stale_packages(OWN_PACKAGES)
 
 # The imports below must follow the bootstrap above.  # noqa: E402
+import json
+from pathlib import Path
 from typing import Mapping
 
 from pythonfmu import DefaultExperiment
@@ -23,11 +27,20 @@ from wheelrail.choices import parse_choice
 from wheelrail.cosim.component import InputMode
 from wheelrail.cosim.direct import track_component
 from wheelrail.model.assemble import track_setup
-from wheelrail.model.fmu_parameters import track_keys
-from wheelrail.model.fmu_variables import TRACK_VARIABLES, Value
+from wheelrail.model.fmu_parameters import track_keys, track_trailing
+from wheelrail.model.fmu_variables import TRACK_CONFIG, Value, track_variables
 from wheelrail.model.scenario import build
 
-import track_model.realisation  # noqa: F401,E402  imported now, not when first used: see wheelrail_fmu_bootstrap
+import track_model.multi_contact  # noqa: F401,E402  imported now, not when first used: see wheelrail_fmu_bootstrap
+import track_model.realisation  # noqa: F401,E402
+
+
+def configured_contacts(resources: str | None) -> int:
+    """The number of contacts the FMU was built for (1 without a config)."""
+    path = Path(resources, TRACK_CONFIG) if resources else None
+    if path is None or not path.is_file():
+        return 1
+    return int(json.loads(path.read_text())["contacts"])
 
 
 class Track(ComponentSlave):
@@ -35,19 +48,23 @@ class Track(ComponentSlave):
     description = (
         "Euler-Bernoulli rail on a Pasternak shear layer and a viscoelastic Winkler layer (Eq. 1) "
         "under the moving contact force P, with the rail irregularity z(v t) under the wheel. "
-        "Input P [N]; outputs w0 [m] (rail deflection at the contact), z [m], u_rail = w0 + z [m]. "
+        "Input P [N]; outputs w0 [m] (rail deflection at the contact), z [m], u_rail = w0 + z [m] "
+        "(built for several contacts: P[i], w0[i], z[i], u_rail[i], wheel i a[i] m behind wheel 1, "
+        "coupled through the rail). "
         + input_semantics("P")
     )
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.6, step_size=1e-4)
-    input_name = "P"
 
     def __init__(self, **kwargs) -> None:
-        super().__init__(TRACK_VARIABLES, **kwargs)
+        super().__init__(track_variables(configured_contacts(kwargs.get("resources"))), **kwargs)
 
-    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None) -> None:
+    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
+        super().setup_experiment(start_time, stop_time, tolerance)
         if start_time != 0.0:
             self.log(f"start time {start_time} s: the wheel starts at x = 0 at t = 0", Fmi2Status.warning)
+            return Fmi2Status.warning
+        return None
 
     def make_component(self, p: Mapping[str, Value]):
         mode = parse_choice(InputMode, "input_mode", p["input_mode"])
-        return track_component(track_setup(build(track_keys(p))), mode)
+        return track_component(track_setup(build(track_keys(p)), track_trailing(p)), mode)

@@ -58,7 +58,6 @@ class Vehicle(ComponentSlave):
         + input_semantics("u_rail")
     )
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.6, step_size=1e-4)
-    input_name = "u_rail"
 
     def __init__(self, **kwargs) -> None:
         config = configured_vehicle(kwargs.get("resources"))

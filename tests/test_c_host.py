@@ -1,17 +1,12 @@
 """The FMUs outside any Python process: a C host (tests/c_host/host.c), compiled here with
 gcc, dlopens an FMU's linux64 binary and calls fmi2Instantiate, SetupExperiment,
 Enter/ExitInitializationMode, SetReal/SetString, DoStep, GetReal, Terminate and
-FreeInstance for 100 steps.  As any non-Python tool must, it runs with libpython preloaded
-(LD_PRELOAD) and PYTHONHOME/PYTHONPATH naming a Python that has numpy and scipy.
+FreeInstance for 100 steps.  The FMUs carry wheelrail's own native binary (fmu_src.native),
+linked to libpython: the host needs neither LD_PRELOAD nor PYTHONHOME/PYTHONPATH (it gets
+the environment of the Python that built the FMU), and it exits with status 0 (pythonfmu
+0.7's binary read freed memory at exit and sometimes died of SIGABRT; docs/interop.md).
 
 Its outputs must equal fmpy's for the same parameters and inputs.
-
-Known problem (pythonfmu 0.7, not this project's code): after the run, at process exit,
-the FMU binary's exit-time finaliser reads the already destroyed interpreter guard, which
-corrupts the heap once numpy is loaded; the host then dies with SIGSEGV or SIGABRT although
-every FMI call returned fmi2OK.  The host writes and closes its results before
-fmi2Terminate, so the tests assert on those and report the exit status as a warning;
-``HOST_EXIT=_exit`` (leave through _exit) avoids the crash.  See docs/interop.md.
 """
 from __future__ import annotations
 
@@ -19,9 +14,7 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import sysconfig
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
@@ -51,20 +44,10 @@ def libpython() -> Path:
 
 
 def host_environment() -> dict[str, str]:
-    """Environment for the host: libpython preloaded, this interpreter's standard library
-    (PYTHONHOME) and the folders holding numpy and scipy (PYTHONPATH)."""
-    import numpy
-    import scipy
-
-    paths = dict.fromkeys(str(Path(m.__file__).resolve().parents[1]) for m in (numpy, scipy))
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
-    env.update(
-        LD_PRELOAD=str(libpython()),
-        PYTHONHOME=sys.base_prefix,
-        PYTHONPATH=os.pathsep.join(paths),
-        PYTHONNOUSERSITE="1",
-    )
-    return env
+    """Environment for the host: nothing Python-specific at all (no LD_PRELOAD, no PYTHONHOME
+    or PYTHONPATH): the native binary is linked to libpython and knows its Python."""
+    libpython()  # skip where there is no shared libpython to link against
+    return {k: v for k, v in os.environ.items() if not k.startswith("PYTHON") and k != "LD_PRELOAD"}
 
 
 @pytest.fixture(scope="module")
@@ -172,13 +155,6 @@ def _check_against_fmpy(run: HostRun, expected: np.ndarray, name: str) -> None:
     assert np.all(scale > 0)
     diff = np.max(np.abs(run.results[:, 2:] - expected[:, 2:]), axis=0) / scale
     assert np.all(diff <= RTOL), f"{name}: relative differences {diff}"
-    if run.returncode != 0:
-        warnings.warn(
-            f"C host on {name}: {run.exit_status} at process exit, after all 100 steps, "
-            "fmi2Terminate and fmi2FreeInstance returned fmi2OK (pythonfmu 0.7's exit-time "
-            "finaliser; see docs/interop.md)",
-            stacklevel=2,
-        )
 
 
 @pytest.mark.parametrize("case_name", ["track_case", "vehicle_case"])
@@ -187,11 +163,11 @@ def test_c_host_equals_fmpy(case_name: str, request, host: Path, _unzipped, open
     run = run_host(host, case, _unzipped(case.fmu), tmp_path)
     expected = run_fmpy(case, open_fmu)
     _check_against_fmpy(run, expected, case.fmu.name)
-    assert run.returncode in (0, -signal.SIGSEGV, -signal.SIGABRT), run.exit_status + run.stderr
+    assert run.returncode == 0, run.exit_status + run.stderr  # no crash at exit
 
 
 def test_c_host_leaving_through_exit_is_clean(host: Path, vehicle_case: Case, _unzipped, tmp_path: Path) -> None:
-    """The workaround for the crash at exit: the host skips the exit handlers."""
+    """A host that leaves through _exit (skipping the exit handlers) is clean too."""
     run = run_host(host, vehicle_case, _unzipped(vehicle_case.fmu), tmp_path, exit_mode="_exit")
     assert run.returncode == 0, run.exit_status + run.stderr
     assert "freed failures=0" in run.stdout

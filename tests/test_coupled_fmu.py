@@ -35,7 +35,7 @@ from wheelrail.model.assemble import direct_subsystems
 from wheelrail.model.scenario import Scenario
 from wheelrail.model.scenario_files import builtin
 
-from conftest import FMI2_DISCARD, RESILIENT_WHEEL_TOML
+from conftest import FMI2_ERROR, FMI2_DISCARD, RESILIENT_WHEEL_TOML
 
 
 NS = 1_000_000_000  # libcosim's time unit
@@ -298,11 +298,14 @@ def test_state_restore_reproduces_the_continuation(coupled_fmu, open_fmu):
 
 
 def test_bad_parameter_is_an_error(coupled_fmu, open_fmu):
-    inst = _instance(open_fmu, coupled_fmu, {"m[1]": -1.0})
+    inst = open_fmu(coupled_fmu, values={"m[1]": -1.0})
+    with pytest.raises(FMICallException) as err:
+        inst.init()  # fmi2Error from fmi2ExitInitializationMode, not fmi2Fatal
+    assert err.value.status == FMI2_ERROR
     assert any("`m[1]`" in m for m in inst.errors())
     with pytest.raises(FMICallException) as err:
         inst.step(0.0, 8e-4)
-    assert err.value.status == FMI2_DISCARD
+    assert err.value.status == FMI2_ERROR
 
 
 def test_cli_builds_the_coupled_fmu_with_a_vehicle_file(tmp_path, open_fmu):

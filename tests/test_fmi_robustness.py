@@ -187,6 +187,7 @@ def test_reset_restores_the_start_values(open_fmu, fmu_dir: Path) -> None:
     inst = open_fmu(fmu_dir / "Track.fmu", values={"track_model": "dynamic", "v": 50.0})
     inst.init()
     inst.fmu.reset()
+    inst.fmu.enterInitializationMode()  # getters are not allowed in the instantiated state
     assert inst.get_string("track_model") == "quasi-static"
     assert inst.get(["v"]) == [100.0]
 
@@ -237,13 +238,10 @@ def test_bad_parameter_logs_fmi2error_and_refuses_steps(fmu: str, values: Mappin
     errors = [(s, m) for s, _, m in inst.messages if s == FMI2_ERROR]
     assert errors, inst.messages
     assert name in errors[0][1] and "invalid parameter" in errors[0][1], errors
-    # pythonfmu 0.7 cannot return fmi2Error here: the call returns what it returns
-    assert returned in (FMI2_OK, FMI2_ERROR)
+    assert returned == FMI2_ERROR  # from fmi2ExitInitializationMode (wheelrail's native binary)
 
-    for k in range(3):  # refused cleanly, every time, with the reason
-        assert status(lambda: inst.step(k * H, H)) == FMI2_DISCARD
-    refusals = [m for s, _, m in inst.messages if s == FMI2_ERROR and m.startswith("doStep refused")]
-    assert len(refusals) == 3 and all(name in m for m in refusals), refusals
+    for k in range(3):  # refused cleanly, every time, with the reason: the instance is in FMI's error state
+        assert status(lambda: inst.step(k * H, H)) == FMI2_ERROR
     outputs = [v for v, var in inst.variables.items() if var.causality == "output"]
-    assert all(np.isnan(inst.get(outputs)))
-    assert status(inst.fmu.terminate) == FMI2_OK
+    assert all(np.isnan(inst.get(outputs)))  # getters stay allowed
+    assert status(inst.fmu.terminate) == FMI2_ERROR  # FMI 2.0: no fmi2Terminate from the error state

@@ -11,7 +11,7 @@ from track_model.params import TrackParams
 from track_model.receptance import alpha0
 
 OUT = ["w0", "z", "u_rail"]
-FMI2_WARNING, FMI2_DISCARD = 1, 2  # fmi2Status codes
+FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR = 1, 2, 3  # fmi2Status codes
 P0 = 98.1e3  # N, the paper's static wheel load
 
 
@@ -146,18 +146,21 @@ def test_two_instances_side_by_side(track):
 )
 def test_bad_parameter_is_reported_and_steps_refused(track, values, name):
     inst = track(values)
-    inst.init()  # pythonfmu 0.7 cannot return fmi2Error here: the error is logged
-    assert any(f"`{name}`" in m for m in inst.errors()), inst.messages
+    with pytest.raises(FMICallException) as err:
+        inst.init()  # fmi2Error from fmi2ExitInitializationMode, the reason logged
+    assert err.value.status == FMI2_ERROR
+    assert any(f"`{name}`" in m and "invalid parameter" in m for m in inst.errors()), inst.messages
     with pytest.raises(FMICallException) as err:
         inst.step(0.0, 1e-4)
-    assert err.value.status == FMI2_DISCARD
-    assert any(m.startswith("doStep refused") and f"`{name}`" in m for m in inst.errors())
+    assert err.value.status == FMI2_ERROR  # FMI's error state: no stepping
     assert math.isnan(inst.get(["w0"])[0])
 
 
 def test_v_at_critical_velocity_is_refused(track):
     inst = track({"v": TrackParams().v_cr})
-    inst.init()
+    with pytest.raises(FMICallException) as err:
+        inst.init()
+    assert err.value.status == FMI2_ERROR
     assert any("`v`" in m and "v_cr" in m for m in inst.errors())
 
 
@@ -165,9 +168,10 @@ def test_nan_input_is_refused_then_recoverable(track):
     inst = track()
     inst.init()
     inst.set({"P": float("nan")})
-    with pytest.raises(FMICallException):
+    with pytest.raises(FMICallException) as err:
         inst.step(0.0, 1e-4)
-    assert any("`P`" in m for m in inst.errors())
+    assert err.value.status == FMI2_DISCARD  # not taken, the FMU still at t: retry with a finite P
+    assert any("`P`" in m for _, _, m in inst.messages)
     inst.set({"P": P0})
     inst.step(0.0, 1e-4)
     assert inst.get(["w0"]) == [alpha0(TrackParams(), 100.0) * P0]
@@ -184,8 +188,13 @@ def test_parameter_set_after_initialisation_is_ignored_with_a_warning(track):
 def test_setting_an_output_is_refused_not_fatal(track):
     inst = track({"P": P0})
     inst.init()
-    inst.set({"w0": 1.0})
+    state = inst.fmu.getFMUstate()
+    with pytest.raises(FMICallException) as err:
+        inst.set({"w0": 1.0})
+    assert err.value.status == FMI2_ERROR  # an error, not fmi2Fatal, and the host goes on
     assert any("`w0`" in m for m in inst.errors())
+    assert inst.get(["w0"]) == [alpha0(TrackParams(), 100.0) * P0]  # the output is unchanged
+    inst.fmu.setFMUstate(state)  # FMI 2.0: a stored state takes the instance out of the error state
     inst.step(0.0, 1e-4)
     assert inst.get(["w0"]) == [alpha0(TrackParams(), 100.0) * P0]
 

@@ -18,7 +18,7 @@ from vehicle_model.params import ChainParams, ContactParams, InitialState
 
 H = 1e-4  # s
 STEPS = 400
-FMI2_DISCARD = 2  # fmi2Status
+FMI2_DISCARD, FMI2_ERROR = 2, 3  # fmi2Status
 
 
 def rail(t: float) -> float:
@@ -220,12 +220,13 @@ def test_instances_side_by_side_do_not_interfere(vehicle, fmu_dir, open_fmu):
 )
 def test_bad_parameter_is_reported_and_steps_refused(vehicle, values, name):
     inst = vehicle(3, values)
-    inst.init()  # pythonfmu 0.7 cannot return fmi2Error here: the error is logged
-    assert any(f"`{name}`" in m for m in inst.errors()), inst.messages
+    with pytest.raises(FMICallException) as err:
+        inst.init()  # fmi2Error from fmi2ExitInitializationMode, the reason logged
+    assert err.value.status == FMI2_ERROR
+    assert any(f"`{name}`" in m and "invalid parameter" in m for m in inst.errors()), inst.messages
     with pytest.raises(FMICallException) as err:
         inst.step(0.0, H)
-    assert err.value.status == FMI2_DISCARD
-    assert any(m.startswith("doStep refused") and f"`{name}`" in m for m in inst.errors())
+    assert err.value.status == FMI2_ERROR  # FMI's error state: no stepping
     assert math.isnan(inst.get(["P"])[0])
     inst.free()
     fresh = vehicle(3)  # the host and the FMU are still usable

@@ -136,7 +136,5 @@ def test_quasi_static_fig7c_matches_a_direct_run(claims):
 
 
 def test_bad_workers_is_a_usage_error(tmp_path, capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["report", "--out", str(tmp_path), "--workers", "0"])
-    assert exc.value.code == 2
+    assert main(["report", "--out", str(tmp_path), "--workers", "0"]) == 2
     assert "--workers" in capsys.readouterr().err

@@ -12,7 +12,8 @@ pythonfmu 0.7's binary in:
   libpython, so C hosts need no LD_PRELOAD; a C host gets the environment (venv) of the
   Python that compiled it while that still exists, else PYTHONHOME/PYTHONPATH as usual.
 * **Truthful statuses**, the convention a slave may use (it costs nothing under pythonfmu's
-  binary, which ignores return values other than do_step's):
+  binary, which ignores return values other than do_step's; under this binary the slave
+  finds the attribute ``native_statuses = True`` set on it right after construction):
 
   - a method returning a non-bool int 0..4, e.g. ``pythonfmu.enums.Fmi2Status.error``,
     gives that status (``set_real``/``set_*``, ``setup_experiment``,

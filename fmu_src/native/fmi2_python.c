@@ -680,6 +680,8 @@ static int create_slave(Instance *in) {
     Py_XDECREF(args);
     Py_DECREF(kwargs);
     if (!slave) return -1;
+    /* tell the slave its returned statuses are honoured (pythonfmu's binary ignores them) */
+    if (PyObject_SetAttrString(slave, "native_statuses", Py_True) < 0) PyErr_Clear();
     Py_XSETREF(in->slave, slave);
 
     free(in->kinds);

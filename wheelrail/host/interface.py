@@ -20,9 +20,17 @@ from ..model.build_record import BuildRecord
 
 log = logging.getLogger(__name__)
 
-#: Coupling variables: name -> (causality, unit).
+#: Coupling variables of one contact: name -> (causality, unit).
 TRACK_INTERFACE = {"P": ("input", "N"), "w0": ("output", "m"), "z": ("output", "m"), "u_rail": ("output", "m")}
 VEHICLE_INTERFACE = {"u_rail": ("input", "m"), "P": ("output", "N")}
+
+
+def _per_contact(interface: Mapping[str, tuple[str, str]], n_contacts: int) -> dict[str, tuple[str, str]]:
+    """The coupling variables of ``n_contacts``: the names as they are for one, FMI arrays
+    name[1..n] for several."""
+    if n_contacts == 1:
+        return dict(interface)
+    return {f"{name}[{i}]": kind for name, kind in interface.items() for i in range(1, n_contacts + 1)}
 
 
 def _check_interface(
@@ -50,10 +58,13 @@ def _check_interface(
         raise InterfaceError(f'{label} cannot get and set its state, which coupling = "iterate" needs')
 
 
-def check_track_interface(model_description: Any, needs_state: bool = False, parameters: Iterable[str] = ()) -> None:
-    """Refuse a track FMU without input P [N] and outputs w0, z, u_rail [m] (fmpy's
-    ModelDescription), without ``parameters``, or without state save/restore if needed."""
-    _check_interface(model_description, "track", TRACK_INTERFACE, needs_state, parameters)
+def check_track_interface(
+    model_description: Any, needs_state: bool = False, parameters: Iterable[str] = (), n_contacts: int = 1,
+) -> None:
+    """Refuse a track FMU without input P [N] and outputs w0, z, u_rail [m] (each per contact
+    for several; fmpy's ModelDescription), without ``parameters``, or without state
+    save/restore if needed."""
+    _check_interface(model_description, "track", _per_contact(TRACK_INTERFACE, n_contacts), needs_state, parameters)
 
 
 def check_vehicle_interface(
@@ -61,11 +72,13 @@ def check_vehicle_interface(
     n_dofs: int | None = None,
     needs_state: bool = False,
     parameters: Iterable[str] = (),
+    n_contacts: int = 1,
 ) -> None:
-    """Refuse a vehicle FMU without input u_rail [m], output P [N] and, given ``n_dofs``,
-    outputs w[1..n_dofs] [m]; without ``parameters``; or without state save/restore if
-    ``needs_state``.  Raises :class:`InterfaceError` naming the variable."""
-    required = dict(VEHICLE_INTERFACE)
+    """Refuse a vehicle FMU without input u_rail [m], output P [N] (each per contact for
+    several) and, given ``n_dofs``, outputs w[1..n_dofs] [m]; without ``parameters``; or
+    without state save/restore if ``needs_state``.  Raises :class:`InterfaceError` naming
+    the variable."""
+    required = _per_contact(VEHICLE_INTERFACE, n_contacts)
     required.update({f"w[{i}]": ("output", "m") for i in range(1, (n_dofs or 0) + 1)})
     _check_interface(model_description, "vehicle", required, needs_state, parameters)
 
@@ -101,3 +114,27 @@ def check_build(fmu: str | Path, wanted: BuildRecord, source: str | None = None)
         raise InterfaceError(f"{path} does not fit the scenario: {why}")
     if source is not None and record.source != source:
         log.warning("%s was built from other wheelrail sources (%s, this installation: %s)", path, record.source, source)
+
+
+def check_contact_positions(
+    track_name: str, track_offsets: tuple[float, ...], vehicle_name: str, vehicle_offsets: tuple[float, ...],
+) -> None:
+    """Refuse a track whose contacts are not where the vehicle's wheels are: the counts and
+    the offsets a_i [m] behind the leading wheel must agree (to 1e-9 m), naming both."""
+    if len(track_offsets) != len(vehicle_offsets):
+        raise InterfaceError(
+            f"{track_name} has {len(track_offsets)} contact(s), {vehicle_name} {len(vehicle_offsets)} wheel(s)"
+        )
+    if any(abs(a - b) > 1e-9 for a, b in zip(track_offsets, vehicle_offsets)):
+        raise InterfaceError(
+            f"{track_name}'s contacts trail the first by {list(track_offsets)} m, {vehicle_name}'s wheels by "
+            f"{list(vehicle_offsets)} m"
+        )
+
+
+def vehicle_offsets(model_description: Any) -> tuple[float, ...]:
+    """The wheels' offsets a_i [m] a vehicle FMU declares (calculated parameters a[2..n];
+    one wheel at 0 without them)."""
+    found = {v.name: v for v in model_description.modelVariables if v.name.startswith("a[")}
+    n = 1 + len(found)
+    return (0.0, *(float(found[f"a[{i}]"].start) for i in range(2, n + 1)))

@@ -19,11 +19,11 @@ from ..cosim.master import SimulationResult, check_memory, simulate
 from ..errors import ScenarioError
 from ..model.assemble import direct_subsystems, input_mode_for, run_plan
 from ..model.choices import Backend
-from ..model.fmu_parameters import track_parameters, vehicle_parameters
+from ..model.fmu_parameters import track_parameters, track_trailing, vehicle_parameters
 from ..model.scenario import Scenario
 from .cache import ensure_fmus
 from .fmpy_subsystem import FMUSubsystem
-from .interface import check_track_interface, check_vehicle_interface
+from .interface import check_contact_positions, check_track_interface, check_vehicle_interface, vehicle_offsets
 
 
 @dataclass
@@ -40,11 +40,12 @@ def fmu_subsystems(
     track_path, vehicle_path = ensure_fmus(scenario, fmu_dir)
     needs_state = input_mode is InputMode.STEP_END  # the step iteration rolls back
     track_params, vehicle_params = track_parameters(scenario, input_mode), vehicle_parameters(scenario, input_mode)
-    check_track_interface(read_model_description(str(track_path)), needs_state, track_params)
-    check_vehicle_interface(
-        read_model_description(str(vehicle_path)), scenario.n_masses, needs_state, vehicle_params
-    )
     n = scenario.n_contacts
+    vehicle_md = read_model_description(str(vehicle_path))
+    check_track_interface(read_model_description(str(track_path)), needs_state, track_params, n)
+    check_vehicle_interface(vehicle_md, scenario.n_masses, needs_state, vehicle_params, n)
+    check_contact_positions(track_path.name, track_trailing(track_params), vehicle_path.name,
+                            vehicle_offsets(vehicle_md))
     track = FMUSubsystem(track_path, force_names(n), track_params, "Track", scenario.tend)
     try:
         vehicle = FMUSubsystem(vehicle_path, rail_names(n), vehicle_params, "Vehicle", scenario.tend)

@@ -24,22 +24,23 @@ def input_mode_for(scenario: Scenario) -> InputMode:
     return InputMode.STEP_END if scenario.coupling == CouplingMode.ITERATE else InputMode.SAMPLE
 
 
-def track_setup(scenario: Scenario) -> TrackSetup:
+def track_setup(scenario: Scenario, trailing: tuple[float, ...] | None = None) -> TrackSetup:
     """The track of ``scenario``: quasi-static (Eq. 5) or dynamic (the moving Green's function,
-    fitted once per (track, v) and cached), with its irregularity under the wheel."""
+    fitted once per (track, v) and cached), with its irregularity under the wheels at the
+    vehicle's contact positions (or at ``trailing``, a Track FMU's own a[i])."""
     response = None
     preload = scenario.initial == InitialState.STATIC
-    if scenario.track_model == TrackModel.DYNAMIC and scenario.n_contacts == 1:
+    trailing = scenario.trailing if trailing is None else tuple(trailing)
+    if scenario.track_model == TrackModel.DYNAMIC and len(trailing) == 1:
         from track_model.realisation import dynamic_response  # the vector fit pulls in more scipy
 
         response = dynamic_response(scenario.track_params(), scenario.v, preload=preload)
     elif scenario.track_model == TrackModel.DYNAMIC:
         from track_model.multi_contact import dynamic_multi_response
 
-        response = dynamic_multi_response(scenario.track_params(), scenario.v, scenario.trailing, preload=preload)
+        response = dynamic_multi_response(scenario.track_params(), scenario.v, trailing, preload=preload)
     return TrackSetup(
-        scenario.track_params(), scenario.v, scenario.irregularity_model(), response, scenario.track_hold,
-        scenario.trailing,
+        scenario.track_params(), scenario.v, scenario.irregularity_model(), response, scenario.track_hold, trailing,
     )
 
 

@@ -11,7 +11,9 @@ SSP import).  Where a row alone does not say it, the rule is written here once:
 * Track ``initial`` is set only for a static start (its default is "rest");
 * a Vehicle FMU of a vehicle file carries the file's matrices and loads: only the contact
   keys, ``initial`` and ``input_mode`` are set;
-* ``input_mode`` is no scenario key: the coupling decides it.
+* ``input_mode`` is no scenario key: the coupling decides it;
+* a Track FMU of several contacts carries the wheels' offsets a[2..n] (the vehicle's contact
+  positions, ``Scenario.trailing``), which are no scenario key either (:func:`track_trailing`).
 """
 from __future__ import annotations
 
@@ -20,7 +22,7 @@ from typing import Any, Iterable, Mapping
 
 from ..cosim.component import InputMode
 from .choices import InitialState, IrregularityKind
-from .fmu_variables import PARAMETER, TRACK_VARIABLES, Value, Var, vehicle_variables
+from .fmu_variables import PARAMETER, TRACK_VARIABLES, Value, Var, track_variables, vehicle_variables
 from .scenario import Scenario
 
 TRACK, VEHICLE = "Track", "Vehicle"  # component names and FMU model identifiers
@@ -53,8 +55,8 @@ def _values(rows: Iterable[Var], s: Scenario) -> dict[str, Value]:
 
 
 def track_parameters(s: Scenario, input_mode: InputMode) -> dict[str, Value]:
-    """The Track FMU's parameter values for scenario ``s``."""
-    rows = [v for v in TRACK_VARIABLES if v.key not in ("initial", *_IRREGULARITY_PARAMETERS)]
+    """The Track FMU's parameter values for scenario ``s`` (its number of contacts)."""
+    rows = [v for v in track_variables(s.n_contacts) if v.key not in ("initial", *_IRREGULARITY_PARAMETERS)]
     values = _values(rows, s)
     values["input_mode"] = input_mode.value
     values["e"] = s.e if s.irregularity == IrregularityKind.CORRUGATION else 0.0
@@ -98,9 +100,17 @@ def _keys(rows: Iterable[Var], values: Mapping[str, Value]) -> dict[str, Any]:
     return keys
 
 
+def track_trailing(values: Mapping[str, Value]) -> tuple[float, ...]:
+    """The wheels' offsets a_i [m] of Track FMU parameter ``values`` (0 for wheel 1)."""
+    n = 1 + sum(1 for name in values if name.startswith("a["))
+    return (0.0, *(float(values[f"a[{i}]"]) for i in range(2, n + 1)))
+
+
 def track_keys(values: Mapping[str, Value]) -> dict[str, Any]:
-    """Scenario keys of Track FMU parameter ``values`` (see the module docstring)."""
-    keys = _keys(TRACK_VARIABLES, {k: v for k, v in values.items() if k not in _IRREGULARITY_PARAMETERS})
+    """Scenario keys of Track FMU parameter ``values`` (see the module docstring; the
+    offsets a[i] are :func:`track_trailing`'s)."""
+    rows = [v for v in TRACK_VARIABLES if v.key != "trailing"]
+    keys = _keys(rows, {k: v for k, v in values.items() if k not in _IRREGULARITY_PARAMETERS})
     if values.get("profile_file"):
         keys["irregularity"], keys["profile_file"] = IrregularityKind.PROFILE.value, values["profile_file"]
     elif values.get("e", 0.0) != 0.0:

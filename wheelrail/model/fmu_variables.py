@@ -24,15 +24,22 @@ from .choices import TrackModel
 
 Value = Union[float, int, bool, str]
 
-PARAMETER, INPUT, OUTPUT = "parameter", "input", "output"
+PARAMETER, INPUT, OUTPUT, CALCULATED = "parameter", "input", "output", "calculatedParameter"
 FIXED, DISCRETE, CONTINUOUS = "fixed", "discrete", "continuous"
 
 #: The paper's vehicle speed [m/s] (Section 3); not part of TrackParams.
 DEFAULT_SPEED = 100.0
 
+#: The most contacts a Track FMU is built for (a train of 8 four-axle cars has 32 wheelsets;
+#: the dynamic track's cost grows with the square of the number).
+MAX_CONTACTS = 32
+
 #: The longest chain an FMU is built for: a railway vehicle's vertical chain has a handful
 #: of masses; beyond this the FMU is a mistake (and N = 1e5 takes minutes to build).
 MAX_CHAIN_MASSES = 100
+
+#: Resource file of the Track FMU: {"contacts": n}.
+TRACK_CONFIG = "wheelrail_track_config.json"
 
 #: Resource file of the Vehicle FMU: {"n_masses": N} for the chain, or {"linear": {...}}
 #: for a general linear vehicle (the data of wheelrail.model.vehicle_file.VehicleSpec.to_config).
@@ -126,6 +133,32 @@ TRACK_VARIABLES: tuple[Var, ...] = (
 )
 
 
+def track_variables(n_contacts: int = 1) -> tuple[Var, ...]:
+    """The Track FMU's variables for ``n_contacts`` wheels: :data:`TRACK_VARIABLES` for one
+    (the interface P, w0, z, u_rail), for several the same parameters plus the offsets
+    a[2..n] of the trailing wheels, and the FMI arrays P[i], w0[i], z[i], u_rail[i] with
+    every w0[i] and u_rail[i] depending on every P[j] (the rail couples the wheels)."""
+    if isinstance(n_contacts, bool) or not isinstance(n_contacts, int) or not 1 <= n_contacts <= MAX_CONTACTS:
+        raise ScenarioError(f"`contacts` must be an integer in 1..{MAX_CONTACTS}, got {n_contacts!r}", key="contacts")
+    if n_contacts == 1:
+        return TRACK_VARIABLES
+    n = n_contacts
+    forces = tuple(f"P[{i}]" for i in range(1, n + 1))
+    rows = [v for v in TRACK_VARIABLES if v.causality == PARAMETER]
+    rows += [_param(f"a[{i}]", "m", f"How far wheel {i} trails wheel 1 (> a[{i - 1}]; a[1] = 0)", 2.5 * (i - 1),
+                    key="trailing") for i in range(2, n + 1)]
+    rows += [Var(f, INPUT, CONTINUOUS, "N", f"Contact force on the rail at wheel {i}, positive in compression", 0.0)
+             for i, f in enumerate(forces, start=1)]
+    rows += [Var(f"w0[{i}]", OUTPUT, CONTINUOUS, "m", f"Rail deflection under wheel {i}, positive down",
+                 depends_on=forces) for i in range(1, n + 1)]
+    rows += [Var(f"z[{i}]", OUTPUT, CONTINUOUS, "m", f"Rail irregularity under wheel {i} at x = v t - a[{i}], positive down")
+             for i in range(1, n + 1)]
+    rows += [Var(f"u_rail[{i}]", OUTPUT, CONTINUOUS, "m",
+                 f"Rail surface displacement under wheel {i}, w0[{i}] + z[{i}], positive down", depends_on=forces)
+             for i in range(1, n + 1)]
+    return tuple(rows)
+
+
 def _chain_default(values: tuple[float, ...], count: int) -> list[float]:
     """Table 1 values for the first entries; beyond them the last Table 1 value repeats."""
     return [values[min(i, len(values) - 1)] for i in range(count)]
@@ -175,6 +208,9 @@ def linear_vehicle_variables(config: Mapping[str, Any]) -> tuple[Var, ...]:
     chain's m, k, c and gravity, whose matrices are in the FMU's resources instead; ``g``
     only when the static loads come from gravity; w[i] described by the DOF names."""
     n, contact = len(config["dofs"]), config["contact"]
+    wheels = config.get("wheels") or [config["wheel"]]
+    if len(wheels) > 1:
+        return _multi_wheel_variables(config, wheels)
     defaults = {"C_H": contact["C_H"], "k_c": contact["k_c"], "contact": contact["law"],
                 "initial": config["initial"], "g": config["g"]}
     skip = {"gravity"} | ({"g"} if config["gravity"] is None else set())
@@ -194,4 +230,31 @@ def linear_vehicle_variables(config: Mapping[str, Any]) -> tuple[Var, ...]:
             detail = config["dof_descriptions"][i - 1]
             var = replace(var, description=f"Displacement of DOF {i}, {what}{': ' + detail if detail else ''}; positive down")
         rows.append(var)
+    return tuple(rows)
+
+
+def _multi_wheel_variables(config: Mapping[str, Any], wheels: list[int]) -> tuple[Var, ...]:
+    """A general vehicle with several wheels: the one-wheel interface's parameters, the
+    wheels' positions a[2..n] (calculated parameters: a property of the vehicle, for the
+    master to check against the track's), inputs u_rail[i], outputs P[i] and w[1..n], every
+    output depending on every input."""
+    n, m = len(config["dofs"]), len(wheels)
+    one = {"dofs": config["dofs"], "dof_descriptions": config["dof_descriptions"], "contact": config["contact"],
+           "initial": config["initial"], "g": config["g"], "gravity": config["gravity"], "wheel": wheels[0]}
+    rails = tuple(f"u_rail[{i}]" for i in range(1, m + 1))
+    rows = [v for v in linear_vehicle_variables(one) if v.causality == PARAMETER]
+    rows += [Var(f"a[{i}]", CALCULATED, FIXED, "m", f"How far wheel {i} (DOF {wheels[i - 1] + 1}, "
+                 f"{config['dofs'][wheels[i - 1]]}) trails wheel 1: the vehicle's contact position",
+                 float(config["positions"][i - 1])) for i in range(2, m + 1)]
+    rows += [Var(r, INPUT, CONTINUOUS, "m", f"Rail surface displacement under wheel {i}, positive down", 0.0)
+             for i, r in enumerate(rails, start=1)]
+    rows += [Var(f"P[{i}]", OUTPUT, CONTINUOUS, "N", f"Contact force of wheel {i} (DOF {wheels[i - 1] + 1}, "
+                 f"{config['dofs'][wheels[i - 1]]}), positive in compression", depends_on=rails)
+             for i in range(1, m + 1)]
+    for i in range(1, n + 1):
+        what = config["dofs"][i - 1] + (f" (wheel {wheels.index(i - 1) + 1} in contact)" if i - 1 in wheels else "")
+        detail = config["dof_descriptions"][i - 1]
+        rows.append(Var(f"w[{i}]", OUTPUT, CONTINUOUS, "m",
+                        f"Displacement of DOF {i}, {what}{': ' + detail if detail else ''}; positive down",
+                        depends_on=rails))
     return tuple(rows)
