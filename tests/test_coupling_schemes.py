@@ -95,7 +95,9 @@ def test_schemes_solve_the_loop_exactly(mode, ordering, update):
     cfg = CouplingConfig(mode=mode, ordering=ordering, update=update, rtol=1e-12, atol_u=1e-20)
     res = simulate(tr, ve, RunPlan(1, cfg, 0.0, 0.01, 1e-3, P_scale=1e5, u_scale=5e-3))
     expected = [exact_P(tr, ve, t) for t in res.t]
-    np.testing.assert_allclose(res.P, expected, rtol=1e-11)
+    # converged: the last update moved P by <= rtol |P| = 1e-12 |P|; through a loop of gain 70
+    # the root may still be up to (1 + 70) such steps away: 7.1e-11 (measured <= 2.1e-11)
+    np.testing.assert_allclose(res.P, expected, rtol=7.1e-11)
     assert res.iterations[1:].max() <= 8
 
 

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -110,6 +111,26 @@ class OffsetFit:
         """Fitted int_0^t h(xi, .) [m/N]; tends to ``static``."""
         t = np.asarray(t, dtype=float)[..., None]
         return (self.mult * (self.residues * np.expm1(self.poles * t) / self.poles).real).sum(-1)
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Plain arrays (e.g. for ``np.savez``); :meth:`from_arrays` gives the fit back exactly."""
+        scalars = [self.xi, self.static, self.alpha_ref, self.alpha_error, self.sup_alpha, self.omega_max]
+        return {"poles": self.poles, "residues": self.residues, "mult": self.mult,
+                "scalars": np.array(scalars, dtype=float)}
+
+    @classmethod
+    def from_arrays(cls, data) -> "OffsetFit":  # noqa: ANN001 - any mapping of arrays (an NpzFile)
+        """The fit of :meth:`to_arrays`; ``ValueError`` if the arrays do not make one."""
+        poles = np.asarray(data["poles"], dtype=complex)
+        residues = np.asarray(data["residues"], dtype=complex)
+        mult = np.asarray(data["mult"], dtype=float)
+        scalars = np.asarray(data["scalars"], dtype=float)
+        if not (poles.ndim == 1 and poles.shape == residues.shape == mult.shape and scalars.shape == (6,)
+                and np.all(poles.real < 0) and np.all(np.isin(mult, (1.0, 2.0)))
+                and np.all(np.isfinite(residues)) and np.all(np.isfinite(scalars))):
+            raise ValueError("the arrays do not hold a stable offset fit")
+        xi, static, a_ref, err, sup, om = (float(x) for x in scalars)
+        return cls(xi, _frozen(poles), _frozen(residues), _frozen(mult), static, a_ref, err, sup, om)
 
 
 def _frozen(x) -> np.ndarray:
@@ -317,19 +338,22 @@ def quasi_static_multi_response(params: TrackParams, v: float, trailing) -> Quas
 
 def dynamic_multi_response(
     params: TrackParams, v: float, trailing, *, preload: bool = False, tol: float = DEFAULT_TOL,
-    coupling_tol: float = DEFAULT_COUPLING_TOL,
+    coupling_tol: float = DEFAULT_COUPLING_TOL, fit: Callable[..., OffsetFit] | None = None,
 ) -> DynamicMultiResponse:
     """Dynamic response for contacts a_i [m] behind contact 1: self term fitted to ``tol``,
-    each distinct offset xi_i - xi_j = a_j - a_i != 0 to ``coupling_tol`` (cached fits)."""
+    each distinct offset xi_i - xi_j = a_j - a_i != 0 to ``coupling_tol`` (cached fits).
+    ``fit(params, v, xi, tol)`` replaces :func:`fit_offset_receptance` (e.g. a cache of fits
+    kept on disk: the far offsets of a car take tens of seconds)."""
+    fit = fit_offset_receptance if fit is None else fit
     v = check_speed(params, v)
     a = check_trailing(trailing)
     kept, dropped = [], []
     for i in range(a.size):
         for j in range(a.size):
             xi = float(a[j] - a[i])  # xi_i - xi_j with xi = -a
-            fit = fit_offset_receptance(params, v, xi, float(tol if xi == 0.0 else coupling_tol))
-            if fit.dropped:
-                dropped.append((i, j, xi, fit.sup_alpha))
+            f = fit(params, v, xi, float(tol if xi == 0.0 else coupling_tol))
+            if f.dropped:
+                dropped.append((i, j, xi, f.sup_alpha))
             else:
-                kept.append((i, j, fit))
+                kept.append((i, j, f))
     return DynamicMultiResponse(a.size, tuple(kept), tuple(dropped), bool(preload))

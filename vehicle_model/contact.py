@@ -67,17 +67,99 @@ def solve_implicit_contact(contact: ContactParams, d: float, s: float) -> float:
 _MAX_NEWTON_N = 50
 
 
-def _law_residual(law: ContactLaw, contact: ContactParams, P: float, xi: float, s: float) -> tuple[float, float, float]:
-    """(R, dR/dP_i, dR/dxi) of wheel i's contact equation R = 0, R in N (the permanent
-    constraint xi = 0 divided by the wheel's compliance s, so every row compares alike)."""
-    if law is ContactLaw.PERMANENT:
-        return xi / s, 0.0, 1.0 / s
-    if law is ContactLaw.LINEAR:
-        return P - contact.k_c * xi, 1.0, -contact.k_c
-    if xi > 0.0:
-        root = math.sqrt(xi)
-        return P - contact.C_H * xi * root, 1.0, -1.5 * contact.C_H * root
-    return P, 1.0, 0.0
+def _solve_small(J: list[list[float]], R: list[float]) -> list[float]:
+    """x with J x = R by Gaussian elimination with partial pivoting (n <= ~6, plain floats:
+    faster than a LAPACK call at this size).  J is regular (see the caller)."""
+    n = len(R)
+    A = [row[:] + [R[i]] for i, row in enumerate(J)]
+    for k in range(n):
+        p = max(range(k, n), key=lambda i: abs(A[i][k]))
+        A[k], A[p] = A[p], A[k]
+        pivot = A[k][k]
+        for i in range(k + 1, n):
+            f = A[i][k] / pivot
+            if f != 0.0:
+                Ai, Ak = A[i], A[k]
+                for j in range(k, n + 1):
+                    Ai[j] -= f * Ak[j]
+    x = [0.0] * n
+    for k in range(n - 1, -1, -1):
+        Ak = A[k]
+        x[k] = (Ak[n] - sum(Ak[j] * x[j] for j in range(k + 1, n))) / Ak[k]
+    return x
+
+
+class ImplicitContacts:
+    """The n-wheel implicit contact solve of one step size: P = solve(d) (see
+    :func:`solve_implicit_contacts`), with the step's compliance S prepared once."""
+
+    def __init__(self, contacts: tuple[ContactParams, ...], S: "np.ndarray") -> None:
+        import numpy as np
+
+        self.contacts, self.S = tuple(contacts), np.asarray(S, dtype=float)
+        self.n = len(self.contacts)
+        self.laws = [c.law for c in self.contacts]
+        self._S = self.S.tolist()
+        self._hertz = [law is ContactLaw.HERTZ for law in self.laws]
+        self._kind = ("permanent" if all(law is ContactLaw.PERMANENT for law in self.laws) else
+                      "linear" if all(law is ContactLaw.LINEAR for law in self.laws) else "mixed")
+        if self._kind == "linear":
+            k = np.array([c.k_c for c in self.contacts])
+            self._lin = (np.eye(self.n) + k[:, None] * self.S, k)
+
+    def _residual(self, dl: list[float], P: list[float]) -> tuple[list[float], list[list[float]]]:
+        """R [N] and dR/dP of every wheel's law: P - law(xi) (a Hertz wheel off the rail:
+        P), the permanent constraint xi = 0 divided by the wheel's compliance s_ii so that
+        every row compares alike."""
+        n, Sl = self.n, self._S
+        R, J = [0.0] * n, []
+        for i in range(n):
+            row, c, law = Sl[i], self.contacts[i], self.laws[i]
+            xi = dl[i] - sum(row[j] * P[j] for j in range(n))
+            if law is ContactLaw.PERMANENT:
+                R[i], d_p, d_xi = xi / row[i], 0.0, 1.0 / row[i]
+            elif law is ContactLaw.LINEAR:
+                R[i], d_p, d_xi = P[i] - c.k_c * xi, 1.0, -c.k_c
+            elif xi > 0.0:
+                root = math.sqrt(xi)
+                R[i], d_p, d_xi = P[i] - c.C_H * xi * root, 1.0, -1.5 * c.C_H * root
+            else:
+                R[i], d_p, d_xi = P[i], 1.0, 0.0
+            Ji = [-d_xi * s for s in row]
+            Ji[i] += d_p
+            J.append(Ji)
+        return R, J
+
+    def __call__(self, d: "np.ndarray") -> "np.ndarray":
+        import numpy as np
+
+        if self._kind == "permanent":
+            return np.linalg.solve(self.S, d)
+        if self._kind == "linear":
+            A, k = self._lin
+            return np.linalg.solve(A, k * d)
+        n, Sl, hertz = self.n, self._S, self._hertz
+        dl = [float(x) for x in d]
+        P = [solve_implicit_contact(c, dl[i], Sl[i][i]) for i, c in enumerate(self.contacts)]
+        R, J = self._residual(dl, P)
+        scale = max(abs(dl[i] / Sl[i][i]) for i in range(n))  # the force that would close the largest gap [N]
+        for _ in range(_MAX_NEWTON_N):
+            norm = max(abs(r) for r in R)
+            if norm <= 1e-14 * max(scale, max(abs(p) for p in P), 1e-300):
+                break
+            step = _solve_small(J, R)
+            lam = 1.0
+            while True:
+                trial = [P[i] - lam * step[i] for i in range(n)]
+                trial = [max(x, 0.0) if hertz[i] else x for i, x in enumerate(trial)]  # a Hertz force is never < 0
+                R_trial, J_trial = self._residual(dl, trial)
+                if max(abs(r) for r in R_trial) < norm or lam < 1e-6:
+                    break
+                lam *= 0.5
+            if trial == P:
+                break
+            P, R, J = trial, R_trial, J_trial
+        return np.array(P)
 
 
 def solve_implicit_contacts(contacts: tuple[ContactParams, ...], d: "np.ndarray", S: "np.ndarray") -> "np.ndarray":
@@ -89,47 +171,7 @@ def solve_implicit_contacts(contacts: tuple[ContactParams, ...], d: "np.ndarray"
     xi_i = 0).  Newton's method on R(P) = 0, from the wheels' uncoupled solutions (exact
     when S is diagonal), with a backtracking line search on |R|; the Jacobian stays
     regular (S is positive definite, every law non-decreasing).  Hertz wheels that lift
-    off get P_i = 0 exactly.
+    off get P_i = 0 exactly.  Plain floats: n is a handful of wheels, and this runs for
+    every evaluation of every step (:class:`ImplicitContacts` prepares S once per step size).
     """
-    import numpy as np
-
-    n = len(contacts)
-    laws = [c.law for c in contacts]
-    if all(law is ContactLaw.PERMANENT for law in laws):
-        return np.linalg.solve(S, d)
-    if all(law is ContactLaw.LINEAR for law in laws):
-        k = np.array([c.k_c for c in contacts])
-        return np.linalg.solve(np.eye(n) + k[:, None] * S, k * d)
-    P = np.array([solve_implicit_contact(c, float(d[i]), float(S[i, i])) for i, c in enumerate(contacts)])
-
-    def residual(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        xi = d - S @ P
-        R, J = np.empty(n), np.empty((n, n))
-        for i, c in enumerate(contacts):
-            r, dP, dxi = _law_residual(laws[i], c, float(P[i]), float(xi[i]), float(S[i, i]))
-            R[i] = r
-            J[i] = -dxi * S[i]
-            J[i, i] += dP
-        return R, J
-
-    R, J = residual(P)
-    scale = float(np.abs(d / np.diag(S)).max())  # the force that would close the largest gap [N]
-    for _ in range(_MAX_NEWTON_N):
-        norm = np.abs(R).max()
-        if norm <= 1e-14 * max(scale, np.abs(P).max(), 1e-300):
-            break
-        step = np.linalg.solve(J, R)
-        lam = 1.0
-        while True:
-            trial = P - lam * step
-            if any(laws[i] is ContactLaw.HERTZ for i in range(n)):
-                hertz = np.array([law is ContactLaw.HERTZ for law in laws])
-                trial = np.where(hertz, np.maximum(trial, 0.0), trial)  # a Hertz force is never < 0
-            R_trial, J_trial = residual(trial)
-            if np.abs(R_trial).max() < norm or lam < 1e-6:
-                break
-            lam *= 0.5
-        if np.array_equal(trial, P):
-            break
-        P, R, J = trial, R_trial, J_trial
-    return P
+    return ImplicitContacts(contacts, S)(d)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .contact import contact_force, solve_implicit_contact, solve_implicit_contacts, static_compression
+from .contact import ImplicitContacts, contact_force, solve_implicit_contact, static_compression
 from .linear import LinearVehicle
 from .load import ExtraLoad
 from .params import ContactLaw, ContactParams, InitialState, parse_enum
@@ -123,7 +123,7 @@ class NewmarkStepper:
             if self._multi:  # x1 = x_pred - s_mat P1; S_ww the wheels' compliance matrix
                 s_mat = k_inv @ veh.E
                 sv = np.vstack([s_mat, (2.0 / h) * s_mat, (4.0 / (h * h)) * s_mat])
-                f = (T, t0, sv, s_mat[self._wheels])
+                f = (T, t0, sv, ImplicitContacts(self.contacts, s_mat[self._wheels]))
             else:
                 s_vec = k_inv @ veh.e_w  # x1 = x_pred - s_vec * P1
                 sv = np.concatenate([s_vec, (2.0 / h) * s_vec, (4.0 / (h * h)) * s_vec])
@@ -150,8 +150,8 @@ class NewmarkStepper:
                 X_pred = X_pred + self._load[h] * F1  # a new array: the cached prediction stays
         if self._multi:
             u = np.asarray(u_end, dtype=float)
-            P = solve_implicit_contacts(self.contacts, X_pred[self._wheels] - u, s)
-            return VehicleState(X_pred - sv @ P, _value(u), _value(P))
+            P = s(X_pred[self._wheels] - u)
+            return VehicleState(X_pred - sv @ P, tuple(u.tolist()), tuple(P.tolist()))
         P1 = solve_implicit_contact(self.contact, X_pred.item(self._wheel) - u_end, s)
         return VehicleState(X_pred - sv * P1, float(u_end), P1)
 

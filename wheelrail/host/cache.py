@@ -40,7 +40,7 @@ def _cache_folder(scenario: Scenario, source: str) -> Path:
 
 def check_fmus(scenario: Scenario, track: Path, vehicle: Path, source: str | None = None) -> None:
     """Refuse Track.fmu and Vehicle.fmu that were not built for ``scenario``."""
-    check_build(track, BuildRecord("Track"), source)
+    check_build(track, BuildRecord("Track", contacts=scenario.n_contacts), source)
     check_build(vehicle, BuildRecord.vehicle_of(scenario), source)
 
 

@@ -14,6 +14,7 @@ from ..atomic import atomic_write_bytes
 from ..cosim.master import SimulationResult
 from ..model.choices import ContactLaw
 from ..model.scenario import Scenario
+from .gauges import GaugeSeries, gauges
 
 #: Files a run writes into its folder.
 RUN_FILES = ("timeseries.csv", "summary.json", "plot.png")
@@ -67,8 +68,53 @@ def contact_loss_intervals(t: np.ndarray, P: np.ndarray) -> list[list[float]]:
     return out
 
 
-def summary(scenario: Scenario, result: SimulationResult) -> dict[str, Any]:
+def _gauge_summary(g: GaugeSeries | None, scenario: Scenario) -> dict[str, Any]:
+    if g is None:
+        return {}
+    return {"gauges": [
+        {"x_obs": x, "w_max": float(w.max()), "w_bar_max": float(w.max() / scenario.w_static),
+         "M_max": float(M.max()), "M_min": float(M.min())}
+        for x, w, M in zip(g.x_obs, g.w, g.M)
+    ]}
+
+
+def _summary_multi(scenario: Scenario, result: SimulationResult, g: GaugeSeries | None) -> dict[str, Any]:
+    """Several wheels: per-wheel extremes and contact losses, and over all wheels the keys a
+    one-wheel summary has (maxima and minima over the wheels, the longest loss)."""
+    ws, P0 = scenario.w_static, scenario.P0
+    hertz = scenario.contact == ContactLaw.HERTZ
+    wheels = []
+    for i in range(result.n_contacts):
+        intervals = contact_loss_intervals(result.t, result.P[i]) if hertz else []
+        wheels.append({
+            "wheel": i + 1, "trailing_m": scenario.trailing[i],
+            "P_max_over_P0": float(result.P[i].max() / P0), "P_min_over_P0": float(result.P[i].min() / P0),
+            "w0_bar_max": float(result.w0[i].max() / ws), "contact_loss": intervals,
+            "contact_loss_s": float(sum(b - a for a, b in intervals) + scenario.step * len(intervals)),
+        })
+    it = result.iterations[1:]
+    s: dict[str, Any] = {
+        "P0": P0, "w_static": ws, "n_contacts": result.n_contacts,
+        "w0_bar_max": max(w["w0_bar_max"] for w in wheels),
+        "P_max": float(result.P.max()), "P_min": float(result.P.min()),
+        "contact_loss": [w["contact_loss"] for w in wheels],
+        "contact_loss_s": max(w["contact_loss_s"] for w in wheels),
+        "wheels": wheels,
+    }
+    s.update(_gauge_summary(g, scenario))
+    s.update(
+        iterations_mean=float(np.mean(it)) if it.size else 0.0,
+        iterations_max=int(np.max(it)) if it.size else 0,
+        steps=int(it.size), flagged_steps=int(result.flagged.sum()), wall_s=result.wall_s,
+        status=result.status, message=result.message, scenario=scenario.to_dict(),
+    )
+    return s
+
+
+def summary(scenario: Scenario, result: SimulationResult, g: GaugeSeries | None = None) -> dict[str, Any]:
     """The run's key numbers (SI units; *_bar are normalised by w_static = P0 alpha(0))."""
+    if result.n_contacts > 1:
+        return _summary_multi(scenario, result, g)
     ws = scenario.w_static
     s: dict[str, Any] = {
         "P0": scenario.P0,
@@ -93,16 +139,43 @@ def summary(scenario: Scenario, result: SimulationResult) -> dict[str, Any]:
         message=result.message,
         scenario=scenario.to_dict(),
     )
+    s.update(_gauge_summary(g, scenario))
     return s
 
 
-def timeseries_csv(scenario: Scenario, result: SimulationResult) -> bytes:
+def _dof_names(scenario: Scenario) -> list[str]:
+    spec = scenario.vehicle_spec()
+    return [f"w{i}" for i in range(1, scenario.n_masses + 1)] if spec is None else list(spec.dofs)
+
+
+def _gauge_columns(g: GaugeSeries | None) -> list[tuple[str, np.ndarray]]:
+    if g is None:
+        return []
+    return [(f"w_obs_{k}", w) for k, w in enumerate(g.w, start=1)] + [
+        (f"M_obs_{k}", M) for k, M in enumerate(g.M, start=1)]
+
+
+def timeseries_csv(scenario: Scenario, result: SimulationResult, g: GaugeSeries | None = None) -> bytes:
+    """One row per communication point.  One wheel: t, w0, w1..wN, P, z, the normalised
+    w0_bar..wN_bar, iterations, flagged.  Several: t, P_1..P_n, w0_1..w0_n (rail deflection
+    under each wheel, without the irregularity), z_1..z_n, w0_1_bar..w0_n_bar, the vehicle's
+    DOFs by name, iterations, flagged.  Gauges (x_obs): w_obs_k [m] and M_obs_k [N.m]."""
     ws = scenario.w_static
     n = len(result.w)
-    cols = [("t", result.t), ("w0", result.w0)]
-    cols += [(f"w{i}", result.w[i - 1]) for i in range(1, n + 1)]
-    cols += [("P", result.P), ("z", result.z), ("w0_bar", result.w0 / ws)]
-    cols += [(f"w{i}_bar", result.w[i - 1] / ws) for i in range(1, n + 1)]
+    if result.n_contacts > 1:
+        m = result.n_contacts
+        cols = [("t", result.t)]
+        cols += [(f"P_{i}", result.P[i - 1]) for i in range(1, m + 1)]
+        cols += [(f"w0_{i}", result.w0[i - 1]) for i in range(1, m + 1)]
+        cols += [(f"z_{i}", result.z[i - 1]) for i in range(1, m + 1)]
+        cols += [(f"w0_{i}_bar", result.w0[i - 1] / ws) for i in range(1, m + 1)]
+        cols += list(zip(_dof_names(scenario), result.w))
+    else:
+        cols = [("t", result.t), ("w0", result.w0)]
+        cols += [(f"w{i}", result.w[i - 1]) for i in range(1, n + 1)]
+        cols += [("P", result.P), ("z", result.z), ("w0_bar", result.w0 / ws)]
+        cols += [(f"w{i}_bar", result.w[i - 1] / ws) for i in range(1, n + 1)]
+    cols += _gauge_columns(g)
     cols += [("iterations", result.iterations), ("flagged", result.flagged.astype(int))]
     buf = io.StringIO()
     buf.write(",".join(name for name, _ in cols) + "\n")
@@ -111,13 +184,56 @@ def timeseries_csv(scenario: Scenario, result: SimulationResult) -> bytes:
     return buf.getvalue().encode()
 
 
-def plot_png(scenario: Scenario, result: SimulationResult) -> bytes:
-    """Panels like the paper's Fig. 7–8: normalised deflections against t, and P/P0."""
+def _plot_multi(scenario: Scenario, result: SimulationResult, g: GaugeSeries | None, plt) -> Any:
+    """Several wheels: each wheel's rail deflection and contact force; the gauges' deflection
+    (and bending moment) as the vehicle passes."""
+    ws, P0 = scenario.w_static, scenario.P0
+    rows = 3 if g is not None else 2
+    fig, axes = plt.subplots(rows, 1, figsize=(8, 2.6 * rows + 0.6), sharex=True)
+    for i in range(result.n_contacts):
+        label = f"wheel {i + 1} (a = {scenario.trailing[i]:g} m)"
+        axes[0].plot(result.t, result.w0[i] / ws, lw=0.9, label=label)
+        axes[1].plot(result.t, result.P[i] / P0, lw=0.8, label=label)
+    axes[0].set_ylabel(r"$\bar w_{0,i}$ (rail under wheel i)")
+    axes[0].set_title(f"{scenario.name}: {scenario.description}", fontsize=9)
+    axes[1].set_ylabel(r"$P_i/P_0$")
+    for ax in axes[:2]:
+        ax.legend(loc="upper right", fontsize=7, ncol=2)
+    if g is not None:
+        ax, twin = axes[2], axes[2].twinx()
+        for x, w, M in zip(g.x_obs, g.w, g.M):
+            ax.plot(result.t, w / ws, lw=1.0, label=f"deflection at x = {x:g} m")
+            twin.plot(result.t, M / 1e3, lw=0.7, ls="--", label=f"moment at x = {x:g} m")
+            for a in scenario.trailing:  # when each wheel passes the gauge
+                ax.axvline((x + a) / scenario.v, color="0.8", lw=0.6, zorder=0)
+        ax.set_ylabel(r"$w(x_{obs})/w_{static}$")
+        twin.set_ylabel("M [kN m]")
+        ax.legend(loc="upper left", fontsize=7)
+        twin.legend(loc="upper right", fontsize=7)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    return fig
+
+
+def plot_png(scenario: Scenario, result: SimulationResult, g: GaugeSeries | None = None) -> bytes:
+    """Panels like the paper's Fig. 7–8: normalised deflections against t, and P/P0 (each
+    wheel's, and the gauges', for several wheels)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    fig = _plot_multi(scenario, result, g, plt) if result.n_contacts > 1 or g is not None else _plot_one(
+        scenario, result, plt)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _plot_one(scenario: Scenario, result: SimulationResult, plt) -> Any:
     ws = scenario.w_static
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, height_ratios=[3, 1.3])
     ax1.plot(result.t, result.w0 / ws, label=r"$\bar w_0$ (rail)", lw=1.2)
@@ -131,19 +247,16 @@ def plot_png(scenario: Scenario, result: SimulationResult) -> bytes:
     ax2.set_ylabel(r"$P/P_0$")
     ax2.set_xlabel("t [s]")
     ax2.grid(alpha=0.3)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120)
-    plt.close(fig)
-    return buf.getvalue()
+    return fig
 
 
 def write_run(out_dir: str | Path, scenario: Scenario, result: SimulationResult, plot: bool = True) -> dict[str, Any]:
     """Write timeseries.csv, summary.json (and plot.png) into out_dir; return the summary."""
     d = Path(out_dir)
-    summ = summary(scenario, result)
-    atomic_write_bytes(d / "timeseries.csv", timeseries_csv(scenario, result))
+    g = gauges(scenario, result)
+    summ = summary(scenario, result, g)
+    atomic_write_bytes(d / "timeseries.csv", timeseries_csv(scenario, result, g))
     if plot:
-        atomic_write_bytes(d / "plot.png", plot_png(scenario, result))
+        atomic_write_bytes(d / "plot.png", plot_png(scenario, result, g))
     atomic_write_bytes(d / "summary.json", json_bytes(summ))
     return summ

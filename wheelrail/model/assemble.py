@@ -38,7 +38,10 @@ def track_setup(scenario: Scenario, trailing: tuple[float, ...] | None = None) -
     elif scenario.track_model == TrackModel.DYNAMIC:
         from track_model.multi_contact import dynamic_multi_response
 
-        response = dynamic_multi_response(scenario.track_params(), scenario.v, trailing, preload=preload)
+        from .fit_cache import cached_fit  # the far offsets' fits take seconds: kept on disk
+
+        response = dynamic_multi_response(scenario.track_params(), scenario.v, trailing, preload=preload,
+                                          fit=cached_fit)
     return TrackSetup(
         scenario.track_params(), scenario.v, scenario.irregularity_model(), response, scenario.track_hold, trailing,
     )

@@ -37,7 +37,7 @@ class BuildRecord:
         spec = scenario.vehicle_spec()
         if spec is None:
             return cls("Vehicle", CHAIN, scenario.n_masses)
-        return cls("Vehicle", FILE, spec.n, spec.digest())
+        return cls("Vehicle", FILE, spec.n, spec.digest(), contacts=spec.n_contacts)
 
     def describe(self) -> str:
         """In words, for messages: "a chain of 3 masses", "the vehicle file resilient... (digest)"."""

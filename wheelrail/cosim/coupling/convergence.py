@@ -19,11 +19,14 @@ class ConvergenceMeasure:
     rtol: float
     atol: tuple[float, ...]
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_atol", np.asarray(self.atol, dtype=float))
+
     def measure(self, old: np.ndarray, new: np.ndarray) -> tuple[float, bool]:
         if new.size == 1:
             n = float(new[0])
             ratio = abs(n - float(old[0])) / (self.atol[0] + self.rtol * abs(n))
             return ratio, ratio <= 1.0
-        bound = np.asarray(self.atol) + self.rtol * np.abs(new)
+        bound = self._atol + self.rtol * np.abs(new)
         ratio = float(np.max(np.abs(new - old) / bound))
         return ratio, ratio <= 1.0

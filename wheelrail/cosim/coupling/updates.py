@@ -6,9 +6,10 @@ that interface quantities of different units are comparable.
 """
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
 import math
+from abc import ABC, abstractmethod
 from collections import deque
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -18,6 +19,10 @@ class InterfaceUpdate(ABC):
 
     def begin_step(self) -> None:
         """Start a new step (a new fixed-point problem close to the last one)."""
+
+    def forget(self) -> None:
+        """Drop what was learnt of the map (it belongs to another contact regime)."""
+        self.begin_step()
 
     @abstractmethod
     def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
@@ -110,26 +115,12 @@ class IQNILS(InterfaceUpdate):
                 return step_cols[-1]
         return None
 
-    def _columns(self) -> tuple[np.ndarray, np.ndarray] | None:
+    def _columns(self) -> _FilteredQR | None:
         cols = list(reversed(self._cols))
         if self.reuse > 0:
             for step_cols in self._old:
                 cols.extend(reversed(step_cols))
-        if not cols:
-            return None
-        V_keep, W_keep, Q = [], [], []
-        for v, w in cols:
-            q = v.copy()
-            for qi in Q:
-                q -= (qi @ q) * qi
-            nq = float(np.linalg.norm(q))
-            if nq > self.filter_eps * float(np.linalg.norm(v)) and nq > 0.0:
-                Q.append(q / nq)
-                V_keep.append(v)
-                W_keep.append(w)
-            if len(Q) == v.size:
-                break
-        return np.column_stack(V_keep), np.column_stack(W_keep)
+        return _filtered_columns(cols, self.filter_eps) if cols else None
 
     def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
         r = x_tilde - x
@@ -148,9 +139,51 @@ class IQNILS(InterfaceUpdate):
         cols = self._columns()
         if cols is None:
             return x + self.omega0 * r
-        V, W = cols
-        a, *_ = np.linalg.lstsq(V, -r, rcond=None)
-        return x_tilde + W @ a
+        out = x_tilde.copy()
+        for a_j, w_j in zip(cols.least_squares(-r), cols.W):
+            out += a_j * w_j
+        return out
+
+
+@dataclass
+class _FilteredQR:
+    """The kept secant columns as V = Q R (modified Gram-Schmidt, newest first) with their W."""
+
+    Q: list[np.ndarray]
+    R: list[list[float]]  # R[j]: column j of R, entries 0..j
+    W: list[np.ndarray]
+
+    def least_squares(self, b: np.ndarray) -> list[float]:
+        """a = argmin |V a - b| = R^-1 Q^T b (back substitution)."""
+        m = len(self.Q)
+        y = [float(q @ b) for q in self.Q]
+        a = [0.0] * m
+        for i in range(m - 1, -1, -1):
+            a[i] = (y[i] - sum(self.R[j][i] * a[j] for j in range(i + 1, m))) / self.R[i][i]
+        return a
+
+
+def _filtered_columns(cols: list[tuple[np.ndarray, np.ndarray]], eps: float) -> _FilteredQR | None:
+    """The (v, w) column pairs given newest first, filtered: a column whose residual difference
+    v adds a new direction below ``eps`` of its norm is dropped (QR filter), at most dim v."""
+    Q: list[np.ndarray] = []
+    R: list[list[float]] = []
+    W: list[np.ndarray] = []
+    for v, w in cols:
+        q = v.copy()
+        coeffs = []
+        for qi in Q:
+            c = float(qi @ q)
+            q -= c * qi
+            coeffs.append(c)
+        nq = math.sqrt(float(q @ q))
+        if nq > eps * math.sqrt(float(v @ v)) and nq > 0.0:
+            Q.append(q / nq)
+            R.append([*coeffs, nq])
+            W.append(w)
+        if len(Q) == v.size:
+            break
+    return _FilteredQR(Q, R, W) if Q else None
 
 
 class Bracket:
@@ -360,20 +393,19 @@ class Safeguarded(InterfaceUpdate):
             self._since_best += 1
 
     def _fresh_model(self) -> None:
-        self.inner.begin_step()
-        if isinstance(self.inner, IQNILS):
-            self.inner.forget()
+        self.inner.forget()
 
     def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
         zero, negative = x_tilde == 0.0, x_tilde < 0.0
         self._zero_seen = zero if self._zero_seen is None else self._zero_seen | zero
         self._negative_seen = negative if self._negative_seen is None else self._negative_seen | negative
         unilateral = self._zero_seen & ~self._negative_seen
+        any_unilateral = bool(unilateral.any())  # none: every wheel in contact so far (the usual step)
         if self._newton is not None:
             self._newton.lower = unilateral
             return self._newton.next(x, x_tilde)
         off = zero & unilateral
-        if self._anchor is not None and not np.array_equal(off, self._anchor[1]):
+        if self._anchor is not None and (any_unilateral or self._anchor[1].any()) and not np.array_equal(off, self._anchor[1]):
             if self._halvings < REGIME_HALVINGS:  # back towards the regime's last point
                 self._halvings += 1
                 self._trial = 0.5 * self._trial
@@ -386,11 +418,10 @@ class Safeguarded(InterfaceUpdate):
             self._newton = _NewtonSearch(xb, xtb, unilateral)
             return self._newton.first()
         proposal = self.inner.update(x, x_tilde)
-        if not np.all(np.isfinite(proposal)):
+        if not math.isfinite(float(proposal.sum())):  # a NaN or inf anywhere reaches the sum
             self._fresh_model()
             proposal = x_tilde.copy()
-        proposal = np.where(off, 0.0, np.where(unilateral, np.maximum(proposal, 0.0), proposal))
+        if any_unilateral:
+            proposal = np.where(off, 0.0, np.where(unilateral, np.maximum(proposal, 0.0), proposal))
         self._anchor, self._trial = (x.copy(), off), proposal - x
         return proposal
-
-

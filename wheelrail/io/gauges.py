@@ -1,0 +1,56 @@
+"""Gauges on the rail: the deflection and bending moment at fixed track positions (scenario
+key ``x_obs``) as the vehicle passes, computed after a run from its contact-force history
+through the rail's Green's function (:func:`track_model.observation.observe`) on the dynamic
+track, through the steady deflection and moment lines alpha(0; v, xi) on the quasi-static one
+(the same model as its contacts: Eq. 5 at every offset).
+
+Track.fmu does not output them: the fixed-frame response takes ~5000 wavenumber modes per
+load (the moving-frame realisation the FMU steps covers the contacts only), about 100 times a
+step's cost, while after the run it is one vectorised pass over the history.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from track_model.observation import RingGrid, observe
+from track_model.offset_receptance import deflection_line, moment_line
+
+from ..cosim.master import SimulationResult
+from ..model.choices import InitialState, TrackModel
+from ..model.scenario import Scenario
+
+#: Ring circumference [m] at least this many times the farthest contact-gauge distance
+#: (the ring's images of the response stay 3/4 of it away; track_model.observation).
+RING_MARGIN = 4.0
+
+
+@dataclass(frozen=True)
+class GaugeSeries:
+    """w [m] and M [N.m], one row per gauge x_obs [m], one column per communication point."""
+
+    x_obs: tuple[float, ...]
+    w: np.ndarray
+    M: np.ndarray
+
+
+def gauges(scenario: Scenario, result: SimulationResult) -> GaugeSeries | None:
+    """The gauges' series of a run, or None without ``x_obs``."""
+    if not scenario.x_obs:
+        return None
+    P = result.P.T if result.P.ndim == 2 else result.P[:, None]
+    a = np.asarray(scenario.trailing)
+    x = np.asarray(scenario.x_obs)
+    if scenario.track_model == TrackModel.QUASI_STATIC:
+        # xi = x_obs - x_j(t): the gauge's position in contact j's moving frame
+        xi = x[:, None, None] - (scenario.v * result.t[None, :, None] - a[None, None, :])
+        p, v = scenario.track_params(), scenario.v
+        w = np.einsum("otj,jt->ot", deflection_line(p, v, xi), P.T)
+        M = np.einsum("otj,jt->ot", moment_line(p, v, xi), P.T)
+        return GaugeSeries(tuple(scenario.x_obs), w, M)
+    span = float(np.abs(x[None, :, None] - (scenario.v * result.t[:, None, None] - a[None, None, :])).max())
+    grid = RingGrid(length=max(RingGrid().length, RING_MARGIN * span * 1.01))
+    obs = observe(scenario.track_params(), scenario.v, scenario.trailing, result.t, P, scenario.x_obs,
+                  preload=scenario.initial == InitialState.STATIC, grid=grid)
+    return GaugeSeries(tuple(scenario.x_obs), obs.w.T.copy(), obs.M.T.copy())

@@ -1,0 +1,93 @@
+"""The dynamic track's rational fits per contact offset, kept on disk between runs.
+
+A car's far offsets (15-20 m) take ~100 pole pairs each and 5-7 s of vector fitting
+(:func:`track_model.multi_contact.fit_offset_receptance`); a process caches them in memory,
+this module across processes: ``wheelrail run``, sweeps and every Track.fmu instantiation
+(the FMU builds its track through :func:`wheelrail.model.assemble.track_setup`).
+
+One ``.npz`` per fit in ``$WHEELRAIL_CACHE/fits`` (default ``~/.cache/wheelrail/fits``, as the
+FMU cache), named by a digest of everything the fit depends on: the track parameters, v, the
+offset, the tolerance and the source of the fitting code, so a changed fit never comes from
+an old file.  Files land atomically; one that cannot be read as a stable fit is refitted and
+replaced; a folder that cannot be written only costs the refit.  ``WHEELRAIL_FIT_CACHE=off``
+turns the disk cache off.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+import io
+import json
+import os
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+import track_model
+from track_model.multi_contact import DEFAULT_COUPLING_TOL, OffsetFit, fit_offset_receptance
+from track_model.params import TrackParams
+
+from ..atomic import atomic_write_bytes
+
+#: Environment variable: "off" disables the disk cache.
+FIT_CACHE_ENV = "WHEELRAIL_FIT_CACHE"
+#: The modules whose source a fit depends on.
+_FIT_SOURCES = ("multi_contact.py", "realisation.py", "offset_receptance.py", "receptance.py", "green.py", "params.py")
+
+
+def fit_cache_dir() -> Path | None:
+    """$WHEELRAIL_CACHE/fits (else $XDG_CACHE_HOME/wheelrail/fits, else ~/.cache/wheelrail/fits);
+    None when $WHEELRAIL_FIT_CACHE is "off"."""
+    if os.environ.get(FIT_CACHE_ENV, "").strip().lower() == "off":
+        return None
+    base = os.environ.get("WHEELRAIL_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "wheelrail")
+    return Path(base) / "fits"
+
+
+@functools.cache
+def _code_digest() -> str:
+    h = hashlib.sha256()
+    folder = Path(track_model.__file__).resolve().parent
+    for name in _FIT_SOURCES:
+        h.update(name.encode())
+        h.update((folder / name).read_bytes())
+    return h.hexdigest()
+
+
+def fit_key(params: TrackParams, v: float, xi: float, tol: float) -> str:
+    """The digest naming the fit of (params, v, xi, tol) made by the current code."""
+    data = {"params": dataclasses.asdict(params), "v": float(v), "xi": float(xi), "tol": float(tol),
+            "code": _code_digest()}
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:32]
+
+
+def _load(path: Path) -> OffsetFit | None:
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return OffsetFit.from_arrays(data)
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+        return None  # absent, truncated or foreign: refit
+
+
+def cached_fit(params: TrackParams, v: float, xi: float, tol: float = DEFAULT_COUPLING_TOL) -> OffsetFit:
+    """:func:`~track_model.multi_contact.fit_offset_receptance`, from the disk cache when it
+    holds the fit (the arguments must be those of that function)."""
+    folder = fit_cache_dir()
+    if folder is None:
+        return fit_offset_receptance(params, v, xi, tol)
+    path = folder / f"offset-{fit_key(params, v, xi, tol)}.npz"
+    fit = _load(path)
+    if fit is not None:
+        return fit
+    fit = fit_offset_receptance(params, v, xi, tol)
+    buf = io.BytesIO()
+    np.savez(buf, **fit.to_arrays())
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(path, buf.getvalue())
+    except OSError:
+        pass  # a read-only or full disk: the next run fits again
+    return fit
