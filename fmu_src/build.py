@@ -144,7 +144,8 @@ def build_coupled_fmu(scenario: Scenario, out_dir: str | Path) -> Path:
     data["vehicle_file"] = ""
     config = {"scenario": data, "vehicle_file": COUPLED_VEHICLE_FILE if extra else None}
     vehicle = BuildRecord.vehicle_of(scenario)
-    record = BuildRecord("WheelRail", vehicle.vehicle, vehicle.n_dofs, vehicle.vehicle_digest)
+    record = BuildRecord("WheelRail", vehicle.vehicle, vehicle.n_dofs, vehicle.vehicle_digest,
+                         contacts=scenario.n_contacts)
     return _build(COUPLED_SCRIPT, Path(out_dir) / "WheelRail.fmu", table, {COUPLED_CONFIG: config}, record,
                   extra=extra)
 

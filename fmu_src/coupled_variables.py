@@ -83,12 +83,24 @@ def coupled_variables(scenario: Scenario) -> tuple[Var, ...]:
     rows.append(Var("F_ext", INPUT, CONTINUOUS, "N",
                     f"External vertical force on the car body ({body}), positive down; the value set at "
                     "communication point t is held over the step to t + H", 0.0))
-    rows += [
-        Var("P", OUTPUT, CONTINUOUS, "N", "Contact force, positive in compression"),
-        Var("w0", OUTPUT, CONTINUOUS, "m", "Rail deflection under the wheel, positive down"),
-        Var("z", OUTPUT, CONTINUOUS, "m", "Rail irregularity under the wheel at x = v t, positive down"),
-        Var("u_rail", OUTPUT, CONTINUOUS, "m", "Rail surface displacement under the wheel, w0 + z, positive down"),
-    ]
+    m = scenario.n_contacts
+    if m == 1:
+        rows += [
+            Var("P", OUTPUT, CONTINUOUS, "N", "Contact force, positive in compression"),
+            Var("w0", OUTPUT, CONTINUOUS, "m", "Rail deflection under the wheel, positive down"),
+            Var("z", OUTPUT, CONTINUOUS, "m", "Rail irregularity under the wheel at x = v t, positive down"),
+            Var("u_rail", OUTPUT, CONTINUOUS, "m", "Rail surface displacement under the wheel, w0 + z, positive down"),
+        ]
+    else:  # the FMI array names of Track.fmu and Vehicle.fmu with several contacts
+        a = scenario.trailing
+        rows += [Var(f"P[{i}]", OUTPUT, CONTINUOUS, "N", f"Contact force at wheel {i}, positive in compression")
+                 for i in range(1, m + 1)]
+        rows += [Var(f"{name}[{i}]", OUTPUT, CONTINUOUS, "m", text.format(i=i, a=a[i - 1]))
+                 for name, text in (
+                     ("w0", "Rail deflection under wheel {i} ({a:g} m behind wheel 1), positive down"),
+                     ("z", "Rail irregularity under wheel {i} at x = v t - {a:g} m, positive down"),
+                     ("u_rail", "Rail surface displacement under wheel {i}, w0[{i}] + z[{i}], positive down"))
+                 for i in range(1, m + 1)]
     rows += [Var(f"w[{i}]", OUTPUT, CONTINUOUS, "m", f"Displacement of vehicle DOF {i}, positive down")
              for i in range(1, n + 1)]
     rows += [Var(name, OUTPUT, DISCRETE, None, _STATS[name], integer=True) for name in STATS_OUTPUTS]

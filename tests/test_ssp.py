@@ -27,12 +27,35 @@ def _timeseries(folder: Path) -> str:
     return (folder / "timeseries.csv").read_text()
 
 
+@pytest.fixture(scope="module")
+def scenario_fmus(fmu_build, tmp_path_factory):
+    """The FMU folder of a scenario: the chain's shared build, or its vehicle file's (built
+    once per file)."""
+    from fmu_src.build import build_scenario_fmus
+
+    built: dict[str, Path] = {}
+
+    def folder(scenario) -> Path:  # noqa: ANN001
+        spec = scenario.vehicle_spec()
+        if spec is None:
+            return fmu_build(scenario.n_masses).folder
+        if spec.digest() not in built:
+            built[spec.digest()] = tmp_path_factory.mktemp(f"fmus-{spec.name}")
+            build_scenario_fmus(scenario, built[spec.digest()])
+        return built[spec.digest()]
+
+    return folder
+
+
 @pytest.mark.parametrize("name", builtin_names())
-def test_export_then_load_gives_the_scenario_back(name: str, fmu_build, tmp_path: Path) -> None:
+def test_export_then_load_gives_the_scenario_back(name: str, scenario_fmus, tmp_path: Path) -> None:
     scenario = builtin(name)
-    path = export_ssp(scenario, tmp_path / f"{name}.ssp", fmu_build(scenario.n_masses).folder)
+    path = export_ssp(scenario, tmp_path / f"{name}.ssp", scenario_fmus(scenario))
     with zipfile.ZipFile(path) as archive:
         assert {SSD_NAME, "resources/Track.fmu", "resources/Vehicle.fmu"} <= set(archive.namelist())
+        ssd = archive.read(SSD_NAME).decode()
+    for i in range(1, scenario.n_contacts + 1) if scenario.n_contacts > 1 else ():
+        assert f'startConnector="P[{i}]"' in ssd and f'endConnector="u_rail[{i}]"' in ssd
     assert load_ssp(path) == scenario
 
 

@@ -13,7 +13,7 @@ EXIT_OK = 0
 
 def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: ANN001
     """Add ``build``, ``list`` and ``run``; the handler by command name."""
-    from ..model.fmu_variables import MAX_CHAIN_MASSES
+    from ..model.fmu_variables import MAX_CHAIN_MASSES, MAX_CONTACTS
 
     b = sub.add_parser("build", help="build Track.fmu and Vehicle.fmu, or WheelRail.fmu (--coupled)")
     b.add_argument("--out", default=".", help="output folder (default: .)")
@@ -21,6 +21,9 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
                    help=f"number of vehicle masses N (1..{MAX_CHAIN_MASSES}, default 3)")
     b.add_argument("--vehicle", metavar="FILE.toml", default=None,
                    help="Vehicle.fmu of this general linear vehicle (docs/vehicles.md) instead of the chain")
+    b.add_argument("--contacts", type=integer_at_least("--contacts", 1, MAX_CONTACTS), default=None,
+                   help=f"wheel-rail contacts of Track.fmu (1..{MAX_CONTACTS}; default: the vehicle's wheels, 1 for "
+                        "the chain); without --vehicle and above 1, Track.fmu alone (for a vehicle of another tool)")
     b.add_argument("--coupled", nargs="?", const="paper-fig8c", default=None, metavar="SCENARIO",
                    help="build WheelRail.fmu, track and vehicle coupled inside one FMU, "
                         "parameter defaults from SCENARIO (default paper-fig8c)")
@@ -40,7 +43,7 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
-    from fmu_src.build import build_coupled_fmu, build_fmus
+    from fmu_src.build import build_coupled_fmu, build_fmus, build_track_fmu
 
     from ..errors import ScenarioError
     from ..io.destinations import check_output_folder
@@ -49,6 +52,8 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
     if args.masses is not None and (args.vehicle or args.coupled):
         raise ScenarioError("--masses applies to the chain only, not to --vehicle or --coupled")
+    if args.contacts is not None and args.coupled is not None:
+        raise ScenarioError("--contacts applies to Track.fmu, not to --coupled (its scenario's vehicle sets them)")
     out = check_output_folder(args.out)
     if args.coupled is not None:
         scenario = load_scenario(args.coupled)
@@ -57,6 +62,14 @@ def _cmd_build(args: argparse.Namespace) -> int:
         print(build_coupled_fmu(scenario, out))
         return EXIT_OK
     spec = load_vehicle_toml(args.vehicle) if args.vehicle else None
+    if spec is not None and args.contacts not in (None, spec.n_contacts):
+        raise ScenarioError(f"--contacts {args.contacts} does not match the vehicle file, which has "
+                            f"{spec.n_contacts} wheel(s) in contact")
+    if spec is None and (args.contacts or 1) > 1:
+        if args.masses is not None:
+            raise ScenarioError("--masses builds the chain's Vehicle.fmu, which has one wheel: not with --contacts > 1")
+        print(build_track_fmu(Path(out) / "Track.fmu", args.contacts))
+        return EXIT_OK
     for path in build_fmus(out, n_masses=args.masses or 3, vehicle=spec):
         print(path)
     return EXIT_OK

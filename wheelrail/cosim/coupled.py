@@ -9,7 +9,8 @@ every host communication step H.  It has the component protocol
 * input ``F_ext`` [N]: an external vertical force on the car body (positive down), held
   over each host step at the value set at its start (zero-order hold, standard FMI
   semantics); the initial state is computed with the value set at the start time;
-* outputs: the track's w0, z, u_rail [m], the vehicle's P [N] and w[1..n] [m], and the
+* outputs: the track's w0, z, u_rail [m], the vehicle's P [N] and w[1..n] [m] (w0[i], z[i],
+  u_rail[i] and P[i] for several contacts), and the
   coupling statistics ``iterations_last`` (iterations of the last internal step),
   ``iterations_total`` (of all internal steps), ``steps`` (internal steps taken) and
   ``unconverged_steps`` (accepted without convergence, on_nonconvergence = "warn");
@@ -25,7 +26,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
-from track_model.track import OUTPUT_NAMES as TRACK_OUTPUTS
+from track_model.track import output_names as track_output_names
 from vehicle_model.load import ExtraLoad
 from vehicle_model.vehicle import output_names as vehicle_output_names
 
@@ -40,9 +41,11 @@ STATS_OUTPUTS = ("iterations_last", "iterations_total", "steps", "unconverged_st
 _MULTIPLE_RTOL = 1e-9
 
 
-def output_names(n_dofs: int) -> tuple[str, ...]:
-    """All outputs of a coupled system with ``n_dofs`` vehicle degrees of freedom."""
-    return (*vehicle_output_names(n_dofs)[:1], *TRACK_OUTPUTS, *vehicle_output_names(n_dofs)[1:], *STATS_OUTPUTS)
+def output_names(n_dofs: int, n_contacts: int = 1) -> tuple[str, ...]:
+    """All outputs of a coupled system with ``n_dofs`` vehicle degrees of freedom: P (P[i]),
+    the track's w0, z, u_rail (w0[i], z[i], u_rail[i]), w[1..n_dofs], the statistics."""
+    vehicle = vehicle_output_names(n_dofs, n_contacts)
+    return (*vehicle[:n_contacts], *track_output_names(n_contacts), *vehicle[n_contacts:], *STATS_OUTPUTS)
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,6 +57,7 @@ class CoupledSetup:
     config      the coupling; h the internal step [s] (> 0)
     P_scale, u_scale  typical contact force [N] and rail displacement [m] (interface scaling)
     n_dofs      vehicle degrees of freedom; body_dof the 0-based DOF F_ext loads
+    n_contacts  wheel-rail contacts (outputs P[i], w0[i], z[i], u_rail[i] for several)
     """
 
     subsystems: Callable[[ExtraLoad | None], tuple[Subsystem, Subsystem]]
@@ -63,6 +67,7 @@ class CoupledSetup:
     u_scale: float
     n_dofs: int
     body_dof: int
+    n_contacts: int = 1
 
 
 class CoupledSystem:
@@ -75,7 +80,8 @@ class CoupledSystem:
         load = ExtraLoad(setup.body_dof, lambda t: self._F_held, self.t0)
         self._track, self._vehicle = setup.subsystems(load)
         self._scheme = make_scheme(self._track, self._vehicle, setup.config, setup.P_scale, setup.u_scale)
-        self._w_names = vehicle_output_names(setup.n_dofs)
+        self._w_names = vehicle_output_names(setup.n_dofs, setup.n_contacts)
+        self._track_names = track_output_names(setup.n_contacts)
         self._counts = {name: 0 for name in STATS_OUTPUTS}
         # time grid: the system is at anchor_t + k * anchor_dt [s]; a change of the internal
         # step starts a new grid, so a run in steps of h keeps t0 + k h exactly
@@ -100,9 +106,9 @@ class CoupledSystem:
         if not self._started:
             self.start()
         if self._outputs is None:
-            track = self._track.get_outputs(TRACK_OUTPUTS)
+            track = self._track.get_outputs(self._track_names)
             vehicle = self._vehicle.get_outputs(self._w_names)
-            values: dict[str, float | int] = dict(zip(TRACK_OUTPUTS, track))
+            values: dict[str, float | int] = dict(zip(self._track_names, track))
             values.update(zip(self._w_names, vehicle))
             values.update(self._counts)
             self._outputs = values

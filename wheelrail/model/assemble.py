@@ -76,5 +76,6 @@ def coupled_system(scenario: Scenario, t0: float = 0.0) -> CoupledSystem:
     setup = CoupledSetup(
         subsystems=partial(direct_subsystems, scenario), config=scenario.coupling_config(), h=scenario.step,
         P_scale=scenario.P0, u_scale=scenario.w_static, n_dofs=scenario.n_masses, body_dof=scenario.body_dof(),
+        n_contacts=scenario.n_contacts,
     )
     return CoupledSystem(setup, t0)

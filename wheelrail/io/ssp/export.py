@@ -39,7 +39,7 @@ from ...cosim.component import InputMode
 from ...errors import InterfaceError
 from ...model.fmu_parameters import TRACK, VEHICLE, parameters, track_keys, vehicle_keys
 from ...model.scenario import Scenario
-from .format import CONNECTIONS, EXPERIMENT_KEYS, OSP, SSC, SSD, SSD_NAME, SSV, WHEELRAIL, FmuInfo, read_fmu_info
+from .format import EXPERIMENT_KEYS, OSP, SSC, SSD, SSD_NAME, SSV, WHEELRAIL, FmuInfo, connections, read_fmu_info
 from .format import qname as _q
 
 
@@ -102,9 +102,9 @@ def system_structure(scenario: Scenario, infos: Mapping[str, FmuInfo]) -> bytes:
     used: set[str] = set()
     for name, values in _ssp_parameters(scenario).items():
         used |= _component(elements, name, infos[name], values)
-    connections = ET.SubElement(system, _q(SSD, "Connections"))
-    for start, start_conn, end, end_conn in CONNECTIONS:
-        ET.SubElement(connections, _q(SSD, "Connection"), startElement=start, startConnector=start_conn,
+    links = ET.SubElement(system, _q(SSD, "Connections"))
+    for start, start_conn, end, end_conn in connections(scenario.n_contacts):
+        ET.SubElement(links, _q(SSD, "Connection"), startElement=start, startConnector=start_conn,
                       endElement=end, endConnector=end_conn)
     if used:
         units = ET.SubElement(root, _q(SSD, "Units"))

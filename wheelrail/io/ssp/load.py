@@ -24,7 +24,7 @@ from ...errors import ScenarioError
 from ...model.fmu_parameters import TRACK, VEHICLE, track_keys, vehicle_keys
 from ...model.scenario import Scenario
 from ...model.scenario_files import from_dict
-from .format import CONNECTIONS, OSP, SSC, SSD, SSD_NAME, SSV, WHEELRAIL, FmuInfo, read_fmu_info
+from .format import OSP, SSC, SSD, SSD_NAME, SSV, WHEELRAIL, FmuInfo, connections, read_fmu_info, track_contacts
 from .format import qname as _q
 
 
@@ -141,18 +141,20 @@ def _components(system: ET.Element, files: _Files) -> dict[str, _Component]:
 
 def _check_connections(system: ET.Element, comps: Mapping[str, _Component]) -> None:
     names = {c.name: model for model, c in comps.items()}
+    links = connections(track_contacts(comps[TRACK].info))
     seen = set()
     for conn in system.iter(_q(SSD, "Connection")):
         start, end = names.get(conn.get("startElement")), names.get(conn.get("endElement"))
         link = (start, conn.get("startConnector"), end, conn.get("endConnector"))
-        if link not in CONNECTIONS:
+        if link not in links:
             raise ScenarioError(f"SSP connection {conn.get('startElement')}.{conn.get('startConnector')} -> "
                              f"{conn.get('endElement')}.{conn.get('endConnector')} is not one wheelrail couples "
-                             "(Vehicle.P -> Track.P, Track.u_rail -> Vehicle.u_rail)")
+                             "(Vehicle.P -> Track.P, Track.u_rail -> Vehicle.u_rail; P[i], u_rail[i] for "
+                             "several contacts)")
         if len(conn):
             raise ScenarioError(f"SSP connection {link}: transformations are not supported")
         seen.add(link)
-    for link in CONNECTIONS:
+    for link in links:
         if link not in seen:
             raise ScenarioError(f"the SSP does not connect {link[0]}.{link[1]} -> {link[2]}.{link[3]}")
 
