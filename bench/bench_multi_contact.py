@@ -1,10 +1,11 @@
 """Cost of several contacts (issue 12): bogie and car against the single wheel, through the FMUs.
 
-    python bench/bench_multi_contact.py [--repeat 2] [--couplings loop-solve iterate]
+    python bench/bench_multi_contact.py [--repeat 3] [--couplings loop-solve iterate]
 
 Prints, measured side by side in one run (each scenario's FMUs built once beforehand, not
 timed; one untimed warm-up run each, so the per-offset fits of the dynamic track are in the
-process's cache and what is timed is the stepping):
+process's cache and what is timed is the stepping; the timed runs interleaved, best of
+``--repeat``):
 * bogie-fig8c-dynamic / paper-fig8c-dynamic (target <= 2) and car-fig8c-dynamic (4 contacts,
   0.8 s) / paper-fig8c-dynamic per simulated second (target <= 4);
 * the cost per step as the simulated time doubles (bogie 0.3 s -> 0.6 s; flat: ratio ~2);
@@ -37,19 +38,22 @@ print(f"{{time.perf_counter() - t:.1f}} s for {{len(set(round(c[2].xi, 9) for c 
 """
 
 
-def timed(scenario, fmu_dir: str, repeat: int) -> tuple[float, float]:
-    """(best wall time [s], mean iterations per step) of ``repeat`` FMU runs."""
-    walls, iters = [], 0.0
+def timed_interleaved(runs: dict[str, tuple], repeat: int) -> dict[str, tuple[float, float]]:
+    """Best wall time [s] and mean iterations per step of each (scenario, fmu_dir), the runs
+    interleaved ``repeat`` times so that a change of the machine's load hits them alike."""
+    walls: dict[str, list[float]] = {name: [] for name in runs}
+    iters: dict[str, float] = {}
     for _ in range(repeat):
-        res = run_scenario(scenario, backend="fmu", fmu_dir=fmu_dir).result
-        walls.append(res.wall_s)
-        iters = float(np.mean(res.iterations[1:]))
-    return min(walls), iters
+        for name, (scenario, fmu_dir) in runs.items():
+            res = run_scenario(scenario, backend="fmu", fmu_dir=fmu_dir).result
+            walls[name].append(res.wall_s)
+            iters[name] = float(np.mean(res.iterations[1:]))
+    return {name: (min(walls[name]), iters[name]) for name in runs}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--couplings", nargs="+", default=["loop-solve", "iterate"])
     args = ap.parse_args()
     names = ("paper-fig8c-dynamic", "bogie-fig8c-dynamic", "car-fig8c-dynamic")
@@ -61,10 +65,14 @@ def main() -> None:
         cases = {name: builtin(name).replace(coupling=coupling, x_obs=[]) for name in names}
         for name, s in cases.items():  # warm-up: fits into the cache, imports, page cache
             run_scenario(s.replace(tend=0.01), backend="fmu", fmu_dir=dirs[name])
-        single, single_it = timed(cases["paper-fig8c-dynamic"], dirs["paper-fig8c-dynamic"], args.repeat)
-        bogie, bogie_it = timed(cases["bogie-fig8c-dynamic"], dirs["bogie-fig8c-dynamic"], args.repeat)
-        car, car_it = timed(cases["car-fig8c-dynamic"], dirs["car-fig8c-dynamic"], args.repeat)
-        half, _ = timed(cases["bogie-fig8c-dynamic"].replace(tend=0.3), dirs["bogie-fig8c-dynamic"], args.repeat)
+        got = timed_interleaved({
+            "single": (cases["paper-fig8c-dynamic"], dirs["paper-fig8c-dynamic"]),
+            "bogie": (cases["bogie-fig8c-dynamic"], dirs["bogie-fig8c-dynamic"]),
+            "car": (cases["car-fig8c-dynamic"], dirs["car-fig8c-dynamic"]),
+            "half": (cases["bogie-fig8c-dynamic"].replace(tend=0.3), dirs["bogie-fig8c-dynamic"]),
+        }, args.repeat)
+        (single, single_it), (bogie, bogie_it), (car, car_it), (half, _) = (
+            got["single"], got["bogie"], got["car"], got["half"])
         t_single, t_car = cases["paper-fig8c-dynamic"].tend, cases["car-fig8c-dynamic"].tend
         print(f"[{coupling}] paper-fig8c-dynamic {single:.2f} s ({single_it:.2f} iterations/step)")
         print(f"[{coupling}] bogie-fig8c-dynamic {bogie:.2f} s ({bogie_it:.2f}): ratio {bogie / single:.2f} (target <= 2)")

@@ -19,6 +19,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import wheelrail
+from wheelrail import errors as wheelrail_errors
+from wheelrail.cli import main as wheelrail_main
 from track_model.offset_receptance import alpha_offset_quadrature
 from vehicle_model.contact import (
     ContactParams,
@@ -137,6 +139,32 @@ def test_two_wheels_200_m_apart_reproduce_the_single_wheel_run(tmp_path: Path) -
         assert np.max(np.abs(two.P[row] - single.P)) <= SAME * P0
         assert np.max(np.abs(two.w0[row] - single.w0)) <= SAME * np.abs(single.w0).max()
     assert lead.P.max() > 1.3 * P0  # the case is not trivial: the start transient and the corrugation
+
+
+def test_far_wheels_on_the_dynamic_track(tmp_path: Path, capsys) -> None:
+    """200 m apart on the dynamic track: the couplings are not small (sup|alpha(Omega; v, -200 m)|
+    = 1.33e-2 alpha(0): waves just above the radiation threshold carry far on the lightly damped
+    track) and would need ~1000 pole pairs at the default coupling_tol = 1e-4, so the run is
+    refused before any fit, naming the key and the size; at coupling_tol = 0.014 both couplings
+    are dropped (error bound 1.4e-2 w_static per wheel load; the finite beam's true cross effect
+    is 2.7e-3 P0, tests/test_finite_beam_multi.py) and each wheel runs as a single wheel does."""
+    far = _vehicle_copy(tmp_path, "two_chains.toml", positions=[0.0, 200.0])
+    scenario = tmp_path / "far.toml"
+    scenario.write_text(f'scenario = "two-wheel-fig8c-dynamic"\nvehicle_file = "{far}"\nx_obs = []\ntend = 0.3\n')
+    assert wheelrail_main(["run", str(scenario), "--backend", "direct", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "`coupling_tol`" in err[0] and "0.0133 alpha(0)" in err[0]
+    two = _run("two-wheel-fig8c-dynamic", vehicle_file=far, tend=0.3, x_obs=[], coupling_tol=0.014)
+    lead = _run("paper-fig8c-dynamic", tend=0.3)
+    smooth = _run("paper-fig8c-dynamic", tend=0.3, irregularity="none")
+    for row, single in ((0, lead), (1, smooth)):
+        assert np.max(np.abs(two.P[row] - single.P)) <= SAME * P0
+
+
+@pytest.mark.parametrize("value", [0.0, -1e-3, 0.1, float("nan")])
+def test_coupling_tol_is_checked(value: float) -> None:
+    with pytest.raises(wheelrail_errors.ScenarioError, match=r"`coupling_tol` must be in \(0, 0.1\)"):
+        wheelrail.builtin("bogie-fig8c-dynamic").replace(coupling_tol=value)
 
 
 def test_steady_deflections_follow_the_offset_receptance_by_quadrature() -> None:

@@ -176,6 +176,35 @@ def _vf_attempt(s, f, chk, f_chk, n_pairs, om_hi, static, gamma):
     return best
 
 
+def _offset_size(params: TrackParams, v: float, xi: float, tol: float, a_ref: float):
+    """The fit's samples, alpha on them, the coupling's size sup|alpha|/alpha(0; v) and the
+    pole pairs it starts from (about one per phase turn over the band)."""
+    om_b, Om, chk = _samples(params, v, xi, tol, a_ref)
+    f, f_chk = alpha_offset(params, v, xi, Om), alpha_offset(params, v, xi, chk)
+    sup = float(max(np.abs(f).max(), np.abs(f_chk).max()) / a_ref)
+    turns = abs(xi) * math.sqrt(_EXTEND * om_b / math.sqrt(params.EI / params.rho)) / (2 * math.pi)
+    return om_b, Om, chk, f, f_chk, sup, max(_N_LOG, int(turns))
+
+
+def _too_far(xi: float, pairs: int, max_pairs: int, tol: float, sup: float) -> str:
+    return (f"coupling at `xi` = {xi} m: ~{pairs} pole pairs needed (> max_pairs = {max_pairs}) for "
+            f"`tol` = {tol}; its size sup|alpha| = {sup:.3g} alpha(0): use tol above that to drop it")
+
+
+def check_offsets(params: TrackParams, v: float, trailing, coupling_tol: float = DEFAULT_COUPLING_TOL,
+                  max_pairs: int = _MAX_PAIRS) -> None:
+    """Refuse (``ValueError``) contacts whose couplings could be neither fitted within
+    ``max_pairs`` nor dropped at ``coupling_tol``, before any fit is made (a few ms per
+    offset): the message gives the coupling's size, the smallest tolerance that drops it."""
+    v = check_speed(params, v)
+    a = check_trailing(trailing)
+    a_ref = alpha0(params, v)
+    for xi in sorted({float(aj - ai) for ai in a for aj in a} - {0.0}, key=abs):
+        *_, sup, pairs = _offset_size(params, v, xi, coupling_tol, a_ref)
+        if sup > coupling_tol and pairs > max_pairs:
+            raise ValueError(_too_far(xi, pairs, max_pairs, coupling_tol, sup))
+
+
 @functools.lru_cache(maxsize=64)
 def fit_offset_receptance(
     params: TrackParams, v: float, xi: float, tol: float = DEFAULT_COUPLING_TOL,
@@ -196,19 +225,13 @@ def fit_offset_receptance(
         sup0 = np.abs(alpha_offset(params, v, 0.0, _band(params, v, tol, a_ref)[1])).max() / a_ref
         return OffsetFit(0.0, f0.poles, f0.residues, f0.mult, a_ref, a_ref, f0.alpha_error,
                          float(sup0), f0.omega_max)
-    om_b, Om, chk = _samples(params, v, xi, tol, a_ref)
-    f, f_chk = alpha_offset(params, v, xi, Om), alpha_offset(params, v, xi, chk)
-    sup = float(max(np.abs(f).max(), np.abs(f_chk).max()) / a_ref)
+    om_b, Om, chk, f, f_chk, sup, start = _offset_size(params, v, xi, tol, a_ref)
     static = float(deflection_line(params, v, xi))
     if sup <= tol:
         empty = _frozen(np.zeros(0, complex))
         return OffsetFit(xi, empty, empty, _frozen(np.zeros(0)), static, a_ref, sup, sup, om_b)
-    turns = abs(xi) * math.sqrt(_EXTEND * om_b / math.sqrt(params.EI / params.rho)) / (2 * math.pi)
-    start = max(_N_LOG, int(turns))
     if start > max_pairs:
-        raise ValueError(
-            f"coupling at `xi` = {xi} m: ~{start} pole pairs needed (> max_pairs = {max_pairs}) for "
-            f"`tol` = {tol}; its size sup|alpha| = {sup:.3g} alpha(0): use tol above that to drop it")
+        raise ValueError(_too_far(xi, start, max_pairs, tol, sup))
     gamma, best = params.c / (2.0 * params.rho), (math.inf, None, None)
     for n_pairs in range(start, min(max_pairs, start + _N_STEP * (_MAX_ATTEMPTS - 1)) + 1, _N_STEP):
         att = _vf_attempt(1j * Om, f, chk, f_chk, n_pairs, _EXTEND * om_b, static, gamma)

@@ -17,7 +17,7 @@ from ..cosim.component import InputMode
 from ..cosim.direct import rail_names
 from ..cosim.master import SimulationResult, check_memory, simulate
 from ..errors import ScenarioError
-from ..model.assemble import direct_subsystems, input_mode_for, run_plan
+from ..model.assemble import check_dynamic_contacts, direct_subsystems, input_mode_for, run_plan
 from ..model.choices import Backend
 from ..model.fmu_parameters import track_parameters, track_trailing, vehicle_parameters
 from ..model.scenario import Scenario
@@ -95,6 +95,7 @@ def run_scenario(
         raise ScenarioError(str(exc), key="backend") from None
     plan = run_plan(scenario)
     check_memory(plan.n_steps, plan.n_dofs)  # the time grid and its memory, before building anything
+    check_dynamic_contacts(scenario)  # wheels the dynamic track can couple, before any FMU or fit
     if backend is Backend.DIRECT:
         track, vehicle = direct_subsystems(scenario)
         try:

@@ -15,6 +15,7 @@ from ..cosim.coupled import CoupledSetup, CoupledSystem
 from ..cosim.coupling.config import CouplingMode
 from ..cosim.direct import DirectSubsystem, direct_pair
 from ..cosim.master import RunPlan
+from ..errors import ScenarioError
 from .choices import InitialState, TrackModel
 from .scenario import Scenario
 
@@ -40,11 +41,29 @@ def track_setup(scenario: Scenario, trailing: tuple[float, ...] | None = None) -
 
         from .fit_cache import cached_fit  # the far offsets' fits take seconds: kept on disk
 
-        response = dynamic_multi_response(scenario.track_params(), scenario.v, trailing, preload=preload,
+        params, tol = scenario.track_params(), scenario.coupling_tol
+        check_dynamic_contacts(scenario, trailing)
+        response = dynamic_multi_response(params, scenario.v, trailing, preload=preload, coupling_tol=tol,
                                           fit=cached_fit)
     return TrackSetup(
         scenario.track_params(), scenario.v, scenario.irregularity_model(), response, scenario.track_hold, trailing,
     )
+
+
+def check_dynamic_contacts(scenario: Scenario, trailing: tuple[float, ...] | None = None) -> None:
+    """Refuse, before any fit, wheels the dynamic track cannot couple: a coupling that can be
+    neither fitted nor dropped at ``coupling_tol`` (ScenarioError naming the key)."""
+    trailing = scenario.trailing if trailing is None else tuple(trailing)
+    if scenario.track_model != TrackModel.DYNAMIC or len(trailing) == 1:
+        return
+    from track_model.multi_contact import check_offsets
+
+    try:
+        check_offsets(scenario.track_params(), scenario.v, trailing, scenario.coupling_tol)
+    except ValueError as exc:
+        raise ScenarioError(
+            f"scenario key `coupling_tol` = {scenario.coupling_tol:g}: the dynamic track cannot couple these wheels: "
+            f"{exc} (raise `coupling_tol`, or use track_model = \"quasi-static\")", key="coupling_tol") from None
 
 
 def vehicle_setup(

@@ -109,7 +109,7 @@ def track_trailing(values: Mapping[str, Value]) -> tuple[float, ...]:
 def track_keys(values: Mapping[str, Value]) -> dict[str, Any]:
     """Scenario keys of Track FMU parameter ``values`` (see the module docstring; the
     offsets a[i] are :func:`track_trailing`'s)."""
-    rows = [v for v in TRACK_VARIABLES if v.key != "trailing"]
+    rows = [v for v in track_variables(2) if v.key != "trailing"]  # the parameters of any n
     keys = _keys(rows, {k: v for k, v in values.items() if k not in _IRREGULARITY_PARAMETERS})
     if values.get("profile_file"):
         keys["irregularity"], keys["profile_file"] = IrregularityKind.PROFILE.value, values["profile_file"]

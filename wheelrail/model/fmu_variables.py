@@ -147,6 +147,9 @@ def track_variables(n_contacts: int = 1) -> tuple[Var, ...]:
     rows = [v for v in TRACK_VARIABLES if v.causality == PARAMETER]
     rows += [_param(f"a[{i}]", "m", f"How far wheel {i} trails wheel 1 (> a[{i - 1}]; a[1] = 0)", 2.5 * (i - 1),
                     key="trailing") for i in range(2, n + 1)]
+    rows.append(_param("coupling_tol", None, "Dynamic track: error bound of the wheel-to-wheel couplings "
+                       "relative to alpha(0; v), in (0, 0.1); a coupling below it at every frequency is dropped",
+                       1e-4))
     rows += [Var(f, INPUT, CONTINUOUS, "N", f"Contact force on the rail at wheel {i}, positive in compression", 0.0)
              for i, f in enumerate(forces, start=1)]
     rows += [Var(f"w0[{i}]", OUTPUT, CONTINUOUS, "m", f"Rail deflection under wheel {i}, positive down",

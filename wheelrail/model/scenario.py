@@ -67,6 +67,9 @@ class Scenario:
     v: float = 100.0
     track_model: TrackModel = TrackModel.QUASI_STATIC
     track_hold: Hold = Hold.LINEAR  # how the rail response takes P over a step (TrackSetup.hold)
+    # dynamic track, several contacts: error bound of the wheel-to-wheel couplings relative to
+    # alpha(0; v); a coupling smaller than it everywhere is dropped (track_model.multi_contact)
+    coupling_tol: float = 1e-4
     # irregularity (Eq. 18: the Corrugation defaults)
     irregularity: IrregularityKind = IrregularityKind.NONE
     e: float = _CORR.e
@@ -121,6 +124,9 @@ class Scenario:
             raise ScenarioError(
                 f'scenario key `c` must be > 0 N.s/m^2 for track_model = "dynamic" (an undamped track '
                 f"radiates: its moving Green's function has no stable realisation), got {self.c!r}", key="c")
+        if not (isinstance(self.coupling_tol, float) and 0.0 < self.coupling_tol < 0.1):
+            raise ScenarioError(f"scenario key `coupling_tol` must be in (0, 0.1) (relative to alpha(0; v)), "
+                                f"got {self.coupling_tol!r}", key="coupling_tol")
         _checked("m", self.chain_params)
         if self.vehicle_file:
             self.vehicle_spec()
