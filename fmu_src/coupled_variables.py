@@ -15,7 +15,7 @@ from wheelrail.choices import allowed
 from wheelrail.cosim.coupled import STATS_OUTPUTS
 from wheelrail.model.choices import FIELD_CHOICES
 from wheelrail.model.fmu_variables import (
-    CONTINUOUS, DISCRETE, FIXED, INPUT, OUTPUT, PARAMETER, TRACK_VARIABLES, Value, Var, vehicle_variables,
+    CONTINUOUS, DISCRETE, FIXED, INPUT, OUTPUT, PARAMETER, Value, Var, track_variables, vehicle_variables,
 )
 from wheelrail.model.scenario import Scenario, build
 
@@ -62,8 +62,8 @@ def _choices(key: str) -> str:
 def coupled_variables(scenario: Scenario) -> tuple[Var, ...]:
     """Parameters (defaults from ``scenario``), input F_ext and the outputs."""
     s, n, general = scenario.to_dict(), scenario.n_masses, bool(scenario.vehicle_file)
-    rows = [replace(var, name=var.key, default=s[var.key]) for var in TRACK_VARIABLES
-            if var.causality == PARAMETER and var.key not in (None, "initial")]
+    rows = [replace(var, name=var.key, default=s[var.key]) for var in track_variables(2)  # any n's parameters
+            if var.causality == PARAMETER and var.key not in (None, "initial", "trailing")]
     for var in vehicle_variables(max(n, 1)):
         _, _, index = var.name.partition("[")
         if var.key in _CONTACT_KEYS or (not general and var.key in _CHAIN_KEYS):

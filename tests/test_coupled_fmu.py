@@ -105,8 +105,8 @@ def test_every_scenario_key_is_a_parameter_with_units(coupled_fmu):
             start = float(var.start) if start is None else start
             expected = value[int(name[name.index("[") + 1:-1]) - 1] if "[" in name else value
             assert start == expected, name
-            if var.type == "Real" and isinstance(expected, float) and f.name not in ("rtol", "omega"):
-                assert var.unit, name  # every physical parameter has a unit
+            if var.type == "Real" and isinstance(expected, float) and f.name not in ("rtol", "omega", "coupling_tol"):
+                assert var.unit, name  # every physical parameter has a unit (these three are ratios)
     units = {v.name: v.unit for v in md.modelVariables}
     assert (units["E"], units["m[1]"], units["c_vehicle[1]"], units["step"], units["C_H"]) == (
         "Pa", "kg", "N.s/m", "s", "N/m1.5")
