@@ -18,12 +18,13 @@ from wheelrail.model.fmu_variables import (
     CONTINUOUS, DISCRETE, FIXED, INPUT, OUTPUT, PARAMETER, Value, Var, track_variables, vehicle_variables,
 )
 from wheelrail.model.scenario import Scenario, build
+from wheelrail.model.vehicle_fmu import VEHICLE_FMU_KEYS
 
 #: Resource file of WheelRail.fmu: {"scenario": {...}, "vehicle_file": NAME or null}.
 COUPLED_CONFIG = "wheelrail_coupled_config.json"
 
-#: Scenario keys the build fixes: not parameters.
-FIXED_KEYS = ("name", "description", "tend", "backend", "vehicle_file", "x_obs")
+#: Scenario keys the build fixes: not parameters (a vehicle FMU cannot be built in at all).
+FIXED_KEYS = ("name", "description", "tend", "backend", "vehicle_file", "x_obs", *VEHICLE_FMU_KEYS)
 _CHAIN_KEYS = ("m", "k", "c_vehicle", "gravity", "g")
 _CONTACT_KEYS = ("C_H", "k_c", "contact")
 #: (scenario key, unit, description) of the keys neither component FMU has.

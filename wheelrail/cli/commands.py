@@ -102,7 +102,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = check_output_folder(Path(args.out) if args.out else default_out_dir(scenario))
     with progress_bar(step_count(0.0, scenario.tend, scenario.step), scenario.name) as bar:
         run = run_scenario(scenario, fmu_dir=args.fmu_dir, progress=bar)
-    summ = write_run(out, scenario, run.result, plot=not args.no_plot)
+    summ = write_run(out, run.scenario, run.result, plot=not args.no_plot, notes=run.notes)
     keys = ("w0_bar_max", "P_max", "contact_loss", "iterations_mean", "steps", "wall_s")
     print(json.dumps({k: summ[k] for k in keys}))
     print(f"wrote {out}/timeseries.csv, summary.json" + ("" if args.no_plot else ", plot.png"))

@@ -14,7 +14,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from fmu_src.build import build_scenario_fmus, source_digest
+from fmu_src.build import build_scenario_fmus, build_track_fmu, source_digest
 
 from ..errors import ScenarioError
 from ..model.build_record import BuildRecord
@@ -44,10 +44,34 @@ def check_fmus(scenario: Scenario, track: Path, vehicle: Path, source: str | Non
     check_build(vehicle, BuildRecord.vehicle_of(scenario), source)
 
 
+def _ensure_track(n_contacts: int, fmu_dir: str | Path | None, source: str) -> Path:
+    """Track.fmu for ``n_contacts`` wheels alone: from ``fmu_dir`` (checked), else the cache."""
+    if fmu_dir is not None:
+        track = Path(fmu_dir) / FMU_NAMES[0]
+        if not track.is_file():
+            raise ScenarioError(f"--fmu-dir {str(fmu_dir)!r} holds no {track.name}")
+        check_build(track, BuildRecord("Track", contacts=n_contacts), source)
+        return track
+    d = default_fmu_cache() / f"{source}-T{n_contacts}"
+    if not (d / FMU_NAMES[0]).is_file():
+        d.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".build-", dir=d.parent))
+        try:
+            build_track_fmu(tmp / FMU_NAMES[0], n_contacts)
+            d.mkdir(parents=True, exist_ok=True)
+            os.replace(tmp / FMU_NAMES[0], d / FMU_NAMES[0])
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    return d / FMU_NAMES[0]
+
+
 def ensure_fmus(scenario: Scenario, fmu_dir: str | Path | None = None) -> tuple[Path, Path]:
     """Paths of Track.fmu and Vehicle.fmu for ``scenario``: from ``fmu_dir`` (checked), else
-    from the cache, built there if needed."""
+    from the cache, built there if needed.  With a ``vehicle_fmu`` (another tool's) only
+    Track.fmu is wheelrail's; the vehicle is that file, as it is."""
     source = source_digest()
+    if scenario.vehicle_fmu:
+        return _ensure_track(scenario.n_contacts, fmu_dir, source), Path(scenario.vehicle_fmu)
     if fmu_dir is not None:
         d = Path(fmu_dir)
         track, vehicle = (d / name for name in FMU_NAMES)

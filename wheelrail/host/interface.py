@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import xml.etree.ElementTree as ET
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
@@ -138,3 +139,142 @@ def vehicle_offsets(model_description: Any) -> tuple[float, ...]:
     found = {v.name: v for v in model_description.modelVariables if v.name.startswith("a[")}
     n = 1 + len(found)
     return (0.0, *(float(found[f"a[{i}]"].start) for i in range(2, n + 1)))
+
+
+# -- a vehicle FMU from another tool (wheelrail.model.vehicle_fmu) ---------------------------
+#: SI base-unit exponents (kg, m, s, A, K, mol, cd, rad) of what the coupling exchanges.
+_SI = {"N": (1, 1, -2, 0, 0, 0, 0, 0), "m": (0, 1, 0, 0, 0, 0, 0, 0)}
+_SI_TEXT = {"N": "kg.m/s2", "m": "m"}
+
+
+@dataclass(frozen=True)
+class Conversion:
+    """One of their variables in wheelrail's terms: ours = scale x theirs + shift (sign and unit)."""
+
+    theirs: str
+    scale: float
+    shift: float = 0.0
+
+
+@dataclass(frozen=True)
+class ForeignInterface:
+    """What a vehicle FMU from another tool offers the coupling: its mapped variables (by
+    wheelrail's name: P, u_rail or P[i], u_rail[i], and w[i]), whether every contact force
+    depends directly on its rail input (ModelStructure), and whether it can save its state."""
+
+    label: str
+    variables: dict[str, Conversion]
+    feedthrough: bool
+    state_save: bool
+    no_feedthrough: str = ""  # the first force without it, in words
+
+
+def _unit_conversion(md: Any, label: str, var: Any, entry: str, si: str) -> tuple[float, float]:
+    """(factor, offset) from their unit to ``si`` ("N" or "m"), or InterfaceError."""
+    if var.unit is None:
+        raise InterfaceError(f"{label}: `{var.name}` ({entry}) has no unit; the coupling needs {si!r}")
+    unit = next((u for u in md.unitDefinitions if u.name == var.unit), None)
+    if unit is None or unit.baseUnit is None:
+        if var.unit == si:
+            return 1.0, 0.0
+        raise InterfaceError(f"{label}: `{var.name}` ({entry}) has unit {var.unit!r}, which its UnitDefinitions do "
+                             f"not define; the coupling needs {si!r} or a declared unit convertible to it")
+    b = unit.baseUnit
+    if (b.kg, b.m, b.s, b.A, b.K, b.mol, b.cd, b.rad) != _SI[si]:
+        raise InterfaceError(f"{label}: `{var.name}` ({entry}) has unit {var.unit!r}, not convertible to {si!r} "
+                             f"({_SI_TEXT[si]})")
+    return float(b.factor), float(b.offset)
+
+
+def _depends(md: Any, output: str, input_name: str) -> bool:
+    """Whether ModelStructure/Outputs declares ``output`` to depend directly on ``input_name``
+    (no ``dependencies`` attribute: on every input, as FMI 2.0 says)."""
+    unknown = next((u for u in md.outputs if u.variable is not None and u.variable.name == output), None)
+    if unknown is None:
+        return False  # not listed: nothing declared
+    return unknown.dependencies is None or any(v.name == input_name for v in unknown.dependencies)
+
+
+_TYPES = {"Real": (int, float), "Integer": (int,), "Enumeration": (int,), "Boolean": (bool,), "String": (str,)}
+
+
+def check_vehicle_fmu_interface(md: Any, label: str, vmap: Any, parameters: Mapping[str, Any]) -> ForeignInterface:
+    """Check a vehicle FMU from another tool against its ``[vehicle_fmu_map]`` (a
+    :class:`~wheelrail.model.vehicle_fmu.VehicleFmuMap`) and its start values: each mapped
+    variable exists, is Real, has the right causality and a unit convertible to N (forces) or
+    m (rail inputs, outputs); each start value names a parameter of its type.  Returns how to
+    convert and what the FMU declares; a one-line InterfaceError naming the variable otherwise."""
+    if md.coSimulation is None:
+        raise InterfaceError(f"{label} has no co-simulation interface (FMI 2.0 co-simulation is needed)")
+    variables = {v.name: v for v in md.modelVariables}
+    found: dict[str, Conversion] = {}
+    for ours, (mapped, entry) in vmap.variables().items():
+        causality = "input" if ours.startswith("u_rail") else "output"
+        si = "N" if ours.startswith("P") else "m"
+        what = f"[vehicle_fmu_map] {entry}"
+        var = variables.get(mapped.name)
+        if var is None:
+            raise InterfaceError(f"{label} has no {causality} `{mapped.name}` ({what}), which the coupling needs")
+        if var.causality != causality:
+            raise InterfaceError(f"{label}: `{mapped.name}` ({what}) must be an {causality}, is {var.causality}")
+        if var.type != "Real":
+            raise InterfaceError(f"{label}: `{mapped.name}` ({what}) must be Real, is {var.type}")
+        factor, offset = _unit_conversion(md, label, var, what, si)
+        found[ours] = Conversion(mapped.name, mapped.sign * factor, mapped.sign * offset)
+    for name, value in parameters.items():
+        var = variables.get(name)
+        if var is None or var.causality != "parameter":
+            raise InterfaceError(f"{label} has no parameter `{name}`, which [vehicle_fmu_parameters] sets")
+        if not isinstance(value, _TYPES.get(var.type, ())) or (var.type != "Boolean" and isinstance(value, bool)):
+            raise InterfaceError(f"{label}: parameter `{name}` is {var.type}; [vehicle_fmu_parameters] gives {value!r}")
+    missing = ""
+    for i in range(1, vmap.n_contacts + 1):
+        P, u = ("P", "u_rail") if vmap.n_contacts == 1 else (f"P[{i}]", f"u_rail[{i}]")
+        if not _depends(md, found[P].theirs, found[u].theirs):
+            missing = missing or (f"`{found[P].theirs}` ({P}) does not depend directly on `{found[u].theirs}` "
+                                  f"({u}) in its ModelStructure")
+    return ForeignInterface(label, found, not missing, bool(md.coSimulation.canGetAndSetFMUstate), missing)
+
+
+def check_vehicle_fmu_coupling(fi: ForeignInterface, vmap: Any, iterate: bool) -> bool:
+    """Refuse, in one line naming the FMU and the variable, a coupling the vehicle FMU cannot
+    support; True when it gets the explicit first-order coupling its map accepts.
+
+    * iterate (step iteration with rollback) needs a state save and an FMU that takes its input
+      as the step-end value: over one that holds it (standard FMI), whose force then comes from
+      its start-of-step state, the iteration converges each step but the run is unstable on the
+      stiff contact loop (negative damping of order k_H h, docs/vehicles.md);
+    * loop-solve needs every contact force to depend directly on its rail input (ModelStructure)
+      and the standard semantics;
+    * without either, ``explicit = true`` in the map accepts a loop solve that degenerates to one
+      exchange per step (first order, stable only for weak loops: warned)."""
+    sample = vmap.input_semantics == "sample"
+    u = fi.variables["u_rail" if vmap.n_contacts == 1 else "u_rail[1]"].theirs
+    if iterate:
+        if not fi.state_save:
+            alt = "use --coupling loop-solve" if fi.feedthrough else "it has no direct feedthrough either " \
+                  f"({fi.no_feedthrough}); explicit = true in [vehicle_fmu_map] accepts a first-order explicit coupling"
+            raise InterfaceError(f"{fi.label} has no state save (canGetAndSetFMUstate): {alt}")
+        if sample:
+            alt = "use --coupling loop-solve" if fi.feedthrough else \
+                'declare input_semantics = "step-end" in [vehicle_fmu_map] if it takes the input as its step-end value'
+            raise InterfaceError(
+                f"{fi.label} holds its input `{u}` over each step (standard FMI, input_semantics = \"sample\"), so its "
+                f"force comes from its start-of-step state; iterating steps with rollback is unstable on this loop: {alt}")
+        return False
+    if not sample:
+        raise InterfaceError(f'{fi.label} takes its input `{u}` as the step-end value (input_semantics = "step-end"), '
+                             "which a loop solve at the communication point cannot give: use --coupling iterate")
+    if fi.feedthrough:
+        return False
+    if vmap.explicit:
+        return True
+    if fi.state_save:
+        raise InterfaceError(
+            f'{fi.label}: {fi.no_feedthrough}, which coupling = "loop-solve" needs; coupling = "iterate" needs '
+            'input_semantics = "step-end" (an FMU that takes its input as the step-end value); explicit = true in '
+            "[vehicle_fmu_map] accepts a first-order explicit coupling (warned)")
+    raise InterfaceError(
+        f"{fi.label}: {fi.no_feedthrough} and it has no state save (canGetAndSetFMUstate): neither loop-solve nor "
+        "iterate can couple it; explicit = true in [vehicle_fmu_map] accepts a first-order explicit coupling "
+        "(warned; stable only for a weak loop)")

@@ -4,9 +4,9 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Any, Callable, Iterator
 
 from fmpy import read_model_description
 
@@ -17,19 +17,26 @@ from ..cosim.component import InputMode
 from ..cosim.direct import rail_names
 from ..cosim.master import SimulationResult, check_memory, simulate
 from ..errors import ScenarioError
-from ..model.assemble import check_dynamic_contacts, direct_subsystems, input_mode_for, run_plan
+from ..cosim.direct import DirectSubsystem, track_component
+from ..cosim.subsystem import Subsystem
+from ..model.assemble import check_dynamic_contacts, direct_subsystems, input_mode_for, run_plan, track_setup
 from ..model.choices import Backend
 from ..model.fmu_parameters import track_parameters, track_trailing, vehicle_parameters
 from ..model.scenario import Scenario
 from .cache import ensure_fmus
 from .fmpy_subsystem import FMUSubsystem
+from .foreign_vehicle import Prepared, prepare
 from .interface import check_contact_positions, check_track_interface, check_vehicle_interface, vehicle_offsets
 
 
 @dataclass
 class RunOutput:
+    """The scenario as it ran (a vehicle FMU's P0 fixed), its result, and for a vehicle FMU
+    what the summary reports about it (``notes``: P0's source, the coupling, ignored keys)."""
+
     scenario: Scenario
     result: SimulationResult
+    notes: dict[str, Any] = field(default_factory=dict)
 
 
 def fmu_subsystems(
@@ -53,6 +60,48 @@ def fmu_subsystems(
         track.terminate()
         raise
     return track, vehicle
+
+
+def vehicle_fmu_subsystems(
+    prepared: Prepared, backend: Backend, fmu_dir: str | Path | None = None
+) -> tuple[Subsystem, Subsystem]:
+    """The track (Track.fmu, or in-process for the direct backend) and another tool's
+    vehicle FMU (:mod:`wheelrail.host.foreign_vehicle`), checked and in initialisation mode."""
+    scenario = prepared.scenario
+    input_mode = input_mode_for(scenario)
+    n = scenario.n_contacts
+    if backend is Backend.DIRECT:
+        track: Subsystem = DirectSubsystem("Track", force_names(n), track_component(track_setup(scenario), input_mode))
+    else:
+        track_path, _ = ensure_fmus(scenario, fmu_dir)
+        track_params = track_parameters(scenario, input_mode)
+        check_track_interface(read_model_description(str(track_path)), input_mode is InputMode.STEP_END,
+                              track_params, n)
+        track = FMUSubsystem(track_path, force_names(n), track_params, "Track", scenario.tend)
+    try:
+        return track, prepared.vehicle(scenario.tend)
+    except BaseException:
+        track.terminate()
+        raise
+
+
+def _run_vehicle_fmu(
+    scenario: Scenario, backend: Backend, fmu_dir: str | Path | None, progress: Callable[[int], None] | None,
+) -> RunOutput:
+    prepared = prepare(scenario)  # checks everything and fixes P0 before the run
+    scenario = prepared.scenario
+    with interrupt_between_steps(progress) as step:
+        track, vehicle = vehicle_fmu_subsystems(prepared, backend, fmu_dir)
+        try:
+            result = simulate(track, vehicle, run_plan(scenario), step)
+        finally:
+            track.terminate()
+            vehicle.terminate()
+    if prepared.explicit:  # never silently first order
+        result.status = "warning"
+        result.message = "; ".join(filter(None, [
+            result.message, f"explicit first-order coupling ({prepared.interface.no_feedthrough}, no loop solve)"]))
+    return RunOutput(scenario, result, dict(prepared.notes))
 
 
 @contextlib.contextmanager
@@ -96,6 +145,8 @@ def run_scenario(
     plan = run_plan(scenario)
     check_memory(plan.n_steps, plan.n_dofs)  # the time grid and its memory, before building anything
     check_dynamic_contacts(scenario)  # wheels the dynamic track can couple, before any FMU or fit
+    if scenario.vehicle_fmu:
+        return _run_vehicle_fmu(scenario, backend, fmu_dir, progress)
     if backend is Backend.DIRECT:
         track, vehicle = direct_subsystems(scenario)
         try:

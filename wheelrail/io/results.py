@@ -111,8 +111,13 @@ def _summary_multi(scenario: Scenario, result: SimulationResult, g: GaugeSeries 
     return s
 
 
-def summary(scenario: Scenario, result: SimulationResult, g: GaugeSeries | None = None) -> dict[str, Any]:
-    """The run's key numbers (SI units; *_bar are normalised by w_static = P0 alpha(0))."""
+def summary(
+    scenario: Scenario, result: SimulationResult, g: GaugeSeries | None = None, notes: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The run's key numbers (SI units; *_bar are normalised by w_static = P0 alpha(0));
+    ``notes`` (a vehicle FMU's: where P0 came from, the coupling, ignored keys) under "vehicle_fmu"."""
+    if notes:
+        return {**summary(scenario, result, g), "vehicle_fmu": notes}
     if result.n_contacts > 1:
         return _summary_multi(scenario, result, g)
     ws = scenario.w_static
@@ -250,11 +255,14 @@ def _plot_one(scenario: Scenario, result: SimulationResult, plt) -> Any:
     return fig
 
 
-def write_run(out_dir: str | Path, scenario: Scenario, result: SimulationResult, plot: bool = True) -> dict[str, Any]:
+def write_run(
+    out_dir: str | Path, scenario: Scenario, result: SimulationResult, plot: bool = True,
+    notes: dict[str, Any] | None = None,
+) -> dict[str, Any]:
     """Write timeseries.csv, summary.json (and plot.png) into out_dir; return the summary."""
     d = Path(out_dir)
     g = gauges(scenario, result)
-    summ = summary(scenario, result, g)
+    summ = summary(scenario, result, g, notes)
     atomic_write_bytes(d / "timeseries.csv", timeseries_csv(scenario, result, g))
     if plot:
         atomic_write_bytes(d / "plot.png", plot_png(scenario, result, g))

@@ -8,10 +8,12 @@ the key and what is allowed.
 """
 from __future__ import annotations
 
+import copy
 import math
 import re
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from functools import cached_property
+from pathlib import Path
 from typing import Any, Callable, Mapping, TypeVar
 
 from track_model.irregularity import Corrugation, Irregularity, NoIrregularity
@@ -27,6 +29,7 @@ from ..errors import ScenarioError
 from .choices import FIELD_CHOICES, Backend, IrregularityKind, TrackModel
 from .profile_file import read_profile_csv
 from .vehicle_file import VehicleSpec, load_vehicle_toml
+from .vehicle_fmu import VEHICLE_FMU_KEYS, VehicleFmuMap, check_parameters, check_static_load, parse_map
 
 T = TypeVar("T")
 
@@ -91,6 +94,14 @@ class Scenario:
     # a general linear vehicle (docs/vehicles.md); when set it replaces m, k, c_vehicle,
     # gravity and g; the contact keys and `initial` still apply; it may have several wheels
     vehicle_file: str = ""
+    # a vehicle FMU exported by another tool (wheelrail.model.vehicle_fmu, docs/vehicles.md): when set
+    # it replaces every vehicle key above (reported as ignored); [vehicle_fmu_map] names its variables,
+    # [vehicle_fmu_parameters] sets start values, vehicle_fmu_P0 [N] > 0 is the static load per wheel
+    # (0: the FMU's contact force after initialisation on a rigid rail)
+    vehicle_fmu: str = ""
+    vehicle_fmu_map: dict = field(default_factory=dict)
+    vehicle_fmu_parameters: dict = field(default_factory=dict)
+    vehicle_fmu_P0: float = 0.0
     # fixed track positions [m] where the rail deflection and bending moment are recorded
     x_obs: tuple[float, ...] = ()
     # time
@@ -130,10 +141,11 @@ class Scenario:
         _checked("m", self.chain_params)
         if self.vehicle_file:
             self.vehicle_spec()
+        self._check_vehicle_fmu()
         if any(not math.isfinite(x) for x in self.x_obs):
             raise ScenarioError(f"scenario key `x_obs` must hold finite track positions in m, got {list(self.x_obs)}",
                                 key="x_obs")
-        if not self.P0 > 0:
+        if not self.vehicle_fmu and not self.P0 > 0:
             raise ScenarioError(f"the vehicle's total static load P0 must be > 0 N, got {self.P0!r}",
                                 key="vehicle_file" if self.vehicle_file else "m")
         _checked("contact", self.contact_params)
@@ -145,6 +157,27 @@ class Scenario:
             value = getattr(self, key)
             if not (math.isfinite(value) and value > 0):
                 raise ScenarioError(f"scenario key `{key}` must be > 0 s, got {value!r}", key=key)
+
+    def _check_vehicle_fmu(self) -> None:
+        if not self.vehicle_fmu:
+            for key in VEHICLE_FMU_KEYS[1:]:
+                if getattr(self, key):
+                    raise ScenarioError(f"scenario key `{key}` is set but `vehicle_fmu` is not", key=key)
+            return
+        if not self.vehicle_fmu.endswith(".fmu") or not Path(self.vehicle_fmu).is_file():
+            raise ScenarioError(f"scenario key `vehicle_fmu` must name an existing .fmu file, got {self.vehicle_fmu!r}",
+                                key="vehicle_fmu")
+        self.vehicle_fmu_spec()
+        check_parameters(self.vehicle_fmu_parameters)
+        check_static_load(self.vehicle_fmu_P0)
+
+    @cached_property
+    def _vehicle_fmu_spec(self) -> VehicleFmuMap | None:
+        return parse_map(self.vehicle_fmu_map) if self.vehicle_fmu else None
+
+    def vehicle_fmu_spec(self) -> VehicleFmuMap | None:
+        """The parsed ``[vehicle_fmu_map]`` of a vehicle FMU, or None for wheelrail's own vehicle."""
+        return self._vehicle_fmu_spec
 
     # -- physics objects -------------------------------------------------------------
     def track_params(self) -> TrackParams:
@@ -198,24 +231,33 @@ class Scenario:
     def body_dof(self) -> int:
         """0-based index of the car body, where WheelRail.fmu's F_ext acts: the top mass
         of the chain (mass N), or the vehicle file's `body`."""
+        if self.vehicle_fmu:
+            raise ScenarioError("WheelRail.fmu couples wheelrail's own vehicles, not a `vehicle_fmu` "
+                                "(export the scenario as SSP instead)", key="vehicle_fmu")
         spec = self.vehicle_spec()
         return len(self.m) - 1 if spec is None else spec.body
 
     @property
     def n_masses(self) -> int:
-        """Number of vehicle degrees of freedom (outputs w[1..n])."""
+        """Number of vehicle degrees of freedom (outputs w[1..n]; a vehicle FMU's mapped outputs)."""
+        if self.vehicle_fmu:
+            return len(self.vehicle_fmu_spec().outputs)
         spec = self.vehicle_spec()
         return len(self.m) if spec is None else spec.n
 
     @property
     def n_contacts(self) -> int:
         """Number of wheels in contact with the rail."""
+        if self.vehicle_fmu:
+            return self.vehicle_fmu_spec().n_contacts
         spec = self.vehicle_spec()
         return 1 if spec is None else spec.n_contacts
 
     @property
     def trailing(self) -> tuple[float, ...]:
         """a_i [m]: how far wheel i trails the leading wheel (the vehicle's contact positions)."""
+        if self.vehicle_fmu:
+            return self.vehicle_fmu_spec().positions
         spec = self.vehicle_spec()
         return (0.0,) if spec is None else spec.positions
 
@@ -223,7 +265,10 @@ class Scenario:
     def P0(self) -> float:
         """Static load per wheel [N]: (m1 + ... + mN) g for the chain, the vehicle's total
         static load over its number of wheels for a vehicle file (each wheel's share for a
-        symmetric vehicle)."""
+        symmetric vehicle).  A vehicle FMU's is `vehicle_fmu_P0`, NaN until a run measures it
+        (:func:`wheelrail.host.foreign_vehicle.with_static_load`)."""
+        if self.vehicle_fmu:
+            return self.vehicle_fmu_P0 if self.vehicle_fmu_P0 > 0 else math.nan
         return self.vehicle().total_load / self.n_contacts
 
     @cached_property
@@ -234,11 +279,16 @@ class Scenario:
 
     # -- conversion --------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
-        """Plain data (str, numbers, lists): what a TOML or JSON file holds."""
+        """Plain data (str, numbers, lists, tables): what a TOML or JSON file holds.  The vehicle
+        FMU keys are left out when no vehicle FMU is set (the dicts of other scenarios stay as
+        they were)."""
         out: dict[str, Any] = {}
         for f in fields(self):
             value = getattr(self, f.name)
-            out[f.name] = value.value if f.name in FIELD_CHOICES else list(value) if isinstance(value, tuple) else value
+            if f.name in VEHICLE_FMU_KEYS and not self.vehicle_fmu:
+                continue
+            out[f.name] = value.value if f.name in FIELD_CHOICES else list(value) if isinstance(value, tuple) else (
+                copy.deepcopy(value) if isinstance(value, dict) else value)
         return out
 
     def replace(self, **changes: Any) -> "Scenario":
@@ -263,6 +313,10 @@ def _typed(key: str, kind: str, val: Any) -> Any:
     elif kind == "bool":
         if not isinstance(val, bool):
             raise ScenarioError(f"scenario key `{key}` must be true or false, got {val!r}", key=key)
+    elif kind == "dict":
+        if not isinstance(val, Mapping):
+            raise ScenarioError(f"scenario key `{key}` must be a table, got {val!r}", key=key)
+        return copy.deepcopy(dict(val))
     elif kind == "str":
         if not isinstance(val, str):
             raise ScenarioError(f"scenario key `{key}` must be a string, got {val!r}", key=key)

@@ -1,7 +1,7 @@
 """Scenario files and the built-ins: TOML files of flat scenario keys.
 
 ``scenario = "NAME"`` in a file (or a dict) starts from that built-in.  File keys
-(``vehicle_file``, ``profile_file``) given as relative paths are relative to the scenario
+(``vehicle_file``, ``profile_file``, ``vehicle_fmu``) given as relative paths are relative to the scenario
 file that names them; ``vehicle_file`` may also be the bare name of a shipped vehicle.
 """
 from __future__ import annotations
@@ -16,7 +16,7 @@ from .vehicle_file import VEHICLES_DIR
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 #: Scenario keys that name files.
-FILE_KEYS = ("vehicle_file", "profile_file")
+FILE_KEYS = ("vehicle_file", "profile_file", "vehicle_fmu")
 
 
 def from_dict(data: Mapping[str, Any], base: Mapping[str, Any] | None = None) -> Scenario:

@@ -1,0 +1,148 @@
+"""A vehicle FMU exported by another tool, coupled with wheelrail's track by wheelrail's master.
+
+:class:`ForeignVehicle` puts their FMU behind the coupling's Subsystem interface in
+wheelrail's names and conventions (P, u_rail, w[i]; N and m; compression and downward
+positive), converting signs and declared units on every exchange.  :func:`prepare` checks the
+FMU against its map and the coupling before anything runs (:mod:`wheelrail.host.interface`),
+and fixes the static load P0: the ``vehicle_fmu_P0`` key, or the FMU's contact force after
+initialisation on a rigid rail (u_rail = 0), measured on an instance of its own.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+from fmpy import read_model_description
+
+from ..cosim.direct import rail_names
+from ..errors import InterfaceError
+from ..model.choices import CouplingMode
+from ..model.scenario import Scenario, build
+from ..model.vehicle_fmu import IGNORED_KEYS
+from .fmpy_subsystem import FMUSubsystem
+from .interface import ForeignInterface, check_vehicle_fmu_coupling, check_vehicle_fmu_interface
+
+log = logging.getLogger(__name__)
+
+P0_FROM_KEY = "scenario key vehicle_fmu_P0"
+P0_FROM_FMU = "the FMU's contact force after initialisation on a rigid rail (u_rail = 0)"
+
+
+class ForeignVehicle:
+    """Their vehicle FMU as a :class:`~wheelrail.cosim.subsystem.Subsystem` with wheelrail's
+    variable names: inputs u_rail (u_rail[i]), outputs P (P[i]) and w[1..n]."""
+
+    def __init__(self, fmu: FMUSubsystem, interface: ForeignInterface, n_contacts: int) -> None:
+        self.fmu, self.interface = fmu, interface
+        self.name = fmu.name
+        self.input_names = rail_names(n_contacts)
+        self._inputs = [interface.variables[n] for n in self.input_names]
+        self._outputs: dict[tuple[str, ...], tuple[list[str], list[float], list[float]]] = {}
+
+    def set_inputs(self, values: Sequence[float]) -> None:
+        self.fmu.set_inputs([(v - c.shift) / c.scale for v, c in zip(values, self._inputs)])
+
+    def get_outputs(self, names: Sequence[str]) -> list[float]:
+        key = tuple(names)
+        plan = self._outputs.get(key)
+        if plan is None:
+            conv = [self.interface.variables[n] for n in key]
+            plan = ([c.theirs for c in conv], [c.scale for c in conv], [c.shift for c in conv])
+            self._outputs[key] = plan
+        theirs, scale, shift = plan
+        return [a * x + b for x, a, b in zip(self.fmu.get_outputs(theirs), scale, shift)]
+
+    def start(self) -> None:
+        self.fmu.start()
+
+    def do_step(self, t: float, h: float) -> None:
+        self.fmu.do_step(t, h)
+
+    def get_state(self) -> Any:
+        return self.fmu.get_state()
+
+    def set_state(self, state: Any) -> None:
+        self.fmu.set_state(state)
+
+    def free_state(self, state: Any) -> None:
+        self.fmu.free_state(state)
+
+    def terminate(self) -> None:
+        self.fmu.terminate()
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """A checked vehicle FMU: the scenario as it runs (P0 fixed), the interface, whether the
+    coupling is the explicit first-order one, and what the run's summary reports."""
+
+    scenario: Scenario
+    interface: ForeignInterface
+    explicit: bool
+    notes: dict[str, Any] = field(default_factory=dict)
+
+    def vehicle(self, stop_time: float | None = None) -> ForeignVehicle:
+        """A new instance of their FMU (in initialisation mode, start values set)."""
+        s = self.scenario
+        fmu = FMUSubsystem(s.vehicle_fmu, [self.interface.variables[n].theirs for n in rail_names(s.n_contacts)],
+                           s.vehicle_fmu_parameters, "Vehicle", stop_time)
+        return ForeignVehicle(fmu, self.interface, s.n_contacts)
+
+
+def static_load(prepared: Prepared) -> float:
+    """P0 [N]: the mean contact force per wheel of a fresh instance after
+    ``fmi2ExitInitializationMode`` with u_rail = 0 (a rigid, smooth rail)."""
+    probe = prepared.vehicle()
+    try:
+        probe.set_inputs([0.0] * len(probe.input_names))
+        probe.start()
+        forces = probe.get_outputs([n.replace("u_rail", "P") for n in probe.input_names])
+    finally:
+        probe.terminate()
+    P0 = sum(forces) / len(forces)
+    if not (math.isfinite(P0) and P0 > 0):
+        raise InterfaceError(
+            f"{prepared.interface.label}: its contact force after initialisation on a rigid rail is {P0!r} N (does "
+            "it start from rest?): set scenario key `vehicle_fmu_P0` to the static load per wheel [N]",
+            key="vehicle_fmu_P0")
+    return P0
+
+
+def _ignored(scenario: Scenario) -> list[str]:
+    """The vehicle keys the scenario sets to other values than the defaults (warned)."""
+    default = Scenario().to_dict()
+    values = scenario.to_dict()
+    return [k for k in IGNORED_KEYS if values[k] != default[k]]
+
+
+def prepare(scenario: Scenario) -> Prepared:
+    """Check the vehicle FMU of ``scenario`` (variables, units, start values, the coupling)
+    and fix P0; InterfaceError in one line naming the FMU and the variable."""
+    path = Path(scenario.vehicle_fmu)
+    vmap = scenario.vehicle_fmu_spec()
+    md = read_model_description(str(path))
+    fi = check_vehicle_fmu_interface(md, path.name, vmap, scenario.vehicle_fmu_parameters)
+    explicit = check_vehicle_fmu_coupling(fi, vmap, scenario.coupling == CouplingMode.ITERATE)
+    prepared = Prepared(scenario, fi, explicit)
+    source = P0_FROM_KEY
+    if not scenario.vehicle_fmu_P0 > 0:
+        data = scenario.to_dict()
+        data["vehicle_fmu_P0"] = static_load(prepared)
+        scenario, source = build(data), P0_FROM_FMU
+    set_keys = _ignored(scenario)
+    if set_keys:
+        log.warning("%s replaces the vehicle: scenario keys %s are ignored", path.name, ", ".join(set_keys))
+    coupling = "explicit (one exchange per step, first order)" if explicit else scenario.coupling.value
+    notes = {
+        "fmu": str(path), "P0_source": source, "coupling": coupling,
+        "input_semantics": vmap.input_semantics.value, "feedthrough": fi.feedthrough, "state_save": fi.state_save,
+        "variables": {ours: c.theirs for ours, c in fi.variables.items()},
+        "ignored_keys": list(IGNORED_KEYS),
+    }
+    if explicit:
+        log.warning("%s: %s: explicit first-order coupling; stable only for a weak loop (check by halving `step`)",
+                    path.name, fi.no_feedthrough)
+    return Prepared(scenario, fi, explicit, notes)
