@@ -1,0 +1,128 @@
+"""The one-wheel vehicle of B cases at once: Newmark's rule as stacked matrices and the
+implicit contact solve vectorised over the case axis.
+
+Every operation is the single-case operation of :mod:`vehicle_model.newmark` and
+:mod:`vehicle_model.contact` applied elementwise in the same order (the prediction
+X_pred = t0 + T X0 as one matrix-vector product per case), so a case of a batch gets the
+same floating-point numbers as the case run alone.  Arrays come from ``xp`` (numpy by
+default; any numpy-compatible module, e.g. CuPy).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from .contact import _MAX_NEWTON
+from .newmark import NewmarkStepper
+from .params import ContactLaw, ContactParams
+
+#: Integer codes of the contact laws in :class:`BatchContact`.
+LAW_CODES = {ContactLaw.PERMANENT: 0, ContactLaw.LINEAR: 1, ContactLaw.HERTZ: 2}
+
+
+@dataclass(frozen=True, eq=False)
+class BatchNewmark:
+    """The per-step matrices of B one-wheel vehicles (each factorised once, for one h):
+    [x1; v1; a1] = t0 + T [x0; v0; a0] - sv P1, and the wheel displacement
+    x1_w = x_pred_w - s P1.
+
+    T (B, 3N, 3N), t0 (B, 3N), sv (B, 3N), s (B,), wheel (B,) int: the wheel DOF.
+    """
+
+    T: Any
+    t0: Any
+    sv: Any
+    s: Any
+    wheel: Any
+    xp: Any = np
+
+    @classmethod
+    def from_steppers(cls, steppers: Sequence[NewmarkStepper], h: float, xp: Any = np) -> "BatchNewmark":
+        n = {st.vehicle.n for st in steppers}
+        if len(n) != 1:
+            raise ValueError(f"a batch needs vehicles of one size, got {sorted(n)} degrees of freedom")
+        if any(st.vehicle.n_contacts != 1 or st.extra is not None for st in steppers):
+            raise ValueError("a batch takes vehicles with one wheel and no external load")
+        parts = [st._factor(h) for st in steppers]
+        T = np.stack([p[0] for p in parts])
+        t0 = np.stack([p[1] for p in parts])
+        sv = np.stack([p[2] for p in parts])
+        s = np.array([p[3] for p in parts])
+        wheel = np.array([st.vehicle.wheel for st in steppers], dtype=np.intp)
+        a = xp.asarray
+        return cls(a(T), a(t0), a(sv), a(s), a(wheel), xp)
+
+    @property
+    def B(self) -> int:
+        return self.T.shape[0]
+
+    def predict(self, X: Any) -> Any:
+        """X_pred = t0 + T X for states X (B, 3N): the step without the contact force."""
+        return self.t0 + (self.T @ X[:, :, None])[:, :, 0]
+
+    def wheel_of(self, X: Any) -> Any:
+        """The wheel displacement of each case's state vector [m]."""
+        return X[self.xp.arange(X.shape[0]), self.wheel]
+
+    def finish(self, X_pred: Any, P: Any) -> Any:
+        """The states at the step end: X_pred - sv P."""
+        return X_pred - self.sv * P[:, None]
+
+
+@dataclass(frozen=True, eq=False)
+class BatchContact:
+    """The contact law of each case: ``law`` (B,) codes of :data:`LAW_CODES`, C_H [N/m^1.5]
+    and k_c [N/m] (B,)."""
+
+    law: Any
+    C_H: Any
+    k_c: Any
+    xp: Any = np
+
+    @classmethod
+    def from_params(cls, contacts: Sequence[ContactParams], xp: Any = np) -> "BatchContact":
+        law = np.array([LAW_CODES[c.law] for c in contacts], dtype=np.int8)
+        C_H = np.array([c.C_H for c in contacts])
+        k_c = np.array([c.k_c for c in contacts])
+        return cls(xp.asarray(law), xp.asarray(C_H), xp.asarray(k_c), xp)
+
+    def solve(self, d: Any, s: Any, idx: Any = None) -> Any:
+        """P [N] = law(d - s P) per case (:func:`vehicle_model.contact.solve_implicit_contact`):
+        d = x_pred_w - u_rail [m], s the wheel's compliance of the step [m/N]."""
+        xp = self.xp
+        law, C_H, k_c = (self.law, self.C_H, self.k_c) if idx is None else (self.law[idx], self.C_H[idx], self.k_c[idx])
+        P = xp.where(law == 0, d / s, xp.where(law == 1, (k_c * d) / (1.0 + k_c * s), 0.0))
+        hertz = (law == 2) & (d > 0.0)
+        if bool(hertz.all()):
+            return _hertz(xp, d, s, C_H)
+        if bool(hertz.any()):
+            P[hertz] = _hertz(xp, d[hertz], s[hertz], C_H[hertz])
+        return P
+
+    def force(self, xi: Any, idx: Any = None) -> Any:
+        """P(xi) [N] (:func:`vehicle_model.contact.contact_force`); 0 for permanent contact
+        (its rest state starts on the rail with P = 0)."""
+        xp = self.xp
+        law, C_H, k_c = (self.law, self.C_H, self.k_c) if idx is None else (self.law[idx], self.C_H[idx], self.k_c[idx])
+        pos = xp.where(xi > 0.0, xi, 0.0)
+        hertz = xp.where(xi > 0.0, (C_H * xi) * xp.sqrt(pos), 0.0)
+        return xp.where(law == 2, hertz, xp.where(law == 1, k_c * xi, 0.0))
+
+
+def _hertz(xp: Any, d: Any, s: Any, C_H: Any) -> Any:
+    """The Hertz branch of solve_implicit_contact for d > 0: Newton on a y^3 + y^2 = d,
+    y = sqrt(xi), from min(sqrt(d), (d/a)^(1/3)); each case stops where it would alone."""
+    a = s * C_H
+    y = xp.minimum(xp.sqrt(d), (d / a) ** (1.0 / 3.0))
+    go = xp.ones(y.shape, dtype=bool)
+    for _ in range(_MAX_NEWTON):
+        f = (a * y + 1.0) * y * y - d
+        step = f / (y * (3.0 * a * y + 2.0))
+        y_new = y - step
+        go &= ~((y_new >= y) | (step <= 1e-16 * y))
+        if not bool(go.any()):
+            break
+        y = xp.where(go, y_new, y)
+    return C_H * y * y * y

@@ -1,0 +1,100 @@
+"""What a batch keeps of each case while it runs: running summary numbers for every case
+(memory B x a few numbers, whatever the number of steps) and full series for a chosen few.
+
+The running numbers are the ones :func:`wheelrail.io.results.summary` takes from the full
+series, accumulated point by point in the same arithmetic: maxima and minima over every
+point, the contact-loss intervals (runs of points t > t0 with P <= 0; their lengths summed
+in time order), the iteration counts of the steps and the flagged points.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+
+@dataclass
+class BatchSeries:
+    """Full series of the selected cases (rows in ``cases`` order): w0, z, u_rail, P
+    (n_sel x n_points) [m, N]; w (n_sel x N x n_points) [m]; iterations; flagged."""
+
+    cases: np.ndarray
+    w0: np.ndarray
+    z: np.ndarray
+    u_rail: np.ndarray
+    P: np.ndarray
+    w: np.ndarray
+    iterations: np.ndarray
+    flagged: np.ndarray
+
+
+class Recorder:
+    """Running metrics of B cases over the points 0..n of the time grid ``t``, and series
+    of the cases ``series`` (indices)."""
+
+    def __init__(self, B: int, t: np.ndarray, n_dofs: int, series: Sequence[int] = (), xp: Any = np) -> None:
+        self.xp, self.t_host = xp, np.asarray(t)
+        self.t = xp.asarray(self.t_host)
+        n = self.t_host.size
+        self.w0_max, self.P_max, self.P_min = xp.full(B, -np.inf), xp.full(B, -np.inf), xp.full(B, np.inf)
+        self.run_start = xp.full(B, -1, dtype=np.int64)  # first point of the running contact loss
+        self.loss_sum = xp.zeros(B)  # sum of (t_end - t_start) of the finished intervals [s]
+        self.loss_count = xp.zeros(B, dtype=np.int64)
+        self.it_sum = xp.zeros(B, dtype=np.int64)
+        self.it_max = xp.zeros(B, dtype=np.int64)
+        self.flagged = xp.zeros(B, dtype=np.int64)
+        sel = np.asarray(series, dtype=np.intp)
+        self.series = BatchSeries(
+            sel, *(np.empty((sel.size, n)) for _ in range(4)), np.empty((sel.size, n_dofs, n)),
+            np.zeros((sel.size, n), dtype=int), np.zeros((sel.size, n), dtype=bool),
+        )
+        self._sel = xp.asarray(sel)
+
+    def point(self, k: int, alive: Any, w0: Any, z: Any, u: Any, P: Any, w: Any, iterations: Any, converged: Any) -> None:
+        """Record point k of the cases where ``alive`` (bool mask) holds."""
+        xp, where = self.xp, self.xp.where
+        self.w0_max = where(alive, xp.maximum(self.w0_max, w0), self.w0_max)
+        self.P_max = where(alive, xp.maximum(self.P_max, P), self.P_max)
+        self.P_min = where(alive, xp.minimum(self.P_min, P), self.P_min)
+        self.flagged += alive & ~converged
+        if k > 0:
+            self.it_sum += where(alive, iterations, 0)
+            self.it_max = where(alive, xp.maximum(self.it_max, iterations), self.it_max)
+            off = alive & (P <= 0.0)
+            self._close(alive & ~off & (self.run_start >= 0), k - 1)
+            self.run_start = where(off & (self.run_start < 0), k, self.run_start)
+        if self._sel.size:
+            s, sel = self.series, self._sel
+            for name, values in (("w0", w0), ("z", z), ("u_rail", u), ("P", P)):
+                getattr(s, name)[:, k] = _host(xp, values[sel])
+            s.w[:, :, k] = _host(xp, w[sel])
+            s.iterations[:, k] = _host(xp, iterations[sel])
+            s.flagged[:, k] = ~_host(xp, converged[sel])
+
+    def _close(self, ending: Any, k_end: int) -> None:
+        """End the contact-loss intervals of ``ending`` at point k_end."""
+        if not bool(ending.any()):
+            return
+        start = self.xp.where(ending, self.run_start, 0)
+        self.loss_sum = self.xp.where(ending, self.loss_sum + (self.t[k_end] - self.t[start]), self.loss_sum)
+        self.loss_count += ending
+        self.run_start = self.xp.where(ending, -1, self.run_start)
+
+    def finish(self, alive: Any) -> None:
+        """Close the intervals still open at the last point."""
+        self._close(alive & (self.run_start >= 0), self.t_host.size - 1)
+
+    def metrics(self, h: float) -> dict[str, np.ndarray]:
+        """Per case (host arrays): w0_max, P_max, P_min [m, N]; contact_loss_s [s] (sum of
+        the interval lengths plus h per interval); iterations_sum, iterations_max over the
+        steps; flagged points."""
+        xp = self.xp
+        loss = self.loss_sum + h * self.loss_count
+        out = {"w0_max": self.w0_max, "P_max": self.P_max, "P_min": self.P_min, "contact_loss_s": loss,
+               "iterations_sum": self.it_sum, "iterations_max": self.it_max, "flagged": self.flagged}
+        return {k: np.asarray(_host(xp, v)) for k, v in out.items()}
+
+
+def _host(xp: Any, a: Any) -> Any:
+    return a.get() if xp is not np and hasattr(a, "get") else a
