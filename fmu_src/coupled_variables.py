@@ -14,6 +14,7 @@ from typing import Any, Mapping
 from wheelrail.choices import allowed
 from wheelrail.cosim.coupled import STATS_OUTPUTS
 from wheelrail.model.choices import FIELD_CHOICES
+from wheelrail.model.fmu_parameters import FLAT_KEYS
 from wheelrail.model.fmu_variables import (
     CONTINUOUS, DISCRETE, FIXED, INPUT, OUTPUT, PARAMETER, Value, Var, track_variables, vehicle_variables,
 )
@@ -64,7 +65,12 @@ def coupled_variables(scenario: Scenario) -> tuple[Var, ...]:
     """Parameters (defaults from ``scenario``), input F_ext and the outputs."""
     s, n, general = scenario.to_dict(), scenario.n_masses, bool(scenario.vehicle_file)
     rows = [replace(var, name=var.key, default=s[var.key]) for var in track_variables(2)  # any n's parameters
-            if var.causality == PARAMETER and var.key not in (None, "initial", "trailing")]
+            if var.causality == PARAMETER and var.key not in (None, "initial", "trailing", *FLAT_KEYS)]
+    track = {v.name: v for v in track_variables(scenario.n_contacts)}  # the flats: one per wheel
+    for key in FLAT_KEYS:
+        values = s[key]
+        rows += [replace(track[f"{key}[{i}]"], default=float(values[i - 1]) if i <= len(values) else 0.0)
+                 for i in range(1, scenario.n_contacts + 1)]
     for var in vehicle_variables(max(n, 1)):
         _, _, index = var.name.partition("[")
         if var.key in _CONTACT_KEYS or (not general and var.key in _CHAIN_KEYS):

@@ -27,7 +27,8 @@ from wheelrail.choices import parse_choice
 from wheelrail.cosim.component import InputMode
 from wheelrail.cosim.direct import track_component
 from wheelrail.model.assemble import track_setup
-from wheelrail.model.fmu_parameters import track_keys, track_trailing
+from wheelrail.model.fmu_parameters import FLAT_KEYS, track_keys, track_trailing
+from wheelrail.model.irregularities import wheel_flats
 from wheelrail.model.fmu_variables import TRACK_CONFIG, Value, track_variables
 from wheelrail.model.scenario import build
 
@@ -67,4 +68,7 @@ class Track(ComponentSlave):
 
     def make_component(self, p: Mapping[str, Value]):
         mode = parse_choice(InputMode, "input_mode", p["input_mode"])
-        return track_component(track_setup(build(track_keys(p)), track_trailing(p)), mode)
+        keys = track_keys(p)
+        # the flats live on the wheels: this FMU knows its contacts (a[i]), the scenario it builds does not
+        flats = wheel_flats(*(keys.pop(key) for key in FLAT_KEYS), keys["wheel_radius"])
+        return track_component(track_setup(build(keys), track_trailing(p), flats), mode)

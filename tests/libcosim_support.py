@@ -71,17 +71,18 @@ def variables(execution: Any, index: int) -> dict[str, tuple[int, Any]]:
 
 
 def set_initial_values(execution: Any, index: int, values: Mapping[str, float | str]) -> None:
-    """Set parameter start values of slave ``index`` (Real or String) before the run."""
+    """Set parameter start values of slave ``index`` (Real, Integer or String) before the run."""
     table = variables(execution, index)
     for name, value in values.items():
         if name not in table:
             raise KeyError(f"slave {index} has no variable `{name}`")
         ref = table[name][0]
-        ok = (
-            execution.string_initial_value(index, ref, value)
-            if isinstance(value, str)
-            else execution.real_initial_value(index, ref, float(value))
-        )
+        if isinstance(value, str):
+            ok = execution.string_initial_value(index, ref, value)
+        elif isinstance(value, int) and not isinstance(value, bool):  # an Integer parameter (seed)
+            ok = execution.integer_initial_value(index, ref, value)
+        else:
+            ok = execution.real_initial_value(index, ref, float(value))
         if not ok:
             raise RuntimeError(f"libcosim refused the start value {name} = {value!r}")
 

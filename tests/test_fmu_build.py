@@ -13,7 +13,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from fmu_src.build import build_fmus
-from wheelrail.model.fmu_variables import TRACK_VARIABLES, vehicle_variables
+from wheelrail.model.fmu_variables import track_variables, vehicle_variables
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -35,7 +35,7 @@ def test_dump_is_clean(fmu_dir, capsys):
 @pytest.mark.parametrize("name", ["Track", "Vehicle"])
 def test_model_description(fmu_dir, name):
     md = read_model_description(str(fmu_dir / f"{name}.fmu"))
-    table = TRACK_VARIABLES if name == "Track" else vehicle_variables(3)
+    table = track_variables(1) if name == "Track" else vehicle_variables(3)
     assert [v.name for v in md.modelVariables] == [v.name for v in table]
     units = {u.name for u in md.unitDefinitions}
     for var, row in zip(md.modelVariables, table):

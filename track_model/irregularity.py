@@ -85,3 +85,22 @@ class ProfileIrregularity:
         if x < xs[0] or x > xs[-1]:
             return 0.0
         return float(np.interp(x, xs, zs))
+
+
+@dataclass(frozen=True)
+class SumIrregularity:
+    """Several profiles on one rail, summed: z(x) = sum_k parts[k](x) [m] (e.g. the corrugation
+    or a measured profile plus a random realisation of a track spectrum)."""
+
+    parts: tuple
+
+    def __post_init__(self) -> None:
+        if not self.parts or not all(callable(p) for p in self.parts):
+            raise ValueError(f"`parts` must be one or more irregularities z(x), got {self.parts!r}")
+        object.__setattr__(self, "parts", tuple(self.parts))
+
+    def __call__(self, x: float) -> float:
+        total = 0.0
+        for part in self.parts:
+            total += part(x)
+        return total

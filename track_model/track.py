@@ -99,11 +99,19 @@ class TrackSetup:
     response: RailResponse | None = None  # default: quasi-static
     hold: Hold = Hold.LINEAR
     trailing: tuple[float, ...] = (0.0,)  # a_i [m]: how far contact i trails contact 1
+    # per contact: an irregularity that moves with the wheel (a wheel flat, track_model.wheel_flat),
+    # z_i(x_i) at the wheel's position x_i = v t - a_i, added to the rail's; None: none
+    wheel_irregularities: tuple = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "v", check_speed(self.params, self.v))
         trailing = tuple(float(a) for a in self.trailing)
         object.__setattr__(self, "trailing", trailing)
+        wheels = tuple(self.wheel_irregularities)
+        if len(wheels) > len(trailing) or not all(w is None or callable(w) for w in wheels):
+            raise ValueError(f"`wheel_irregularities` must hold at most {len(trailing)} irregularities "
+                             f"(one per contact) or None, got {self.wheel_irregularities!r}")
+        object.__setattr__(self, "wheel_irregularities", wheels)
         if self.response is None:
             if len(trailing) > 1:
                 from .multi_contact import quasi_static_multi_response
@@ -149,14 +157,21 @@ def advance(setup: TrackSetup, state: TrackState, P_end, t_end: float, h: float)
 
 
 def outputs(setup: TrackSetup, state: TrackState) -> dict[str, float]:
-    """w0 (rail deflection at the contact), z (irregularity at x = v t) and u_rail = w0 + z [m];
-    for several contacts w0[i], z[i], u_rail[i], wheel i at x = v t - a_i."""
+    """w0 (rail deflection at the contact), z (irregularity at x = v t, the rail's plus the
+    wheel's own, e.g. a flat) and u_rail = w0 + z [m]; for several contacts w0[i], z[i],
+    u_rail[i], wheel i at x = v t - a_i."""
     if len(setup.trailing) == 1:
         w0 = setup.response.deflection(state.r, state.P)
-        z = setup.irregularity(setup.v * state.t)
+        x = setup.v * state.t
+        z = setup.irregularity(x)
+        if setup.wheel_irregularities and setup.wheel_irregularities[0] is not None:
+            z += setup.wheel_irregularities[0](x)
         return {"w0": w0, "z": z, "u_rail": w0 + z}
     w0 = setup.response.deflections(state.r, state.P)
     x = setup.v * state.t
     z = [setup.irregularity(x - a) for a in setup.trailing]
+    for i, flat in enumerate(setup.wheel_irregularities):
+        if flat is not None:
+            z[i] += flat(x - setup.trailing[i])
     values = [*w0.tolist(), *z, *(w + zi for w, zi in zip(w0.tolist(), z))]
     return dict(zip(output_names(len(setup.trailing)), values))

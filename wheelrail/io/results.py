@@ -202,6 +202,7 @@ def _plot_multi(scenario: Scenario, result: SimulationResult, g: GaugeSeries | N
     axes[0].set_ylabel(r"$\bar w_{0,i}$ (rail under wheel i)")
     axes[0].set_title(f"{scenario.name}: {scenario.description}", fontsize=9)
     axes[1].set_ylabel(r"$P_i/P_0$")
+    _mark_flats(axes[1], scenario, float(result.t[-1]))
     for ax in axes[:2]:
         ax.legend(loc="upper right", fontsize=7, ncol=2)
     if g is not None:
@@ -238,7 +239,28 @@ def plot_png(scenario: Scenario, result: SimulationResult, g: GaugeSeries | None
     return buf.getvalue()
 
 
+def _plot_flat(scenario: Scenario, result: SimulationResult, plt) -> Any:  # noqa: ANN001
+    """One wheel with a flat: P/P0 with the flat's passages marked, and the wheel's and the rail's
+    motion relative to the start (a static start under gravity = "each" sits far from 0)."""
+    ws = scenario.w_static
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, height_ratios=[3, 1.6])
+    ax1.plot(result.t, result.P / scenario.P0, color="k", lw=0.8)
+    ax1.set_ylabel(r"$P/P_0$")
+    ax1.set_title(f"{scenario.name}: {scenario.description}", fontsize=9)
+    ax1.grid(alpha=0.3)
+    _mark_flats(ax1, scenario, float(result.t[-1]))
+    ax2.plot(result.t, (result.w0 - result.w0[0]) / ws, label=r"$\bar w_0$ (rail)", lw=1.0)
+    ax2.plot(result.t, (result.w[0] - result.w[0, 0]) / ws, label=r"$\bar w_1$ (wheel)", lw=0.8)
+    ax2.set_ylabel("change from the start")
+    ax2.set_xlabel("t [s]")
+    ax2.legend(loc="upper right", fontsize=8, ncol=2)
+    ax2.grid(alpha=0.3)
+    return fig
+
+
 def _plot_one(scenario: Scenario, result: SimulationResult, plt) -> Any:
+    if scenario.wheel_flats():
+        return _plot_flat(scenario, result, plt)
     ws = scenario.w_static
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, height_ratios=[3, 1.3])
     ax1.plot(result.t, result.w0 / ws, label=r"$\bar w_0$ (rail)", lw=1.2)
@@ -253,6 +275,29 @@ def _plot_one(scenario: Scenario, result: SimulationResult, plt) -> Any:
     ax2.set_xlabel("t [s]")
     ax2.grid(alpha=0.3)
     return fig
+
+
+def flat_impact_times(scenario: Scenario, t_end: float) -> list[tuple[int, float]]:
+    """(wheel, t) [s] of every passage of a wheel flat over the rail up to t_end: wheel i's
+    flat meets the rail when its position v t - a_i is x0 + k 2 pi R."""
+    out = []
+    for i, flat in enumerate(scenario.wheel_flats()):
+        if flat is None or scenario.v <= 0:
+            continue
+        k = 0
+        while (t := (flat.x0 + k * flat.circumference + scenario.trailing[i]) / scenario.v) <= t_end:
+            out.append((i + 1, t))
+            k += 1
+    return out
+
+
+def _mark_flats(ax, scenario: Scenario, t_end: float) -> None:  # noqa: ANN001
+    times = flat_impact_times(scenario, t_end)
+    for n, (wheel, t) in enumerate(times):
+        ax.axvline(t, color="tab:red", lw=0.7, ls=":", zorder=0,
+                   label="a wheel flat meets the rail" if n == 0 else None)
+    if times:
+        ax.legend(loc="upper right", fontsize=7)
 
 
 def write_run(

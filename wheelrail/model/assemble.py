@@ -25,10 +25,12 @@ def input_mode_for(scenario: Scenario) -> InputMode:
     return InputMode.STEP_END if scenario.coupling == CouplingMode.ITERATE else InputMode.SAMPLE
 
 
-def track_setup(scenario: Scenario, trailing: tuple[float, ...] | None = None) -> TrackSetup:
+def track_setup(scenario: Scenario, trailing: tuple[float, ...] | None = None,
+                flats: tuple | None = None) -> TrackSetup:
     """The track of ``scenario``: quasi-static (Eq. 5) or dynamic (the moving Green's function,
     fitted once per (track, v) and cached), with its irregularity under the wheels at the
-    vehicle's contact positions (or at ``trailing``, a Track FMU's own a[i])."""
+    vehicle's contact positions (or at ``trailing``, a Track FMU's own a[i]), and the wheels'
+    flats (the scenario's, or ``flats``, a Track FMU's own)."""
     response = None
     preload = scenario.initial == InitialState.STATIC
     trailing = scenario.trailing if trailing is None else tuple(trailing)
@@ -47,6 +49,7 @@ def track_setup(scenario: Scenario, trailing: tuple[float, ...] | None = None) -
                                           fit=cached_fit)
     return TrackSetup(
         scenario.track_params(), scenario.v, scenario.irregularity_model(), response, scenario.track_hold, trailing,
+        scenario.wheel_flats() if flats is None else tuple(flats),
     )
 
 

@@ -34,6 +34,7 @@ class IrregularityKind(Choice):
     NONE = "none"
     CORRUGATION = "corrugation"  # Eq. 18 with e, x_z1, x_z2, wavelength
     PROFILE = "profile"  # a measured (x, z) profile, CSV file `profile_file`
+    PSD = "psd"  # a random realisation of the spectrum `psd` alone (with the others: set `psd`)
 
 
 class Backend(Choice):

@@ -22,12 +22,22 @@ from typing import Any, Iterable, Mapping
 
 from ..cosim.component import InputMode
 from .choices import InitialState, IrregularityKind
-from .fmu_variables import PARAMETER, TRACK_VARIABLES, Value, Var, track_variables, vehicle_variables
+from .fmu_variables import (
+    PARAMETER,
+    TRACK_VARIABLES,
+    Value,
+    Var,
+    track_variables,
+    vehicle_variables,
+)
+from .irregularities import normalise_flats
 from .scenario import Scenario
 
 TRACK, VEHICLE = "Track", "Vehicle"  # component names and FMU model identifiers
 #: Track parameters whose value depends on the irregularity kind (module docstring).
 _IRREGULARITY_PARAMETERS = ("e", "profile_file")
+#: Per-wheel flat keys: lists in the scenario, one parameter per contact in Track.fmu.
+FLAT_KEYS = ("flat_length", "flat_depth", "flat_x0")
 #: Vehicle parameters a vehicle-file FMU takes from the scenario.
 VEHICLE_FILE_KEYS = ("C_H", "k_c", "contact", "initial")
 
@@ -50,6 +60,8 @@ def _values(rows: Iterable[Var], s: Scenario) -> dict[str, Value]:
             continue
         value = getattr(s, var.key)
         i = _index(var)
+        if i is not None and var.key in FLAT_KEYS and i > len(value):
+            value = (*value, *([0.0] * (i - len(value))))  # wheels without a flat
         values[var.name] = _plain(value[i - 1] if i is not None else value)
     return values
 
@@ -109,14 +121,19 @@ def track_trailing(values: Mapping[str, Value]) -> tuple[float, ...]:
 def track_keys(values: Mapping[str, Value]) -> dict[str, Any]:
     """Scenario keys of Track FMU parameter ``values`` (see the module docstring; the
     offsets a[i] are :func:`track_trailing`'s)."""
-    rows = [v for v in track_variables(2) if v.key != "trailing"]  # the parameters of any n
+    n = max(1, sum(1 for name in values if name.startswith("flat_length[")))
+    rows = [v for v in track_variables(max(n, 2)) if v.key != "trailing"]  # the parameters of any n
     keys = _keys(rows, {k: v for k, v in values.items() if k not in _IRREGULARITY_PARAMETERS})
     if values.get("profile_file"):
         keys["irregularity"], keys["profile_file"] = IrregularityKind.PROFILE.value, values["profile_file"]
     elif values.get("e", 0.0) != 0.0:
         keys["irregularity"], keys["e"] = IrregularityKind.CORRUGATION.value, values["e"]
+    elif values.get("psd"):
+        keys["irregularity"] = IrregularityKind.PSD.value
     else:
         keys["irregularity"] = IrregularityKind.NONE.value
+    flats = normalise_flats(*(keys.get(key, ()) for key in FLAT_KEYS))
+    keys.update({key: list(value) for key, value in zip(FLAT_KEYS, flats)})
     return keys
 
 

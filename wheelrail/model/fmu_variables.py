@@ -124,6 +124,14 @@ TRACK_VARIABLES: tuple[Var, ...] = (
         'previous accepted value, second order) | "end" (held at the step-end value, first '
         'order; needed by rigid permanent contact against the dynamic track)', Hold.LINEAR.value,
         key="track_hold"),
+    _param("psd", None,
+        'Random irregularity: "" (none) | a track spectrum, "fra-1".."fra-6" (US FRA classes, 6 best) | '
+        '"ore-low" | "ore-high" (ORE B176); its realisation of `seed` is added to the corrugation or profile', ""),
+    _param("seed", None, "Seed of the random irregularity's realisation (integer >= 0; same seed, same "
+                         "profile on any machine)", 0),
+    _param("lambda_min", "m", "Shortest wavelength of the random irregularity (> 0)", 1.0),
+    _param("lambda_max", "m", "Longest wavelength of the random irregularity (> lambda_min)", 120.0),
+    _param("wheel_radius", "m", "Wheel radius, for the wheel flats (> 0)", 0.46),
     _INPUT_MODE,
     Var("P", INPUT, CONTINUOUS, "N", "Contact force on the rail at the wheel, positive in compression", 0.0),
     Var("w0", OUTPUT, CONTINUOUS, "m", "Rail deflection under the wheel, positive down", depends_on=("P",)),
@@ -133,6 +141,18 @@ TRACK_VARIABLES: tuple[Var, ...] = (
 )
 
 
+def _flat_rows(n: int) -> list[Var]:
+    """The wheel flats of n contacts, flat_length[i], flat_depth[i], flat_x0[i] (0 = no flat)."""
+    rows = []
+    for key, unit, text in (
+        ("flat_length", "m", "Length of the flat on wheel {i} (>= 0; 0 = no flat)"),
+        ("flat_depth", "m", "Depth of the flat on wheel {i} (>= 0; 0 = flat_length^2/(16 wheel_radius))"),
+        ("flat_x0", "m", "Position of wheel {i} at which its flat first meets the rail"),
+    ):
+        rows += [_param(f"{key}[{i}]", unit, text.format(i=i), 0.0, key=key) for i in range(1, n + 1)]
+    return rows
+
+
 def track_variables(n_contacts: int = 1) -> tuple[Var, ...]:
     """The Track FMU's variables for ``n_contacts`` wheels: :data:`TRACK_VARIABLES` for one
     (the interface P, w0, z, u_rail), for several the same parameters plus the offsets
@@ -140,13 +160,16 @@ def track_variables(n_contacts: int = 1) -> tuple[Var, ...]:
     every w0[i] and u_rail[i] depending on every P[j] (the rail couples the wheels)."""
     if isinstance(n_contacts, bool) or not isinstance(n_contacts, int) or not 1 <= n_contacts <= MAX_CONTACTS:
         raise ScenarioError(f"`contacts` must be an integer in 1..{MAX_CONTACTS}, got {n_contacts!r}", key="contacts")
+    flats = _flat_rows(n_contacts)
     if n_contacts == 1:
-        return TRACK_VARIABLES
+        params = [v for v in TRACK_VARIABLES if v.causality == PARAMETER]
+        return (*params, *flats, *(v for v in TRACK_VARIABLES if v.causality != PARAMETER))
     n = n_contacts
     forces = tuple(f"P[{i}]" for i in range(1, n + 1))
     rows = [v for v in TRACK_VARIABLES if v.causality == PARAMETER]
     rows += [_param(f"a[{i}]", "m", f"How far wheel {i} trails wheel 1 (> a[{i - 1}]; a[1] = 0)", 2.5 * (i - 1),
                     key="trailing") for i in range(2, n + 1)]
+    rows += flats
     rows.append(_param("coupling_tol", None, "Dynamic track: error bound of the wheel-to-wheel couplings "
                        "relative to alpha(0; v), in (0, 0.1); a coupling below it at every frequency is dropped",
                        1e-4))

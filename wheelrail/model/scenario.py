@@ -16,10 +16,11 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any, Callable, Mapping, TypeVar
 
-from track_model.irregularity import Corrugation, Irregularity, NoIrregularity
+from track_model.irregularity import Corrugation, Irregularity, NoIrregularity, SumIrregularity
 from track_model.params import TrackParams, check_speed
 from track_model.receptance import alpha0
 from track_model.track import Hold
+from track_model.wheel_flat import WheelFlat
 from vehicle_model.linear import LinearVehicle, chain_vehicle
 from vehicle_model.params import ChainParams, ContactLaw, ContactParams, Gravity, InitialState
 
@@ -27,6 +28,7 @@ from ..choices import parse_choice
 from ..cosim.coupling.config import CouplingConfig, CouplingMode, OnNonConvergence, Ordering, UpdateKind
 from ..errors import ScenarioError
 from .choices import FIELD_CHOICES, Backend, IrregularityKind, TrackModel
+from .irregularities import check_flats, check_random, normalise_flats, random_profile, wheel_flats
 from .profile_file import read_profile_csv
 from .vehicle_file import VehicleSpec, load_vehicle_toml
 from .vehicle_fmu import VEHICLE_FMU_KEYS, VehicleFmuMap, check_parameters, check_static_load, parse_map
@@ -80,6 +82,18 @@ class Scenario:
     x_z2: float = _CORR.x_z2
     wavelength: float = _CORR.wavelength
     profile_file: str = ""
+    # random irregularity (track_model.spectra, track_model.random_irregularity): a realisation of
+    # a standard track spectrum from `seed`, summed with the irregularity above; "psd" for it alone
+    psd: str = ""  # "" (none) | "fra-1" .. "fra-6" | "ore-low" | "ore-high"
+    seed: int = 0
+    lambda_min: float = 1.0  # [m] shortest wavelength of the realisation
+    lambda_max: float = 120.0  # [m] longest
+    # wheel flats (track_model.wheel_flat), one entry per wheel in contact order (fewer: the
+    # rest have none); a length of 0 is no flat
+    flat_length: tuple[float, ...] = ()  # [m]
+    flat_depth: tuple[float, ...] = ()  # [m]; 0 or absent: length^2 / (16 wheel_radius)
+    flat_x0: tuple[float, ...] = ()  # [m] wheel position at which the flat first meets the rail
+    wheel_radius: float = 0.46  # [m]
     # vehicle (Fig. 2, Table 1: the ChainParams / ContactParams defaults); c_vehicle are
     # the dashpots c1..c_{N-1}
     m: tuple[float, ...] = _CHAIN.m
@@ -157,6 +171,12 @@ class Scenario:
             value = getattr(self, key)
             if not (math.isfinite(value) and value > 0):
                 raise ScenarioError(f"scenario key `{key}` must be > 0 s, got {value!r}", key=key)
+        check_random(self.psd, self.irregularity, self.seed, self.lambda_min, self.lambda_max, self.v, self.step)
+        check_flats(self.flat_length, self.flat_depth, self.flat_x0, self.wheel_radius, self.n_contacts, self.v,
+                    self.step)
+        for key, value in zip(("flat_length", "flat_depth", "flat_x0"),
+                              normalise_flats(self.flat_length, self.flat_depth, self.flat_x0)):
+            object.__setattr__(self, key, value)
 
     def _check_vehicle_fmu(self) -> None:
         if not self.vehicle_fmu:
@@ -204,10 +224,19 @@ class Scenario:
     @cached_property
     def _irregularity(self) -> Irregularity:
         if self.irregularity == IrregularityKind.CORRUGATION:
-            return Corrugation(self.e, self.x_z1, self.x_z2, self.wavelength)
-        if self.irregularity == IrregularityKind.PROFILE:
-            return read_profile_csv(self.profile_file)
-        return NoIrregularity()
+            base: Irregularity = Corrugation(self.e, self.x_z1, self.x_z2, self.wavelength)
+        elif self.irregularity == IrregularityKind.PROFILE:
+            base = read_profile_csv(self.profile_file)
+        else:
+            base = NoIrregularity()
+        if not self.psd:
+            return base
+        random = random_profile(self.psd, self.seed, self.lambda_min, self.lambda_max)
+        return random if self.irregularity == IrregularityKind.PSD else SumIrregularity((base, random))
+
+    def wheel_flats(self) -> tuple[WheelFlat | None, ...]:
+        """The flat of each wheel in contact order (None: no flat); () without flats."""
+        return wheel_flats(self.flat_length, self.flat_depth, self.flat_x0, self.wheel_radius)
 
     def irregularity_model(self) -> Irregularity:
         return self._irregularity
