@@ -28,7 +28,7 @@ import pytest
 
 from vehicle_fmu_support import C_VEHICLE_MAP, Variant, chain_vehicle_fmu, compile_chain_vehicle
 from wheelrail.cli import main
-from wheelrail.errors import InterfaceError, ScenarioError
+from wheelrail.errors import InterfaceError, ScenarioError, SimulationError
 from wheelrail.host.foreign_vehicle import P0_FROM_FMU, P0_FROM_KEY
 from wheelrail.host.run import run_scenario
 from wheelrail.model.scenario_files import builtin
@@ -207,3 +207,28 @@ def test_a_convertible_unit_gives_the_same_run(c_fmu, tmp_path) -> None:
     mm = run_scenario(fig8c(mm_fmu, tend=0.1), backend="direct").result
     assert np.max(np.abs(mm.P - m.P)) / P0 < 1e-9
     assert np.max(np.abs(mm.w0 - m.w0)) < 1e-9 * np.max(m.w0)
+
+
+def test_no_feedthrough_and_no_state_gets_a_warned_explicit_coupling(c_fmu, tmp_path) -> None:
+    """A build whose force between steps ignores the input just set, declaring no feedthrough
+    and no state save: refused by default (above); with explicit = true in its map, coupled by
+    one exchange per step, warned in the result.  On the dynamic track (a weak loop) that
+    converges at first order to the loop solve of the feedthrough build (measured differences
+    0.157 and 0.067 P0 at 2e-5 and 1e-5 s over 0.05 s); on the quasi-static Hertz loop (gain ~70)
+    it chatters at every step and is refused as unstable."""
+    fmu = chain_vehicle_fmu(compile_chain_vehicle(tmp_path, feedthrough=False), tmp_path / "Their.fmu",
+                            Variant(feedthrough=False, state=False))
+    explicit = {**C_VEHICLE_MAP, "explicit": True}
+    base = builtin("paper-fig8c-dynamic").replace(vehicle_fmu=str(fmu), vehicle_fmu_map=explicit, vehicle_fmu_P0=P0,
+                                                  tend=0.05)
+    differences = []
+    for h in (2e-5, 1e-5):
+        run = run_scenario(base.replace(step=h), backend="direct")
+        assert run.result.status == "warning" and "explicit first-order coupling" in run.result.message
+        assert run.notes["coupling"].startswith("explicit")
+        loop = run_scenario(base.replace(step=h, vehicle_fmu=str(c_fmu), vehicle_fmu_map=C_VEHICLE_MAP),
+                            backend="direct").result
+        differences.append(float(np.max(np.abs(run.result.P - loop.P))) / P0)
+    assert differences[1] < 0.1 and differences[0] / differences[1] > 1.6, differences
+    with pytest.raises(SimulationError, match=r"Their.fmu: the explicit first-order coupling is unstable"):
+        run_scenario(base.replace(track_model="quasi-static", tend=0.01), backend="direct")

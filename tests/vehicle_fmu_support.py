@@ -60,14 +60,15 @@ class Variant:
     state: bool = True
 
 
-def compile_chain_vehicle(folder: Path, rail_in_mm: bool = False) -> Path:
+def compile_chain_vehicle(folder: Path, rail_in_mm: bool = False, feedthrough: bool = True) -> Path:
     """The C vehicle as a shared library in ``folder`` (skips the test without a C compiler);
-    ``rail_in_mm``: a build that takes z_rail in mm."""
+    ``rail_in_mm``: a build that takes z_rail in mm; not ``feedthrough``: a build whose force
+    between steps is that of the input held over the last step."""
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.skip("no C compiler (cc or gcc)")
     lib = folder / f"{MODEL_IDENTIFIER}.so"
-    defines = ["-DRAIL_SCALE=1e-3"] if rail_in_mm else []
+    defines = ["-DRAIL_SCALE=1e-3"] * rail_in_mm + ["-DNO_FEEDTHROUGH"] * (not feedthrough)
     subprocess.run([cc, "-std=c11", "-O2", "-Wall", "-Wextra", "-Werror", "-fPIC", "-shared", *defines, "-o",
                     str(lib), str(C_SOURCE), "-lm"], check=True, capture_output=True, text=True)
     return lib

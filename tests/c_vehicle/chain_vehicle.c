@@ -17,6 +17,9 @@
  * most 1e-4 s.  Between steps the outputs are computed from the current state and the input
  * just set, so F_rail depends directly on z_rail (declared in ModelStructure).
  *
+ * Built with -DNO_FEEDTHROUGH, the force read between steps is that of the input held over the
+ * last step instead (no direct feedthrough: what an FMU declaring none does).
+ *
  * Start (integer parameter start_static): 0 = from rest with all heights 0 (the paper's sudden
  * load); 1 = static equilibrium on the rail height set before fmi2ExitInitializationMode.
  * State save (fmi2Get/SetFMUstate, serialisation) copies the state.  Errors (bad parameters,
@@ -72,6 +75,7 @@ typedef struct { /* everything a state save copies */
     double p[N_PARAMS];
     int start_static;
     double z_rail;     /* input [m], up positive */
+    double z_rail_held; /* the input the last step held (the start value before the first step) */
     double z[3], v[3]; /* heights [m] and velocities [m/s] of wheel, bogie, body, up positive */
     double time;
     Phase phase;
@@ -98,7 +102,11 @@ static fmi2Status fail(Model *m, fmi2Status status, const char *message) {
 static double weight(const State *s) { return (s->p[M_WHEEL] + s->p[M_BOGIE] + s->p[M_BODY]) * s->p[G_ACC]; }
 
 static double contact(const State *s, double z_wheel) { /* upward force on the wheel [N] */
+#ifdef NO_FEEDTHROUGH
+    double xi = (s->phase == STEPPING ? s->z_rail_held : s->z_rail) - z_wheel;
+#else
     double xi = s->z_rail - z_wheel;
+#endif
     return xi > 0.0 ? s->p[C_HERTZ] * xi * sqrt(xi) : 0.0;
 }
 
@@ -198,6 +206,7 @@ EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     const char *why = invalid_parameter(&m->s);
     if (why) return fail(m, fmi2Error, why);
     rest_or_static(&m->s);
+    m->s.z_rail_held = m->s.z_rail;
     m->s.phase = STEPPING;
     return fmi2OK;
 }
@@ -282,6 +291,7 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
     State *s = &m->s;
     if (s->phase != STEPPING) return fail(m, fmi2Error, "fmi2DoStep: not initialised, or failed");
     if (!(isfinite(h) && h > 0.0)) return fail(m, fmi2Error, "fmi2DoStep: the step size must be > 0");
+    s->z_rail_held = s->z_rail;
     double Fc = contact(s, s->z[0]); /* held over the step: from the state at t and the input just set */
     int n = (int)ceil(h / MAX_SUBSTEP - 1e-9);
     for (int k = 0; k < n; ++k) rk4(s, Fc, h / n);

@@ -15,10 +15,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
+import numpy as np
 from fmpy import read_model_description
 
 from ..cosim.direct import rail_names
-from ..errors import InterfaceError
+from ..cosim.master import SimulationResult
+from ..errors import InterfaceError, SimulationError
 from ..model.choices import CouplingMode
 from ..model.scenario import Scenario, build
 from ..model.vehicle_fmu import IGNORED_KEYS
@@ -26,6 +28,13 @@ from .fmpy_subsystem import FMUSubsystem
 from .interface import ForeignInterface, check_vehicle_fmu_coupling, check_vehicle_fmu_interface
 
 log = logging.getLogger(__name__)
+
+#: An explicit coupling whose contact force changes direction at more than this fraction of the
+#: communication points oscillates at the step itself (a loop gain above 1, e.g. the quasi-static
+#: Hertz loop, gain ~70): the run is refused as unstable.  A resolved physical response changes
+#: direction twice per period, i.e. at 2 h f of the points (0.2 % for 100 Hz at 1e-5 s).
+CHATTER_FRACTION = 0.25
+CHATTER_RUN = 8  # consecutive changes of direction that mark where the chatter starts
 
 P0_FROM_KEY = "scenario key vehicle_fmu_P0"
 P0_FROM_FMU = "the FMU's contact force after initialisation on a rigid rail (u_rail = 0)"
@@ -109,6 +118,24 @@ def static_load(prepared: Prepared) -> float:
             "it start from rest?): set scenario key `vehicle_fmu_P0` to the static load per wheel [N]",
             key="vehicle_fmu_P0")
     return P0
+
+
+def check_explicit_run(label: str, result: SimulationResult) -> None:
+    """Refuse the result of an explicit coupling that chatters at the step (see
+    :data:`CHATTER_FRACTION`) with a SimulationError at the time the chatter starts."""
+    P = np.atleast_2d(result.P)
+    d = np.diff(P, axis=1)
+    flips = d[:, 1:] * d[:, :-1] < 0
+    fraction = float(flips.mean(axis=1).max()) if flips.size else 0.0
+    if fraction <= CHATTER_FRACTION:
+        return
+    runs = np.convolve(flips.any(axis=0).astype(int), np.ones(CHATTER_RUN, dtype=int), "valid")
+    k = int(np.argmax(runs >= CHATTER_RUN)) + 1
+    t = float(result.t[min(k, result.t.size - 1)])
+    raise SimulationError(
+        f"{label}: the explicit first-order coupling is unstable: the contact force changes direction at "
+        f"{100 * fraction:.0f} % of the steps from t = {t:.4g} s (the loop is too stiff for one exchange per step; "
+        "the FMU needs direct feedthrough for loop-solve, or a state save and step-end inputs for iterate)", t)
 
 
 def _ignored(scenario: Scenario) -> list[str]:

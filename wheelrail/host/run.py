@@ -25,7 +25,7 @@ from ..model.fmu_parameters import track_parameters, track_trailing, vehicle_par
 from ..model.scenario import Scenario
 from .cache import ensure_fmus
 from .fmpy_subsystem import FMUSubsystem
-from .foreign_vehicle import Prepared, prepare
+from .foreign_vehicle import Prepared, check_explicit_run, prepare
 from .interface import check_contact_positions, check_track_interface, check_vehicle_interface, vehicle_offsets
 
 
@@ -97,7 +97,8 @@ def _run_vehicle_fmu(
         finally:
             track.terminate()
             vehicle.terminate()
-    if prepared.explicit:  # never silently first order
+    if prepared.explicit:  # never silently first order, never a chattering result
+        check_explicit_run(prepared.interface.label, result)
         result.status = "warning"
         result.message = "; ".join(filter(None, [
             result.message, f"explicit first-order coupling ({prepared.interface.no_feedthrough}, no loop solve)"]))
