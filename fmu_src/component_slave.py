@@ -110,7 +110,8 @@ class ComponentSlave(Fmi2Slave):
     def _register(self, var: Var) -> None:
         kind = String if var.is_string else Boolean if var.is_boolean else Integer if var.is_integer else Real
         if var.causality == OUTPUT:
-            getter, setter = (lambda: self._output(var.name)), (lambda value: self._refuse_set(var))
+            integer = var.is_integer or var.is_boolean
+            getter, setter = (lambda: self._output(var.name, integer)), (lambda value: self._refuse_set(var))
         elif var.causality == CALCULATED:
             getter, setter = (lambda: self._values[var.name]), None
         else:
@@ -169,13 +170,18 @@ class ComponentSlave(Fmi2Slave):
         self.log(f"`{var.name}` is an output and cannot be set; ignored", Fmi2Status.error)
         self._status = Fmi2Status.error
 
-    def _output(self, name: str) -> float:
+    def _output(self, name: str, integer: bool = False) -> float | int:
         component = self._component
         if component is None and not self._initialised:
             component = self._provisional()  # initialisation mode: from the current values
-        if component is None:
-            return math.nan
-        return component.outputs()[name]
+        if component is None:  # nothing computed (invalid parameters); an Integer has no NaN
+            return 0 if integer else math.nan
+        try:
+            return component.outputs()[name]
+        except ValueError:  # a component may refuse a non-finite input, as doStep does (fmi2Discard)
+            if all(math.isfinite(self._values[n]) for n in self._inputs):
+                raise
+            return 0 if integer else math.nan
 
     def _provisional(self) -> SampledComponent | None:
         key = tuple(self._values.items())  # built once per set of values, not per output read

@@ -39,6 +39,11 @@ from .subsystem import Subsystem
 STATS_OUTPUTS = ("iterations_last", "iterations_total", "steps", "unconverged_steps")
 #: Relative slack when deciding that H is a whole multiple of h (round-off of the host's H).
 _MULTIPLE_RTOL = 1e-9
+#: At most this many internal steps in one communication step: a longer one (a host's
+#: doStep(t, 1e300), say) is refused with StepRefused (fmi2Discard: retry with a smaller H)
+#: instead of running for ever.  10**6 steps of the built-ins' 8e-5 s are 80 s of simulated
+#: time, minutes of computation in one call.
+MAX_SUBSTEPS = 10**6
 
 
 def output_names(n_dofs: int, n_contacts: int = 1) -> tuple[str, ...]:
@@ -118,6 +123,9 @@ class CoupledSystem:
         """(n, dt): H in n equal internal steps dt <= h; dt = h exactly when H = n h."""
         if not (math.isfinite(H) and H > 0):
             raise StepRefused(f"the communication step must be finite and > 0 s, got {H!r}")
+        if H / self.h > MAX_SUBSTEPS * (1.0 + _MULTIPLE_RTOL):
+            raise StepRefused(f"the communication step {H!r} s would take more than {MAX_SUBSTEPS} internal "
+                              f"steps of {self.h!r} s; take shorter communication steps")
         n = round(H / self.h)
         if n >= 1 and math.isclose(n * self.h, H, rel_tol=_MULTIPLE_RTOL, abs_tol=0.0):
             return n, self.h
