@@ -43,12 +43,10 @@ class BatchQuasiStatic:
 
     alpha0: Any  # (B,)
 
-    def deflection(self, P: Any, idx: Any = None) -> Any:
-        a = self.alpha0 if idx is None else self.alpha0[idx]
-        return a * P
+    def deflection(self, P: Any, idx: Any) -> Any:
+        return self.alpha0[idx] * P
 
 
-@dataclass(frozen=True, eq=False)
 class BatchDynamic:
     """:class:`~track_model.realisation.DynamicResponse` for B cases, one step size h.
 
@@ -58,21 +56,30 @@ class BatchDynamic:
     valid       (B, n) bool, a case's own poles
     preload     (B,) bool: start from the steady state under the initial force
 
-    States r are (B, n) complex modal states; padded entries stay exactly 0.
+    States r are (B, n) complex modal states; padded entries stay exactly 0.  A step is
+    :meth:`begin` (the part without the step-end force), :meth:`evaluate` for each guess of
+    that force, :meth:`advance` with the accepted one.  The (B, n) intermediates live in
+    buffers allocated once: a fresh array per operation would cost more than the arithmetic.
     """
 
-    E: Any
-    G0: Any
-    G1: Any
-    residues: Any
-    mult: Any
-    poles: Any
-    valid: Any
-    preload: Any
-    xp: Any = np
+    #: Below this fraction of the cases a guess is evaluated on gathered rows, above it on all.
+    GATHER_BELOW = 1.0 / 3.0
+
+    def __init__(self, E: Any, G0: Any, G1: Any, residues: Any, mult: Any, poles: Any, valid: Any,
+                 preload: Any, hold_end: bool = False, xp: Any = np) -> None:
+        self.E, self.G0, self.G1, self.residues, self.mult = E, G0, G1, residues, mult
+        self.poles, self.valid, self.preload, self.hold_end, self.xp = poles, valid, preload, hold_end, xp
+        B, n = E.shape
+        self.B = B
+        c = lambda: xp.zeros((B, n), complex)  # noqa: E731
+        self._base, self._x, self._p = c(), c(), c()
+        self._states = [c(), c()]
+        self._rows = [c(), c(), c(), c(), xp.zeros((B, n))]  # gathered base, G0, G1, residues, mult
+        self._P = xp.zeros(B)
 
     @classmethod
-    def from_responses(cls, responses: Sequence[DynamicResponse], h: float, xp: Any = np) -> "BatchDynamic":
+    def from_responses(cls, responses: Sequence[DynamicResponse], h: float, hold_end: bool = False,
+                       xp: Any = np) -> "BatchDynamic":
         """Stack the per-case responses (each its own fit and pole count) for step h [s]."""
         B, n = len(responses), max(r.fit.poles.size for r in responses)
         E, G0, G1, res = (np.zeros((B, n), complex) for _ in range(4))
@@ -84,7 +91,7 @@ class BatchDynamic:
             res[i, :k], mult[i, :k], poles[i, :k], valid[i, :k] = r.fit.residues, r.fit.mult, r.fit.poles, True
         preload = np.array([r.preload for r in responses], bool)
         a = xp.asarray
-        return cls(a(E), a(G0), a(G1), a(res), a(mult), a(poles), a(valid), a(preload), xp)
+        return cls(a(E), a(G0), a(G1), a(res), a(mult), a(poles), a(valid), a(preload), hold_end, xp)
 
     @property
     def n(self) -> int:
@@ -97,19 +104,51 @@ class BatchDynamic:
         x = (-P)[:, None] / self.poles[idx]
         return xp.where(pre[:, None] & self.valid[idx], x, 0.0 + 0j)
 
-    def deflection(self, x: Any, idx: Any = None) -> Any:
-        """w0 [m] of modal states x (cases ``idx``, all if None)."""
-        res, mult = (self.residues, self.mult) if idx is None else (self.residues[idx], self.mult[idx])
-        return _dot_last(self.xp, (res * x).real, mult)
+    def deflection(self, x: Any, idx: Any) -> Any:
+        """w0 [m] of modal states x of the cases ``idx``."""
+        return _dot_last(self.xp, (self.residues[idx] * x).real, self.mult[idx])
 
-    def base(self, r: Any, P_start: Any) -> Any:
-        """E r + G0 P_start: the part of a step that does not depend on the step-end force."""
-        return self.E * r + self.G0 * P_start[:, None]
+    def begin(self, r: Any, P_start: Any) -> None:
+        """Start a step from states r: E r (+ G0 P_start for the linear hold)."""
+        xp = self.xp
+        xp.multiply(self.E, r, out=self._base)
+        if not self.hold_end:
+            xp.multiply(self.G0, P_start[:, None], out=self._p)
+            xp.add(self._base, self._p, out=self._base)
 
-    def state(self, base: Any, P_end: Any, idx: Any = None) -> Any:
-        """States one step on: ``base`` + G1 P_end (cases ``idx``; ``base`` already taken at idx)."""
-        G1 = self.G1 if idx is None else self.G1[idx]
-        return base + G1 * P_end[:, None]
+    def _step(self, base: Any, G0: Any, G1: Any, P: Any, out: Any, tmp: Any) -> Any:
+        """The step-end states: base + G1 P, or (base + G0 P) + G1 P for the held force."""
+        xp = self.xp
+        Pc = P[:, None]
+        if self.hold_end:
+            xp.multiply(G0, Pc, out=tmp)
+            xp.add(base, tmp, out=tmp)
+            base = tmp
+        xp.multiply(G1, Pc, out=out)
+        return xp.add(base, out, out=out)
+
+    def evaluate(self, P: Any, idx: Any) -> Any:
+        """w0 [m] at the step end for the step-end forces P of the cases ``idx``."""
+        xp = self.xp
+        m = self.B if isinstance(idx, slice) else int(idx.size)
+        if isinstance(idx, slice) or m >= self.GATHER_BELOW * self.B:
+            if not isinstance(idx, slice):
+                self._P[idx] = P
+                P = self._P
+            x = self._step(self._base, self.G0, self.G1, P, self._x, self._p)
+            w = _dot_last(xp, xp.multiply(self.residues, x, out=self._p).real, self.mult)
+            return w if isinstance(idx, slice) else w[idx]
+        rows = [buf[:m] for buf in self._rows]
+        for src, buf in zip((self._base, self.G0, self.G1, self.residues, self.mult), rows):
+            xp.take(src, idx, axis=0, out=buf)
+        base, G0, G1, res, mult = rows
+        x = self._step(base, G0, G1, P, self._x[:m], self._p[:m])
+        return _dot_last(xp, xp.multiply(res, x, out=self._p[:m]).real, mult)
+
+    def advance(self, P: Any, r: Any) -> Any:
+        """The states at the step end for the accepted forces P (a buffer other than ``r``)."""
+        out = self._states[1] if r is self._states[0] else self._states[0]
+        return self._step(self._base, self.G0, self.G1, P, out, self._p)
 
 
 class BatchIrregularity:

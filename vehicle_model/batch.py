@@ -9,12 +9,11 @@ default; any numpy-compatible module, e.g. CuPy).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
 
-from .contact import _MAX_NEWTON
+from .contact import _MAX_NEWTON, solve_implicit_contact
 from .newmark import NewmarkStepper
 from .params import ContactLaw, ContactParams
 
@@ -22,21 +21,22 @@ from .params import ContactLaw, ContactParams
 LAW_CODES = {ContactLaw.PERMANENT: 0, ContactLaw.LINEAR: 1, ContactLaw.HERTZ: 2}
 
 
-@dataclass(frozen=True, eq=False)
 class BatchNewmark:
     """The per-step matrices of B one-wheel vehicles (each factorised once, for one h):
     [x1; v1; a1] = t0 + T [x0; v0; a0] - sv P1, and the wheel displacement
     x1_w = x_pred_w - s P1.
 
-    T (B, 3N, 3N), t0 (B, 3N), sv (B, 3N), s (B,), wheel (B,) int: the wheel DOF.
+    T (B, 3N, 3N), t0 (B, 3N), sv (B, 3N), s (B,), wheel (B,) int: the wheel DOF.  The
+    prediction and the states are written into buffers allocated once.
     """
 
-    T: Any
-    t0: Any
-    sv: Any
-    s: Any
-    wheel: Any
-    xp: Any = np
+    def __init__(self, T: Any, t0: Any, sv: Any, s: Any, wheel: Any, xp: Any = np) -> None:
+        self.T, self.t0, self.sv, self.s, self.wheel, self.xp = T, t0, sv, s, wheel, xp
+        B, m = t0.shape
+        self._rows = xp.arange(B)
+        self._mm = xp.zeros((B, m, 1))
+        self._pred = xp.zeros((B, m))
+        self._states = [xp.zeros((B, m)), xp.zeros((B, m))]
 
     @classmethod
     def from_steppers(cls, steppers: Sequence[NewmarkStepper], h: float, xp: Any = np) -> "BatchNewmark":
@@ -58,71 +58,101 @@ class BatchNewmark:
     def B(self) -> int:
         return self.T.shape[0]
 
+    @property
+    def n_dofs(self) -> int:
+        return self.T.shape[1] // 3
+
     def predict(self, X: Any) -> Any:
-        """X_pred = t0 + T X for states X (B, 3N): the step without the contact force."""
-        return self.t0 + (self.T @ X[:, :, None])[:, :, 0]
+        """X_pred = t0 + T X for states X (B, 3N): the step without the contact force (a
+        buffer, valid until the next prediction)."""
+        xp = self.xp
+        xp.matmul(self.T, X[:, :, None], out=self._mm)
+        return xp.add(self.t0, self._mm[:, :, 0], out=self._pred)
 
     def wheel_of(self, X: Any) -> Any:
         """The wheel displacement of each case's state vector [m]."""
-        return X[self.xp.arange(X.shape[0]), self.wheel]
+        return X[self._rows, self.wheel]
 
-    def finish(self, X_pred: Any, P: Any) -> Any:
-        """The states at the step end: X_pred - sv P."""
-        return X_pred - self.sv * P[:, None]
+    def finish(self, X_pred: Any, P: Any, X: Any) -> Any:
+        """The states at the step end, X_pred - sv P (a buffer other than the states ``X``)."""
+        xp = self.xp
+        out = self._states[1] if X is self._states[0] else self._states[0]
+        xp.multiply(self.sv, P[:, None], out=out)
+        return xp.subtract(X_pred, out, out=out)
 
 
-@dataclass(frozen=True, eq=False)
 class BatchContact:
     """The contact law of each case: ``law`` (B,) codes of :data:`LAW_CODES`, C_H [N/m^1.5]
-    and k_c [N/m] (B,)."""
+    and k_c [N/m] (B,), and the wheel's compliance of the step s [m/N] (B,)."""
 
-    law: Any
-    C_H: Any
-    k_c: Any
-    xp: Any = np
+    #: Below this many Hertz cases in one solve, each is solved on its own (plain floats).
+    SCALAR_BELOW = 24
 
-    @classmethod
-    def from_params(cls, contacts: Sequence[ContactParams], xp: Any = np) -> "BatchContact":
+    def __init__(self, contacts: Sequence[ContactParams], s: Any, xp: Any = np) -> None:
+        self.contacts, self.xp = tuple(contacts), xp
         law = np.array([LAW_CODES[c.law] for c in contacts], dtype=np.int8)
         C_H = np.array([c.C_H for c in contacts])
-        k_c = np.array([c.k_c for c in contacts])
-        return cls(xp.asarray(law), xp.asarray(C_H), xp.asarray(k_c), xp)
+        self._s_host = np.asarray(s.get() if hasattr(s, "get") and xp is not np else s, float)
+        self.law, self.C_H = xp.asarray(law), xp.asarray(C_H)
+        self.k_c = xp.asarray(np.array([c.k_c for c in contacts]))
+        self.s = xp.asarray(self._s_host)
+        self.all_hertz = bool((law == 2).all())
+        a = self._s_host * C_H  # the Hertz cubic's a = s C_H, as the scalar solve forms it
+        self._a, self._a3 = xp.asarray(a), xp.asarray(3.0 * a)
 
-    def solve(self, d: Any, s: Any, idx: Any = None) -> Any:
-        """P [N] = law(d - s P) per case (:func:`vehicle_model.contact.solve_implicit_contact`):
-        d = x_pred_w - u_rail [m], s the wheel's compliance of the step [m/N]."""
+    def solve(self, d: Any, idx: Any) -> Any:
+        """P [N] = law(d - s P) of the cases ``idx`` (:func:`vehicle_model.contact.solve_implicit_contact`):
+        d = x_pred_w - u_rail [m]."""
         xp = self.xp
-        law, C_H, k_c = (self.law, self.C_H, self.k_c) if idx is None else (self.law[idx], self.C_H[idx], self.k_c[idx])
-        P = xp.where(law == 0, d / s, xp.where(law == 1, (k_c * d) / (1.0 + k_c * s), 0.0))
-        hertz = (law == 2) & (d > 0.0)
+        if self.all_hertz:
+            P = xp.zeros(d.shape)
+            hertz = d > 0.0
+        else:
+            law, s, k_c = self.law[idx], self.s[idx], self.k_c[idx]
+            P = xp.where(law == 0, d / s, xp.where(law == 1, (k_c * d) / (1.0 + k_c * s), 0.0))
+            hertz = (law == 2) & (d > 0.0)
         if bool(hertz.all()):
-            return _hertz(xp, d, s, C_H)
+            return self._hertz(d, idx)
         if bool(hertz.any()):
-            P[hertz] = _hertz(xp, d[hertz], s[hertz], C_H[hertz])
+            cases = xp.arange(self.law.size)[idx][hertz]
+            P[hertz] = self._hertz(d[hertz], cases)
         return P
 
-    def force(self, xi: Any, idx: Any = None) -> Any:
+    def _hertz(self, d: Any, idx: Any) -> Any:
+        xp = self.xp
+        if d.size < self.SCALAR_BELOW:
+            cases = np.arange(self.law.size)[idx] if isinstance(idx, slice) else np.asarray(_host(xp, idx))
+            dh = np.asarray(_host(xp, d))
+            out = [solve_implicit_contact(self.contacts[i], float(di), float(self._s_host[i])) for i, di in zip(cases, dh)]
+            return xp.asarray(np.array(out, float))
+        return _hertz(xp, d, self._a[idx], self._a3[idx], self.C_H[idx])
+
+    def force(self, xi: Any, idx: Any) -> Any:
         """P(xi) [N] (:func:`vehicle_model.contact.contact_force`); 0 for permanent contact
         (its rest state starts on the rail with P = 0)."""
         xp = self.xp
-        law, C_H, k_c = (self.law, self.C_H, self.k_c) if idx is None else (self.law[idx], self.C_H[idx], self.k_c[idx])
+        law, C_H, k_c = self.law[idx], self.C_H[idx], self.k_c[idx]
         pos = xp.where(xi > 0.0, xi, 0.0)
         hertz = xp.where(xi > 0.0, (C_H * xi) * xp.sqrt(pos), 0.0)
         return xp.where(law == 2, hertz, xp.where(law == 1, k_c * xi, 0.0))
 
 
-def _hertz(xp: Any, d: Any, s: Any, C_H: Any) -> Any:
+def _hertz(xp: Any, d: Any, a: Any, a3: Any, C_H: Any) -> Any:
     """The Hertz branch of solve_implicit_contact for d > 0: Newton on a y^3 + y^2 = d,
-    y = sqrt(xi), from min(sqrt(d), (d/a)^(1/3)); each case stops where it would alone."""
-    a = s * C_H
+    y = sqrt(xi), from min(sqrt(d), (d/a)^(1/3)); each case stops where it would alone
+    (a = s C_H, a3 = 3 a)."""
     y = xp.minimum(xp.sqrt(d), (d / a) ** (1.0 / 3.0))
     go = xp.ones(y.shape, dtype=bool)
     for _ in range(_MAX_NEWTON):
         f = (a * y + 1.0) * y * y - d
-        step = f / (y * (3.0 * a * y + 2.0))
+        step = f / (y * (a3 * y + 2.0))
         y_new = y - step
         go &= ~((y_new >= y) | (step <= 1e-16 * y))
         if not bool(go.any()):
             break
         y = xp.where(go, y_new, y)
     return C_H * y * y * y
+
+
+def _host(xp: Any, a: Any) -> Any:
+    return a.get() if xp is not np and hasattr(a, "get") else a

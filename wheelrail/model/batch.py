@@ -111,13 +111,14 @@ def assemble(built: Sequence[_Built], xp: Any = np) -> tuple[BatchCases, BatchPl
     vehicles = [b.setup[1] for b in built]
     plan = BatchPlan(BatchConfig.of([b.scenario.coupling_config() for b in built]), 0.0, h, n)
     if first.track_model == TrackModel.DYNAMIC:
-        track = BatchDynamic.from_responses([t.response for t in tracks], h, xp)
+        track = BatchDynamic.from_responses([t.response for t in tracks], h, tracks[0].hold is Hold.END, xp)
     else:
         track = BatchQuasiStatic(xp.asarray(np.array([t.response.alpha0 for t in tracks])))
+    vehicle = BatchNewmark.from_steppers([b.stepper for b in built], h, xp)
     cases = BatchCases(
-        track=track, hold_end=tracks[0].hold is Hold.END,
-        vehicle=BatchNewmark.from_steppers([b.stepper for b in built], h, xp),
-        contact=BatchContact.from_params([v.contact for v in vehicles], xp),
+        track=track,
+        vehicle=vehicle,
+        contact=BatchContact([v.contact for v in vehicles], vehicle.s, xp),
         irregularity=BatchIrregularity([t.irregularity for t in tracks], [t.v for t in tracks], plan.step_ends, xp,
                                        [_wheel_irregularity(t) for t in tracks]),
         vehicles=[v.vehicle for v in vehicles], contacts=[v.contact for v in vehicles],

@@ -29,14 +29,12 @@ class BatchCases:
     and time grid; everything else per case).
 
     track         quasi-static (alpha0 per case) or dynamic (padded pole sets)
-    hold_end      the track takes P held at the step end (Hold.END) instead of linearly
     vehicle       stacked Newmark matrices; contact: each case's law and constants
     irregularity  z(v t) per case
     vehicles, contacts, initial   per case, for the initial states (rest or static)
     """
 
     track: BatchQuasiStatic | BatchDynamic
-    hold_end: bool
     vehicle: BatchNewmark
     contact: BatchContact
     irregularity: BatchIrregularity
@@ -50,7 +48,7 @@ class BatchCases:
 
     @property
     def n_dofs(self) -> int:
-        return self.vehicle.T.shape[1] // 3
+        return self.vehicle.n_dofs
 
 
 class BatchPair:
@@ -61,7 +59,6 @@ class BatchPair:
         self.cases, self.xp = cases, xp
         B = cases.B
         self.dynamic = isinstance(cases.track, BatchDynamic)
-        self.hold_end = cases.hold_end
         self.static = np.array([i is InitialState.STATIC for i in cases.initial], bool)
         self.last_x, self.last_w0, self.last_u, self.last_P = (xp.zeros(B) for _ in range(4))
         self.z = xp.zeros(B)
@@ -111,32 +108,25 @@ class BatchPair:
         c = self.cases
         self.z = c.irregularity.at(k)
         if self.dynamic:
-            self._base = c.track.E * self.r if self.hold_end else c.track.base(self.r, self.P_track)
+            c.track.begin(self.r, self.P_track)
         self._X_pred = c.vehicle.predict(self.X)
         self._Xw = c.vehicle.wheel_of(self._X_pred)
-
-    def _track_state(self, x: Any, idx: Any) -> Any:
-        t = self.cases.track
-        base = self._base[idx]
-        if self.hold_end:
-            base = base + t.G0[idx] * x[:, None]
-        return t.state(base, x, idx)
 
     def evaluate(self, x: Any, idx: Any) -> Any:
         """F(x) at the communication point: both pending steps taken with the guess x."""
         c = self.cases
-        w0 = c.track.deflection(self._track_state(x, idx), idx) if self.dynamic else c.track.deflection(x, idx)
+        w0 = c.track.evaluate(x, idx) if self.dynamic else c.track.deflection(x, idx)
         u = w0 + self.z[idx]
-        P = c.contact.solve(self._Xw[idx] - u, c.vehicle.s[idx], idx)
+        P = c.contact.solve(self._Xw[idx] - u, idx)
         self._keep(idx, x, w0, u, P)
         return P
 
     def accept(self) -> None:
         """Both pending steps, taken with each case's last evaluation, become the states."""
         if self.dynamic:
-            self.r = self._track_state(self.last_x, ALL)
+            self.r = self.cases.track.advance(self.last_x, self.r)
         self.P_track = self.last_x.copy()
-        self.X = self.cases.vehicle.finish(self._X_pred, self.last_P)
+        self.X = self.cases.vehicle.finish(self._X_pred, self.last_P, self.X)
 
     def _keep(self, idx: Any, x: Any, w0: Any, u: Any, P: Any) -> None:
         self.last_x[idx], self.last_w0[idx], self.last_u[idx], self.last_P[idx] = x, w0, u, P
