@@ -138,7 +138,7 @@ def run_scenario(
     fmu_dir: str | Path | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> RunOutput:
-    """Run ``scenario`` with the given backend ("fmu" or "direct"; default: the scenario's)."""
+    """Run ``scenario`` with the given backend ("fmu", "direct" or "batch"; default: the scenario's)."""
     try:
         backend = parse_choice(Backend, "backend", backend or scenario.backend)
     except ValueError as exc:
@@ -146,6 +146,10 @@ def run_scenario(
     plan = run_plan(scenario)
     check_memory(plan.n_steps, plan.n_dofs)  # the time grid and its memory, before building anything
     check_dynamic_contacts(scenario)  # wheels the dynamic track can couple, before any FMU or fit
+    if backend is Backend.BATCH:  # a batch of one (wheelrail.model.batch; sweeps run many)
+        from ..model.batch import run_single
+
+        return RunOutput(scenario, run_single(scenario, progress=progress))
     if scenario.vehicle_fmu:
         return _run_vehicle_fmu(scenario, backend, fmu_dir, progress)
     if backend is Backend.DIRECT:

@@ -56,6 +56,9 @@ def check_batchable(scenario: Scenario) -> None:
         raise ScenarioError(
             f"scenario key `vehicle_file`: the batch backend runs vehicles with one wheel; {scenario.vehicle_file} "
             f"has {scenario.n_contacts} (use backend = \"direct\")", key="vehicle_file")
+    if getattr(scenario, "vehicle_fmu", ""):
+        raise ScenarioError("scenario key `vehicle_fmu`: the batch backend runs the package's own vehicles; "
+                            'use backend = "direct" or "fmu" with a vehicle FMU', key="vehicle_fmu")
     if scenario.ordering != Ordering.GAUSS_SEIDEL:
         raise ScenarioError('scenario key `ordering` must be "gauss-seidel" for the batch backend, '
                             f'got "{scenario.ordering}"', key="ordering")

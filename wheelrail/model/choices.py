@@ -42,6 +42,7 @@ class Backend(Choice):
 
     FMU = "fmu"  # Track.fmu and Vehicle.fmu through fmpy
     DIRECT = "direct"  # the same physics in-process
+    BATCH = "batch"  # the same physics in-process, many one-wheel cases in lockstep (wheelrail.model.batch)
 
 
 #: Scenario field -> its Enum.
