@@ -169,7 +169,7 @@ class ForeignInterface:
     no_feedthrough: str = ""  # the first force without it, in words
 
 
-def _unit_conversion(md: Any, label: str, var: Any, entry: str, si: str) -> tuple[float, float]:
+def unit_conversion(md: Any, label: str, var: Any, entry: str, si: str) -> tuple[float, float]:
     """(factor, offset) from their unit to ``si`` ("N" or "m"), or InterfaceError."""
     if var.unit is None:
         raise InterfaceError(f"{label}: `{var.name}` ({entry}) has no unit; the coupling needs {si!r}")
@@ -219,7 +219,7 @@ def check_vehicle_fmu_interface(md: Any, label: str, vmap: Any, parameters: Mapp
             raise InterfaceError(f"{label}: `{mapped.name}` ({what}) must be an {causality}, is {var.causality}")
         if var.type != "Real":
             raise InterfaceError(f"{label}: `{mapped.name}` ({what}) must be Real, is {var.type}")
-        factor, offset = _unit_conversion(md, label, var, what, si)
+        factor, offset = unit_conversion(md, label, var, what, si)
         found[ours] = Conversion(mapped.name, mapped.sign * factor, mapped.sign * offset)
     for name, value in parameters.items():
         var = variables.get(name)

@@ -37,14 +37,18 @@ from typing import Any, Mapping
 from ...atomic import atomic_path
 from ...cosim.component import InputMode
 from ...errors import InterfaceError
-from ...model.fmu_parameters import TRACK, VEHICLE, parameters, track_keys, vehicle_keys
+from ...model.fmu_parameters import TRACK, VEHICLE, parameters, track_keys, track_parameters, vehicle_keys
 from ...model.scenario import Scenario
 from .format import EXPERIMENT_KEYS, OSP, SSC, SSD, SSD_NAME, SSV, WHEELRAIL, FmuInfo, connections, read_fmu_info
 from .format import qname as _q
+from . import foreign
 
 
 def _ssp_parameters(scenario: Scenario) -> dict[str, dict[str, Any]]:
-    """The FMU parameter values of ``scenario`` with standard FMI input semantics."""
+    """The FMU parameter values of ``scenario`` with standard FMI input semantics (a vehicle
+    FMU's: its start values, :mod:`wheelrail.io.ssp.foreign`)."""
+    if scenario.vehicle_fmu:
+        return {TRACK: track_parameters(scenario, InputMode.SAMPLE), VEHICLE: dict(scenario.vehicle_fmu_parameters)}
     return parameters(scenario, InputMode.SAMPLE)
 
 
@@ -53,7 +57,8 @@ def _scenario_extras(scenario: Scenario) -> dict[str, Any]:
     values = _ssp_parameters(scenario)
     carried = set(track_keys(values[TRACK])) | set(vehicle_keys(values[VEHICLE]))
     carried |= {"e", "profile_file", *EXPERIMENT_KEYS}
-    return {k: v for k, v in scenario.to_dict().items() if k not in carried}
+    extras = {k: v for k, v in scenario.to_dict().items() if k not in carried}
+    return foreign.annotation_extras(scenario, extras) if scenario.vehicle_fmu else extras
 
 
 def _value_element(parent: ET.Element, ns: str, value: Any) -> None:
@@ -103,15 +108,19 @@ def system_structure(scenario: Scenario, infos: Mapping[str, FmuInfo]) -> bytes:
     for name, values in _ssp_parameters(scenario).items():
         used |= _component(elements, name, infos[name], values)
     links = ET.SubElement(system, _q(SSD, "Connections"))
-    for start, start_conn, end, end_conn in connections(scenario.n_contacts):
-        ET.SubElement(links, _q(SSD, "Connection"), startElement=start, startConnector=start_conn,
-                      endElement=end, endConnector=end_conn)
+    plain = [(*link, 1.0, 0.0) for link in connections(scenario.n_contacts)]
+    for start, start_conn, end, end_conn, factor, offset in foreign.links(scenario) if scenario.vehicle_fmu else plain:
+        link = ET.SubElement(links, _q(SSD, "Connection"), startElement=start, startConnector=start_conn,
+                             endElement=end, endConnector=end_conn)
+        foreign.add_transformation(link, factor, offset, SSC)  # a vehicle FMU's signs and units
     if used:
         units = ET.SubElement(root, _q(SSD, "Units"))
         all_units = {k: v for info in infos.values() for k, v in info.units.items()}
+        factors = foreign.unit_factors(scenario) if scenario.vehicle_fmu else {}
         for name in sorted(used):
             unit = ET.SubElement(units, _q(SSC, "Unit"), name=name)
-            ET.SubElement(unit, _q(SSC, "BaseUnit"), {k: str(e) for k, e in all_units.get(name, {}).items()})
+            ET.SubElement(unit, _q(SSC, "BaseUnit"),
+                          {**{k: str(e) for k, e in all_units.get(name, {}).items()}, **factors.get(name, {})})
     experiment = ET.SubElement(root, _q(SSD, "DefaultExperiment"), startTime="0.0", stopTime=repr(scenario.tend))
     osp = ET.SubElement(ET.SubElement(experiment, _q(SSD, "Annotations")), _q(SSC, "Annotation"),
                         type="com.opensimulationplatform")
@@ -129,7 +138,8 @@ def system_structure(scenario: Scenario, infos: Mapping[str, FmuInfo]) -> bytes:
 def export_ssp(scenario: Scenario, out_path: str | Path, fmu_dir: str | Path | None = None) -> Path:
     """Write the SSP 1.0 archive of ``scenario`` to ``out_path`` (atomically) and return it.
     The FMUs are the scenario's (its chain or its vehicle file), from ``fmu_dir`` (checked
-    against the scenario) or wheelrail's FMU cache (built if needed)."""
+    against the scenario) or wheelrail's FMU cache (built if needed); a ``vehicle_fmu`` is
+    shipped as it is, as resources/Vehicle.fmu."""
     from ...host.cache import ensure_fmus  # builds FMUs: pythonfmu only when exporting
 
     fmus = dict(zip((TRACK, VEHICLE), ensure_fmus(scenario, fmu_dir)))

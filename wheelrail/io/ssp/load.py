@@ -26,6 +26,7 @@ from ...model.scenario import Scenario
 from ...model.scenario_files import from_dict
 from .format import OSP, SSC, SSD, SSD_NAME, SSV, WHEELRAIL, FmuInfo, connections, read_fmu_info, track_contacts
 from .format import qname as _q
+from . import foreign
 
 
 class _Files:
@@ -79,6 +80,7 @@ class _Component:
     info: FmuInfo
     connectors: dict[str, str]  # name -> kind
     values: dict[str, Any]  # parameter values set by the SSP
+    fmu: bytes = b""  # another tool's vehicle FMU (wheelrail.io.ssp.foreign): its bytes
 
 
 def _parameter_set(node: ET.Element, what: str) -> dict[str, Any]:
@@ -126,7 +128,14 @@ def _components(system: ET.Element, files: _Files) -> dict[str, _Component]:
         what = f"SSP component {name!r}"
         if comp.tag != _q(SSD, "Component"):
             raise ScenarioError(f"{what}: only FMU components are supported, not {comp.tag.split('}')[-1]}")
-        info = read_fmu_info(files.read(comp.get("source", ""), what), f"{what}'s FMU {comp.get('source')!r}")
+        data = files.read(comp.get("source", ""), what)
+        info = read_fmu_info(data, f"{what}'s FMU {comp.get('source')!r}")
+        if info.model_identifier != TRACK and foreign.is_vehicle_fmu(data):  # not wheelrail's Vehicle.fmu
+            if VEHICLE in found:
+                raise ScenarioError(f"{what}: a second vehicle FMU")
+            connectors = {c.get("name"): c.get("kind") for c in comp.iter(_q(SSD, "Connector"))}
+            found[VEHICLE] = _Component(name, info, connectors, _bindings(comp, files, what), data)
+            continue
         if info.model_identifier not in (TRACK, VEHICLE):
             raise ScenarioError(f"{what}: {info.model_identifier!r} is neither wheelrail's Track nor Vehicle FMU")
         if info.model_identifier in found:
@@ -140,6 +149,8 @@ def _components(system: ET.Element, files: _Files) -> dict[str, _Component]:
 
 
 def _check_connections(system: ET.Element, comps: Mapping[str, _Component]) -> None:
+    if comps[VEHICLE].fmu:
+        return  # another tool's vehicle FMU: its connections are read by foreign.vehicle_fmu_keys
     names = {c.name: model for model, c in comps.items()}
     links = connections(track_contacts(comps[TRACK].info))
     seen = set()
@@ -211,13 +222,14 @@ def _annotation(root: ET.Element) -> dict[str, Any]:
 def _fmu_keys(comps: Mapping[str, "_Component"], data: dict[str, Any]) -> None:
     """The scenario keys the two FMUs' parameter values carry, merged into ``data``."""
     track = track_keys(_effective(comps[TRACK]))
-    vehicle = vehicle_keys(_effective(comps[VEHICLE]))
+    effective = _effective(comps[VEHICLE])  # checks the SSP's values are parameters
+    vehicle = vehicle_keys(effective) if not comps[VEHICLE].fmu else {}  # a vehicle FMU's: foreign.py
     track_initial = track.pop("initial", "rest")
     if track["irregularity"] == "none" and data.get("irregularity") == "corrugation":
         track["irregularity"], track["e"] = "corrugation", 0.0  # a corrugation of depth 0
     data.update(track)
     data.update(vehicle)
-    if data.get("track_model") == "dynamic" and track_initial != data.get("initial"):
+    if data.get("track_model") == "dynamic" and track_initial != data.get("initial") and not comps[VEHICLE].fmu:
         raise ScenarioError(f"SSP: Track `initial` = {track_initial!r} and Vehicle `initial` = "
                             f"{data.get('initial')!r} differ; a wheelrail scenario has one `initial`")
 
@@ -244,6 +256,9 @@ def load_ssp(path: str | Path) -> Scenario:
     data.update(_annotation(root))
     data.update(_experiment(root))
     _fmu_keys(comps, data)
+    if comps[VEHICLE].fmu:
+        data.update(foreign.vehicle_fmu_keys(system, {c.name: m for m, c in comps.items()}, comps[VEHICLE].fmu,
+                                             comps[VEHICLE].values, data, SSD, SSC, track_contacts(comps[TRACK].info)))
     try:
         return from_dict(data)
     except ScenarioError as exc:

@@ -1,0 +1,97 @@
+"""Another tool's vehicle FMU in SSP (issue 15): `export-ssp` ships it unchanged, with its signs
+and units on the connections (ssc:LinearTransformation); `load_ssp` reads it back; libcosim
+runs the archive with the C vehicle FMU of tests/c_vehicle against Track.fmu."""
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vehicle_fmu_support import C_VEHICLE_MAP, chain_vehicle_fmu, compile_chain_vehicle
+from wheelrail.cli import main
+from wheelrail.errors import ScenarioError
+from wheelrail.host.run import run_scenario
+from wheelrail.io.ssp import export_ssp, load_ssp
+from wheelrail.model.scenario_files import builtin
+
+P0 = 98100.0
+#: libcosim (one exchange per step) against wheelrail's loop solve on the dynamic track, 0.02 s at
+#: 5e-6 s: max |dP| / P0 and max |dw0| / max |w0| (measured 0.026 and 0.021; first order in the
+#: step, as for wheelrail's own Vehicle.fmu in tests/test_ssp.py, measured there 0.029 and 0.024).
+LIBCOSIM_TOLERANCE = 0.05
+
+
+@pytest.fixture(autouse=True)
+def _own_cache(tmp_path_factory, monkeypatch) -> None:
+    """load_ssp stores the shipped vehicle FMU in the FMU cache: a temporary one here."""
+    monkeypatch.setenv("WHEELRAIL_CACHE", str(tmp_path_factory.getbasetemp() / "wheelrail-cache"))
+
+
+@pytest.fixture(scope="module")
+def c_fmu(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("c_vehicle_ssp")
+    return chain_vehicle_fmu(compile_chain_vehicle(folder), folder / "Their.fmu")
+
+
+def _scenario(fmu: Path, name: str = "paper-fig8c", **changes):
+    return builtin(name).replace(vehicle_fmu=str(fmu), vehicle_fmu_map=C_VEHICLE_MAP, vehicle_fmu_P0=P0,
+                                 vehicle_fmu_parameters={"m_body": 6875.0}, **changes)
+
+
+def test_export_ships_the_fmu_unchanged_and_load_reads_it_back(c_fmu, fmu_dir, tmp_path) -> None:
+    s = _scenario(c_fmu, tend=0.02)
+    path = export_ssp(s, tmp_path / "their.ssp", fmu_dir)
+    with zipfile.ZipFile(path) as z:
+        assert z.read("resources/Vehicle.fmu") == c_fmu.read_bytes()
+        ssd = z.read("SystemStructure.ssd").decode()
+    assert 'startConnector="F_rail" endElement="Track" endConnector="P"' in ssd
+    assert '<ssc:LinearTransformation factor="-1000.0" offset="0.0"' in ssd  # kN, up positive -> N, compression
+    assert 'endConnector="z_rail"' in ssd and '<ssc:LinearTransformation factor="-1.0"' in ssd
+    loaded = load_ssp(path)
+    assert Path(loaded.vehicle_fmu).name == "Their.fmu" and Path(loaded.vehicle_fmu).read_bytes() == c_fmu.read_bytes()
+    assert loaded.replace(vehicle_fmu=s.vehicle_fmu) == s
+    np.testing.assert_array_equal(run_scenario(loaded, backend="direct").result.P,
+                                  run_scenario(s, backend="direct").result.P)
+
+
+def test_libcosim_runs_the_exported_ssp(c_fmu, fmu_dir, tmp_path) -> None:
+    pytest.importorskip("libcosimpy")
+    from libcosim_support import run, ssp_execution
+
+    base = _scenario(c_fmu, "paper-fig8c-dynamic", tend=0.02)
+    s = base.replace(step=5e-6)
+    execution = ssp_execution(export_ssp(s, tmp_path / "their.ssp", fmu_dir))
+    track = execution.slave_index_from_instance_name("Track")
+    vehicle = execution.slave_index_from_instance_name("Vehicle")
+    series = run(execution, {"w0": (track, "w0"), "P": (track, "P"), "F_rail": (vehicle, "F_rail")}, s.tend, s.step)
+    assert series.completed and series.all_finite()
+    # libcosim applied the connection's transformation (one step late: it is a Jacobi master)
+    np.testing.assert_allclose(series["P"][1:], -1000.0 * series["F_rail"][:-1], rtol=1e-12, atol=1e-9)
+    reference = run_scenario(base, backend="fmu", fmu_dir=fmu_dir).result
+    every = round(base.step / s.step)
+    dP = np.max(np.abs(series["P"][::every] - reference.P)) / P0
+    dw = np.max(np.abs(series["w0"][::every] - reference.w0)) / np.max(np.abs(reference.w0))
+    assert dP < LIBCOSIM_TOLERANCE and dw < LIBCOSIM_TOLERANCE, (dP, dw)
+
+
+def test_wheelrail_run_of_the_ssp(c_fmu, fmu_dir, tmp_path, capsys) -> None:
+    path = export_ssp(_scenario(c_fmu, tend=0.02), tmp_path / "their.ssp", fmu_dir)
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--fmu-dir", str(fmu_dir), "--no-plot"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["vehicle_fmu"]["variables"]["P"] == "F_rail" and summary["P0"] == P0
+
+
+def test_a_transformation_that_is_not_the_units_sign_flip_is_refused(c_fmu, fmu_dir, tmp_path) -> None:
+    path = export_ssp(_scenario(c_fmu, tend=0.02), tmp_path / "their.ssp", fmu_dir)
+    folder = tmp_path / "unpacked"
+    with zipfile.ZipFile(path) as z:
+        z.extractall(folder)
+    ssd = folder / "SystemStructure.ssd"
+    ssd.write_text(ssd.read_text().replace('factor="-1000.0"', 'factor="-1.0"'))
+    with pytest.raises(ScenarioError, match=r"`F_rail` to Track.P: the transformation \(factor -1, offset 0\) is "
+                                            r"not a sign flip of its unit 'kN'"):
+        load_ssp(folder)

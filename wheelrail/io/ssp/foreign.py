@@ -1,0 +1,183 @@
+"""SSP of a scenario whose vehicle is another tool's FMU (``vehicle_fmu``, docs/vehicles.md).
+
+Export: the vehicle component is their FMU, byte for byte (``resources/Vehicle.fmu``), with
+their start values (``[vehicle_fmu_parameters]``) as its parameter binding; each connection
+between their variables and Track.fmu's carries the sign and unit conversion of the map as an
+``ssc:LinearTransformation`` (end = factor x start + offset), so a host that only copies values
+(libcosim) couples them right; the wheelrail annotation keeps the map, ``vehicle_fmu_P0`` and
+the FMU's file name.
+
+Load: a vehicle component that is not wheelrail's Vehicle.fmu (no wheelrail build record) is a
+vehicle FMU: it is written to the FMU cache under the digest of its bytes and named by
+``vehicle_fmu``; the names and signs of P and u_rail come from the connections (factor and
+offset checked against the declared units), the rest of the map from the annotation.
+"""
+from __future__ import annotations
+
+import hashlib
+import io
+import math
+import os
+import re
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+from typing import Any, Mapping
+
+from ...errors import ScenarioError
+from ...model.build_record import BuildRecord
+from ...model.fmu_parameters import TRACK, VEHICLE
+from ...model.scenario import Scenario
+from ...model.vehicle_fmu import MAP_KEY, PARAMETERS_KEY
+
+#: Scenario keys a vehicle FMU's SSP carries elsewhere than in the annotation (its binding, the FMU).
+CARRIED = (PARAMETERS_KEY,)
+#: Relative tolerance of a connection factor against the declared units' (a hand-written SSD's
+#: decimal factors, e.g. 0.001 for 1/1000).
+FACTOR_RTOL = 1e-12
+
+
+def _interface(scenario: Scenario) -> Any:
+    """The checked interface of the scenario's vehicle FMU (host.interface)."""
+    from fmpy import read_model_description
+
+    from ...host.interface import check_vehicle_fmu_interface
+
+    path = Path(scenario.vehicle_fmu)
+    return check_vehicle_fmu_interface(read_model_description(str(path)), path.name, scenario.vehicle_fmu_spec(),
+                                       scenario.vehicle_fmu_parameters)
+
+
+def _names(n: int) -> list[tuple[str, str, str]]:
+    """(wheelrail's force, the track's force input, the track's rail output) per contact."""
+    if n == 1:
+        return [("P", "P", "u_rail")]
+    return [(f"P[{i}]", f"P[{i}]", f"u_rail[{i}]") for i in range(1, n + 1)]
+
+
+def links(scenario: Scenario) -> list[tuple[str, str, str, str, float, float]]:
+    """(start, connector, end, connector, factor, offset) of every connection: their force to
+    Track's P (P = scale F + shift) and Track's u_rail to their input (theirs = (u - shift) / scale)."""
+    fi = _interface(scenario)
+    out = []
+    for P, track_P, track_u in _names(scenario.n_contacts):
+        force, rail = fi.variables[P], fi.variables[track_u]
+        out.append((VEHICLE, force.theirs, TRACK, track_P, force.scale, force.shift))
+        out.append((TRACK, track_u, VEHICLE, rail.theirs, 1.0 / rail.scale, -rail.shift / rail.scale))
+    return out
+
+
+def add_transformation(connection: ET.Element, factor: float, offset: float, ssc: str) -> None:
+    """A linear transformation inside ``connection`` unless it is the identity."""
+    if factor != 1.0 or offset != 0.0:
+        ET.SubElement(connection, f"{{{ssc}}}LinearTransformation", factor=repr(factor), offset=repr(offset + 0.0))
+
+
+def unit_factors(scenario: Scenario) -> dict[str, dict[str, str]]:
+    """factor and offset of their FMU's units that have them (for the SSD's unit definitions)."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(scenario.vehicle_fmu))
+    out = {}
+    for unit in md.unitDefinitions:
+        b = unit.baseUnit
+        if b is not None and (b.factor != 1.0 or b.offset != 0.0):
+            out[unit.name] = {"factor": repr(float(b.factor)), "offset": repr(float(b.offset))}
+    return out
+
+
+def annotation_extras(scenario: Scenario, extras: dict[str, Any]) -> dict[str, Any]:
+    """The annotation's keys for a vehicle FMU: its file name instead of its path, and not the
+    start values (the component's binding holds them)."""
+    out = {k: v for k, v in extras.items() if k not in CARRIED}
+    out["vehicle_fmu"] = Path(scenario.vehicle_fmu).name
+    return out
+
+
+# -- load ----------------------------------------------------------------------------------------
+def is_vehicle_fmu(fmu: bytes) -> bool:
+    """Whether the FMU ``fmu`` is another tool's (no wheelrail build record), not wheelrail's."""
+    with zipfile.ZipFile(io.BytesIO(fmu)) as archive:
+        root = ET.fromstring(archive.read("modelDescription.xml"))
+    return BuildRecord.from_model_description(root) is None
+
+
+def store(fmu: bytes, name: str) -> Path:
+    """``fmu`` written once into the FMU cache under the digest of its bytes, as ``name``."""
+    from ...host.cache import default_fmu_cache
+
+    name = re.sub(r"[^A-Za-z0-9._-]", "_", Path(name).name) or "Vehicle.fmu"
+    name = name if name.endswith(".fmu") else f"{name}.fmu"
+    folder = default_fmu_cache() / f"vehicle-fmu-{hashlib.sha256(fmu).hexdigest()[:16]}"
+    path = folder / name
+    if not path.is_file():
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".part")
+        with os.fdopen(fd, "wb") as f:
+            f.write(fmu)
+        os.replace(tmp, path)
+    return path
+
+
+def _transformation(conn: ET.Element, ssc: str, what: str) -> tuple[float, float]:
+    children = list(conn)
+    if not children:
+        return 1.0, 0.0
+    node = children[0]
+    if len(children) > 1 or node.tag != f"{{{ssc}}}LinearTransformation":
+        raise ScenarioError(f"SSP connection {what}: only one ssc:LinearTransformation is supported")
+    try:
+        return float(node.get("factor", 1.0)), float(node.get("offset", 0.0))
+    except ValueError:
+        raise ScenarioError(f"SSP connection {what}: factor and offset must be numbers") from None
+
+
+def vehicle_fmu_keys(
+    system: ET.Element, names: Mapping[str, str], fmu: bytes, values: Mapping[str, Any],
+    annotation: Mapping[str, Any], ssd: str, ssc: str, n_contacts: int,
+) -> dict[str, Any]:
+    """The vehicle FMU's scenario keys of an SSP: ``names`` maps component names to TRACK or
+    VEHICLE; ``values`` are the vehicle component's parameter values; ``n_contacts`` the track's."""
+    from fmpy import read_model_description
+
+    from ...host.interface import unit_conversion
+
+    found: dict[tuple[str, str], tuple[str, float, float]] = {}
+    for conn in system.iter(f"{{{ssd}}}Connection"):
+        start, end = names.get(conn.get("startElement")), names.get(conn.get("endElement"))
+        what = f"{conn.get('startElement')}.{conn.get('startConnector')} -> {conn.get('endElement')}.{conn.get('endConnector')}"
+        if {start, end} != {TRACK, VEHICLE}:
+            raise ScenarioError(f"SSP connection {what} does not join the track and the vehicle")
+        track_end = conn.get("endConnector") if end == TRACK else conn.get("startConnector")
+        theirs = conn.get("startConnector") if end == TRACK else conn.get("endConnector")
+        if (end, track_end) in found:
+            raise ScenarioError(f"SSP connection {what}: a second connection to {track_end}")
+        found[(end, track_end)] = (theirs, *_transformation(conn, ssc, what))
+    stored = store(fmu, str(annotation.get("vehicle_fmu") or "Vehicle.fmu"))
+    md = read_model_description(str(stored))
+    variables = {v.name: v for v in md.modelVariables}
+    vmap = dict(annotation.get(MAP_KEY) or {})
+    forces, rails = [], []
+    for _, track_P, track_u in _names(n_contacts):
+        for role, track_var, si, bucket in ((TRACK, track_P, "N", forces), (VEHICLE, track_u, "m", rails)):
+            if (role, track_var) not in found:
+                raise ScenarioError(f"the SSP does not connect the vehicle FMU to Track.{track_var}")
+            theirs, factor, offset = found[(role, track_var)]
+            var = variables.get(theirs)
+            if var is None:
+                raise ScenarioError(f"SSP: {stored.name} has no variable `{theirs}` (connected to Track.{track_var})")
+            unit, shift = unit_conversion(md, stored.name, var, f"connected to Track.{track_var}", si)
+            if role == VEHICLE:  # Track.u_rail -> theirs: the inverse of ours = sign (unit theirs + shift)
+                factor, offset = 1.0 / factor if factor else math.inf, -offset / factor if factor else math.inf
+            sign = factor / unit if unit else math.nan
+            if not (math.isclose(abs(sign), 1.0, rel_tol=FACTOR_RTOL)
+                    and math.isclose(offset, sign * shift, rel_tol=FACTOR_RTOL, abs_tol=1e-300)):
+                raise ScenarioError(f"SSP connection of `{theirs}` to Track.{track_var}: the transformation "
+                                    f"(factor {factor:g}, offset {offset:g}) is not a sign flip of its unit {var.unit!r}")
+            bucket.append({"name": theirs, "sign": 1 if sign > 0 else -1})
+    for key in list(vmap):
+        if key in ("P", "u_rail") or re.fullmatch(r"(P|u_rail)\[\d+\]", key):
+            del vmap[key]
+    vmap.update(P=forces if n_contacts > 1 else forces[0], u_rail=rails if n_contacts > 1 else rails[0])
+    return {"vehicle_fmu": str(stored), MAP_KEY: vmap, PARAMETERS_KEY: dict(values)}
