@@ -97,10 +97,16 @@ def annotation_extras(scenario: Scenario, extras: dict[str, Any]) -> dict[str, A
 
 # -- load ----------------------------------------------------------------------------------------
 def is_vehicle_fmu(fmu: bytes) -> bool:
-    """Whether the FMU ``fmu`` is another tool's (no wheelrail build record), not wheelrail's."""
+    """Whether the FMU ``fmu`` is another tool's, not wheelrail's Vehicle.fmu: it has no wheelrail
+    build record, and is not a wheelrail Vehicle.fmu of a version before the records (model
+    identifier "Vehicle" with the parameter ``input_mode``)."""
     with zipfile.ZipFile(io.BytesIO(fmu)) as archive:
         root = ET.fromstring(archive.read("modelDescription.xml"))
-    return BuildRecord.from_model_description(root) is None
+    if BuildRecord.from_model_description(root) is not None:
+        return False
+    cs = root.find("CoSimulation")
+    names = {sv.get("name") for sv in root.iter("ScalarVariable")}
+    return not (cs is not None and cs.get("modelIdentifier") == VEHICLE and "input_mode" in names)
 
 
 def store(fmu: bytes, name: str) -> Path:
