@@ -213,3 +213,15 @@ def normalize_entry(key: str, value: Any, where: str) -> Any:
     except ScenarioError as exc:
         raise ScenarioError(f"{where}: {exc}", key=PARAMETERS_KEY) from None
     return value
+
+
+def flatten_entries(table: Mapping[str, Any]) -> dict[str, Any]:
+    """A sweep's [grid] or [random] with ``vehicle_fmu_parameters = {NAME = ...}`` (what TOML makes
+    of the dotted key ``vehicle_fmu_parameters.NAME``) as the axes ``vehicle_fmu_parameters.NAME``."""
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        if key == PARAMETERS_KEY and isinstance(value, Mapping):
+            out.update({f"{PARAMETERS_KEY}.{name}": v for name, v in value.items()})
+        else:
+            out[key] = value
+    return out

@@ -53,7 +53,8 @@ def _run(scenario: Mapping[str, Any], fmu_dir: str | None, series: bool) -> dict
     worker = f"{socket.gethostname()}:{os.getpid()}"
     try:
         scn = from_dict(scenario)
-        result = run_scenario(scn, fmu_dir=fmu_dir).result
+        run = run_scenario(scn, fmu_dir=fmu_dir)
+        scn, result = run.scenario, run.result  # as run: a vehicle FMU's P0 fixed
         s = summary(scn, result)
     except (OSError, MemoryError):
         raise

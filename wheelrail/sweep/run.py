@@ -99,7 +99,8 @@ def _axis_column(axis: Axis) -> Column:
         return Column(axis.name, "string" if all(isinstance(x, str) for x in axis.labels) else "int")
     if axis.sample_range is not None:
         return Column(axis.name, "int" if axis.sample_range.integer else "float")
-    kind = "str" if axis.name in FIELD_CHOICES else FIELD_TYPES[axis.name]
+    kind = "str" if axis.name in FIELD_CHOICES else FIELD_TYPES.get(axis.name) or (  # or a start value:
+        "float" if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in axis.values) else "json")
     return Column(axis.name, {"float": "float", "int": "int", "str": "string"}.get(kind, "json"))
 
 

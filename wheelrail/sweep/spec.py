@@ -45,6 +45,7 @@ from ..io.resolve import load_scenario
 from ..model.choices import FIELD_CHOICES
 from ..model.files import read_toml
 from ..model.scenario import FIELD_TYPES, Scenario
+from ..model.vehicle_fmu import flatten_entries, normalize_entry, set_entry, split_entry
 
 log = logging.getLogger(__name__)
 
@@ -122,9 +123,13 @@ def _unknown_key(key: str, where: str) -> ScenarioError:
 def normalize(key: str, value: Any, where: str) -> Any:
     """``value`` of scenario key ``key`` in the form ``Scenario.to_dict`` gives (floats as
     float, tuples as lists of floats); a wrong key or type raises a one-line ValueError."""
+    if split_entry(key):  # one start value of a vehicle FMU (wheelrail.model.vehicle_fmu)
+        return normalize_entry(key, value, where)
     kind = FIELD_TYPES.get(key)
     if kind is None:
         raise _unknown_key(key, where)
+    if kind == "dict" and isinstance(value, dict):  # a table key (vehicle_fmu_map, vehicle_fmu_parameters)
+        return dict(value)
     if kind == "float" and _is_number(value):
         return float(value)
     if kind == "int" and isinstance(value, int) and not isinstance(value, bool):
@@ -173,7 +178,7 @@ def _linked_axis(name: str, tables: list, where: str) -> Axis:
 def _list_axis(name: str, value: Any, where: str) -> Axis:
     if not isinstance(value, list) or not value:
         raise ScenarioError(f"{where}: `{name}` must be a non-empty list of values, got {value!r}")
-    if name in FIELD_TYPES:
+    if name in FIELD_TYPES or split_entry(name):
         return Axis(name, tuple(normalize(name, v, f"{where} `{name}`") for v in value))
     if all(isinstance(v, dict) for v in value):
         return _linked_axis(name, value, where)
@@ -184,7 +189,7 @@ def _range_axis(name: str, spec: dict, where: str) -> Axis:
     extra = set(spec) - {"min", "max", "log"}
     if extra or "min" not in spec or "max" not in spec:
         raise ScenarioError(f"{where}: `{name}` must be {{min = ..., max = ...[, log = true]}} or a list of choices")
-    kind = FIELD_TYPES.get(name)
+    kind = "float" if split_entry(name) else FIELD_TYPES.get(name)
     if kind is None:
         raise _unknown_key(name, where)
     if kind not in ("float", "int"):
@@ -228,9 +233,12 @@ def parse_sweep(data: Mapping[str, Any], name: str = "sweep", base_dir: Path | s
     base = _base_scenario(data, Path(base_dir), source)
     grid, rand = data.pop("grid", None), data.pop("random", None)
     for key, value in data.items():
-        if isinstance(value, dict):
+        if isinstance(value, dict) and FIELD_TYPES.get(key) != "dict":
             raise ScenarioError(f"{source}: unknown table [{key}]; use [grid] or [random]")
-        base[key] = normalize(key, value, source)
+        value = normalize(key, value, source)
+        base[key] = {**(base.get(key) or {}), **value} if isinstance(value, dict) else value  # a table: its entries
+    grid = flatten_entries(grid) if isinstance(grid, dict) else grid
+    rand = flatten_entries(rand) if isinstance(rand, dict) else rand
     if grid is not None and rand is not None:
         raise ScenarioError(f"{source}: use either [grid] or [random], not both")
     if grid is not None:
@@ -300,10 +308,11 @@ def expand(spec: SweepSpec) -> list[Case]:
         for axis, pick in combo:
             if axis.sample_range is not None:
                 value = int(pick) if axis.sample_range.integer else float(pick)
-                scenario[axis.name] = value
+                set_entry(scenario, axis.name, value)
                 params.append((axis.name, value))
             else:
-                scenario.update(axis.overrides(int(pick)))
+                for key, value in axis.overrides(int(pick)).items():
+                    set_entry(scenario, key, value)  # a key, or one start value of a vehicle FMU
                 params.append((axis.name, axis.label(int(pick))))
         cid = case_id(scenario)
         if cid in seen:
@@ -327,7 +336,13 @@ def _toml_value(value: Any) -> str:
         return json.dumps(value, ensure_ascii=False)  # JSON string escapes are valid TOML
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in value) + "]"
+    if isinstance(value, dict):  # an inline table (a vehicle FMU's map and start values)
+        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items()) + "}"
     raise TypeError(f"cannot write {value!r} as TOML")
+
+
+def _toml_key(key: str) -> str:
+    return key if key and all(c.isalnum() or c in "_-" for c in key) else json.dumps(key, ensure_ascii=False)
 
 
 def scenario_toml(scenario: Mapping[str, Any], header: Sequence[str] = ()) -> str:
