@@ -18,7 +18,12 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
     s.add_argument("--workers", type=integer_at_least("--workers", 1), default=None, metavar="N",
                    help="local worker processes (default: one per core)")
     s.add_argument("--out", default=None, metavar="DIR", help="results folder (default: out/sweep-NAME)")
-    s.add_argument("--backend", choices=("fmu", "direct"), default=None, help="override every case's backend")
+    s.add_argument("--backend", choices=("fmu", "direct", "batch"), default=None,
+                   help="override every case's backend (batch: compatible cases in lockstep, one task per batch)")
+    s.add_argument("--batch-size", type=integer_at_least("--batch-size", 1), default=None, metavar="N",
+                   help="--backend batch: cases per batch (default: chosen from memory and the workers)")
+    s.add_argument("--device", choices=("cpu", "gpu"), default="cpu",
+                   help="--backend batch: numpy on the CPU (default) or CuPy on a GPU")
     s.add_argument("--format", choices=("parquet", "csv"), default="parquet", help="results format (default parquet)")
     s.add_argument("--retries", type=integer_at_least("--retries", 0), default=2, help="extra attempts per case (default 2)")
     s.add_argument("--fmu-dir", default=None, help="folder holding Track.fmu and Vehicle.fmu")
@@ -31,6 +36,8 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
     p.add_argument("--y", required=True, metavar="KEY")
     p.add_argument("--metric", required=True, metavar="NAME", help="e.g. P_max, contact_loss_s, w0_bar_max")
     p.add_argument("--agg", choices=("max", "min", "mean"), default="max", help="several cases in one cell (default max)")
+    p.add_argument("--where", action="append", default=[], metavar="KEY=VALUE",
+                   help="only the rows with this value of a key (repeatable), e.g. --where e=0.00035")
     p.add_argument("--out", default=None, metavar="FILE.png", help="default: DIR/METRIC_X_Y.png")
     return {"sweep": _cmd_sweep, "plot-sweep": _cmd_plot_sweep}
 
@@ -53,6 +60,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         fmu_dir=args.fmu_dir,
         progress=not args.no_progress,
         retry_errors=args.retry_errors,
+        batch_size=args.batch_size,
+        device=args.device,
     )
     quiet_dask(getattr(args, "verbose", False))
     report = run_sweep(spec, options)  # Ctrl-C and SIGTERM: KeyboardInterrupt, exit 130
@@ -67,7 +76,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot_sweep(args: argparse.Namespace) -> int:
-    from ..sweep.plot import plot_sweep
+    from ..sweep.plot import parse_where, plot_sweep
 
-    print(plot_sweep(args.dir, args.x, args.y, args.metric, args.out, args.agg))
+    print(plot_sweep(args.dir, args.x, args.y, args.metric, args.out, args.agg, parse_where(args.where)))
     return EXIT_OK

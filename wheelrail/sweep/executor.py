@@ -3,7 +3,8 @@
 :func:`connect` gives a client: to an existing scheduler, or to a :func:`local_cluster` of
 single-threaded worker processes.  :func:`run_cases` keeps a bounded number of cases in
 flight, hands each batch of finished records to ``on_done`` as they complete (one gather
-per batch) and tops the queue up as workers join or leave.  Both the sweep and the report
+per batch) and tops the queue up as workers join or leave; :func:`run_batches` does the
+same with one task per batch of cases (the batch backend).  Both the sweep and the report
 run their cases through it.
 """
 from __future__ import annotations
@@ -23,9 +24,12 @@ log = logging.getLogger(__name__)
 #: completions, few enough that Ctrl-C and a lost scheduler drop little queued work.
 IN_FLIGHT_PER_THREAD = 4
 MIN_IN_FLIGHT = 8  # before any worker has joined an external cluster
+#: Batch tasks kept in flight per worker thread (a batch is many cases: one running, one queued).
+BATCHES_PER_THREAD = 2
 CLUSTER_CHECK_S = 5.0  # how often the in-flight target follows the cluster's size [s]
 
 CaseFunction = Callable[[Mapping[str, Any], "str | None"], dict]
+BatchFunction = Callable[[list, "str | None", str], list]
 OnDone = Callable[[Sequence[tuple[Case, Mapping[str, Any]]]], None]
 
 
@@ -157,9 +161,10 @@ def connect(options: ClusterOptions, n_cases: int) -> Iterator[Any]:
         yield client
 
 
-def _outcome(future: Any) -> dict[str, Any] | None:
-    """The record of a completed future; None if it was cancelled (the cluster went away).
-    A result lost with its worker is recomputed, and ``result()`` waits for it."""
+def _outcome(future: Any) -> Any:
+    """The result of a completed future (a record, or a batch's list of records); None if it
+    was cancelled (the cluster went away).  A result lost with its worker is recomputed, and
+    ``result()`` waits for it.  A failed task is an error record."""
     if future.cancelled():
         return None
     try:
@@ -172,14 +177,75 @@ def _outcome(future: Any) -> dict[str, Any] | None:
         raise  # the client's own trouble (e.g. the connection): no row, the case stays to do
 
 
-def _outcomes(client: Any, futures: Sequence[Any]) -> list[dict[str, Any] | None]:
-    """The records of a batch of completed futures, the finished ones in one gather."""
+def _outcomes(client: Any, futures: Sequence[Any]) -> list[Any]:
+    """The results of a batch of completed futures, the finished ones in one gather."""
     ok = [f for f in futures if f.status == "finished"]
     try:
         gathered = dict(zip((f.key for f in ok), client.gather(ok))) if ok else {}
     except Exception:  # noqa: BLE001 -- e.g. a result lost with its worker: one by one
         gathered = {}
     return [gathered[f.key] if f.key in gathered else _outcome(f) for f in futures]
+
+
+def _records(unit: Sequence[Case], result: Any) -> list[dict[str, Any]]:
+    """One record per case of a unit: a task's list of records, its one record, or (a task
+    that failed) its error record for each."""
+    if isinstance(result, list) and len(result) == len(unit):
+        return result
+    if len(unit) == 1:
+        return [result]
+    return [dict(result) for _ in unit]
+
+
+Submit = Callable[[Sequence[Case], str], Any]
+
+
+def _run_units(
+    client: Any, units: Sequence[Sequence[Case]], kind: str, submit: Submit, on_done: OnDone,
+    interrupts: Interrupts | None, per_thread: int, minimum: int,
+) -> None:
+    """Run each unit (one task: one case, or a batch of cases) with ``submit(unit, key)``,
+    keeping ``per_thread`` tasks in flight per worker thread (at least ``minimum``); ``on_done`` gets the
+    (case, record) pairs of every batch of completed tasks."""
+    from distributed import as_completed
+
+    token = uuid.uuid4().hex[:8]
+    by_key: dict[str, Sequence[Case]] = {}
+    queue = iter(units)
+    done = as_completed()
+
+    def top_up(target: int) -> None:
+        while len(by_key) < target:
+            unit = next(queue, None)
+            if unit is None:
+                return
+            key = f"wheelrail-{kind}-{unit[0].case_id}-{token}"
+            by_key[key] = unit
+            done.add(submit(unit, key))
+
+    def in_flight_target() -> int:  # follows workers that join or leave the cluster
+        return max(minimum, per_thread * sum(client.nthreads().values()))
+
+    target, checked = in_flight_target(), time.monotonic()
+    top_up(target)
+    lost = 0
+    for batch in done.batches():  # all that completed meanwhile: one gather, one write
+        finished = []
+        for future, result in zip(batch, _outcomes(client, batch)):
+            unit = by_key.pop(future.key)
+            if result is None:
+                lost += len(unit)
+            else:
+                finished += list(zip(unit, _records(unit, result)))
+            future.release()
+        on_done(finished)
+        if interrupts is not None:
+            interrupts.check()
+        if time.monotonic() - checked > CLUSTER_CHECK_S:
+            target, checked = in_flight_target(), time.monotonic()
+        top_up(target)
+    if lost:
+        raise RuntimeError(f"{lost} cases were cancelled by the cluster; rerun the same command to finish them")
 
 
 def run_cases(
@@ -190,42 +256,22 @@ def run_cases(
     ``on_done(batch)`` receives each batch of (case, record) as it completes; after each
     batch an interrupt (``interrupts``) stops the loop.  Raises RuntimeError at the end if
     the cluster cancelled cases (they stay to do)."""
-    from distributed import as_completed
 
-    token = uuid.uuid4().hex[:8]
-    by_key: dict[str, Case] = {}
-    queue = iter(todo)
-    done = as_completed()
+    def submit(unit: Sequence[Case], key: str) -> Any:
+        return client.submit(case_fn, dict(unit[0].scenario), fmu_dir, key=key, retries=retries, pure=False)
 
-    def top_up(target: int) -> None:
-        while len(by_key) < target:
-            case = next(queue, None)
-            if case is None:
-                return
-            key = f"wheelrail-case-{case.case_id}-{token}"
-            by_key[key] = case
-            done.add(client.submit(case_fn, dict(case.scenario), fmu_dir, key=key, retries=retries, pure=False))
+    _run_units(client, [[c] for c in todo], "case", submit, on_done, interrupts, IN_FLIGHT_PER_THREAD, MIN_IN_FLIGHT)
 
-    def in_flight_target() -> int:  # follows workers that join or leave the cluster
-        return max(MIN_IN_FLIGHT, IN_FLIGHT_PER_THREAD * sum(client.nthreads().values()))
 
-    target, checked = in_flight_target(), time.monotonic()
-    top_up(target)
-    lost = 0
-    for batch in done.batches():  # all that completed meanwhile: one gather, one write
-        finished = []
-        for future, record in zip(batch, _outcomes(client, batch)):
-            case = by_key.pop(future.key)
-            if record is None:
-                lost += 1
-            else:
-                finished.append((case, record))
-            future.release()
-        on_done(finished)
-        if interrupts is not None:
-            interrupts.check()
-        if time.monotonic() - checked > CLUSTER_CHECK_S:
-            target, checked = in_flight_target(), time.monotonic()
-        top_up(target)
-    if lost:
-        raise RuntimeError(f"{lost} cases were cancelled by the cluster; rerun the same command to finish them")
+def run_batches(
+    client: Any, batches: Sequence[Sequence[Case]], on_done: OnDone, batch_fn: BatchFunction,
+    fmu_dir: str | None = None, device: str = "cpu", retries: int = 2, interrupts: Interrupts | None = None,
+) -> None:
+    """:func:`run_cases` for the batch backend: each batch of cases is one task,
+    ``batch_fn(scenarios, fmu_dir, device) -> records`` (one record per case, in order)."""
+
+    def submit(unit: Sequence[Case], key: str) -> Any:
+        return client.submit(batch_fn, [dict(c.scenario) for c in unit], fmu_dir, device, key=key,
+                             retries=retries, pure=False)
+
+    _run_units(client, batches, "batch", submit, on_done, interrupts, BATCHES_PER_THREAD, 2)

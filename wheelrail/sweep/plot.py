@@ -145,15 +145,54 @@ def heatmap_png(hm: HeatMap, title: str = "") -> bytes:
     return buf.getvalue()
 
 
+def parse_where(items: Sequence[str]) -> dict[str, Any]:
+    """``KEY=VALUE`` filters: the value as a number where it reads as one, else as text."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise ScenarioError(f"--where must be KEY=VALUE, got {item!r}")
+        try:
+            out[key] = float(text)
+        except ValueError:
+            out[key] = text
+    return out
+
+
+def _matches(value: Any, wanted: Any) -> bool:
+    if isinstance(wanted, float) and isinstance(value, (int, float)) and not isinstance(value, bool):
+        return math.isclose(float(value), wanted, rel_tol=1e-9, abs_tol=1e-300)
+    return str(value) == str(wanted) or value == wanted
+
+
+def select_rows(rows: Sequence[Mapping[str, Any]], where: Mapping[str, Any]) -> list[Mapping[str, Any]]:
+    """The rows whose keys have the values of ``where`` (floats to 1e-9 relative)."""
+    kept = list(rows)
+    for key, wanted in where.items():
+        if rows and key not in rows[0] and key not in (rows[0].get("scenario") or {}):
+            raise ScenarioError(f"--where {key!r} is neither a swept key nor a scenario key")
+        values = {_key_value(r, key) for r in kept}
+        kept = [r for r in kept if _matches(_key_value(r, key), wanted)]
+        if not kept:
+            shown = ", ".join(_label(v) for v in sorted(values, key=_sort_key)[:12])
+            raise ScenarioError(f"--where {key}={_label(wanted)} matches no row; {key} takes {shown}")
+    return kept
+
+
 def plot_sweep(
-    out_dir: str | Path, x: str, y: str, metric: str, out_file: str | Path | None = None, agg: str = "max"
+    out_dir: str | Path, x: str, y: str, metric: str, out_file: str | Path | None = None, agg: str = "max",
+    where: Mapping[str, Any] | None = None,
 ) -> Path:
-    """Write the heat map of ``metric`` over ``x`` and ``y`` for the sweep in ``out_dir``."""
+    """Write the heat map of ``metric`` over ``x`` and ``y`` for the sweep in ``out_dir``
+    (only the rows matching ``where``, e.g. {"e": 0.00035})."""
     d = Path(out_dir)
     rows, param_keys = read_results(d)
+    if where:
+        rows = select_rows(rows, where)
     hm = heatmap_data(rows, x, y, metric, agg, param_keys)
     path = Path(out_file) if out_file else d / f"{metric}_{x}_{y}.png"
     if path.suffix.lower() != ".png":
         raise ScenarioError(f"--out must name a .png file, got {str(path)!r}")
-    atomic_write_bytes(path, heatmap_png(hm, d.name))
+    title = d.name + "".join(f", {k} = {_label(v)}" for k, v in (where or {}).items())
+    atomic_write_bytes(path, heatmap_png(hm, title))
     return path

@@ -25,7 +25,10 @@ from ..errors import ScenarioError
 from ..model.choices import FIELD_CHOICES
 from ..model.scenario import FIELD_TYPES
 from .cases import METRIC_KEYS, Case, run_case
-from .executor import CaseFunction, ClusterOptions, Interrupts, connect, run_cases
+from .batch import plan_batches, run_batch_records
+from .executor import (  # noqa: F401 -- local_cluster: the benchmarks start their own
+    BatchFunction, CaseFunction, ClusterOptions, Interrupts, connect, local_cluster, run_batches, run_cases,
+)
 from .spec import Axis, SweepSpec, expand, load_sweep, parse_sweep, scenario_toml
 from .store import (
     Column, StoreFormat, SweepLock, open_store, read_manifest, read_results,
@@ -54,6 +57,8 @@ class SweepOptions:
     fmu_dir: str | None = None
     progress: bool = True
     retry_errors: bool = False  # run the cases whose row says "error" again
+    batch_size: int | None = None  # the batch backend: cases per batch (None: chosen from memory)
+    device: str = "cpu"  # the batch backend: "cpu" (numpy) or "gpu" (CuPy)
 
     def __post_init__(self) -> None:
         if self.workers is not None and self.workers < 1:
@@ -62,8 +67,14 @@ class SweepOptions:
             raise ScenarioError("--workers sizes the local cluster; with --scheduler, start the workers with `dask worker`")
         if self.retries < 0:
             raise ScenarioError(f"--retries must be >= 0, got {self.retries}")
-        if self.backend not in (None, "fmu", "direct"):
-            raise ScenarioError(f'--backend must be "fmu" or "direct", got {self.backend!r}')
+        if self.backend not in (None, "fmu", "direct", "batch"):
+            raise ScenarioError(f'--backend must be "fmu", "direct" or "batch", got {self.backend!r}')
+        if self.batch_size is not None and not (isinstance(self.batch_size, int) and self.batch_size >= 1):
+            raise ScenarioError(f"--batch-size must be an integer >= 1, got {self.batch_size!r}")
+        if self.device not in ("cpu", "gpu"):
+            raise ScenarioError(f'--device must be "cpu" or "gpu", got {self.device!r}')
+        if (self.batch_size is not None or self.device != "cpu") and self.backend != "batch":
+            raise ScenarioError("--batch-size and --device apply to --backend batch")
 
     @property
     def cluster(self) -> ClusterOptions:
@@ -168,23 +179,50 @@ def check_same_base(out_dir: Path, spec: SweepSpec) -> None:
     raise ScenarioError(f"{out_dir} holds a sweep with other fixed settings ({shown}{more}); use another --out")
 
 
-def run_sweep(spec: SweepSpec, options: SweepOptions, case_fn: CaseFunction = run_case) -> SweepReport:
+def run_sweep(
+    spec: SweepSpec, options: SweepOptions, case_fn: CaseFunction = run_case,
+    batch_fn: BatchFunction = run_batch_records,
+) -> SweepReport:
     """Run the sweep's unfinished cases and append their rows to ``options.out_dir``.
 
     ``case_fn(scenario_dict, fmu_dir) -> record`` runs one case on a worker; the default
-    is :func:`run_case` (tests pass a wrapper, e.g. one that kills its worker once).  Ctrl-C
-    or SIGTERM at any moment ends it with KeyboardInterrupt, the finished rows kept.
+    is :func:`run_case` (tests pass a wrapper, e.g. one that kills its worker once).  With
+    ``backend = "batch"``, ``batch_fn(scenario_dicts, fmu_dir, device) -> records`` runs one
+    batch of compatible cases instead (:func:`~.batch.run_batch_records`).  Ctrl-C or SIGTERM
+    at any moment ends it with KeyboardInterrupt, the finished rows kept.
     """
     with Interrupts().installed() as interrupts:
-        return _run_sweep(spec, options, case_fn, interrupts)
+        return _run_sweep(spec, options, (case_fn, batch_fn), interrupts)
 
 
-def _run_sweep(spec: SweepSpec, options: SweepOptions, case_fn: CaseFunction, interrupts: Interrupts) -> SweepReport:
+def _check_device(options: SweepOptions) -> None:
+    """A local cluster's GPU is this machine's: refuse --device gpu here when it cannot run."""
+    if options.device != "cpu" and not options.scheduler:
+        from ..cosim.batch.device import array_module
+
+        array_module(options.device)
+
+
+def _run_units(client: Any, todo: Sequence[Case], on_done: Any, fns: tuple, options: SweepOptions,
+               interrupts: Interrupts) -> None:
+    """The cases one task each, or (batch backend) in batches of compatible cases."""
+    case_fn, batch_fn = fns
+    if options.backend != "batch":
+        run_cases(client, todo, on_done, case_fn, options.fmu_dir, options.retries, interrupts)
+        return
+    workers = max(1, sum(client.nthreads().values()))
+    batches = plan_batches(todo, options.batch_size, workers)
+    log.info("%d cases in %d batches", len(todo), len(batches))
+    run_batches(client, batches, on_done, batch_fn, options.fmu_dir, options.device, options.retries, interrupts)
+
+
+def _run_sweep(spec: SweepSpec, options: SweepOptions, fns: tuple, interrupts: Interrupts) -> SweepReport:
     from tqdm import tqdm
 
     start = time.perf_counter()
     if options.backend:
         spec = spec.with_overrides(backend=options.backend)
+    _check_device(options)
     cases = expand(spec)
     out = Path(options.out_dir)
     created = not out.exists()
@@ -226,7 +264,7 @@ def _run_sweep(spec: SweepSpec, options: SweepOptions, case_fn: CaseFunction, in
                         bar.set_postfix(errors=counts["error"], refresh=False)
 
                 with connect(options.cluster, len(todo)) as client:
-                    run_cases(client, todo, on_done, case_fn, options.fmu_dir, options.retries, interrupts)
+                    _run_units(client, todo, on_done, fns, options, interrupts)
     except BaseException:
         lock.release()
         if created and not any(out.glob(f"{options.fmt.filename}*")):  # nothing of value: no half-made folder
