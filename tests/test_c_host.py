@@ -123,8 +123,9 @@ def run_host(host: Path, case: Case, unzipped: str, workdir: Path, exit_mode: st
         str(inputs), str(out), ",".join(str(vr[n].valueReference) for n in case.outputs),
     ]
     for name, value in case.parameters.items():
-        kind = "s" if vr[name].type == "String" else "r"
-        args.append(f"{kind}:{vr[name].valueReference}={value if kind == 's' else repr(float(value))}")
+        kind = {"String": "s", "Integer": "i"}.get(vr[name].type, "r")
+        text = value if kind == "s" else int(value) if kind == "i" else repr(float(value))
+        args.append(f"{kind}:{vr[name].valueReference}={text}")
     env = host_environment()
     if exit_mode:
         env["HOST_EXIT"] = exit_mode

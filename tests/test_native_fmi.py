@@ -122,6 +122,8 @@ def run(path, parameters, input_name, inputs, outputs):
     for name, value in parameters.items():
         if f.vars[name].type == "String":
             fmu.setString([f.vr[name]], [value])
+        elif f.vars[name].type == "Integer":
+            fmu.setInteger([f.vr[name]], [int(value)])
         else:
             fmu.setReal([f.vr[name]], [float(value)])
     fmu.exitInitializationMode()
@@ -309,6 +311,30 @@ def _result(proc: subprocess.CompletedProcess) -> Any:
 
 
 # -- fixtures -----------------------------------------------------------------------------
+def _pythonfmu_library() -> Path:
+    import pythonfmu
+
+    return Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
+
+
+def _use_pythonfmu_binary(fmu: Path) -> None:
+    """pythonfmu's own export library back into ``fmu`` (the package's builder installs ours;
+    bench/valgrind_exit.py's use_pythonfmu_binary does the same), the GUID file removed."""
+    import zipfile
+
+    from fmu_src.native import GUID_FILE
+
+    tmp = fmu.with_name(f".{fmu.name}.pythonfmu")
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
+        binary = next(n for n in src.namelist() if n.startswith("binaries/linux64/") and n.endswith(".so"))
+        for item in src.infolist():
+            if item.filename == binary:
+                dst.writestr(item, _pythonfmu_library().read_bytes())
+            elif item.filename != f"resources/{GUID_FILE}":
+                dst.writestr(item, src.read(item.filename))
+    os.replace(tmp, fmu)
+
+
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory) -> dict[str, Any]:
     """Track, Vehicle and WheelRail.fmu, as pythonfmu built them and with the native binary
@@ -333,6 +359,7 @@ def fmus(tmp_path_factory) -> dict[str, Any]:
         out["pythonfmu"][name] = stock / f"{name}.fmu"
         out["native"][name] = Path(shutil.copy2(stock / f"{name}.fmu", native / f"{name}.fmu"))
         assert install_native_library(out["native"][name])
+        _use_pythonfmu_binary(out["pythonfmu"][name])  # the builder installed ours there too
     return out
 
 
@@ -387,6 +414,17 @@ def test_binary_links_libpython_and_exports_fmi2_only(fmus, tmp_path: Path) -> N
                            text=True).stdout
     exported = [line.split()[-1] for line in table.splitlines() if line.strip()]
     assert len(exported) == 34 and all(name.startswith("fmi2") for name in exported), exported
+
+
+def test_the_comparison_fmus_carry_pythonfmus_binary(fmus) -> None:
+    """(c) compares with pythonfmu's own binary, not with ours twice."""
+    import zipfile
+
+    for name, path in fmus["pythonfmu"].items():
+        with zipfile.ZipFile(path) as z:
+            assert z.read(f"binaries/linux64/{name}.so") == _pythonfmu_library().read_bytes(), name
+        with zipfile.ZipFile(fmus["native"][name]) as z:
+            assert z.read(f"binaries/linux64/{name}.so") != _pythonfmu_library().read_bytes(), name
 
 
 # -- (b) statuses -------------------------------------------------------------------------
@@ -513,8 +551,9 @@ def _c_host(tmp: Path, fmu: Path, case: dict[str, Any]) -> list[list[float]]:
             (unzipped / "resources").as_uri(), repr(STEP), str(N_STEPS), str(vr[case["input_name"]].valueReference),
             str(tmp / "in.txt"), str(tmp / "out.txt"), ",".join(str(vr[n].valueReference) for n in case["outputs"])]
     for name, value in case["parameters"].items():
-        kind = "s" if vr[name].type == "String" else "r"
-        args.append(f"{kind}:{vr[name].valueReference}={value if kind == 's' else repr(float(value))}")
+        kind = {"String": "s", "Integer": "i"}.get(vr[name].type, "r")
+        text = value if kind == "s" else int(value) if kind == "i" else repr(float(value))
+        args.append(f"{kind}:{vr[name].valueReference}={text}")
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "LD_PRELOAD", "VIRTUAL_ENV"))}
     proc = subprocess.run(args, capture_output=True, text=True, env=env, cwd=tmp, timeout=300)
     assert proc.returncode == 0 and "freed failures=0" in proc.stdout, proc.stdout + proc.stderr

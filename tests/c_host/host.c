@@ -5,11 +5,11 @@
  * steps and writes the outputs after initialisation and after every step to a file:
  *
  *   host BINARY MODEL_IDENTIFIER GUID RESOURCE_URI STEP NSTEPS INPUT_VR INPUT_FILE OUT_FILE
- *        OUTPUT_VRS [r:VR=VALUE | s:VR=VALUE]...
+ *        OUTPUT_VRS [r:VR=VALUE | i:VR=VALUE | s:VR=VALUE]...
  *
  *   INPUT_FILE  NSTEPS numbers, one a line: the input set before doStep(t_k, STEP)
  *   OUTPUT_VRS  comma-separated value references of the Real outputs to record
- *   r:/s:       Real / String parameters set in initialisation mode
+ *   r:/i:/s:    Real / Integer / String parameters set in initialisation mode
  *
  * OUT_FILE gets one line per communication point, "k t y1 y2 ..." (%.17g), and is closed
  * before fmi2Terminate, so the results survive a crash at process exit.  On stdout the
@@ -32,6 +32,7 @@ typedef void *fmi2Component;
 typedef void *fmi2ComponentEnvironment;
 typedef unsigned int fmi2ValueReference;
 typedef double fmi2Real;
+typedef int fmi2Integer;
 typedef int fmi2Boolean;
 typedef const char *fmi2String;
 typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
@@ -52,6 +53,7 @@ typedef fmi2Status (*Component_t)(fmi2Component);
 typedef void (*FreeInstance_t)(fmi2Component);
 typedef fmi2Status (*SetReal_t)(fmi2Component, const fmi2ValueReference[], size_t, const fmi2Real[]);
 typedef fmi2Status (*GetReal_t)(fmi2Component, const fmi2ValueReference[], size_t, fmi2Real[]);
+typedef fmi2Status (*SetInteger_t)(fmi2Component, const fmi2ValueReference[], size_t, const fmi2Integer[]);
 typedef fmi2Status (*SetString_t)(fmi2Component, const fmi2ValueReference[], size_t, const fmi2String[]);
 typedef fmi2Status (*DoStep_t)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
 
@@ -129,6 +131,7 @@ int main(int argc, char **argv) {
     FreeInstance_t free_instance = (FreeInstance_t)symbol(lib, "fmi2FreeInstance");
     SetReal_t set_real = (SetReal_t)symbol(lib, "fmi2SetReal");
     GetReal_t get_real = (GetReal_t)symbol(lib, "fmi2GetReal");
+    SetInteger_t set_integer = (SetInteger_t)symbol(lib, "fmi2SetInteger");
     SetString_t set_string = (SetString_t)symbol(lib, "fmi2SetString");
     DoStep_t do_step = (DoStep_t)symbol(lib, "fmi2DoStep");
 
@@ -145,7 +148,7 @@ int main(int argc, char **argv) {
     for (int i = 11; i < argc; i++) {
         char kind = argv[i][0];
         char *eq = strchr(argv[i], '=');
-        if ((kind != 'r' && kind != 's') || argv[i][1] != ':' || !eq) {
+        if ((kind != 'r' && kind != 'i' && kind != 's') || argv[i][1] != ':' || !eq) {
             fprintf(stderr, "host: bad parameter argument %s\n", argv[i]);
             return 2;
         }
@@ -153,6 +156,9 @@ int main(int argc, char **argv) {
         if (kind == 'r') {
             fmi2Real value = strtod(eq + 1, NULL);
             check("fmi2SetReal", set_real(c, &vr, 1, &value));
+        } else if (kind == 'i') {
+            fmi2Integer value = (fmi2Integer)strtol(eq + 1, NULL, 10);
+            check("fmi2SetInteger", set_integer(c, &vr, 1, &value));
         } else {
             fmi2String value = eq + 1;
             check("fmi2SetString", set_string(c, &vr, 1, &value));
