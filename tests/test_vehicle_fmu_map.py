@@ -13,6 +13,7 @@ from wheelrail.cosim.component import InputMode
 from wheelrail.errors import ScenarioError
 from wheelrail.host.cache import ensure_fmus
 from wheelrail.host.run import run_scenario
+from wheelrail.io.ssp import export_ssp, load_ssp
 from wheelrail.model.fmu_parameters import vehicle_parameters
 from wheelrail.model.scenario_files import builtin, load_toml
 from wheelrail.model.vehicle_fmu import IGNORED_KEYS, VEHICLE_FMU_KEYS, Mapped, parse_map
@@ -38,7 +39,7 @@ def test_wheelrails_vehicle_fmu_as_a_vehicle_fmu_gives_the_same_run(fmu_dir, ite
     assert theirs.notes["state_save"] and theirs.notes["feedthrough"]
 
 
-def test_two_contacts(tmp_path) -> None:
+def test_two_contacts(tmp_path, monkeypatch) -> None:
     """bogie-like: wheelrail's two-wheel Vehicle.fmu (two_chains.toml) with P[i]/u_rail[i]."""
     s = builtin("two-wheel-fig8c").replace(tend=0.03, x_obs=[])
     track, vehicle = ensure_fmus(s)
@@ -49,6 +50,11 @@ def test_two_contacts(tmp_path) -> None:
     run = run_scenario(theirs, backend="fmu", fmu_dir=track.parent)
     np.testing.assert_array_equal(run.result.P, own.P)
     np.testing.assert_array_equal(run.result.w0, own.w0)
+    # and through SSP: every P[i] and u_rail[i] connected, read back as the same two-contact map
+    monkeypatch.setenv("WHEELRAIL_CACHE", str(tmp_path / "cache"))
+    loaded = load_ssp(export_ssp(theirs, tmp_path / "two.ssp", track.parent))
+    assert loaded.vehicle_fmu_spec() == theirs.vehicle_fmu_spec()  # the same map, in list form
+    assert loaded.replace(vehicle_fmu=theirs.vehicle_fmu, vehicle_fmu_map=theirs.vehicle_fmu_map) == theirs
 
 
 def test_map_forms() -> None:

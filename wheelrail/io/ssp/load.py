@@ -119,8 +119,9 @@ def _bindings(comp: ET.Element, files: _Files, what: str) -> dict[str, Any]:
     return {k[len(prefix):] if prefix and k.startswith(prefix) else k: v for k, v in values.items()}
 
 
-def _components(system: ET.Element, files: _Files) -> dict[str, _Component]:
-    """Track and Vehicle, identified by the model identifier of each component's FMU."""
+def _components(system: ET.Element, files: _Files, vehicle_fmu: bool = False) -> dict[str, _Component]:
+    """Track and Vehicle, identified by the model identifier of each component's FMU (the
+    vehicle: another tool's FMU if ``vehicle_fmu`` says so or it is not wheelrail's)."""
     found: dict[str, _Component] = {}
     elements = system.find(_q(SSD, "Elements"))
     for comp in [] if elements is None else list(elements):
@@ -130,7 +131,7 @@ def _components(system: ET.Element, files: _Files) -> dict[str, _Component]:
             raise ScenarioError(f"{what}: only FMU components are supported, not {comp.tag.split('}')[-1]}")
         data = files.read(comp.get("source", ""), what)
         info = read_fmu_info(data, f"{what}'s FMU {comp.get('source')!r}")
-        if info.model_identifier != TRACK and foreign.is_vehicle_fmu(data):  # not wheelrail's Vehicle.fmu
+        if info.model_identifier != TRACK and (vehicle_fmu or foreign.is_vehicle_fmu(data)):
             if VEHICLE in found:
                 raise ScenarioError(f"{what}: a second vehicle FMU")
             connectors = {c.get("name"): c.get("kind") for c in comp.iter(_q(SSD, "Connector"))}
@@ -248,7 +249,7 @@ def load_ssp(path: str | Path) -> Scenario:
         if system is None:
             raise ScenarioError(f"SSP {Path(path).name}: no ssd:System")
         try:
-            comps = _components(system, files)
+            comps = _components(system, files, bool(_annotation(root).get("vehicle_fmu")))
         except ScenarioError as exc:
             raise ScenarioError(f"SSP {Path(path).name}: {exc}", key=exc.key) from None
     _check_connections(system, comps)
