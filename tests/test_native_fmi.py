@@ -5,7 +5,9 @@ crash at exit shows as a return code and never takes pytest down:
 
 * (a) fresh-process life cycles of Track, Vehicle and WheelRail.fmu (instantiate, setup,
   initialisation, setReal, doStep, getReal, terminate, free; again with fmi2Reset in
-  between): every process exits with code 0;
+  between): every process exits with code 0 and writes nothing on stderr.  A smoke test: the
+  exit-time crash of pythonfmu's binary depends on memory layout (these 20 processes exited 0
+  with it too, 2026-12); valgrind is the reliable detector (bench/valgrind_exit.py);
 * (b) the status table, on a tiny pythonfmu slave defined here (NativeStatusProbe): Python
   exceptions -> fmi2Error with the message, StepRefused -> fmi2Discard, returned
   Fmi2Status values, unknown/mistyped value references and calls in the wrong state ->
@@ -389,7 +391,8 @@ def test_fresh_process_lifecycles_exit_cleanly(fmus, tmp_path: Path) -> None:
     codes = [p.returncode for p in procs]
     assert codes == [0] * LIFECYCLE_PROCESSES, next(p.stderr[-3000:] for p in procs if p.returncode)
     assert all(json.loads(p.stdout.splitlines()[-1]) == [[1, 2]] * len(paths) for p in procs)
-    assert not any("Traceback" in p.stderr or "corrupted" in p.stderr for p in procs)
+    # nothing on stderr either: no traceback, no "corrupted double-linked list", no warning
+    assert [p.stderr for p in procs] == [""] * LIFECYCLE_PROCESSES, next(p.stderr[-3000:] for p in procs if p.stderr)
 
 
 def test_coupled_fmu_is_covered(fmus) -> None:
