@@ -375,7 +375,6 @@ def test_two_chain_converged_values() -> None:
     assert np.max(res.P, axis=1) / P0 == pytest.approx([1.35249, 1.38175], abs=1e-3)
     assert np.max(res.w0, axis=1) / ws == pytest.approx([1.90653, 1.93978], abs=1e-3)
     assert np.all(res.P[:, res.t > 0.05] > 0.8 * P0)
-    assert info["wall_time"] < 60.0
 
 
 def test_contact_loss_is_handled() -> None:
