@@ -4,8 +4,11 @@
 coupling variables do not fit (missing, wrong causality or type, missing or wrong unit),
 that lacks a parameter the scenario sets, or that cannot save its state when the step
 iteration needs it.  :func:`check_build` refuses a wheelrail FMU built for another vehicle
-(its build record, :mod:`wheelrail.model.build_record`).  Each raises a one-line
-:class:`~wheelrail.errors.InterfaceError` naming the FMU file and the variable.
+(its build record, :mod:`wheelrail.model.build_record`).  For another tool's vehicle FMU
+(``vehicle_fmu``), :func:`check_vehicle_fmu_interface` checks its ``[vehicle_fmu_map]`` and start
+values against its modelDescription (units convertible to N and m, ModelStructure feedthrough,
+state save) and :func:`check_vehicle_fmu_coupling` whether the coupling mode can drive it.  Each
+raises a one-line :class:`~wheelrail.errors.InterfaceError` naming the FMU file and the variable.
 """
 from __future__ import annotations
 
