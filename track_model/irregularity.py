@@ -104,3 +104,28 @@ class SumIrregularity:
         for part in self.parts:
             total += part(x)
         return total
+
+
+@dataclass(frozen=True)
+class RampedIrregularity:
+    """``inner`` faded in over [x_start, x_start + length] by a raised cosine, zero before:
+    z(x) = w(x) inner(x), w = (1 - cos(pi (x - x_start)/length))/2 on the ramp, 1 after.  A random
+    profile starts the run on a level rail this way (a wheel starting at rest on a rail raised
+    by millimetres would start millimetres deep in the Hertz contact)."""
+
+    inner: Irregularity
+    length: float
+    x_start: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "length", check_positive("length", self.length, "m"))
+        if not math.isfinite(float(self.x_start)):
+            raise ValueError(f"`x_start` must be a finite position in m, got {self.x_start!r}")
+
+    def __call__(self, x: float) -> float:
+        s = x - self.x_start
+        if s <= 0.0:
+            return 0.0
+        if s >= self.length:
+            return self.inner(x)
+        return 0.5 * (1.0 - math.cos(math.pi * s / self.length)) * self.inner(x)

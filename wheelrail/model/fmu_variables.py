@@ -131,6 +131,8 @@ TRACK_VARIABLES: tuple[Var, ...] = (
                          "profile on any machine)", 0),
     _param("lambda_min", "m", "Shortest wavelength of the random irregularity (> 0)", 1.0),
     _param("lambda_max", "m", "Longest wavelength of the random irregularity (> lambda_min)", 120.0),
+    _param("psd_ramp", "m", "The random irregularity fades in from x = 0 over this length by a raised cosine "
+                            "(>= 0; 0 = not)", 10.0),
     _param("wheel_radius", "m", "Wheel radius, for the wheel flats (> 0)", 0.46),
     _INPUT_MODE,
     Var("P", INPUT, CONTINUOUS, "N", "Contact force on the rail at the wheel, positive in compression", 0.0),

@@ -3,7 +3,8 @@ physics objects (track_model.random_irregularity, track_model.wheel_flat).
 
 * ``psd`` names a spectrum of :mod:`track_model.spectra`; the realisation of ``seed`` over
   [lambda_min, lambda_max] is tabulated on a fixed grid [:data:`GRID_START`, :data:`GRID_END`]
-  (cubic Hermite with exact slopes, lambda_min/16 apart; outside it the exact harmonic sum),
+  (cubic Hermite with exact slopes, lambda_min/32 apart, :data:`GRID_PER_WAVELENGTH`: error
+  bound 2e-9 m for fra-5, 2e-5 of the static Hertz compression; outside it the exact sum),
   the same whatever the vehicle, so every backend and every FMU (which does not know the
   vehicle) evaluates the same profile to the last bit.
 * A step too coarse for the shortest wavelength or for a flat is refused (aliasing the
@@ -24,13 +25,15 @@ from ..errors import ScenarioError
 from .choices import IrregularityKind
 
 #: The tabulated stretch of a random profile [m]: from 50 m behind x = 0 (where the leading
-#: wheel starts; a car's last wheelset starts 20.5 m behind) to 2 km (20 s at 100 m/s): ~33 000
-#: points, 0.5 MB, ~0.2 s to build at lambda_min = 1 m.
+#: wheel starts; a car's last wheelset starts 20.5 m behind) to 2 km (20 s at 100 m/s):
+#: ~66 000 points, 1 MB, ~0.3 s to build at lambda_min = 1 m.
 GRID_START, GRID_END = -50.0, 2000.0
+#: Grid points per shortest wavelength (the interpolation error falls like its 4th power).
+GRID_PER_WAVELENGTH = 32
 
 
 def check_random(psd: str, irregularity: IrregularityKind, seed: int, lambda_min: float, lambda_max: float,
-                 v: float, step: float) -> None:
+                 v: float, step: float, psd_ramp: float = 0.0) -> None:
     """ScenarioError naming the key unless the random-irregularity keys make a realisation the
     step resolves."""
     if irregularity == IrregularityKind.PSD and not psd:
@@ -39,8 +42,8 @@ def check_random(psd: str, irregularity: IrregularityKind, seed: int, lambda_min
     if not psd:
         return
     if irregularity == IrregularityKind.NONE:
-        raise ScenarioError(f'scenario key `psd` = {psd!r} with irregularity = "none": use irregularity = "psd" '
-                            '(or "corrugation" / "profile" to add it to those)', key="irregularity")
+        raise ScenarioError(f'scenario key `irregularity` = "none" with `psd` = {psd!r}: use irregularity = "psd" '
+                            '(or "corrugation" / "profile" to add the random profile to those)', key="irregularity")
     try:
         get_spectrum(psd)
     except ValueError:
@@ -51,6 +54,8 @@ def check_random(psd: str, irregularity: IrregularityKind, seed: int, lambda_min
     for key, value in (("lambda_min", lambda_min), ("lambda_max", lambda_max)):
         if not (math.isfinite(value) and value > 0):
             raise ScenarioError(f"scenario key `{key}` must be > 0 m, got {value!r}", key=key)
+    if not (math.isfinite(psd_ramp) and psd_ramp >= 0):
+        raise ScenarioError(f"scenario key `psd_ramp` must be >= 0 m, got {psd_ramp!r}", key="psd_ramp")
     if not lambda_max > lambda_min:
         raise ScenarioError(f"scenario key `lambda_max` must be > lambda_min = {lambda_min:g} m, got {lambda_max!r}",
                             key="lambda_max")
@@ -67,7 +72,7 @@ def check_random(psd: str, irregularity: IrregularityKind, seed: int, lambda_min
 def random_profile(psd: str, seed: int, lambda_min: float, lambda_max: float) -> GriddedIrregularity:
     """The realisation, tabulated on [GRID_START, GRID_END] (cached: sweeps over other keys share it)."""
     source = RandomIrregularity(psd, seed, lambda_min, lambda_max)
-    return source.on_grid(GRID_START, GRID_END)
+    return source.on_grid(GRID_START, GRID_END, lambda_min / GRID_PER_WAVELENGTH)
 
 
 def check_flats(flat_length: tuple[float, ...], flat_depth: tuple[float, ...], flat_x0: tuple[float, ...],

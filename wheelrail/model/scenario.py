@@ -16,7 +16,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any, Callable, Mapping, TypeVar
 
-from track_model.irregularity import Corrugation, Irregularity, NoIrregularity, SumIrregularity
+from track_model.irregularity import Corrugation, Irregularity, NoIrregularity, RampedIrregularity, SumIrregularity
 from track_model.params import TrackParams, check_speed
 from track_model.receptance import alpha0
 from track_model.track import Hold
@@ -88,6 +88,7 @@ class Scenario:
     seed: int = 0
     lambda_min: float = 1.0  # [m] shortest wavelength of the realisation
     lambda_max: float = 120.0  # [m] longest
+    psd_ramp: float = 10.0  # [m] the realisation fades in from x = 0 over this length (0: not)
     # wheel flats (track_model.wheel_flat), one entry per wheel in contact order (fewer: the
     # rest have none); a length of 0 is no flat
     flat_length: tuple[float, ...] = ()  # [m]
@@ -171,7 +172,8 @@ class Scenario:
             value = getattr(self, key)
             if not (math.isfinite(value) and value > 0):
                 raise ScenarioError(f"scenario key `{key}` must be > 0 s, got {value!r}", key=key)
-        check_random(self.psd, self.irregularity, self.seed, self.lambda_min, self.lambda_max, self.v, self.step)
+        check_random(self.psd, self.irregularity, self.seed, self.lambda_min, self.lambda_max, self.v, self.step,
+                     self.psd_ramp)
         check_flats(self.flat_length, self.flat_depth, self.flat_x0, self.wheel_radius, self.n_contacts, self.v,
                     self.step)
         for key, value in zip(("flat_length", "flat_depth", "flat_x0"),
@@ -231,7 +233,9 @@ class Scenario:
             base = NoIrregularity()
         if not self.psd:
             return base
-        random = random_profile(self.psd, self.seed, self.lambda_min, self.lambda_max)
+        random: Irregularity = random_profile(self.psd, self.seed, self.lambda_min, self.lambda_max)
+        if self.psd_ramp > 0:
+            random = RampedIrregularity(random, self.psd_ramp)
         return random if self.irregularity == IrregularityKind.PSD else SumIrregularity((base, random))
 
     def wheel_flats(self) -> tuple[WheelFlat | None, ...]:

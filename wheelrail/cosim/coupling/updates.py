@@ -340,10 +340,6 @@ class _NewtonSearch:
         return self._probe(0)
 
 
-#: Halvings of a step that leaves the contact regime before the new regime is accepted.
-REGIME_HALVINGS = 8
-
-
 class Safeguarded(InterfaceUpdate):
     """Safeguard for the vector loop x = F(x) of several contacts (x: one contact force per
     wheel), the n-dimensional counterpart of :class:`Bracketed`.
@@ -351,18 +347,20 @@ class Safeguarded(InterfaceUpdate):
     The wheels interact through the rail and the vehicle, so there is no bracket of the
     vector; what breaks a quasi-Newton iteration here is a change of contact regime: a wheel
     whose image is exactly 0 (it left the rail for that guess; its contact saturates at
-    P = 0) gives secant information of another, flat, map.  So the iteration stays in one
-    regime (the set of wheels whose images are 0) while it can:
+    P = 0) gives secant information of another, flat, map.  So:
 
-    * the wrapped update (IQN-ILS, with the cross-coupling) learns only from evaluations of
-      the current regime and proposes from the last of them;
-    * a proposal whose evaluation changes the regime is halved back towards that point, up
-      to :data:`REGIME_HALVINGS` times; if the regime still changes, the root lies in the new
-      regime: the model is dropped and the iteration goes on there (an impact after a flight,
-      a wheel lifting off while another keeps contact);
-    * in a regime a wheel is off the rail in, that wheel's guess is 0: its root when it is
-      off at the solution, exactly (the scalar safeguard's image bound); unilateral wheels
-      (images 0 and never negative) are never given negative guesses;
+    * the wrapped update (IQN-ILS, with the cross-coupling) proposes the next guess; its secant
+      information is dropped whenever the regime (the set of wheels whose images are 0)
+      changes, so it learns only from evaluations of one regime;
+    * every wheel that has been seen off the rail this step (its image 0, never negative:
+      a unilateral contact) keeps a scalar :class:`Bracket` of its own force, recorded at every
+      evaluation as if the other wheels stood still, and the proposal for it is guarded by that
+      bracket exactly as one wheel's is: inside the bracket and shrinking, or the bracket's
+      safe point (the image bound, Illinois regula falsi, bisection).  The wheels couple through
+      the rail by a fraction of the self compliance (alpha(0; v, 2.5 m) ~ 0.3 alpha(0)), so the
+      other wheels' changes move a bracket far less than it shrinks; a bracket made empty by them
+      stops guarding;
+    * unilateral wheels are never given negative guesses;
     * when the residual has not halved for :data:`STALL_UPDATES` updates, the last resort is
       Newton's method with a finite-difference Jacobian and a line search
       (:class:`_NewtonSearch`) from the best point.
@@ -378,9 +376,8 @@ class Safeguarded(InterfaceUpdate):
         self._since_best = 0
         self._zero_seen: np.ndarray | None = None
         self._negative_seen: np.ndarray | None = None
-        self._anchor: tuple[np.ndarray, np.ndarray] | None = None  # (x, off) of the regime's last point
-        self._trial: np.ndarray | None = None  # the step proposed from the anchor
-        self._halvings = 0
+        self._regime: np.ndarray | None = None  # the wheels off the rail at the last evaluation
+        self._brackets: list[Bracket] = []
         self._newton: _NewtonSearch | None = None
 
     def _track(self, x: np.ndarray, x_tilde: np.ndarray) -> None:
@@ -396,22 +393,21 @@ class Safeguarded(InterfaceUpdate):
         self.inner.forget()
 
     def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
+        if not self._brackets:
+            self._brackets = [Bracket() for _ in range(x.size)]
+        for bracket, xv, xt in zip(self._brackets, x.tolist(), x_tilde.tolist()):
+            bracket.record(xv, xt)
         zero, negative = x_tilde == 0.0, x_tilde < 0.0
         self._zero_seen = zero if self._zero_seen is None else self._zero_seen | zero
         self._negative_seen = negative if self._negative_seen is None else self._negative_seen | negative
         unilateral = self._zero_seen & ~self._negative_seen
-        any_unilateral = bool(unilateral.any())  # none: every wheel in contact so far (the usual step)
         if self._newton is not None:
             self._newton.lower = unilateral
             return self._newton.next(x, x_tilde)
         off = zero & unilateral
-        if self._anchor is not None and (any_unilateral or self._anchor[1].any()) and not np.array_equal(off, self._anchor[1]):
-            if self._halvings < REGIME_HALVINGS:  # back towards the regime's last point
-                self._halvings += 1
-                self._trial = 0.5 * self._trial
-                return self._anchor[0] + self._trial
-            self._fresh_model()  # the root is in the new regime
-        self._halvings = 0
+        if self._regime is not None and not np.array_equal(off, self._regime):
+            self._fresh_model()  # the secants so far belong to another regime
+        self._regime = off
         self._track(x, x_tilde)
         if self._since_best >= STALL_UPDATES:
             _, xb, xtb = self._best
@@ -421,7 +417,8 @@ class Safeguarded(InterfaceUpdate):
         if not math.isfinite(float(proposal.sum())):  # a NaN or inf anywhere reaches the sum
             self._fresh_model()
             proposal = x_tilde.copy()
-        if any_unilateral:
-            proposal = np.where(off, 0.0, np.where(unilateral, np.maximum(proposal, 0.0), proposal))
-        self._anchor, self._trial = (x.copy(), off), proposal - x
+        if unilateral.any():
+            proposal = proposal.copy()
+            for i in np.flatnonzero(unilateral):
+                proposal[i] = max(self._brackets[i].guard(float(proposal[i])), 0.0)
         return proposal
