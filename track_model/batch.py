@@ -85,9 +85,12 @@ class BatchDynamic:
         E, G0, G1, res = (np.zeros((B, n), complex) for _ in range(4))
         mult, poles = np.zeros((B, n)), np.full((B, n), -1.0 + 0j)
         valid = np.zeros((B, n), bool)
+        steps: dict[int, tuple] = {}  # per fit (cases at one speed share it): computed once
         for i, r in enumerate(responses):
             k = r.fit.poles.size
-            E[i, :k], G0[i, :k], G1[i, :k] = r.step_coefficients(h)
+            if id(r.fit) not in steps:
+                steps[id(r.fit)] = r.step_coefficients(h)
+            E[i, :k], G0[i, :k], G1[i, :k] = steps[id(r.fit)]
             res[i, :k], mult[i, :k], poles[i, :k], valid[i, :k] = r.fit.residues, r.fit.mult, r.fit.poles, True
         preload = np.array([r.preload for r in responses], bool)
         a = xp.asarray

@@ -43,11 +43,16 @@ BATCH_MEMORY = 256 * 2**20
 MAX_DEFAULT_BATCH = 2000
 
 
-def batch_key(scenario: Mapping[str, Any]) -> tuple:
-    """What cases of one batch share (a scenario dict, as Scenario.to_dict gives it)."""
-    s = scenario
-    vehicle = s.get("vehicle_file") or len(s.get("m", ()))
-    return (s.get("track_model"), s.get("track_hold"), s.get("step"), s.get("tend"), s.get("update"), vehicle)
+def batch_key(scenario: Mapping[str, Any] | Scenario) -> tuple:
+    """What cases of one batch share, from a scenario dict (as Scenario.to_dict gives it) or
+    a Scenario."""
+    if isinstance(scenario, Mapping):
+        get = scenario.get
+    else:
+        def get(key: str) -> Any:
+            return getattr(scenario, key, None)
+    vehicle = get("vehicle_file") or len(get("m") or ())
+    return tuple(str(get(k)) for k in ("track_model", "track_hold", "step", "tend", "update")) + (vehicle,)
 
 
 def check_batchable(scenario: Scenario) -> None:
@@ -96,19 +101,43 @@ class _Built:
     scenario: Scenario
     setup: Any
     stepper: NewmarkStepper
+    w_static: float
 
 
-def _build_one(i: int, s: Scenario) -> _Built:
-    check_batchable(s)
-    ts, vs = track_setup(s), vehicle_setup(s)
-    return _Built(i, s, (ts, vs), NewmarkStepper(vs.vehicle, vs.contact, vs.extra))
+class _Builder:
+    """Assembles each case as ``--backend direct`` does (:mod:`wheelrail.model.assemble`),
+    sharing what equal inputs give: one chain vehicle and its step factorisation per distinct
+    set of masses, springs, dashpots and gravity (the same object, so the same numbers)."""
+
+    def __init__(self) -> None:
+        self._vehicles: dict[tuple, Any] = {}
+        self._steppers: dict[int, NewmarkStepper] = {}
+
+    def _vehicle(self, s: Scenario) -> Any:
+        if s.vehicle_file:
+            return s.vehicle()
+        key = (s.m, s.k, s.c_vehicle, s.g, s.gravity.value)
+        if key not in self._vehicles:
+            self._vehicles[key] = s.vehicle()
+        return self._vehicles[key]
+
+    def build(self, i: int, s: Scenario) -> _Built:
+        check_batchable(s)
+        vehicle = self._vehicle(s)
+        ts, vs = track_setup(s), vehicle_setup(s, vehicle=vehicle)
+        stepper = self._steppers.get(id(vehicle))
+        if stepper is None:
+            stepper = self._steppers[id(vehicle)] = NewmarkStepper(vehicle, vs.contact, vs.extra)
+        response = ts.response
+        a0 = response.fit.alpha0 if hasattr(response, "fit") else response.alpha0  # alpha(0; v) [m/N]
+        return _Built(i, s, (ts, vs), stepper, s.P0 * a0)  # Scenario.w_static, without a second alpha0
 
 
 def assemble(built: Sequence[_Built], xp: Any = np) -> tuple[BatchCases, BatchPlan]:
     """The stacked physics and the plan of compatible assembled cases."""
     first = built[0].scenario
     h, n = first.step, step_count(0.0, first.tend, first.step)
-    if len({batch_key(b.scenario.to_dict()) for b in built}) != 1:
+    if len({batch_key(b.scenario) for b in built}) != 1:
         raise ValueError("cases of one batch must share their batch_key")
     tracks = [b.setup[0] for b in built]
     vehicles = [b.setup[1] for b in built]
@@ -148,9 +177,10 @@ def run_batch(
     xp = array_module(device)
     outcomes: list[CaseOutcome | None] = [None] * len(scenarios)
     built: list[_Built] = []
+    builder = _Builder()
     for i in sorted(range(len(scenarios)), key=lambda j: scenarios[j].v):  # one fit per speed
         try:
-            built.append(_build_one(i, scenarios[i]))
+            built.append(builder.build(i, scenarios[i]))
         except Exception as exc:  # noqa: BLE001 -- a case that cannot be built is its own result
             outcomes[i] = _error(exc)
     built.sort(key=lambda b: b.index)
@@ -160,7 +190,7 @@ def run_batch(
         wanted = [pos[i] for i in series if i in pos]
         res = run_lockstep(cases, plan, wanted, xp, progress)
         for j, b in enumerate(built):
-            outcomes[b.index] = _outcome(b.scenario, res, j, wanted)
+            outcomes[b.index] = _outcome(b, res, j, wanted)
     return outcomes  # type: ignore[return-value]
 
 
@@ -178,13 +208,14 @@ def _error(exc: BaseException) -> CaseOutcome:
     return CaseOutcome("error", " ".join(f"{type(exc).__name__}: {exc}".split()), error=exc)
 
 
-def _outcome(s: Scenario, res: BatchResult, j: int, wanted: Sequence[int]) -> CaseOutcome:
+def _outcome(b: _Built, res: BatchResult, j: int, wanted: Sequence[int]) -> CaseOutcome:
+    s = b.scenario
     if res.errors[j] is not None:
         return _error(res.errors[j])
     m = res.metrics
     n, flagged = res.n_steps, int(m["flagged"][j])
     metrics = {
-        "w0_bar_max": float(m["w0_max"][j] / s.w_static),
+        "w0_bar_max": float(m["w0_max"][j] / b.w_static),
         "P_max": float(m["P_max"][j]), "P_min": float(m["P_min"][j]),
         "contact_loss_s": float(m["contact_loss_s"][j]) if s.contact == ContactLaw.HERTZ else 0.0,
         "iterations_mean": float(m["iterations_sum"][j]) / n if n else 0.0,
