@@ -73,7 +73,7 @@ def test_issue_example_parses_to_four_cases(tmp_path):
     "text, message",
     [
         ('scenario = "paper-fig8c"\n[grid]\nwavelenght = [1.0]\n', "unknown scenario key `wavelenght`; did you mean `wavelength`?"),
-        ('scenario = "paper-fig8c"\n[grid]\nspeed = [1.0]\n', "unknown scenario key `speed`; allowed keys: name, description, E,"),
+        ('scenario = "paper-fig8c"\n[grid]\nvelocity = [1.0]\n', "unknown scenario key `velocity`; allowed keys: name, description, E,"),
         ('scenario = "paper-fig8c"\n[grid]\nv = ["fast"]\n', "scenario key `v` must be a number"),
         ('scenario = "paper-fig8c"\n[grid]\nv = 60.0\n', "`v` must be a non-empty list"),
         ('scenario = "paper-fig8c"\n[grid]\ncontact = ["hertz", "glue"]\n', "`contact` must be one of"),

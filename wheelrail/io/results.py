@@ -195,10 +195,11 @@ def _plot_multi(scenario: Scenario, result: SimulationResult, g: GaugeSeries | N
     ws, P0 = scenario.w_static, scenario.P0
     rows = 3 if g is not None else 2
     fig, axes = plt.subplots(rows, 1, figsize=(8, 2.6 * rows + 0.6), sharex=True)
+    w0, P = np.atleast_2d(result.w0), np.atleast_2d(result.P)  # one wheel: a row each
     for i in range(result.n_contacts):
         label = f"wheel {i + 1} (a = {scenario.trailing[i]:g} m)"
-        axes[0].plot(result.t, result.w0[i] / ws, lw=0.9, label=label)
-        axes[1].plot(result.t, result.P[i] / P0, lw=0.8, label=label)
+        axes[0].plot(result.t, w0[i] / ws, lw=0.9, label=label)
+        axes[1].plot(result.t, P[i] / P0, lw=0.8, label=label)
     axes[0].set_ylabel(r"$\bar w_{0,i}$ (rail under wheel i)")
     axes[0].set_title(f"{scenario.name}: {scenario.description}", fontsize=9)
     axes[1].set_ylabel(r"$P_i/P_0$")
