@@ -146,10 +146,19 @@ def test_device_gpu_without_cupy_is_a_one_line_error():
 
 
 def test_default_batch_size_follows_memory_and_workers():
-    assert default_batch_size(10, workers=2) == 2  # every worker gets four batches
-    assert default_batch_size(10_000, workers=2) == 1250
+    assert default_batch_size(10, workers=2) == 5  # one batch per worker
+    assert default_batch_size(2000, workers=2) == 500  # not smaller: the per-step overhead
+    assert default_batch_size(10_000, workers=2) == 1250  # four batches per worker
     assert default_batch_size(10**7, workers=1) == 2000  # the cost per case-step stops falling
     assert 1 <= default_batch_size(10**7, workers=1, n_dofs=200) < 2000  # big vehicles: memory decides
+
+
+def test_batch_key_and_w_static_agree_with_the_scenario():
+    from wheelrail.model.batch import _Builder
+
+    s = wheelrail.builtin("paper-fig8c-dynamic").replace(v=123.0)
+    assert batch_key(s) == batch_key(s.to_dict())
+    assert _Builder().build(0, s).w_static == s.w_static
 
 
 # -- the vectorised updates against the scalar ones ------------------------------------------
