@@ -13,6 +13,8 @@ or, instead of ``[grid]``::
     [random]
     samples = 100                 # number of draws
     seed = 1                      # the draws depend only on (seed, key, sample index)
+    # seed = {count = 50}         # instead: run every draw for the realisation seeds 0..49 of a
+    #                             # random irregularity (scenario key `seed`; in [grid] too)
     v = {min = 40.0, max = 120.0}                       # uniform
     wavelength = {min = 0.05, max = 2.0, log = true}    # log-uniform
     contact = ["hertz", "linear"]                       # a uniform choice
@@ -95,10 +97,12 @@ class SweepSpec:
     mode: str = "single"  # "grid" | "random" | "single"
     samples: int = 1
     seed: int = 0
+    # [random] seed = {count = N}: every draw run for each of these realisation seeds
+    realisations: Axis | None = None
 
     @property
     def param_keys(self) -> tuple[str, ...]:
-        return tuple(a.name for a in self.axes)
+        return tuple(a.name for a in self.axes) + (("seed",) if self.realisations is not None else ())
 
     def with_overrides(self, **changes: Any) -> "SweepSpec":
         """The same sweep with scalar overrides (e.g. ``backend``) applied to every case."""
@@ -106,7 +110,7 @@ class SweepSpec:
             if any(key == a.name or (a.linked and any(key in dict(t) for t in a.values)) for a in self.axes):
                 raise ScenarioError(f"`{key}` is swept in the sweep file and cannot also be set for all cases")
         base = {**self.base, **{k: normalize(k, v, "override") for k, v in changes.items()}}
-        return SweepSpec(self.name, base, self.axes, self.mode, self.samples, self.seed)
+        return SweepSpec(self.name, base, self.axes, self.mode, self.samples, self.seed, self.realisations)
 
 
 # -- values ----------------------------------------------------------------------------------
@@ -185,6 +189,18 @@ def _list_axis(name: str, value: Any, where: str) -> Axis:
     raise _unknown_key(name, where)
 
 
+def _seeds_axis(spec: Any, where: str) -> Axis:
+    """``seed = {count = N[, start = S]}``: the realisation seeds S .. S+N-1 of the scenario key
+    `seed` (Monte Carlo over a random irregularity)."""
+    if not isinstance(spec, dict) or set(spec) - {"count", "start"} or "count" not in spec:
+        raise ScenarioError(f"{where}: `seed` must be {{count = N[, start = S]}} or a list of seeds")
+    count, start = spec["count"], spec.get("start", 0)
+    for key, value, low in (("count", count, 1), ("start", start, 0)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ScenarioError(f"{where}: `seed` {key} must be an integer >= {low}, got {value!r}")
+    return Axis("seed", tuple(range(start, start + count)))
+
+
 def _range_axis(name: str, spec: dict, where: str) -> Axis:
     extra = set(spec) - {"min", "max", "log"}
     if extra or "min" not in spec or "max" not in spec:
@@ -244,19 +260,21 @@ def parse_sweep(data: Mapping[str, Any], name: str = "sweep", base_dir: Path | s
     if grid is not None:
         if not isinstance(grid, dict) or not grid:
             raise ScenarioError(f"{source}: [grid] must hold at least one key = [values]")
-        axes = tuple(_list_axis(k, v, f"{source} [grid]") for k, v in grid.items())
+        axes = tuple(_seeds_axis(v, f"{source} [grid]") if k == "seed" and isinstance(v, dict)
+                     else _list_axis(k, v, f"{source} [grid]") for k, v in grid.items())
         spec = SweepSpec(name, base, axes, "grid")
     elif rand is not None:
         where = f"{source} [random]"
         rand = dict(rand)
         samples = _positive_int(rand, "samples", where)
+        realisations = _seeds_axis(rand.pop("seed"), where) if isinstance(rand.get("seed"), dict) else None
         seed = _positive_int(rand, "seed", where, default=0)
-        if not rand:
+        if not rand and realisations is None:
             raise ScenarioError(f"{where}: give at least one key with a range or a list of choices")
         axes = tuple(
             _range_axis(k, v, where) if isinstance(v, dict) else _list_axis(k, v, where) for k, v in rand.items()
         )
-        spec = SweepSpec(name, base, axes, "random", samples, seed)
+        spec = SweepSpec(name, base, axes, "random", samples, seed, realisations)
     else:
         spec = SweepSpec(name, base)
     for axis in spec.axes:
@@ -293,7 +311,11 @@ def _combinations(spec: SweepSpec) -> list[list[tuple[Axis, int | float]]]:
         return [list(zip(spec.axes, idx)) for idx in itertools.product(*(range(len(a.values)) for a in spec.axes))]
     if spec.mode == "random":
         draws = [_draw(a, spec.seed, spec.samples) for a in spec.axes]
-        return [[(a, d[i]) for a, d in zip(spec.axes, draws)] for i in range(spec.samples)]
+        combos = [[(a, d[i]) for a, d in zip(spec.axes, draws)] for i in range(spec.samples)]
+        seeds = spec.realisations
+        if seeds is None:
+            return combos
+        return [[*combo, (seeds, j)] for combo in combos for j in range(len(seeds.values))]
     return [[]]
 
 
