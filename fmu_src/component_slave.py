@@ -113,7 +113,7 @@ class ComponentSlave(Fmi2Slave):
             integer = var.is_integer or var.is_boolean
             getter, setter = (lambda: self._output(var.name, integer)), (lambda value: self._refuse_set(var))
         elif var.causality == CALCULATED:
-            getter, setter = (lambda: self._values[var.name]), None
+            getter, setter = (lambda: self._values[var.name]), (lambda value: self._refuse_set(var))
         else:
             getter, setter = (lambda: self._values[var.name]), (lambda value: self._set(var, value))
         self.register_variable(
@@ -166,8 +166,9 @@ class ComponentSlave(Fmi2Slave):
             self._component.set_input(self._input_value())
 
     def _refuse_set(self, var: Var) -> None:
-        # without a setter pythonfmu would raise, i.e. return fmi2Fatal
-        self.log(f"`{var.name}` is an output and cannot be set; ignored", Fmi2Status.error)
+        # without a setter pythonfmu would raise (a TypeError that names nothing)
+        what = "an output" if var.causality == OUTPUT else "a calculated parameter"
+        self.log(f"`{var.name}` is {what} and cannot be set; ignored", Fmi2Status.error)
         self._status = Fmi2Status.error
 
     def _output(self, name: str, integer: bool = False) -> float | int:

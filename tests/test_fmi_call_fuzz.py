@@ -34,7 +34,9 @@ The regression tests below replay what the fuzz found (fixed with them):
   instance into the error state so the parameter could no longer be corrected: now 0;
 * Track.fmu with two contacts gave fmi2Error from fmi2GetReal after a NaN contact force was set
   (the multi-contact response refuses it), again the error state: now NaN, as with one contact,
-  and the doStep is refused with fmi2Discard.
+  and the doStep is refused with fmi2Discard;
+* setting a calculated parameter (the bogie's a[2]) gave fmi2Error with pythonfmu's bare
+  "TypeError: 'NoneType' object is not callable": now a message that names it (still fmi2Error).
 """
 from __future__ import annotations
 
@@ -164,6 +166,16 @@ def test_integer_output_without_a_component_reads_zero_and_leaves_init_open(fmus
                     start="initializationMode")
     assert [row[1] for row in trace] == [OK, OK, OK, OK, OK, OK], trace
     assert trace[1][3] == [0] and math.isnan(trace[2][3][0])  # nothing computed: 0, and NaN for a Real
+
+
+def test_setting_a_calculated_parameter_is_refused_by_name(fmus, tmp_path: Path) -> None:
+    """The bogie's wheel offset a[2] is a calculatedParameter: fmi2Error that says so (it was a
+    bare "TypeError: 'NoneType' object is not callable" from pythonfmu)."""
+    trace = _replay(fmus["Vehicle-bogie-file"], [["set", 0, "Real", [["a[2]", 3.0]]],
+                                                 ["get", 0, "Real", ["a[2]"]]], tmp_path)
+    assert [row[1] for row in trace] == [ERROR, OK], trace
+    assert "`a[2]` is a calculated parameter and cannot be set" in " ".join(trace[0][2])
+    assert trace[1][3] == [2.5]
 
 
 def test_nan_contact_force_on_two_contacts_reads_nan_and_refuses_the_step(fmus, tmp_path: Path) -> None:
