@@ -1,6 +1,6 @@
 """Batched engine benchmark (issue 14): 10,000 cases of paper-fig8c-dynamic in lockstep.
 
-    OPENBLAS_NUM_THREADS=1 python bench/bench_batch.py [--subset 20] [--scaling 1,10,100,1000] [--dask 2000]
+    python bench/bench_batch.py [--subset 20] [--batch-size 10000] [--scaling 1,10,100,1000] [--dask 4000]
 
 The study: v x wavelength x depth = 25 x 20 x 20 over ranges that include contact loss
 (docs/batch/contact-loss-study.toml, the grid of ``wheelrail sweep``).  Prints, in one run:
@@ -15,8 +15,9 @@ The study: v x wavelength x depth = 25 x 20 x 20 over ranges that include contac
 * the batch's results against the direct ones on the subset (max relative difference of the
   metrics; 0 means identical bits);
 * the cost per case-step against B (each B the first B cases of a fixed shuffle, full 0.6 s);
-* ``--dask`` cases through ``run_sweep --backend batch`` on a running local cluster of one
-  and of two workers (batches of --dask / 8), and the ratio.
+* ``--dask`` cases (whole speeds of the grid, spread over its range) through ``run_sweep
+  --backend batch`` on a running local cluster of one and of two workers, both in the
+  batches two workers get by default, and the ratio.
 
 Every timed run also reports the cores other processes used meanwhile (this machine is
 shared): a ratio measured while something else takes a core means little.
@@ -140,6 +141,7 @@ def dask_runs(n: int) -> tuple[int, dict[int, tuple[float, float]]]:
     restricted to n // 400 speeds spread over its range (each speed is 400 cases)."""
     from distributed import Client
 
+    from wheelrail.model.batch import default_batch_size
     from wheelrail.sweep.executor import local_cluster
     from wheelrail.sweep.run import SweepOptions, run_sweep
     from wheelrail.sweep.spec import Axis, SweepSpec, expand, load_sweep
@@ -151,6 +153,7 @@ def dask_runs(n: int) -> tuple[int, dict[int, tuple[float, float]]]:
     speeds = tuple(v.values[int(i * len(v.values) / k)] for i in range(k))
     sub = SweepSpec(spec.name, spec.base, (Axis(v.name, speeds), *spec.axes[1:]), spec.mode)
     cases = expand(sub.with_overrides(backend="batch"))
+    size = default_batch_size(len(cases), 2)  # the same batches for both: what two workers get by default
     out = {}
     for workers in (1, 2):
         with local_cluster(workers) as cluster:
@@ -159,7 +162,7 @@ def dask_runs(n: int) -> tuple[int, dict[int, tuple[float, float]]]:
                 client.run(warm_fits, cases)
             with tempfile.TemporaryDirectory() as tmp:
                 options = SweepOptions(Path(tmp), StoreFormat.CSV, backend="batch", scheduler=addr,
-                                       batch_size=max(1, len(cases) // 8), progress=False)
+                                       batch_size=size, progress=False)
                 other = OtherLoad()
                 with other:
                     start = time.perf_counter()
@@ -167,7 +170,7 @@ def dask_runs(n: int) -> tuple[int, dict[int, tuple[float, float]]]:
                     wall = time.perf_counter() - start
                 assert report.ok + report.warnings == len(cases), report
             out[workers] = (wall, other.samples[0])
-    return len(cases), out
+    return len(cases), size, out
 
 
 def main() -> None:
@@ -176,7 +179,7 @@ def main() -> None:
     ap.add_argument("--subset", type=int, default=20, help="cases of the serial direct loop")
     ap.add_argument("--batch-size", type=int, default=10_000, help="cases per batch of the one-core run")
     ap.add_argument("--scaling", default="1,10,100,1000", help="batch sizes B of the cost per case-step")
-    ap.add_argument("--dask", type=int, default=2000, help="cases of the one- against two-worker runs (0: skip)")
+    ap.add_argument("--dask", type=int, default=4000, help="cases of the one- against two-worker runs (0: skip)")
     args = ap.parse_args()
     print(f"cores {os.cpu_count()}, load average {os.getloadavg()[0]:.2f} at start, "
           f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}")
@@ -220,9 +223,9 @@ def main() -> None:
     print(f"  direct loop: {per_case / steps * 1e6:.1f} us per case-step")
 
     if args.dask:
-        n, runs = dask_runs(args.dask)
+        n, size, runs = dask_runs(args.dask)
         (w1, o1), (w2, o2) = runs[1], runs[2]
-        print(f"\nrun_sweep --backend batch, {n} cases on a running local cluster, batches of {max(1, n // 8)}:")
+        print(f"\nrun_sweep --backend batch, {n} cases on a running local cluster, batches of {size}:")
         print(f"  one worker {w1:.1f} s (other load {o1:.2f}), two workers {w2:.1f} s (other load {o2:.2f}): "
               f"{w1 / w2:.2f}x  (target >= 1.8x)")
 

@@ -172,14 +172,15 @@ def _wheel_irregularity(setup: Any) -> Any:
 
 def run_batch(
     scenarios: Sequence[Scenario], series: Sequence[int] = (), device: str = "cpu",
-    progress: Callable[[int], None] | None = None,
+    progress: Callable[[int], None] | None = None, xp: Any = None,
 ) -> list[CaseOutcome]:
     """Run compatible scenarios as one lockstep batch; one outcome per scenario, in order.
 
     ``series``: indices of the scenarios whose full time series to keep.  A case that
     cannot be assembled or fails while running is an "error" outcome; the others run on.
+    ``xp``: an array module to use instead of the device's (any numpy-compatible one).
     """
-    xp = array_module(device)
+    xp = array_module(device) if xp is None else xp
     outcomes: list[CaseOutcome | None] = [None] * len(scenarios)
     built: list[_Built] = []
     builder = _Builder()

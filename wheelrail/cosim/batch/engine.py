@@ -59,17 +59,17 @@ class BatchResult:
     warnings: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
 
 
-#: Bytes of state per case beyond the vehicle and track arrays (metrics, loop and update
-#: state, the last evaluation): about 60 float64 numbers.
-CASE_OVERHEAD_BYTES = 480
+#: Bytes of state per case beyond the vehicle and track arrays (metrics, loop, update and
+#: bracket state, the last evaluation, recorder): about 75 float64 numbers.
+CASE_OVERHEAD_BYTES = 600
 
 
 def case_bytes(n_dofs: int, n_poles: int) -> int:
     """Memory [bytes] one case of a batch holds while it runs, without series: the
-    vehicle's T, t0, sv and state (3N x 3N + 3 x 3N floats, twice for the prediction),
-    the track's coefficients and states (8 complex arrays of n_poles) and the rest."""
+    vehicle's T and the 3N-vectors of its step and states (3N x 3N + 6 x 3N floats), the
+    track's coefficients, states and work buffers (16 complex arrays of n_poles), the rest."""
     m = 3 * n_dofs
-    return 8 * (m * m + 5 * m) + 16 * 8 * n_poles + CASE_OVERHEAD_BYTES
+    return 8 * (m * m + 6 * m) + 16 * 16 * n_poles + CASE_OVERHEAD_BYTES
 
 
 def check_batch_memory(B: int, n_dofs: int, n_poles: int, n_series: int, n_steps: int) -> None:
