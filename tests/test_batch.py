@@ -156,7 +156,7 @@ def test_default_batch_size_follows_memory_and_workers():
 def test_batch_key_and_w_static_agree_with_the_scenario():
     from wheelrail.model.batch import _Builder
 
-    s = wheelrail.builtin("paper-fig8c-dynamic").replace(v=123.0)
+    s = wheelrail.builtin("paper-fig8c-dynamic").replace(v=120.0)
     assert batch_key(s) == batch_key(s.to_dict())
     assert _Builder().build(0, s).w_static == s.w_static
 
@@ -203,3 +203,20 @@ def test_batch_updates_follow_the_scalar_ones(kind):
             if not active.size:
                 break
         x = xs * rng.uniform(0.9, 1.1, B)
+
+
+def test_every_irregularity_kind_equals_direct(tmp_path):
+    """Corrugation, a measured profile, a random profile alone and summed with the
+    corrugation, a wheel flat: the rail's z per case, and the wheel's own."""
+    profile = tmp_path / "p.csv"
+    x = np.linspace(0.0, 30.0, 301)
+    profile.write_text("x, z\n" + "\n".join(f"{a}, {-1e-4 * np.sin(3.1 * a) ** 2}" for a in x))
+    psd = dict(psd="fra-4", seed=3, lambda_min=1.0, lambda_max=30.0)
+    group = mixed("paper-fig8c-dynamic", 0.05, [
+        dict(v=100.0), dict(irregularity="profile", profile_file=str(profile), v=90.0),
+        dict(irregularity="psd", v=150.0, **psd), dict(irregularity="corrugation", v=120.0, **psd),
+        dict(irregularity="none", flat_length=[0.06], flat_x0=[1.0], wheel_radius=0.46, v=60.0),
+    ])  # speeds of the other dynamic batches: their fits are made once
+    for s, o in zip(group, run_batch(group, series=range(len(group)))):
+        assert_equal_case(s, o)
+        assert np.abs(o.result.z).max() > 0
