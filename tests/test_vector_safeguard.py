@@ -9,7 +9,8 @@ loop is monotone) and is found here by enumerating the contact sets: for each se
 system is solved by Newton's method, and the set whose solution is consistent (every wheel in it
 compressed, every other not) is the root.  Hypothesis draws bogie- and car-like layouts and gaps
 d_i that put some wheels just at the edge of contact, the hard case (a wheel's map is flat at 0
-on one side of its root).
+on one side of its root).  The scheme reports the rail displacements of every evaluation to the
+safeguard (``observe``), as wheelrail's Gauss-Seidel scheme does.
 """
 from __future__ import annotations
 
@@ -76,16 +77,27 @@ def reference_root(A: np.ndarray, d: np.ndarray) -> np.ndarray:
     raise AssertionError("no consistent contact set")
 
 
+def _learnt(update: Safeguarded, A: np.ndarray, rng: np.random.Generator) -> Safeguarded:
+    """As after a few steps of a run: the scheme has reported the track's response (pairs of
+    evaluations within a step), from which the safeguard learns u = A P + c."""
+    n = A.shape[0]
+    for _ in range(n + 1):
+        update.begin_step()
+        for _ in range(2):
+            x = rng.uniform(0.0, 2e5, n)
+            update.observe(x, A @ x)
+    return update
+
+
 @settings(max_examples=100, deadline=None)
 @given(n=st.sampled_from([2, 3, 4]), v=st.sampled_from([0.0, 50.0, 100.0]), seed=st.integers(0, 2**31 - 1))
 def test_safeguarded_iqn_finds_the_root_with_wheels_at_the_edge_of_contact(n, v, seed) -> None:
     """From a predictor off by up to 10 % of the static load, about half of the wheels near
-    lift-off, at rtol = 1e-10: converged, to the enumerated root (to the convergence tolerance
-    times the loop gain ~ 100: 1e-6 of the force scale).  Measured over 150 draws at v = 100 m/s:
-    mean 24 / 34 / 45 and max 55 / 82 / 99 iterations for 2 / 3 / 4 wheels, against 13 and 30
-    for one wheel with the scalar bracket on the same loop: the vector safeguard is robust here
-    but slower (the per-wheel brackets ignore the cross-coupling), so the bound is 150, not the
-    master's default 50 (docs/several-wheels.md: rough quasi-static impacts can exhaust it)."""
+    lift-off, at rtol = 1e-10: converged within the master's 50 iterations, to the enumerated
+    root (to the convergence tolerance times the loop gain ~ 100: 1e-6 of the force scale).
+    Measured over 150 draws at v = 100 m/s: mean 9.3 / 9.1 / 9.4 and max 28 / 23 / 32 iterations
+    for 2 / 3 / 4 wheels (one wheel with the scalar bracket: mean 12.9, max 30); from 50 % off,
+    mean 18 / 16 / 20 (max 55 / 54 / 103)."""
     rng = np.random.default_rng(seed)
     A = receptance_matrix(TrackParams(), v, LAYOUTS[n])
     P_static = 98.1e3
@@ -95,14 +107,31 @@ def test_safeguarded_iqn_finds_the_root_with_wheels_at_the_edge_of_contact(n, v,
     d[edge] = (A @ np.full(n, P_static))[0] * rng.uniform(0.3, 1.0, edge.sum())  # near lift-off
     F, P_ref = loop_map(A, d), reference_root(A, d)
     measure = ConvergenceMeasure(1e-10, (1e-6,) * n)
-    update = Safeguarded(IQNILS(reuse=4))
+    update = _learnt(Safeguarded(IQNILS(reuse=4)), A, rng)
     update.begin_step()
     x = np.maximum(P_ref + 0.1 * P_static * rng.uniform(-1, 1, n), 0.0)
-    for _ in range(150):
+    for _ in range(50):
+        update.observe(x, A @ x)  # what the scheme reports: the track's rail displacements
         x_t = F(x)
         if measure.measure(x, x_t)[1]:
             break
         x = update.update(x, x_t)
     else:
-        raise AssertionError(f"no convergence in 150 iterations from {x} (root {P_ref})")
+        raise AssertionError(f"no convergence in 50 iterations from {x} (root {P_ref})")
     assert np.max(np.abs(x - P_ref)) <= 1e-6 * max(P_static, np.max(P_ref))
+
+
+def test_the_track_model_is_learnt_exactly() -> None:
+    """u = A P + c is affine within a step: pairs of evaluations give A to rounding."""
+    from wheelrail.cosim.coupling.updates import _TrackModel
+
+    A = receptance_matrix(TrackParams(), 100.0, LAYOUTS[4])
+    model, rng = _TrackModel(4), np.random.default_rng(3)
+    for step in range(3):
+        model.begin_step()
+        c = rng.uniform(-1e-3, 1e-3, 4)  # another step: another offset
+        for _ in range(3):
+            x = rng.uniform(0.0, 2e5, 4)
+            model.observe(x, A @ x + c)
+    assert model.A is not None
+    assert np.max(np.abs(model.A - A)) <= 1e-9 * np.abs(A).max()

@@ -79,6 +79,7 @@ class CouplingScheme(ABC):
         if len(self._u_names) != n:
             raise ValueError(f"the track has {n} contact input(s), the vehicle {len(self._u_names)}")
         self.update = make_update(config, n)
+        self._observes = callable(getattr(self.update, "observe", None))
         self._jacobi = config.ordering is Ordering.JACOBI
         self._scale = np.array([P_scale] * n + [u_scale] * n if self._jacobi else [P_scale] * n)
         atol = (config.atol_P,) * n + (config.atol_u,) * n if self._jacobi else (config.atol_P,) * n
@@ -103,6 +104,8 @@ class CouplingScheme(ABC):
         if step is not None:
             tr.do_step(*step)
         u = tr.get_outputs(self._u_names)
+        if self._observes:  # the safeguard of several contacts learns the track's response
+            self.update.observe(x, np.asarray(u, dtype=float))
         ve.set_inputs(u)
         if step is not None:
             ve.do_step(*step)

@@ -6,6 +6,7 @@ that interface quantities of different units are comparable.
 """
 from __future__ import annotations
 
+import bisect
 import math
 from abc import ABC, abstractmethod
 from collections import deque
@@ -340,6 +341,135 @@ class _NewtonSearch:
         return self._probe(0)
 
 
+class _WheelModel:
+    """One wheel's response P = phi(u) [N] to its rail displacement [m] (non-increasing: more
+    rail deflection, less compression), known by this step's samples.  Interpolated linearly
+    in q = P^(2/3), which is linear in u for a Hertz wheel (P = C_H xi^1.5, xi = d - u - s P,
+    up to the small s P), so the model is nearly exact where a regula falsi in P would stall
+    on the convex law; flat at 0 beyond a sample with P = 0; extrapolated with the steepest
+    secant of q seen (or the one carried from an earlier step)."""
+
+    def __init__(self, slope: float) -> None:
+        self.u: list[float] = []
+        self.q: list[float] = []
+        self.default = slope  # dq/du < 0 while this step has no secant (carried across steps)
+        self.seen: float | None = None
+        self._last_off = False  # the last sample off the rail (for the Illinois halving)
+
+    @property
+    def slope(self) -> float:
+        return self.default if self.seen is None else self.seen
+
+    def add(self, u: float, P: float) -> None:
+        off = P <= 0.0
+        if off and self._last_off and self.q:  # off twice in a row: Illinois, halve the retained
+            inside = [k for k, (uk, qk) in enumerate(zip(self.u, self.q)) if qk > 0 and uk < u]  # end
+            if inside:
+                k = max(inside, key=self.u.__getitem__)
+                self.q[k] *= 0.5
+        self._last_off = off
+        self.u.append(u)
+        self.q.append(max(P, 0.0) ** (2.0 / 3.0))
+        order = sorted(range(len(self.u)), key=self.u.__getitem__)
+        self.u, self.q = [self.u[k] for k in order], [self.q[k] for k in order]
+        for k in range(len(self.u) - 1):
+            du = self.u[k + 1] - self.u[k]
+            if du > 0 and self.q[k + 1] > 0 and self.q[k + 1] < self.q[k]:
+                secant = (self.q[k + 1] - self.q[k]) / du
+                self.seen = secant if self.seen is None else min(self.seen, secant)
+
+    def __call__(self, u: float) -> float:
+        us, qs = self.u, self.q
+        if u <= us[0]:
+            q = qs[0] + self.slope * (u - us[0])
+        elif u >= us[-1]:
+            q = 0.0 if qs[-1] <= 0.0 else qs[-1] + self.slope * (u - us[-1])
+        else:
+            k = bisect.bisect_right(us, u) - 1
+            w = (u - us[k]) / (us[k + 1] - us[k])
+            q = qs[k] + w * (qs[k + 1] - qs[k])
+        return max(q, 0.0) ** 1.5
+
+
+class _StructuredSearch:
+    """The last resort for several unilateral contacts, in place of :class:`_NewtonSearch`
+    when the track's response is known: the track is affine in the forces within a step
+    (u = A P + c, both track models), and each wheel's response to its rail displacement is
+    monotone and one-dimensional (the vehicle couples the wheels only through its step
+    compliance, ~1e-10 of the wheels' own).  Each evaluation adds a sample of every wheel's
+    response (:class:`_WheelModel`); the next guess is the root of the model system
+    P = phi(A P + c), found without evaluations by nonlinear Gauss-Seidel over the wheels with
+    an exact scalar solve each.  The wheels' models sharpen where the root is, like a scalar
+    regula falsi per wheel, with the coupling through the rail exact."""
+
+    def __init__(self, A: np.ndarray, slopes: list[float]) -> None:
+        self.A = A
+        self.models = [_WheelModel(s) for s in slopes]
+
+    def next(self, x: np.ndarray, u: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
+        for model, ui, Pi in zip(self.models, u.tolist(), x_tilde.tolist()):
+            model.add(ui, Pi)
+        A = self.A
+        c = u - A @ x
+        P = x_tilde.astype(float).copy()  # start from the images
+        n = P.size
+        for _ in range(200):
+            change = 0.0
+            for i in range(n):
+                rest = float(A[i] @ P - A[i, i] * P[i] + c[i])
+                new = self._scalar_root(self.models[i], float(A[i, i]), rest, P[i])
+                change = max(change, abs(new - P[i]))
+                P[i] = new
+            if change <= 1e-13 * max(1.0, float(np.abs(P).max())):
+                break
+        for i, model in enumerate(self.models):  # seen only off the rail: where it lands is
+            if max(model.q) <= 0.0:  # unknown, so its image, 0, as one wheel's bracket does
+                P[i] = 0.0
+        return P
+
+    @staticmethod
+    def _scalar_root(model: _WheelModel, a: float, rest: float, start: float) -> float:
+        """p >= 0 with p = phi(a p + rest): g(p) = p - phi(a p + rest) increases in p (a > 0)."""
+        from scipy.optimize import brentq  # deferred: only this fallback needs it
+
+        def g(p: float) -> float:
+            return p - model(a * p + rest)
+
+        if g(0.0) >= 0.0:
+            return 0.0
+        hi = max(start, 1.0)
+        while g(hi) < 0.0:
+            hi *= 2.0
+        return float(brentq(g, 0.0, hi, xtol=1e-12, rtol=4 * np.finfo(float).eps, maxiter=200))
+
+
+class _TrackModel:
+    """The track's response to the forces as seen by the master, u = A P + c: A from pairs of
+    evaluations within a step (c cancels), kept across steps (the same step size, the same A)."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.dX: list[np.ndarray] = []
+        self.dU: list[np.ndarray] = []
+        self.A: np.ndarray | None = None
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
+
+    def begin_step(self) -> None:
+        self._last = None
+
+    def observe(self, x: np.ndarray, u: np.ndarray) -> None:
+        if self._last is not None:
+            dx, du = x - self._last[0], u - self._last[1]
+            if np.abs(dx).max() > 1e-9 * max(1.0, float(np.abs(x).max())):
+                self.dX.append(dx)
+                self.dU.append(du)
+                del self.dX[:-4 * self.n], self.dU[:-4 * self.n]
+                X = np.array(self.dX)
+                if len(self.dX) >= self.n and np.linalg.matrix_rank(X, tol=1e-8 * np.abs(X).max()) == self.n:
+                    self.A = np.linalg.lstsq(X, np.array(self.dU), rcond=None)[0].T
+        self._last = (x.copy(), u.copy())
+
+
 class Safeguarded(InterfaceUpdate):
     """Safeguard for the vector loop x = F(x) of several contacts (x: one contact force per
     wheel), the n-dimensional counterpart of :class:`Bracketed`.
@@ -361,17 +491,43 @@ class Safeguarded(InterfaceUpdate):
       other wheels' changes move a bracket far less than it shrinks; a bracket made empty by them
       stops guarding;
     * unilateral wheels are never given negative guesses;
-    * when the residual has not halved for :data:`STALL_UPDATES` updates, the last resort is
-      Newton's method with a finite-difference Jacobian and a line search
-      (:class:`_NewtonSearch`) from the best point.
+    * as soon as a wheel is off the rail and the track's response is known (the scheme reports
+      the rail displacements of every evaluation, :meth:`observe`; the track is affine in the
+      forces within a step, u = A P + c, and A is learnt from pairs of evaluations), the
+      iteration switches to :class:`_StructuredSearch`: a model of each wheel's monotone
+      response to its rail displacement, sharpened by every evaluation, coupled through the
+      exact A; what a scalar bracket does for one wheel, with the cross-coupling right;
+    * when the residual has not halved for :data:`STALL_UPDATES` updates (twice that in the
+      structured search), the last resort is Newton's method with a finite-difference Jacobian
+      and a line search (:class:`_NewtonSearch`) from the best point.
+
+    Measured (tests/test_vector_safeguard.py, wheels at the edge of contact, predictor 10 % of
+    the static load off): mean 9 iterations for 2-4 wheels against 13 for one wheel's bracket.
     """
 
     def __init__(self, inner: InterfaceUpdate) -> None:
         self.inner = inner
+        self._track_model: _TrackModel | None = None  # the track's u = A P + c, learnt (observe)
+        self._slopes: list[float] | None = None  # each wheel's steepest dP/du seen [N/m]
         self.begin_step()
+
+    def observe(self, x: np.ndarray, u: np.ndarray) -> None:
+        """The rail displacements u [m] the track gave for the forces x [N] (Gauss-Seidel: the
+        scheme calls this before the vehicle's evaluation, :meth:`update` after it)."""
+        if self._track_model is None:
+            self._track_model = _TrackModel(x.size)
+        self._track_model.observe(x, u)
+        self._u = u.copy()
 
     def begin_step(self) -> None:
         self.inner.begin_step()
+        if self._track_model is not None:
+            self._track_model.begin_step()
+        if getattr(self, "_structured", None) is not None:
+            self._slopes = [m.slope for m in self._structured.models]
+        self._structured: _StructuredSearch | None = None
+        self._u: np.ndarray | None = None
+        self._samples: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (x, u, x_tilde) this step
         self._best: tuple[float, np.ndarray, np.ndarray] | None = None  # (merit, x, x_tilde)
         self._since_best = 0
         self._zero_seen: np.ndarray | None = None
@@ -392,7 +548,29 @@ class Safeguarded(InterfaceUpdate):
     def _fresh_model(self) -> None:
         self.inner.forget()
 
+    def _start_structured(self) -> _StructuredSearch | None:
+        A = None if self._track_model is None else self._track_model.A
+        if A is None or not self._samples or not np.all(np.diag(A) > 0):
+            return None
+        # dq/du of a Hertz wheel: C_H^(2/3) = 2.1e7 N^(2/3)/m for Table 1's; steeper is the safe side
+        slopes = self._slopes or [-1e8] * A.shape[0]
+        search = _StructuredSearch(A, slopes)
+        for xs, us, xts in self._samples[:-1]:
+            for model, ui, Pi in zip(search.models, us.tolist(), xts.tolist()):
+                model.add(ui, Pi)
+        return search
+
     def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
+        if self._u is not None:
+            self._samples.append((x.copy(), self._u, x_tilde.copy()))
+        if self._structured is not None:
+            self._track(x, x_tilde)
+            if self._since_best < 2 * STALL_UPDATES:
+                return self._structured.next(x, self._u, x_tilde)
+            self._structured = None  # no progress: Newton's method from the best point
+            _, xb, xtb = self._best
+            self._newton = _NewtonSearch(xb, xtb, (self._zero_seen & ~self._negative_seen))
+            return self._newton.first()
         if not self._brackets:
             self._brackets = [Bracket() for _ in range(x.size)]
         for bracket, xv, xt in zip(self._brackets, x.tolist(), x_tilde.tolist()):
@@ -405,6 +583,10 @@ class Safeguarded(InterfaceUpdate):
             self._newton.lower = unilateral
             return self._newton.next(x, x_tilde)
         off = zero & unilateral
+        if off.any() and self._u is not None:  # a wheel off the rail: the structured search, if it can
+            self._structured = self._start_structured()
+            if self._structured is not None:
+                return self._structured.next(x, self._u, x_tilde)
         if self._regime is not None and not np.array_equal(off, self._regime):
             self._fresh_model()  # the secants so far belong to another regime
         self._regime = off
