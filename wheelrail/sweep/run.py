@@ -230,6 +230,8 @@ def _run_sweep(spec: SweepSpec, options: SweepOptions, fns: tuple, interrupts: I
         with connect(options.cluster, len(cases)):
             pass
     lock = SweepLock(out)
+    counts = {"ok": 0, "warning": 0, "error": 0}
+    written: list[bool] = []  # a row reached the store in this call
     try:
         check_same_base(out, spec)
         info = {
@@ -245,7 +247,6 @@ def _run_sweep(spec: SweepSpec, options: SweepOptions, fns: tuple, interrupts: I
             finished = store.done_ids()
         todo = [c for c in cases if c.case_id not in finished]
         _restore_case_files(out, spec.name, [c for c in cases if c.case_id in finished])
-        counts = {"ok": 0, "warning": 0, "error": 0}
         log.info("%d cases, %d already done", len(cases), len(cases) - len(todo))
         if todo:
             if not options.scheduler:
@@ -256,6 +257,7 @@ def _run_sweep(spec: SweepSpec, options: SweepOptions, fns: tuple, interrupts: I
             ) as bar:
 
                 def on_done(finished: Sequence[tuple[Case, Mapping[str, Any]]]) -> None:
+                    written.append(True)
                     _finish(out, spec.name, store, finished)
                     for _, record in finished:
                         counts[record["status"] if record["status"] in counts else "error"] += 1
@@ -267,7 +269,7 @@ def _run_sweep(spec: SweepSpec, options: SweepOptions, fns: tuple, interrupts: I
                     _run_units(client, todo, on_done, fns, options, interrupts)
     except BaseException:
         lock.release()
-        if created and not any(out.glob(f"{options.fmt.filename}*")):  # nothing of value: no half-made folder
+        if created and not written:  # nothing of value (the store may exist, empty): no half-made folder
             shutil.rmtree(out, ignore_errors=True)
         raise
     lock.release()
