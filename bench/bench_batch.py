@@ -64,12 +64,13 @@ def warm_fits(cases: list) -> None:
         track_setup(from_dict({**cases[0].scenario, "v": v}))
 
 
-def serial_direct(cases: list) -> tuple[float, list[dict]]:
+def serial_direct(cases: list) -> tuple[float, float, list[dict]]:
+    """(wall [s], CPU time [s], records) of the direct loop over the cases."""
     from wheelrail.sweep.cases import run_case
 
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     records = [run_case({**c.scenario, "backend": "direct"}) for c in cases]
-    return time.perf_counter() - start, records
+    return time.perf_counter() - start, time.process_time() - cpu, records
 
 
 CHILD = """
@@ -84,14 +85,14 @@ cases = b.study_cases()
 n, size = int(sys.argv[1]), int(sys.argv[2])
 cases = cases[:n] if n < len(cases) else cases
 base = hwm()
-start = time.perf_counter()
+start, cpu = time.perf_counter(), time.process_time()
 records = []
 for i in range(0, len(cases), size):
     records += run_batch_records([dict(c.scenario) for c in cases[i:i + size]])
-wall = time.perf_counter() - start
+wall, cpu = time.perf_counter() - start, time.process_time() - cpu
 ok = sum(r["status"] != "error" for r in records)
 loss = sum(r["status"] != "error" and r["contact_loss_s"] > 0 for r in records)
-print(json.dumps({{"wall": wall, "base_kib": base, "peak_kib": hwm(), "ok": ok, "n": len(records), "loss": loss}}))
+print(json.dumps({{"wall": wall, "cpu": cpu, "base_kib": base, "peak_kib": hwm(), "ok": ok, "n": len(records), "loss": loss}}))
 """
 
 
@@ -102,8 +103,8 @@ def batch_child(n: int, size: int) -> dict:
     return json.loads(out.stdout.splitlines()[-1])
 
 
-def scaling(cases: list, sizes: list[int]) -> list[tuple[int, float, float]]:
-    """(B, wall [s], cost per case-step [us]) for the first B of the cases, in one batch."""
+def scaling(cases: list, sizes: list[int]) -> list[tuple[int, float, float, float]]:
+    """(B, wall [s], wall and CPU cost per case-step [us]) for the first B of the cases, in one batch."""
     import random
 
     from wheelrail.model.batch import run_batch
@@ -114,11 +115,11 @@ def scaling(cases: list, sizes: list[int]) -> list[tuple[int, float, float]]:
     out = []
     for B in sizes:
         scenarios = [from_dict(c.scenario) for c in order[:B]]
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         outcomes = run_batch(scenarios)
-        wall = time.perf_counter() - start
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu
         steps = outcomes[0].metrics["steps"]
-        out.append((B, wall, wall / (B * steps) * 1e6))
+        out.append((B, wall, wall / (B * steps) * 1e6, cpu / (B * steps) * 1e6))
     return out
 
 
@@ -192,22 +193,24 @@ def main() -> None:
 
     other = OtherLoad()
     with other:
-        t_serial, direct_records = serial_direct(subset)
-    per_case = t_serial / len(subset)
+        t_serial, c_serial, direct_records = serial_direct(subset)
+    per_case, cpu_case = t_serial / len(subset), c_serial / len(subset)
     t_fit = _fit_time()
-    estimate = per_case * len(cases) + speeds * t_fit
-    print(f"\nserial direct loop: {len(subset)} cases in {t_serial:.2f} s = {per_case:.3f} s/case "
-          f"(other load {other.samples[-1]:.2f} core); one fit {t_fit:.3f} s")
-    print(f"  estimate for the {len(cases)} cases: {estimate:.0f} s = {estimate / 3600:.2f} h on one core")
+    estimate, cpu_estimate = per_case * len(cases) + speeds * t_fit, cpu_case * len(cases) + speeds * t_fit
+    print(f"\nserial direct loop: {len(subset)} cases in {t_serial:.2f} s = {per_case:.3f} s/case, CPU "
+          f"{cpu_case:.3f} s/case (other load {other.samples[-1]:.2f} core); one fit {t_fit:.3f} s")
+    print(f"  estimate for the {len(cases)} cases: {estimate:.0f} s = {estimate / 3600:.2f} h on one core "
+          f"(CPU {cpu_estimate:.0f} s)")
 
     with other:
         child = batch_child(len(cases), args.batch_size)
-    wall = child["wall"]
+    wall, cpu = child["wall"], child["cpu"]
     print(f"\nbatch engine, one process, one core: {child['n']} cases in batches of {args.batch_size}: "
-          f"{wall:.1f} s = {wall / 60:.2f} min (other load {other.samples[-1]:.2f} core)")
+          f"{wall:.1f} s = {wall / 60:.2f} min, CPU {cpu:.1f} s (other load {other.samples[-1]:.2f} core)")
     print(f"  {child['ok']} ran to the end, {child['loss']} lose contact; peak RSS {child['peak_kib'] / 1024:.0f} MiB "
           f"({child['base_kib'] / 1024:.0f} MiB after the imports)")
-    print(f"  ratio to the serial direct loop: {estimate / wall:.1f}x  (targets: >= 30x, moonshot 100x)")
+    print(f"  ratio to the serial direct loop: {estimate / wall:.1f}x in wall time, {cpu_estimate / cpu:.1f}x in CPU "
+          "time  (targets: >= 30x, moonshot 100x)")
 
     checked = _batch_records_for(subset)
     worst, n = compare(direct_records, checked, subset)
@@ -215,12 +218,15 @@ def main() -> None:
 
     sizes = [int(x) for x in args.scaling.split(",") if x]
     print("\ncost per case-step against B (full 0.6 s cases, one process):")
-    print(f"  {'B':>6s} {'wall [s]':>9s} {'us per case-step':>17s}")
-    for B, w, us in scaling(cases, sizes):
-        print(f"  {B:6d} {w:9.2f} {us:17.3f}")
+    print(f"  {'B':>6s} {'wall [s]':>9s} {'us per case-step':>17s} {'CPU us':>8s}")
+    with other:
+        for B, w, us, cus in scaling(cases, sizes):
+            print(f"  {B:6d} {w:9.2f} {us:17.3f} {cus:8.3f}")
     steps = round(cases[0].scenario["tend"] / cases[0].scenario["step"])
-    print(f"  {len(cases):6d} {wall:9.2f} {wall / (len(cases) * steps) * 1e6:17.3f}   (the one-core run above)")
-    print(f"  direct loop: {per_case / steps * 1e6:.1f} us per case-step")
+    print(f"  {len(cases):6d} {wall:9.2f} {wall / (len(cases) * steps) * 1e6:17.3f} "
+          f"{cpu / (len(cases) * steps) * 1e6:8.3f}   (the one-core run above)")
+    print(f"  direct loop: {per_case / steps * 1e6:.1f} us per case-step, CPU {cpu_case / steps * 1e6:.1f} "
+          f"(other load during the scaling runs {other.samples[-1]:.2f} core)")
 
     if args.dask:
         n, size, runs = dask_runs(args.dask)

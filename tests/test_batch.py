@@ -147,10 +147,10 @@ def test_device_gpu_without_cupy_is_a_one_line_error():
 
 def test_default_batch_size_follows_memory_and_workers():
     assert default_batch_size(10, workers=2) == 5  # one batch per worker
-    assert default_batch_size(2000, workers=2) == 500  # not smaller: the per-step overhead
-    assert default_batch_size(10_000, workers=2) == 1250  # four batches per worker
-    assert default_batch_size(10**7, workers=1) == 2000  # the cost per case-step stops falling
-    assert 1 <= default_batch_size(10**7, workers=1, n_dofs=200) < 2000  # big vehicles: memory decides
+    assert default_batch_size(3000, workers=2) == 1000  # not smaller: the per-step overhead
+    assert default_batch_size(10_000, workers=2) == 2500  # two batches per worker
+    assert default_batch_size(10**7, workers=1) == 5000  # the cost per case-step stops falling
+    assert 1 <= default_batch_size(10**7, workers=1, n_dofs=200) < 5000  # big vehicles: memory decides
 
 
 def test_batch_key_and_w_static_agree_with_the_scenario():

@@ -195,11 +195,18 @@ class BatchIrregularity:
         return z
 
     def _corrugation(self, x: Any) -> Any:
-        """Corrugation.__call__ elementwise: 0 outside [x_z1, x_z2] or for e = 0."""
+        """Corrugation.__call__ elementwise: 0 outside [x_z1, x_z2] or for e = 0 (the cosine
+        only where it is needed: most of a run, most wheels are off their corrugation)."""
         xp, e = self.xp, self._e
         on = ~((x < self._x1) | (x > self._x2) | (e == 0.0))
-        value = (-0.5 * e) * (1.0 - xp.cos(_TWO_PI * x / self._lam))
-        return xp.where(on, value, 0.0)
+        m = int(xp.count_nonzero(on))
+        if m == 0:
+            return xp.zeros(x.shape)
+        if 2 * m > x.size:
+            return xp.where(on, (-0.5 * e) * (1.0 - xp.cos(_TWO_PI * x / self._lam)), 0.0)
+        z = xp.zeros(x.shape)
+        z[on] = (-0.5 * e[on]) * (1.0 - xp.cos(_TWO_PI * x[on] / self._lam[on]))
+        return z
 
     def _slow_chunk(self, k: int) -> np.ndarray:
         t = self.times[k:k + CHUNK]

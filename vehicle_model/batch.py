@@ -141,7 +141,12 @@ def _hertz(xp: Any, d: Any, a: Any, a3: Any, C_H: Any) -> Any:
     """The Hertz branch of solve_implicit_contact for d > 0: Newton on a y^3 + y^2 = d,
     y = sqrt(xi), from min(sqrt(d), (d/a)^(1/3)); each case stops where it would alone
     (a = s C_H, a3 = 3 a)."""
-    y = xp.minimum(xp.sqrt(d), (d / a) ** (1.0 / 3.0))
+    y = xp.sqrt(d)
+    # min(sqrt(d), (d/a)^(1/3)) is sqrt(d) by a margin of >= 10 % where d a^2 < 1/2, far
+    # beyond the rounding of either: the power (the costliest operation here) only elsewhere
+    near = d * a * a >= 0.5
+    if bool(near.any()):
+        y = xp.where(near, xp.minimum(y, (d / a) ** (1.0 / 3.0)), y)
     go = xp.ones(y.shape, dtype=bool)
     for _ in range(_MAX_NEWTON):
         f = (a * y + 1.0) * y * y - d

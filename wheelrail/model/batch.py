@@ -40,10 +40,13 @@ log = logging.getLogger(__name__)
 BATCH_MEMORY = 256 * 2**20
 #: No default batch is larger: beyond this the cost per case-step hardly falls
 #: (docs/performance.md), and smaller batches keep the workers busy and the progress fine.
-MAX_DEFAULT_BATCH = 2000
-#: Nor smaller, where there are enough cases: below it the per-step overhead of the numpy
-#: calls is not shared by enough cases (the cost per case-step doubles by B ~ 100).
-MIN_DEFAULT_BATCH = 500
+MAX_DEFAULT_BATCH = 5000
+#: Nor smaller, where there are enough cases: each step costs ~1.2 ms of numpy calls whatever
+#: the batch's size, which 1000 cases share at ~1 us each (the cost per case-step of B = 1000
+#: is twice that of B = 10 000).
+MIN_DEFAULT_BATCH = 1000
+#: Batches per worker thread by default: two, so a worker has the next one as it finishes.
+BATCHES_PER_WORKER = 2
 
 
 def batch_key(scenario: Mapping[str, Any] | Scenario) -> tuple:
@@ -73,17 +76,18 @@ def check_batchable(scenario: Scenario) -> None:
 
 
 def default_batch_size(n_cases: int, workers: int = 1, n_dofs: int = 3, n_poles: int = 14) -> int:
-    """Cases per batch when none is given: enough batches that every worker gets four of
-    them, but at least :data:`MIN_DEFAULT_BATCH` cases (or one batch per worker, if there are
-    fewer), at most :data:`MAX_DEFAULT_BATCH`, and never more than :data:`BATCH_MEMORY` (at
-    most a quarter of this machine's memory per worker) holds."""
+    """Cases per batch when none is given: :data:`BATCHES_PER_WORKER` batches per worker, but
+    at least :data:`MIN_DEFAULT_BATCH` cases (or one batch per worker, if there are fewer),
+    at most :data:`MAX_DEFAULT_BATCH`, and never more than :data:`BATCH_MEMORY` (at most a
+    quarter of this machine's memory per worker) holds."""
     workers = max(1, workers)
     budget = BATCH_MEMORY
     have = physical_memory()
     if have is not None:
         budget = min(budget, have // (4 * workers))
     by_memory = max(1, budget // case_bytes(n_dofs, n_poles))
-    share = max(math.ceil(n_cases / (4 * workers)), min(MIN_DEFAULT_BATCH, math.ceil(n_cases / workers)))
+    share = max(math.ceil(n_cases / (BATCHES_PER_WORKER * workers)),
+                min(MIN_DEFAULT_BATCH, math.ceil(n_cases / workers)))
     return int(max(1, min(by_memory, MAX_DEFAULT_BATCH, share)))
 
 
