@@ -37,7 +37,9 @@ def cases() -> dict[str, dict]:
 def test_alpha0_quadrature_matches_residues() -> None:
     a_q = alpha0_quad()
     a_r = alpha0_residues()
-    assert a_q == pytest.approx(a_r, rel=1e-10)
+    # two evaluations of the same integral, quadrature and residues: measured 7.8e-15 relative on
+    # three BLAS kernels (Haswell, Sandybridge, Nehalem); abs=0, alpha0 ~ 5e-8 m/N
+    assert a_q == pytest.approx(a_r, rel=1e-10, abs=0)
     # Table 1 at 100 m/s: track spring 1/alpha0 ~ 1.92e7 N/m, w_static ~ 5.1 mm
     assert 1.0 / a_q == pytest.approx(1.9215556e7, rel=1e-6)
 
@@ -46,7 +48,7 @@ def test_alpha0_static_winkler_limit() -> None:
     """v = 0, K1 = 0, c = 0: alpha0 = beta / (2 K0), beta = (K0/(4 EI))^(1/4)."""
     tr = RefTrack(G_P=0.0, c=0.0)
     beta = (tr.K0 / (4.0 * tr.EI)) ** 0.25
-    assert alpha0_quad(tr, 0.0) == pytest.approx(beta / (2.0 * tr.K0), rel=1e-10)
+    assert alpha0_quad(tr, 0.0) == pytest.approx(beta / (2.0 * tr.K0), rel=1e-10, abs=0)  # measured 2e-16
 
 
 # ------------------------------------------------------------------ building blocks
@@ -54,8 +56,10 @@ def test_alpha0_static_winkler_limit() -> None:
 def test_hertz_solve_residual(s: float) -> None:
     a0 = alpha0_quad()
     P, xi = hertz_solve(s, a0, C_H_TABLE1)
-    assert P == pytest.approx(C_H_TABLE1 * xi ** 1.5, rel=1e-14)
-    assert xi + a0 * P == pytest.approx(s, rel=1e-13)
+    # Newton to |dy| <= 1e-15 y: residuals of a few roundings (measured 1.5e-16 and 5e-16 relative);
+    # abs=0, since s and P go down to 1e-14 m and 1e-10 N
+    assert P == pytest.approx(C_H_TABLE1 * xi ** 1.5, rel=1e-14, abs=0)
+    assert xi + a0 * P == pytest.approx(s, rel=1e-13, abs=0)
     assert hertz_solve(-s, a0, C_H_TABLE1) == (0.0, 0.0)
 
 
@@ -65,8 +69,9 @@ def test_corrugation_profile() -> None:
     z = corrugation_z(x, corr)
     assert z[0] == z[1] == z[-1] == 0.0
     assert z[2] == pytest.approx(0.0, abs=1e-18)
-    assert z[3] == pytest.approx(-0.175e-3, rel=1e-12)
-    assert z[4] == pytest.approx(-0.35e-3, rel=1e-12)  # raised rail surface (z positive down)
+    # the cosine's argument (~130 rad) rounds to ~3e-14 rad: measured 1e-14 relative; abs=0, z ~ 1e-4 m
+    assert z[3] == pytest.approx(-0.175e-3, rel=1e-12, abs=0)
+    assert z[4] == pytest.approx(-0.35e-3, rel=1e-12, abs=0)  # raised rail surface (z positive down)
     assert np.all(z <= 0.0)
 
 
@@ -78,6 +83,7 @@ def test_single_mass_permanent_exact_cosine() -> None:
     r = reference_run(m, (), (), contact="permanent", t_eval=t)
     omega = 1.0 / math.sqrt(r["alpha0"] * m[0])
     exact = 1.0 - np.cos(omega * t)
+    # the integrator's global error at rtol 1e-10 (measured 2.6e-14; 1e-9 is a bound on it, not round-off)
     np.testing.assert_allclose(r["w_bar"], exact, rtol=0, atol=1e-9)
     np.testing.assert_allclose(r["x"][0] / r["w_static"], exact, rtol=0, atol=1e-9)
     assert r["w_bar"].max() == pytest.approx(2.0, abs=1e-4)
@@ -91,7 +97,7 @@ def test_single_mass_linear_contact_exact_cosine() -> None:
     r = reference_run(m, (), (), contact="linear", k_c=k_c, t_eval=t)
     k_eff = 1.0 / (r["alpha0"] + 1.0 / k_c)
     exact = 1.0 - np.cos(math.sqrt(k_eff / m[0]) * t)
-    np.testing.assert_allclose(r["P_bar"], exact, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(r["P_bar"], exact, rtol=0, atol=1e-9)  # as above (measured 1.1e-14)
 
 
 def _linear_permanent_exact(m, k, c, t: np.ndarray, alpha0: float) -> np.ndarray:
@@ -157,6 +163,7 @@ def test_heavy_damping_reaches_static_equilibrium(gravity: str) -> None:
 def test_static_initial_state_stays_static(gravity: str) -> None:
     t = np.linspace(0.0, 0.2, 201)
     r = reference_run(contact="hertz", gravity=gravity, initial="static", t_end=0.2, t_eval=t)
+    # an equilibrium start stays put to round-off (measured 3e-16 of w_static and 2e-18 m)
     np.testing.assert_allclose(r["w_bar"], 1.0, atol=1e-10)
     np.testing.assert_allclose(r["x"] - r["x"][:, :1], 0.0, atol=1e-9 * r["w_static"])
 
@@ -165,6 +172,7 @@ def test_static_initial_state_stays_static(gravity: str) -> None:
 @pytest.mark.parametrize("name", ["fig7c", "fig8c"])
 def test_tolerance_refinement(cases, name: str) -> None:
     base = cases[name]
+    # the same run at tighter integrator tolerances: the difference bounds the base run's error
     fine = reference_run(**paper_case(name), t_eval=T_GRID, rtol=5e-11, atol=5e-15)
     assert np.abs(fine["w_bar"] - base["w_bar"]).max() < 1e-7
     assert np.abs(fine["x"] - base["x"]).max() / base["w_static"] < 1e-7
@@ -213,4 +221,5 @@ def test_contact_loss_events_deep_corrugation() -> None:
     # event times converge under tolerance refinement
     fine = reference_run(**kw, t_eval=t[::100], rtol=1e-12, atol=1e-16)
     assert len(fine["loss_intervals"]) == len(li)
+    # event times root-found to the integrator's accuracy (measured 1.6e-12 s)
     np.testing.assert_allclose(np.array(fine["loss_intervals"]), np.array(li), rtol=0, atol=1e-9)

@@ -65,7 +65,8 @@ def test_offset_fit_is_stable_causal_and_statically_exact(xi, v):
     assert not fit.dropped and np.all(fit.poles.real < 0)
     assert abs(np.dot(fit.mult, fit.residues.real)) <= 1e-12 * np.abs(fit.residues).max()  # h(xi,0)=0
     # exact static value (at 0.9 v_cr the line oscillates: alpha(0; v, 2.5) = -0.065 alpha0)
-    assert fit.receptance(0.0).real == pytest.approx(float(deflection_line(TABLE1, v, xi)), rel=1e-9)
+    # (measured 1.4e-11 relative on three BLAS kernels; abs=0: the line is ~1e-8 m/N)
+    assert fit.receptance(0.0).real == pytest.approx(float(deflection_line(TABLE1, v, xi)), rel=1e-9, abs=0)
     assert fit.alpha_error <= DEFAULT_COUPLING_TOL
     # random frequencies across and beyond the band (to 3x its edge): 2 x tol, as for xi = 0
     rng = np.random.default_rng(11)
@@ -87,7 +88,7 @@ def test_offset_fit_time_responses(xi):
     # fit's H-inf error 1e-4, averaged by the integration, and the EWM's own ~1e-5)
     ts, s = _ewm_step(TABLE1, V, xi)
     assert np.abs(fit.step_response(ts) - s).max() <= 5e-5 * A0
-    assert fit.step_response(50.0) == pytest.approx(fit.static, rel=1e-9)
+    assert fit.step_response(50.0) == pytest.approx(fit.static, rel=1e-9, abs=0)  # decayed; measured 1.4e-11
 
 
 def test_single_contact_equals_dynamic_response():
@@ -99,14 +100,14 @@ def test_single_contact_equals_dynamic_response():
     for i in range(500):
         r = single.advance(r, P(i * 1e-4), P((i + 1) * 1e-4), 1e-4)
         w.append(single.deflection(r, P((i + 1) * 1e-4)))
-    np.testing.assert_allclose(u, w, rtol=0, atol=1e-12 * A0 * 1e5)
+    np.testing.assert_allclose(u, w, rtol=0, atol=1e-12 * A0 * 1e5)  # same sums, other order: 7e-16 measured
 
 
 def test_constant_loads_converge_to_superposed_deflection_lines():
     P = np.array([98.1e3, 80e3])
     qs = quasi_static_multi_response(TABLE1, V, BOGIE)
     lines = np.array([deflection_line(TABLE1, V, [0.0, 2.5]), deflection_line(TABLE1, V, [-2.5, 0.0])])
-    np.testing.assert_allclose(qs.deflections(None, P), lines @ P, rtol=1e-13)
+    np.testing.assert_allclose(qs.deflections(None, P), lines @ P, rtol=1e-13)  # a 2 x 2 product: exact
     dyn = dynamic_multi_response(TABLE1, V, BOGIE)
     u = _run(dyn, lambda t: P, 1e-3, 2500)
     # from rest: e^{-13 x 2.5} ~ 1e-14 of transient left; the fits' statics are exact: 1e-8
@@ -134,7 +135,7 @@ def test_two_wheels_far_apart_behave_like_single_wheels():
     u = _run(dyn, P, 2e-4, 1500)
     for j in (0, 1):
         uj = _run(single, lambda t, j=j: P(t)[j:j + 1], 2e-4, 1500)[:, 0]
-        np.testing.assert_allclose(u[:, j], uj, rtol=0, atol=1e-14 * A0 * 1e5)
+        np.testing.assert_allclose(u[:, j], uj, rtol=0, atol=1e-14 * A0 * 1e5)  # the same arithmetic: exact
     # what was dropped, for a load applied suddenly: max_t |int_0^t h(+-200 m)| = 6.6e-4 / 9.2e-4
     # alpha0 (measured), under the recorded H-inf bounds
     for i, j, xi, bound in dyn.dropped:

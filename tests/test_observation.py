@@ -103,7 +103,8 @@ def test_two_contacts_superpose():
     one = observe(TABLE1, v, [0.0], t, P[:, :1], x, preload=False, grid=RingGrid(400.0, 15.0))
     # contact 2 alone is contact 1 shifted back by 2.5 m: observe it 2.5 m further ahead
     two = observe(TABLE1, v, [0.0], t, P[:, 1:], x + 2.5, preload=False, grid=RingGrid(400.0, 15.0))
-    # linear and translation invariant (a ring is too, for any shift): round-off, measured 3e-16
+    # linear and translation invariant (a ring is too, for any shift): round-off, measured 3e-16 to
+    # 8e-16 on three BLAS kernels (Haswell, Sandybridge, Nehalem)
     np.testing.assert_allclose(both.w, one.w + two.w, rtol=0, atol=1e-12 * np.abs(both.w).max())
     np.testing.assert_allclose(both.M, one.M + two.M, rtol=0, atol=1e-12 * np.abs(both.M).max())
 

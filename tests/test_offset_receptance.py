@@ -64,8 +64,10 @@ def test_zero_offset_is_the_contact_receptance_and_continuous():
     Om = np.array([0.0, 50.0, 255.0, 3e3, 1e5, 200.0 - 30j])
     for v in (0.0, 100.0, 0.9 * TABLE1.v_cr):
         got = alpha_offset(TABLE1, v, 0.0, Om)
+        # the same roots and residues at xi = 0 (measured: exact, and 8.6e-15 against the scalar
+        # residue sum on three BLAS kernels; abs=0: alpha ~ 5e-8 m/N)
         np.testing.assert_allclose(got, alpha_array(TABLE1, v, Om), rtol=1e-12)
-        assert complex(got[0]) == pytest.approx(alpha_residues(TABLE1, v, 0.0), rel=1e-12)
+        assert complex(got[0]) == pytest.approx(alpha_residues(TABLE1, v, 0.0), rel=1e-12, abs=0)
         # upper (xi >= 0) and lower (xi < 0) closures meet: alpha is C^2 at xi = 0
         for eps in (1e-9, -1e-9):
             np.testing.assert_allclose(alpha_offset(TABLE1, v, eps, Om), got, rtol=1e-8)
@@ -83,7 +85,7 @@ def test_broadcasting_over_omega_and_xi():
     for i in range(3):
         for j in range(5):
             assert table[i, j] == pytest.approx(complex(alpha_offset(TABLE1, 100.0, xi[i, 0], Om[j])),
-                                                rel=1e-13)
+                                                rel=1e-13, abs=0)  # vectorised, same arithmetic: exact
 
 
 def test_hetenyi_limit():
@@ -93,8 +95,9 @@ def test_hetenyi_limit():
     b = foundation_wavenumber(WINKLER)
     np.testing.assert_allclose(deflection_line(WINKLER, 0.0, x), w_ref, rtol=0, atol=1e-12 * w_ref.max())
     np.testing.assert_allclose(moment_line(WINKLER, 0.0, x), M_ref, rtol=0, atol=1e-12 * M_ref.max())
-    assert deflection_line(WINKLER, 0.0, 0.0) == pytest.approx(b / (2 * WINKLER.K0), rel=1e-13)
-    assert moment_line(WINKLER, 0.0, 0.0) == pytest.approx(1 / (4 * b), rel=1e-13)
+    # (measured 1.7e-16 and exact; abs=0: the deflection is ~1e-8 m/N)
+    assert deflection_line(WINKLER, 0.0, 0.0) == pytest.approx(b / (2 * WINKLER.K0), rel=1e-13, abs=0)
+    assert moment_line(WINKLER, 0.0, 0.0) == pytest.approx(1 / (4 * b), rel=1e-13, abs=0)
     # v -> 0 with the damping on: the correction is O(c v), 1e-6 at v = 1e-3 m/s (measured 1e-9)
     damped = TrackParams(G_P=0.0)
     np.testing.assert_allclose(deflection_line(damped, 1e-3, x), w_ref, rtol=0, atol=1e-6 * w_ref.max())
@@ -149,13 +152,14 @@ def test_receptance_matrix():
     a = [0.0, 2.5, 18.0, 20.5]
     A = receptance_matrix(TABLE1, 100.0, a)
     assert A.shape == (4, 4)
+    # the matrix from the same line function: round-off (measured <= 1e-14 relative)
     np.testing.assert_allclose(np.diag(A), alpha0(TABLE1, 100.0), rtol=1e-12)
     # A_ij = alpha(xi_i - xi_j), xi = -a: contact 2 (trailing) feels contact 1 through alpha(-2.5)
-    assert A[1, 0] == pytest.approx(float(deflection_line(TABLE1, 100.0, -2.5)), rel=1e-13)
-    assert A[0, 1] == pytest.approx(float(deflection_line(TABLE1, 100.0, 2.5)), rel=1e-13)
+    assert A[1, 0] == pytest.approx(float(deflection_line(TABLE1, 100.0, -2.5)), rel=1e-13, abs=0)
+    assert A[0, 1] == pytest.approx(float(deflection_line(TABLE1, 100.0, 2.5)), rel=1e-13, abs=0)
     assert A[1, 0] > A[0, 1]
     A0 = receptance_matrix(TABLE1, 0.0, a)
-    np.testing.assert_allclose(A0, A0.T, rtol=1e-13)
+    np.testing.assert_allclose(A0, A0.T, rtol=1e-13)  # v = 0: an even line, exactly symmetric (measured)
     for bad in ([1.0, 2.0], [0.0, -1.0], [0.0, math.nan], []):
         with pytest.raises(ValueError, match="trailing"):
             receptance_matrix(TABLE1, 100.0, bad)

@@ -57,8 +57,11 @@ def _run(resp: DynamicResponse, P, h: float, n: int, r=None) -> np.ndarray:
 def test_fit_is_stable_strictly_proper_and_statically_exact(params, v):
     fit = fit_receptance(params, v)
     assert np.all(fit.poles.real < 0)
+    # h(0) = 0 and alpha(0; v) are imposed on the fit, to the accuracy of its least-squares solve
+    # (13-16 poles): measured <= 1.7e-13 of max|r| and 3.8e-15 relative on three BLAS kernels
+    # (Haswell, Sandybridge, Nehalem); abs=0, since alpha ~ 5e-8 m/N is below pytest's default abs
     assert abs(np.dot(fit.mult, fit.residues.real)) <= 1e-12 * np.abs(fit.residues).max()  # h(0)=0
-    assert fit.receptance(0.0).real == pytest.approx(alpha0(params, v), rel=1e-10)
+    assert fit.receptance(0.0).real == pytest.approx(alpha0(params, v), rel=1e-10, abs=0)
     assert fit.alpha_error <= DEFAULT_TOL
 
 
@@ -87,6 +90,7 @@ def test_stepped_step_response_matches_integral_of_h(params, v):
     w = _run(resp, lambda t: 1.0, 1e-4, 6000)
     t, s = step_response_ewm(params, v, 0.6, 6001)
     assert np.abs(w - s).max() <= 1e-5 * alpha0(params, v)
+    # the stepped map and the closed form of the same fit: round-off (measured 7.6e-15 alpha0)
     np.testing.assert_allclose(w, resp.fit.step_response(t), rtol=0, atol=1e-12 * alpha0(params, v))
 
 
@@ -119,7 +123,9 @@ def test_first_order_hold_is_exact_for_linear_load_with_any_steps():
     p = fit.poles
     x = a * np.expm1(p * t_end) / p + b * (np.expm1(p * t_end) - p * t_end) / p**2
     exact = float(np.dot(fit.mult, (fit.residues * x).real))
-    assert resp.deflection(r, a + b * t_end) == pytest.approx(exact, rel=1e-10)
+    # the hold is exact for a linear load: round-off of 600 steps (measured 5e-16 relative); abs=0,
+    # the deflection (~3e-3 m) times 1e-10 is below pytest's default abs
+    assert resp.deflection(r, a + b * t_end) == pytest.approx(exact, rel=1e-10, abs=0)
 
 
 def test_step_refinement_converges_at_second_order():
@@ -143,7 +149,7 @@ def test_static_limit():
         a0, P = alpha0(params, v), 98.1e3
         pre = dynamic_response(params, v, preload=True)
         r = pre.initial(P)
-        assert pre.deflection(r, P) == pytest.approx(a0 * P, rel=1e-10)
+        assert pre.deflection(r, P) == pytest.approx(a0 * P, rel=1e-10, abs=0)  # measured 4e-15
         w = _run(pre, lambda t: P, 1e-3, 500, r)
         assert np.abs(w - a0 * P).max() <= 1e-10 * a0 * P  # steady state stays put
         rest = dynamic_response(params, v)
@@ -241,7 +247,7 @@ def test_track_component_with_dynamic_response():
         comp.do_step(i * 1e-4, 1e-4)
         w.append(comp.outputs()["w0"])
     direct = _run(setup.response, lambda t: 1e4, 1e-4, 100)
-    np.testing.assert_allclose(w, direct[1:], rtol=1e-12)
+    np.testing.assert_allclose(w, direct[1:], rtol=1e-12)  # the same arithmetic (measured: exact)
 
 
 def test_factory_caches_fit_and_validates():

@@ -51,14 +51,16 @@ def quartic_roots(p: TrackParams, v: float) -> np.ndarray:
 def test_alpha0_static_limit_matches_winkler_beam(v: float, c: float) -> None:
     """K1 = 0, v -> 0: alpha(0) -> beta/(2 K0).  The speed correction is relative
     O((v/v_cr)^2) <= 6e-10 at v = 1e-2 m/s and the damping term c v k is O((c v)^2) even
-    smaller, so 1e-9 (and 1e-13 at v = 0, pure rounding) is a fair tolerance."""
+    smaller, so 1e-9 (and 1e-13 at v = 0, pure rounding) is a fair tolerance.  abs=0: pytest's
+    default abs, 1e-12, would be the whole tolerance for these ~1e-8 m/N.  Measured: at most 0.29
+    of it (the speed correction), the same on the Haswell, Sandybridge and Nehalem BLAS kernels."""
     p = TrackParams(G_P=0.0, c=c)
     beta = (p.K0 / (4.0 * p.E * p.I)) ** 0.25
     static = beta / (2.0 * p.K0)
     rel = 1e-13 if v == 0.0 else 1e-9
-    assert alpha0(p, v) == pytest.approx(static, rel=rel)
-    assert alpha_quadrature(p, v).real == pytest.approx(static, rel=rel)
-    assert receptance_integral(p, v) == pytest.approx(2.0 * math.pi * static, rel=rel)
+    assert alpha0(p, v) == pytest.approx(static, rel=rel, abs=0)
+    assert alpha_quadrature(p, v).real == pytest.approx(static, rel=rel, abs=0)
+    assert receptance_integral(p, v) == pytest.approx(2.0 * math.pi * static, rel=rel, abs=0)
 
 
 def test_alpha0_table1_value() -> None:
@@ -91,12 +93,14 @@ def test_residues_agree_with_windowed_quadrature(variant: str, frac: float) -> N
 @pytest.mark.parametrize("variant", ["undamped", "winkler_undamped"])
 def test_undamped_alpha0_matches_closed_form(variant: str, frac: float) -> None:
     """c = 0: both evaluations against the closed form of the module docstring, 1e-10
-    (conditioning of the residue sum is benign below 0.95 v_cr)."""
+    (conditioning of the residue sum is benign below 0.95 v_cr; measured at most 1.2e-14 on the
+    Haswell, Sandybridge and Nehalem BLAS kernels).  abs=0: pytest's default abs, 1e-12, is
+    larger than 1e-10 alpha for alpha ~ 5e-8 m/N."""
     p = TrackParams(**VARIANTS[variant])
     v = frac * p.v_cr
     exact = undamped_alpha0(p, v)
-    assert alpha0(p, v) == pytest.approx(exact, rel=1e-10)
-    assert alpha_quadrature(p, v).real == pytest.approx(exact, rel=1e-10)
+    assert alpha0(p, v) == pytest.approx(exact, rel=1e-10, abs=0)
+    assert alpha_quadrature(p, v).real == pytest.approx(exact, rel=1e-10, abs=0)
 
 
 @pytest.mark.parametrize("strip_fraction", [-0.8, -0.3, 0.0, 0.3, 0.6, 0.9])
@@ -154,6 +158,7 @@ def test_critical_velocity_table1() -> None:
     """v_cr = sqrt((K1 + 2 sqrt(EI K0))/rho): ~622 m/s with the shear layer, ~413 m/s without."""
     EI = 210e9 * 3055e-8
     K0, rho, K1 = 4.08e6, 60.0, 43.3e6 * 0.3
+    # the same closed form, perhaps in another order: a few roundings, no BLAS (measured: exact)
     assert TABLE1.v_cr == pytest.approx(math.sqrt((K1 + 2.0 * math.sqrt(EI * K0)) / rho), rel=1e-14)
     assert TABLE1.v_cr == pytest.approx(622.1, abs=0.5)
     assert TrackParams(G_P=0.0).v_cr == pytest.approx(math.sqrt(2.0 * math.sqrt(EI * K0) / rho), rel=1e-14)
@@ -165,15 +170,17 @@ def test_critical_velocity_table1() -> None:
 def test_alpha0_grows_without_bound_at_critical_velocity(variant: str) -> None:
     """Undamped: alpha(0; v) sqrt(v_cr^2 - v^2) = 1/(2 sqrt(K0 rho)) as v -> v_cr, so alpha
     diverges like (v_cr - v)^(-1/2).  Down to 1e-6 below v_cr the residue sum keeps 1e-9
-    (its roots approach a double root on the real axis, costing digits)."""
+    (its roots approach a double root on the real axis, costing digits; measured at most 1.6e-10
+    on the Haswell, Sandybridge and Nehalem BLAS kernels).  abs=0: alpha <= 4e-5 m/N, so 1e-9
+    alpha is below pytest's default abs, 1e-12."""
     p = TrackParams(**VARIANTS[variant])
     limit = 1.0 / (2.0 * math.sqrt(p.K0 * p.rho))
     values = []
     for eps in (1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6):
         v = p.v_cr * (1.0 - eps)
         a = alpha0(p, v)
-        assert a == pytest.approx(undamped_alpha0(p, v), rel=1e-9)
-        assert a * math.sqrt(p.v_cr**2 - v * v) == pytest.approx(limit, rel=1e-9)
+        assert a == pytest.approx(undamped_alpha0(p, v), rel=1e-9, abs=0)
+        assert a * math.sqrt(p.v_cr**2 - v * v) == pytest.approx(limit, rel=1e-9, abs=0)
         values.append(a)
     assert all(b > 3.0 * a for a, b in zip(values, values[1:]))  # ~ sqrt(10) per decade
     assert values[-1] > 500.0 * alpha0(p, 0.0)  # sqrt(v_cr / (2 eps v_cr)) ~ 700
@@ -246,8 +253,10 @@ def test_corrugation_is_eq18_as_printed(v: float) -> None:
         if min(abs(x - x1), abs(x - x2)) < 1e-9:
             continue
         assert corr(x) == pytest.approx(eq18(t, v, e, x1, x2), abs=1e-12 * e)
-    assert corr(20.5) == pytest.approx(-e, rel=1e-12)  # crest: the rail surface is raised by e
-    assert corr(20.25) == pytest.approx(-e / 2.0, rel=1e-12)
+    # the cosine's argument 2 pi x (~130 rad) rounds to ~3e-14 rad: second order at the crest, first
+    # order at the quarter point (measured 1e-14 relative); abs=0, the values are ~1e-4 m
+    assert corr(20.5) == pytest.approx(-e, rel=1e-12, abs=0)  # crest: the rail surface is raised by e
+    assert corr(20.25) == pytest.approx(-e / 2.0, rel=1e-12, abs=0)
     assert Corrugation().e == e and (Corrugation().x_z1, Corrugation().x_z2) == (x1, x2)
     assert Corrugation().wavelength == 1.0
 
@@ -258,6 +267,8 @@ def test_corrugation_wavelength_parameter(wavelength: float) -> None:
     corr = Corrugation(e=e, x_z1=0.0, x_z2=100.0, wavelength=wavelength)
     x = np.linspace(1.0, 90.0, 777)
     z = np.array([corr(xi) for xi in x])
+    # two evaluations of the cosine's argument differ by ~eps 2 pi x / wavelength (< 1e-12 rad):
+    # measured at most 1e-2 of these tolerances
     assert z == pytest.approx(-(e / 2.0) * (1.0 - np.cos(2.0 * np.pi * x / wavelength)), abs=1e-12 * e)
     zp = np.array([corr(xi + wavelength) for xi in x])
     assert zp == pytest.approx(z, abs=1e-11 * e)  # periodic with the given wavelength
@@ -282,7 +293,7 @@ def test_corrugation_jumps_for_non_integer_end() -> None:
     """Contrast: with x_z1 = 20.25 m (a quarter wavelength) z jumps from 0 to -e/2."""
     corr = Corrugation(e=1e-4, x_z1=20.25, x_z2=40.0)
     assert corr(20.25 - 1e-9) == 0.0
-    assert corr(20.25) == pytest.approx(-0.5e-4, rel=1e-9)
+    assert corr(20.25) == pytest.approx(-0.5e-4, rel=1e-9, abs=0)  # cos(2 pi 20.25) ~ 3e-14: rounding
 
 
 def test_no_irregularity_and_zero_depth() -> None:

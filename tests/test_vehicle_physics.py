@@ -73,6 +73,8 @@ def test_chain_matrices_structure_and_loads(n: int, gravity: str) -> None:
     assert np.allclose(veh.K @ np.ones(n), 0.0, atol=0.0) and np.allclose(veh.C @ np.ones(n), 0.0, atol=0.0)
     lam = np.linalg.eigvalsh(veh.K)
     assert abs(lam[0]) <= 1e-9 * max(lam[-1], 1.0) and (n == 1 or lam[1] > 0)
+    # loads: sums of <= 5 positive products g m_i, no BLAS: a few roundings whatever the order
+    # (measured: exact)
     P0 = sum(m) * G
     assert params.P0 == pytest.approx(P0, rel=1e-15)
     assert veh.total_load == pytest.approx(P0, rel=1e-14)
@@ -87,7 +89,7 @@ def test_chain_matrices_structure_and_loads(n: int, gravity: str) -> None:
 def test_table1_chain_defaults() -> None:
     p = ChainParams()
     assert (p.m, p.k, p.c, p.g, p.gravity) == (M_T1, K_T1, C_T1, 9.81, Gravity.WHEEL)
-    assert p.P0 == pytest.approx(98.1e3, rel=1e-12)
+    assert p.P0 == pytest.approx(98.1e3, rel=1e-12)  # decimals that are no doubles: a few roundings
     ct = ContactParams()
     assert ct.law is ContactLaw.HERTZ and ct.C_H == C_H_T1
 
@@ -118,17 +120,21 @@ def test_modes_are_mass_normalised_eigenvectors(n: int) -> None:
     modal = sprung_modal_analysis(veh)
     Phi, w2 = modal.Phi, modal.omega**2
     assert Phi.shape == (n - 1, n - 1) and np.all(np.diff(modal.omega) > 0)
+    # eigh of the sprung pencil (k, m), n - 1 <= 4: backward stable, so the mass normalisation is
+    # off by ~n eps kappa(m) (kappa(m) <= 23) and the residuals are ~n eps |k| |Phi|^2; measured at
+    # most 1.1e-3 of these tolerances on three BLAS kernels (Haswell, Sandybridge, Nehalem)
     assert Phi.T @ m @ Phi == pytest.approx(np.eye(n - 1), abs=1e-12)
     assert modal.M == pytest.approx(np.eye(n - 1), abs=1e-12)
     assert modal.K == pytest.approx(np.diag(w2), abs=1e-9 * w2.max())
     assert k @ Phi == pytest.approx(m @ Phi * w2, abs=1e-9 * np.abs(k).max() * np.abs(Phi).max())
-    # a second method: the eigenvalues of the non-symmetric m^-1 k (general eigensolver)
+    # a second method: the eigenvalues of the non-symmetric m^-1 k (general eigensolver); its
+    # rounding grows with the spread of the eigenvalues (measured 6e-16 relative)
     assert np.sort(np.linalg.eigvals(np.linalg.solve(m, k)).real) == pytest.approx(w2, rel=1e-10)
 
 
 def test_single_sprung_mass_frequency() -> None:
     modal = sprung_modal_analysis(chain_vehicle(chain(2)))
-    assert modal.omega == pytest.approx([math.sqrt(6.3e6 / 8875.0)], rel=1e-14)
+    assert modal.omega == pytest.approx([math.sqrt(6.3e6 / 8875.0)], rel=1e-14)  # 1 x 1: a few roundings
 
 
 def test_single_mass_has_no_sprung_modes() -> None:
@@ -151,6 +157,8 @@ def test_table1_damping_is_not_classical() -> None:
     assert not modal.classical
     off = abs(modal.C[0, 1])
     assert off > 0.1 * np.abs(np.diag(modal.C)).min()
+    # Phi^T c Phi by two products: asymmetry ~ n eps |c| |Phi|^2, and every entry is of that order
+    # here (the off-diagonal is > 0.1 of the diagonal); measured: exact
     assert modal.C == pytest.approx(modal.C.T, rel=1e-12)
     assert caughey_asymmetry(veh) > 1e-2
 
@@ -165,6 +173,7 @@ def test_proportional_damping_is_classical(n: int, a: float, b: float) -> None:
     assert modal.classical
     assert caughey_asymmetry(veh) <= 1e-14
     w = modal.omega
+    # from the modal diagonal of a classical C: ~n eps relative (measured 1.5e-15)
     assert modal.damping_ratios == pytest.approx(a / (2.0 * w) + b * w / 2.0, rel=1e-10)
 
 
@@ -216,6 +225,7 @@ def reference_response(
             return np.concatenate([v[s], accel(tt, x, v)[s]])
 
         y0 = np.concatenate([np.zeros(n - 1), v0[s]])
+        # the reference's own error (DOP853 at rtol 1e-11) is far below the Newmark errors it measures
         sol = solve_ivp(rhs, (t[0], t[-1]), y0, method="DOP853", rtol=1e-11, atol=1e-18, t_eval=t)
         assert sol.success
         X, P = np.empty((t.size, n)), np.empty(t.size)
@@ -424,6 +434,7 @@ def test_gravity_conventions_differ_in_sprung_positions_not_in_static_force(resp
     """Same static contact force, sprung masses in different places (note 'The vehicle')."""
     wheel = responses[("wheel", "hertz-forced-sine")]
     each = responses[("each", "hertz-forced-sine")]
+    # the total load, through two different static solves (measured 4e-14 relative)
     assert wheel["P_ref"][0] == pytest.approx(each["P_ref"][0], rel=1e-12)
     assert each["X_ref"][0, 2] - wheel["X_ref"][0, 2] > 0.1  # body 0.17 m lower under its weight
 
@@ -504,7 +515,7 @@ def test_static_compression_table1() -> None:
     P0 = sum(M_T1) * G
     xi = static_compression(hertz, P0)
     assert xi == pytest.approx(9.94e-5, rel=1e-3)
-    assert contact_force(hertz, xi) == pytest.approx(P0, rel=1e-14)
+    assert contact_force(hertz, xi) == pytest.approx(P0, rel=1e-14)  # two pow roundings (measured 7e-16)
     k_H = 1.5 * C_H_T1 ** (2 / 3) * P0 ** (1 / 3)
     assert ContactParams().k_c == pytest.approx(k_H, rel=2e-2)
     dxi = 1e-9 * xi
@@ -538,6 +549,7 @@ def test_rest_state(gravity: str, law: str, u0: float) -> None:
     else:
         P = 1.5e9 * (-u0)
     assert np.array_equal(st.x, x_exp) and np.array_equal(st.v, np.zeros(3))
+    # closed forms of a few operations (measured: exact)
     assert st.P == pytest.approx(P, rel=1e-14, abs=0.0)
     a_exp = (veh.G - veh.K @ x_exp - np.array([P, 0.0, 0.0])) / np.array(M_T1)
     assert st.a == pytest.approx(a_exp, rel=1e-14, abs=1e-14)
@@ -558,6 +570,8 @@ def test_static_state(gravity: str, law: str, u0: float) -> None:
     ct = ContactParams(law=law)
     st = static_state(veh, ct, u0)
     P0 = sum(M_T1) * G
+    # from the inverse of the augmented (n+1) x (n+1) system: P (measured: exact), the residual
+    # ~ n eps |K| |x| (|K| |x| <= 13 P0) and the positions' rounding relative to the largest one
     assert st.P == pytest.approx(P0, rel=1e-13)
     assert veh.K @ st.x == pytest.approx(veh.G - veh.e_w * st.P, abs=1e-9 * P0)
     comp = {"hertz": (P0 / C_H_T1) ** (2 / 3), "linear": P0 / 1.5e9, "permanent": 0.0}[law]
@@ -568,7 +582,7 @@ def test_static_state(gravity: str, law: str, u0: float) -> None:
     else:
         x1 = st.x[0] + G * (M_T1[1] + M_T1[2]) / K_T1[0]
         x2 = x1 + G * M_T1[2] / K_T1[1]
-        assert st.x[1:] == pytest.approx([x1, x2], rel=1e-12)
+        assert st.x[1:] == pytest.approx([x1, x2], rel=1e-12, abs=0)  # measured 2.2e-16
     assert np.all(st.v == 0.0) and np.all(st.a == 0.0) and st.u == u0
     assert initial_state(veh, ct, InitialState.STATIC, u0).X.tolist() == st.X.tolist()
 
@@ -584,7 +598,9 @@ def test_static_state_is_a_fixed_point_of_newmark(gravity: str, law: str) -> Non
     h, steps = 1e-4, 20
     for k in range(steps):
         st = stepper.advance(st, 1e-3, (k + 1) * h, h)
-    assert st.x == pytest.approx(st0.x, rel=1e-12)
+    # 20 steps of a state at rest: rounding ~ steps eps max|x| absolute (measured 9e-15 m), which
+    # pytest's default abs, 1e-12 m, covers for the wheel's 0.1 mm; rel for the larger positions
+    assert st.x == pytest.approx(st0.x, rel=1e-12, abs=1e-12)
     # The tolerance on P follows from the conditioning, not from one machine's rounding.
     # Permanent contact: P = d/s, with s = [K + 2C/h + 4M/h^2]^-1_ww the wheel's compliance
     # over a step (~2e-12 m/N).  The prediction d sums terms as large as the absolute
@@ -610,6 +626,7 @@ def test_static_state_of_general_vehicle_with_wheel_not_first() -> None:
     K = np.array([[2e6, -2e6], [-2e6, 2e6]])
     veh = LinearVehicle(M=M, C=np.zeros((2, 2)), K=K, G=[500.0 * G, 100.0 * G], wheel=1)
     st = static_state(veh, ContactParams(), 0.0)
+    # a 3 x 3 augmented inverse: a few roundings (measured: exact)
     assert st.P == pytest.approx(600.0 * G, rel=1e-13)
     assert st.x[1] == pytest.approx((600.0 * G / C_H_T1) ** (2 / 3), rel=1e-12)
     assert st.x[0] - st.x[1] == pytest.approx(500.0 * G / 2e6, rel=1e-10)
@@ -705,7 +722,7 @@ def test_initial_state_given_as_string_is_honoured() -> None:
     ct = ContactParams()
     assert VehicleSetup(veh, ct, "static").initial is InitialState.STATIC  # type: ignore[arg-type]
     st = initial_state(veh, ct, "static")  # type: ignore[arg-type]
-    assert st.P == pytest.approx(veh.total_load, rel=1e-13)
+    assert st.P == pytest.approx(veh.total_load, rel=1e-13)  # as in test_static_state
 
 
 def test_enum_members_are_accepted() -> None:
