@@ -5,16 +5,14 @@
 * fmi2Reset, then the same run again: bit for bit the first run;
 * fmi2GetFMUstate -> fmi2SerializeFMUstate -> fmi2DeSerializeFMUstate -> fmi2SetFMUstate,
   in the same and in a fresh instance: the continuation is bit for bit the original;
-* a bad parameter value: an fmi2Error log message naming the parameter; every later
-  fmi2DoStep is refused (fmi2Discard) without a crash; terminate and free still work.
+* a bad parameter value: fmi2Error from fmi2ExitInitializationMode with a log message naming
+  the parameter; the instance is then in FMI's error state (fmi2DoStep and fmi2Terminate
+  refused with fmi2Error, getters allowed) without a crash; free still works.
 
-pythonfmu 0.7 returns fmi2OK from fmi2ExitInitializationMode whatever the slave logs (any
-Python exception becomes fmi2Fatal, see fmu_src/component_slave.py), so the tests check
-the logged status and message, and record the returned status as it is.
-
-Known pythonfmu 0.7 leak (docs/interop.md): each fmi2Instantiate runs the slave script
-again in a new namespace that is never freed, and inserts the resources folder into
-sys.path again; a minimal pythonfmu FMU loses ~5 kB per instantiation, these ~14-17 kB.
+The FMUs carry wheelrail's own FMI binary (fmu_src/native, docs/fmus.md), which returns the
+statuses the slave reports.  pythonfmu 0.7's own binary (the fallback where no C compiler
+exists) returned fmi2OK there, and leaked at every fmi2Instantiate (it ran the slave script
+again in a new namespace, never freed): bench/native_overhead.py compares the two.
 """
 from __future__ import annotations
 
@@ -33,8 +31,9 @@ from wheelrail.model.scenario_files import builtin
 
 CYCLES = 100
 WARM_UP = 10
-#: RSS growth allowed over CYCLES instantiate/free cycles after the warm-up.  Measured
-#: 1.4 MB (Track) and 1.7-2.3 MB (Vehicle): pythonfmu 0.7's per-instantiation leak above.
+#: RSS growth allowed over CYCLES instantiate/free cycles after the warm-up.  Measured 0.4-0.5
+#: MB with wheelrail's binary, 1.0-1.8 MB with pythonfmu 0.7's (bench/native_overhead.py): the
+#: bound admits the fallback binary too.
 CYCLE_GROWTH_BOUND = 4e6  # [B]
 STEPS = 5000
 #: Growth allowed for one instance: RSS over STEPS steps (measured 0) and Python-level
