@@ -137,9 +137,10 @@ def compare(direct: list[dict], batch: dict, cases: list) -> tuple[float, int]:
     return worst, n
 
 
-def dask_runs(n: int) -> tuple[int, dict[int, tuple[float, float]]]:
-    """(cases, {workers: (wall of run_sweep on a running cluster, other load)}) for the study
-    restricted to n // 400 speeds spread over its range (each speed is 400 cases)."""
+def dask_runs(n: int, repeat: int = 1) -> tuple[int, int, dict[int, list[tuple[float, float]]]]:
+    """(cases, batch size, {workers: [(wall of run_sweep on a running cluster, other load)]})
+    for the study restricted to n // 400 speeds spread over its range (400 cases each), one
+    and two workers alternately, ``repeat`` times."""
     from distributed import Client
 
     from wheelrail.model.batch import default_batch_size
@@ -155,8 +156,8 @@ def dask_runs(n: int) -> tuple[int, dict[int, tuple[float, float]]]:
     sub = SweepSpec(spec.name, spec.base, (Axis(v.name, speeds), *spec.axes[1:]), spec.mode)
     cases = expand(sub.with_overrides(backend="batch"))
     size = default_batch_size(len(cases), 2)  # the same batches for both: what two workers get by default
-    out = {}
-    for workers in (1, 2):
+    out: dict[int, list[tuple[float, float]]] = {1: [], 2: []}
+    for workers in (1, 2) * repeat:
         with local_cluster(workers) as cluster:
             addr = cluster.scheduler_address
             with Client(addr) as client:  # the workers' imports and fits, before timing
@@ -170,7 +171,7 @@ def dask_runs(n: int) -> tuple[int, dict[int, tuple[float, float]]]:
                     report = run_sweep(sub, options)
                     wall = time.perf_counter() - start
                 assert report.ok + report.warnings == len(cases), report
-            out[workers] = (wall, other.samples[0])
+            out[workers].append((wall, other.samples[0]))
     return len(cases), size, out
 
 
@@ -181,9 +182,13 @@ def main() -> None:
     ap.add_argument("--batch-size", type=int, default=10_000, help="cases per batch of the one-core run")
     ap.add_argument("--scaling", default="1,10,100,1000", help="batch sizes B of the cost per case-step")
     ap.add_argument("--dask", type=int, default=4000, help="cases of the one- against two-worker runs (0: skip)")
+    ap.add_argument("--repeat", type=int, default=1, help="one- and two-worker runs, alternately, N times each")
+    ap.add_argument("--only-dask", action="store_true", help="only the one- against two-worker runs")
     args = ap.parse_args()
     print(f"cores {os.cpu_count()}, load average {os.getloadavg()[0]:.2f} at start, "
           f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}")
+    if args.only_dask:
+        return _print_dask(args)
     cases = study_cases()
     cases = cases[:args.cases] if args.cases else cases
     subset = spread(cases, args.subset)
@@ -229,11 +234,17 @@ def main() -> None:
           f"(other load during the scaling runs {other.samples[-1]:.2f} core)")
 
     if args.dask:
-        n, size, runs = dask_runs(args.dask)
-        (w1, o1), (w2, o2) = runs[1], runs[2]
-        print(f"\nrun_sweep --backend batch, {n} cases on a running local cluster, batches of {size}:")
+        _print_dask(args)
+
+
+def _print_dask(args: argparse.Namespace) -> None:
+    n, size, runs = dask_runs(args.dask, args.repeat)
+    print(f"\nrun_sweep --backend batch, {n} cases on a running local cluster, batches of {size}:")
+    for (w1, o1), (w2, o2) in zip(runs[1], runs[2]):
         print(f"  one worker {w1:.1f} s (other load {o1:.2f}), two workers {w2:.1f} s (other load {o2:.2f}): "
               f"{w1 / w2:.2f}x  (target >= 1.8x)")
+    best1, best2 = min(w for w, _ in runs[1]), min(w for w, _ in runs[2])
+    print(f"  best of {len(runs[1])}: {best1:.1f} s / {best2:.1f} s = {best1 / best2:.2f}x")
 
 
 def _fit_time() -> float:

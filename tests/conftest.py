@@ -99,8 +99,15 @@ class FmuInstance:
     def set(self, values: Mapping[str, float | str]) -> None:
         reals = {k: v for k, v in values.items() if self.variables[k].type == "Real"}
         strings = {k: v for k, v in values.items() if self.variables[k].type == "String"}
+        integers = {k: v for k, v in values.items() if self.variables[k].type == "Integer"}
+        booleans = {k: v for k, v in values.items() if self.variables[k].type == "Boolean"}
+        assert len(reals) + len(strings) + len(integers) + len(booleans) == len(values), values  # none dropped
         if reals:
             self.fmu.setReal(self.vr(list(reals)), [float(v) for v in reals.values()])
+        if integers:
+            self.fmu.setInteger(self.vr(list(integers)), [int(v) for v in integers.values()])
+        if booleans:
+            self.fmu.setBoolean(self.vr(list(booleans)), [bool(v) for v in booleans.values()])
         if strings:
             self.fmu.setString(self.vr(list(strings)), list(strings.values()))
 

@@ -117,6 +117,8 @@ def test_instantiate_free_cycles_keep_memory_bounded(case, _unzipped) -> None:
         for name, value in params.items():
             if vr[name].type == "String":
                 slave.setString([vr[name].valueReference], [value])
+            elif vr[name].type == "Integer":
+                slave.setInteger([vr[name].valueReference], [int(value)])
             else:
                 slave.setReal([vr[name].valueReference], [float(value)])
         slave.exitInitializationMode()

@@ -95,3 +95,6 @@ def test_scenario_keys(tmp_path) -> None:
         s.replace(vehicle_fmu_parameters={"x": 1})
     with pytest.raises(ScenarioError, match="WheelRail.fmu couples wheelrail's own vehicles"):
         t.body_dof()
+    # scenarios are dict keys (the report's case table): the dicts stay out of the hash, not of equality
+    assert len({s: 1, builtin("paper-fig8c"): 2, t: 3, t.replace(vehicle_fmu_parameters={"x": 2}): 4}) == 3
+

@@ -114,8 +114,9 @@ class Scenario:
     # [vehicle_fmu_parameters] sets start values, vehicle_fmu_P0 [N] > 0 is the static load per wheel
     # (0: the FMU's contact force after initialisation on a rigid rail)
     vehicle_fmu: str = ""
-    vehicle_fmu_map: dict = field(default_factory=dict)
-    vehicle_fmu_parameters: dict = field(default_factory=dict)
+    # (dicts are left out of the hash, not of equality: scenarios stay usable as dict keys)
+    vehicle_fmu_map: dict = field(default_factory=dict, hash=False)
+    vehicle_fmu_parameters: dict = field(default_factory=dict, hash=False)
     vehicle_fmu_P0: float = 0.0
     # fixed track positions [m] where the rail deflection and bending moment are recorded
     x_obs: tuple[float, ...] = ()
