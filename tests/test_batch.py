@@ -13,7 +13,8 @@ import pytest
 
 import wheelrail
 from wheelrail.cosim.batch.updates import BatchAitken, BatchBracketed, BatchIQNILS
-from wheelrail.cosim.coupling.updates import IQNILS, Aitken, Bracketed
+from wheelrail.cosim.coupling.safeguards import Bracketed
+from wheelrail.cosim.coupling.updates import IQNILS, Aitken
 from wheelrail.errors import ConvergenceError, ScenarioError
 from wheelrail.host.run import run_scenario
 from wheelrail.io.results import summary

@@ -107,7 +107,7 @@ def test_relaxation_factor_is_validated(bad):
 def test_bracketed_update_handles_a_saturating_loop():
     """F(x) = max(0, 1 - 70 x)-like loop whose root sits on the kink (P = 0 once the wheel
     lifts off): a secant learned in contact overshoots; the bracket catches it."""
-    from wheelrail.cosim.coupling.updates import Bracketed
+    from wheelrail.cosim.coupling.safeguards import Bracketed
 
     F = lambda x: np.maximum(-0.5 - 70.0 * x, 0.0)  # noqa: E731  (root x* = 0, on the kink)
     upd = Bracketed(IQNILS(reuse=1, omega0=0.01))
@@ -117,7 +117,7 @@ def test_bracketed_update_handles_a_saturating_loop():
 
 
 def test_bracketed_update_keeps_quasi_newton_speed_inside_the_bracket():
-    from wheelrail.cosim.coupling.updates import Bracketed
+    from wheelrail.cosim.coupling.safeguards import Bracketed
 
     F, xs = scalar_loop(70.0)
     x, k, _ = iterate(Bracketed(IQNILS(reuse=0, omega0=0.01)), F, [0.0])

@@ -1,4 +1,4 @@
-"""The vector safeguard of the coupling (wheelrail.cosim.coupling.updates.Safeguarded) on the
+"""The vector safeguard of the coupling (wheelrail.cosim.coupling.safeguards.Safeguarded) on the
 loop the master solves at a step with several wheels, written out here independently:
 
     rail (quasi-static, the offset receptance matrix A):   u = A P
@@ -23,7 +23,8 @@ from hypothesis import strategies as st
 from track_model.offset_receptance import receptance_matrix
 from track_model.params import TrackParams
 from wheelrail.cosim.coupling.convergence import ConvergenceMeasure
-from wheelrail.cosim.coupling.updates import IQNILS, Safeguarded
+from wheelrail.cosim.coupling.safeguards import Safeguarded
+from wheelrail.cosim.coupling.updates import IQNILS
 
 C_H = 98.92e9
 S_WHEEL = 4 * (8e-5) ** 2 / (4 * 1125.0)  # h^2/(4 m): a wheelset's compliance over one 8e-5 s step
@@ -123,7 +124,7 @@ def test_safeguarded_iqn_finds_the_root_with_wheels_at_the_edge_of_contact(n, v,
 
 def test_the_track_model_is_learnt_exactly() -> None:
     """u = A P + c is affine within a step: pairs of evaluations give A to rounding."""
-    from wheelrail.cosim.coupling.updates import _TrackModel
+    from wheelrail.cosim.coupling.safeguards import _TrackModel
 
     A = receptance_matrix(TrackParams(), 100.0, LAYOUTS[4])
     model, rng = _TrackModel(4), np.random.default_rng(3)

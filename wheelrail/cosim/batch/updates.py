@@ -2,7 +2,7 @@
 
 Each class is its single-case counterpart in :mod:`wheelrail.cosim.coupling.updates`
 (:class:`~wheelrail.cosim.coupling.updates.IQNILS` with one interface value, Aitken,
-constant relaxation, the plain fixed point and the :class:`~.coupling.updates.Bracket`
+constant relaxation, the plain fixed point and the :class:`~wheelrail.cosim.coupling.safeguards.Bracket`
 safeguard) with its state held as arrays over the case axis.  ``idx`` selects the cases a
 call is about (an index array, or ``slice(None)`` for all); every formula is the scalar one,
 in the same order, so each case follows exactly the iterates it would follow alone.
@@ -103,7 +103,7 @@ class BatchIQNILS(BatchUpdate):
 
 
 class BatchBracket:
-    """:class:`~wheelrail.cosim.coupling.updates.Bracket` for B cases: the bracket of each
+    """:class:`~wheelrail.cosim.coupling.safeguards.Bracket` for B cases: the bracket of each
     case's root (F non-increasing), reset every step, and its Illinois safe point."""
 
     def __init__(self, B: int, xp: Any = np) -> None:

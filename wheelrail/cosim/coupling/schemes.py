@@ -26,7 +26,8 @@ from ...errors import ConvergenceError
 from ..subsystem import Subsystem
 from .config import CouplingConfig, CouplingMode, OnNonConvergence, Ordering, UpdateKind
 from .convergence import ConvergenceMeasure
-from .updates import IQNILS, Aitken, Bracketed, ConstantRelaxation, FixedPoint, InterfaceUpdate, Safeguarded
+from .safeguards import Bracketed, Safeguarded
+from .updates import IQNILS, Aitken, ConstantRelaxation, FixedPoint, InterfaceUpdate
 
 log = logging.getLogger(__name__)
 
@@ -42,7 +43,7 @@ def make_update(config: CouplingConfig, n_contacts: int = 1) -> InterfaceUpdate:
     """The interface update named by the configuration, safeguarded for the Gauss–Seidel
     loop unless ``config.bracket`` is off (never for the plain fixed point, which is there
     to show what the unaccelerated iteration does): by the bracket for one contact, by
-    :class:`~.updates.Safeguarded` for several."""
+    :class:`~.safeguards.Safeguarded` for several."""
     update = _make_update(config)
     if config.bracket and config.ordering is Ordering.GAUSS_SEIDEL and config.update is not UpdateKind.FIXED_POINT:
         return Bracketed(update) if n_contacts == 1 else Safeguarded(update)
