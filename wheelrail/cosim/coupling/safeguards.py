@@ -273,13 +273,18 @@ class _StructuredSearch:
 
 class _TrackModel:
     """The track's response to the forces as seen by the master, u = A P + c: A from pairs of
-    evaluations within a step (c cancels), kept across steps (the same step size, the same A)."""
+    evaluations within a step (c cancels), kept across steps (the same step size, the same A).
+
+    :meth:`observe` only records the differences (every evaluation calls it); :attr:`A` is
+    fitted when asked for (only once a wheel is off the rail), from the last 4 n differences,
+    and the last fit of full rank is kept."""
 
     def __init__(self, n: int) -> None:
         self.n = n
         self.dX: list[np.ndarray] = []
         self.dU: list[np.ndarray] = []
-        self.A: np.ndarray | None = None
+        self._A: np.ndarray | None = None
+        self._fresh = False  # differences recorded since the last fit
         self._last: tuple[np.ndarray, np.ndarray] | None = None
 
     def begin_step(self) -> None:
@@ -292,10 +297,17 @@ class _TrackModel:
                 self.dX.append(dx)
                 self.dU.append(du)
                 del self.dX[:-4 * self.n], self.dU[:-4 * self.n]
-                X = np.array(self.dX)
-                if len(self.dX) >= self.n and np.linalg.matrix_rank(X, tol=1e-8 * np.abs(X).max()) == self.n:
-                    self.A = np.linalg.lstsq(X, np.array(self.dU), rcond=None)[0].T
+                self._fresh = True
         self._last = (x.copy(), u.copy())
+
+    @property
+    def A(self) -> np.ndarray | None:
+        if self._fresh and len(self.dX) >= self.n:
+            self._fresh = False
+            X = np.array(self.dX)
+            if np.linalg.matrix_rank(X, tol=1e-8 * np.abs(X).max()) == self.n:
+                self._A = np.linalg.lstsq(X, np.array(self.dU), rcond=None)[0].T
+        return self._A
 
 
 class Safeguarded(InterfaceUpdate):
