@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from wheelrail.cosim.coupling.updates import IQNILS, Aitken, ConstantRelaxation, FixedPoint
 
@@ -122,3 +124,20 @@ def test_bracketed_update_keeps_quasi_newton_speed_inside_the_bracket():
     F, xs = scalar_loop(70.0)
     x, k, _ = iterate(Bracketed(IQNILS(reuse=0, omega0=0.01)), F, [0.0])
     assert x[0] == pytest.approx(xs, rel=1e-10) and k <= 4
+
+
+_finite = st.floats(-1e6, 1e6, allow_nan=False)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(2, 12).flatmap(lambda n: st.tuples(*[st.lists(s, min_size=n, max_size=n) for s in (
+    _finite, _finite, st.floats(1e-12, 10.0))])), st.floats(1e-14, 1e-2))
+def test_convergence_measure_of_a_few_values_is_the_array_formula_to_the_bit(values, rtol):
+    """The plain-float path for a few wheels does the array formula's IEEE operations in the
+    same order, so it gives the same bits (not merely close ones)."""
+    from wheelrail.cosim.coupling.convergence import ConvergenceMeasure
+
+    new, old, atol = (np.array(v) for v in values)
+    ratio, ok = ConvergenceMeasure(rtol, tuple(atol)).measure(old, new)
+    want = float(np.max(np.abs(new - old) / (atol + rtol * np.abs(new))))
+    assert ratio == want and ok == (want <= 1.0)

@@ -27,6 +27,10 @@ class ConvergenceMeasure:
             n = float(new[0])
             ratio = abs(n - float(old[0])) / (self.atol[0] + self.rtol * abs(n))
             return ratio, ratio <= 1.0
+        if new.size <= 8:  # a few wheels: plain floats (the same IEEE operations, the same bits)
+            rtol = self.rtol
+            ratio = max(abs(a - b) / (at + rtol * abs(a)) for a, b, at in zip(new.tolist(), old.tolist(), self.atol))
+            return ratio, ratio <= 1.0
         bound = self._atol + self.rtol * np.abs(new)
         ratio = float(np.max(np.abs(new - old) / bound))
         return ratio, ratio <= 1.0

@@ -385,6 +385,33 @@ class Safeguarded(InterfaceUpdate):
         else:
             self._since_best += 1
 
+    def _in_contact(self, x: np.ndarray, x_tilde: np.ndarray, xl: list[float], xtl: list[float]) -> np.ndarray:
+        """The rest of :meth:`update` while every wheel has kept contact this step (no image 0
+        or negative so far): no wheel is unilateral yet and the regime is 'all on the rail', so
+        it is the wrapped update's proposal, tracked for stalls; plain floats, the same result."""
+        n = len(xl)
+        if self._zero_seen is None:
+            self._zero_seen, self._negative_seen = np.zeros(n, bool), np.zeros(n, bool)
+        if self._regime is not None and self._regime.any():
+            self._fresh_model()  # the secants so far belong to another regime
+        self._regime = self._zero_seen  # all False: no wheel off the rail
+        merit = max(abs(a - b) for a, b in zip(xtl, xl))  # _track's max |x_tilde - x|, in floats
+        if self._best is None or merit < self._best[0]:
+            halved = self._best is None or merit < 0.5 * self._best[0]
+            self._best = (merit, x.copy(), x_tilde.copy())
+            self._since_best = 0 if halved else self._since_best + 1
+        else:
+            self._since_best += 1
+        if self._since_best >= STALL_UPDATES:
+            _, xb, xtb = self._best
+            self._newton = _NewtonSearch(xb, xtb, self._zero_seen.copy())
+            return self._newton.first()
+        proposal = self.inner.update(x, x_tilde)
+        if not math.isfinite(float(proposal.sum())):  # a NaN or inf anywhere reaches the sum
+            self._fresh_model()
+            proposal = x_tilde.copy()
+        return proposal
+
     def _fresh_model(self) -> None:
         self.inner.forget()
 
@@ -413,8 +440,11 @@ class Safeguarded(InterfaceUpdate):
             return self._newton.first()
         if not self._brackets:
             self._brackets = [Bracket() for _ in range(x.size)]
-        for bracket, xv, xt in zip(self._brackets, x.tolist(), x_tilde.tolist()):
+        xl, xtl = x.tolist(), x_tilde.tolist()
+        for bracket, xv, xt in zip(self._brackets, xl, xtl):
             bracket.record(xv, xt)
+        if self._newton is None and min(xtl) > 0.0 and (self._zero_seen is None or not self._zero_seen.any()):
+            return self._in_contact(x, x_tilde, xl, xtl)
         zero, negative = x_tilde == 0.0, x_tilde < 0.0
         self._zero_seen = zero if self._zero_seen is None else self._zero_seen | zero
         self._negative_seen = negative if self._negative_seen is None else self._negative_seen | negative
