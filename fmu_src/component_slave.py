@@ -76,6 +76,7 @@ class ComponentSlave(Fmi2Slave):
         self._time: float | None = None  # the FMU's time (None: not started)
         self._status = Fmi2Status.ok  # of the current setter call
         self._provisional_cache: tuple[tuple, SampledComponent | None] | None = None
+        self._inputs_changed: bool | None = False  # None or True: inside set_real (see there)
         for var in self._table:
             self._register(var)
 
@@ -129,7 +130,13 @@ class ComponentSlave(Fmi2Slave):
 
     def set_real(self, vrs: Sequence[int], values: Sequence[float]) -> Fmi2Status:
         self._status = Fmi2Status.ok
-        super().set_real(vrs, values)
+        self._inputs_changed = None  # collect: the component gets the inputs once, after all of them
+        try:
+            super().set_real(vrs, values)
+        finally:
+            changed, self._inputs_changed = self._inputs_changed, False
+            if changed and self._component is not None:
+                self._component.set_input(self._input_value())
         return self._status
 
     def set_integer(self, vrs: Sequence[int], values: Sequence[int]) -> Fmi2Status:
@@ -163,7 +170,10 @@ class ComponentSlave(Fmi2Slave):
             return
         self._values[var.name] = value
         if var.causality == INPUT and self._component is not None:
-            self._component.set_input(self._input_value())
+            if self._inputs_changed is False:  # a single value (not in set_real)
+                self._component.set_input(self._input_value())
+            else:
+                self._inputs_changed = True
 
     def _refuse_set(self, var: Var) -> None:
         # without a setter pythonfmu would raise (a TypeError that names nothing)

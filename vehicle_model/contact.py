@@ -130,6 +130,23 @@ class ImplicitContacts:
             J.append(Ji)
         return R, J
 
+    def _residual_only(self, dl: list[float], P: list[float]) -> list[float]:
+        """R of :meth:`_residual` alone (the same operations, the same bits)."""
+        n, Sl = self.n, self._S
+        R = [0.0] * n
+        for i in range(n):
+            row, c, law = Sl[i], self.contacts[i], self.laws[i]
+            xi = dl[i] - sum(row[j] * P[j] for j in range(n))
+            if law is ContactLaw.PERMANENT:
+                R[i] = xi / row[i]
+            elif law is ContactLaw.LINEAR:
+                R[i] = P[i] - c.k_c * xi
+            elif xi > 0.0:
+                R[i] = P[i] - c.C_H * xi * math.sqrt(xi)
+            else:
+                R[i] = P[i]
+        return R
+
     def __call__(self, d: "np.ndarray") -> "np.ndarray":
         import numpy as np
 
@@ -141,8 +158,10 @@ class ImplicitContacts:
         n, Sl, hertz = self.n, self._S, self._hertz
         dl = [float(x) for x in d]
         P = [solve_implicit_contact(c, dl[i], Sl[i][i]) for i, c in enumerate(self.contacts)]
-        R, J = self._residual(dl, P)
         scale = max(abs(dl[i] / Sl[i][i]) for i in range(n))  # the force that would close the largest gap [N]
+        if max(abs(r) for r in self._residual_only(dl, P)) <= 1e-14 * max(scale, max(abs(p) for p in P), 1e-300):
+            return np.array(P)  # the uncoupled forces already solve it (the usual case: S nearly diagonal)
+        R, J = self._residual(dl, P)
         for _ in range(_MAX_NEWTON_N):
             norm = max(abs(r) for r in R)
             if norm <= 1e-14 * max(scale, max(abs(p) for p in P), 1e-300):

@@ -77,6 +77,10 @@ class Aitken(InterfaceUpdate):
         return x + self._omega * r
 
 
+#: Interface values up to which IQN-ILS computes in plain floats (a few wheels).
+SMALL = 6
+
+
 class IQNILS(InterfaceUpdate):
     """Interface quasi-Newton with an inverse Jacobian from least squares (Degroote et al.
     2009), reusing the secant information of the last ``reuse`` steps.
@@ -136,6 +140,8 @@ class IQNILS(InterfaceUpdate):
                 return x + self.omega0 * r
             v, w = col
             return x_tilde - w * (r / v)
+        if r.size <= SMALL:
+            return self._small_update(x, x_tilde, r)
         cols = self._columns()
         if cols is None:
             return x + self.omega0 * r
@@ -143,6 +149,47 @@ class IQNILS(InterfaceUpdate):
         for a_j, w_j in zip(cols.least_squares(-r), cols.W):
             out += a_j * w_j
         return out
+
+    def _small_update(self, x: np.ndarray, x_tilde: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """:meth:`update` for a few interface values (a few wheels) in plain floats: the same
+        filtered least squares, without numpy's per-call cost on 2-vectors."""
+        cols = list(reversed(self._cols))
+        if self.reuse > 0:
+            for step_cols in self._old:
+                cols.extend(reversed(step_cols))
+        if not cols:
+            return x + self.omega0 * r
+        n, eps = r.size, self.filter_eps
+        Q: list[list[float]] = []
+        R: list[list[float]] = []
+        W: list[np.ndarray] = []
+        for v, w in cols:
+            vl = v.tolist()
+            q = vl[:]
+            coeffs = []
+            for qi in Q:
+                c = sum(a * b for a, b in zip(qi, q))
+                q = [b - c * a for a, b in zip(qi, q)]
+                coeffs.append(c)
+            nq = math.sqrt(sum(b * b for b in q))
+            if nq > eps * math.sqrt(sum(b * b for b in vl)) and nq > 0.0:
+                Q.append([b / nq for b in q])
+                R.append([*coeffs, nq])
+                W.append(w)
+            if len(Q) == n:
+                break
+        if not Q:
+            return x + self.omega0 * r
+        minus_r = (-r).tolist()
+        m = len(Q)
+        y = [sum(a * b for a, b in zip(q, minus_r)) for q in Q]
+        coef = [0.0] * m
+        for i in range(m - 1, -1, -1):
+            coef[i] = (y[i] - sum(R[j][i] * coef[j] for j in range(i + 1, m))) / R[i][i]
+        out = x_tilde.tolist()
+        for a_j, w_j in zip(coef, W):
+            out = [o + a_j * wv for o, wv in zip(out, w_j.tolist())]
+        return np.array(out)
 
 
 @dataclass
