@@ -376,8 +376,9 @@ class Safeguarded(InterfaceUpdate):
         self._brackets: list[Bracket] = []
         self._newton: _NewtonSearch | None = None
 
-    def _track(self, x: np.ndarray, x_tilde: np.ndarray) -> None:
-        merit = float(np.max(np.abs(x_tilde - x)))
+    def _track(self, x: np.ndarray, x_tilde: np.ndarray, merit: float | None = None) -> None:
+        if merit is None:
+            merit = float(np.max(np.abs(x_tilde - x)))
         if self._best is None or merit < self._best[0]:
             halved = self._best is None or merit < 0.5 * self._best[0]
             self._best = (merit, x.copy(), x_tilde.copy())
@@ -395,13 +396,7 @@ class Safeguarded(InterfaceUpdate):
         if self._regime is not None and self._regime.any():
             self._fresh_model()  # the secants so far belong to another regime
         self._regime = self._zero_seen  # all False: no wheel off the rail
-        merit = max(abs(a - b) for a, b in zip(xtl, xl))  # _track's max |x_tilde - x|, in floats
-        if self._best is None or merit < self._best[0]:
-            halved = self._best is None or merit < 0.5 * self._best[0]
-            self._best = (merit, x.copy(), x_tilde.copy())
-            self._since_best = 0 if halved else self._since_best + 1
-        else:
-            self._since_best += 1
+        self._track(x, x_tilde, max(abs(a - b) for a, b in zip(xtl, xl)))  # max |x_tilde - x| in floats
         if self._since_best >= STALL_UPDATES:
             _, xb, xtb = self._best
             self._newton = _NewtonSearch(xb, xtb, self._zero_seen.copy())
