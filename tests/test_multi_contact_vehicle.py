@@ -256,10 +256,11 @@ def test_loss_of_contact_at_one_wheel_while_the_other_keeps_it(tmp_path: Path) -
     """A 2 mm dip 0.5 m long on the dynamic track: each wheel flies off and lands, the second
     a_2/v = 25 ms after the first, so for a while one wheel is off the rail while the other is
     on it.  Every step converges (no flagged step, at most 10 iterations), the Hertz law
-    holds at each wheel, and the flights cost few iterations: the mean stays within 1.25x the
-    same run's on a smooth rail (measured 3.35 against 3.01; the single wheel takes 2.1 here:
-    its predictor is better, the 789 Hz rail mode trapped between two wheels is not in its
-    force history).
+    holds at each wheel, and the flights cost few iterations: the mean stays within 1.3x the
+    same run's on a smooth rail (measured 2.59 against 2.06 with the linear predictor of
+    several contacts, which follows the 789 Hz mode trapped between the two wheels and so
+    helps the smooth run more than the dip's impacts; 3.35 against 3.01 with the quadratic
+    extrapolation alone).
 
     Against the long finite beam (dt = 2.5e-5 s; 1.25e-5 s moves its flights by < 1e-5 s and
     its impact peaks by 0.3 %): the same flights, their ends within 1.5 steps (measured 0.4-1),
@@ -279,7 +280,7 @@ def test_loss_of_contact_at_one_wheel_while_the_other_keeps_it(tmp_path: Path) -
     wheels = list(spec.wheels)
     xi = r.w[wheels] - r.u_rail
     assert np.max(np.abs(r.P - 98.92e9 * np.clip(xi, 0, None) ** 1.5)) <= 1e-6 * P0
-    assert np.mean(r.iterations[1:]) <= 1.25 * np.mean(smooth.iterations[1:])
+    assert np.mean(r.iterations[1:]) <= 1.3 * np.mean(smooth.iterations[1:])
     s = wheelrail.builtin("two-wheel-fig8c-dynamic")
     ref, _ = reference_run(s.track_params(), s.v, two_chains(2.5), 0.3, 2.5e-5, contact="hertz", C_H=s.C_H,
                            irregularity=lambda xx: np.interp(xx, x, z), initial="rest")

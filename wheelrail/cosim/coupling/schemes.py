@@ -26,6 +26,7 @@ from ...errors import ConvergenceError
 from ..subsystem import Subsystem
 from .config import CouplingConfig, CouplingMode, OnNonConvergence, Ordering, UpdateKind
 from .convergence import ConvergenceMeasure
+from .predictors import make_predictor
 from .safeguards import Bracketed, Safeguarded
 from .updates import IQNILS, Aitken, ConstantRelaxation, FixedPoint, InterfaceUpdate
 
@@ -85,7 +86,7 @@ class CouplingScheme(ABC):
         self._scale = np.array([P_scale] * n + [u_scale] * n if self._jacobi else [P_scale] * n)
         atol = (config.atol_P,) * n + (config.atol_u,) * n if self._jacobi else (config.atol_P,) * n
         self.measure = ConvergenceMeasure(config.rtol, atol)
-        self._history: list[np.ndarray] = []  # accepted interface values, newest last
+        self.predictor = make_predictor(config.extrapolation, self._scale.size, n)  # each step's first guess
 
     # -- the fixed point x -> F(x) -----------------------------------------------
     def _exchange(self, x: np.ndarray, step: tuple[float, float] | None) -> np.ndarray:
@@ -113,14 +114,7 @@ class CouplingScheme(ABC):
         return np.array(ve.get_outputs(self._P_names))
 
     def _predict(self) -> np.ndarray:
-        hist, order = self._history, self.config.extrapolation
-        if not hist:
-            return np.zeros(self._scale.size)
-        if order >= 2 and len(hist) >= 3:
-            return 3.0 * (hist[-1] - hist[-2]) + hist[-3]
-        if order >= 1 and len(hist) >= 2:
-            return 2.0 * hist[-1] - hist[-2]
-        return hist[-1].copy()
+        return self.predictor.predict()
 
     def _solve(self, t: float, evaluate) -> StepStats:
         """Iterate x <- update(x, F(x)) until the measure says converged."""
@@ -151,17 +145,14 @@ class CouplingScheme(ABC):
         """What the scheme carries from step to step (accepted interface values for the
         prediction, the update's secant data), as a deep copy: with both subsystems'
         states it is everything needed to repeat a step exactly."""
-        return copy.deepcopy((self._history, self.update))
+        return copy.deepcopy((self.predictor, self.update))
 
     def restore_memory(self, memory: Any) -> None:
         """Go back to a :meth:`memory` snapshot (it stays reusable)."""
-        self._history, self.update = copy.deepcopy(memory)
+        self.predictor, self.update = copy.deepcopy(memory)
 
     def _remember(self, x: np.ndarray) -> None:
-        hist = self._history
-        hist.append(x)
-        if len(hist) > 3:
-            del hist[0]
+        self.predictor.remember(x)
 
     def initialize(self, t0: float) -> StepStats:
         """Solve the loop at the start time (before the first step), then start both."""

@@ -1,0 +1,113 @@
+"""Predictors of each step's first guess of the interface values (the coupling's x_0).
+
+The coupling iterates from a prediction of the step's interface values made from the values
+accepted at earlier steps; the better the prediction, the fewer evaluations a step needs.
+
+* :class:`PolynomialPredictor`: extrapolation of order 0, 1 or 2 through the last accepted
+  values (``extrapolation``); exact for forces that are polynomial in time.
+* :class:`LinearPredictor`: linear prediction (an autoregressive model
+  x_t = sum_k a_k x_{t-k} + c with coefficients shared by the interface values, fitted by
+  least squares over the recent steps), which also follows lightly damped oscillations that
+  a low-order polynomial misses: a bogie's wheels ring in a mode of ~790 Hz, 16 steps per
+  period at the default step, where the quadratic extrapolation is off by 10 N. It falls
+  back to the polynomial predictor whenever that has predicted the recent steps better.
+  Used for several contacts with the default ``extrapolation = 2`` (docs/coupling.md).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+class PolynomialPredictor:
+    """Extrapolation of order 0, 1 or 2 through the last accepted values."""
+
+    def __init__(self, order: int, size: int) -> None:
+        self.order, self.size = order, size
+        self.history: list[np.ndarray] = []  # accepted interface values, newest last
+
+    def remember(self, x: np.ndarray) -> None:
+        hist = self.history
+        hist.append(x)
+        if len(hist) > 3:
+            del hist[0]
+
+    def predict(self) -> np.ndarray:
+        hist, order = self.history, self.order
+        if not hist:
+            return np.zeros(self.size)
+        if order >= 2 and len(hist) >= 3:
+            return 3.0 * (hist[-1] - hist[-2]) + hist[-3]
+        if order >= 1 and len(hist) >= 2:
+            return 2.0 * hist[-1] - hist[-2]
+        return hist[-1].copy()
+
+
+class LinearPredictor:
+    """Linear prediction of ``order`` with a constant, its coefficients shared by the
+    interface values and refitted every ``refit`` steps by least squares over the last
+    ``window`` steps; the prediction of whichever of it and ``fallback`` has the smaller
+    recent error (an exponential average of each one's max-norm error, weight ``memory``).
+
+    Costs one small least-squares fit every ``refit`` steps; the predictions themselves are
+    a dot product per value.
+    """
+
+    def __init__(self, fallback: PolynomialPredictor, order: int = 8, window: int = 40, refit: int = 10,
+                 memory: float = 0.8) -> None:
+        self.fallback, self.order, self.window, self.refit, self.memory = fallback, order, window, refit, memory
+        self.size = fallback.size
+        self._hist: list[np.ndarray] = []  # the last window + order accepted values
+        self._coef: np.ndarray | None = None  # a_1 .. a_order, c
+        self._since_fit = 0
+        self._made: tuple[np.ndarray, np.ndarray] | None = None  # (linear, fallback) predictions of this step
+        self._error = [np.inf, np.inf]  # recent error of the linear prediction, of the fallback
+
+    def remember(self, x: np.ndarray) -> None:
+        if self._made is not None:  # score both predictions of the step just accepted
+            m = self.memory
+            for i, guess in enumerate(self._made):
+                err = float(np.max(np.abs(guess - x)))
+                self._error[i] = err if not np.isfinite(self._error[i]) else m * self._error[i] + (1.0 - m) * err
+            self._made = None
+        self.fallback.remember(x)
+        hist = self._hist
+        hist.append(np.array(x, dtype=float))
+        if len(hist) > self.window + self.order:
+            del hist[0]
+        self._since_fit += 1
+        if len(hist) >= self.window + self.order and (self._coef is None or self._since_fit >= self.refit):
+            self._fit()
+
+    def _fit(self) -> None:
+        p = self.order
+        H = np.array(self._hist)  # (T, n), newest last
+        T = H.shape[0]
+        lags = np.stack([H[p - k:T - k] for k in range(1, p + 1)], axis=-1).reshape(-1, p)  # rows (t, i)
+        A = np.hstack([lags, np.ones((lags.shape[0], 1))])
+        b = H[p:].reshape(-1)
+        scale = np.abs(A).max(axis=0)
+        scale[scale == 0.0] = 1.0
+        coef = np.linalg.lstsq(A / scale, b, rcond=None)[0] / scale
+        self._coef = coef if np.all(np.isfinite(coef)) else None
+        self._since_fit = 0
+
+    def predict(self) -> np.ndarray:
+        poly = self.fallback.predict()
+        coef, hist = self._coef, self._hist
+        if coef is None or len(hist) < self.order:
+            return poly
+        p = self.order
+        lags = np.stack(hist[-1:-p - 1:-1], axis=-1)  # (n, p): x_{t-1} .. x_{t-p}
+        linear = lags @ coef[:p] + coef[p]
+        if not np.all(np.isfinite(linear)):
+            return poly
+        self._made = (linear, poly)
+        return linear if self._error[0] < self._error[1] else poly
+
+
+def make_predictor(extrapolation: int, size: int, n_contacts: int) -> PolynomialPredictor | LinearPredictor:
+    """The predictor of a coupling of ``size`` interface values: the polynomial one of order
+    ``extrapolation``, with linear prediction on top for several contacts at the default
+    order 2 (one contact keeps the polynomial predictor alone: its results stay as they were)."""
+    poly = PolynomialPredictor(extrapolation, size)
+    return LinearPredictor(poly) if n_contacts > 1 and extrapolation == 2 else poly
