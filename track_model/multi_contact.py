@@ -194,10 +194,18 @@ def _too_far(xi: float, pairs: int, max_pairs: int, tol: float, sup: float) -> s
 def check_offsets(params: TrackParams, v: float, trailing, coupling_tol: float = DEFAULT_COUPLING_TOL,
                   max_pairs: int = _MAX_PAIRS) -> None:
     """Refuse (``ValueError``) contacts whose couplings could be neither fitted within
-    ``max_pairs`` nor dropped at ``coupling_tol``, before any fit is made (a few ms per
-    offset): the message gives the coupling's size, the smallest tolerance that drops it."""
+    ``max_pairs`` nor dropped at ``coupling_tol``, before any fit is made (tens of ms per
+    offset; a set of contacts that passed is remembered, as the fits are: the host and each
+    FMU instance check the same contacts)."""
     v = check_speed(params, v)
     a = check_trailing(trailing)
+    _check_offsets(params, v, tuple(a.tolist()), float(coupling_tol), int(max_pairs))
+
+
+@functools.lru_cache(maxsize=64)
+def _check_offsets(params: TrackParams, v: float, trailing: tuple[float, ...], coupling_tol: float,
+                   max_pairs: int) -> None:
+    a = np.asarray(trailing)
     a_ref = alpha0(params, v)
     for xi in sorted({float(aj - ai) for ai in a for aj in a} - {0.0}, key=abs):
         *_, sup, pairs = _offset_size(params, v, xi, coupling_tol, a_ref)
