@@ -136,7 +136,6 @@ OUTPUT_NAMES = ("w0", "z", "u_rail")
 
 
 @functools.lru_cache(maxsize=32)
-@functools.lru_cache(maxsize=32)
 def output_names(n_contacts: int = 1) -> tuple[str, ...]:
     """The track's outputs: w0, z, u_rail for one contact; w0[i], z[i], u_rail[i] (FMI arrays)
     for several, all w0 first, then all z, then all u_rail."""
