@@ -58,3 +58,18 @@ def test_one_contact_keeps_the_polynomial_predictor():
     assert type(make_predictor(2, 2, 1)) is PolynomialPredictor  # Jacobi: P and u of one contact
     assert type(make_predictor(1, 2, 2)) is PolynomialPredictor
     assert type(make_predictor(2, 2, 2)) is LinearPredictor
+    assert type(make_predictor(2, 4, 2)) is PolynomialPredictor  # Jacobi: forces and displacements
+
+
+def test_a_value_that_is_not_finite_restarts_the_linear_history():
+    """An accepted step that is not finite (a run going on after a failed step) does not
+    reach the linear model: its history starts again and the polynomial prediction is in
+    charge (finite again once its own three values are), no least squares on a NaN."""
+    t = np.arange(100) * 8e-5
+    series = np.column_stack([1e5 + 2e3 * np.cos(2 * np.pi * 789 * t)] * 2)
+    predictor = LinearPredictor(PolynomialPredictor(2, 2))
+    _feed(predictor, series[:60])
+    predictor.remember(np.array([np.nan, 1e5]))
+    assert predictor._coef is None and not predictor._hist
+    errors = _feed(predictor, series[60:])
+    assert np.all(np.isfinite(errors[3:]))

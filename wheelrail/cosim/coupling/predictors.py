@@ -71,6 +71,10 @@ class LinearPredictor:
             self._made = None
         self.fallback.remember(x)
         hist = self._hist
+        if not np.all(np.isfinite(x)):  # an accepted value that is not finite: start the history again
+            hist.clear()
+            self._coef = None
+            return
         hist.append(np.array(x, dtype=float))
         if len(hist) > self.window + self.order:
             del hist[0]
@@ -87,8 +91,11 @@ class LinearPredictor:
         b = H[p:].reshape(-1)
         scale = np.abs(A).max(axis=0)
         scale[scale == 0.0] = 1.0
-        coef = np.linalg.lstsq(A / scale, b, rcond=None)[0] / scale
-        self._coef = coef if np.all(np.isfinite(coef)) else None
+        try:
+            coef = np.linalg.lstsq(A / scale, b, rcond=None)[0] / scale
+        except np.linalg.LinAlgError:  # the SVD did not converge: keep the polynomial predictor
+            coef = None
+        self._coef = coef if coef is not None and np.all(np.isfinite(coef)) else None
         self._since_fit = 0
 
     def predict(self) -> np.ndarray:
@@ -108,6 +115,8 @@ class LinearPredictor:
 def make_predictor(extrapolation: int, size: int, n_contacts: int) -> PolynomialPredictor | LinearPredictor:
     """The predictor of a coupling of ``size`` interface values: the polynomial one of order
     ``extrapolation``, with linear prediction on top for several contacts at the default
-    order 2 (one contact keeps the polynomial predictor alone: its results stay as they were)."""
+    order 2 and Gauss-Seidel ordering, where the interface values are the wheels' forces, one
+    unit (one contact keeps the polynomial predictor alone: its results stay as they were; the
+    Jacobi ordering's forces and displacements would not share one model's constant)."""
     poly = PolynomialPredictor(extrapolation, size)
-    return LinearPredictor(poly) if n_contacts > 1 and extrapolation == 2 else poly
+    return LinearPredictor(poly) if n_contacts > 1 and size == n_contacts and extrapolation == 2 else poly
