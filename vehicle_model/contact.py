@@ -107,12 +107,14 @@ class ImplicitContacts:
             k = np.array([c.k_c for c in self.contacts])
             self._lin = (np.eye(self.n) + k[:, None] * self.S, k)
 
-    def _residual(self, dl: list[float], P: list[float]) -> tuple[list[float], list[list[float]]]:
-        """R [N] and dR/dP of every wheel's law: P - law(xi) (a Hertz wheel off the rail:
-        P), the permanent constraint xi = 0 divided by the wheel's compliance s_ii so that
-        every row compares alike."""
+    def _residual(self, dl: list[float], P: list[float], jacobian: bool = True
+                  ) -> tuple[list[float], list[list[float]] | None]:
+        """R [N] and (if ``jacobian``) dR/dP of every wheel's law: P - law(xi) (a Hertz wheel
+        off the rail: P), the permanent constraint xi = 0 divided by the wheel's compliance
+        s_ii so that every row compares alike."""
         n, Sl = self.n, self._S
-        R, J = [0.0] * n, []
+        R = [0.0] * n
+        J: list[list[float]] | None = [] if jacobian else None
         for i in range(n):
             row, c, law = Sl[i], self.contacts[i], self.laws[i]
             xi = dl[i] - sum(row[j] * P[j] for j in range(n))
@@ -125,27 +127,11 @@ class ImplicitContacts:
                 R[i], d_p, d_xi = P[i] - c.C_H * xi * root, 1.0, -1.5 * c.C_H * root
             else:
                 R[i], d_p, d_xi = P[i], 1.0, 0.0
-            Ji = [-d_xi * s for s in row]
-            Ji[i] += d_p
-            J.append(Ji)
+            if J is not None:
+                Ji = [-d_xi * s for s in row]
+                Ji[i] += d_p
+                J.append(Ji)
         return R, J
-
-    def _residual_only(self, dl: list[float], P: list[float]) -> list[float]:
-        """R of :meth:`_residual` alone (the same operations, the same bits)."""
-        n, Sl = self.n, self._S
-        R = [0.0] * n
-        for i in range(n):
-            row, c, law = Sl[i], self.contacts[i], self.laws[i]
-            xi = dl[i] - sum(row[j] * P[j] for j in range(n))
-            if law is ContactLaw.PERMANENT:
-                R[i] = xi / row[i]
-            elif law is ContactLaw.LINEAR:
-                R[i] = P[i] - c.k_c * xi
-            elif xi > 0.0:
-                R[i] = P[i] - c.C_H * xi * math.sqrt(xi)
-            else:
-                R[i] = P[i]
-        return R
 
     def __call__(self, d: "np.ndarray") -> "np.ndarray":
         import numpy as np
@@ -159,7 +145,7 @@ class ImplicitContacts:
         dl = [float(x) for x in d]
         P = [solve_implicit_contact(c, dl[i], Sl[i][i]) for i, c in enumerate(self.contacts)]
         scale = max(abs(dl[i] / Sl[i][i]) for i in range(n))  # the force that would close the largest gap [N]
-        if max(abs(r) for r in self._residual_only(dl, P)) <= 1e-14 * max(scale, max(abs(p) for p in P), 1e-300):
+        if max(abs(r) for r in self._residual(dl, P, jacobian=False)[0]) <= 1e-14 * max(scale, max(abs(p) for p in P), 1e-300):
             return np.array(P)  # the uncoupled forces already solve it (the usual case: S nearly diagonal)
         R, J = self._residual(dl, P)
         for _ in range(_MAX_NEWTON_N):

@@ -397,14 +397,25 @@ class Safeguarded(InterfaceUpdate):
             self._fresh_model()  # the secants so far belong to another regime
         self._regime = self._zero_seen  # all False: no wheel off the rail
         self._track(x, x_tilde, max(abs(a - b) for a, b in zip(xtl, xl)))  # max |x_tilde - x| in floats
+        return self._propose(x, x_tilde, None)
+
+    def _propose(self, x: np.ndarray, x_tilde: np.ndarray, unilateral: np.ndarray | None) -> np.ndarray:
+        """After the regime bookkeeping: Newton's method once the residual stalls, else the
+        wrapped update's proposal (x_tilde if it is not finite), each ``unilateral`` wheel's
+        guarded by its bracket (None: no wheel is)."""
         if self._since_best >= STALL_UPDATES:
             _, xb, xtb = self._best
-            self._newton = _NewtonSearch(xb, xtb, self._zero_seen.copy())
+            lower = np.zeros(x.size, bool) if unilateral is None else unilateral
+            self._newton = _NewtonSearch(xb, xtb, lower)
             return self._newton.first()
         proposal = self.inner.update(x, x_tilde)
         if not math.isfinite(float(proposal.sum())):  # a NaN or inf anywhere reaches the sum
             self._fresh_model()
             proposal = x_tilde.copy()
+        if unilateral is not None and unilateral.any():
+            proposal = proposal.copy()
+            for i in np.flatnonzero(unilateral):
+                proposal[i] = max(self._brackets[i].guard(float(proposal[i])), 0.0)
         return proposal
 
     def _fresh_model(self) -> None:
@@ -456,16 +467,4 @@ class Safeguarded(InterfaceUpdate):
             self._fresh_model()  # the secants so far belong to another regime
         self._regime = off
         self._track(x, x_tilde)
-        if self._since_best >= STALL_UPDATES:
-            _, xb, xtb = self._best
-            self._newton = _NewtonSearch(xb, xtb, unilateral)
-            return self._newton.first()
-        proposal = self.inner.update(x, x_tilde)
-        if not math.isfinite(float(proposal.sum())):  # a NaN or inf anywhere reaches the sum
-            self._fresh_model()
-            proposal = x_tilde.copy()
-        if unilateral.any():
-            proposal = proposal.copy()
-            for i in np.flatnonzero(unilateral):
-                proposal[i] = max(self._brackets[i].guard(float(proposal[i])), 0.0)
-        return proposal
+        return self._propose(x, x_tilde, unilateral)

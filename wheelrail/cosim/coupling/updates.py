@@ -119,11 +119,16 @@ class IQNILS(InterfaceUpdate):
                 return step_cols[-1]
         return None
 
-    def _columns(self) -> _FilteredQR | None:
+    def _newest_first(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The secant columns, this step's and the reused steps', newest first."""
         cols = list(reversed(self._cols))
         if self.reuse > 0:
             for step_cols in self._old:
                 cols.extend(reversed(step_cols))
+        return cols
+
+    def _columns(self) -> _FilteredQR | None:
+        cols = self._newest_first()
         return _filtered_columns(cols, self.filter_eps) if cols else None
 
     def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
@@ -153,10 +158,7 @@ class IQNILS(InterfaceUpdate):
     def _small_update(self, x: np.ndarray, x_tilde: np.ndarray, r: np.ndarray) -> np.ndarray:
         """:meth:`update` for a few interface values (a few wheels) in plain floats: the same
         filtered least squares, without numpy's per-call cost on 2-vectors."""
-        cols = list(reversed(self._cols))
-        if self.reuse > 0:
-            for step_cols in self._old:
-                cols.extend(reversed(step_cols))
+        cols = self._newest_first()
         if not cols:
             return x + self.omega0 * r
         n, eps = r.size, self.filter_eps
