@@ -302,6 +302,7 @@ class DynamicMultiResponse:
     dropped: tuple = ()
     preload: bool = False
     _steps: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    _last: list = field(default_factory=lambda: [None], init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         fits = [c[2] for c in self.couplings]
@@ -341,11 +342,24 @@ class DynamicMultiResponse:
         return np.bincount(self.dst, (self.weights * x).real, minlength=self.n_contacts)
 
     def advance(self, state: np.ndarray, P_start, P_end, h: float) -> np.ndarray:
-        E, G0, G1 = self.step_coefficients(h)
-        P0 = _check_loads(P_start, self.n_contacts, "P_start")
+        G1 = self.step_coefficients(h)[2]
+        free = self._free_part(state, P_start, h)
         P1 = _check_loads(P_end, self.n_contacts, "P_end")
-        x = E * state.view(np.complex128) + G0 * P0[self.src] + G1 * P1[self.src]
+        x = free + G1 * P1[self.src]  # = E x + G0 P_start + G1 P_end, the same operations
         return x.view(np.float64)
+
+    def _free_part(self, state: np.ndarray, P_start, h: float) -> np.ndarray:
+        """E x + G0 P_start[src]: the part of a step that P_end does not change.  A master
+        evaluates one step with many P_end; the part is kept for the last (state, P_start)
+        objects and h (states are values, never changed in place)."""
+        last = self._last[0]
+        if last is not None and last[0] is state and last[1] is P_start and last[2] == h:
+            return last[3]
+        E, G0, _ = self.step_coefficients(h)
+        P0 = _check_loads(P_start, self.n_contacts, "P_start")
+        free = E * state.view(np.complex128) + G0 * P0[self.src]
+        self._last[0] = (state, P_start, h, free)
+        return free
 
     def instantaneous_compliance(self) -> np.ndarray:
         """Zero [m/N]: h(xi, 0) = 0 for every offset (sum r = 0 in every fit)."""

@@ -100,6 +100,7 @@ class ImplicitContacts:
         self.n = len(self.contacts)
         self.laws = [c.law for c in self.contacts]
         self._S = self.S.tolist()
+        self._diag = [self._S[i][i] for i in range(self.n)]
         self._hertz = [law is ContactLaw.HERTZ for law in self.laws]
         self._kind = ("permanent" if all(law is ContactLaw.PERMANENT for law in self.laws) else
                       "linear" if all(law is ContactLaw.LINEAR for law in self.laws) else "mixed")
@@ -141,12 +142,20 @@ class ImplicitContacts:
         if self._kind == "linear":
             A, k = self._lin
             return np.linalg.solve(A, k * d)
-        n, Sl, hertz = self.n, self._S, self._hertz
-        dl = [float(x) for x in d]
-        P = [solve_implicit_contact(c, dl[i], Sl[i][i]) for i, c in enumerate(self.contacts)]
-        scale = max(abs(dl[i] / Sl[i][i]) for i in range(n))  # the force that would close the largest gap [N]
+        return np.array(self.solve([float(x) for x in d]))
+
+    def solve(self, dl: list[float]) -> list[float]:
+        """:meth:`__call__` on plain floats: the forces [N] for the gaps ``dl`` [m] (one per
+        wheel), the same operations."""
+        if self._kind != "mixed":
+            import numpy as np
+
+            return self(np.array(dl)).tolist()
+        n, Sl, hertz, diag = self.n, self._S, self._hertz, self._diag
+        P = [solve_implicit_contact(c, x, s) for c, x, s in zip(self.contacts, dl, diag)]
+        scale = max(abs(x / s) for x, s in zip(dl, diag))  # the force that would close the largest gap [N]
         if max(abs(r) for r in self._residual(dl, P, jacobian=False)[0]) <= 1e-14 * max(scale, max(abs(p) for p in P), 1e-300):
-            return np.array(P)  # the uncoupled forces already solve it (the usual case: S nearly diagonal)
+            return P  # the uncoupled forces already solve it (the usual case: S nearly diagonal)
         R, J = self._residual(dl, P)
         for _ in range(_MAX_NEWTON_N):
             norm = max(abs(r) for r in R)
@@ -164,7 +173,7 @@ class ImplicitContacts:
             if trial == P:
                 break
             P, R, J = trial, R_trial, J_trial
-        return np.array(P)
+        return P
 
 
 def solve_implicit_contacts(contacts: tuple[ContactParams, ...], d: "np.ndarray", S: "np.ndarray") -> "np.ndarray":

@@ -148,10 +148,12 @@ class NewmarkStepper:
             F1 = self.extra.at(t_end)
             if F1 != 0.0:
                 X_pred = X_pred + self._load[h] * F1  # a new array: the cached prediction stays
-        if self._multi:
-            u = np.asarray(u_end, dtype=float)
-            P = s(X_pred[self._wheels] - u)
-            return VehicleState(X_pred - sv @ P, tuple(u.tolist()), tuple(P.tolist()))
+        if self._multi:  # plain floats for the few wheels: the same operations as on arrays
+            u = tuple(map(float, u_end)) if type(u_end) is tuple else tuple(np.asarray(u_end, dtype=float).ravel().tolist())
+            if len(u) != len(self._wheels):
+                raise ValueError(f"`u_end` must be {len(self._wheels)} rail displacements in m, got {u_end!r}")
+            P = s.solve([X_pred.item(w) - ui for w, ui in zip(self._wheels, u)])
+            return VehicleState(X_pred - sv @ np.array(P), u, tuple(P))
         P1 = solve_implicit_contact(self.contact, X_pred.item(self._wheel) - u_end, s)
         return VehicleState(X_pred - sv * P1, float(u_end), P1)
 
