@@ -16,6 +16,7 @@ import time
 from collections import defaultdict
 
 import wheelrail.cosim.coupling.convergence as convergence
+import wheelrail.cosim.coupling.predictors as predictors
 import wheelrail.cosim.coupling.safeguards as safeguards
 import wheelrail.cosim.coupling.schemes as schemes
 import wheelrail.cosim.coupling.updates as updates
@@ -27,7 +28,10 @@ PARTS = ((schemes.CouplingScheme, "_exchange", "exchange (track + vehicle)"),
          (updates.IQNILS, "update", "IQN-ILS update"),
          (safeguards.Bracketed, "update", "bracket (incl. IQN-ILS)"),
          (safeguards.Safeguarded, "update", "vector safeguard (incl. IQN-ILS)"),
-         (safeguards.Safeguarded, "observe", "safeguard's track observation"))
+         (safeguards.Safeguarded, "observe", "safeguard's track observation"),
+         (predictors.PolynomialPredictor, "predict", "polynomial prediction"),
+         (predictors.LinearPredictor, "predict", "linear prediction (incl. polynomial)"),
+         (predictors.LinearPredictor, "remember", "linear predictor's remember (incl. fits)"))
 
 
 def timed(totals: dict, counts: dict, cls: type, name: str, label: str) -> None:

@@ -15,7 +15,10 @@ accepted at earlier steps; the better the prediction, the fewer evaluations a st
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 
 class PolynomialPredictor:
@@ -24,22 +27,25 @@ class PolynomialPredictor:
     def __init__(self, order: int, size: int) -> None:
         self.order, self.size = order, size
         self.history: list[np.ndarray] = []  # accepted interface values, newest last
+        self._lists: list[list[float]] = []  # the same, as plain floats
 
     def remember(self, x: np.ndarray) -> None:
         hist = self.history
         hist.append(x)
+        self._lists.append(x.tolist())
         if len(hist) > 3:
-            del hist[0]
+            del hist[0], self._lists[0]
 
     def predict(self) -> np.ndarray:
-        hist, order = self.history, self.order
+        # plain floats: the IEEE operations of the array expressions, without numpy's cost per call
+        hist, order = self._lists, self.order
         if not hist:
             return np.zeros(self.size)
         if order >= 2 and len(hist) >= 3:
-            return 3.0 * (hist[-1] - hist[-2]) + hist[-3]
+            return np.array([3.0 * (a - b) + c for a, b, c in zip(hist[-1], hist[-2], hist[-3])])
         if order >= 1 and len(hist) >= 2:
-            return 2.0 * hist[-1] - hist[-2]
-        return hist[-1].copy()
+            return np.array([2.0 * a - b for a, b in zip(hist[-1], hist[-2])])
+        return np.array(hist[-1])
 
 
 class LinearPredictor:
@@ -57,25 +63,30 @@ class LinearPredictor:
         self.fallback, self.order, self.window, self.refit, self.memory = fallback, order, window, refit, memory
         self.size = fallback.size
         self._hist: list[np.ndarray] = []  # the last window + order accepted values
+        self._lags = np.zeros((self.size, order))  # x_{t-1} .. x_{t-order}, one row per value
         self._coef: np.ndarray | None = None  # a_1 .. a_order, c
         self._since_fit = 0
-        self._made: tuple[np.ndarray, np.ndarray] | None = None  # (linear, fallback) predictions of this step
+        self._made: tuple[list[float], list[float]] | None = None  # (linear, fallback) predictions of this step
         self._error = [np.inf, np.inf]  # recent error of the linear prediction, of the fallback
 
     def remember(self, x: np.ndarray) -> None:
+        xl = x.tolist()
         if self._made is not None:  # score both predictions of the step just accepted
             m = self.memory
             for i, guess in enumerate(self._made):
-                err = float(np.max(np.abs(guess - x)))
-                self._error[i] = err if not np.isfinite(self._error[i]) else m * self._error[i] + (1.0 - m) * err
+                err = max(abs(g - v) for g, v in zip(guess, xl))
+                self._error[i] = err if not math.isfinite(self._error[i]) else m * self._error[i] + (1.0 - m) * err
             self._made = None
         self.fallback.remember(x)
         hist = self._hist
-        if not np.all(np.isfinite(x)):  # an accepted value that is not finite: start the history again
+        if not all(map(math.isfinite, xl)):  # an accepted value that is not finite: start the history again
             hist.clear()
             self._coef = None
             return
         hist.append(np.array(x, dtype=float))
+        lags = self._lags
+        lags[:, 1:] = lags[:, :-1]  # numpy copies overlapping slices correctly
+        lags[:, 0] = x
         if len(hist) > self.window + self.order:
             del hist[0]
         self._since_fit += 1
@@ -85,8 +96,8 @@ class LinearPredictor:
     def _fit(self) -> None:
         p = self.order
         H = np.array(self._hist)  # (T, n), newest last
-        T = H.shape[0]
-        lags = np.stack([H[p - k:T - k] for k in range(1, p + 1)], axis=-1).reshape(-1, p)  # rows (t, i)
+        # rows (t, i): x_{t-1, i} .. x_{t-p, i} for t = p .. T-1
+        lags = sliding_window_view(H[:-1], p, axis=0)[:, :, ::-1].reshape(-1, p)
         A = np.hstack([lags, np.ones((lags.shape[0], 1))])
         b = H[p:].reshape(-1)
         scale = np.abs(A).max(axis=0)
@@ -100,15 +111,15 @@ class LinearPredictor:
 
     def predict(self) -> np.ndarray:
         poly = self.fallback.predict()
-        coef, hist = self._coef, self._hist
-        if coef is None or len(hist) < self.order:
+        coef = self._coef
+        if coef is None or len(self._hist) < self.order:
             return poly
         p = self.order
-        lags = np.stack(hist[-1:-p - 1:-1], axis=-1)  # (n, p): x_{t-1} .. x_{t-p}
-        linear = lags @ coef[:p] + coef[p]
-        if not np.all(np.isfinite(linear)):
+        linear = self._lags @ coef[:p] + coef[p]
+        made = (linear.tolist(), poly.tolist())
+        if not all(map(math.isfinite, made[0])):
             return poly
-        self._made = (linear, poly)
+        self._made = made
         return linear if self._error[0] < self._error[1] else poly
 
 
