@@ -77,6 +77,8 @@ class ComponentSlave(Fmi2Slave):
         self._status = Fmi2Status.ok  # of the current setter call
         self._provisional_cache: tuple[tuple, SampledComponent | None] | None = None
         self._inputs_changed: bool | None = False  # None or True: inside set_real (see there)
+        self._real_outputs: dict[int, str] = {}  # value reference -> name of each Real output
+        self._real_inputs: dict[int, str] = {}  # and of each Real input
         for var in self._table:
             self._register(var)
 
@@ -117,19 +119,39 @@ class ComponentSlave(Fmi2Slave):
             getter, setter = (lambda: self._values[var.name]), (lambda value: self._refuse_set(var))
         else:
             getter, setter = (lambda: self._values[var.name]), (lambda value: self._set(var, value))
-        self.register_variable(
-            kind(
-                var.name,
-                causality=_CAUSALITY[var.causality],
-                variability=_VARIABILITY[var.variability],
-                description=var.description,
-                getter=getter,
-                setter=setter,
-            )
+        registered = kind(
+            var.name,
+            causality=_CAUSALITY[var.causality],
+            variability=_VARIABILITY[var.variability],
+            description=var.description,
+            getter=getter,
+            setter=setter,
         )
+        self.register_variable(registered)
+        if kind is Real and var.causality in (OUTPUT, INPUT):
+            table = self._real_outputs if var.causality == OUTPUT else self._real_inputs
+            table[registered.value_reference] = var.name
+
+    def get_real(self, vrs: Sequence[int]) -> list[float]:
+        # Once initialised, read the component's outputs once for all the Real outputs asked
+        # for (the values _output gives one by one); anything else goes variable by variable.
+        component, names = self._component, self._real_outputs
+        if component is not None and all(vr in names for vr in vrs):
+            try:
+                out = component.outputs()
+            except ValueError:  # _output knows which refusals become NaN
+                return super().get_real(vrs)
+            return [float(out[names[vr]]) for vr in vrs]
+        return super().get_real(vrs)
 
     def set_real(self, vrs: Sequence[int], values: Sequence[float]) -> Fmi2Status:
         self._status = Fmi2Status.ok
+        inputs, component = self._real_inputs, self._component
+        if vrs and component is not None and all(vr in inputs for vr in vrs):  # inputs only: what _set does
+            for vr, value in zip(vrs, values):
+                self._values[inputs[vr]] = value
+            component.set_input(self._input_value())
+            return self._status
         self._inputs_changed = None  # collect: the component gets the inputs once, after all of them
         try:
             super().set_real(vrs, values)
@@ -241,19 +263,19 @@ class ComponentSlave(Fmi2Slave):
                 f"doStep refused: from t = {current_time!r} s, but the FMU is at t = {self._time!r} s "
                 "(time may not go backwards or skip ahead; restore an FMU state to go back)"
             )
-        saved = self._component.get_state()
+        saved = self._component.checkpoint()
         try:
             self._component.do_step(current_time, step_size)
             outputs = self._component.outputs()
         except StepRefused as exc:
-            self._component.set_state(saved)
+            self._component.restore(saved)
             return self._refuse(f"doStep refused: {exc}", Fmi2Status.discard)
         except (ArithmeticError, ValueError) as exc:
-            self._component.set_state(saved)
+            self._component.restore(saved)
             return self._refuse(f"doStep failed at t = {current_time!r} s: {type(exc).__name__}: {exc}")
         bad = [name for name in self._outputs if not _finite(outputs.get(name, 0.0))]
         if bad:
-            self._component.set_state(saved)
+            self._component.restore(saved)
             return self._refuse(
                 f"doStep({current_time!r}, {step_size!r}) refused: the outputs {', '.join(bad)} would not be "
                 "finite (the step overflows); the FMU stays at t", Fmi2Status.discard,

@@ -70,6 +70,6 @@ def test_a_value_that_is_not_finite_restarts_the_linear_history():
     predictor = LinearPredictor(PolynomialPredictor(2, 2))
     _feed(predictor, series[:60])
     predictor.remember(np.array([np.nan, 1e5]))
-    assert predictor._coef is None and not predictor._hist
+    assert predictor._coef is None and predictor._count == 0
     errors = _feed(predictor, series[60:])
     assert np.all(np.isfinite(errors[3:]))

@@ -41,7 +41,7 @@ def as_input(value: Any) -> Value:
     if isinstance(value, float):
         return value
     if isinstance(value, (tuple, list)) or getattr(value, "ndim", 0) > 0:
-        return tuple(float(v) for v in value)
+        return tuple(map(float, value))
     return float(value)
 
 
@@ -135,6 +135,16 @@ class SampledComponent(Generic[S]):
             "input": self._input,
             "step": self._step,
         }
+
+    def checkpoint(self) -> tuple:
+        """What :meth:`restore` needs to undo the calls that follow (a refused ``do_step``):
+        references, not copies -- model states are immutable values, and nothing here
+        changes one in place."""
+        return self._accepted, self._pending, self._input, self._step
+
+    def restore(self, checkpoint: tuple) -> None:
+        """Go back to a :meth:`checkpoint` of this component."""
+        self._accepted, self._pending, self._input, self._step = checkpoint
 
     def set_state(self, state: Mapping[str, Any]) -> None:
         """Restore a snapshot of :meth:`get_state`.  The snapshot's model states are

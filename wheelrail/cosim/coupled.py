@@ -180,6 +180,8 @@ class CoupledSystem:
             "started": self._started,
         }
 
+    checkpoint = get_state  # what undoes a refused step: here the full state (the scheme's memory changes in place)
+
     def set_state(self, state: Mapping[str, Any]) -> None:
         self._track.set_state(state["track"])
         self._vehicle.set_state(state["vehicle"])
@@ -188,3 +190,5 @@ class CoupledSystem:
         self._F, self._F_held, self._started = state["F"], state["F_held"], state["started"]
         self._anchor_t, self._anchor_dt, self._k = state["grid"]
         self._outputs = None
+
+    restore = set_state

@@ -121,8 +121,10 @@ class FMUSubsystem:
 
     # -- Subsystem -------------------------------------------------------------------
     def set_inputs(self, values: Sequence[float]) -> None:
-        for i, value in enumerate(values):
-            self._in_val[i] = value
+        try:
+            self._in_val[:] = values
+        except (TypeError, ValueError):
+            raise FMUError(f"{self.name}: {len(values)} input values for {self._n_in} inputs") from None
         if self._set_real(self._c, self._in_vr, self._n_in, self._in_val) > 1:
             raise FMUError(f"{self.name}: {self._messages[-1] if self._messages else 'setReal failed'}")
 

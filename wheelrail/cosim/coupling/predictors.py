@@ -18,7 +18,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 
 
 class PolynomialPredictor:
@@ -62,7 +61,8 @@ class LinearPredictor:
                  memory: float = 0.8) -> None:
         self.fallback, self.order, self.window, self.refit, self.memory = fallback, order, window, refit, memory
         self.size = fallback.size
-        self._hist: list[np.ndarray] = []  # the last window + order accepted values
+        self._hist = np.zeros((window + order, self.size))  # the last window + order accepted values, newest last
+        self._count = 0  # how many of them are filled (the last rows)
         self._lags = np.zeros((self.size, order))  # x_{t-1} .. x_{t-order}, one row per value
         self._coef: np.ndarray | None = None  # a_1 .. a_order, c
         self._since_fit = 0
@@ -78,27 +78,28 @@ class LinearPredictor:
                 self._error[i] = err if not math.isfinite(self._error[i]) else m * self._error[i] + (1.0 - m) * err
             self._made = None
         self.fallback.remember(x)
-        hist = self._hist
         if not all(map(math.isfinite, xl)):  # an accepted value that is not finite: start the history again
-            hist.clear()
+            self._count = 0
             self._coef = None
             return
-        hist.append(np.array(x, dtype=float))
-        lags = self._lags
-        lags[:, 1:] = lags[:, :-1]  # numpy copies overlapping slices correctly
+        hist, lags = self._hist, self._lags
+        hist[:-1] = hist[1:]  # numpy copies overlapping slices correctly
+        hist[-1] = x
+        lags[:, 1:] = lags[:, :-1]
         lags[:, 0] = x
-        if len(hist) > self.window + self.order:
-            del hist[0]
+        self._count = min(self._count + 1, hist.shape[0])
         self._since_fit += 1
-        if len(hist) >= self.window + self.order and (self._coef is None or self._since_fit >= self.refit):
+        if self._count == hist.shape[0] and (self._coef is None or self._since_fit >= self.refit):
             self._fit()
 
     def _fit(self) -> None:
-        p = self.order
-        H = np.array(self._hist)  # (T, n), newest last
+        p, H = self.order, self._hist  # (T, n), newest last
+        T = H.shape[0]
         # rows (t, i): x_{t-1, i} .. x_{t-p, i} for t = p .. T-1
-        lags = sliding_window_view(H[:-1], p, axis=0)[:, :, ::-1].reshape(-1, p)
-        A = np.hstack([lags, np.ones((lags.shape[0], 1))])
+        rows = np.arange(T - p)[:, None] + np.arange(p - 1, -1, -1)[None, :]  # H row of lag k at t: t - k
+        A = np.empty(((T - p) * H.shape[1], p + 1))
+        A[:, :p] = H[rows].transpose(0, 2, 1).reshape(-1, p)
+        A[:, p] = 1.0
         b = H[p:].reshape(-1)
         scale = np.abs(A).max(axis=0)
         scale[scale == 0.0] = 1.0
@@ -112,7 +113,7 @@ class LinearPredictor:
     def predict(self) -> np.ndarray:
         poly = self.fallback.predict()
         coef = self._coef
-        if coef is None or len(self._hist) < self.order:
+        if coef is None or self._count < self.order:
             return poly
         p = self.order
         linear = self._lags @ coef[:p] + coef[p]

@@ -285,20 +285,21 @@ class _TrackModel:
         self.dU: list[np.ndarray] = []
         self._A: np.ndarray | None = None
         self._fresh = False  # differences recorded since the last fit
-        self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self._last: tuple[np.ndarray, np.ndarray, list[float]] | None = None  # x, u, x as floats
 
     def begin_step(self) -> None:
         self._last = None
 
     def observe(self, x: np.ndarray, u: np.ndarray) -> None:
-        if self._last is not None:
-            dx, du = x - self._last[0], u - self._last[1]
-            if np.abs(dx).max() > 1e-9 * max(1.0, float(np.abs(x).max())):
-                self.dX.append(dx)
-                self.dU.append(du)
+        xl = x.tolist()
+        last = self._last
+        if last is not None:  # plain floats for the test: the same comparison, exactly
+            if max(abs(a - b) for a, b in zip(xl, last[2])) > 1e-9 * max(1.0, max(map(abs, xl))):
+                self.dX.append(x - last[0])
+                self.dU.append(u - last[1])
                 del self.dX[:-4 * self.n], self.dU[:-4 * self.n]
                 self._fresh = True
-        self._last = (x.copy(), u.copy())
+        self._last = (x.copy(), u.copy(), xl)
 
     @property
     def A(self) -> np.ndarray | None:
@@ -373,7 +374,8 @@ class Safeguarded(InterfaceUpdate):
         self._zero_seen: np.ndarray | None = None
         self._negative_seen: np.ndarray | None = None
         self._regime: np.ndarray | None = None  # the wheels off the rail at the last evaluation
-        self._brackets: list[Bracket] = []
+        self._brackets: list[Bracket] = []  # made when first needed (_made_brackets) from ...
+        self._records: list[tuple[list[float], list[float]]] = []  # ... the (x, x_tilde) recorded so far
         self._newton: _NewtonSearch | None = None
 
     def _track(self, x: np.ndarray, x_tilde: np.ndarray, merit: float | None = None) -> None:
@@ -414,9 +416,21 @@ class Safeguarded(InterfaceUpdate):
             proposal = x_tilde.copy()
         if unilateral is not None and unilateral.any():
             proposal = proposal.copy()
+            brackets = self._made_brackets()
             for i in np.flatnonzero(unilateral):
-                proposal[i] = max(self._brackets[i].guard(float(proposal[i])), 0.0)
+                proposal[i] = max(brackets[i].guard(float(proposal[i])), 0.0)
         return proposal
+
+    def _made_brackets(self) -> list[Bracket]:
+        """Each wheel's :class:`Bracket` of this step, made on first use from every (x,
+        x_tilde) recorded so far, in order: the same brackets as if recorded as they came."""
+        if not self._brackets:
+            self._brackets = [Bracket() for _ in range(len(self._records[0][0]))]
+            for xl, xtl in self._records:
+                for bracket, xv, xt in zip(self._brackets, xl, xtl):
+                    bracket.record(xv, xt)
+            self._records = []
+        return self._brackets
 
     def _fresh_model(self) -> None:
         self.inner.forget()
@@ -444,11 +458,12 @@ class Safeguarded(InterfaceUpdate):
             _, xb, xtb = self._best
             self._newton = _NewtonSearch(xb, xtb, (self._zero_seen & ~self._negative_seen))
             return self._newton.first()
-        if not self._brackets:
-            self._brackets = [Bracket() for _ in range(x.size)]
         xl, xtl = x.tolist(), x_tilde.tolist()
-        for bracket, xv, xt in zip(self._brackets, xl, xtl):
-            bracket.record(xv, xt)
+        if self._brackets:
+            for bracket, xv, xt in zip(self._brackets, xl, xtl):
+                bracket.record(xv, xt)
+        else:  # most steps never need them: keep what they would have recorded
+            self._records.append((xl, xtl))
         if self._newton is None and min(xtl) > 0.0 and (self._zero_seen is None or not self._zero_seen.any()):
             return self._in_contact(x, x_tilde, xl, xtl)
         zero, negative = x_tilde == 0.0, x_tilde < 0.0

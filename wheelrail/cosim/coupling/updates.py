@@ -157,24 +157,32 @@ class IQNILS(InterfaceUpdate):
 
     def _small_update(self, x: np.ndarray, x_tilde: np.ndarray, r: np.ndarray) -> np.ndarray:
         """:meth:`update` for a few interface values (a few wheels) in plain floats: the same
-        filtered least squares, without numpy's per-call cost on 2-vectors."""
+        filtered least squares, without numpy's per-call cost on 2-vectors (and the same
+        operations in the same order: the sums start from 0 as ``sum`` does)."""
         cols = self._newest_first()
         if not cols:
             return x + self.omega0 * r
-        n, eps = r.size, self.filter_eps
+        n, eps, sqrt = r.size, self.filter_eps, math.sqrt
         Q: list[list[float]] = []
         R: list[list[float]] = []
         W: list[np.ndarray] = []
         for v, w in cols:
             vl = v.tolist()
-            q = vl[:]
+            q = vl
             coeffs = []
             for qi in Q:
-                c = sum(a * b for a, b in zip(qi, q))
+                c = 0
+                for a, b in zip(qi, q):
+                    c += a * b
                 q = [b - c * a for a, b in zip(qi, q)]
                 coeffs.append(c)
-            nq = math.sqrt(sum(b * b for b in q))
-            if nq > eps * math.sqrt(sum(b * b for b in vl)) and nq > 0.0:
+            qq = vv = 0
+            for b in q:
+                qq += b * b
+            for b in vl:
+                vv += b * b
+            nq = sqrt(qq)
+            if nq > eps * sqrt(vv) and nq > 0.0:
                 Q.append([b / nq for b in q])
                 R.append([*coeffs, nq])
                 W.append(w)
@@ -182,12 +190,20 @@ class IQNILS(InterfaceUpdate):
                 break
         if not Q:
             return x + self.omega0 * r
-        minus_r = (-r).tolist()
+        minus_r = [-b for b in r.tolist()]
         m = len(Q)
-        y = [sum(a * b for a, b in zip(q, minus_r)) for q in Q]
+        y = []
+        for q in Q:
+            c = 0
+            for a, b in zip(q, minus_r):
+                c += a * b
+            y.append(c)
         coef = [0.0] * m
         for i in range(m - 1, -1, -1):
-            coef[i] = (y[i] - sum(R[j][i] * coef[j] for j in range(i + 1, m))) / R[i][i]
+            c = 0
+            for j in range(i + 1, m):
+                c += R[j][i] * coef[j]
+            coef[i] = (y[i] - c) / R[i][i]
         out = x_tilde.tolist()
         for a_j, w_j in zip(coef, W):
             out = [o + a_j * wv for o, wv in zip(out, w_j.tolist())]
