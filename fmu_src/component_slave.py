@@ -273,7 +273,12 @@ class ComponentSlave(Fmi2Slave):
         except (ArithmeticError, ValueError) as exc:
             self._component.restore(saved)
             return self._refuse(f"doStep failed at t = {current_time!r} s: {type(exc).__name__}: {exc}")
-        bad = [name for name in self._outputs if not _finite(outputs.get(name, 0.0))]
+        values = [outputs.get(name, 0.0) for name in self._outputs]
+        try:
+            finite = all(map(math.isfinite, values))
+        except OverflowError:  # an Integer output too large for a float: it is finite
+            finite = False
+        bad = [] if finite else [name for name, value in zip(self._outputs, values) if not _finite(value)]
         if bad:
             self._component.restore(saved)
             return self._refuse(

@@ -173,5 +173,6 @@ def outputs(setup: TrackSetup, state: TrackState) -> dict[str, float]:
     for i, flat in enumerate(setup.wheel_irregularities):
         if flat is not None:
             z[i] += flat(x - setup.trailing[i])
-    values = [*w0.tolist(), *z, *(w + zi for w, zi in zip(w0.tolist(), z))]
+    w0 = w0.tolist()
+    values = [*w0, *z, *[w + zi for w, zi in zip(w0, z)]]
     return dict(zip(output_names(len(setup.trailing)), values))

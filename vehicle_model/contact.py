@@ -118,7 +118,10 @@ class ImplicitContacts:
         J: list[list[float]] | None = [] if jacobian else None
         for i in range(n):
             row, c, law = Sl[i], self.contacts[i], self.laws[i]
-            xi = dl[i] - sum(row[j] * P[j] for j in range(n))
+            acc = 0  # sum(row[j] * P[j]) as a loop: the same additions, from 0
+            for s, p in zip(row, P):
+                acc += s * p
+            xi = dl[i] - acc
             if law is ContactLaw.PERMANENT:
                 R[i], d_p, d_xi = xi / row[i], 0.0, 1.0 / row[i]
             elif law is ContactLaw.LINEAR:
@@ -154,7 +157,7 @@ class ImplicitContacts:
         n, Sl, hertz, diag = self.n, self._S, self._hertz, self._diag
         P = [solve_implicit_contact(c, x, s) for c, x, s in zip(self.contacts, dl, diag)]
         scale = max(abs(x / s) for x, s in zip(dl, diag))  # the force that would close the largest gap [N]
-        if max(abs(r) for r in self._residual(dl, P, jacobian=False)[0]) <= 1e-14 * max(scale, max(abs(p) for p in P), 1e-300):
+        if max(map(abs, self._residual(dl, P, jacobian=False)[0])) <= 1e-14 * max(scale, max(map(abs, P)), 1e-300):
             return P  # the uncoupled forces already solve it (the usual case: S nearly diagonal)
         R, J = self._residual(dl, P)
         for _ in range(_MAX_NEWTON_N):
