@@ -178,6 +178,31 @@ def test_validation_and_state():
     assert r2.shape == r.shape and np.all(r == 0.0)  # advance does not write into its input
 
 
+def test_step_gives_advance_state_and_its_deflections():
+    """step() (what a master's evaluations use) against advance() + deflections() over a
+    varying load history: the same state bit for bit (the same operations, made lazily), and u
+    = u_free + C P_end equal to the deflections to rounding: the bound is a few ulps of the sum
+    of the magnitudes it adds up (sum_k |Re w_k x_k|), not of u itself, which cancels."""
+    import pickle
+
+    dyn = dynamic_multi_response(TABLE1, V, BOGIE)
+    h = 8e-5
+    loads = [(9.81e4 + 3e3 * math.sin(0.7 * k), 9.81e4 - 2e3 * math.cos(0.3 * k)) for k in range(60)]
+    ref = new = dyn.initial(loads[0])
+    for P_start, P_end in zip(loads, loads[1:]):
+        for trial in ((P_end[0] + 50.0, P_end[1]), P_end):  # a rejected evaluation, then the accepted one
+            state, u = dyn.step(new, P_start, trial, h)
+        ref = dyn.advance(ref, P_start, P_end, h)
+        np.testing.assert_array_equal(state.array(), ref)
+        x = ref.view(np.complex128)
+        bound = 8 * np.finfo(float).eps * np.bincount(dyn.dst, np.abs((dyn.weights * x).real), minlength=2)
+        assert np.all(np.abs(np.array(u) - dyn.deflections(ref, P_end)) <= bound)
+        new = state
+    np.testing.assert_array_equal(pickle.loads(pickle.dumps(new)), ref)  # an FMU state: the array
+    with pytest.raises(ValueError, match="`P_end`"):
+        dyn.step(new, loads[-1], (1.0, math.inf), h)
+
+
 def test_two_wheel_run_matches_fixed_frame_observation():
     """Two loads applied suddenly to the rail at rest, one trailing by 2.5 m: u_i(t*) from the
     per-offset fits equals the fixed-frame modal deflection at the point the wheel is over at

@@ -287,6 +287,35 @@ class QuasiStaticMultiResponse:
         return self.A
 
 
+class StepEnd:
+    """The modal state at the end of a step, E x + G0 P_start + G1 P_end, kept as the free part
+    and P_end until it is read (:meth:`array`): a master that evaluates one step with many P_end
+    accepts only one of them.  A value: nothing changes it once made."""
+
+    __slots__ = ("_free", "_G1", "_src", "P_end", "_x")
+
+    def __init__(self, free: np.ndarray, G1: np.ndarray, src: np.ndarray, P_end: tuple[float, ...]) -> None:
+        self._free, self._G1, self._src, self.P_end = free, G1, src, P_end
+        self._x: np.ndarray | None = None
+
+    def array(self) -> np.ndarray:
+        """The float64 state :meth:`DynamicMultiResponse.advance` gives, bit for bit."""
+        x = self._x
+        if x is None:
+            x = self._x = (self._free + self._G1 * np.array(self.P_end)[self._src]).view(np.float64)
+        return x
+
+    def copy(self) -> np.ndarray:
+        return self.array().copy()
+
+    def __reduce__(self):  # pickled (an FMU state) as the array it stands for
+        return (np.array, (self.array(),))
+
+
+def _modes(state) -> np.ndarray:  # noqa: ANN001
+    return state.array() if isinstance(state, StepEnd) else state
+
+
 @dataclass(frozen=True, eq=False)
 class DynamicMultiResponse:
     """Dynamic u_i = sum_j h(xi_i - xi_j) * P_j from per-offset fits (module docstring).
@@ -327,7 +356,7 @@ class DynamicMultiResponse:
             z = self.poles * key
             phi1, phi2 = _phi12(z)
             coeffs = (np.exp(z), key * (phi1 - phi2), key * phi2)
-            if len(self._steps) >= 16:
+            if len(self._steps) >= 16:  # steps are usually constant: keep the cache small
                 self._steps.clear()
             self._steps[key] = coeffs
         return coeffs
@@ -337,29 +366,57 @@ class DynamicMultiResponse:
         x = -P[self.src] / self.poles if self.preload else np.zeros_like(self.poles)
         return x.view(np.float64).copy()
 
-    def deflections(self, state: np.ndarray, P) -> np.ndarray:
-        x = state.view(np.complex128)
+    def deflections(self, state, P) -> np.ndarray:
+        x = _modes(state).view(np.complex128)
         return np.bincount(self.dst, (self.weights * x).real, minlength=self.n_contacts)
 
-    def advance(self, state: np.ndarray, P_start, P_end, h: float) -> np.ndarray:
+    def advance(self, state, P_start, P_end, h: float) -> np.ndarray:
         G1 = self.step_coefficients(h)[2]
-        free = self._free_part(state, P_start, h)
+        free = self._free_part(state, P_start, h)[0]
         P1 = _check_loads(P_end, self.n_contacts, "P_end")
         x = free + G1 * P1[self.src]  # = E x + G0 P_start + G1 P_end, the same operations
         return x.view(np.float64)
 
-    def _free_part(self, state: np.ndarray, P_start, h: float) -> np.ndarray:
-        """E x + G0 P_start[src]: the part of a step that P_end does not change.  A master
-        evaluates one step with many P_end; the part is kept for the last (state, P_start)
-        objects and h (states are values, never changed in place)."""
+    def step(self, state, P_start, P_end, h: float) -> tuple["StepEnd", list[float]]:
+        """:meth:`advance` and the :meth:`deflections` there together, for a master that
+        evaluates one step with many P_end: u = u_free + C P_end [m] (C = :meth:`step_compliance`,
+        u_free the deflections of the free part, both kept for the step), a product of n x n
+        floats, and the state a :class:`StepEnd`, made only when it is read.  The state is the
+        one :meth:`advance` gives, bit for bit; u equals its deflections to rounding."""
+        n = self.n_contacts
+        if type(P_end) is tuple and len(P_end) == n and all(map(math.isfinite, P_end)):
+            P1 = P_end
+        else:
+            P1 = tuple(_check_loads(P_end, n, "P_end").tolist())
+        free, u_free = self._free_part(state, P_start, h)
+        u = []
+        for uf, row in zip(u_free, self._compliance(h)):
+            acc = uf
+            for c, p in zip(row, P1):
+                acc += c * p
+            u.append(acc)
+        return StepEnd(free, self.step_coefficients(h)[2], self.src, P1), u
+
+    def _compliance(self, h: float) -> list[list[float]]:
+        key = ("C", float(h))
+        C = self._steps.get(key)
+        if C is None:
+            C = self._steps[key] = self.step_compliance(h).tolist()
+        return C
+
+    def _free_part(self, state, P_start, h: float) -> tuple[np.ndarray, list[float]]:
+        """E x + G0 P_start[src], the part of a step that P_end does not change, and its
+        deflections [m].  A master evaluates one step with many P_end; the part is kept for
+        the last (state, P_start) objects and h (states are values, never changed in place)."""
         last = self._last[0]
         if last is not None and last[0] is state and last[1] is P_start and last[2] == h:
             return last[3]
         E, G0, _ = self.step_coefficients(h)
         P0 = _check_loads(P_start, self.n_contacts, "P_start")
-        free = E * state.view(np.complex128) + G0 * P0[self.src]
-        self._last[0] = (state, P_start, h, free)
-        return free
+        free = E * _modes(state).view(np.complex128) + G0 * P0[self.src]
+        u_free = np.bincount(self.dst, (self.weights * free).real, minlength=self.n_contacts).tolist()
+        self._last[0] = (state, P_start, h, (free, u_free))
+        return free, u_free
 
     def instantaneous_compliance(self) -> np.ndarray:
         """Zero [m/N]: h(xi, 0) = 0 for every offset (sum r = 0 in every fit)."""

@@ -69,15 +69,18 @@ class Hold(str, Enum):
 
 @dataclass(frozen=True, eq=False)
 class TrackState:
-    """Time t [s], contact force P [N] and response state r at that instant."""
+    """Time t [s], contact force P [N] and response state r at that instant; w0 [m] the rail
+    deflections under the contacts there when the response gave them with the state (several
+    contacts, :meth:`track_model.multi_contact.DynamicMultiResponse.step`), else None."""
 
     t: float
     P: float
     r: Any
+    w0: list[float] | None = None
 
     def copy(self) -> "TrackState":
         r = self.r.copy() if isinstance(self.r, np.ndarray) else self.r
-        return TrackState(self.t, self.P, r)
+        return TrackState(self.t, self.P, r, self.w0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,6 +156,10 @@ def initial(setup: TrackSetup, P) -> TrackState:  # noqa: ANN001
 def advance(setup: TrackSetup, state: TrackState, P_end, t_end: float, h: float) -> TrackState:  # noqa: ANN001
     """The state at t_end = state.t + h [s] with the contact force P_end [N] at the step end."""
     P_start = state.P if setup.hold is Hold.LINEAR else P_end
+    step = getattr(setup.response, "step", None)
+    if step is not None:  # the state and the deflections together (several contacts, dynamic)
+        r, w0 = step(state.r, P_start, P_end, h)
+        return TrackState(t_end, P_end, r, w0)
     return TrackState(t_end, P_end, setup.response.advance(state.r, P_start, P_end, h))
 
 
@@ -167,12 +174,11 @@ def outputs(setup: TrackSetup, state: TrackState) -> dict[str, float]:
         if setup.wheel_irregularities and setup.wheel_irregularities[0] is not None:
             z += setup.wheel_irregularities[0](x)
         return {"w0": w0, "z": z, "u_rail": w0 + z}
-    w0 = setup.response.deflections(state.r, state.P)
+    w0 = state.w0 if state.w0 is not None else setup.response.deflections(state.r, state.P).tolist()
     x = setup.v * state.t
     z = [setup.irregularity(x - a) for a in setup.trailing]
     for i, flat in enumerate(setup.wheel_irregularities):
         if flat is not None:
             z[i] += flat(x - setup.trailing[i])
-    w0 = w0.tolist()
     values = [*w0, *z, *[w + zi for w, zi in zip(w0, z)]]
     return dict(zip(output_names(len(setup.trailing)), values))
