@@ -28,8 +28,11 @@ class ConvergenceMeasure:
             ratio = abs(n - float(old[0])) / (self.atol[0] + self.rtol * abs(n))
             return ratio, ratio <= 1.0
         if new.size <= 8:  # a few wheels: plain floats (the same IEEE operations, the same bits)
-            rtol = self.rtol
-            ratio = max(abs(a - b) / (at + rtol * abs(a)) for a, b, at in zip(new.tolist(), old.tolist(), self.atol))
+            rtol, ratio = self.rtol, None
+            for a, b, at in zip(new.tolist(), old.tolist(), self.atol):
+                r = abs(a - b) / (at + rtol * abs(a))
+                if ratio is None or r > ratio:  # max() of them, a NaN where max() would keep it
+                    ratio = r
             return ratio, ratio <= 1.0
         bound = self._atol + self.rtol * np.abs(new)
         ratio = float(np.max(np.abs(new - old) / bound))

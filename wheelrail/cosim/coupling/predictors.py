@@ -25,26 +25,29 @@ class PolynomialPredictor:
 
     def __init__(self, order: int, size: int) -> None:
         self.order, self.size = order, size
-        self.history: list[np.ndarray] = []  # accepted interface values, newest last
-        self._lists: list[list[float]] = []  # the same, as plain floats
+        self.history: list[list[float]] = []  # the last three accepted interface values, newest last
 
-    def remember(self, x: np.ndarray) -> None:
+    def remember(self, x: np.ndarray, values: list[float] | None = None) -> None:
+        """Accept x (``values``: x as plain floats, if the caller has them)."""
         hist = self.history
-        hist.append(x)
-        self._lists.append(x.tolist())
+        hist.append(x.tolist() if values is None else values)
         if len(hist) > 3:
-            del hist[0], self._lists[0]
+            del hist[0]
+
+    def predict_values(self) -> list[float]:
+        """:meth:`predict` as plain floats: the IEEE operations of the array expressions
+        3 (x1 - x2) + x3 and 2 x1 - x2, without numpy's cost per call."""
+        hist, order = self.history, self.order
+        if not hist:
+            return [0.0] * self.size
+        if order >= 2 and len(hist) >= 3:
+            return [3.0 * (a - b) + c for a, b, c in zip(hist[-1], hist[-2], hist[-3])]
+        if order >= 1 and len(hist) >= 2:
+            return [2.0 * a - b for a, b in zip(hist[-1], hist[-2])]
+        return list(hist[-1])
 
     def predict(self) -> np.ndarray:
-        # plain floats: the IEEE operations of the array expressions, without numpy's cost per call
-        hist, order = self._lists, self.order
-        if not hist:
-            return np.zeros(self.size)
-        if order >= 2 and len(hist) >= 3:
-            return np.array([3.0 * (a - b) + c for a, b, c in zip(hist[-1], hist[-2], hist[-3])])
-        if order >= 1 and len(hist) >= 2:
-            return np.array([2.0 * a - b for a, b in zip(hist[-1], hist[-2])])
-        return np.array(hist[-1])
+        return np.array(self.predict_values())
 
 
 class LinearPredictor:
@@ -64,7 +67,7 @@ class LinearPredictor:
         self._hist = np.zeros((window + order, self.size))  # the last window + order accepted values, newest last
         self._count = 0  # how many of them are filled (the last rows)
         self._lags = np.zeros((self.size, order))  # x_{t-1} .. x_{t-order}, one row per value
-        self._coef: np.ndarray | None = None  # a_1 .. a_order, c
+        self._coef: tuple[np.ndarray, np.float64] | None = None  # (a_1 .. a_order, c)
         self._since_fit = 0
         self._made: tuple[list[float], list[float]] | None = None  # (linear, fallback) predictions of this step
         self._error = [np.inf, np.inf]  # recent error of the linear prediction, of the fallback
@@ -77,7 +80,7 @@ class LinearPredictor:
                 err = max(abs(g - v) for g, v in zip(guess, xl))
                 self._error[i] = err if not math.isfinite(self._error[i]) else m * self._error[i] + (1.0 - m) * err
             self._made = None
-        self.fallback.remember(x)
+        self.fallback.remember(x, xl)
         if not all(map(math.isfinite, xl)):  # an accepted value that is not finite: start the history again
             self._count = 0
             self._coef = None
@@ -107,21 +110,22 @@ class LinearPredictor:
             coef = np.linalg.lstsq(A / scale, b, rcond=None)[0] / scale
         except np.linalg.LinAlgError:  # the SVD did not converge: keep the polynomial predictor
             coef = None
-        self._coef = coef if coef is not None and np.all(np.isfinite(coef)) else None
+        # (a_1 .. a_order, c), kept apart: the slices of one array, the same values
+        self._coef = (coef[:p], coef[p]) if coef is not None and np.all(np.isfinite(coef)) else None
         self._since_fit = 0
 
     def predict(self) -> np.ndarray:
-        poly = self.fallback.predict()
+        poly = self.fallback.predict_values()
         coef = self._coef
         if coef is None or self._count < self.order:
-            return poly
-        p = self.order
-        linear = self._lags @ coef[:p] + coef[p]
-        made = (linear.tolist(), poly.tolist())
+            return np.array(poly)
+        a, c = coef
+        linear = self._lags @ a + c
+        made = (linear.tolist(), poly)
         if not all(map(math.isfinite, made[0])):
-            return poly
+            return np.array(poly)
         self._made = made
-        return linear if self._error[0] < self._error[1] else poly
+        return linear if self._error[0] < self._error[1] else np.array(poly)
 
 
 def make_predictor(extrapolation: int, size: int, n_contacts: int) -> PolynomialPredictor | LinearPredictor:
