@@ -159,3 +159,53 @@ def test_libcosim_runs_the_bogie_ssp(tmp_path: Path, monkeypatch) -> None:
         dP = np.max(np.abs(series[f"P{i}"][::every] - reference.P[i - 1])) / base.P0
         dw = np.max(np.abs(series[f"w0{i}"][::every] - reference.w0[i - 1])) / np.max(np.abs(reference.w0))
         assert dP < 0.05 and dw < 0.05, (i, dP, dw)
+
+
+@pytest.fixture(scope="module")
+def dynamic_bogie_track(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("bogie-dynamic-fmus")
+    build_scenario_fmus(builtin("bogie-fig8c-dynamic"), folder)
+    return folder / "Track.fmu"
+
+
+def test_dynamic_two_contact_track_state_round_trips_and_reads_alike(dynamic_bogie_track: Path, open_fmu) -> None:
+    """The two-contact dynamic Track.fmu keeps a step's evaluations lazily (StepEnd): its
+    serialised FMU state, restored into the same and into a fresh instance, continues bit for
+    bit; and one fmi2GetReal of outputs mixed with other variables (the slave's per-variable
+    path) reads what the outputs-only fast path reads."""
+    from wheelrail.cosim.component import InputMode
+    from wheelrail.model.fmu_parameters import track_parameters
+
+    params = track_parameters(builtin("bogie-fig8c-dynamic"), InputMode.SAMPLE)
+    h, outputs = 8e-5, [f"{q}[{i}]" for q in ("w0", "z", "u_rail") for i in (1, 2)]
+
+    def drive(inst, k0: int, n: int) -> np.ndarray:
+        rows = []
+        for k in range(k0, k0 + n):
+            t = k * h
+            for trial in (1.02, 1.0):  # a rejected evaluation, then the one kept: the loop solve's pattern
+                inst.set({"P[1]": trial * 98.1e3 * (1 + 0.1 * np.sin(300 * t)), "P[2]": 98.1e3 * (1 - 0.1 * np.cos(200 * t))})
+                inst.get(["u_rail[1]", "u_rail[2]"])
+            rows.append(inst.get(outputs))
+            inst.step(t, h)
+        return np.array(rows)
+
+    original = open_fmu(dynamic_bogie_track, values=params)
+    original.init()
+    drive(original, 0, 40)
+    state = original.fmu.getFMUstate()
+    data = original.fmu.serializeFMUstate(state)
+    continuation = drive(original, 40, 40)
+    restored = original.fmu.deSerializeFMUstate(data)
+    original.fmu.setFMUstate(restored)
+    np.testing.assert_array_equal(drive(original, 40, 40), continuation)
+    fresh = open_fmu(dynamic_bogie_track, values=params)
+    fresh.init()
+    fresh.fmu.setFMUstate(fresh.fmu.deSerializeFMUstate(data))
+    np.testing.assert_array_equal(drive(fresh, 40, 40), continuation)
+
+    mixed = ["u_rail[2]", "a[2]", "w0[1]", "P[1]", "z[2]"]
+    one_call = fresh.get(mixed)
+    assert one_call == [fresh.get([name])[0] for name in mixed]
+    assert one_call[1] == 2.5 and fresh.get(["u_rail[2]", "w0[1]", "z[2]"]) == [one_call[0], one_call[2], one_call[4]]
+    assert original.errors() == [] and fresh.errors() == []
