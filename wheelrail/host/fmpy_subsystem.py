@@ -124,7 +124,8 @@ class FMUSubsystem:
         try:
             self._in_val[:] = values
         except (TypeError, ValueError):
-            raise FMUError(f"{self.name}: {len(values)} input values for {self._n_in} inputs") from None
+            plural = "s" if self._n_in != 1 else ""
+            raise FMUError(f"{self.name}: the inputs must be {self._n_in} number{plural}, got {list(values)!r}") from None
         if self._set_real(self._c, self._in_vr, self._n_in, self._in_val) > 1:
             raise FMUError(f"{self.name}: {self._messages[-1] if self._messages else 'setReal failed'}")
 
