@@ -292,7 +292,7 @@ class StepEnd:
     and P_end until it is read (:meth:`array`): a master that evaluates one step with many P_end
     accepts only one of them.  A value: nothing changes it once made."""
 
-    __slots__ = ("_free", "_G1", "_src", "P_end", "_x")
+    __slots__ = ("P_end", "_G1", "_free", "_src", "_x")
 
     def __init__(self, free: np.ndarray, G1: np.ndarray, src: np.ndarray, P_end: tuple[float, ...]) -> None:
         self._free, self._G1, self._src, self.P_end = free, G1, src, P_end
@@ -305,14 +305,11 @@ class StepEnd:
             x = self._x = (self._free + self._G1 * np.array(self.P_end)[self._src]).view(np.float64)
         return x
 
-    def copy(self) -> np.ndarray:
-        return self.array().copy()
-
     def __reduce__(self):  # pickled (an FMU state) as the array it stands for
         return (np.array, (self.array(),))
 
 
-def _modes(state) -> np.ndarray:  # noqa: ANN001
+def _modes(state: "np.ndarray | StepEnd") -> np.ndarray:
     return state.array() if isinstance(state, StepEnd) else state
 
 
@@ -377,14 +374,14 @@ class DynamicMultiResponse:
         x = free + G1 * P1[self.src]  # = E x + G0 P_start + G1 P_end, the same operations
         return x.view(np.float64)
 
-    def step(self, state, P_start, P_end, h: float) -> tuple["StepEnd", list[float]]:
+    def step(self, state, P_start, P_end, h: float) -> tuple[StepEnd, list[float]]:
         """:meth:`advance` and the :meth:`deflections` there together, for a master that
         evaluates one step with many P_end: u = u_free + C P_end [m] (C = :meth:`step_compliance`,
         u_free the deflections of the free part, both kept for the step), a product of n x n
         floats, and the state a :class:`StepEnd`, made only when it is read.  The state is the
         one :meth:`advance` gives, bit for bit; u equals its deflections to rounding."""
         n = self.n_contacts
-        if type(P_end) is tuple and len(P_end) == n and all(map(math.isfinite, P_end)):
+        if type(P_end) is tuple and len(P_end) == n and math.isfinite(sum(P_end)):  # _check_loads' test
             P1 = P_end
         else:
             P1 = tuple(_check_loads(P_end, n, "P_end").tolist())

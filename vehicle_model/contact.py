@@ -154,7 +154,7 @@ class ImplicitContacts:
             import numpy as np
 
             return self(np.array(dl)).tolist()
-        n, Sl, hertz, diag = self.n, self._S, self._hertz, self._diag
+        n, hertz, diag = self.n, self._hertz, self._diag
         P = [solve_implicit_contact(c, x, s) for c, x, s in zip(self.contacts, dl, diag)]
         scale = max(abs(x / s) for x, s in zip(dl, diag))  # the force that would close the largest gap [N]
         if max(map(abs, self._residual(dl, P, jacobian=False)[0])) <= 1e-14 * max(scale, max(map(abs, P)), 1e-300):
