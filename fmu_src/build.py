@@ -8,22 +8,28 @@ slaves import -- the physics (track_model, vehicle_model), wheelrail's foundatio
 co-simulation core and its model (:data:`SHIPPED`), and fmu_src itself -- plus pythonfmu,
 so a host needs only a Python with numpy and scipy.  The Vehicle FMU also carries a small
 JSON config: N, or the general vehicle's matrices; the Track FMU of several contacts their
-number; WheelRail.fmu its scenario.  After pythonfmu has written the FMU, its
-modelDescription.xml is completed with units, a truthful ModelStructure and the build record
-(:mod:`fmu_src.model_structure`), pythonfmu's native library is replaced by wheelrail's own
-(:mod:`fmu_src.native`: no exit-time crash, truthful statuses; pythonfmu's stays, with a
-warning, where no C compiler exists), and the finished file replaces the target atomically
-(a killed build leaves no partial FMU).
+number; WheelRail.fmu its scenario.  After pythonfmu has written the FMU, one pass over it
+writes the finished FMU (:func:`_finish`): its modelDescription.xml completed with units, a
+truthful ModelStructure and the build record (:mod:`fmu_src.model_structure`), pythonfmu's
+native library replaced by wheelrail's own (:mod:`fmu_src.native`: no exit-time crash,
+truthful statuses; pythonfmu's stays, with a warning, where no C compiler exists), and a GUID
+derived from the content (the same sources and scenario give the same GUID).  The finished
+file replaces the target atomically (a killed build leaves no partial FMU).
 """
 from __future__ import annotations
 
 import argparse
+import copy
+import dataclasses
+import functools
 import hashlib
 import json
 import logging
 import shutil
 import sys
 import tempfile
+import uuid
+import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -40,7 +46,7 @@ from wheelrail.model.scenario import Scenario
 from wheelrail.model.vehicle_file import VehicleSpec, resolve_vehicle_path
 
 from .model_structure import complete_model_description
-from .native import install_native_library
+from .native.compile import guid_entry, native_binary
 
 log = logging.getLogger(__name__)
 
@@ -61,16 +67,23 @@ COUPLED_VEHICLE_FILE = "wheelrail_coupled_vehicle.toml"
 #: FMU options: the slaves save and restore their full state, serialisable with pickle.
 OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
 _IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc")
+MODEL_DESCRIPTION = "modelDescription.xml"
 
 
 def source_digest() -> str:
-    """Hash of the sources every FMU carries, so cached builds follow code changes."""
+    """Hash of the sources every FMU carries, so cached builds follow code changes; computed
+    once per process (a sweep asks for it per case)."""
+    return _digest(ROOT, SHIPPED)
+
+
+@functools.cache
+def _digest(root: Path, shipped: tuple[str, ...]) -> str:
     h = hashlib.sha256()
-    for entry in SHIPPED:
-        path = ROOT / entry
+    for entry in shipped:
+        path = root / entry
         for f in sorted(path.rglob("*")) if path.is_dir() else [path]:
             if f.is_file() and "__pycache__" not in f.parts and f.suffix != ".pyc":
-                h.update(str(f.relative_to(ROOT)).encode())
+                h.update(str(f.relative_to(root)).encode())
                 h.update(f.read_bytes())
     return h.hexdigest()[:16]
 
@@ -187,9 +200,9 @@ def _build(
     extra: Mapping[str, Path] | None = None,
     description: str | None = None,
 ) -> Path:
-    """Stage, build with pythonfmu into a temporary folder, complete the modelDescription
-    (units, ModelStructure, build record), then move the FMU to ``dest`` atomically."""
-    record = BuildRecord(**{**record.__dict__, "source": source_digest(), "version": __version__})
+    """Stage, build with pythonfmu into a temporary folder, then finish the FMU in one pass
+    into ``dest``, atomically (:func:`_finish`)."""
+    record = dataclasses.replace(record, source=source_digest(), version=__version__)
     with tempfile.TemporaryDirectory(prefix="wheelrail_fmu_") as tmp:
         stage, out = Path(tmp) / "stage", Path(tmp) / "out"
         stage.mkdir()
@@ -199,12 +212,9 @@ def _build(
         finally:
             _forget(stage, script.stem)
             _forget(stage, Path(BOOTSTRAP).stem)
-        _finish(built, built.with_name("completed.fmu"), table, record, description)
-        completed = built.with_name("completed.fmu")
-        install_native_library(completed)  # wheelrail's own binary (pythonfmu's is the fallback)
         remove_stale(dest.parent, (f".{dest.name}.*",))  # what a killed build of this file left
         with atomic_path(dest) as target:
-            shutil.copyfile(completed, target)
+            _finish(built, target, table, record, description)
     log.info("built %s", dest)
     return dest
 
@@ -218,13 +228,41 @@ def _forget(stage: Path, module: str) -> None:
 
 
 def _finish(built: Path, target: Path, table: Sequence[Var], record: BuildRecord, description: str | None) -> None:
-    """Copy the FMU ``built`` to ``target`` with its modelDescription completed."""
-    with zipfile.ZipFile(built) as src, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
-        for item in src.infolist():
-            data = src.read(item.filename)
-            if item.filename == "modelDescription.xml":
-                data = complete_model_description(data, table, record, description)
+    """Write to ``target``, in one pass, the FMU ``built`` finished: its modelDescription
+    completed (units, ModelStructure, build record; :mod:`fmu_src.model_structure`),
+    pythonfmu's binary replaced by wheelrail's (:mod:`fmu_src.native`; pythonfmu's stays,
+    with a warning, where none can be built), and a GUID derived from the content
+    (:func:`content_guid`), so two builds of the same sources and scenario are the same FMU."""
+    with zipfile.ZipFile(built) as src:
+        entries = [(item, src.read(item.filename)) for item in src.infolist()]
+    md = next(data for item, data in entries if item.filename == MODEL_DESCRIPTION)
+    root = ET.fromstring(complete_model_description(md, table, record, description))
+    binary = native_binary(root.find("CoSimulation").get("modelIdentifier"))
+    if binary is not None:
+        entries = [e for e in entries if e[0].filename != binary[0].filename] + [binary]
+    guid = content_guid(entries, root)
+    root.set("guid", guid)
+    md = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    entries = [(item, md if item.filename == MODEL_DESCRIPTION else data) for item, data in entries]
+    if binary is not None:
+        entries.append(guid_entry(guid))
+    with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
+        for item, data in entries:
             dst.writestr(item, data)
+
+
+def content_guid(entries: Sequence[tuple[zipfile.ZipInfo, bytes]], root: ET.Element) -> str:
+    """A GUID from an FMU's content: every entry's name and bytes, with the modelDescription
+    ``root`` taken without its GUID and generation time (which pythonfmu draws anew per build)."""
+    normal = copy.deepcopy(root)
+    normal.attrib.pop("guid", None)
+    normal.attrib.pop("generationDateAndTime", None)
+    h = hashlib.sha256(ET.tostring(normal, encoding="UTF-8"))
+    for item, data in sorted(entries, key=lambda e: e[0].filename):
+        if item.filename != MODEL_DESCRIPTION:
+            h.update(b"\0" + item.filename.encode() + b"\0")
+            h.update(data)
+    return str(uuid.UUID(bytes=h.digest()[:16], version=5))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -27,12 +27,13 @@ import math
 import pickle
 from typing import Any, Mapping, Sequence
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
 from wheelrail.cosim.component import SampledComponent
 from wheelrail.errors import ScenarioError, StepRefused
 from wheelrail.model.fmu_variables import CALCULATED, INPUT, OUTPUT, PARAMETER, Value, Var
+from wheelrail.model.scenario import Scenario
 
 _CAUSALITY = {PARAMETER: Fmi2Causality.parameter, INPUT: Fmi2Causality.input, OUTPUT: Fmi2Causality.output,
               CALCULATED: Fmi2Causality.calculatedParameter}
@@ -59,6 +60,13 @@ def input_semantics(name: str) -> str:
         "(for masters that iterate whole steps with rollback). Both give the same trajectory when "
         "the master makes inputs and outputs agree."
     )
+
+
+def scenario_default_experiment() -> DefaultExperiment:
+    """The DefaultExperiment of Track.fmu and Vehicle.fmu: the default scenario's step and
+    end time (:class:`~wheelrail.model.scenario.Scenario`, their one home)."""
+    run = Scenario().to_dict()
+    return DefaultExperiment(start_time=0.0, stop_time=run["tend"], step_size=run["step"])
 
 
 class ComponentSlave(Fmi2Slave):

@@ -19,10 +19,9 @@ import json
 from pathlib import Path
 from typing import Mapping
 
-from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from fmu_src.component_slave import ComponentSlave, input_semantics
+from fmu_src.component_slave import ComponentSlave, input_semantics, scenario_default_experiment
 from wheelrail.choices import parse_choice
 from wheelrail.cosim.component import InputMode
 from wheelrail.cosim.direct import track_component
@@ -54,7 +53,7 @@ class Track(ComponentSlave):
         "coupled through the rail). "
         + input_semantics("P")
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.6, step_size=1e-4)
+    default_experiment = scenario_default_experiment()
 
     def __init__(self, **kwargs) -> None:
         super().__init__(track_variables(configured_contacts(kwargs.get("resources"))), **kwargs)

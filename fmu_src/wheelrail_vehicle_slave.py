@@ -22,9 +22,8 @@ import json
 from pathlib import Path
 from typing import Any, Mapping
 
-from pythonfmu import DefaultExperiment
 
-from fmu_src.component_slave import ComponentSlave, input_semantics
+from fmu_src.component_slave import ComponentSlave, input_semantics, scenario_default_experiment
 from wheelrail.choices import parse_choice
 from wheelrail.cosim.component import InputMode
 from wheelrail.cosim.direct import vehicle_component
@@ -57,7 +56,7 @@ class Vehicle(ComponentSlave):
         "with loss of contact. Input u_rail [m]; outputs P [N] (contact force), w[1..N] [m]. "
         + input_semantics("u_rail")
     )
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.6, step_size=1e-4)
+    default_experiment = scenario_default_experiment()
 
     def __init__(self, **kwargs) -> None:
         config = configured_vehicle(kwargs.get("resources"))

@@ -14,6 +14,7 @@ from fmpy.validation import validate_fmu
 
 from fmu_src.build import build_fmus
 from wheelrail.model.fmu_variables import track_variables, vehicle_variables
+from wheelrail.model.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -43,8 +44,8 @@ def test_model_description(fmu_dir, name):
         assert var.unit == row.unit
         assert var.unit is None or var.unit in units
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
-    de = md.defaultExperiment
-    assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, 0.6, 1e-4)
+    de, s = md.defaultExperiment, Scenario()  # the default scenario's step and end time
+    assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, s.tend, s.step) == (0.0, 0.6, 8e-5)
     assert "sample" in md.description and "step-end" in md.description
 
 

@@ -3,13 +3,16 @@
 * :func:`compile_native_library` ``(model_identifier, out_dir)`` writes
   ``out_dir/<model_identifier>.so``, linked to this interpreter's libpython (``-lpython3.X``,
   with an rpath to its LIBDIR: hosts need no LD_PRELOAD), or returns None with a warning.
+* :func:`native_binary` ``(model_identifier)`` and :func:`guid_entry` ``(guid)``: the zip
+  entries that :mod:`fmu_src.build` writes while it finishes an FMU (one pass);
 * :func:`install_native_library` ``(fmu_path)`` replaces ``binaries/linux64/<id>.so`` in an
   existing .fmu, and adds ``resources/fmi2_python_guid.txt``; False with a warning when it
   cannot (the FMU then keeps pythonfmu's binary).
 
 The library is compiled once per (source hash, Python build) into a cache folder
 (``$WHEELRAIL_NATIVE_CACHE``, default ``<tmp>/wheelrail-fmi2-python-<uid>``), so that
-building several FMUs compiles once.  Standard library only.
+building several FMUs compiles once.  Standard library only, and wheelrail's atomic write
+(:mod:`wheelrail.atomic`) for the cached library and rewritten FMUs.
 """
 from __future__ import annotations
 
@@ -26,6 +29,8 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
+from wheelrail.atomic import atomic_path
+
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "fmi2_python.c"
 HEADER = HERE / "fmi2_types.h"
@@ -33,6 +38,8 @@ HEADER = HERE / "fmi2_types.h"
 GUID_FILE = "fmi2_python_guid.txt"
 #: The FMI 2.0 platform folder this library is built for.
 PLATFORM = "linux64"
+#: The date of the zip entries this module writes (fixed: the same library, the same entry).
+ENTRY_DATE = (2020, 1, 1, 0, 0, 0)
 
 _CFLAGS = ("-std=c11", "-O2", "-Wall", "-Wextra", "-fPIC", "-fvisibility=hidden", "-shared")
 #: nodelete: a host's dlclose never unmaps the library nor libpython, which Python's objects
@@ -113,17 +120,11 @@ def compiled_library() -> Path:
         raise NativeUnavailable(f"the cache folder {folder} belongs to another user (set WHEELRAIL_NATIVE_CACHE)")
     if target.is_file():
         return target
-    fd, tmp_name = tempfile.mkstemp(dir=folder, prefix=".fmi2_python-", suffix=".so")
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
+    with atomic_path(target, mode=0o777) as tmp:  # concurrent builds each write their own temporary
         proc = subprocess.run(_command(tmp), capture_output=True, text=True)
         if proc.returncode != 0:
             detail = (proc.stderr or proc.stdout).strip().splitlines()[:5]
             raise NativeUnavailable("compilation failed: " + " | ".join(detail))
-        os.replace(tmp, target)  # atomic: concurrent builds each write their own temporary
-    finally:
-        tmp.unlink(missing_ok=True)
     return target
 
 
@@ -166,35 +167,48 @@ def _model_description(fmu: zipfile.ZipFile) -> tuple[str, str]:
     return cs.get("modelIdentifier"), root.get("guid", "")
 
 
+def _entry(name: str, mode: int) -> zipfile.ZipInfo:
+    info = zipfile.ZipInfo(name, date_time=ENTRY_DATE)
+    info.external_attr = (0o100000 | mode) << 16  # a regular file with this mode
+    info.compress_type = zipfile.ZIP_DEFLATED
+    return info
+
+
+def native_binary(identifier: str) -> tuple[zipfile.ZipInfo, bytes] | None:
+    """The zip entry ``binaries/linux64/<identifier>.so`` of this library and its bytes; None,
+    with a warning saying why, if it cannot be built here."""
+    try:
+        library = compiled_library()
+    except (NativeUnavailable, OSError) as exc:
+        _fallback(exc)
+        return None
+    return _entry(f"binaries/{PLATFORM}/{identifier}.so", 0o755), library.read_bytes()
+
+
+def guid_entry(guid: str) -> tuple[zipfile.ZipInfo, bytes]:
+    """The zip entry ``resources/fmi2_python_guid.txt`` naming ``guid``, and its bytes."""
+    return _entry(f"resources/{GUID_FILE}", 0o644), (guid + "\n").encode()
+
+
 def install_native_library(fmu_path: Path) -> bool:
     """Replace ``binaries/linux64/<modelIdentifier>.so`` of the FMU ``fmu_path`` by this
-    library and write ``resources/fmi2_python_guid.txt``.  The FMU is rewritten in its
-    folder and swapped in atomically.  False, with a warning, when the library cannot be
-    built (the FMU is then unchanged)."""
+    library and write ``resources/fmi2_python_guid.txt``.  The FMU is rewritten beside itself
+    and swapped in atomically (:func:`wheelrail.atomic.atomic_path`).  False, with a warning,
+    when the library cannot be built (the FMU is then unchanged).  wheelrail's own builds
+    put the library in while they finish the FMU (:mod:`fmu_src.build`), in the same pass."""
     fmu_path = Path(fmu_path)
     with zipfile.ZipFile(fmu_path) as src:
         identifier, guid = _model_description(src)
-    with tempfile.TemporaryDirectory(prefix="fmi2_python_") as tmp:
-        library = compile_native_library(identifier, Path(tmp))
-        if library is None:
-            return False
-        binary = f"binaries/{PLATFORM}/{identifier}.so"
-        guid_name = f"resources/{GUID_FILE}"
-        # ".NAME.*" beside the FMU: the project's pattern for temporaries a killed writer leaves
-        fd, tmp_name = tempfile.mkstemp(dir=fmu_path.parent, prefix=f".{fmu_path.name}.")
-        os.close(fd)
-        os.chmod(tmp_name, fmu_path.stat().st_mode & 0o7777)  # the FMU keeps its mode (not mkstemp's 0600)
-        try:
-            with zipfile.ZipFile(fmu_path) as src, zipfile.ZipFile(tmp_name, "w", zipfile.ZIP_DEFLATED) as dst:
-                for item in src.infolist():
-                    if item.filename not in (binary, guid_name):
-                        dst.writestr(item, src.read(item.filename))
-                info = zipfile.ZipInfo(binary, date_time=(2020, 1, 1, 0, 0, 0))
-                info.external_attr = 0o100755 << 16  # a regular, executable file
-                info.compress_type = zipfile.ZIP_DEFLATED
-                dst.writestr(info, library.read_bytes())
-                dst.writestr(guid_name, guid + "\n")
-            os.replace(tmp_name, fmu_path)
-        finally:
-            Path(tmp_name).unlink(missing_ok=True)
+    binary = native_binary(identifier)
+    if binary is None:
+        return False
+    added = [binary, guid_entry(guid)]
+    names = {info.filename for info, _ in added}
+    with atomic_path(fmu_path) as tmp:
+        with zipfile.ZipFile(fmu_path) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
+            for item in src.infolist():
+                if item.filename not in names:
+                    dst.writestr(item, src.read(item.filename))
+            for info, data in added:
+                dst.writestr(info, data)
     return True

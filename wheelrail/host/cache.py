@@ -5,17 +5,20 @@ cache built on demand.
 FMUs are checked against the scenario by their build records (refused with
 :class:`~wheelrail.errors.InterfaceError` when built for another vehicle), and the cache
 key holds the digest of the sources and of the vehicle (its chain length, or the contents
-of its vehicle file).  Builds land atomically, so parallel runs may share the cache.
+of its vehicle file).  Each build is published as a whole folder
+(:func:`wheelrail.atomic.publish_folder`): built under a hidden name, renamed into place,
+never replaced once there.  Parallel runs on an empty cache may each build; the first to
+publish wins, and every run then uses that one folder.  The FMUs' GUIDs follow their content,
+so two builds of the same sources and scenario are the same FMU anyway.
 """
 from __future__ import annotations
 
-import os
-import shutil
-import tempfile
 from pathlib import Path
+from typing import Callable
 
 from fmu_src.build import build_scenario_fmus, build_track_fmu, source_digest
 
+from ..atomic import cache_root, publish_folder
 from ..errors import ScenarioError
 from ..model.build_record import BuildRecord
 from ..model.scenario import Scenario
@@ -25,17 +28,24 @@ FMU_NAMES = ("Track.fmu", "Vehicle.fmu")
 
 
 def default_fmu_cache() -> Path:
-    """$WHEELRAIL_CACHE, else $XDG_CACHE_HOME/wheelrail, else ~/.cache/wheelrail; plus /fmus."""
-    base = os.environ.get("WHEELRAIL_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "wheelrail"
-    )
-    return Path(base) / "fmus"
+    """``fmus`` in the cache root (:func:`wheelrail.atomic.cache_root`)."""
+    return cache_root() / "fmus"
 
 
 def _cache_folder(scenario: Scenario, source: str) -> Path:
     wanted = BuildRecord.vehicle_of(scenario)
     kind = f"N{wanted.n_dofs}" if not wanted.vehicle_digest else f"V{wanted.vehicle_digest}"
     return default_fmu_cache() / f"{source}-{kind}"
+
+
+def _cached(folder: Path, names: tuple[str, ...], build: Callable[[Path], object]) -> tuple[Path, ...]:
+    """The files ``names`` of the cache ``folder``, published by ``build(tmp)`` if absent."""
+    publish_folder(folder, build)
+    paths = tuple(folder / name for name in names)
+    missing = [p.name for p in paths if not p.is_file()]
+    if missing:  # not one of this code's folders (they are published whole)
+        raise ScenarioError(f"the FMU cache folder {folder} has no {', '.join(missing)}: delete the folder")
+    return paths
 
 
 def check_fmus(scenario: Scenario, track: Path, vehicle: Path, source: str | None = None) -> None:
@@ -52,17 +62,8 @@ def _ensure_track(n_contacts: int, fmu_dir: str | Path | None, source: str) -> P
             raise ScenarioError(f"--fmu-dir {str(fmu_dir)!r} holds no {track.name}")
         check_build(track, BuildRecord("Track", contacts=n_contacts), source)
         return track
-    d = default_fmu_cache() / f"{source}-T{n_contacts}"
-    if not (d / FMU_NAMES[0]).is_file():
-        d.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=".build-", dir=d.parent))
-        try:
-            build_track_fmu(tmp / FMU_NAMES[0], n_contacts)
-            d.mkdir(parents=True, exist_ok=True)
-            os.replace(tmp / FMU_NAMES[0], d / FMU_NAMES[0])
-        finally:
-            shutil.rmtree(tmp, ignore_errors=True)
-    return d / FMU_NAMES[0]
+    folder = default_fmu_cache() / f"{source}-T{n_contacts}"
+    return _cached(folder, FMU_NAMES[:1], lambda tmp: build_track_fmu(tmp / FMU_NAMES[0], n_contacts))[0]
 
 
 def ensure_fmus(scenario: Scenario, fmu_dir: str | Path | None = None) -> tuple[Path, Path]:
@@ -80,16 +81,6 @@ def ensure_fmus(scenario: Scenario, fmu_dir: str | Path | None = None) -> tuple[
                 raise ScenarioError(f"--fmu-dir {str(d)!r} holds no {path.name}")
         check_fmus(scenario, track, vehicle, source)
         return track, vehicle
-    d = _cache_folder(scenario, source)
-    track, vehicle = (d / name for name in FMU_NAMES)
-    if not (track.is_file() and vehicle.is_file()):
-        d.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=".build-", dir=d.parent))
-        try:
-            build_scenario_fmus(scenario, tmp)
-            d.mkdir(parents=True, exist_ok=True)
-            for name in FMU_NAMES:
-                os.replace(tmp / name, d / name)
-        finally:
-            shutil.rmtree(tmp, ignore_errors=True)
+    track, vehicle = _cached(_cache_folder(scenario, source), FMU_NAMES,
+                             lambda tmp: build_scenario_fmus(scenario, tmp))
     return track, vehicle

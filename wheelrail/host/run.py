@@ -8,8 +8,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-from fmpy import read_model_description
-
 from ..choices import parse_choice
 from vehicle_model.vehicle import force_names
 
@@ -24,7 +22,7 @@ from ..model.choices import Backend
 from ..model.fmu_parameters import track_parameters, track_trailing, vehicle_parameters
 from ..model.scenario import Scenario
 from .cache import ensure_fmus
-from .fmpy_subsystem import FMUSubsystem
+from .fmpy_subsystem import ExtractedFMU, FMUSubsystem
 from .foreign_vehicle import Prepared, check_explicit_run, prepare
 from .interface import check_contact_positions, check_track_interface, check_vehicle_interface, vehicle_offsets
 
@@ -43,19 +41,30 @@ def fmu_subsystems(
     scenario: Scenario, input_mode: InputMode, fmu_dir: str | Path | None = None
 ) -> tuple[FMUSubsystem, FMUSubsystem]:
     """Check the FMUs (build records and interfaces), then instantiate and parameterise both
-    for ``scenario`` (in initialisation mode)."""
+    for ``scenario`` (in initialisation mode).  Each FMU is extracted once and its
+    modelDescription read once (:class:`~wheelrail.host.fmpy_subsystem.ExtractedFMU`)."""
     track_path, vehicle_path = ensure_fmus(scenario, fmu_dir)
     needs_state = input_mode is InputMode.STEP_END  # the step iteration rolls back
     track_params, vehicle_params = track_parameters(scenario, input_mode), vehicle_parameters(scenario, input_mode)
     n = scenario.n_contacts
-    vehicle_md = read_model_description(str(vehicle_path))
-    check_track_interface(read_model_description(str(track_path)), needs_state, track_params, n)
-    check_vehicle_interface(vehicle_md, scenario.n_masses, needs_state, vehicle_params, n)
-    check_contact_positions(track_path.name, track_trailing(track_params), vehicle_path.name,
-                            vehicle_offsets(vehicle_md))
-    track = FMUSubsystem(track_path, force_names(n), track_params, "Track", scenario.tend)
+    track_fmu = ExtractedFMU.open(track_path)
     try:
-        vehicle = FMUSubsystem(vehicle_path, rail_names(n), vehicle_params, "Vehicle", scenario.tend)
+        vehicle_fmu = ExtractedFMU.open(vehicle_path)
+    except BaseException:
+        track_fmu.remove()
+        raise
+    try:
+        check_track_interface(track_fmu.md, needs_state, track_params, n)
+        check_vehicle_interface(vehicle_fmu.md, scenario.n_masses, needs_state, vehicle_params, n)
+        check_contact_positions(track_path.name, track_trailing(track_params), vehicle_path.name,
+                                vehicle_offsets(vehicle_fmu.md))
+        track = FMUSubsystem(track_fmu, force_names(n), track_params, "Track", scenario.tend)
+    except BaseException:
+        track_fmu.remove()
+        vehicle_fmu.remove()
+        raise
+    try:
+        vehicle = FMUSubsystem(vehicle_fmu, rail_names(n), vehicle_params, "Vehicle", scenario.tend)
     except BaseException:
         track.terminate()
         raise
@@ -75,9 +84,13 @@ def vehicle_fmu_subsystems(
     else:
         track_path, _ = ensure_fmus(scenario, fmu_dir)
         track_params = track_parameters(scenario, input_mode)
-        check_track_interface(read_model_description(str(track_path)), input_mode is InputMode.STEP_END,
-                              track_params, n)
-        track = FMUSubsystem(track_path, force_names(n), track_params, "Track", scenario.tend)
+        track_fmu = ExtractedFMU.open(track_path)
+        try:
+            check_track_interface(track_fmu.md, input_mode is InputMode.STEP_END, track_params, n)
+        except BaseException:
+            track_fmu.remove()
+            raise
+        track = FMUSubsystem(track_fmu, force_names(n), track_params, "Track", scenario.tend)
     try:
         return track, prepared.vehicle(scenario.tend)
     except BaseException:

@@ -5,12 +5,13 @@ A car's far offsets (15-20 m) take ~100 pole pairs each and 5-7 s of vector fitt
 this module across processes: ``wheelrail run``, sweeps and every Track.fmu instantiation
 (the FMU builds its track through :func:`wheelrail.model.assemble.track_setup`).
 
-One ``.npz`` per fit in ``$WHEELRAIL_CACHE/fits`` (default ``~/.cache/wheelrail/fits``, as the
-FMU cache), named by a digest of everything the fit depends on: the track parameters, v, the
-offset, the tolerance and the source of the fitting code, so a changed fit never comes from
-an old file.  Files land atomically; one that cannot be read as a stable fit is refitted and
-replaced; a folder that cannot be written only costs the refit.  ``WHEELRAIL_FIT_CACHE=off``
-turns the disk cache off.
+One ``.npz`` per fit in ``fits`` of the cache root (:func:`wheelrail.atomic.cache_root`:
+``$WHEELRAIL_CACHE``, default ``~/.cache/wheelrail``, shared with the FMU cache), named by a
+digest of everything the fit depends on: the track parameters, v, the offset, the tolerance
+and the source of the fitting code, so a changed fit never comes from an old file.  Files
+land atomically; one that cannot be read as a stable fit is refitted and replaced; a folder
+that cannot be written only costs the refit.  ``WHEELRAIL_FIT_CACHE=off`` turns the disk
+cache off.
 """
 from __future__ import annotations
 
@@ -29,7 +30,7 @@ import track_model
 from track_model.multi_contact import DEFAULT_COUPLING_TOL, OffsetFit, fit_offset_receptance
 from track_model.params import TrackParams
 
-from ..atomic import atomic_write_bytes
+from ..atomic import atomic_write_bytes, cache_root
 
 #: Environment variable: "off" disables the disk cache.
 FIT_CACHE_ENV = "WHEELRAIL_FIT_CACHE"
@@ -38,13 +39,11 @@ _FIT_SOURCES = ("multi_contact.py", "realisation.py", "offset_receptance.py", "r
 
 
 def fit_cache_dir() -> Path | None:
-    """$WHEELRAIL_CACHE/fits (else $XDG_CACHE_HOME/wheelrail/fits, else ~/.cache/wheelrail/fits);
-    None when $WHEELRAIL_FIT_CACHE is "off"."""
+    """``fits`` in the cache root (:func:`wheelrail.atomic.cache_root`); None when
+    $WHEELRAIL_FIT_CACHE is "off"."""
     if os.environ.get(FIT_CACHE_ENV, "").strip().lower() == "off":
         return None
-    base = os.environ.get("WHEELRAIL_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "wheelrail")
-    return Path(base) / "fits"
+    return cache_root() / "fits"
 
 
 @functools.cache

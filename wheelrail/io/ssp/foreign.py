@@ -14,17 +14,18 @@ offset checked against the declared units), the rest of the map from the annotat
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import io
 import math
 import os
 import re
-import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 from typing import Any, Mapping
 
+from ...atomic import atomic_write_bytes
 from ...errors import ScenarioError
 from ...model.build_record import BuildRecord
 from ...model.fmu_parameters import TRACK, VEHICLE
@@ -38,14 +39,26 @@ CARRIED = (PARAMETERS_KEY,)
 FACTOR_RTOL = 1e-12
 
 
-def _interface(scenario: Scenario) -> Any:
-    """The checked interface of the scenario's vehicle FMU (host.interface)."""
+def model_description(fmu: str | Path) -> Any:
+    """fmpy's ModelDescription of the FMU file ``fmu``, parsed once per file version (an
+    export reads it for the interface, the units and the connections)."""
+    stat = os.stat(fmu)
+    return _parsed(str(Path(fmu).resolve()), stat.st_mtime_ns, stat.st_size)
+
+
+@functools.lru_cache(maxsize=8)
+def _parsed(path: str, mtime_ns: int, size: int) -> Any:
     from fmpy import read_model_description
 
+    return read_model_description(path)
+
+
+def _interface(scenario: Scenario) -> Any:
+    """The checked interface of the scenario's vehicle FMU (host.interface)."""
     from ...host.interface import check_vehicle_fmu_interface
 
     path = Path(scenario.vehicle_fmu)
-    return check_vehicle_fmu_interface(read_model_description(str(path)), path.name, scenario.vehicle_fmu_spec(),
+    return check_vehicle_fmu_interface(model_description(path), path.name, scenario.vehicle_fmu_spec(),
                                        scenario.vehicle_fmu_parameters)
 
 
@@ -76,9 +89,7 @@ def add_transformation(connection: ET.Element, factor: float, offset: float, ssc
 
 def unit_factors(scenario: Scenario) -> dict[str, dict[str, str]]:
     """factor and offset of their FMU's units that have them (for the SSD's unit definitions)."""
-    from fmpy import read_model_description
-
-    md = read_model_description(str(scenario.vehicle_fmu))
+    md = model_description(scenario.vehicle_fmu)
     out = {}
     for unit in md.unitDefinitions:
         b = unit.baseUnit
@@ -118,11 +129,7 @@ def store(fmu: bytes, name: str) -> Path:
     folder = default_fmu_cache() / f"vehicle-fmu-{hashlib.sha256(fmu).hexdigest()[:16]}"
     path = folder / name
     if not path.is_file():
-        folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".part")
-        with os.fdopen(fd, "wb") as f:
-            f.write(fmu)
-        os.replace(tmp, path)
+        atomic_write_bytes(path, fmu)
     return path
 
 
@@ -145,8 +152,6 @@ def vehicle_fmu_keys(
 ) -> dict[str, Any]:
     """The vehicle FMU's scenario keys of an SSP: ``names`` maps component names to TRACK or
     VEHICLE; ``values`` are the vehicle component's parameter values; ``n_contacts`` the track's."""
-    from fmpy import read_model_description
-
     from ...host.interface import unit_conversion
 
     found: dict[tuple[str, str], tuple[str, float, float]] = {}
@@ -161,7 +166,7 @@ def vehicle_fmu_keys(
             raise ScenarioError(f"SSP connection {what}: a second connection to {track_end}")
         found[(end, track_end)] = (theirs, *_transformation(conn, ssc, what))
     stored = store(fmu, str(annotation.get("vehicle_fmu") or "Vehicle.fmu"))
-    md = read_model_description(str(stored))
+    md = model_description(stored)
     variables = {v.name: v for v in md.modelVariables}
     vmap = dict(annotation.get(MAP_KEY) or {})
     forces, rails = [], []
