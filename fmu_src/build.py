@@ -38,7 +38,7 @@ from pythonfmu import FmuBuilder
 
 from wheelrail import __version__
 from wheelrail.atomic import atomic_path, remove_stale
-from wheelrail.model.build_record import CHAIN, FILE, BuildRecord
+from wheelrail.model.build_record import CHAIN, FILE, MODEL_DESCRIPTION, BuildRecord
 from wheelrail.model.fmu_variables import (
     LINEAR_CONFIG, TRACK_CONFIG, VEHICLE_CONFIG, Var, linear_vehicle_variables, track_variables, vehicle_variables,
 )
@@ -67,7 +67,6 @@ COUPLED_VEHICLE_FILE = "wheelrail_coupled_vehicle.toml"
 #: FMU options: the slaves save and restore their full state, serialisable with pickle.
 OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
 _IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc")
-MODEL_DESCRIPTION = "modelDescription.xml"
 
 
 def source_digest() -> str:

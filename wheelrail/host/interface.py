@@ -13,14 +13,12 @@ raises a one-line :class:`~wheelrail.errors.InterfaceError` naming the FMU file 
 from __future__ import annotations
 
 import logging
-import xml.etree.ElementTree as ET
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from ..errors import InterfaceError
-from ..model.build_record import BuildRecord
+from ..model.build_record import BuildRecord, model_description_root
 
 log = logging.getLogger(__name__)
 
@@ -90,16 +88,7 @@ def check_vehicle_interface(
 def read_build_record(fmu: str | Path) -> BuildRecord | None:
     """The build record in an FMU's modelDescription.xml (None: not built by wheelrail)."""
     path = Path(fmu)
-    try:
-        with zipfile.ZipFile(path) as archive:
-            root = ET.fromstring(archive.read("modelDescription.xml"))
-    except zipfile.BadZipFile:
-        raise InterfaceError(f"{path.name} is not an FMU (not a zip archive)") from None
-    except KeyError:
-        raise InterfaceError(f"{path.name} is not an FMU (no modelDescription.xml)") from None
-    except ET.ParseError as exc:
-        raise InterfaceError(f"{path.name}: invalid modelDescription.xml: {exc}") from None
-    return BuildRecord.from_model_description(root)
+    return BuildRecord.from_model_description(model_description_root(path, path.name, InterfaceError))
 
 
 def check_build(fmu: str | Path, wanted: BuildRecord, source: str | None = None) -> None:

@@ -7,12 +7,17 @@ needs (:meth:`BuildRecord.mismatch`) and refuses FMUs built for another vehicle.
 """
 from __future__ import annotations
 
+import io
 import xml.etree.ElementTree as ET
+import zipfile
 from dataclasses import asdict, dataclass, fields
+from pathlib import Path
 
+from ..errors import ScenarioError
 from .scenario import Scenario
 
 TOOL = "wheelrail"
+MODEL_DESCRIPTION = "modelDescription.xml"
 #: What a Vehicle FMU can be built as.
 CHAIN, FILE = "chain", "file"
 
@@ -74,3 +79,19 @@ class BuildRecord:
             if key in types:
                 values[key] = int(text) if types[key] == "int" else text
         return cls(**values)
+
+
+def model_description_root(fmu: bytes | str | Path, what: str, error: type[ScenarioError] = ScenarioError) -> ET.Element:
+    """The parsed modelDescription.xml of an FMU (its path or its bytes), for what fmpy's
+    ``read_model_description`` does not keep (the build record); ``error`` (a ScenarioError,
+    e.g. InterfaceError) naming ``what`` if it is not an FMU."""
+    source = io.BytesIO(fmu) if isinstance(fmu, bytes) else fmu
+    try:
+        with zipfile.ZipFile(source) as archive:
+            return ET.fromstring(archive.read(MODEL_DESCRIPTION))
+    except zipfile.BadZipFile:
+        raise error(f"{what} is not an FMU (not a zip archive)") from None
+    except KeyError:
+        raise error(f"{what} is not an FMU (no {MODEL_DESCRIPTION})") from None
+    except ET.ParseError as exc:
+        raise error(f"{what}: invalid {MODEL_DESCRIPTION}: {exc}") from None

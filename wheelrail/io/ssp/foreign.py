@@ -16,18 +16,16 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import io
 import math
 import os
 import re
 import xml.etree.ElementTree as ET
-import zipfile
 from pathlib import Path
 from typing import Any, Mapping
 
 from ...atomic import atomic_write_bytes
 from ...errors import ScenarioError
-from ...model.build_record import BuildRecord
+from ...model.build_record import BuildRecord, model_description_root
 from ...model.fmu_parameters import TRACK, VEHICLE
 from ...model.scenario import Scenario
 from ...model.vehicle_fmu import MAP_KEY, PARAMETERS_KEY
@@ -111,8 +109,7 @@ def is_vehicle_fmu(fmu: bytes) -> bool:
     """Whether the FMU ``fmu`` is another tool's, not wheelrail's Vehicle.fmu: it has no wheelrail
     build record, and is not a wheelrail Vehicle.fmu of a version before the records (model
     identifier "Vehicle" with the parameter ``input_mode``)."""
-    with zipfile.ZipFile(io.BytesIO(fmu)) as archive:
-        root = ET.fromstring(archive.read("modelDescription.xml"))
+    root = model_description_root(fmu, "the SSP's vehicle FMU")
     if BuildRecord.from_model_description(root) is not None:
         return False
     cs = root.find("CoSimulation")
