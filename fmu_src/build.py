@@ -261,7 +261,7 @@ def content_guid(entries: Sequence[tuple[zipfile.ZipInfo, bytes]], root: ET.Elem
         if item.filename != MODEL_DESCRIPTION:
             h.update(b"\0" + item.filename.encode() + b"\0")
             h.update(data)
-    return str(uuid.UUID(bytes=h.digest()[:16], version=5))
+    return str(uuid.UUID(bytes=h.digest()[:16], version=5))  # name-based layout, SHA-256 of the content
 
 
 def main(argv: Sequence[str] | None = None) -> int:
