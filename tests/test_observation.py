@@ -51,6 +51,23 @@ def test_from_rest_a_slow_load_settles_onto_the_line():
     assert np.abs(res.w[late]).max() == pytest.approx(P0 * alpha0(TABLE1, v), rel=1e-3)
 
 
+def test_uneven_steps_are_exact_for_a_constant_load():
+    """The modal step is exact for a constant load whatever h: the same bound as with even steps
+    on steps of 0.5-3 ms in random order (each distinct h gets its own step coefficients);
+    progress reports every step once."""
+    v = 20.0
+    rng = np.random.default_rng(7)
+    t = np.concatenate(([0.0], np.cumsum(rng.uniform(0.5e-3, 3e-3, 900))))
+    x = np.array([25.0, 28.0])
+    seen = []
+    res = observe(TABLE1, v, [0.0], t, np.full((t.size, 1), P0), x, preload=False,
+                  grid=RingGrid(length=400.0, k_max_beta=15.0), progress=seen.append)
+    late = t >= 1.0
+    w_ref = P0 * deflection_line(TABLE1, v, x[None, :] - v * t[late, None])
+    assert np.abs(res.w[late] - w_ref).max() <= 2e-5 * np.abs(w_ref).max()
+    assert sum(seen) == t.size - 1
+
+
 def test_hetenyi_static_load():
     # G_P = 0, c = 0 and v = 1 cm/s: Hetényi's problem up to rho v^2 terms (~1e-9); 1e-6
     params = TrackParams(G_P=0.0, c=0.0)

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -103,15 +104,22 @@ def _static_kernel(params: TrackParams):
 
 def observe(
     params: TrackParams, v: float, trailing, t, P, x_obs, *, preload: bool = True,
-    grid: RingGrid = RingGrid(),
+    grid: RingGrid = RingGrid(), progress: Callable[[int], None] | None = None,
 ) -> ObservationResult:
     """w(x_obs, t_n) [m] and M(x_obs, t_n) [N.m] from contact forces P[n, j] [N] at times t[n]
     [s], contacts at x_j(t) = v t - a_j (``trailing`` = a_j [m]), forces linear between samples.
 
     preload=True starts from the steady state under P[0] moving forever (the steady bowl);
     False from a rail at rest with P[0] applied suddenly at t[0].  Cost per step O(N (n_c +
-    n_obs)), N = k_max L/2pi modes (~5000 by default).  Raises ``ValueError`` if a contact comes
-    farther than L/4 from an observation point (its ring image would be closer than 3L/4).
+    n_obs)), N = k_max L/2pi modes (~5000 by default); ``progress(n)`` is called after every
+    block of n steps.  Raises ``ValueError`` if a contact comes farther than L/4 from an
+    observation point (its ring image would be closer than 3L/4).
+
+    The modes are stepped in the convected variable u = e^{i k v t} y, whose step has no
+    phase (u(t+h) = e^{(mu + i k v) h} u(t) + h [(phi1 - phi2)(z) C(P(t)) + phi2(z) C(P(t+h))],
+    the module docstring's step times e^{i k v (t+h)}); the phase e^{-i k v t} enters
+    the outputs only, rotated by e^{-i k v h} per step and recomputed exactly every
+    PHASE_REFRESH steps (the rotation's rounding stays below PHASE_REFRESH x 1e-16).
     """
     v = check_speed(params, v)
     a = check_trailing(trailing)
@@ -121,42 +129,96 @@ def observe(
     if span > L / 4:
         raise ValueError(f"`length` of the ring grid must be >= 4 x {span:.4g} m (the farthest "
                          f"contact-observation distance), got {L!r} m")
-    rho, EI, gamma = params.rho, params.EI, params.c / (2.0 * params.rho)
-    k = grid.wavenumbers(params)
-    kappa = EI * k**4 + params.K1 * k**2 + params.K0
-    root = np.sqrt(gamma**2 - kappa / rho + 0j)
-    mu = np.stack((-gamma + root, -gamma - root))  # (2, N)
-    if np.any(np.abs(mu[0] - mu[1]) < 1e-10 * np.abs(mu[0])):
-        raise ValueError("a wavenumber mode is critically damped; change `length` slightly")
-    to_q = 1.0 / (rho * (mu[0] - mu[1]))
-    lam = -1j * k * v
-    Ea = np.exp(1j * np.outer(k, a))  # C(P) = Ea @ P
-    wts = np.full(k.size, 2.0 / L)
-    wts[0] = 1.0 / L
-    Wx = wts * np.exp(1j * np.outer(x, k))  # (n_obs, N)
-    Mx = EI * Wx * k**2
-    static = _static_kernel(params)
-
-    def outputs(n: int, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        f = np.exp(lam * t[n]) * (Ea @ P[n])
-        r = (y[0] - y[1]) * to_q - f / kappa
-        w_s, M_s = static(x[:, None] - (v * t[n] - a)[None, :])
-        return (Wx @ r).real + w_s @ P[n], (Mx @ r).real + M_s @ P[n]
-
-    f0 = np.exp(lam * t[0]) * (Ea @ P[0])
-    y = f0 / (lam - mu) if preload else np.zeros((2, k.size), dtype=complex)
-    w, M = np.empty((t.size, x.size)), np.empty((t.size, x.size))
-    w[0], M[0] = outputs(0, y)
-    cache: dict[float, tuple] = {}
-    C_prev = Ea @ P[0]
-    for n in range(t.size - 1):
-        h = float(t[n + 1] - t[n])
-        if h not in cache:
-            phi1, phi2 = _phi12((mu - lam) * h)
-            cache[h] = (np.exp(mu * h), h * (phi1 - phi2), h * phi2)
-        E, G0, G1 = cache[h]
-        C_next = Ea @ P[n + 1]
-        y = E * y + np.exp(lam * t[n + 1]) * (G0 * C_prev + G1 * C_next)
-        C_prev = C_next
-        w[n + 1], M[n + 1] = outputs(n + 1, y)
+    out = _ModalRing(params, v, a, x, grid).outputs(t, P, preload, progress)
+    n_obs = x.size
+    w_s, M_s = _static_kernel(params)(x[None, :, None] - (v * t[:, None, None] - a[None, None, :]))
+    w = out[:, :n_obs] + np.einsum("toj,tj->to", w_s, P)
+    M = out[:, n_obs:] + np.einsum("toj,tj->to", M_s, P)
     return ObservationResult(t, x, w, M)
+
+
+#: The output phase e^{-i k v t_n} is recomputed by exp every this many steps (between, it is
+#: rotated by one multiplication per step: rounding grows by ~1e-16 a step, so < 1e-13).
+PHASE_REFRESH = 512
+#: Steps per block: the block's forces and outputs are each one contraction (einsum's own
+#: loops: a threaded BLAS is many times slower on these thin products when the machine is
+#: loaded); 64 x N complex (5 MB at N = 5000) per block array.
+BLOCK = 64
+
+
+class _ModalSteps:
+    """The exact first-order-hold step of the convected modes for a step h [s], by h: the decay
+    A = e^{z}, the hold weights h (phi1 - phi2)(z) and h phi2(z) scaled by to_q, z = (mu + i k v) h,
+    and the phase rotation e^{-i k v h}; computed once per distinct h."""
+
+    def __init__(self, rate: np.ndarray, to_q: np.ndarray, lam: np.ndarray) -> None:
+        self.rate, self.to_q, self.lam = rate, to_q, lam
+        self._cache: dict[float, tuple[np.ndarray, ...]] = {}
+
+    def __call__(self, h: float) -> tuple[np.ndarray, ...]:
+        hit = self._cache.get(h)
+        if hit is None:
+            phi1, phi2 = _phi12(self.rate * h)
+            hit = (np.exp(self.rate * h), h * (phi1 - phi2) * self.to_q, h * phi2 * self.to_q, np.exp(self.lam * h))
+            self._cache[h] = hit
+        return hit
+
+
+class _ModalRing:
+    """The ring's wavenumber modes (module docstring) for contacts trailing by ``a`` [m] and
+    gauges at ``x`` [m]: :meth:`outputs` steps them through a force history."""
+
+    def __init__(self, params: TrackParams, v: float, a: np.ndarray, x: np.ndarray, grid: RingGrid) -> None:
+        rho, EI, gamma = params.rho, params.EI, params.c / (2.0 * params.rho)
+        k = grid.wavenumbers(params)
+        kappa = EI * k**4 + params.K1 * k**2 + params.K0
+        root = np.sqrt(gamma**2 - kappa / rho + 0j)
+        mu = np.stack((-gamma + root, -gamma - root))  # (2, N)
+        if np.any(np.abs(mu[0] - mu[1]) < 1e-10 * np.abs(mu[0])):
+            raise ValueError("a wavenumber mode is critically damped; change `length` slightly")
+        self.to_q = 1.0 / (rho * (mu[0] - mu[1]))
+        self.mu, self.lam = mu, -1j * k * v
+        self.Ea = np.exp(1j * np.outer(k, a))  # C(P) = Ea @ P
+        self.Ea_ri = np.concatenate((self.Ea.real.T, self.Ea.imag.T), axis=1)  # (n_c, 2N): C's parts
+        wts = np.full(k.size, 2.0 / grid.length)
+        wts[0] = 1.0 / grid.length
+        Wx = wts * np.exp(1j * np.outer(x, k))  # (n_obs, N)
+        self.WM = np.concatenate((Wx, EI * Wx * k**2))  # w rows, then M rows
+        self.WM_kappa = self.WM / kappa
+        self.steps = _ModalSteps(mu - self.lam, self.to_q, self.lam)
+
+    def outputs(self, t: np.ndarray, P: np.ndarray, preload: bool,
+                progress: Callable[[int], None] | None) -> np.ndarray:
+        """The dynamic remainder's (w rows, M rows) at every t[n]: (n_t, 2 n_obs)."""
+        n_k, lam = self.lam.size, self.lam
+        s = (self.Ea @ P[0] / (lam - self.mu)) * self.to_q if preload else np.zeros((2, n_k), dtype=complex)
+        out = np.empty((t.size, self.WM.shape[0]))
+        phase = np.exp(lam * t[0])
+        C_prev = None
+        for b0 in range(0, t.size, BLOCK):
+            b1 = min(b0 + BLOCK, t.size)
+            ri = np.einsum("tj,jk->tk", P[b0:b1], self.Ea_ri)  # C(P_n) of the block's points
+            C = ri[:, :n_k] + 1j * ri[:, n_k:]
+            D = np.empty_like(C)  # (s+ - s-) at each point of the block
+            Phi = np.empty_like(C)  # e^{-i k v t_n}
+            for i, n in enumerate(range(b0, b1)):
+                if n > 0:
+                    s, phase = self._step(s, phase, C_prev, C[i], t, n)
+                np.subtract(s[0], s[1], out=D[i])
+                Phi[i] = phase
+                C_prev = C[i]
+            D *= Phi
+            Phi *= C  # C_prev (a row of C) is still needed
+            out[b0:b1] = (np.einsum("tk,ok->to", D, self.WM) - np.einsum("tk,ok->to", Phi, self.WM_kappa)).real
+            if progress is not None:
+                progress(b1 - b0 - (b0 == 0))
+        return out
+
+    def _step(self, s: np.ndarray, phase: np.ndarray, C0: np.ndarray, C1: np.ndarray, t: np.ndarray,
+              n: int) -> tuple[np.ndarray, np.ndarray]:
+        """s and the phase from t[n-1] to t[n], forces C0 -> C1 (s updated in place)."""
+        A, G0, G1, rotate = self.steps(float(t[n] - t[n - 1]))
+        s *= A
+        s += G0 * C0
+        s += G1 * C1
+        return s, (np.exp(self.lam * t[n]) if n % PHASE_REFRESH == 0 else phase * rotate)

@@ -11,6 +11,7 @@ step's cost, while after the run it is one vectorised pass over the history.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -35,8 +36,10 @@ class GaugeSeries:
     M: np.ndarray
 
 
-def gauges(scenario: Scenario, result: SimulationResult) -> GaugeSeries | None:
-    """The gauges' series of a run, or None without ``x_obs``."""
+def gauges(scenario: Scenario, result: SimulationResult,
+           progress: Callable[[int], None] | None = None) -> GaugeSeries | None:
+    """The gauges' series of a run, or None without ``x_obs``; ``progress(n)`` after n more
+    steps of the dynamic track's history."""
     if not scenario.x_obs:
         return None
     P = result.P.T if result.P.ndim == 2 else result.P[:, None]
@@ -52,5 +55,5 @@ def gauges(scenario: Scenario, result: SimulationResult) -> GaugeSeries | None:
     span = float(np.abs(x[None, :, None] - (scenario.v * result.t[:, None, None] - a[None, None, :])).max())
     grid = RingGrid(length=max(RingGrid().length, RING_MARGIN * span * 1.01))
     obs = observe(scenario.track_params(), scenario.v, scenario.trailing, result.t, P, scenario.x_obs,
-                  preload=scenario.initial == InitialState.STATIC, grid=grid)
+                  preload=scenario.initial == InitialState.STATIC, grid=grid, progress=progress)
     return GaugeSeries(tuple(scenario.x_obs), obs.w.T.copy(), obs.M.T.copy())
