@@ -9,10 +9,11 @@ P_end, h) -> state``, plus the compliance d u(t + h) / d P_end a coupling solver
 
 * :class:`QuasiStaticMultiResponse`: u = A P, A_ij = alpha(0; v, xi_i - xi_j) (Eq. 5-6).
 * :class:`DynamicMultiResponse`: one stable rational fit per distinct offset (at most
-  n(n-1)+1), relaxed vector fitting (Gustavsen & Semlyen 1999) as in
-  :mod:`track_model.realisation`, with h(xi, 0) = 0 and the static value alpha(0; v, xi)
-  imposed exactly; each pair (i, j) carries the modes of its offset driven by P_j, advanced
-  exactly for P linear over a step: O(number of modes) per step, no history.
+  n(n-1)+1), the pole–residue model of :mod:`track_model.pole_residue` (relaxed vector
+  fitting, Gustavsen & Semlyen 1999) as in :mod:`track_model.realisation`, with h(xi, 0) = 0
+  and the static value alpha(0; v, xi) imposed exactly; each pair (i, j) carries the modes
+  of its offset driven by P_j, advanced exactly for P linear over a step: O(number of modes)
+  per step, no history.
 
 Offsets xi != 0: alpha(Omega; v, xi) ~ e^{i k(Omega) xi} oscillates in Omega, with
 |xi| sqrt(Omega/a)/2pi turns up to Omega (a = sqrt(EI/rho)): the Euler–Bernoulli beam's
@@ -46,15 +47,15 @@ from .offset_receptance import (
     deflection_line,
     receptance_matrix,
 )
-from .params import TrackParams, check_positive, check_speed
-from .realisation import (
-    DEFAULT_TOL,
-    _band,
-    _phi12,
-    _relocate,
-    _residues,
-    fit_receptance,
+from .params import TrackParams, check_speed
+from .pole_residue import (
+    PoleResidueFit,
+    constrained_residues,
+    foh_coefficients,
+    frozen,
+    relocate_poles,
 )
+from .realisation import DEFAULT_TOL, _band, fit_receptance
 from .receptance import alpha0
 
 #: Default tolerance of the cross terms, relative to alpha(0; v): 1e-4 keeps each coupling's
@@ -70,8 +71,8 @@ _MAX_ATTEMPTS = 10  # attempts per offset (VF from ~turns + 40 pairs: it converg
 
 
 @dataclass(frozen=True, eq=False)
-class OffsetFit:
-    """alpha(Omega; v, xi) ~ sum r_j/(i Omega - p_j) (+ conjugates where mult = 2) [m/N].
+class OffsetFit(PoleResidueFit):
+    """The fit of alpha(Omega; v, xi) between contacts at offset xi (:func:`fit_offset_receptance`).
 
     xi           offset [m] (receiver minus source, moving frame)
     static       alpha(0; v, xi) [m/N], reproduced exactly; sum r = 0 (h(xi, 0) = 0)
@@ -82,9 +83,6 @@ class OffsetFit:
     """
 
     xi: float
-    poles: np.ndarray
-    residues: np.ndarray
-    mult: np.ndarray
     static: float
     alpha_ref: float
     alpha_error: float
@@ -93,50 +91,8 @@ class OffsetFit:
 
     @property
     def dropped(self) -> bool:
+        """No poles: the coupling is neglected (its size ``sup_alpha`` bounds the error)."""
         return self.poles.size == 0
-
-    def receptance(self, Omega: np.ndarray | complex) -> np.ndarray:
-        """Fitted alpha at Omega [rad/s]."""
-        s = 1j * np.asarray(Omega, dtype=complex)[..., None]
-        p, r = self.poles, self.residues
-        both = r / (s - p) + np.where(self.mult == 2, np.conj(r) / (s - np.conj(p)), 0.0)
-        return both.sum(axis=-1)
-
-    def impulse_response(self, t: np.ndarray | float) -> np.ndarray:
-        """Fitted h(xi, t) [m/(N s)], t >= 0."""
-        t = np.asarray(t, dtype=float)[..., None]
-        return (self.mult * (self.residues * np.exp(self.poles * t)).real).sum(axis=-1)
-
-    def step_response(self, t: np.ndarray | float) -> np.ndarray:
-        """Fitted int_0^t h(xi, .) [m/N]; tends to ``static``."""
-        t = np.asarray(t, dtype=float)[..., None]
-        return (self.mult * (self.residues * np.expm1(self.poles * t) / self.poles).real).sum(-1)
-
-    def to_arrays(self) -> dict[str, np.ndarray]:
-        """Plain arrays (e.g. for ``np.savez``); :meth:`from_arrays` gives the fit back exactly."""
-        scalars = [self.xi, self.static, self.alpha_ref, self.alpha_error, self.sup_alpha, self.omega_max]
-        return {"poles": self.poles, "residues": self.residues, "mult": self.mult,
-                "scalars": np.array(scalars, dtype=float)}
-
-    @classmethod
-    def from_arrays(cls, data) -> "OffsetFit":  # noqa: ANN001 - any mapping of arrays (an NpzFile)
-        """The fit of :meth:`to_arrays`; ``ValueError`` if the arrays do not make one."""
-        poles = np.asarray(data["poles"], dtype=complex)
-        residues = np.asarray(data["residues"], dtype=complex)
-        mult = np.asarray(data["mult"], dtype=float)
-        scalars = np.asarray(data["scalars"], dtype=float)
-        if not (poles.ndim == 1 and poles.shape == residues.shape == mult.shape and scalars.shape == (6,)
-                and np.all(poles.real < 0) and np.all(np.isin(mult, (1.0, 2.0)))
-                and np.all(np.isfinite(residues)) and np.all(np.isfinite(scalars))):
-            raise ValueError("the arrays do not hold a stable offset fit")
-        xi, static, a_ref, err, sup, om = (float(x) for x in scalars)
-        return cls(xi, _frozen(poles), _frozen(residues), _frozen(mult), static, a_ref, err, sup, om)
-
-
-def _frozen(x) -> np.ndarray:
-    x = np.array(x)
-    x.flags.writeable = False
-    return x
 
 
 def _samples(params: TrackParams, v: float, xi: float, tol: float, a_ref: float):
@@ -165,10 +121,10 @@ def _vf_attempt(s, f, chk, f_chk, n_pairs, om_hi, static, gamma):
     poles = -im / 50.0 + 1j * im
     best = (math.inf, None, None)
     for _ in range(_VF_PASSES):
-        poles = _relocate(s, f, poles, om_hi)
+        poles = relocate_poles(s, f, poles, om_hi)
         poles = np.where(poles.real > -gamma, -gamma + 1j * poles.imag, poles)
-        res = _residues(s, f, poles, static)
-        fit = OffsetFit(0.0, poles, res, np.where(poles.imag > 0, 2.0, 1.0), static, 1, 0, 0, 0)
+        res = constrained_residues(s, f, poles, static)
+        fit = PoleResidueFit(poles, res, np.where(poles.imag > 0, 2.0, 1.0))
         err = max(np.abs(fit.receptance(s / 1j) - f).max(),
                   np.abs(fit.receptance(sc / 1j) - f_chk).max())
         if err < best[0] and np.all(poles.real < 0):
@@ -231,13 +187,14 @@ def fit_offset_receptance(
     if xi == 0.0:
         f0 = fit_receptance(params, v, tol)
         sup0 = np.abs(alpha_offset(params, v, 0.0, _band(params, v, tol, a_ref)[1])).max() / a_ref
-        return OffsetFit(0.0, f0.poles, f0.residues, f0.mult, a_ref, a_ref, f0.alpha_error,
-                         float(sup0), f0.omega_max)
+        return OffsetFit(f0.poles, f0.residues, f0.mult, xi=0.0, static=a_ref, alpha_ref=a_ref,
+                         alpha_error=f0.alpha_error, sup_alpha=float(sup0), omega_max=f0.omega_max)
     om_b, Om, chk, f, f_chk, sup, start = _offset_size(params, v, xi, tol, a_ref)
     static = float(deflection_line(params, v, xi))
     if sup <= tol:
-        empty = _frozen(np.zeros(0, complex))
-        return OffsetFit(xi, empty, empty, _frozen(np.zeros(0)), static, a_ref, sup, sup, om_b)
+        empty = frozen(np.zeros(0, complex))
+        return OffsetFit(empty, empty, frozen(np.zeros(0)), xi=xi, static=static, alpha_ref=a_ref,
+                         alpha_error=sup, sup_alpha=sup, omega_max=om_b)
     if start > max_pairs:
         raise ValueError(_too_far(xi, start, max_pairs, tol, sup))
     gamma, best = params.c / (2.0 * params.rho), (math.inf, None, None)
@@ -246,8 +203,9 @@ def fit_offset_receptance(
         best = min(best, att, key=lambda b: b[0])
         if best[0] <= tol * a_ref:
             p, r = best[1], best[2]
-            return OffsetFit(xi, _frozen(p), _frozen(r), _frozen(np.where(p.imag > 0, 2.0, 1.0)),
-                             static, a_ref, float(best[0] / a_ref), sup, om_b)
+            return OffsetFit(frozen(p), frozen(r), frozen(np.where(p.imag > 0, 2.0, 1.0)), xi=xi,
+                             static=static, alpha_ref=a_ref, alpha_error=float(best[0] / a_ref),
+                             sup_alpha=sup, omega_max=om_b)
     raise ValueError(f"vector fit at `xi` = {xi} m did not reach `tol` = {tol} with up to "
                      f"{n_pairs} pole pairs (best {best[0] / a_ref:.3g})")
 
@@ -345,18 +303,9 @@ class DynamicMultiResponse:
         return 2 * self.poles.size
 
     def step_coefficients(self, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(E, G0, G1): x(t+h) = E x + G0 P_src(t) + G1 P_src(t+h), exact for linear P."""
-        key = float(h)
-        coeffs = self._steps.get(key)
-        if coeffs is None:
-            check_positive("h", key, "s")
-            z = self.poles * key
-            phi1, phi2 = _phi12(z)
-            coeffs = (np.exp(z), key * (phi1 - phi2), key * phi2)
-            if len(self._steps) >= 16:  # steps are usually constant: keep the cache small
-                self._steps.clear()
-            self._steps[key] = coeffs
-        return coeffs
+        """(E, G0, G1): x(t+h) = E x + G0 P_src(t) + G1 P_src(t+h) (:func:`foh_coefficients`;
+        the cache also keeps :meth:`step_compliance`'s lists)."""
+        return foh_coefficients(self.poles, h, self._steps)
 
     def initial(self, P) -> np.ndarray:
         P = _check_loads(P, self.n_contacts)

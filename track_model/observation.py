@@ -39,7 +39,7 @@ import numpy as np
 
 from .offset_receptance import check_trailing, dispersion_roots_array
 from .params import TrackParams, check_positive, check_speed
-from .realisation import _phi12
+from .pole_residue import phi12
 from .receptance import foundation_wavenumber
 
 
@@ -152,7 +152,7 @@ def observe(
     for n in range(t.size - 1):
         h = float(t[n + 1] - t[n])
         if h not in cache:
-            phi1, phi2 = _phi12((mu - lam) * h)
+            phi1, phi2 = phi12((mu - lam) * h)
             cache[h] = (np.exp(mu * h), h * (phi1 - phi2), h * phi2)
         E, G0, G1 = cache[h]
         C_next = Ea @ P[n + 1]

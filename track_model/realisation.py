@@ -1,8 +1,8 @@
 """O(1)-per-step realisation of the rail's moving-load Green's function (dynamic Eq. 5).
 
-alpha(Omega; v) (closed form, :func:`track_model.green.alpha_array`) is fitted by a stable,
-strictly proper rational function with relaxed vector fitting (Gustavsen & Semlyen 1999;
-Gustavsen 2006),
+alpha(Omega; v) (closed form, :func:`track_model.green.alpha_array`) is fitted by the
+pole–residue model of :mod:`track_model.pole_residue` (relaxed vector fitting, Gustavsen &
+Semlyen 1999; Gustavsen 2006),
 
     alpha(Omega) ~ sum_j r_j / (i Omega - p_j),   h(t) ~ sum_j r_j e^{p_j t},   Re p_j < 0,
 
@@ -29,6 +29,13 @@ from .green import (
     step_response_ewm,
 )
 from .params import TrackParams, check_speed
+from .pole_residue import (
+    PoleResidueFit,
+    constrained_residues,
+    foh_coefficients,
+    frozen,
+    relocate_poles,
+)
 from .receptance import alpha0
 
 #: Default fit tolerance: max |alpha_fit - alpha| over the band, relative to alpha(0; v).
@@ -39,135 +46,18 @@ _MAX_PAIRS = 40  # upper limit of the adaptive pole count
 _P_MAX = 3.0  # poles are kept within |p| <= _P_MAX * omega_max
 
 
-# -- vector fitting ---------------------------------------------------------------------
-def _basis(s: np.ndarray, poles: np.ndarray) -> np.ndarray:
-    """Real-coefficient partial fractions: 1/(s-a) (real a) or the pair
-    1/(s-a) + 1/(s-a*), i/(s-a) - i/(s-a*) (complex a, Im a > 0)."""
-    cols = []
-    for a in poles:
-        if a.imag == 0.0:
-            cols.append(1.0 / (s - a.real))
-        else:
-            u, w = 1.0 / (s - a), 1.0 / (s - np.conj(a))
-            cols += [u + w, 1j * (u - w)]
-    return np.array(cols).T
-
-
-def _split_poles(z: np.ndarray) -> np.ndarray:
-    """Stable poles (unstable ones reflected), one per conjugate pair, real ones exact."""
-    z = np.where(z.real > 0, -np.conj(z), z)
-    real = z[np.abs(z.imag) <= 1e-10 * np.abs(z)].real
-    cplx = z[z.imag > 1e-10 * np.abs(z)]
-    return np.concatenate((real.astype(complex), cplx))
-
-
-def _relocate(s: np.ndarray, f: np.ndarray, poles: np.ndarray, p_max: float) -> np.ndarray:
-    """One relaxed vector-fitting pass: poles -> zeros of the weighting function sigma.
-
-    Poles beyond |p| = p_max (outside the data, where nothing pins them) are pulled back
-    to that radius; unclipped they drift to ~1e10 rad/s and spoil the sum r = 0 constraint.
-    """
-    phi = _basis(s, poles)
-    n, ns = phi.shape[1], s.size
-    m = np.hstack((phi, -f[:, None] * phi, -f[:, None]))
-    rows = np.vstack((m.real, m.imag))
-    relax = np.concatenate((np.zeros(n), phi.real.sum(axis=0), [ns]))  # Re sum sigma = ns
-    scale = np.linalg.norm(f) / ns
-    rows = np.vstack((rows, scale * relax))
-    rhs = np.concatenate((np.zeros(2 * ns), [scale * ns]))
-    norms = np.linalg.norm(rows, axis=0)
-    norms[norms == 0] = 1.0
-    x = np.linalg.lstsq(rows / norms, rhs, rcond=None)[0] / norms
-    c_sig, d_sig = x[n : 2 * n], x[-1]
-    if abs(d_sig) < 1e-8:
-        d_sig = math.copysign(1e-8, d_sig)
-    a_mat = np.zeros((n, n))
-    b_vec = np.zeros(n)
-    i = 0
-    for a in poles:  # real state-space form of the basis
-        if a.imag == 0.0:
-            a_mat[i, i], b_vec[i] = a.real, 1.0
-            i += 1
-        else:
-            a_mat[i : i + 2, i : i + 2] = [[a.real, a.imag], [-a.imag, a.real]]
-            b_vec[i] = 2.0
-            i += 2
-    z = np.linalg.eigvals(a_mat - np.outer(b_vec, c_sig) / d_sig)
-    return _split_poles(np.where(np.abs(z) > p_max, z * (p_max / np.abs(z)), z))
-
-
-def _residues(s: np.ndarray, f: np.ndarray, poles: np.ndarray, a0: float) -> np.ndarray:
-    """Least-squares residues subject to sum r = 0 and sum -r/p = a0 (KKT system)."""
-    phi = _basis(s, poles)
-    rows = np.vstack((phi.real, phi.imag))
-    rhs = np.concatenate((f.real, f.imag))
-    con = []
-    for a in poles:
-        if a.imag == 0.0:
-            con.append([1.0, -1.0 / a.real])
-        else:  # r = c1 + i c2 on a and its conjugate on a*
-            inv = 1.0 / a
-            con += [[2.0, -2.0 * inv.real], [0.0, 2.0 * inv.imag]]
-    con = np.array(con).T
-    norms = np.linalg.norm(rows, axis=0)
-    rs, cs = rows / norms, con / norms
-    kkt = np.block([[rs.T @ rs, cs.T], [cs, np.zeros((2, 2))]])
-    sol = np.linalg.lstsq(kkt, np.concatenate((rs.T @ rhs, [0.0, a0])), rcond=None)[0]
-    c = sol[: phi.shape[1]] / norms
-    out, i = [], 0
-    for a in poles:
-        if a.imag == 0.0:
-            out.append(complex(c[i]))
-            i += 1
-        else:
-            out.append(complex(c[i], c[i + 1]))
-            i += 2
-    return np.array(out)
-
-
-# -- the fitted receptance ------------------------------------------------------------------
-def _frozen(x: np.ndarray) -> np.ndarray:
-    x = np.array(x)
-    x.flags.writeable = False
-    return x
-
-
 @dataclass(frozen=True, eq=False)
-class ReceptanceFit:
-    """alpha(Omega) ~ sum_j m_j-expanded r_j/(i Omega - p_j) [m/N].
+class ReceptanceFit(PoleResidueFit):
+    """The fit of alpha(Omega; v) under the load (:func:`fit_receptance`) [m/N].
 
-    poles      p_j [rad/s], Re < 0, one per conjugate pair (Im > 0) or real
-    residues   r_j [m/(N s)]
-    mult       2 for a pair (the conjugate is implied), 1 for a real pole
     alpha0     alpha(0; v) [m/N], reproduced exactly
     omega_max  upper end of the fitted band [rad/s]
     alpha_error  max |alpha_fit - alpha| / alpha0 on a check grid over [0, omega_max]
     """
 
-    poles: np.ndarray
-    residues: np.ndarray
-    mult: np.ndarray
     alpha0: float
     omega_max: float
     alpha_error: float
-
-    def receptance(self, Omega: np.ndarray | complex) -> np.ndarray:
-        """Fitted alpha at Omega [rad/s] (complex allowed)."""
-        s = 1j * np.asarray(Omega, dtype=complex)[..., None]
-        p, r = self.poles, self.residues
-        both = r / (s - p) + np.where(self.mult == 2, np.conj(r) / (s - np.conj(p)), 0.0)
-        return both.sum(axis=-1)
-
-    def impulse_response(self, t: np.ndarray | float) -> np.ndarray:
-        """Fitted h(t) [m/(N s)], t >= 0."""
-        t = np.asarray(t, dtype=float)[..., None]
-        return (self.mult * (self.residues * np.exp(self.poles * t)).real).sum(axis=-1)
-
-    def step_response(self, t: np.ndarray | float) -> np.ndarray:
-        """Fitted int_0^t h [m/N]; tends to alpha0."""
-        t = np.asarray(t, dtype=float)[..., None]
-        g = self.residues * np.expm1(self.poles * t) / self.poles
-        return (self.mult * g.real).sum(axis=-1)
 
 
 def _band(params: TrackParams, v: float, tol: float, a0: float) -> tuple[float, np.ndarray]:
@@ -191,8 +81,8 @@ def _vector_fit(
     im = np.geomspace(omega_lo, omega_hi, n_pairs)
     poles = -im / 50.0 + 1j * im  # standard VF start: lightly damped, log-spaced
     for _ in range(_VF_ITERATIONS):
-        poles = _relocate(s, f, poles, _P_MAX * omega_hi)
-    return poles, _residues(s, f, poles, a0)
+        poles = relocate_poles(s, f, poles, _P_MAX * omega_hi)
+    return poles, constrained_residues(s, f, poles, a0)
 
 
 @functools.lru_cache(maxsize=32)
@@ -217,26 +107,11 @@ def fit_receptance(params: TrackParams, v: float, tol: float = DEFAULT_TOL) -> R
     for n_pairs in range(start, _MAX_PAIRS + 1, 2):
         poles, res = _vector_fit(s, f, n_pairs, Om[1], omega_max, a0)
         mult = np.where(poles.imag > 0, 2.0, 1.0)
-        fit = ReceptanceFit(_frozen(poles), _frozen(res), _frozen(mult), a0, omega_max, 0.0)
+        fit = PoleResidueFit(frozen(poles), frozen(res), frozen(mult))
         err = max(np.abs(fit.receptance(Om) - f).max(), np.abs(fit.receptance(mid) - f_mid).max())
         if err <= tol * a0 and np.all(poles.real < 0):
             return ReceptanceFit(fit.poles, fit.residues, fit.mult, a0, omega_max, float(err / a0))
     raise ValueError(f"vector fit did not reach `tol` = {tol} with {_MAX_PAIRS} pole pairs")
-
-
-# -- exact first-order-hold stepping ------------------------------------------------------
-def _phi12(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """phi1 = (e^z - 1)/z and phi2 = (e^z - 1 - z)/z^2; Taylor series for |z| < 0.5."""
-    small = np.abs(z) < 0.5
-    zs = np.where(small, z, 0.0)
-    p1, p2 = np.zeros_like(z), np.zeros_like(z)
-    t1, t2 = np.ones_like(z), np.full_like(z, 0.5)
-    for j in range(20):  # z^j/(j+1)!, z^j/(j+2)!; remainder < 0.5^20/21! ~ 1e-26
-        p1, p2 = p1 + t1, p2 + t2
-        t1, t2 = t1 * zs / (j + 2), t2 * zs / (j + 3)
-    zb = np.where(small, 1.0, z)
-    e = np.exp(zb)
-    return np.where(small, p1, (e - 1.0) / zb), np.where(small, p2, (e - 1.0 - zb) / (zb * zb))
 
 
 @dataclass(frozen=True, eq=False)
@@ -260,19 +135,8 @@ class DynamicResponse:
         return 2 * self.fit.poles.size
 
     def step_coefficients(self, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(E, G0, G1) with x(t+h) = E x + G0 P_start + G1 P_end, exact for linear P."""
-        key = float(h)
-        coeffs = self._steps.get(key)
-        if coeffs is None:
-            if not (math.isfinite(key) and key > 0):
-                raise ValueError(f"step `h` must be > 0 s, got {h!r}")
-            z = self.fit.poles * key
-            phi1, phi2 = _phi12(z)
-            coeffs = (np.exp(z), key * (phi1 - phi2), key * phi2)
-            if len(self._steps) >= 16:  # steps are usually constant: keep the cache small
-                self._steps.clear()
-            self._steps[key] = coeffs
-        return coeffs
+        """(E, G0, G1) with x(t+h) = E x + G0 P_start + G1 P_end (:func:`foh_coefficients`)."""
+        return foh_coefficients(self.fit.poles, h, self._steps)
 
     def initial(self, P: float) -> np.ndarray:
         x = -float(P) / self.fit.poles if self.preload else np.zeros_like(self.fit.poles)
@@ -388,5 +252,5 @@ def attach_mass(fit: ReceptanceFit, mass: float) -> ReceptanceFit:
     res = np.concatenate((rc[real].real.astype(complex), rc[upper]))
     mult = np.where(poles.imag > 0, 2.0, 1.0)
     return ReceptanceFit(
-        _frozen(poles), _frozen(res), _frozen(mult), fit.alpha0, fit.omega_max, fit.alpha_error
+        frozen(poles), frozen(res), frozen(mult), fit.alpha0, fit.omega_max, fit.alpha_error
     )

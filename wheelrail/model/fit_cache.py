@@ -34,7 +34,8 @@ from ..atomic import atomic_write_bytes
 #: Environment variable: "off" disables the disk cache.
 FIT_CACHE_ENV = "WHEELRAIL_FIT_CACHE"
 #: The modules whose source a fit depends on.
-_FIT_SOURCES = ("multi_contact.py", "realisation.py", "offset_receptance.py", "receptance.py", "green.py", "params.py")
+_FIT_SOURCES = ("multi_contact.py", "pole_residue.py", "realisation.py", "offset_receptance.py", "receptance.py",
+                "green.py", "params.py")
 
 
 def fit_cache_dir() -> Path | None:
