@@ -40,7 +40,7 @@ import numpy as np
 
 from .offset_receptance import check_trailing, dispersion_roots_array
 from .params import TrackParams, check_positive, check_speed
-from .realisation import _phi12
+from .pole_residue import phi12
 from .receptance import foundation_wavenumber
 
 
@@ -158,7 +158,7 @@ class _ModalSteps:
     def __call__(self, h: float) -> tuple[np.ndarray, ...]:
         hit = self._cache.get(h)
         if hit is None:
-            phi1, phi2 = _phi12(self.rate * h)
+            phi1, phi2 = phi12(self.rate * h)
             hit = (np.exp(self.rate * h), h * (phi1 - phi2) * self.to_q, h * phi2 * self.to_q, np.exp(self.lam * h))
             self._cache[h] = hit
         return hit
