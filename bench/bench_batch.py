@@ -107,7 +107,7 @@ def scaling(cases: list, sizes: list[int]) -> list[tuple[int, float, float, floa
     """(B, wall [s], wall and CPU cost per case-step [us]) for the first B of the cases, in one batch."""
     import random
 
-    from wheelrail.model.batch import run_batch
+    from wheelrail.run import run_batch
     from wheelrail.model.scenario_files import from_dict
 
     order = cases[:]

@@ -15,7 +15,7 @@ import tempfile
 import tracemalloc
 
 from fmu_src.build import build_fmus
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.model.scenario_files import builtin
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from fmu_src.build import build_scenario_fmus
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.model.scenario_files import builtin
 
 COLD_FIT = """

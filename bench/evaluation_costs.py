@@ -20,7 +20,7 @@ import wheelrail.cosim.coupling.predictors as predictors
 import wheelrail.cosim.coupling.safeguards as safeguards
 import wheelrail.cosim.coupling.schemes as schemes
 import wheelrail.cosim.coupling.updates as updates
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.model.scenario_files import builtin
 
 PARTS = ((schemes.CouplingScheme, "_exchange", "exchange (track + vehicle)"),

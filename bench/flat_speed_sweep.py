@@ -16,7 +16,7 @@ import numpy as np
 
 from track_model.wheel_flat import WheelFlat, impact_threshold_speed
 from wheelrail.atomic import atomic_write_bytes
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.io.results import contact_loss_intervals
 from wheelrail.model.scenario_files import builtin
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.model.scenario_files import builtin
 
 NAMES = ("paper-fig8c", "two-wheel-fig8c", "bogie-fig8c", "paper-fig8c-dynamic", "two-wheel-fig8c-dynamic",

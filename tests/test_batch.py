@@ -16,9 +16,9 @@ from wheelrail.cosim.batch.updates import BatchAitken, BatchBracketed, BatchIQNI
 from wheelrail.cosim.coupling.safeguards import Bracketed
 from wheelrail.cosim.coupling.updates import IQNILS, Aitken
 from wheelrail.errors import ConvergenceError, ScenarioError
-from wheelrail.host.run import run_scenario
 from wheelrail.io.results import summary
-from wheelrail.model.batch import batch_key, default_batch_size, run_batch, run_single
+from wheelrail.model.batch import batch_key, default_batch_size
+from wheelrail.run import run_batch, run_scenario, run_single
 from wheelrail.sweep.cases import METRIC_KEYS
 
 RTOL = 1e-10
@@ -155,11 +155,11 @@ def test_default_batch_size_follows_memory_and_workers():
 
 
 def test_batch_key_and_w_static_agree_with_the_scenario():
-    from wheelrail.model.batch import _Builder
+    from wheelrail.model.batch import Builder
 
     s = wheelrail.builtin("paper-fig8c-dynamic").replace(v=120.0)
     assert batch_key(s) == batch_key(s.to_dict())
-    assert _Builder().build(0, s).w_static == s.w_static
+    assert Builder().build(0, s).w_static == s.w_static
 
 
 # -- the vectorised updates against the scalar ones ------------------------------------------

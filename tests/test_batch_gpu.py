@@ -12,9 +12,8 @@ import pytest
 
 import wheelrail
 from wheelrail.cosim.batch.device import gpu_available
-from wheelrail.host.run import run_scenario
 from wheelrail.io.results import summary
-from wheelrail.model.batch import run_batch
+from wheelrail.run import run_batch, run_scenario
 
 #: Off the numpy path: relative to each series' largest magnitude (docs/performance.md).
 TOL = 1e-8

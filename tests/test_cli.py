@@ -114,3 +114,31 @@ def test_build_writes_both_fmus(tmp_path):
 
     names = {v.name for v in read_model_description(str(tmp_path / "Vehicle.fmu")).modelVariables}
     assert {"m[1]", "m[2]", "k[1]", "c[1]", "w[1]", "w[2]", "P", "u_rail"} <= names and "m[3]" not in names
+
+
+#: batch vs direct: the tolerance of tests/test_batch.py (relative to each series' largest magnitude)
+BATCH_RTOL = 1e-10
+
+
+@pytest.mark.parametrize("name", ["paper-fig8c", "paper-fig7c-dynamic"])
+def test_run_backend_batch_writes_what_direct_writes(name, tmp_path, capsys):
+    outs = {}
+    for backend in ("direct", "batch"):
+        out = tmp_path / backend
+        assert main(["run", name, "--out", str(out), "--backend", backend, "--tend", "0.05"]) == 0
+        with open(out / "timeseries.csv") as f:
+            rows = list(csv.reader(f))
+        outs[backend] = (rows[0], np.array(rows[1:], dtype=float), json.loads((out / "summary.json").read_text()),
+                         sorted(p.name for p in out.iterdir()))
+    (h_d, d, s_d, files_d), (h_b, b, s_b, files_b) = outs["direct"], outs["batch"]
+    assert files_b == files_d == ["plot.png", "summary.json", "timeseries.csv"]
+    assert h_b == h_d and b.shape == d.shape
+    scale = np.maximum(np.abs(d).max(axis=0), 1e-300)
+    assert np.all(np.abs(b - d) <= BATCH_RTOL * scale), h_d
+    assert s_b["scenario"] == {**s_d["scenario"], "backend": "batch"}
+    assert s_b.keys() == s_d.keys()
+    for key, value in s_d.items():
+        if key in ("scenario", "wall_s") or not isinstance(value, (int, float)):
+            continue
+        assert s_b[key] == pytest.approx(value, rel=BATCH_RTOL, abs=0), key
+    assert s_b["contact_loss"] == pytest.approx(s_d["contact_loss"], rel=BATCH_RTOL)

@@ -138,6 +138,18 @@ ROWS = [
         ("`contact` table", "glue"),
         _both(_write("v.toml", VEHICLE_WITH_G.format(G="[1.0, 1.0]") + '[contact]\nlaw = "glue"\n'),
               _write("s.toml", 'vehicle_file = "v.toml"\n'))),
+    # every scenario key whose physics field has another name (wheelrail.model.scenario.RENAMED)
+    Row("a negative vehicle dashpot names c_vehicle", ("run", "{tmp}/s.toml", *DIRECT, "--out", "{tmp}/o"), 2,
+        ("scenario key `c_vehicle[1]` must be finite and >= 0",), _write("s.toml", "c_vehicle = [-23e3, 20e3]\n")),
+    Row("too few vehicle dashpots names c_vehicle", ("run", "{tmp}/s.toml", *DIRECT, "--out", "{tmp}/o"), 2,
+        ("`k` and `c_vehicle` must hold N-1 = 2 values",), _write("s.toml", "c_vehicle = [1.0]\n")),
+    Row("an unknown contact law names contact", ("run", "{tmp}/s.toml", *DIRECT, "--out", "{tmp}/o"), 2,
+        ("scenario key `contact` must be one of",), _write("s.toml", 'contact = "glue"\n')),
+    Row("an unknown coupling names coupling", ("run", "{tmp}/s.toml", *DIRECT, "--out", "{tmp}/o"), 2,
+        ("scenario key `coupling` must be one of",), _write("s.toml", 'coupling = "both"\n')),
+    Row("run --backend batch with two wheels", ("run", "two-wheel-fig8c", "--backend", "batch", "--tend", "0.01",
+                                                 "--out", "{tmp}/o"), 2,
+        ("scenario key `vehicle_file`", "the batch backend runs vehicles with one wheel")),
     Row("an unknown key in a sweep file", ("sweep", "{tmp}/sw.toml", "--out", "{tmp}/o", "--no-progress"), 2,
         ("unknown scenario key `vv`",), _write("sw.toml", "[grid]\nvv = [50.0]\n")),
 ]

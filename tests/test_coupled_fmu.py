@@ -30,7 +30,7 @@ from vehicle_model.load import ExtraLoad
 from wheelrail.cosim.coupling.config import CouplingMode
 from wheelrail.cosim.master import simulate
 from wheelrail.model.assemble import run_plan
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.model.assemble import direct_subsystems
 from wheelrail.model.scenario import Scenario
 from wheelrail.model.scenario_files import builtin

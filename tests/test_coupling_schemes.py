@@ -7,7 +7,7 @@ import pytest
 from wheelrail.cosim.coupling.config import CouplingConfig
 from wheelrail.errors import ConvergenceError
 from wheelrail.cosim.master import RunPlan, simulate
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.model.scenario_files import builtin
 
 

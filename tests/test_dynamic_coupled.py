@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from wheelrail.errors import ConvergenceError
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.model.scenario_files import builtin
 
 try:

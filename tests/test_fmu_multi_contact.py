@@ -16,7 +16,7 @@ from fmu_src.build import build_coupled_fmu, build_scenario_fmus
 from wheelrail.cli import main
 from wheelrail.errors import InterfaceError
 from wheelrail.host.interface import check_contact_positions, vehicle_offsets
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.io.ssp import export_ssp
 from wheelrail.model.scenario_files import builtin
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.model.scenario_files import builtin
 
 CASES = ("paper-fig7a", "paper-fig7b", "paper-fig7c", "paper-fig8a", "paper-fig8b", "paper-fig8c")

@@ -21,7 +21,7 @@ from wheelrail.cosim.component import InputMode  # noqa: E402
 from libcosim_support import run_track_vehicle  # noqa: E402
 from track_model.receptance import alpha0  # noqa: E402
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters  # noqa: E402
-from wheelrail.host.run import run_scenario  # noqa: E402
+from wheelrail.run import run_scenario  # noqa: E402
 from wheelrail.model.scenario import Scenario
 from wheelrail.model.scenario_files import builtin  # noqa: E402
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from wheelrail.cli import main
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.model.scenario_files import builtin, builtin_names
 from wheelrail.io.ssp import export_ssp, load_ssp
 from wheelrail.io.ssp.format import SSD_NAME

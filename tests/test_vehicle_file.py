@@ -14,7 +14,7 @@ from vehicle_model.linear import LinearVehicle, chain_vehicle, gravity_loads
 from vehicle_model.load import ExtraLoad
 from vehicle_model.newmark import NewmarkStepper, initial_state
 from vehicle_model.params import ChainParams, ContactParams, Gravity, InitialState
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.model.scenario_files import builtin, load_toml
 from wheelrail.model.vehicle_file import load_vehicle_toml, spec_from_dict
 

@@ -18,7 +18,7 @@ from conftest import RESILIENT_WHEEL_TOML
 from wheelrail.cli import main
 from wheelrail.errors import InterfaceError
 from wheelrail.host.interface import read_build_record
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.io.ssp import export_ssp, load_ssp
 from wheelrail.model.build_record import BuildRecord
 from wheelrail.model.scenario_files import builtin

@@ -30,7 +30,7 @@ from vehicle_fmu_support import C_VEHICLE_MAP, Variant, chain_vehicle_fmu, compi
 from wheelrail.cli import main
 from wheelrail.errors import InterfaceError, ScenarioError, SimulationError
 from wheelrail.host.foreign_vehicle import P0_FROM_FMU, P0_FROM_KEY
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.model.scenario_files import builtin
 
 try:

@@ -12,7 +12,7 @@ import pytest
 from wheelrail.cosim.component import InputMode
 from wheelrail.errors import ScenarioError
 from wheelrail.host.cache import ensure_fmus
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.io.ssp import export_ssp, load_ssp
 from wheelrail.model.fmu_parameters import vehicle_parameters
 from wheelrail.model.scenario_files import builtin, load_toml

@@ -32,7 +32,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from wheelrail.errors import InterfaceError
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.model.scenario_files import builtin
 
 try:

@@ -13,7 +13,7 @@ import pytest
 from vehicle_fmu_support import C_VEHICLE_MAP, chain_vehicle_fmu, compile_chain_vehicle
 from wheelrail.cli import main
 from wheelrail.errors import ScenarioError
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.io.ssp import export_ssp, load_ssp
 from wheelrail.model.scenario_files import builtin
 

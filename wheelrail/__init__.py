@@ -23,7 +23,7 @@ _API = {
     "Scenario": ("wheelrail.model.scenario", "Scenario"),
     "builtin": ("wheelrail.model.scenario_files", "builtin"),
     "load_scenario": ("wheelrail.io.resolve", "load_scenario"),
-    "run_scenario": ("wheelrail.host.run", "run_scenario"),
+    "run_scenario": ("wheelrail.run.scenario", "run_scenario"),
     "build_fmus": ("fmu_src.build", "build_fmus"),
     "export_ssp": ("wheelrail.io.ssp", "export_ssp"),
     "load_ssp": ("wheelrail.io.ssp", "load_ssp"),

@@ -13,6 +13,7 @@ EXIT_OK = 0
 
 def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: ANN001
     """Add ``build``, ``list`` and ``run``; the handler by command name."""
+    from ..model.choices import Backend
     from ..model.fmu_variables import MAX_CHAIN_MASSES, MAX_CONTACTS
 
     b = sub.add_parser("build", help="build Track.fmu and Vehicle.fmu, or WheelRail.fmu (--coupled)")
@@ -33,7 +34,9 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
     r = sub.add_parser("run", help="run a scenario (built-in name, TOML file or SSP)")
     r.add_argument("scenario")
     r.add_argument("--out", default=None, help="output folder (default: out/SCENARIO)")
-    r.add_argument("--backend", choices=("fmu", "direct"), default=None)
+    r.add_argument("--backend", choices=[b.value for b in Backend], default=None,
+                   help="fmu (Track.fmu and Vehicle.fmu), direct (the same physics in-process) or batch "
+                        "(the lockstep engine, one case; the same numbers as direct)")
     r.add_argument("--coupling", choices=("iterate", "loop-solve"), default=None)
     r.add_argument("--step", type=positive_float("--step"), default=None, help="communication step [s]")
     r.add_argument("--tend", type=positive_float("--tend"), default=None, help="end time [s]")
@@ -85,11 +88,11 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from ..cosim.master import step_count
-    from ..host.run import run_scenario
     from ..io.destinations import check_output_folder
     from ..io.progress import progress_bar
     from ..io.resolve import load_scenario
     from ..io.results import default_out_dir, write_run
+    from ..run import run_scenario
 
     scenario = load_scenario(args.scenario)
     changes = {

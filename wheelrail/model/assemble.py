@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from functools import partial
 
-from track_model.track import TrackSetup
+from track_model.track import QuasiStaticResponse, TrackSetup
 from vehicle_model.linear import LinearVehicle
 from vehicle_model.load import ExtraLoad
 from vehicle_model.vehicle import VehicleSetup
@@ -31,10 +31,12 @@ def track_setup(scenario: Scenario, trailing: tuple[float, ...] | None = None,
     fitted once per (track, v) and cached), with its irregularity under the wheels at the
     vehicle's contact positions (or at ``trailing``, a Track FMU's own a[i]), and the wheels'
     flats (the scenario's, or ``flats``, a Track FMU's own)."""
-    response = None
+    response = None  # several contacts on the quasi-static track: TrackSetup's own
     preload = scenario.initial == InitialState.STATIC
     trailing = scenario.trailing if trailing is None else tuple(trailing)
-    if scenario.track_model == TrackModel.DYNAMIC and len(trailing) == 1:
+    if scenario.track_model == TrackModel.QUASI_STATIC and len(trailing) == 1:
+        response = QuasiStaticResponse(scenario.alpha0)  # Eq. 5, the scenario's alpha(0; v), not a second one
+    elif scenario.track_model == TrackModel.DYNAMIC and len(trailing) == 1:
         from track_model.realisation import dynamic_response  # the vector fit pulls in more scipy
 
         response = dynamic_response(scenario.track_params(), scenario.v, preload=preload)

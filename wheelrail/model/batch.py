@@ -1,5 +1,6 @@
-"""Scenarios run as batches (``backend = "batch"``): which cases can share a lockstep batch,
-how a batch's physics is assembled, and what each case gets back.
+"""Scenarios as batches (``backend = "batch"``): which cases can share a lockstep batch, and
+how a batch's physics is assembled (the runner, :func:`wheelrail.run.batch.run_batch`, is in the
+run layer).
 
 Cases share a batch when they have the same *structure* (:func:`batch_key`): track model and
 hold, step and end time, coupling update, and vehicle size (the chain's number of masses, or
@@ -14,7 +15,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -23,15 +24,14 @@ from track_model.track import Hold
 from vehicle_model.batch import BatchContact, BatchNewmark
 from vehicle_model.newmark import NewmarkStepper
 
-from ..cosim.batch.device import array_module
-from ..cosim.batch.engine import BatchPlan, BatchResult, case_bytes, run_lockstep
+from ..cosim.batch.engine import BatchPlan, case_bytes
 from ..cosim.batch.loop import BatchConfig
 from ..cosim.batch.pair import BatchCases
 from ..cosim.coupling.config import Ordering
-from ..cosim.master import SimulationResult, physical_memory, step_count
+from ..cosim.master import physical_memory, step_count
 from ..errors import ScenarioError
 from .assemble import track_setup, vehicle_setup
-from .choices import ContactLaw, TrackModel
+from .choices import TrackModel
 from .scenario import Scenario
 
 log = logging.getLogger(__name__)
@@ -91,21 +91,11 @@ def default_batch_size(n_cases: int, workers: int = 1, n_dofs: int = 3, n_poles:
     return int(max(1, min(by_memory, MAX_DEFAULT_BATCH, share)))
 
 
-@dataclass
-class CaseOutcome:
-    """One case of a batch: status ("ok" | "warning" | "error"), message (the error or
-    warning, one line; "" when ok), the sweep's metrics (None for an error), the full series
-    when asked for, and the error itself."""
-
-    status: str
-    message: str
-    metrics: dict[str, float | int] | None = None
-    result: SimulationResult | None = None
-    error: BaseException | None = None
-
-
 @dataclass(frozen=True)
-class _Built:
+class Built:
+    """One case assembled: its index in the batch, scenario, (track, vehicle) setups, Newmark
+    stepper and static deflection P0 alpha(0; v) [m]."""
+
     index: int
     scenario: Scenario
     setup: Any
@@ -113,7 +103,7 @@ class _Built:
     w_static: float
 
 
-class _Builder:
+class Builder:
     """Assembles each case as ``--backend direct`` does (:mod:`wheelrail.model.assemble`),
     sharing what equal inputs give: one chain vehicle and its step factorisation per distinct
     set of masses, springs, dashpots and gravity (the same object, so the same numbers)."""
@@ -130,7 +120,7 @@ class _Builder:
             self._vehicles[key] = s.vehicle()
         return self._vehicles[key]
 
-    def build(self, i: int, s: Scenario) -> _Built:
+    def build(self, i: int, s: Scenario) -> Built:
         check_batchable(s)
         vehicle = self._vehicle(s)
         ts, vs = track_setup(s), vehicle_setup(s, vehicle=vehicle)
@@ -139,10 +129,10 @@ class _Builder:
             stepper = self._steppers[id(vehicle)] = NewmarkStepper(vehicle, vs.contact, vs.extra)
         response = ts.response
         a0 = response.fit.alpha0 if hasattr(response, "fit") else response.alpha0  # alpha(0; v) [m/N]
-        return _Built(i, s, (ts, vs), stepper, s.P0 * a0)  # Scenario.w_static, without a second alpha0
+        return Built(i, s, (ts, vs), stepper, s.P0 * a0)  # Scenario.w_static, without a second alpha0
 
 
-def assemble(built: Sequence[_Built], xp: Any = np) -> tuple[BatchCases, BatchPlan]:
+def assemble(built: Sequence[Built], xp: Any = np) -> tuple[BatchCases, BatchPlan]:
     """The stacked physics and the plan of compatible assembled cases."""
     first = built[0].scenario
     h, n = first.step, step_count(0.0, first.tend, first.step)
@@ -172,78 +162,3 @@ def _wheel_irregularity(setup: Any) -> Any:
     """The irregularity that moves with the (one) wheel, e.g. a flat; None if none."""
     wheel = getattr(setup, "wheel_irregularities", ())
     return wheel[0] if wheel else None
-
-
-def run_batch(
-    scenarios: Sequence[Scenario], series: Sequence[int] = (), device: str = "cpu",
-    progress: Callable[[int], None] | None = None, xp: Any = None,
-) -> list[CaseOutcome]:
-    """Run compatible scenarios as one lockstep batch; one outcome per scenario, in order.
-
-    ``series``: indices of the scenarios whose full time series to keep.  A case that
-    cannot be assembled or fails while running is an "error" outcome; the others run on.
-    ``xp``: an array module to use instead of the device's (any numpy-compatible one).
-    """
-    xp = array_module(device) if xp is None else xp
-    outcomes: list[CaseOutcome | None] = [None] * len(scenarios)
-    built: list[_Built] = []
-    builder = _Builder()
-    for i in sorted(range(len(scenarios)), key=lambda j: scenarios[j].v):  # one fit per speed
-        try:
-            built.append(builder.build(i, scenarios[i]))
-        except Exception as exc:  # noqa: BLE001 -- a case that cannot be built is its own result
-            outcomes[i] = _error(exc)
-    built.sort(key=lambda b: b.index)
-    if built:
-        pos = {b.index: j for j, b in enumerate(built)}
-        cases, plan = assemble(built, xp)
-        wanted = [pos[i] for i in series if i in pos]
-        res = run_lockstep(cases, plan, wanted, xp, progress)
-        for j, b in enumerate(built):
-            outcomes[b.index] = _outcome(b, res, j, wanted)
-    return outcomes  # type: ignore[return-value]
-
-
-def run_single(scenario: Scenario, device: str = "cpu", progress: Callable[[int], None] | None = None
-               ) -> SimulationResult:
-    """One scenario through the batch engine (a batch of one), with its full series; raises
-    its error like ``--backend direct`` would."""
-    out = run_batch([scenario], [0], device, progress)[0]
-    if out.error is not None:
-        raise out.error
-    return out.result
-
-
-def _error(exc: BaseException) -> CaseOutcome:
-    return CaseOutcome("error", " ".join(f"{type(exc).__name__}: {exc}".split()), error=exc)
-
-
-def _outcome(b: _Built, res: BatchResult, j: int, wanted: Sequence[int]) -> CaseOutcome:
-    s = b.scenario
-    if res.errors[j] is not None:
-        return _error(res.errors[j])
-    m = res.metrics
-    n, flagged = res.n_steps, int(m["flagged"][j])
-    metrics = {
-        "w0_bar_max": float(m["w0_max"][j] / b.w_static),
-        "P_max": float(m["P_max"][j]), "P_min": float(m["P_min"][j]),
-        "contact_loss_s": float(m["contact_loss_s"][j]) if s.contact == ContactLaw.HERTZ else 0.0,
-        "iterations_mean": float(m["iterations_sum"][j]) / n if n else 0.0,
-        "iterations_max": int(m["iterations_max"][j]), "steps": n, "flagged_steps": flagged,
-        "wall_s": res.wall_s / len(res.errors),
-    }
-    status, message = ("warning", f"{flagged} steps not converged") if flagged else ("ok", "")
-    result = _series(res, j, wanted, s, status, message) if j in wanted else None
-    return CaseOutcome(status, message, metrics, result)
-
-
-def _series(res: BatchResult, j: int, wanted: Sequence[int], s: Scenario, status: str, message: str
-            ) -> SimulationResult:
-    row = list(wanted).index(j)
-    sr = res.series
-    n = res.n_steps
-    return SimulationResult(
-        t=0.0 + s.step * np.arange(n + 1), w0=sr.w0[row].copy(), z=sr.z[row].copy(), u_rail=sr.u_rail[row].copy(),
-        P=sr.P[row].copy(), w=sr.w[row].copy(), iterations=sr.iterations[row].copy(),
-        flagged=sr.flagged[row].copy(), wall_s=res.wall_s / len(res.errors), status=status, message=message,
-    )

@@ -16,9 +16,9 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any, Callable, Mapping, TypeVar
 
+from track_model import receptance
 from track_model.irregularity import Corrugation, Irregularity, NoIrregularity, RampedIrregularity, SumIrregularity
 from track_model.params import TrackParams, check_speed
-from track_model.receptance import alpha0
 from track_model.track import Hold
 from track_model.wheel_flat import WheelFlat
 from vehicle_model.linear import LinearVehicle, chain_vehicle
@@ -38,17 +38,31 @@ T = TypeVar("T")
 _TP, _CORR, _CHAIN, _CONTACT, _CC = TrackParams(), Corrugation(), ChainParams(), ContactParams(), CouplingConfig()
 
 
-def _checked(key: str, build: Callable[[], T]) -> T:
-    """``build()``; a physics ValueError becomes a ScenarioError naming the scenario key: the
-    one the message starts with if it is a scenario key (physics names most of its fields
-    like the scenario), else ``key``."""
+#: The one table of physics field -> scenario key, where the user writes another name for a field
+#: (every other field of these objects is the scenario key of the same name).  It builds the
+#: physics objects (:meth:`Scenario._physics`) and names, in a physics error, the key the user wrote.
+RENAMED: dict[type, dict[str, str]] = {
+    TrackParams: {},
+    Corrugation: {},
+    ChainParams: {"c": "c_vehicle"},  # the track's damping is `c`
+    ContactParams: {"law": "contact"},
+    CouplingConfig: {"mode": "coupling"},
+}
+_NAMED = re.compile(r"`(\w+)(\[\d+\])?`")  # a field in a physics message: `name` or `name[i]`
+
+
+def _checked(key: str, build: Callable[[], T], renamed: Mapping[str, str] | None = None) -> T:
+    """``build()``; a physics ValueError becomes a ScenarioError naming the scenario key: each
+    field the message names is renamed by ``renamed`` (a row of :data:`RENAMED`), and the key is
+    the first one if it is a scenario key, else ``key``."""
     try:
         return build()
     except ScenarioError:
         raise
     except ValueError as exc:
-        text = str(exc)
-        match = re.match(r"`(\w+)`", text)
+        names = renamed or {}
+        text = _NAMED.sub(lambda m: f"`{names.get(m.group(1), m.group(1))}{m.group(2) or ''}`", str(exc))
+        match = _NAMED.match(text)
         if match and match.group(1) in FIELD_NAMES:
             raise ScenarioError(f"scenario key {text}", key=match.group(1)) from None
         raise ScenarioError(f"scenario key `{key}`: {text}", key=key) from None
@@ -144,7 +158,8 @@ class Scenario:
         if self.irregularity == IrregularityKind.PROFILE and not self.profile_file:
             raise ScenarioError('scenario key `profile_file` must name a CSV file when irregularity = "profile"',
                                 key="profile_file")
-        # physics validation (ScenarioError naming the key)
+        # physics validation (ScenarioError naming the key): each physics object is built once,
+        # here, and cached; the run path below takes them as they are
         params = self.track_params()
         _checked("v", lambda: check_speed(params, self.v))
         if self.track_model == TrackModel.DYNAMIC and not self.c > 0:
@@ -154,7 +169,7 @@ class Scenario:
         if not (isinstance(self.coupling_tol, float) and 0.0 < self.coupling_tol < 0.1):
             raise ScenarioError(f"scenario key `coupling_tol` must be in (0, 0.1) (relative to alpha(0; v)), "
                                 f"got {self.coupling_tol!r}", key="coupling_tol")
-        _checked("m", self.chain_params)
+        self.chain_params()
         if self.vehicle_file:
             self.vehicle_spec()
         self._check_vehicle_fmu()
@@ -164,9 +179,9 @@ class Scenario:
         if not self.vehicle_fmu and not self.P0 > 0:
             raise ScenarioError(f"the vehicle's total static load P0 must be > 0 N, got {self.P0!r}",
                                 key="vehicle_file" if self.vehicle_file else "m")
-        _checked("contact", self.contact_params)
-        _checked("coupling", self.coupling_config)
-        _checked("e", lambda: Corrugation(self.e, self.x_z1, self.x_z2, self.wavelength))  # even when unused
+        self.contact_params()
+        self.coupling_config()
+        self._corrugation  # noqa: B018 -- checked even when unused
         if self.irregularity == IrregularityKind.PROFILE:
             self.irregularity_model()
         for key in ("step", "tend"):
@@ -202,12 +217,26 @@ class Scenario:
         """The parsed ``[vehicle_fmu_map]`` of a vehicle FMU, or None for wheelrail's own vehicle."""
         return self._vehicle_fmu_spec
 
-    # -- physics objects -------------------------------------------------------------
+    # -- physics objects: each built (and validated) once per scenario, then trusted ------------
+    def _physics(self, kind: type[T], key: str) -> T:
+        """A ``kind`` of :data:`RENAMED` from the scenario's keys (a ScenarioError naming the key)."""
+        renamed = RENAMED[kind]
+        return _checked(key, lambda: kind(**{f.name: getattr(self, renamed.get(f.name, f.name))
+                                             for f in fields(kind)}), renamed)
+
+    @cached_property
+    def _track_params(self) -> TrackParams:
+        return self._physics(TrackParams, "E")
+
     def track_params(self) -> TrackParams:
-        return _checked("E", lambda: TrackParams(self.E, self.I, self.rho, self.K0, self.c, self.G_P, self.H_P))
+        return self._track_params
+
+    @cached_property
+    def _chain_params(self) -> ChainParams:
+        return self._physics(ChainParams, "m")
 
     def chain_params(self) -> ChainParams:
-        return ChainParams(self.m, self.k, self.c_vehicle, self.g, self.gravity)
+        return self._chain_params
 
     @cached_property
     def _vehicle_spec(self) -> VehicleSpec | None:
@@ -217,17 +246,30 @@ class Scenario:
         """The vehicle file's contents, or None for the chain of m, k, c_vehicle."""
         return self._vehicle_spec
 
-    def vehicle(self) -> LinearVehicle:
+    @cached_property
+    def _vehicle(self) -> LinearVehicle:
         spec = self.vehicle_spec()
         return chain_vehicle(self.chain_params()) if spec is None else spec.linear_vehicle()
 
+    def vehicle(self) -> LinearVehicle:
+        """The linear vehicle (the chain of m, k, c_vehicle, or the vehicle file's), built once."""
+        return self._vehicle
+
+    @cached_property
+    def _contact_params(self) -> ContactParams:
+        return self._physics(ContactParams, "contact")
+
     def contact_params(self) -> ContactParams:
-        return ContactParams(self.contact, self.C_H, self.k_c)
+        return self._contact_params
+
+    @cached_property
+    def _corrugation(self) -> Corrugation:
+        return self._physics(Corrugation, "e")
 
     @cached_property
     def _irregularity(self) -> Irregularity:
         if self.irregularity == IrregularityKind.CORRUGATION:
-            base: Irregularity = Corrugation(self.e, self.x_z1, self.x_z2, self.wavelength)
+            base: Irregularity = self._corrugation
         elif self.irregularity == IrregularityKind.PROFILE:
             base = read_profile_csv(self.profile_file)
         else:
@@ -246,21 +288,12 @@ class Scenario:
     def irregularity_model(self) -> Irregularity:
         return self._irregularity
 
+    @cached_property
+    def _coupling_config(self) -> CouplingConfig:
+        return self._physics(CouplingConfig, "coupling")
+
     def coupling_config(self) -> CouplingConfig:
-        return CouplingConfig(
-            mode=self.coupling,
-            ordering=self.ordering,
-            update=self.update,
-            rtol=self.rtol,
-            atol_P=self.atol_P,
-            atol_u=self.atol_u,
-            max_iterations=self.max_iterations,
-            omega=self.omega,
-            reuse=self.reuse,
-            extrapolation=self.extrapolation,
-            on_nonconvergence=self.on_nonconvergence,
-            bracket=self.bracket,
-        )
+        return self._coupling_config
 
     def body_dof(self) -> int:
         """0-based index of the car body, where WheelRail.fmu's F_ext acts: the top mass
@@ -306,10 +339,16 @@ class Scenario:
         return self.vehicle().total_load / self.n_contacts
 
     @cached_property
+    def alpha0(self) -> float:
+        """alpha(0; v) [m/N] (Eq. 5-6): the steady receptance at the scenario's speed, computed once
+        (the quasi-static track's response and the normalisation share it)."""
+        return receptance.alpha0(self.track_params(), self.v)
+
+    @cached_property
     def w_static(self) -> float:
         """The paper's normalisation P0 * I(v)/2pi = P0 alpha(0; v) [m]: the single-wheel
         static deflection under the static load per wheel."""
-        return self.P0 * alpha0(self.track_params(), self.v)
+        return self.P0 * self.alpha0
 
     # -- conversion --------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:

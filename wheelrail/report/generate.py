@@ -53,7 +53,7 @@ def _fig5_reference(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndar
 def _time_fmu(series: Series) -> dict[str, float]:
     """Run ``series``' scenario through the FMUs (built beforehand, not timed)."""
     from ..host.cache import ensure_fmus
-    from ..host.run import run_scenario
+    from ..run import run_scenario
 
     s = series.scenario
     track, _ = ensure_fmus(s)

@@ -41,7 +41,7 @@ def run_batch_records(scenarios: Sequence[Mapping[str, Any]], fmu_dir: str | Non
     """Run one batch of scenario dicts; one record per scenario, in order.  A scenario that
     is invalid or fails is an "error" record; OSError and MemoryError propagate (the task is
     retried)."""
-    from ..model.batch import run_batch
+    from ..run.batch import run_batch
     from ..model.scenario_files import from_dict
 
     start = time.perf_counter()
