@@ -103,7 +103,9 @@ class ComponentSlave(Fmi2Slave):
         if isinstance(exc, ScenarioError) and key is not None:
             names = [v.name for v in self._table if v.key == key and v.causality == PARAMETER]
             name = names[0].partition("[")[0] if names else key
-            text = text.replace(f"scenario key `{key}`", f"parameter `{name}`").replace(f"`{key}`", f"`{name}`")
+            for end in ("`", "["):  # `c_vehicle` and its elements `c_vehicle[1]`
+                text = text.replace(f"scenario key `{key}{end}", f"parameter `{name}{end}")
+                text = text.replace(f"`{key}{end}", f"`{name}{end}")
         return text
 
     # -- statuses ---------------------------------------------------------------------
