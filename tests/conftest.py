@@ -6,15 +6,45 @@
 * ``open_fmu(path, name=None, values=None)`` -> :class:`FmuInstance`: instantiated through
   fmpy's FMU2Slave with a logger, in initialisation mode, with ``values`` set; freed at
   teardown.  Each FMU is extracted once per session.
+
+Every session has its own ``$WHEELRAIL_CACHE`` (FMUs and fits) in its temporary folder, so
+no test reads or writes ``~/.cache``; subprocesses inherit it through the environment.  The
+hypothesis profile is ``ci`` (derandomized) in CI and ``dev`` (random) elsewhere: tests/seeds.py.
 """
 from __future__ import annotations
 
 import itertools
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterator, Mapping, Sequence
 
 import pytest
+from hypothesis import settings as hypothesis_settings
+
+from seeds import FMI_FUZZ_SEED, IN_CI
+
+hypothesis_settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
+hypothesis_settings.register_profile("dev", print_blob=True)
+hypothesis_settings.load_profile("ci" if IN_CI else "dev")
+
+
+def pytest_report_header(config) -> str:  # noqa: ANN001
+    where = "CI: fixed seeds" if IN_CI else "random seeds (CI=true fixes them)"
+    return f"wheelrail: {where}; FMI call fuzz seed {FMI_FUZZ_SEED} (WHEELRAIL_FMI_FUZZ_SEED replays one)"
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _session_cache(tmp_path_factory) -> Iterator[Path]:
+    """$WHEELRAIL_CACHE: a folder of this session's own, set before any other fixture runs."""
+    folder = tmp_path_factory.mktemp("wheelrail-cache")
+    before = os.environ.get("WHEELRAIL_CACHE")
+    os.environ["WHEELRAIL_CACHE"] = str(folder)
+    yield folder
+    if before is None:
+        os.environ.pop("WHEELRAIL_CACHE", None)
+    else:
+        os.environ["WHEELRAIL_CACHE"] = before
 
 #: fmi2Status codes as fmpy reports them.
 FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = range(5)
@@ -168,7 +198,9 @@ def open_fmu(_unzipped) -> Iterator[Callable[..., FmuInstance]]:
 
 
 #: The shipped general-vehicle example (docs/vehicles.md).
-RESILIENT_WHEEL_TOML = Path(__file__).resolve().parents[1] / "wheelrail" / "model" / "vehicles" / "resilient_wheel_vehicle.toml"
+RESILIENT_WHEEL_TOML = (
+    Path(__file__).resolve().parents[1] / "wheelrail" / "model" / "vehicles" / "resilient_wheel_vehicle.toml"
+)
 
 
 @pytest.fixture(scope="session")

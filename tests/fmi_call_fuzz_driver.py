@@ -296,7 +296,8 @@ class Harness:
         if pick == "csv":
             return self.csv.encode()
         if pick == "binary":
-            return str(self.lib.dir / "binaries" / "linux64" / f"{self.lib.md.coSimulation.modelIdentifier}.so").encode()
+            binary = f"{self.lib.md.coSimulation.modelIdentifier}.so"
+            return str(self.lib.dir / "binaries" / "linux64" / binary).encode()
         if pick == "folder":
             return str(self.lib.dir).encode()
         if pick == "start":

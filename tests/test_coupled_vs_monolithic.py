@@ -13,10 +13,7 @@ import pytest
 from wheelrail.host.run import run_scenario
 from wheelrail.model.scenario_files import builtin
 
-try:
-    from reference.monolithic import paper_case, reference_run
-except ImportError:  # pragma: no cover - run from the repository root
-    from tests.reference.monolithic import paper_case, reference_run
+from reference.monolithic import paper_case, reference_run
 
 CASES = ("fig7a", "fig7b", "fig7c", "fig8a", "fig8b", "fig8c")
 

@@ -13,10 +13,7 @@ from wheelrail.errors import ConvergenceError
 from wheelrail.host.run import run_scenario
 from wheelrail.model.scenario_files import builtin
 
-try:
-    from wheelrail.report.finite_beam import fig5_reference
-except ImportError:  # pragma: no cover
-    from wheelrail.report.finite_beam import fig5_reference
+from wheelrail.report.finite_beam import fig5_reference
 
 
 def _fig5_errors(name: str) -> tuple[float, float]:

@@ -18,36 +18,20 @@ import pytest
 
 from track_model.params import TrackParams
 
-try:  # tests/ on sys.path (pytest rootdir-relative "prepend" import mode)
-    from reference.finite_beam_multi import (
-        MovingVehicle,
-        _gauss_solve,
-        _Law,
-        _solve_contact,
-        corrugation,
-        multi_oscillator_reference,
-        paper_chain,
-        quasi_static_alpha_offset,
-        reference_run,
-        residual_flexibility_matrix,
-        richardson,
-        two_chains,
-    )
-except ImportError:  # pragma: no cover - repository root on sys.path instead
-    from tests.reference.finite_beam_multi import (  # type: ignore[no-redef]
-        MovingVehicle,
-        _gauss_solve,
-        _Law,
-        _solve_contact,
-        corrugation,
-        multi_oscillator_reference,
-        paper_chain,
-        quasi_static_alpha_offset,
-        reference_run,
-        residual_flexibility_matrix,
-        richardson,
-        two_chains,
-    )
+from reference.finite_beam_multi import (
+    MovingVehicle,
+    _gauss_solve,
+    _Law,
+    _solve_contact,
+    corrugation,
+    multi_oscillator_reference,
+    paper_chain,
+    quasi_static_alpha_offset,
+    reference_run,
+    residual_flexibility_matrix,
+    richardson,
+    two_chains,
+)
 from wheelrail.report.finite_beam import (
     FIG5_REFERENCE_MAX,
     FIG5_REFERENCE_VALUES,

@@ -16,28 +16,16 @@ from scipy import integrate, optimize
 
 from track_model.params import TrackParams
 
-try:  # tests/ on sys.path (pytest rootdir-relative "prepend" import mode)
-    from wheelrail.report.finite_beam import (
-        FIG5_REFERENCE_MAX,
-        FIG5_REFERENCE_VALUES,
-        bending_group_velocity,
-        critical_velocity,
-        default_n_modes,
-        fig5_normalised,
-        fig5_reference,
-        quasi_static_alpha0,
-    )
-except ImportError:  # pragma: no cover - repository root on sys.path instead
-    from wheelrail.report.finite_beam import (  # type: ignore[no-redef]
-        FIG5_REFERENCE_MAX,
-        FIG5_REFERENCE_VALUES,
-        bending_group_velocity,
-        critical_velocity,
-        default_n_modes,
-        fig5_normalised,
-        fig5_reference,
-        quasi_static_alpha0,
-    )
+from wheelrail.report.finite_beam import (
+    FIG5_REFERENCE_MAX,
+    FIG5_REFERENCE_VALUES,
+    bending_group_velocity,
+    critical_velocity,
+    default_n_modes,
+    fig5_normalised,
+    fig5_reference,
+    quasi_static_alpha0,
+)
 
 PARAMS = TrackParams(G_P=0.0)
 M1 = 1125.0

@@ -21,9 +21,10 @@ crash fails the test with the calls that led to it (the driver logs each call be
 it), a hang after EXAMPLE_TIMEOUT (faulthandler) or PROCESS_TIMEOUT.
 
 Cost: 5 subprocesses of EXAMPLES = 50 examples each (about 1,200 FMI calls per FMU), two at a
-time: measured 0.5-1 s of fuzzing per FMU, about 10 s with the builds.  The seed is random per
-run and printed on failure; WHEELRAIL_FMI_FUZZ_SEED and WHEELRAIL_FMI_FUZZ_EXAMPLES replay or
-extend a run (e.g. 1500 examples per FMU for a long hunt).
+time: measured 0.5-1 s of fuzzing per FMU, about 10 s with the builds.  The seed is fixed in CI
+and random locally (tests/seeds.py), shown in pytest's header and on failure;
+WHEELRAIL_FMI_FUZZ_SEED and WHEELRAIL_FMI_FUZZ_EXAMPLES replay or extend a run (e.g. 1500
+examples per FMU for a long hunt).
 
 The regression tests below replay what the fuzz found (fixed with them):
 
@@ -43,7 +44,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import random
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -52,18 +52,17 @@ from typing import Any
 
 import pytest
 
-pytest.importorskip("hypothesis")
-
-from fmu_src.native import unavailable_reason  # noqa: E402
+from fmu_src.native import unavailable_reason
+from seeds import FMI_FUZZ_SEED as SEED
 
 OK, WARNING, DISCARD, ERROR = range(4)
 DRIVER = Path(__file__).with_name("fmi_call_fuzz_driver.py")
 BOGIE_TOML = Path(__file__).resolve().parents[1] / "wheelrail" / "model" / "vehicles" / "bogie.toml"
 EXAMPLES = int(os.environ.get("WHEELRAIL_FMI_FUZZ_EXAMPLES", "50"))
-SEED = int(os.environ.get("WHEELRAIL_FMI_FUZZ_SEED", random.randrange(2**31)))
-#: A hang shows as a timeout: per example (the driver's faulthandler) and per process.
+#: A hang shows as a timeout: per example (the driver's faulthandler) and per process, both
+#: before pytest's own (pyproject.toml), so that the failure shows the calls that hung.
 EXAMPLE_TIMEOUT = 120.0  # [s]
-PROCESS_TIMEOUT = 600.0  # [s]
+PROCESS_TIMEOUT = 300.0  # [s]
 KINDS = ["Track-1-contact", "Track-2-contacts", "Vehicle-chain", "Vehicle-bogie-file", "WheelRail"]
 
 
@@ -86,10 +85,9 @@ def _driver(config: dict[str, Any], folder: Path) -> subprocess.CompletedProcess
     config = {"log": str(folder / "calls.log"), "csv": str(folder / "p.csv"), "example_timeout": EXAMPLE_TIMEOUT,
               **config}
     (folder / "config.json").write_text(json.dumps(config))
-    env = {**os.environ, "WHEELRAIL_CACHE": str(folder / "cache")}  # the dynamic track's fits stay here
-    try:
+    try:  # the session's $WHEELRAIL_CACHE (tests/conftest.py) is inherited: the dynamic track's fits go there
         return subprocess.run([sys.executable, str(DRIVER), str(folder / "config.json")], capture_output=True,
-                              text=True, cwd=folder, env=env, timeout=PROCESS_TIMEOUT)
+                              text=True, cwd=folder, timeout=PROCESS_TIMEOUT)
     except subprocess.TimeoutExpired as exc:
         return subprocess.CompletedProcess(exc.cmd, f"timeout after {PROCESS_TIMEOUT} s", exc.stdout or "",
                                            exc.stderr or "")

@@ -10,17 +10,14 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 from typing import Any
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
-
-from wheelrail.cli import main  # noqa: E402
-from wheelrail.model.scenario import FIELD_NAMES  # noqa: E402
+from wheelrail.cli import main
+from wheelrail.model.scenario import FIELD_NAMES
 
 JUNK = st.one_of(
     st.none(), st.booleans(), st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True),
@@ -103,7 +100,8 @@ def test_random_scenario_files_never_give_a_traceback(table: dict[str, Any], tmp
     assert code in (0, 1, 2), (table, captured.err)
     assert "Traceback" not in captured.err
     if code:
-        assert len(captured.err.strip().splitlines()) == 1 and captured.err.startswith("wheelrail: error:"), captured.err
+        one_line = len(captured.err.strip().splitlines()) == 1
+        assert one_line and captured.err.startswith("wheelrail: error:"), captured.err
         assert not (folder / "out" / "summary.json").exists()
     else:
         text = (folder / "out" / "summary.json").read_text()

@@ -11,18 +11,11 @@ import numpy as np
 import pytest
 from scipy import linalg
 
-try:  # tests/ is on sys.path under pytest's default rootdir-less "prepend" import mode
-    from reference.monolithic import (
-        C_H_TABLE1, K_TABLE1, M_TABLE1, PAPER_CASES, RefTrack, alpha0_quad, alpha0_residues,
-        chain_matrices, contact_energy, corrugation_z, gravity_vector, hertz_solve, paper_case,
-        reference_run, static_state,
-    )
-except ModuleNotFoundError:  # tests/ is itself a package
-    from tests.reference.monolithic import (  # type: ignore[no-redef]
-        C_H_TABLE1, K_TABLE1, M_TABLE1, PAPER_CASES, RefTrack, alpha0_quad, alpha0_residues,
-        chain_matrices, contact_energy, corrugation_z, gravity_vector, hertz_solve, paper_case,
-        reference_run, static_state,
-    )
+from reference.monolithic import (
+    C_H_TABLE1, K_TABLE1, M_TABLE1, PAPER_CASES, RefTrack, alpha0_quad, alpha0_residues,
+    chain_matrices, contact_energy, corrugation_z, gravity_vector, hertz_solve, paper_case,
+    reference_run, static_state,
+)
 
 T_GRID = np.linspace(0.0, 0.6, 1201)  # 0.5 ms
 

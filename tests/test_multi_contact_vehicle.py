@@ -33,10 +33,7 @@ from vehicle_model.params import ChainParams, Gravity
 from wheelrail.io.results import contact_loss_intervals, write_run
 from wheelrail.model.vehicle_file import VEHICLES_DIR, load_vehicle_toml
 
-try:  # tests/ on sys.path (pytest rootdir-relative "prepend" import mode)
-    from reference.finite_beam_multi import corrugation, reference_run, two_chains
-except ImportError:  # pragma: no cover - repository root on sys.path instead
-    from tests.reference.finite_beam_multi import corrugation, reference_run, two_chains  # type: ignore[no-redef]
+from reference.finite_beam_multi import corrugation, reference_run, two_chains
 
 P0 = 98100.0  # N: (1125 + 2000 + 6875) kg x 9.81, the paper's static wheel load
 #: Two runs of the same equations converge each step to rtol = 1e-10; their difference is a

@@ -27,10 +27,7 @@ from track_model.realisation import (
 )
 from track_model.receptance import alpha0, alpha_residues
 
-try:  # tests/ on sys.path (pytest rootdir-relative "prepend" import mode)
-    from wheelrail.report.finite_beam import FIG5_REFERENCE_VALUES
-except ImportError:  # pragma: no cover - repository root on sys.path instead
-    from wheelrail.report.finite_beam import FIG5_REFERENCE_VALUES  # type: ignore[no-redef]
+from wheelrail.report.finite_beam import FIG5_REFERENCE_VALUES
 
 TABLE1 = TrackParams()
 FIG5 = TrackParams(G_P=0.0)

@@ -33,10 +33,7 @@ from wheelrail.host.foreign_vehicle import P0_FROM_FMU, P0_FROM_KEY
 from wheelrail.host.run import run_scenario
 from wheelrail.model.scenario_files import builtin
 
-try:
-    from reference.monolithic import paper_case, reference_run
-except ImportError:  # run from the repository root
-    from tests.reference.monolithic import paper_case, reference_run
+from reference.monolithic import paper_case, reference_run
 
 #: The paper's static load (m1 + m2 + m3) g [N]: the normalisation of paper-fig8c.
 P0 = 98100.0

@@ -35,10 +35,7 @@ from wheelrail.errors import InterfaceError
 from wheelrail.host.run import run_scenario
 from wheelrail.model.scenario_files import builtin
 
-try:
-    from reference.monolithic import alpha0_quad
-except ImportError:
-    from tests.reference.monolithic import alpha0_quad
+from reference.monolithic import alpha0_quad
 
 SLAVE = '''
 import math

@@ -24,12 +24,6 @@ P0 = 98100.0
 LIBCOSIM_TOLERANCE = 0.05
 
 
-@pytest.fixture(autouse=True)
-def _own_cache(tmp_path_factory, monkeypatch) -> None:
-    """load_ssp stores the shipped vehicle FMU in the FMU cache: a temporary one here."""
-    monkeypatch.setenv("WHEELRAIL_CACHE", str(tmp_path_factory.getbasetemp() / "wheelrail-cache"))
-
-
 @pytest.fixture(scope="module")
 def c_fmu(tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("c_vehicle_ssp")
