@@ -377,6 +377,7 @@ def test_contact_loss_is_handled() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)  # [s] five two-chain reference runs down to dt = 6.25e-6 s: beyond the default 600 s
 def test_two_chain_convergence_study() -> None:
     """dt = 5e-5 ... 3.125e-6 s: changes 6.3e-3, 1.66e-3, 4.3e-4, 1.1e-4 in P/P0 (ratios 3.8,
     3.9, 4.0) and 8.1e-5, 2.1e-5, 5.5e-6, 1.4e-6 in w0/w_static; 2x modes and 2x length at

@@ -46,13 +46,13 @@ def test_clopper_pearson_is_scipys_exact_interval() -> None:
 
 
 def test_group_statistics_against_numpy() -> None:
-    """Synthetic rows: two groups of 50 realisations; P0 is the scenario's own (98.1 kN)."""
+    """Synthetic rows: two groups of 50 realisations; P0 is the row's (98.1 kN)."""
     rng = np.random.default_rng(1)
     rows = []
     for psd in ("fra-4", "fra-5"):
         for seed in range(50):
             pmax, pmin = rng.uniform(1.2, 2.0), rng.uniform(-0.1, 0.9)
-            rows.append({"psd": psd, "seed": seed, "status": "ok", "P_max": pmax * 98100.0,
+            rows.append({"psd": psd, "seed": seed, "status": "ok", "P0": 98100.0, "P_max": pmax * 98100.0,
                          "P_min": max(pmin, 0.0) * 98100.0, "contact_loss_s": 1e-3 if pmin <= 0 else 0.0,
                          "scenario": {"irregularity": "psd", "psd": psd, "seed": seed}})
     rows.append({"psd": "fra-5", "seed": 99, "status": "error", "scenario": {}})
@@ -71,6 +71,9 @@ def test_group_statistics_against_numpy() -> None:
     assert "fra-5 | 50 (1 errors)" in stats_table(stats)
     with pytest.raises(ScenarioError, match="--by v: not a swept key"):
         group_stats(rows, ("psd", "seed"), by=["v"])
+    old = [{k: v for k, v in r.items() if k != "P0"} for r in rows]  # a row of an earlier wheelrail
+    with pytest.raises(ScenarioError, match="has no static load P0"):
+        group_stats(old, ("psd", "seed"))
 
 
 def test_a_small_monte_carlo_end_to_end(tmp_path: Path, capsys) -> None:

@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 
 from wheelrail.cli import main
+from wheelrail.cli.report import DEFAULT_OUT, new_report_folder
+from wheelrail.errors import ScenarioError
 from wheelrail.report.cases import QUICK_STEP
 from wheelrail.report.markdown import FIGURES
 
@@ -22,13 +24,20 @@ PER_CASE_KEYS = (
     "corrugation_rise_pct", "P_max_over_P0",
 )
 N_CLAIM_ROWS = 13
+#: [s] the quick report (the module's fixture, timed with its first test) runs ~2 min on a quiet
+#: 2-core machine, but 10 min and more beside other jobs: beyond the default 600 s.
+pytestmark = pytest.mark.timeout(1800)
 
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("report")
-    assert main(["report", "--out", str(out), "--quick"]) == 0
-    return out
+    """The quick report as a user runs it, without --out: into ./wheelrail-report."""
+    cwd = tmp_path_factory.mktemp("report")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.chdir(cwd)
+        assert main(["report", "--quick"]) == 0
+    assert (cwd / DEFAULT_OUT / "claims.json").is_file() and not list(cwd.glob(f"{DEFAULT_OUT}-*"))
+    return cwd / DEFAULT_OUT
 
 
 @pytest.fixture(scope="module")
@@ -113,8 +122,11 @@ def test_numbers_are_finite_and_consistent(claims):
     rows = claims["parameter_study"]["rows"]
     for t in TRACKS:
         for d in DAMPINGS:
-            a = next(r for r in rows if (r["dimension"], r["value"], r["track_model"], r["damping"]) == ("wavelength", 1.0, t, d))
-            b = next(r for r in rows if (r["dimension"], r["value"], r["track_model"], r["damping"]) == ("sign", "printed-profile", t, d))
+            def row(dimension, value):  # noqa: ANN001, ANN202
+                return next(r for r in rows if (r["dimension"], r["value"], r["track_model"], r["damping"]) == (
+                    dimension, value, t, d))
+
+            a, b = row("wavelength", 1.0), row("sign", "printed-profile")
             assert b["P_min_over_P0"] == pytest.approx(a["P_min_over_P0"], abs=2e-3)
             assert b["P_max_over_P0"] == pytest.approx(a["P_max_over_P0"], abs=2e-3)
     # the dynamic track reproduces the finite-beam reference of Fig. 5
@@ -138,3 +150,22 @@ def test_quasi_static_fig7c_matches_a_direct_run(claims):
 def test_bad_workers_is_a_usage_error(tmp_path, capsys):
     assert main(["report", "--out", str(tmp_path), "--workers", "0"]) == 2
     assert "--workers" in capsys.readouterr().err
+
+
+def test_without_out_a_new_folder_never_an_existing_one(tmp_path, monkeypatch, capsys):
+    (tmp_path / DEFAULT_OUT).mkdir()
+    (tmp_path / DEFAULT_OUT / "claims.json").write_text("{}")  # an earlier report: kept as it is
+    (tmp_path / f"{DEFAULT_OUT}-3").mkdir()
+    made = [new_report_folder(tmp_path) for _ in range(2)]
+    assert [p.name for p in made] == [f"{DEFAULT_OUT}-2", f"{DEFAULT_OUT}-4"] and all(p.is_dir() for p in made)
+    assert (tmp_path / DEFAULT_OUT / "claims.json").read_text() == "{}"
+    before = sorted(p.name for p in tmp_path.iterdir())
+
+    def fails(config):  # noqa: ANN001, ANN202 -- a report that fails before it writes anything
+        assert config.out_dir == tmp_path / f"{DEFAULT_OUT}-5"
+        raise ScenarioError("no cores today")
+
+    monkeypatch.setattr("wheelrail.report.generate.generate_report", fails)
+    monkeypatch.chdir(tmp_path)
+    assert main(["report", "--quick"]) == 2 and "no cores today" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # and leaves no empty folder behind

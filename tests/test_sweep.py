@@ -29,7 +29,7 @@ from wheelrail.host.run import run_scenario
 from wheelrail.model.scenario_files import from_dict, load_toml
 from wheelrail.sweep.run import METRIC_KEYS, SweepOptions, run_case, run_sweep
 from wheelrail.sweep.spec import case_id, expand, load_sweep, parse_sweep, scenario_toml
-from wheelrail.sweep.store import CsvStore, StoreFormat, read_results
+from wheelrail.sweep.store import CsvStore, StoreFormat, columns_for, read_results
 
 ISSUE_EXAMPLE = """\
 scenario = "paper-fig8c"
@@ -141,8 +141,6 @@ def test_case_toml_round_trips(tmp_path):
 
 # -- the store -------------------------------------------------------------------------------
 def test_csv_store_drops_torn_lines_and_repairs_the_tail(tmp_path):
-    from wheelrail.sweep.store import columns_for
-
     store = CsvStore(tmp_path / "results.csv", columns_for(()))
     store.prepare()
     for i in range(3):
@@ -161,6 +159,93 @@ def test_csv_store_drops_torn_lines_and_repairs_the_tail(tmp_path):
     assert rows[2]["error"] == "a b" and math.isnan(rows[2]["P_max"]) and rows[0]["scenario"] == {"v": 1.0}
     store.append({"case_id": "id9", "status": "ok", "error": "", "scenario": {}})  # a retried case
     assert [r["status"] for r in store.rows()] == ["ok", "ok", "ok"] and store.statuses()["id9"] == "ok"
+
+
+def _parquet_rows(n: int, status: str = "ok") -> list[dict]:
+    return [{"case_id": f"id{i:05d}", "status": status, "error": "", "P0": 98100.0, "P_max": 1.5e5 + i,
+             "steps": i, "scenario": {"v": float(i)}} for i in range(n)]
+
+
+def _parquet_store(path: Path):
+    from wheelrail.sweep.parquet_store import ParquetStore
+    from wheelrail.sweep.store import columns_for
+
+    store = ParquetStore(path, columns_for(()))
+    store.prepare()
+    return store
+
+
+def test_parquet_store_writes_a_part_per_append_and_merges_them(tmp_path, monkeypatch):
+    """One-case appends (a sweep whose cases finish one at a time) leave a few files, not one
+    per case: with PART_FAN = 4 and full parts of 64 rows, 100 appends leave 64 | 16 16 | 4;
+    a batch is one part; the rows read back in order, bit for bit; a later row of a case wins."""
+    from wheelrail.sweep import parquet_store
+
+    monkeypatch.setattr(parquet_store, "PART_FAN", 4)
+    monkeypatch.setattr(parquet_store, "MAX_PART_ROWS", 64)
+    store = _parquet_store(tmp_path / "results.parquet")
+    rows = _parquet_rows(100)
+    for row in rows:
+        store.append(row)
+    assert [p.rows for p in store._parts] == [64, 16, 16, 4] and len(list(store.path.iterdir())) == 4
+    got = store.rows()
+    assert [r["case_id"] for r in got] == [r["case_id"] for r in rows]
+    assert all(g["P_max"] == r["P_max"] and g["steps"] == r["steps"] and g["scenario"] == r["scenario"]
+               for g, r in zip(got, rows))
+    store.append_many(_parquet_rows(70, status="error"))  # a batch, full: it takes in the small parts
+    assert [p.rows for p in store._parts] == [64, 106] and len(list(store.path.iterdir())) == 2
+    statuses = store.statuses()
+    assert len(store.rows()) == 100 and all(statuses[f"id{i:05d}"] == ("error" if i < 70 else "ok") for i in range(100))
+    assert store.done_ids() == {r["case_id"] for r in rows}
+
+
+def test_parquet_store_survives_a_merge_killed_before_it_removed_its_parts(tmp_path, monkeypatch):
+    from wheelrail.sweep import parquet_store
+
+    monkeypatch.setattr(parquet_store, "PART_FAN", 4)
+    store = _parquet_store(tmp_path / "results.parquet")
+    rows = _parquet_rows(4)
+    for row in rows[:3]:
+        store.append(row)
+    with monkeypatch.context() as m:
+        def killed(self, missing_ok=False):  # noqa: ANN001, ANN202 -- the merged part is durable, its parts not yet gone
+            raise KeyboardInterrupt
+
+        m.setattr(Path, "unlink", killed)
+        with pytest.raises(KeyboardInterrupt):
+            store.append(rows[3])
+    assert len(list(store.path.iterdir())) == 5  # the merged part and the four it holds
+    assert [r["case_id"] for r in store.rows()] == [r["case_id"] for r in rows]  # each once
+    again = _parquet_store(store.path)  # the next writer finishes the merge
+    assert [p.name for p in store.path.iterdir()] == ["part-00000001-00000004.parquet"]
+    again.append(_parquet_rows(5)[4])
+    assert len(again.rows()) == 5
+
+
+def test_parquet_store_reads_the_one_case_parts_of_earlier_versions(tmp_path):
+    """Before part files per batch, a part per case: ``part-<case_id>.parquet``, and no P0
+    column.  Such a folder is still read (P0 NaN; stats then says why it cannot run), but not
+    resumed."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from wheelrail.sweep.store import open_store
+
+    out = tmp_path / "old"
+    folder = out / "results.parquet"
+    folder.mkdir(parents=True)
+    columns = [(c.name, c.kind) for c in columns_for(()) if c.name != "P0"]
+    for row in _parquet_rows(3):
+        pq.write_table(pa.Table.from_pylist([{k: row.get(k) for k, _ in columns} | {"scenario": "{}"}]),
+                       folder / f"part-{row['case_id']}.parquet")
+    (out / "sweep.json").write_text(json.dumps({"manifest_version": 1, "format": "parquet", "columns": columns,
+                                                "param_keys": []}))
+    rows, _ = read_results(out)
+    assert sorted(r["case_id"] for r in rows) == ["id00000", "id00001", "id00002"]
+    assert all(r["P_max"] == 1.5e5 + i for i, r in enumerate(sorted(rows, key=lambda r: r["case_id"])))
+    with pytest.raises(ValueError, match="earlier wheelrail .*no P0.*use another --out"):
+        open_store(out, StoreFormat.PARQUET, (), {})
+    assert main(["stats", str(out)]) == 2
 
 
 # -- running -------------------------------------------------------------------------------
@@ -326,7 +411,7 @@ v = [40.0, 60.0, 80.0, 100.0]
     return path, fifo, {c.case_id for c in expand(load_sweep(path).with_overrides(backend="direct"))}
 
 
-@pytest.mark.parametrize("how, fmt", [("SIGKILL", "csv"), ("SIGINT", "parquet")])
+@pytest.mark.parametrize("how, fmt", [("SIGKILL", "csv"), ("SIGKILL", "parquet"), ("SIGINT", "parquet")])
 def test_interrupted_sweep_resumes_without_duplicates_or_gaps(tmp_path, how, fmt):
     sweep, fifo, expected = _gated_cases(tmp_path)
     out = tmp_path / "out"
@@ -364,8 +449,10 @@ def test_interrupted_sweep_resumes_without_duplicates_or_gaps(tmp_path, how, fmt
     rows = read_results(out)[0]
     if fmt == "csv":  # the raw file, not the reader (which would hide a duplicate)
         ids = [line.split(",", 1)[0] for line in (out / "results.csv").read_text().splitlines()[1:]]
-    else:
-        ids = [p.stem.removeprefix("part-") for p in (out / "results.parquet").glob("part-*.parquet")]
+    else:  # every row of every part file, as pyarrow or pandas would read the folder
+        import pyarrow.dataset as ds
+
+        ids = ds.dataset(out / "results.parquet", format="parquet").to_table(columns=["case_id"])["case_id"].to_pylist()
     assert len(ids) == len(set(ids)) == 8 and set(ids) == expected  # no duplicate, no gap
     assert {r["case_id"] for r in rows} == expected and all(r["status"] == "ok" for r in rows)
     again = by_id(rows)

@@ -24,10 +24,13 @@ from ..model.scenario import Scenario
 from ..model.scenario_files import from_dict
 from .finite_beam import fig5_normalised
 from .cases import (
-    DAMPING_FIGURE, QUICK_FACTOR, QUICK_STEP, TRACK_MODELS, Series, paper_cases, paper_key, paper_scenario, require, run_cases,
+    DAMPING_FIGURE, QUICK_FACTOR, QUICK_STEP, TRACK_MODELS, Series, paper_cases, paper_key, paper_scenario, require,
+    run_cases,
 )
 from .claims import paper_claims
-from .study import BISECTION_ROUNDS, STUDY_MAX_ITERATIONS, WAVELENGTHS, StudySettings, critical_depths, study_cases, study_row
+from .study import (
+    BISECTION_ROUNDS, STUDY_MAX_ITERATIONS, WAVELENGTHS, StudySettings, critical_depths, study_cases, study_row,
+)
 from . import figures as figs
 from . import linear as lin
 
@@ -65,8 +68,9 @@ def _time_fmu(series: Series) -> dict[str, float]:
     direct = time.perf_counter() - start
     r = run.result
     diff = max(float(np.max(np.abs(r.w0 - series.w0))), float(np.max(np.abs(r.P - series.P))) * s.w_static / s.P0)
-    return {"fmu_total_s": total, "fmu_loop_s": float(r.wall_s), "direct_s": direct, "direct_pool_loop_s": series.wall_s,
-            "steps": int(r.t.size - 1), "step_s": s.step, "fmu_vs_direct_max_abs_diff_bar": diff / s.w_static}
+    return {"fmu_total_s": total, "fmu_loop_s": float(r.wall_s), "direct_s": direct,
+            "direct_pool_loop_s": series.wall_s, "steps": int(r.t.size - 1), "step_s": s.step,
+            "fmu_vs_direct_max_abs_diff_bar": diff / s.w_static}
 
 
 def _linear_analysis(wavelengths: tuple[float, ...]) -> dict[str, Any]:
@@ -100,7 +104,8 @@ def _study_wavelengths() -> tuple[float, ...]:
 
 def _figures(out: Path, results: Mapping[str, Any], ref, study: Mapping[str, Any]) -> list[str]:  # noqa: ANN001
     paths = []
-    dyn5, qs5 = require(results, paper_key("paper-fig5", "dynamic")), require(results, paper_key("paper-fig5", "quasi-static"))
+    dyn5 = require(results, paper_key("paper-fig5", "dynamic"))
+    qs5 = require(results, paper_key("paper-fig5", "quasi-static"))
     paths += figs.save(figs.fig5(dyn5, qs5, ref), out, "fig5")
     cf: dict[tuple[str, str, str], Series] = {}
     for tm in TRACK_MODELS:

@@ -4,7 +4,7 @@
 the sweep's order) and cuts each group into batches of ``batch_size`` (default:
 :func:`wheelrail.model.batch.default_batch_size`); :func:`run_batch_records` runs one batch on
 a worker and returns one record per case, as :func:`~wheelrail.sweep.cases.run_case` would
-(status, error, the metrics of :data:`~wheelrail.sweep.cases.METRIC_KEYS`, timings).  A
+(status, error, the metrics of :data:`~wheelrail.sweep.cases.METRIC_KEYS`, P0, timings).  A
 case's ``wall_s`` and ``case_s`` are its batch's times divided by the batch's size.
 """
 from __future__ import annotations
@@ -58,12 +58,13 @@ def run_batch_records(scenarios: Sequence[Mapping[str, Any]], fmu_dir: str | Non
             records[i] = error_record(exc)
     outcomes = run_batch(valid, device=device) if valid else []
     share = (time.perf_counter() - start) / max(1, len(scenarios))
-    for i, out in zip(index, outcomes):
+    for i, scenario, out in zip(index, valid, outcomes):
         if out.status == "error":
             records[i] = error_record(out.error) if out.error is not None else {
                 "status": "error", "error": out.message, "finished_at": _now()}
         else:
-            records[i] = {**{k: out.metrics[k] for k in METRIC_KEYS}, "status": out.status, "error": out.message}
+            records[i] = {**{k: out.metrics[k] for k in METRIC_KEYS}, "P0": scenario.P0, "status": out.status,
+                          "error": out.message}
     finished = _now()
     for r in records:
         r.update(case_s=share, worker=worker)

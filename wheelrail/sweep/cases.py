@@ -2,10 +2,10 @@
 
 A case is a scenario as plain data (:class:`Case`); :func:`run_case` runs it and returns
 its *record*: status ("ok" | "warning" | "error"), error message, the metrics of
-:data:`METRIC_KEYS`, timings and, from :func:`run_case_series`, the time series the
-report plots.  A failure of the case itself is an "error" record (it never stops the
-study); OSError and MemoryError (the machine, not the case) propagate so the executor
-retries the case elsewhere.
+:data:`METRIC_KEYS`, the static load per wheel P0 as run, timings and, from
+:func:`run_case_series`, the time series the report plots.  A failure of the case itself
+is an "error" record (it never stops the study); OSError and MemoryError (the machine, not
+the case) propagate so the executor retries the case elsewhere.
 """
 from __future__ import annotations
 
@@ -62,7 +62,7 @@ def _run(scenario: Mapping[str, Any], fmu_dir: str | None, series: bool) -> dict
         return {**error_record(exc, time.perf_counter() - start), "worker": worker}
     record = {k: s[k] for k in METRIC_KEYS}
     record.update(
-        status=s["status"], error=s["message"], case_s=time.perf_counter() - start,
+        P0=scn.P0, status=s["status"], error=s["message"], case_s=time.perf_counter() - start,
         worker=worker, finished_at=_now(),
     )
     if series:

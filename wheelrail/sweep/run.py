@@ -64,7 +64,8 @@ class SweepOptions:
         if self.workers is not None and self.workers < 1:
             raise ScenarioError(f"--workers must be >= 1, got {self.workers}")
         if self.workers is not None and self.scheduler:
-            raise ScenarioError("--workers sizes the local cluster; with --scheduler, start the workers with `dask worker`")
+            raise ScenarioError(
+                "--workers sizes the local cluster; with --scheduler, start the workers with `dask worker`")
         if self.retries < 0:
             raise ScenarioError(f"--retries must be >= 0, got {self.retries}")
         if self.backend not in (None, "fmu", "direct", "batch"):

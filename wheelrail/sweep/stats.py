@@ -5,7 +5,8 @@ For each group: the number of cases that ran (errors are counted apart), mean, s
 deviation and the 1/5/50/95/99 % quantiles of the peak contact force P_max/P0 and of the
 smallest force min P/P0 (linear interpolation between order statistics, numpy's default), and
 the probability of loss of contact (a case loses contact when ``contact_loss_s`` > 0) with its
-exact (Clopper-Pearson) 95 % confidence interval.  P0 is each case's own static load per wheel.
+exact (Clopper-Pearson) 95 % confidence interval.  P0 is each case's own static load per wheel,
+as its row records it (the ``P0`` column: as run, so a vehicle FMU's measured one).
 ``min P/P0`` covers the whole run: start Monte Carlo cases from static equilibrium
 (``initial = "static"``), or a start from rest puts 0 into it.
 
@@ -68,14 +69,16 @@ def clopper_pearson(k: int, n: int, confidence: float = CONFIDENCE) -> tuple[flo
     return low, high
 
 
-def _p0(row: Mapping[str, Any], cache: dict[str, float]) -> float:
-    from ..model.scenario_files import from_dict
-
-    key = repr(sorted((k, v) for k, v in row["scenario"].items() if k != REALISATION_KEY)) if isinstance(
-        row.get("scenario"), dict) else ""
-    if key not in cache:
-        cache[key] = from_dict(row["scenario"]).P0
-    return cache[key]
+def _p0(rows: Sequence[Mapping[str, Any]]) -> np.ndarray:
+    """The P0 column of rows that ran [N]: each case's static load per wheel, as run."""
+    p0 = np.array([r.get("P0", math.nan) for r in rows], dtype=float)
+    bad = ~(p0 > 0)
+    if bad.any():
+        cid = rows[int(np.argmax(bad))].get("case_id", "?")
+        raise ScenarioError(
+            f"case {cid}: its row has no static load P0 (a sweep folder of an earlier wheelrail); "
+            "run the sweep again into a new --out folder to get its statistics")
+    return p0
 
 
 def group_stats(rows: Sequence[Mapping[str, Any]], param_keys: Sequence[str],
@@ -88,14 +91,14 @@ def group_stats(rows: Sequence[Mapping[str, Any]], param_keys: Sequence[str],
     groups: dict[tuple, list[Mapping[str, Any]]] = {}
     for row in rows:
         groups.setdefault(tuple((k, row.get(k)) for k in keys), []).append(row)
-    out, cache = [], {}
+    out = []
 
     def order(item: tuple) -> tuple:  # numbers by value, the rest by their text
         return tuple((0, v, "") if isinstance(v, (int, float)) else (1, 0, str(v)) for _, v in item[0])
 
     for group, members in sorted(groups.items(), key=order):
         ok = [r for r in members if r.get("status") in ("ok", "warning")]
-        p0 = np.array([_p0(r, cache) for r in ok])
+        p0 = _p0(ok)
         pmax = np.sort(np.array([r["P_max"] for r in ok], dtype=float) / p0) if ok else np.zeros(0)
         pmin = np.sort(np.array([r["P_min"] for r in ok], dtype=float) / p0) if ok else np.zeros(0)
         losses = sum(1 for r in ok if (r.get("contact_loss_s") or 0.0) > 0.0)
@@ -172,5 +175,6 @@ def sweep_stats(out_dir: str | Path, by: Sequence[str] | None = None, plot: bool
     atomic_write_bytes(d / "stats.csv", stats_csv(stats))
     atomic_write_bytes(d / "stats.md", stats_table(stats).encode())
     if plot:
-        atomic_write_bytes(d / "exceedance.png", exceedance_png(stats, f"{d.name}: exceedance of the peak contact force"))
+        title = f"{d.name}: exceedance of the peak contact force"
+        atomic_write_bytes(d / "exceedance.png", exceedance_png(stats, title))
     return stats

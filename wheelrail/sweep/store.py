@@ -2,9 +2,10 @@
 
 ``DIR/sweep.json`` (the manifest) names the format and the columns; the rows live in
 
-* **parquet** (default): ``DIR/results.parquet/``, a dataset folder holding one file
-  ``part-<case_id>.parquet`` per finished case, each written to a temporary dot-file and
-  moved into place with ``os.replace``, so a part is either whole or absent;
+* **parquet** (default): ``DIR/results.parquet/``, a dataset folder holding one part file
+  per batch of finished cases (:class:`ParquetStore`; small parts are merged, so a sweep of
+  n cases leaves a few dozen files, not n), each written to a temporary dot-file and moved
+  into place with ``os.replace``, so a part is either whole or absent;
 * **csv**: ``DIR/results.csv``, one line per case appended with a single ``write`` and
   ``fsync``; the last column ``crc32`` (8 hex digits, of the line before it) lets a reader
   drop a torn line, and the next writer cuts such a tail off before it appends.
@@ -21,18 +22,25 @@ import logging
 import math
 import os
 import zlib
-from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from ..atomic import atomic_write_bytes
 from ..errors import ScenarioError
+from .columns import METRIC_COLUMNS, SCENARIO_COLUMN, Column, columns_for, decode_json, encode, fsync_dir
+from .parquet_store import ParquetStore
+
+__all__ = [  # the columns' home is .columns; the folder's API is here
+    "METRIC_COLUMNS", "SCENARIO_COLUMN", "Column", "columns_for", "CsvStore", "ParquetStore", "StoreFormat",
+    "SweepLock", "open_store", "read_manifest", "read_results",
+]
 
 log = logging.getLogger(__name__)
 
 MANIFEST = "sweep.json"
-MANIFEST_VERSION = 1
+#: 2: the rows carry P0.  A folder of version 1 is still read; resuming it is refused.
+MANIFEST_VERSION = 2
 
 
 class StoreFormat(Enum):
@@ -42,66 +50,6 @@ class StoreFormat(Enum):
     @property
     def filename(self) -> str:
         return f"results.{self.value}"
-
-
-@dataclass(frozen=True)
-class Column:
-    """A results column; ``kind`` is "float", "int", "string" or "json" (JSON text)."""
-
-    name: str
-    kind: str
-
-
-#: Every row's columns after the case parameters.
-METRIC_COLUMNS: tuple[Column, ...] = (
-    Column("status", "string"),  # "ok" | "warning" (steps accepted unconverged) | "error"
-    Column("error", "string"),  # the error (or warning) message, one line; "" when ok
-    Column("w0_bar_max", "float"),  # max rail deflection / w_static (-)
-    Column("P_max", "float"),  # [N]
-    Column("P_min", "float"),  # [N]
-    Column("contact_loss_s", "float"),  # total time without contact [s]
-    Column("iterations_mean", "float"),  # coupling iterations per step
-    Column("iterations_max", "int"),
-    Column("steps", "int"),
-    Column("flagged_steps", "int"),
-    Column("wall_s", "float"),  # the simulation's wall time on the worker [s]
-    Column("case_s", "float"),  # the whole case on the worker, set-up included [s]
-    Column("worker", "string"),  # host:pid that ran it
-    Column("finished_at", "string"),  # UTC, ISO 8601
-)
-SCENARIO_COLUMN = Column("scenario", "json")  # the full scenario dict: `wheelrail run` input
-
-
-def columns_for(params: Sequence[Column]) -> tuple[Column, ...]:
-    return (Column("case_id", "string"), *params, *METRIC_COLUMNS, SCENARIO_COLUMN)
-
-
-def _fsync_dir(folder: Path) -> None:
-    fd = os.open(folder, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def _one_line(text: str) -> str:
-    return " ".join(text.split()) if ("\n" in text or "\r" in text) else text
-
-
-def _encode(value: Any, kind: str) -> Any:
-    if value is None:
-        return None
-    if kind == "json":
-        return value if isinstance(value, str) else json.dumps(value, separators=(",", ":"))
-    if kind == "float":
-        return float(value)
-    if kind == "int":
-        return int(value)
-    return _one_line(str(value))
-
-
-def _decode_json(value: Any) -> Any:
-    return json.loads(value) if isinstance(value, str) and value else value
 
 
 # -- CSV ---------------------------------------------------------------------------------
@@ -117,7 +65,7 @@ def _csv_value(text: str, kind: str) -> Any:
     if kind == "int":
         return int(text) if text else None
     if kind == "json":
-        return _decode_json(text)
+        return decode_json(text)
     return text
 
 
@@ -159,7 +107,7 @@ class CsvStore:
             os.truncate(self.path, cut)
         if cut == 0:
             self._write((self.header + "\n").encode())
-            _fsync_dir(self.path.parent)
+            fsync_dir(self.path.parent)
 
     def _write(self, data: bytes) -> None:
         fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
@@ -174,7 +122,7 @@ class CsvStore:
     def _line(self, row: Mapping[str, Any]) -> str:
         buf = io.StringIO()
         csv.writer(buf, lineterminator="").writerow(
-            _csv_field(_encode(row.get(c.name), c.kind)) for c in self.columns
+            _csv_field(encode(row.get(c.name), c.kind)) for c in self.columns
         )
         body = buf.getvalue()
         return f"{body},{zlib.crc32(body.encode()):08x}\n"
@@ -202,78 +150,6 @@ class CsvStore:
 
     def done_ids(self) -> set[str]:
         return {line.split(",", 1)[0] for line in self._lines()[0]}
-
-
-# -- Parquet -----------------------------------------------------------------------------
-def _arrow_schema(columns: Sequence[Column]):  # noqa: ANN202
-    import pyarrow as pa
-
-    types = {"float": pa.float64(), "int": pa.int64(), "string": pa.string(), "json": pa.string()}
-    return pa.schema([(c.name, types[c.kind]) for c in columns])
-
-
-class ParquetStore:
-    """``results.parquet/``: one part file per case, each whole or absent."""
-
-    def __init__(self, path: Path, columns: Sequence[Column]) -> None:
-        self.path = path
-        self.columns = tuple(columns)
-
-    def prepare(self) -> None:
-        self.path.mkdir(parents=True, exist_ok=True)
-        for stale in self.path.glob(".part-*"):  # temporaries of writes that were killed
-            stale.unlink(missing_ok=True)
-
-    def _part(self, cid: str) -> Path:
-        return self.path / f"part-{cid}.parquet"
-
-    def append_many(self, rows: Sequence[Mapping[str, Any]]) -> None:
-        """A part per row, each fsync'd before its os.replace; the folder fsync'd once."""
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        schema = _arrow_schema(self.columns)
-        for row in rows:
-            record = {c.name: _encode(row.get(c.name), c.kind) for c in self.columns}
-            buf = io.BytesIO()
-            pq.write_table(pa.Table.from_pylist([record], schema=schema), buf)
-            atomic_write_bytes(self._part(str(row["case_id"])), buf.getvalue())
-        if rows:
-            _fsync_dir(self.path)
-
-    def append(self, row: Mapping[str, Any]) -> None:
-        self.append_many([row])
-
-    def done_ids(self) -> set[str]:
-        """From the file names alone: fast for many parts."""
-        return {p.name[len("part-"):-len(".parquet")] for p in self.path.glob("part-*.parquet")}
-
-    def statuses(self) -> dict[str, str]:
-        """case_id -> status of every case with a part (a rerun replaces the part)."""
-        import pyarrow.dataset as ds
-
-        if not any(self.path.glob("part-*.parquet")):
-            return {}
-        table = ds.dataset(self.path, format="parquet", schema=_arrow_schema(self.columns)).to_table(
-            columns=["case_id", "status"]
-        )
-        return dict(zip(table.column("case_id").to_pylist(), table.column("status").to_pylist()))
-
-    def rows(self) -> list[dict[str, Any]]:
-        import pyarrow.dataset as ds
-
-        if not self.path.is_dir() or not any(self.path.glob("part-*.parquet")):
-            return []
-        table = ds.dataset(self.path, format="parquet", schema=_arrow_schema(self.columns)).to_table()
-        json_cols = [c.name for c in self.columns if c.kind == "json"]
-        out = table.to_pylist()
-        for row in out:
-            for name in json_cols:
-                row[name] = _decode_json(row[name])
-            for c in self.columns:
-                if c.kind == "float" and row[c.name] is None:
-                    row[c.name] = math.nan
-        return out
 
 
 # -- the folder --------------------------------------------------------------------------
@@ -317,14 +193,19 @@ def open_store(
     out_dir: Path, fmt: StoreFormat, params: Sequence[Column], info: Mapping[str, Any]
 ) -> CsvStore | ParquetStore:
     """The folder's store, ready to append to (call with the folder's lock held).  A folder
-    written by a sweep with other columns or in the other format raises ValueError."""
+    written by a sweep with other columns, in the other format or by an earlier results version
+    raises ScenarioError."""
     columns = columns_for(params)
     manifest = read_manifest(out_dir)
     if manifest is not None:
-        if manifest.get("format") != fmt.value:
+        version = manifest.get("manifest_version", 1)
+        if version < MANIFEST_VERSION:
             raise ScenarioError(
-                f"{out_dir} holds {manifest.get('format')} results; pass --format {manifest.get('format')} or use another --out"
-            )
+                f"{out_dir} holds a sweep of an earlier wheelrail (results version {version}, now {MANIFEST_VERSION}: "
+                "its rows have no P0); resume it with that version or use another --out")
+        if manifest.get("format") != fmt.value:
+            found = manifest.get("format")
+            raise ScenarioError(f"{out_dir} holds {found} results; pass --format {found} or use another --out")
         if [tuple(c) for c in manifest.get("columns", [])] != [(c.name, c.kind) for c in columns]:
             raise ScenarioError(f"{out_dir} holds the results of a sweep over other keys; use another --out")
     other = out_dir / (StoreFormat.CSV if fmt is StoreFormat.PARQUET else StoreFormat.PARQUET).filename
