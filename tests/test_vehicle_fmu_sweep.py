@@ -11,6 +11,7 @@ from wheelrail.errors import ScenarioError
 from wheelrail.model.scenario_files import from_dict, load_toml
 from wheelrail.sweep.run import SweepOptions, run_sweep
 from wheelrail.sweep.spec import expand, load_sweep, parse_sweep
+from wheelrail.sweep.stats import sweep_stats
 from wheelrail.sweep.store import StoreFormat, read_results
 
 THEIR_TOML = """scenario = "paper-fig8c"
@@ -50,6 +51,9 @@ def test_start_values_are_sweep_axes(folder, tmp_path) -> None:
     for row in rows:  # started static: the contact force stays at P0 = (m_wheel + m_bogie + m_body) g
         P0 = (1125.0 + 2000.0 + row["vehicle_fmu_parameters.m_body"]) * 9.81
         assert row["P_max"] == pytest.approx(P0, rel=1e-9)
+        assert row["P0"] == pytest.approx(P0, rel=1e-9)  # as run: the FMU's, which its scenario does not know
+    stats = sweep_stats(out, plot=False)  # so the statistics need no P0 in the scenario
+    assert [g.P_max.tolist() for g in stats] == [pytest.approx([1.0], rel=1e-9)] * 2
     for case in expand(spec.with_overrides(backend="direct")):  # each case's TOML file reproduces its scenario
         assert load_toml(out / "cases" / f"{case.case_id}.toml") == from_dict(case.scenario)
 
