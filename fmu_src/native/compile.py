@@ -4,7 +4,8 @@
   ``out_dir/<model_identifier>.so``, linked to this interpreter's libpython (``-lpython3.X``,
   with an rpath to its LIBDIR: hosts need no LD_PRELOAD), or returns None with a warning.
 * :func:`install_native_library` ``(fmu_path)`` replaces ``binaries/linux64/<id>.so`` in an
-  existing .fmu, and adds ``resources/fmi2_python_guid.txt``; False with a warning when it
+  existing .fmu, and adds ``resources/fmi2_python_guid.txt`` and ``resources/fmi2_python_helpers.py``
+  (the binary's Python part); False with a warning when it
   cannot (the FMU then keeps pythonfmu's binary).
 
 The library is compiled once per (source hash, Python build) into a cache folder
@@ -29,12 +30,24 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "fmi2_python.c"
 HEADER = HERE / "fmi2_types.h"
+#: The Python part of the binary (load the slave class, read its variables, describe an
+#: exception), shipped in every FMU's resources as :data:`HELPERS_FILE`.
+HELPERS = HERE / "fmi2_python_helpers.py"
 #: The resources file naming the FMU's GUID, for hosts that extract no modelDescription.xml.
+#: The one definition: the C source gets it (and HELPERS_FILE) as a -D from :func:`_command`.
 GUID_FILE = "fmi2_python_guid.txt"
+HELPERS_FILE = HELPERS.name
 #: The FMI 2.0 platform folder this library is built for.
 PLATFORM = "linux64"
 
-_CFLAGS = ("-std=c11", "-O2", "-Wall", "-Wextra", "-fPIC", "-fvisibility=hidden", "-shared")
+#: Warnings are errors, always (not only in CI): the source compiles clean with gcc and clang.
+WARNING_FLAGS = ("-Wall", "-Wextra", "-Werror")
+_CFLAGS = ("-std=c99", "-O2", *WARNING_FLAGS, "-fPIC", "-fvisibility=hidden", "-shared")
+#: ``WHEELRAIL_NATIVE_SANITIZE=1`` builds with AddressSanitizer and UndefinedBehaviorSanitizer
+#: (for tests/test_native_sanitizers.py: a host built with the same flags loads it); the
+#: flags are part of the cache key, so a sanitized library never replaces a plain one.
+SANITIZE_ENV = "WHEELRAIL_NATIVE_SANITIZE"
+SANITIZER_FLAGS = ("-fsanitize=address,undefined", "-fno-sanitize-recover=undefined", "-fno-omit-frame-pointer", "-g")
 #: nodelete: a host's dlclose never unmaps the library nor libpython, which Python's objects
 #: and threads still use; defs: an unresolved symbol fails the link, not the host.
 _LDFLAGS = ("-Wl,-z,nodelete", "-Wl,-z,defs")
@@ -81,6 +94,8 @@ def _command(output: Path) -> list[str]:
         *_compiler(), *_CFLAGS, f"-I{include}", f"-I{HERE}",
         # a C host gets this interpreter's environment (its venv's packages) if it still exists
         f"-DFMI2_PYTHON_EXECUTABLE={_c_string(sys.executable)}",
+        f"-DFMI2_GUID_FILE={_c_string(GUID_FILE)}", f"-DFMI2_HELPERS_FILE={_c_string(HELPERS_FILE)}",
+        *(SANITIZER_FLAGS if os.environ.get(SANITIZE_ENV) == "1" else ()),
         "-o", str(output), str(SOURCE),
         f"-L{libdir}", f"-l{lib}", f"-Wl,-rpath,{libdir}", *_LDFLAGS,
     ]
@@ -168,7 +183,7 @@ def _model_description(fmu: zipfile.ZipFile) -> tuple[str, str]:
 
 def install_native_library(fmu_path: Path) -> bool:
     """Replace ``binaries/linux64/<modelIdentifier>.so`` of the FMU ``fmu_path`` by this
-    library and write ``resources/fmi2_python_guid.txt``.  The FMU is rewritten in its
+    library and write ``resources/fmi2_python_guid.txt`` and the helpers (:data:`HELPERS`).  The FMU is rewritten in its
     folder and swapped in atomically.  False, with a warning, when the library cannot be
     built (the FMU is then unchanged)."""
     fmu_path = Path(fmu_path)
@@ -179,7 +194,7 @@ def install_native_library(fmu_path: Path) -> bool:
         if library is None:
             return False
         binary = f"binaries/{PLATFORM}/{identifier}.so"
-        guid_name = f"resources/{GUID_FILE}"
+        guid_name, helpers_name = f"resources/{GUID_FILE}", f"resources/{HELPERS_FILE}"
         # ".NAME.*" beside the FMU: the project's pattern for temporaries a killed writer leaves
         fd, tmp_name = tempfile.mkstemp(dir=fmu_path.parent, prefix=f".{fmu_path.name}.")
         os.close(fd)
@@ -187,13 +202,14 @@ def install_native_library(fmu_path: Path) -> bool:
         try:
             with zipfile.ZipFile(fmu_path) as src, zipfile.ZipFile(tmp_name, "w", zipfile.ZIP_DEFLATED) as dst:
                 for item in src.infolist():
-                    if item.filename not in (binary, guid_name):
+                    if item.filename not in (binary, guid_name, helpers_name):
                         dst.writestr(item, src.read(item.filename))
                 info = zipfile.ZipInfo(binary, date_time=(2020, 1, 1, 0, 0, 0))
                 info.external_attr = 0o100755 << 16  # a regular, executable file
                 info.compress_type = zipfile.ZIP_DEFLATED
                 dst.writestr(info, library.read_bytes())
                 dst.writestr(guid_name, guid + "\n")
+                dst.writestr(helpers_name, HELPERS.read_bytes())
             os.replace(tmp_name, fmu_path)
         finally:
             Path(tmp_name).unlink(missing_ok=True)

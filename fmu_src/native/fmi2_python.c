@@ -61,9 +61,19 @@
 #define FMI2_PYTHON_EXECUTABLE ""
 #endif
 
-/* Written by install_native_library: the GUID, for hosts that extract no modelDescription.xml
-   (fmpy's simulate_fmu extracts only binaries/ and resources/). */
-#define GUID_FILE "fmi2_python_guid.txt"
+/* Files in the FMU's resources, written by install_native_library; their names have one home,
+   compile.py (GUID_FILE, HELPERS_FILE), which defines them here:
+   - FMI2_GUID_FILE: the GUID, for hosts that extract no modelDescription.xml (fmpy's
+     simulate_fmu extracts only binaries/ and resources/);
+   - FMI2_HELPERS_FILE: fmi2_python_helpers.py, the Python part of this layer. */
+#ifndef FMI2_GUID_FILE
+#error "FMI2_GUID_FILE is defined by fmu_src/native/compile.py (GUID_FILE)"
+#endif
+#ifndef FMI2_HELPERS_FILE
+#error "FMI2_HELPERS_FILE is defined by fmu_src/native/compile.py (HELPERS_FILE)"
+#endif
+/* The largest helpers file read (it is a few kB). */
+#define MAX_HELPERS_SIZE (1 << 20)
 
 /* ---------------------------------------------------------------------------------------
  * Instance state
@@ -117,14 +127,17 @@ typedef struct {
 
     Message *pending; /* messages waiting for the host's logger */
     size_t n_pending, cap_pending;
+    size_t n_lost; /* messages that could not be queued (out of memory) */
+    struct State **states; /* the live FMU states of this instance (each belongs to one) */
+    size_t n_states, cap_states;
     char **strings; /* what the last fmi2GetString returned, valid until the next call */
     size_t n_strings;
 } Instance;
 
-/* An FMU state: the slave's state object and this layer's part of it. */
-#define STATE_MAGIC 0x66326d75u
-typedef struct {
-    unsigned magic;
+/* An FMU state: the slave's state object and this layer's part of it.  A pointer is a state
+   only while it is in its instance's `states` list: nothing is read through a pointer
+   before it has been found there (a freed or foreign one is never dereferenced). */
+typedef struct State {
     PyObject *obj;
     PyObject *bytes; /* _fmu_state_to_bytes(obj), kept between Size and Serialize */
     int mode;        /* 0: unknown (deserialised from bytes without our trailer) */
@@ -163,7 +176,7 @@ static int category_enabled(const Instance *in, const char *category) {
     if (!in->logging_on) return 0;
     if (!in->categories) return 1;
     for (size_t i = 0; i < in->n_categories; i++)
-        if (category && strcmp(in->categories[i], category) == 0) return 1;
+        if (category && in->categories[i] && strcmp(in->categories[i], category) == 0) return 1;
     return 0;
 }
 
@@ -189,7 +202,10 @@ static void queue_message(Instance *in, fmi2Status status, const char *category,
     if (in->n_pending == in->cap_pending) {
         size_t cap = in->cap_pending ? 2 * in->cap_pending : 8;
         Message *p = realloc(in->pending, cap * sizeof *p);
-        if (!p) return;
+        if (!p) {
+            in->n_lost++;
+            return;
+        }
         in->pending = p;
         in->cap_pending = cap;
     }
@@ -197,8 +213,13 @@ static void queue_message(Instance *in, fmi2Status status, const char *category,
     m->status = status;
     m->category = copy_string(category);
     m->message = escape_percent(text);
-    if (m->message) in->n_pending++;
-    else free(m->category);
+    if (m->message && (m->category || !category)) {
+        in->n_pending++;
+    } else {
+        free(m->category);
+        free(m->message);
+        in->n_lost++;
+    }
 }
 
 /* This layer's own message, "fmi2Xxx: text", of any length. */
@@ -215,11 +236,13 @@ static void layer_message(Instance *in, fmi2Status status, const char *function,
         vsnprintf(text + head, (size_t)n + 1, fmt, again);
         queue_message(in, status, status_category(status), text, 1);
         free(text);
+    } else if (in->logger) {
+        in->n_lost++;
     }
     va_end(again);
 }
 
-/* Hand the queued messages to the host; called without the GIL. */
+/* Hand the queued messages to the host, and say how many were lost; called without the GIL. */
 static void emit(Instance *in) {
     for (size_t i = 0; i < in->n_pending; i++) {
         Message *m = &in->pending[i];
@@ -228,6 +251,25 @@ static void emit(Instance *in) {
         free(m->message);
     }
     in->n_pending = 0;
+    if (in->n_lost && in->logger) {
+        char text[128]; /* on the stack: this is the message for when the heap is full */
+        snprintf(text, sizeof text, "fmi2_python: %zu message(s) lost: out of memory", in->n_lost);
+        in->logger(in->env, in->name, fmi2Error, "logStatusError", text);
+    }
+    in->n_lost = 0;
+}
+
+/* After the slave reported a status: errors change the instance's state. */
+static fmi2Status note_status(Instance *in, fmi2Status status) {
+    if (status == fmi2Error) in->mode = MODE_ERROR;
+    else if (status == fmi2Fatal) in->mode = MODE_FATAL;
+    return status;
+}
+
+/* An allocation failed inside the FMU: logged, and the instance enters the error state. */
+static fmi2Status out_of_memory(Instance *in, const char *function, const char *what) {
+    layer_message(in, fmi2Error, function, "out of memory (%s)", what);
+    return note_status(in, fmi2Error);
 }
 
 /* ---------------------------------------------------------------------------------------
@@ -283,89 +325,101 @@ failed:
              st.func ? ": " : "", st.err_msg ? st.err_msg : "unknown error");
 }
 
-/* Python code for what is easier said in Python; run once into a private namespace.  It
-   defines functions only (no C callables are given to Python). */
-static const char HELPERS[] =
-    "import sys, importlib, traceback, os\n"
-    "def load_class(resources, module_name):\n"
-    "    # pythonfmu puts the resources first on sys.path; keep one entry, not one per instance\n"
-    "    while resources in sys.path:\n"
-    "        sys.path.remove(resources)\n"
-    "    sys.path.insert(0, resources)\n"
-    "    module = importlib.import_module(module_name)\n"
-    "    found = []\n"
-    "    for value in vars(module).values():\n"
-    "        if isinstance(value, type) and not getattr(value, '__abstractmethods__', None) \\\n"
-    "                and any(c.__name__ == 'Fmi2Slave' for c in value.__mro__):\n"
-    "            found.append(value)\n"
-    "    if not found:\n"
-    "        raise TypeError(f'no concrete Fmi2Slave subclass in module {module_name!r}')\n"
-    "    # the builder's rule: the longest MRO; on a tie, a class of the module itself\n"
-    "    return max(found, key=lambda c: (len(c.__mro__), c.__module__ == module.__name__))\n"
-    "def kinds(slave):\n"
-    "    table = getattr(slave, 'vars', None)\n"
-    "    if not isinstance(table, dict) or not table:\n"
-    "        return None\n"
-    "    if not all(type(vr) is int and 0 <= vr < 1 << 20 for vr in table):\n"
-    "        return None\n"
-    "    out = bytearray(max(table) + 1)\n"
-    "    for vr, var in table.items():\n"
-    "        names = [c.__name__ for c in type(var).__mro__]\n"
-    "        for code, name in enumerate(('Real', 'Integer', 'Boolean', 'String'), 1):\n"
-    "            if name in names:\n"
-    "                out[vr] = code\n"
-    "                break\n"
-    "    return bytes(out)\n"
-    "def describe(exc):\n"
-    "    status = getattr(exc, 'fmi2_status', None)\n"
-    "    if type(status) is bool or not isinstance(status, int) or not 1 <= status <= 4:\n"
-    "        refused = any(c.__name__ == 'StepRefused' for c in type(exc).__mro__)\n"
-    "        status = 2 if refused else 3\n"
-    "    try:\n"
-    "        detail = str(exc)\n"
-    "    except Exception:\n"
-    "        detail = '<unprintable>'\n"
-    "    text = type(exc).__name__ + (': ' + detail if detail else '')\n"
-    "    frames = traceback.extract_tb(exc.__traceback__)\n"
-    "    if frames:\n"
-    "        f = frames[-1]\n"
-    "        text += f' (at {os.path.basename(f.filename)}:{f.lineno} in {f.name})'\n"
-    "    return int(status), text\n";
-
 typedef struct {
     PyObject *load_class, *kinds, *describe;
     /* interned method names of the calls that are made at every step */
     PyObject *get_real, *set_real, *do_step, *get_log_queue;
 } Helpers;
 
-static Helpers H; /* set once, under the GIL; never released (Python is never finalised) */
+/* Set once, complete or not at all, under the GIL; never released (Python is never
+   finalised).  H.describe marks it as set. */
+static Helpers H;
 
-static int init_helpers(void) {
+/* str(obj) as UTF-8 into buf; never fails (errors become a placeholder). */
+static void text_of(PyObject *obj, char *buf, size_t size);
+
+/* The helpers file of the FMU's resources, NUL-terminated; NULL with *why set if it
+   cannot be read. */
+static char *read_helpers(const char *path, const char **why) {
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        *why = "cannot open it";
+        return NULL;
+    }
+    char *text = malloc(MAX_HELPERS_SIZE + 1);
+    size_t n = text ? fread(text, 1, MAX_HELPERS_SIZE + 1, f) : 0;
+    int bad = !text ? 1 : ferror(f) ? 2 : n > MAX_HELPERS_SIZE ? 3 : 0;
+    fclose(f);
+    if (bad) {
+        *why = bad == 1 ? "out of memory" : bad == 2 ? "read error" : "larger than 1 MiB";
+        free(text);
+        return NULL;
+    }
+    text[n] = '\0';
+    return text;
+}
+
+/* Run resources/FMI2_HELPERS_FILE into a private namespace and keep strong references to
+   what this layer calls.  Under the GIL.  0, or -1 with the reason queued (no Python
+   error left set) and H untouched, so that a later instance tries again. */
+static int init_helpers(Instance *in, const char *fn) {
     if (H.describe) return 0;
-    PyObject *ns = PyDict_New();
-    if (!ns) return -1;
-    if (PyDict_SetItemString(ns, "__builtins__", PyEval_GetBuiltins()) < 0) goto failed;
-    PyObject *r = PyRun_String(HELPERS, Py_file_input, ns, ns);
-    if (!r) goto failed;
-    Py_DECREF(r);
-    H.load_class = PyDict_GetItemString(ns, "load_class");
-    H.kinds = PyDict_GetItemString(ns, "kinds");
-    H.get_real = PyUnicode_InternFromString("get_real");
-    H.set_real = PyUnicode_InternFromString("set_real");
-    H.do_step = PyUnicode_InternFromString("do_step");
-    H.get_log_queue = PyUnicode_InternFromString("_get_log_queue");
-    PyObject *describe = PyDict_GetItemString(ns, "describe");
-    if (!H.load_class || !H.kinds || !describe || !H.get_real || !H.set_real || !H.do_step || !H.get_log_queue)
-        goto failed;
-    Py_INCREF(H.load_class);
-    Py_INCREF(H.kinds);
-    Py_INCREF(describe);
-    H.describe = describe; /* last: it marks the set as complete */
-    Py_DECREF(ns);
-    return 0;
-failed:
-    Py_DECREF(ns);
-    return -1;
+    char path[4096];
+    snprintf(path, sizeof path, "%s/%s", in->resources, FMI2_HELPERS_FILE);
+    const char *why = NULL;
+    char *source = read_helpers(path, &why);
+    if (!source) {
+        layer_message(in, fmi2Error, fn, "cannot read the Python helpers %s: %s", path, why);
+        return -1;
+    }
+    Helpers h = {NULL, NULL, NULL, NULL, NULL, NULL, NULL};
+    PyObject *code = Py_CompileString(source, path, Py_file_input);
+    free(source);
+    PyObject *ns = code ? PyDict_New() : NULL;
+    PyObject *name = ns ? PyUnicode_FromString("fmi2_python_helpers") : NULL;
+    PyObject *file = name ? PyUnicode_DecodeFSDefault(path) : NULL;
+    int ok = file && PyDict_SetItemString(ns, "__builtins__", PyEval_GetBuiltins()) == 0 &&
+             PyDict_SetItemString(ns, "__name__", name) == 0 && PyDict_SetItemString(ns, "__file__", file) == 0;
+    PyObject *r = ok ? PyEval_EvalCode(code, ns, ns) : NULL;
+    ok = r != NULL;
+    Py_XDECREF(r);
+    /* strong references, taken before the namespace goes */
+    if (ok) {
+        h.load_class = Py_XNewRef(PyDict_GetItemString(ns, "load_class"));
+        h.kinds = Py_XNewRef(PyDict_GetItemString(ns, "kinds"));
+        h.describe = Py_XNewRef(PyDict_GetItemString(ns, "describe"));
+        h.get_real = PyUnicode_InternFromString("get_real");
+        h.set_real = PyUnicode_InternFromString("set_real");
+        h.do_step = PyUnicode_InternFromString("do_step");
+        h.get_log_queue = PyUnicode_InternFromString("_get_log_queue");
+        ok = h.load_class && h.kinds && h.describe && h.get_real && h.set_real && h.do_step && h.get_log_queue;
+    }
+    if (ok) {
+        H = h; /* all at once: H is complete or untouched */
+    } else {
+        char text[1024] = "a function is missing";
+        if (PyErr_Occurred()) {
+            PyObject *type, *value, *tb;
+            PyErr_Fetch(&type, &value, &tb);
+            text_of(value ? value : type, text, sizeof text);
+            Py_XDECREF(type);
+            Py_XDECREF(value);
+            Py_XDECREF(tb);
+        }
+        layer_message(in, fmi2Error, fn, "cannot set up the Python helpers %s: %s", path, text);
+        Py_XDECREF(h.load_class);
+        Py_XDECREF(h.kinds);
+        Py_XDECREF(h.describe);
+        Py_XDECREF(h.get_real);
+        Py_XDECREF(h.set_real);
+        Py_XDECREF(h.do_step);
+        Py_XDECREF(h.get_log_queue);
+    }
+    Py_XDECREF(file);
+    Py_XDECREF(name);
+    Py_XDECREF(ns);
+    Py_XDECREF(code);
+    return ok ? 0 : -1;
 }
 
 /* str(obj) as UTF-8 into buf; never fails (errors become a placeholder). */
@@ -431,8 +485,10 @@ static fmi2Status exception_status(Instance *in, const char *function) {
     PyObject *d = value ? PyObject_CallOneArg(H.describe, value) : NULL;
     long s;
     const char *u;
+    /* describe() never makes an exception OK or a warning (the call did not complete, so
+       the FMI state must not advance); a status outside Discard..Fatal stays fmi2Error */
     if (d && PyArg_ParseTuple(d, "ls", &s, &u)) {
-        status = (fmi2Status)s;
+        status = s >= fmi2Discard && s <= fmi2Fatal ? (fmi2Status)s : fmi2Error;
         layer_message(in, status, function, "%s", u);
     } else {
         char text[1024];
@@ -444,13 +500,6 @@ static fmi2Status exception_status(Instance *in, const char *function) {
     Py_XDECREF(type);
     Py_XDECREF(value);
     Py_XDECREF(tb);
-    return status;
-}
-
-/* After the slave reported a status: errors change the instance's state. */
-static fmi2Status note_status(Instance *in, fmi2Status status) {
-    if (status == fmi2Error) in->mode = MODE_ERROR;
-    else if (status == fmi2Fatal) in->mode = MODE_FATAL;
     return status;
 }
 
@@ -582,8 +631,9 @@ static char *resource_path(const char *uri) {
     return out;
 }
 
-/* The first line of a small file, trimmed; NULL if it cannot be read. */
-static char *first_line(const char *dir, const char *name) {
+/* The first line of a small file, trimmed; NULL if it cannot be read (*oom set when for
+   want of memory). */
+static char *first_line(const char *dir, const char *name, int *oom) {
     char path[4096];
     snprintf(path, sizeof path, "%s/%s", dir, name);
     FILE *f = fopen(path, "r");
@@ -596,14 +646,17 @@ static char *first_line(const char *dir, const char *name) {
     char *s = line, *e = line + strlen(line);
     while (*s == ' ' || *s == '\t') s++;
     while (e > s && (e[-1] == ' ' || e[-1] == '\t')) *--e = '\0';
-    return copy_string(s);
+    char *copy = copy_string(s);
+    if (!copy) *oom = 1;
+    return copy;
 }
 
 static int is_space(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; }
 
 /* The guid attribute of <fmiModelDescription> in resources/../modelDescription.xml: its
-   attributes are read one by one, so that no text inside another value can match. */
-static char *model_description_guid(const char *resources) {
+   attributes are read one by one, so that no text inside another value can match.  NULL
+   if there is none (*oom set when for want of memory). */
+static char *model_description_guid(const char *resources, int *oom) {
     char path[4096];
     snprintf(path, sizeof path, "%s/../modelDescription.xml", resources);
     FILE *f = fopen(path, "r");
@@ -612,7 +665,10 @@ static char *model_description_guid(const char *resources) {
     char *head = malloc(size);
     size_t n = head ? fread(head, 1, size - 1, f) : 0;
     fclose(f);
-    if (!head) return NULL;
+    if (!head) {
+        *oom = 1;
+        return NULL;
+    }
     head[n] = '\0';
     char *guid = NULL, *p = strstr(head, "<fmiModelDescription");
     if (p) p += strlen("<fmiModelDescription");
@@ -631,6 +687,8 @@ static char *model_description_guid(const char *resources) {
         if (len == 4 && strncmp(name, "guid", 4) == 0) {
             *close = '\0';
             guid = copy_string(p + 1);
+            if (!guid) *oom = 1;
+            break;
         }
         p = close + 1;
     }
@@ -656,8 +714,24 @@ static void free_categories(Instance *in) {
     in->n_categories = 0;
 }
 
+/* Free every live FMU state of the instance (with_python: their Python objects too, under
+   the GIL the caller holds). */
+static void free_states(Instance *in, int with_python) {
+    for (size_t i = 0; i < in->n_states; i++) {
+        if (with_python) {
+            Py_CLEAR(in->states[i]->obj);
+            Py_CLEAR(in->states[i]->bytes);
+        }
+        free(in->states[i]);
+    }
+    free(in->states);
+    in->states = NULL;
+    in->n_states = in->cap_states = 0;
+}
+
 static void free_instance_memory(Instance *in) {
     emit(in);
+    free_states(in, 0); /* none left with Python objects: fmi2FreeInstance freed those */
     free(in->pending);
     free_strings(in);
     free_categories(in);
@@ -692,8 +766,13 @@ static int create_slave(Instance *in) {
     if (PyBytes_Check(table)) {
         in->n_kinds = (size_t)PyBytes_GET_SIZE(table);
         in->kinds = malloc(in->n_kinds ? in->n_kinds : 1);
-        if (in->kinds) memcpy(in->kinds, PyBytes_AS_STRING(table), in->n_kinds);
-        else in->n_kinds = 0;
+        if (!in->kinds) {
+            in->n_kinds = 0;
+            Py_DECREF(table);
+            PyErr_NoMemory();
+            return -1;
+        }
+        memcpy(in->kinds, PyBytes_AS_STRING(table), in->n_kinds);
     }
     Py_DECREF(table);
     return 0;
@@ -708,7 +787,8 @@ static void early_log(const fmi2CallbackFunctions *functions, fmi2String name, c
     vsnprintf(body, sizeof body, fmt, ap);
     va_end(ap);
     char *text = escape_percent(body);
-    if (text) functions->logger(functions->componentEnvironment, name ? name : "", fmi2Error, "logStatusError", text);
+    functions->logger(functions->componentEnvironment, name ? name : "", fmi2Error, "logStatusError",
+                      text ? text : "fmi2Instantiate: out of memory");
     free(text);
 }
 
@@ -725,7 +805,10 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
         return NULL;
     }
     Instance *in = calloc(1, sizeof *in);
-    if (!in) return NULL;
+    if (!in) {
+        early_log(functions, instanceName, "%s: out of memory (the instance)", fn);
+        return NULL;
+    }
     in->name = copy_string(instanceName ? instanceName : "");
     in->resources = resource_path(fmuResourceLocation);
     in->logger = functions ? functions->logger : NULL;
@@ -735,17 +818,24 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     in->mode = MODE_INSTANTIATED;
     in->last_step_status = fmi2OK;
     if (!in->name || !in->resources) {
+        early_log(functions, instanceName, "%s: out of memory (the instance's name and resources path)", fn);
         free_instance_memory(in);
         return NULL;
     }
 
     /* The GUID: from the modelDescription.xml beside the resources (what the host read), or
        from the file the installer wrote (for hosts that extract no modelDescription.xml). */
-    char *guid = model_description_guid(in->resources);
-    if (!guid) guid = first_line(in->resources, GUID_FILE);
+    int oom = 0;
+    char *guid = model_description_guid(in->resources, &oom);
+    if (!guid && !oom) guid = first_line(in->resources, FMI2_GUID_FILE, &oom);
+    if (oom) {
+        layer_message(in, fmi2Error, fn, "out of memory (reading the GUID)");
+        free_instance_memory(in);
+        return NULL;
+    }
     if (!guid) {
         layer_message(in, fmi2Warning, fn, "cannot read the FMU's GUID (no %s/../modelDescription.xml nor %s); not checked",
-                      in->resources, GUID_FILE);
+                      in->resources, FMI2_GUID_FILE);
     } else if (!fmuGUID || strcmp(guid, fmuGUID) != 0) {
         layer_message(in, fmi2Error, fn, "wrong GUID %s: this FMU is %s", fmuGUID ? fmuGUID : "(NULL)", guid);
         free(guid);
@@ -754,9 +844,10 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     }
     free(guid);
 
-    char *module = first_line(in->resources, "slavemodule.txt");
+    char *module = first_line(in->resources, "slavemodule.txt", &oom);
     if (!module || !module[0]) {
-        layer_message(in, fmi2Error, fn, "cannot read %s/slavemodule.txt", in->resources);
+        layer_message(in, fmi2Error, fn, "%s %s/slavemodule.txt", oom ? "out of memory reading" : "cannot read",
+                      in->resources);
         free(module);
         free_instance_memory(in);
         return NULL;
@@ -771,19 +862,15 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     }
 
     PyGILState_STATE g = PyGILState_Ensure();
-    int ok = init_helpers() == 0;
+    int ok = init_helpers(in, fn) == 0; /* it says why not */
     if (ok) {
         PyObject *path = PyUnicode_DecodeFSDefault(in->resources);
         in->cls = path ? PyObject_CallFunction(H.load_class, "Os", path, module) : NULL;
         Py_XDECREF(path);
         ok = in->cls && create_slave(in) == 0;
+        if (!ok) exception_status(in, fn);
     }
     if (!ok) {
-        if (H.describe) exception_status(in, fn);
-        else {
-            PyErr_Clear();
-            layer_message(in, fmi2Error, fn, "cannot set up the Python helpers");
-        }
         Py_CLEAR(in->slave);
         Py_CLEAR(in->cls);
     } else {
@@ -805,6 +892,7 @@ FMI2_Export void fmi2FreeInstance(fmi2Component c) {
     if (Py_IsInitialized()) {
         PyGILState_STATE g = PyGILState_Ensure();
         drain_log_queue(in);
+        free_states(in, 1); /* the host's states of this instance go with it */
         Py_CLEAR(in->slave);
         Py_CLEAR(in->cls);
         PyGILState_Release(g);
@@ -812,18 +900,45 @@ FMI2_Export void fmi2FreeInstance(fmi2Component c) {
     free_instance_memory(in);
 }
 
+/* NULL-safe: categories may be NULL when nCategories is 0 (every category), and a NULL
+   entry is ignored with a warning.  The new settings replace the old ones only when they
+   could be stored. */
 FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                            const fmi2String categories[]) {
     Instance *in = c;
+    static const char *fn = "fmi2SetDebugLogging";
     if (!in) return fmi2Error;
-    free_categories(in);
-    in->logging_on = loggingOn != fmi2False;
-    if (nCategories > 0 && categories) {
-        in->categories = calloc(nCategories, sizeof *in->categories);
-        if (!in->categories) return fmi2Error;
-        for (size_t i = 0; i < nCategories; i++) in->categories[in->n_categories++] = copy_string(categories[i] ? categories[i] : "");
+    if (nCategories > 0 && !categories) {
+        layer_message(in, fmi2Error, fn, "NULL array for %zu categories", nCategories);
+        emit(in); /* a host mistake: the instance is left as it was */
+        return fmi2Error;
     }
-    return fmi2OK;
+    char **list = nCategories > 0 ? calloc(nCategories, sizeof *list) : NULL;
+    size_t n = 0, n_null = 0;
+    if (nCategories > 0 && !list) {
+        fmi2Status s = out_of_memory(in, fn, "the categories");
+        emit(in);
+        return s;
+    }
+    for (size_t i = 0; i < nCategories; i++) {
+        if (!categories[i]) {
+            n_null++;
+        } else if (!(list[n++] = copy_string(categories[i]))) {
+            while (n > 0) free(list[--n]);
+            free(list);
+            fmi2Status s = out_of_memory(in, fn, "the categories");
+            emit(in);
+            return s;
+        }
+    }
+    free_categories(in);
+    in->categories = list;
+    in->n_categories = n;
+    in->logging_on = loggingOn != fmi2False;
+    if (!n_null) return fmi2OK;
+    layer_message(in, fmi2Warning, fn, "%zu of the %zu categories are NULL; ignored", n_null, nCategories);
+    emit(in);
+    return fmi2Warning;
 }
 
 FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
@@ -990,7 +1105,11 @@ FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference v
     free_strings(in); /* the strings of the previous call are no longer valid (FMI 2.0, 2.1.7) */
     if (nvr == 0) return fmi2OK;
     in->strings = calloc(nvr, sizeof *in->strings);
-    if (!in->strings) return fmi2Error;
+    if (!in->strings) {
+        fmi2Status s = out_of_memory(in, fn, "the strings");
+        emit(in);
+        return s;
+    }
     PyGILState_STATE g = PyGILState_Ensure();
     PyObject *name = PyUnicode_FromString("get_string");
     PyObject *seq = name ? call_getter(in, name, vr, nvr) : NULL;
@@ -1214,14 +1333,56 @@ static fmi2Status null_argument(Instance *in, const char *fn) {
     return fmi2Error;
 }
 
+/* Where `s` is in the instance's list of live states, or -1: a pointer comparison only. */
+static long state_index(const Instance *in, fmi2FMUstate s) {
+    for (size_t i = 0; s && i < in->n_states; i++)
+        if ((void *)in->states[i] == s) return (long)i;
+    return -1;
+}
+
+/* The live state `s` of this instance, or NULL with a message (a host mistake: the instance
+   is left as it was). */
 static State *valid_state(Instance *in, const char *fn, fmi2FMUstate s) {
-    State *st = s;
-    if (!st || st->magic != STATE_MAGIC) {
-        layer_message(in, fmi2Error, fn, "not an FMU state of this FMU (NULL or freed)");
+    if (state_index(in, s) < 0) {
+        layer_message(in, fmi2Error, fn, "not a live FMU state of this instance (NULL, freed, or another instance's)");
         emit(in);
         return NULL;
     }
+    return s;
+}
+
+/* A new empty state in the instance's list; NULL (logged, error state) without memory. */
+static State *new_state(Instance *in, const char *fn) {
+    if (in->n_states == in->cap_states) {
+        size_t cap = in->cap_states ? 2 * in->cap_states : 4;
+        State **p = realloc(in->states, cap * sizeof *p);
+        if (!p) {
+            out_of_memory(in, fn, "the list of FMU states");
+            return NULL;
+        }
+        in->states = p;
+        in->cap_states = cap;
+    }
+    State *st = calloc(1, sizeof *st);
+    if (!st) {
+        out_of_memory(in, fn, "an FMU state");
+        return NULL;
+    }
+    in->states[in->n_states++] = st;
     return st;
+}
+
+/* Take state i out of the list and free it (its Python objects under the GIL, if any). */
+static void drop_state(Instance *in, size_t i) {
+    State *st = in->states[i];
+    in->states[i] = in->states[--in->n_states];
+    if (st->obj || st->bytes) {
+        PyGILState_STATE g = PyGILState_Ensure();
+        Py_CLEAR(st->obj);
+        Py_CLEAR(st->bytes);
+        PyGILState_Release(g);
+    }
+    free(st);
 }
 
 /* Replace the state's contents; the old object and serialisation go (under the GIL). */
@@ -1230,34 +1391,35 @@ static void state_reset(State *st, PyObject *obj) {
     Py_CLEAR(st->bytes);
 }
 
+/* Store `obj` (stolen) and the FMI part into *FMUstate: the state given (to overwrite) or a
+   new one.  Under the GIL.  fmi2Error (logged, error state) without memory. */
+static fmi2Status store_state(Instance *in, const char *fn, fmi2FMUstate *FMUstate, State *st, PyObject *obj,
+                              int mode, double time, int wants) {
+    if (!st && !(st = new_state(in, fn))) {
+        Py_DECREF(obj);
+        return fmi2Error;
+    }
+    state_reset(st, obj);
+    st->mode = mode;
+    st->last_successful_time = time;
+    st->wants_to_terminate = wants;
+    *FMUstate = st;
+    drain_log_queue(in);
+    return fmi2OK;
+}
+
 FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     Instance *in = c;
     static const char *fn = "fmi2GetFMUstate";
     if (!in || !allowed(in, fn, ANY_BUT_FATAL, 1)) return fmi2Error;
     if (!FMUstate) return null_argument(in, fn);
-    State *st = *FMUstate; /* non-NULL: a state of ours to overwrite (FMI 2.0, 2.1.8) */
-    if (st && !(st = valid_state(in, fn, st))) return fmi2Error;
+    State *st = NULL; /* *FMUstate non-NULL: a state of ours to overwrite (FMI 2.0, 2.1.8) */
+    if (*FMUstate && !(st = valid_state(in, fn, *FMUstate))) return fmi2Error;
     PyGILState_STATE g = PyGILState_Ensure();
     PyObject *obj = PyObject_CallMethod(in->slave, "_get_fmu_state", NULL);
-    fmi2Status s;
-    if (!obj) {
-        s = note_status(in, exception_status(in, fn));
-    } else {
-        if (!st) st = calloc(1, sizeof *st);
-        if (!st) {
-            Py_DECREF(obj);
-            s = fmi2Error;
-        } else {
-            st->magic = STATE_MAGIC;
-            state_reset(st, obj);
-            st->mode = in->mode;
-            st->last_successful_time = in->last_successful_time;
-            st->wants_to_terminate = in->wants_to_terminate;
-            *FMUstate = st;
-            drain_log_queue(in);
-            s = fmi2OK;
-        }
-    }
+    fmi2Status s = obj ? store_state(in, fn, FMUstate, st, obj, in->mode, in->last_successful_time,
+                                     in->wants_to_terminate)
+                       : note_status(in, exception_status(in, fn));
     PyGILState_Release(g);
     emit(in);
     return s;
@@ -1290,15 +1452,17 @@ FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
     static const char *fn = "fmi2FreeFMUstate";
     if (!in) return fmi2Error;
     if (!FMUstate || !*FMUstate) return fmi2OK;
-    State *st = valid_state(in, fn, *FMUstate);
-    if (!st) return fmi2Error;
-    if (Py_IsInitialized()) {
-        PyGILState_STATE g = PyGILState_Ensure();
-        state_reset(st, NULL);
-        PyGILState_Release(g);
+    long i = state_index(in, *FMUstate);
+    if (i < 0) {
+        (void)valid_state(in, fn, *FMUstate); /* says why */
+        return fmi2Error;
     }
-    st->magic = 0;
-    free(st);
+    if (Py_IsInitialized()) {
+        drop_state(in, (size_t)i);
+    } else { /* the host finalised Python: the objects are gone with it */
+        free(in->states[i]);
+        in->states[i] = in->states[--in->n_states];
+    }
     *FMUstate = NULL;
     return fmi2OK;
 }
@@ -1384,8 +1548,8 @@ FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte s
     static const char *fn = "fmi2DeSerializeFMUstate";
     if (!in || !allowed(in, fn, ANY_BUT_FATAL, 1)) return fmi2Error;
     if (!FMUstate || (size && !serializedState)) return null_argument(in, fn);
-    State *st = *FMUstate;
-    if (st && !(st = valid_state(in, fn, st))) return fmi2Error;
+    State *st = NULL;
+    if (*FMUstate && !(st = valid_state(in, fn, *FMUstate))) return fmi2Error;
     size_t n = size;
     int mode = 0, wants = 0;
     double time = 0.0;
@@ -1401,25 +1565,8 @@ FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte s
     PyObject *bytes = PyBytes_FromStringAndSize(serializedState, (Py_ssize_t)n);
     PyObject *obj = bytes ? PyObject_CallMethod(in->slave, "_fmu_state_from_bytes", "(O)", bytes) : NULL;
     Py_XDECREF(bytes);
-    fmi2Status s;
-    if (!obj) {
-        s = note_status(in, exception_status(in, fn));
-    } else {
-        if (!st) st = calloc(1, sizeof *st);
-        if (!st) {
-            Py_DECREF(obj);
-            s = fmi2Error;
-        } else {
-            st->magic = STATE_MAGIC;
-            state_reset(st, obj);
-            st->mode = mode;
-            st->last_successful_time = time;
-            st->wants_to_terminate = wants;
-            *FMUstate = st;
-            drain_log_queue(in);
-            s = fmi2OK;
-        }
-    }
+    fmi2Status s = obj ? store_state(in, fn, FMUstate, st, obj, mode, time, wants)
+                       : note_status(in, exception_status(in, fn));
     PyGILState_Release(g);
     emit(in);
     return s;
