@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import re
 import shutil
@@ -29,9 +30,9 @@ import sysconfig
 import tempfile
 import time
 import zipfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 ROOT = Path(__file__).resolve().parents[1]
 HOST_SOURCE = ROOT / "tests" / "c_host" / "host.c"
@@ -63,8 +64,8 @@ def lifecycle(unzipped: str) -> None:
     values = fmu.getReal(outs)
     fmu.terminate()
     fmu.freeInstance()
-    if not all(v == v for v in values):
-        raise RuntimeError(f"NaN output: {values}")
+    if not all(math.isfinite(v) for v in values):
+        raise RuntimeError(f"non-finite output: {values}")
 
 
 # -- building the FMUs --------------------------------------------------------------------
@@ -116,9 +117,14 @@ def build(folder: Path, kinds: Sequence[str] = KINDS) -> dict[str, dict[str, Pat
 
 # -- the C host -----------------------------------------------------------------------------
 def compile_host(folder: Path) -> Path:
+    """The C host, with the native layer's warning flags (errors)."""
+    sys.path.insert(0, str(ROOT))
+    from fmu_src.native.compile import WARNING_FLAGS
+
     exe = folder / "host"
     gcc = shutil.which("gcc") or shutil.which("cc")
-    subprocess.run([gcc, "-std=c11", "-O1", "-g", "-o", str(exe), str(HOST_SOURCE), "-ldl"], check=True)
+    subprocess.run([gcc, "-std=c99", *WARNING_FLAGS, "-O1", "-g", "-o", str(exe), str(HOST_SOURCE), "-ldl", "-lpthread"],
+                   check=True)
     return exe
 
 
@@ -194,7 +200,7 @@ def count_records(log: str) -> tuple[int, int, int]:
 def run_valgrind(command: list[str], env: dict[str, str], log: Path, cwd: Path) -> Count:
     start = time.perf_counter()
     proc = subprocess.run(["valgrind", "--error-limit=no", "--num-callers=50", f"--log-file={log}", *command],
-                          env=env, cwd=cwd, capture_output=True, text=True)
+                          env=env, cwd=cwd, capture_output=True, text=True, check=False)
     seconds = time.perf_counter() - start
     if proc.returncode != 0:
         sys.stderr.write(proc.stderr[-2000:])

@@ -6,27 +6,28 @@ linked to libpython: the host needs neither LD_PRELOAD nor PYTHONHOME/PYTHONPATH
 the environment of the Python that built the FMU), and it exits with status 0 (pythonfmu
 0.7's binary read freed memory at exit and sometimes died of SIGABRT; docs/interop.md).
 
-Its outputs must equal fmpy's for the same parameters and inputs.
+Its outputs must equal fmpy's for the same parameters and inputs; two instances in two
+threads of the host (HOST_THREADS=2), each a full life cycle, give the single instance's
+results; the FMU-state functions replay the second half bit for bit (HOST_STATES=1).
 """
 from __future__ import annotations
 
-import os
-import shutil
 import signal
 import subprocess
 import sysconfig
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping
 
 import numpy as np
 import pytest
+from c_host_support import compile_host
+from c_host_support import host_environment as _clean_environment
 
 from wheelrail.cosim.component import InputMode
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
 from wheelrail.model.scenario_files import builtin
 
-HOST_SOURCE = Path(__file__).parent / "c_host" / "host.c"
 N_STEPS = 100
 STEP = 1e-4  # [s]
 #: Host and fmpy run the same Python code on the same inputs: agreement to round-off.
@@ -47,18 +48,12 @@ def host_environment() -> dict[str, str]:
     """Environment for the host: nothing Python-specific at all (no LD_PRELOAD, no PYTHONHOME
     or PYTHONPATH): the native binary is linked to libpython and knows its Python."""
     libpython()  # skip where there is no shared libpython to link against
-    return {k: v for k, v in os.environ.items() if not k.startswith("PYTHON") and k != "LD_PRELOAD"}
+    return _clean_environment()
 
 
 @pytest.fixture(scope="module")
 def host(tmp_path_factory) -> Path:
-    gcc = shutil.which("gcc")
-    if gcc is None:
-        pytest.skip("gcc is not installed")
-    exe = tmp_path_factory.mktemp("c_host") / "host"
-    subprocess.run([gcc, "-std=c11", "-Wall", "-Wextra", "-Werror", "-O1", "-o", str(exe), str(HOST_SOURCE), "-ldl"],
-                   check=True, capture_output=True, text=True)
-    return exe
+    return compile_host(tmp_path_factory.mktemp("c_host"))
 
 
 @dataclass(frozen=True)
@@ -108,7 +103,10 @@ def vehicle_case(fmu_dir) -> Case:
                 ("P", "w[1]", "w[2]", "w[3]"))
 
 
-def run_host(host: Path, case: Case, unzipped: str, workdir: Path, exit_mode: str | None = None) -> HostRun:
+def run_host(host: Path, case: Case, unzipped: str, workdir: Path, exit_mode: str | None = None,
+             options: Mapping[str, str] | None = None, out_name: str = "outputs.txt") -> HostRun:
+    """The host on ``case``; ``options``: HOST_* environment variables (tests/c_host/host.c);
+    the results are read from ``out_name`` (``outputs.txt.1`` for the first thread)."""
     from fmpy import read_model_description
 
     md = read_model_description(case.fmu)
@@ -129,7 +127,9 @@ def run_host(host: Path, case: Case, unzipped: str, workdir: Path, exit_mode: st
     env = host_environment()
     if exit_mode:
         env["HOST_EXIT"] = exit_mode
-    proc = subprocess.run(args, capture_output=True, text=True, env=env, cwd=workdir, timeout=300)
+    env.update(options or {})
+    proc = subprocess.run(args, capture_output=True, text=True, env=env, cwd=workdir, timeout=300, check=False)
+    out = workdir / out_name
     results = np.loadtxt(out, ndmin=2) if out.is_file() else np.empty((0, 2 + len(case.outputs)))
     return HostRun(proc.returncode, proc.stdout, proc.stderr, results)
 
@@ -173,3 +173,35 @@ def test_c_host_leaving_through_exit_is_clean(host: Path, vehicle_case: Case, _u
     assert run.returncode == 0, run.exit_status + run.stderr
     assert "freed failures=0" in run.stdout
     assert run.results.shape == (N_STEPS + 1, 2 + len(vehicle_case.outputs))
+
+
+@pytest.mark.parametrize("case_name", ["track_case", "vehicle_case"])
+def test_two_instances_in_two_threads_equal_one(case_name: str, request, host: Path, _unzipped,
+                                                tmp_path: Path) -> None:
+    """Two instances of one FMU, each a full life cycle in its own pthread at the same time
+    (instantiated concurrently, then stepping interleaved under the GIL): every value equals
+    the single instance's, bit for bit (the results are printed with %.17g)."""
+    case = request.getfixturevalue(case_name)
+    unzipped = _unzipped(case.fmu)
+    single = run_host(host, case, unzipped, tmp_path)
+    assert single.returncode == 0 and "freed failures=0" in single.stdout, single.stdout + single.stderr
+    threads = run_host(host, case, unzipped, tmp_path, options={"HOST_THREADS": "2"}, out_name="outputs.txt.1")
+    assert threads.returncode == 0, threads.exit_status + threads.stderr
+    assert "freed failures=0" in threads.stdout and threads.stdout.count("stepped 100") == 2, threads.stdout
+    second = np.loadtxt(tmp_path / "outputs.txt.2", ndmin=2)
+    assert single.results.shape == (N_STEPS + 1, 2 + len(case.outputs))
+    assert np.array_equal(threads.results, single.results) and np.array_equal(second, single.results)
+
+
+def test_state_functions_replay_and_null_categories(host: Path, vehicle_case: Case, _unzipped,
+                                                    tmp_path: Path) -> None:
+    """HOST_STATES=1: get/serialise a state after 50 steps, the last 50 again from it and from
+    its deserialised copy repeat bit for bit (checked by the host); a freed state and NULL
+    debug categories give the documented statuses; the recorded run is unchanged."""
+    unzipped = _unzipped(vehicle_case.fmu)
+    plain = run_host(host, vehicle_case, unzipped, tmp_path)
+    run = run_host(host, vehicle_case, unzipped, tmp_path, options={"HOST_STATES": "1"})
+    assert run.returncode == 0 and "freed failures=0" in run.stdout, run.stdout + run.stderr
+    assert np.array_equal(run.results, plain.results)
+    assert "fmi2SetFMUstate: not a live FMU state of this instance" in run.stderr
+    assert "fmi2SetDebugLogging: 1 of the 2 categories are NULL; ignored" in run.stderr

@@ -145,6 +145,15 @@ def statuses(path):
     f = Fmu(path)
     g, u, y = f.vr["gain"], f.vr["u"], f.vr["y"]
     table = {}
+    import os, shutil, tempfile
+
+    # first of the process: without the helpers file the set-up fails (and is not kept)...
+    full, f.dir = f.dir, tempfile.mkdtemp()
+    shutil.copytree(full, f.dir, dirs_exist_ok=True)
+    os.remove(os.path.join(f.dir, "resources", args["helpers_file"]))
+    fmu = f.open()
+    table["helpers_missing"] = {"s": [int(getattr(fmu, "failed", False))], "messages": fmu.messages}
+    f.dir = full  # ... and the next instance sets it up
 
     def case(name, logging=True, init=True, guid=None):
         fmu = f.open(logging, guid)
@@ -162,6 +171,10 @@ def statuses(path):
           status(fmu.terminate), status(fmu.reset)]
     fmu.setupExperiment(startTime=0.0), fmu.enterInitializationMode(), fmu.exitInitializationMode()
     s.append(status(fmu.doStep, 0.0, STEP))
+
+    fmu, s = case("warning_exception_in_exit_init", init=False)
+    fmu.setReal([g], [-3.0])
+    s += [status(fmu.exitInitializationMode), status(fmu.doStep, 0.0, STEP), status(fmu.exitInitializationMode)]
 
     fmu, s = case("returned_error_in_exit_init", init=False)
     fmu.setReal([g], [-2.0])
@@ -209,7 +222,6 @@ def statuses(path):
 
     # without modelDescription.xml beside the resources (as fmpy's simulate_fmu extracts):
     # the GUID comes from resources/fmi2_python_guid.txt
-    import os, shutil, tempfile
     from fmpy import simulate_fmu
     bare = tempfile.mkdtemp()
     for part in ("binaries", "resources"):
@@ -280,6 +292,10 @@ class NativeStatusProbe(Fmi2Slave):
         self.gain, self.u, self.y = state["gain"], state["u"], state["y"]
 
     def exit_initialization_mode(self):
+        if self.gain == -3.0:  # raised with a warning status: still unfinished
+            exc = RuntimeError("`gain` = -3 (raised with fmi2_status = 1)")
+            exc.fmi2_status = 1
+            raise exc
         if self.gain == -2.0:  # the log-and-return way (ignored by pythonfmu's binary)
             self.log("invalid parameter: `gain` = -2 (returned)", Fmi2Status.error)
             return Fmi2Status.error
@@ -304,7 +320,7 @@ def _python(command: str, args: dict[str, Any], cwd: Path) -> subprocess.Complet
     if not driver.is_file():
         driver.write_text(DRIVER)
     return subprocess.run([sys.executable, str(driver), command, json.dumps(args)], capture_output=True, text=True,
-                          cwd=cwd, timeout=300)
+                          cwd=cwd, timeout=300, check=False)
 
 
 def _result(proc: subprocess.CompletedProcess) -> Any:
@@ -354,7 +370,7 @@ def fmus(tmp_path_factory) -> dict[str, Any]:
     try:
         build_coupled_fmu(builtin("paper-fig8c"), stock)
         kinds.append("WheelRail")
-    except Exception as exc:  # not this binary's business: reported by test_coupled_fmu_is_covered
+    except Exception as exc:  # noqa: BLE001 - not this binary's business: reported by test_coupled_fmu_is_covered
         out["coupled_error"] = f"{type(exc).__name__}: {exc}"
     native = tmp_path_factory.mktemp("native_binary")
     for name in kinds:
@@ -405,16 +421,19 @@ def test_coupled_fmu_is_covered(fmus) -> None:
 def test_binary_links_libpython_and_exports_fmi2_only(fmus, tmp_path: Path) -> None:
     import zipfile
 
+    from fmu_src.native.compile import GUID_FILE, HELPERS, HELPERS_FILE
+
     with zipfile.ZipFile(fmus["native"]["Vehicle"]) as z:
         (tmp_path / "Vehicle.so").write_bytes(z.read("binaries/linux64/Vehicle.so"))
-        guid_file = z.read("resources/fmi2_python_guid.txt").decode().strip()
+        guid_file = z.read(f"resources/{GUID_FILE}").decode().strip()
+        assert z.read(f"resources/{HELPERS_FILE}") == HELPERS.read_bytes()  # the binary's Python part
     from fmpy import read_model_description
 
     assert guid_file == read_model_description(fmus["native"]["Vehicle"]).guid
-    dynamic = subprocess.run(["readelf", "-d", str(tmp_path / "Vehicle.so")], capture_output=True, text=True).stdout
+    dynamic = subprocess.run(["readelf", "-d", str(tmp_path / "Vehicle.so")], capture_output=True, text=True, check=False).stdout
     assert "libpython3" in dynamic and "NODELETE" in dynamic
     table = subprocess.run(["nm", "-D", "--defined-only", str(tmp_path / "Vehicle.so")], capture_output=True,
-                           text=True).stdout
+                           text=True, check=False).stdout
     exported = [line.split()[-1] for line in table.splitlines() if line.strip()]
     assert len(exported) == 34 and all(name.startswith("fmi2") for name in exported), exported
 
@@ -433,7 +452,10 @@ def test_the_comparison_fmus_carry_pythonfmus_binary(fmus) -> None:
 # -- (b) statuses -------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def table(probe_fmu, tmp_path_factory) -> dict[str, Any]:
-    return _result(_python("statuses", {"fmu": str(probe_fmu)}, tmp_path_factory.mktemp("statuses")))
+    from fmu_src.native.compile import HELPERS_FILE
+
+    args = {"fmu": str(probe_fmu), "helpers_file": HELPERS_FILE}
+    return _result(_python("statuses", args, tmp_path_factory.mktemp("statuses")))
 
 
 def _texts(entry: dict[str, Any], status: int | None = None) -> list[str]:
@@ -448,8 +470,25 @@ def test_exception_gives_error_with_message_and_the_error_state(table) -> None:
     errors = _texts(entry, FMI2_ERROR)
     assert "ValueError: invalid parameter: `gain` must be >= 0, got -1.0" in errors[0]
     assert errors[0].startswith("fmi2ExitInitializationMode: ") and "wheelrail_native_status_probe.py" in errors[0]
-    assert [c for s, c, _ in entry["messages"] if s == FMI2_ERROR][0] == "logStatusError"
+    assert next(c for s, c, _ in entry["messages"] if s == FMI2_ERROR) == "logStatusError"
     assert "not allowed in state error" in errors[1]
+
+
+def test_exception_with_warning_status_is_an_error_and_does_not_advance(table) -> None:
+    entry = table["warning_exception_in_exit_init"]
+    # exitInit raised (with fmi2_status 1): fmi2Error, the error state; no stepping, no second exit
+    assert entry["s"] == [FMI2_ERROR, FMI2_ERROR, FMI2_ERROR]
+    errors = _texts(entry, FMI2_ERROR)
+    assert "RuntimeError: `gain` = -3 (raised with fmi2_status = 1)" in errors[0]
+    assert "a raised call is unfinished, so fmi2Error" in errors[0]
+    assert "not allowed in state error" in errors[1]
+
+
+def test_missing_helpers_fail_instantiate_and_are_set_up_later(table) -> None:
+    entry = table["helpers_missing"]
+    assert entry["s"] == [1]
+    assert "fmi2Instantiate: cannot read the Python helpers" in _texts(entry, FMI2_ERROR)[0]
+    assert table["exception_in_exit_init"]["s"][0] == FMI2_ERROR  # later instances work
 
 
 def test_returned_fmi2status_is_used(table) -> None:
@@ -539,12 +578,10 @@ def runs() -> dict[str, dict[str, Any]]:
 
 def _c_host(tmp: Path, fmu: Path, case: dict[str, Any]) -> list[list[float]]:
     """The C host of tests/c_host on the native binary, without LD_PRELOAD or PYTHONPATH."""
+    from c_host_support import compile_host, host_environment
     from fmpy import extract, read_model_description
 
-    gcc = shutil.which("gcc") or shutil.which("cc")
-    host = tmp / "host"
-    subprocess.run([gcc, "-std=c11", "-O1", "-o", str(host), str(Path(__file__).parent / "c_host" / "host.c"), "-ldl"],
-                   check=True, capture_output=True)
+    host = compile_host(tmp)
     md = read_model_description(fmu)
     vr = {v.name: v for v in md.modelVariables}
     unzipped = Path(extract(str(fmu), unzipdir=str(tmp / "unzipped")))
@@ -557,8 +594,8 @@ def _c_host(tmp: Path, fmu: Path, case: dict[str, Any]) -> list[list[float]]:
         kind = {"String": "s", "Integer": "i"}.get(vr[name].type, "r")
         text = value if kind == "s" else int(value) if kind == "i" else repr(float(value))
         args.append(f"{kind}:{vr[name].valueReference}={text}")
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "LD_PRELOAD", "VIRTUAL_ENV"))}
-    proc = subprocess.run(args, capture_output=True, text=True, env=env, cwd=tmp, timeout=300)
+    proc = subprocess.run(args, capture_output=True, text=True, env=host_environment(), cwd=tmp, timeout=300,
+                          check=False)
     assert proc.returncode == 0 and "freed failures=0" in proc.stdout, proc.stdout + proc.stderr
     return np.loadtxt(tmp / "out.txt", ndmin=2)[:, 2:].tolist()
 

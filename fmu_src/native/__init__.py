@@ -21,24 +21,38 @@ pythonfmu 0.7's binary in:
     ``do_step`` returning False (or None, as in pythonfmu) gives fmi2Discard;
   - an exception gives fmi2Error with its message (category ``logStatusError``); an
     exception whose class or a base class is named ``StepRefused`` gives fmi2Discard; an
-    exception with an int attribute ``fmi2_status`` (1..4) gives that status;
+    exception with an int attribute ``fmi2_status`` (2..4) gives that status, and 1 gives
+    fmi2Error (a raised call did not complete: the FMI state never advances after one);
   - calls in the wrong FMI state, unknown value references and references of another type
     give fmi2Error with a message, without calling Python and without changing the
     instance; after the slave reported fmi2Error the instance accepts only getters,
-    FMU-state functions, fmi2Reset and fmi2FreeInstance (FMI 2.0's error state).
+    FMU-state functions, fmi2Reset and fmi2FreeInstance (FMI 2.0's error state); a failure
+    inside the layer (an allocation) is logged and gives the error state too.
 
 * **Logging.**  ``self.log(...)`` messages reach the host's logger as with pythonfmu (only
   with loggingOn, filtered by fmi2SetDebugLogging's categories); this layer's messages,
   which explain a non-OK status, always do.  '%' is written '%%' (the message is a format).
 * **GUID.**  fmi2Instantiate checks the GUID against ``resources/../modelDescription.xml``,
-  or ``resources/fmi2_python_guid.txt`` (written by :func:`install_native_library`) when
+  or ``resources/`` :data:`GUID_FILE` (written by :func:`install_native_library`) when
   the host extracted no modelDescription.xml; a wrong GUID gives NULL and a logged error.
+* **Python part.**  :mod:`fmu_src.native.fmi2_python_helpers` (slave class, variable kinds,
+  exception statuses), shipped as ``resources/`` :data:`HELPERS_FILE`; both file names are
+  defined once, in :mod:`fmu_src.native.compile`, which passes them to the C source.
 * **FMU state.**  ``_get_fmu_state``/``_set_fmu_state``/``_fmu_state_to_bytes``/
   ``_fmu_state_from_bytes`` as pythonfmu calls them; the serialised form is the slave's bytes
-  plus a 24-byte trailer (FMI state, last successful time).
+  plus a 24-byte trailer (FMI state, last successful time).  Each instance keeps a list of
+  its live states: a freed or foreign state pointer gives fmi2Error and is never read.
 """
 from __future__ import annotations
 
-from .compile import GUID_FILE, SOURCE, compile_native_library, install_native_library, unavailable_reason
+from .compile import (
+    GUID_FILE,
+    HELPERS_FILE,
+    SOURCE,
+    compile_native_library,
+    install_native_library,
+    unavailable_reason,
+)
 
-__all__ = ["GUID_FILE", "SOURCE", "compile_native_library", "install_native_library", "unavailable_reason"]
+__all__ = ["GUID_FILE", "HELPERS_FILE", "SOURCE", "compile_native_library", "install_native_library",
+           "unavailable_reason"]

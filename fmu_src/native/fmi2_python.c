@@ -8,7 +8,14 @@
  * (setup_experiment, enter/exit_initialization_mode, do_step, terminate, get_/set_real,
  * _integer, _boolean, _string, _get_fmu_state, _set_fmu_state, _fmu_state_to_bytes,
  * _fmu_state_from_bytes, _get_log_queue).  What differs is how the interpreter is owned,
- * and that the returned statuses tell the truth.
+ * and that the returned statuses tell the truth.  C99; compiles clean with -Wall -Wextra
+ * -Werror (compile.py), and runs clean under AddressSanitizer and UndefinedBehaviorSanitizer
+ * (tests/test_native_sanitizers.py).
+ *
+ * Python part.  What is easier said in Python (find the slave class, read its variable
+ * table, describe an exception) is fmu_src/native/fmi2_python_helpers.py, shipped in the
+ * FMU's resources (FMI2_HELPERS_FILE) and run once per process into a private namespace;
+ * this layer keeps strong references to its functions, set all at once or not at all.
  *
  * Interpreter.  In a Python host (fmpy: the library is called through ctypes, which
  * releases the GIL) Python is already initialised: every call takes the GIL with
@@ -22,7 +29,9 @@
  * Statuses (the convention for slaves, also in fmu_src/native/__init__.py):
  *   - a Python exception gives fmi2Error and its message ("logStatusError");
  *     an exception whose class, or a base class, is named StepRefused gives fmi2Discard;
- *     an exception with an int attribute fmi2_status (1..4) gives that status;
+ *     an exception with an int attribute fmi2_status (2..4) gives that status; an exception
+ *     is never fmi2Warning (a raised call did not complete: fmi2_status 1 gives fmi2Error),
+ *     so the FMI state never advances after one;
  *   - a method that returns a non-bool int 0..4 (pythonfmu.enums.Fmi2Status) gives that
  *     status; do_step's other results count by truth value: true -> fmi2OK, false (or
  *     None, as in pythonfmu) -> fmi2Discard;
@@ -31,12 +40,20 @@
  *     it was (nothing inside it went wrong);
  *   - after the slave reported fmi2Error the instance is in the error state: only the
  *     getters, the FMU-state functions, fmi2Reset and fmi2FreeInstance are accepted;
- *     after fmi2Fatal only fmi2FreeInstance.
+ *     after fmi2Fatal only fmi2FreeInstance;
+ *   - a failure inside this layer (an allocation, Python's set-up) is logged and gives
+ *     fmi2Error and the error state, as a slave's error does.
+ *
+ * FMU states.  Each instance keeps the list of its live states; a state pointer a host
+ * passes is looked up there before anything is read through it, so a freed, foreign or
+ * garbage pointer gives fmi2Error and is never dereferenced.  fmi2FreeInstance frees the
+ * states the host left.
  *
  * Logging.  The slave's self.log(...) queue (_get_log_queue()) is drained after every call
  * and forwarded like pythonfmu does: only with loggingOn, and only the categories set by
- * fmi2SetDebugLogging (all when none is given).  This layer's own messages explain a
- * non-OK status and are always forwarded.  The host's logger is called after the GIL is
+ * fmi2SetDebugLogging (all when none is given; NULL entries are ignored with a warning).
+ * This layer's own messages explain a non-OK status and are always forwarded; messages
+ * that could not be queued for want of memory are counted and reported.  The host's logger is called after the GIL is
  * released, so a logger that blocks or calls into Python cannot deadlock with us.
  */
 #define PY_SSIZE_T_CLEAN
