@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from c_host_support import compile_host
-from c_host_support import host_environment as _clean_environment
+from native_support import compile_host
+from native_support import host_environment as _clean_environment
 
 from wheelrail.cosim.component import InputMode
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters

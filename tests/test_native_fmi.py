@@ -21,7 +21,6 @@ or no shared libpython.
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -32,6 +31,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from native_support import pythonfmu_library, use_pythonfmu_binary
 
 from fmu_src.native import install_native_library, unavailable_reason
 
@@ -329,30 +329,6 @@ def _result(proc: subprocess.CompletedProcess) -> Any:
 
 
 # -- fixtures -----------------------------------------------------------------------------
-def _pythonfmu_library() -> Path:
-    import pythonfmu
-
-    return Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
-
-
-def _use_pythonfmu_binary(fmu: Path) -> None:
-    """pythonfmu's own export library back into ``fmu`` (the package's builder installs ours;
-    bench/valgrind_exit.py's use_pythonfmu_binary does the same), the GUID file removed."""
-    import zipfile
-
-    from fmu_src.native import GUID_FILE
-
-    tmp = fmu.with_name(f".{fmu.name}.pythonfmu")
-    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
-        binary = next(n for n in src.namelist() if n.startswith("binaries/linux64/") and n.endswith(".so"))
-        for item in src.infolist():
-            if item.filename == binary:
-                dst.writestr(item, _pythonfmu_library().read_bytes())
-            elif item.filename != f"resources/{GUID_FILE}":
-                dst.writestr(item, src.read(item.filename))
-    os.replace(tmp, fmu)
-
-
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory) -> dict[str, Any]:
     """Track, Vehicle and WheelRail.fmu, as pythonfmu built them and with the native binary
@@ -377,7 +353,7 @@ def fmus(tmp_path_factory) -> dict[str, Any]:
         out["pythonfmu"][name] = stock / f"{name}.fmu"
         out["native"][name] = Path(shutil.copy2(stock / f"{name}.fmu", native / f"{name}.fmu"))
         assert install_native_library(out["native"][name])
-        _use_pythonfmu_binary(out["pythonfmu"][name])  # the builder installed ours there too
+        use_pythonfmu_binary(out["pythonfmu"][name])  # the builder installed ours there too
     return out
 
 
@@ -444,9 +420,9 @@ def test_the_comparison_fmus_carry_pythonfmus_binary(fmus) -> None:
 
     for name, path in fmus["pythonfmu"].items():
         with zipfile.ZipFile(path) as z:
-            assert z.read(f"binaries/linux64/{name}.so") == _pythonfmu_library().read_bytes(), name
+            assert z.read(f"binaries/linux64/{name}.so") == pythonfmu_library().read_bytes(), name
         with zipfile.ZipFile(fmus["native"][name]) as z:
-            assert z.read(f"binaries/linux64/{name}.so") != _pythonfmu_library().read_bytes(), name
+            assert z.read(f"binaries/linux64/{name}.so") != pythonfmu_library().read_bytes(), name
 
 
 # -- (b) statuses -------------------------------------------------------------------------
@@ -578,8 +554,8 @@ def runs() -> dict[str, dict[str, Any]]:
 
 def _c_host(tmp: Path, fmu: Path, case: dict[str, Any]) -> list[list[float]]:
     """The C host of tests/c_host on the native binary, without LD_PRELOAD or PYTHONPATH."""
-    from c_host_support import compile_host, host_environment
     from fmpy import extract, read_model_description
+    from native_support import compile_host, host_environment
 
     host = compile_host(tmp)
     md = read_model_description(fmu)

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from c_host_support import compile_host, host_environment
+from native_support import compile_host, host_environment
 
 from fmu_src.native import compile as native
 

@@ -53,8 +53,9 @@
  * and forwarded like pythonfmu does: only with loggingOn, and only the categories set by
  * fmi2SetDebugLogging (all when none is given; NULL entries are ignored with a warning).
  * This layer's own messages explain a non-OK status and are always forwarded; messages
- * that could not be queued for want of memory are counted and reported.  The host's logger is called after the GIL is
- * released, so a logger that blocks or calls into Python cannot deadlock with us.
+ * that could not be queued for want of memory are counted and reported.  The host's
+ * logger is called after the GIL is released, so a logger that blocks or calls into
+ * Python cannot deadlock with us.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -813,6 +814,51 @@ FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 
 FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
 
+/* The GUID: from the modelDescription.xml beside the resources (what the host read), or
+   from the file the installer wrote (for hosts that extract no modelDescription.xml).  0 if
+   it matches or cannot be read (a warning), -1 with the reason queued. */
+static int check_guid(Instance *in, const char *fn, fmi2String fmuGUID) {
+    int oom = 0;
+    char *guid = model_description_guid(in->resources, &oom);
+    if (!guid && !oom) guid = first_line(in->resources, FMI2_GUID_FILE, &oom);
+    if (oom) {
+        layer_message(in, fmi2Error, fn, "out of memory (reading the GUID)");
+        return -1;
+    }
+    int ok = 1;
+    if (!guid) {
+        layer_message(in, fmi2Warning, fn, "cannot read the FMU's GUID (no %s/../modelDescription.xml nor %s); not checked",
+                      in->resources, FMI2_GUID_FILE);
+    } else if (!fmuGUID || strcmp(guid, fmuGUID) != 0) {
+        layer_message(in, fmi2Error, fn, "wrong GUID %s: this FMU is %s", fmuGUID ? fmuGUID : "(NULL)", guid);
+        ok = 0;
+    }
+    free(guid);
+    return ok ? 0 : -1;
+}
+
+/* The helpers, the slave class of `module` and a slave object; takes the GIL.  0, or -1
+   with the reason queued and nothing Python left in the instance. */
+static int load_slave(Instance *in, const char *fn, const char *module) {
+    PyGILState_STATE g = PyGILState_Ensure();
+    int ok = init_helpers(in, fn) == 0; /* it says why not */
+    if (ok) {
+        PyObject *path = PyUnicode_DecodeFSDefault(in->resources);
+        in->cls = path ? PyObject_CallFunction(H.load_class, "Os", path, module) : NULL;
+        Py_XDECREF(path);
+        ok = in->cls && create_slave(in) == 0;
+        if (!ok) exception_status(in, fn);
+    }
+    if (!ok) {
+        Py_CLEAR(in->slave);
+        Py_CLEAR(in->cls);
+    } else {
+        drain_log_queue(in);
+    }
+    PyGILState_Release(g);
+    return ok ? 0 : -1;
+}
+
 FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                                           fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                                           fmi2Boolean visible, fmi2Boolean loggingOn) {
@@ -840,27 +886,12 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
         return NULL;
     }
 
-    /* The GUID: from the modelDescription.xml beside the resources (what the host read), or
-       from the file the installer wrote (for hosts that extract no modelDescription.xml). */
-    int oom = 0;
-    char *guid = model_description_guid(in->resources, &oom);
-    if (!guid && !oom) guid = first_line(in->resources, FMI2_GUID_FILE, &oom);
-    if (oom) {
-        layer_message(in, fmi2Error, fn, "out of memory (reading the GUID)");
+    if (check_guid(in, fn, fmuGUID) < 0) {
         free_instance_memory(in);
         return NULL;
     }
-    if (!guid) {
-        layer_message(in, fmi2Warning, fn, "cannot read the FMU's GUID (no %s/../modelDescription.xml nor %s); not checked",
-                      in->resources, FMI2_GUID_FILE);
-    } else if (!fmuGUID || strcmp(guid, fmuGUID) != 0) {
-        layer_message(in, fmi2Error, fn, "wrong GUID %s: this FMU is %s", fmuGUID ? fmuGUID : "(NULL)", guid);
-        free(guid);
-        free_instance_memory(in);
-        return NULL;
-    }
-    free(guid);
 
+    int oom = 0;
     char *module = first_line(in->resources, "slavemodule.txt", &oom);
     if (!module || !module[0]) {
         layer_message(in, fmi2Error, fn, "%s %s/slavemodule.txt", oom ? "out of memory reading" : "cannot read",
@@ -878,22 +909,7 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
         return NULL;
     }
 
-    PyGILState_STATE g = PyGILState_Ensure();
-    int ok = init_helpers(in, fn) == 0; /* it says why not */
-    if (ok) {
-        PyObject *path = PyUnicode_DecodeFSDefault(in->resources);
-        in->cls = path ? PyObject_CallFunction(H.load_class, "Os", path, module) : NULL;
-        Py_XDECREF(path);
-        ok = in->cls && create_slave(in) == 0;
-        if (!ok) exception_status(in, fn);
-    }
-    if (!ok) {
-        Py_CLEAR(in->slave);
-        Py_CLEAR(in->cls);
-    } else {
-        drain_log_queue(in);
-    }
-    PyGILState_Release(g);
+    int ok = load_slave(in, fn, module) == 0;
     free(module);
     emit(in);
     if (!ok) {

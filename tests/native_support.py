@@ -1,4 +1,5 @@
-"""Compiling the C host of tests/c_host/host.c, with the native layer's own flags.
+"""The C host of tests/c_host/host.c, and pythonfmu's own binary, for the native layer's tests
+(and bench/valgrind_exit.py).
 
 * :func:`compile_host` ``(folder, sanitize=False)`` -> the host executable: C99, warnings as
   errors (:data:`fmu_src.native.compile.WARNING_FLAGS`, the flags of the FMU binary), with
@@ -7,17 +8,24 @@
   Skips the calling test when there is no C compiler.
 * :func:`host_environment` -> the environment for the host: nothing Python-specific (the
   native binary is linked to libpython and knows its Python).
+* :func:`use_pythonfmu_binary` ``(fmu)`` puts pythonfmu 0.7's own export library
+  (:func:`pythonfmu_library`) back into a built FMU, undoing ``install_native_library``
+  (whose GUID and helpers files go too): the comparison FMUs.
 """
 from __future__ import annotations
 
 import os
 import shutil
 import subprocess
+import zipfile
 from pathlib import Path
 
-import pytest
-
-from fmu_src.native.compile import SANITIZER_FLAGS, WARNING_FLAGS
+from fmu_src.native.compile import (
+    GUID_FILE,
+    HELPERS_FILE,
+    SANITIZER_FLAGS,
+    WARNING_FLAGS,
+)
 
 HOST_SOURCE = Path(__file__).parent / "c_host" / "host.c"
 
@@ -26,6 +34,8 @@ def compile_host(folder: Path, sanitize: bool = False) -> Path:
     """``folder/host`` (or ``host_sanitized``) compiled from :data:`HOST_SOURCE`."""
     cc = shutil.which("gcc") or shutil.which("cc")
     if cc is None:
+        import pytest
+
         pytest.skip("no C compiler (gcc or cc)")
     exe = Path(folder) / ("host_sanitized" if sanitize else "host")
     flags = [*SANITIZER_FLAGS, "-O1"] if sanitize else ["-O1"]
@@ -38,3 +48,25 @@ def compile_host(folder: Path, sanitize: bool = False) -> Path:
 def host_environment() -> dict[str, str]:
     """The environment without PYTHON*, LD_PRELOAD or VIRTUAL_ENV."""
     return {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "LD_PRELOAD", "VIRTUAL_ENV"))}
+
+
+def pythonfmu_library() -> Path:
+    """pythonfmu 0.7's prebuilt export library (what its builder puts into an FMU)."""
+    import pythonfmu
+
+    return Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
+
+
+def use_pythonfmu_binary(fmu: Path) -> None:
+    """Put :func:`pythonfmu_library` into ``fmu`` as ``binaries/linux64/<modelIdentifier>.so``
+    and drop the native layer's resources files; the FMU is replaced atomically."""
+    fmu = Path(fmu)
+    tmp = fmu.with_name(f".{fmu.name}.pythonfmu")
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
+        binary = next(n for n in src.namelist() if n.startswith("binaries/linux64/") and n.endswith(".so"))
+        for item in src.infolist():
+            if item.filename == binary:
+                dst.writestr(item, pythonfmu_library().read_bytes())
+            elif item.filename not in (f"resources/{GUID_FILE}", f"resources/{HELPERS_FILE}"):
+                dst.writestr(item, src.read(item.filename))
+    os.replace(tmp, fmu)
