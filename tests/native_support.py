@@ -41,6 +41,10 @@ def compile_host(folder: Path, sanitize: bool = False) -> Path:
     flags = [*SANITIZER_FLAGS, "-O1"] if sanitize else ["-O1"]
     proc = subprocess.run([cc, "-std=c99", *WARNING_FLAGS, *flags, "-o", str(exe), str(HOST_SOURCE), "-ldl",
                            "-lpthread"], capture_output=True, text=True, check=False)
+    if proc.returncode != 0 and sanitize and ("asan" in proc.stderr or "ubsan" in proc.stderr):
+        import pytest
+
+        pytest.skip(f"no sanitizer runtime for the C compiler: {proc.stderr.strip()[:300]}")
     assert proc.returncode == 0, proc.stderr  # warnings are errors: the host compiles clean
     return exe
 

@@ -334,6 +334,8 @@ def fmus(tmp_path_factory) -> dict[str, Any]:
     """Track, Vehicle and WheelRail.fmu, as pythonfmu built them and with the native binary
     ({"pythonfmu": {kind: path}, "native": {...}, "coupled_error": why WheelRail is missing})."""
     reason = unavailable_reason()
+    if reason and reason.startswith("compilation failed"):  # -Werror: a warning fails here, not skips
+        pytest.fail(f"the native FMI library does not compile clean: {reason}")
     if reason:
         pytest.skip(f"native FMI library not buildable: {reason}")
     from fmu_src.build import build_coupled_fmu, build_fmus

@@ -42,14 +42,23 @@ def sanitized_library(tmp_path_factory) -> Path:
     try:
         return native.compiled_library()
     except native.NativeUnavailable as exc:
-        pytest.skip(f"the sanitized native library cannot be built here: {exc}")
+        if "compilation failed" in str(exc) and "asan" not in str(exc) and "ubsan" not in str(exc):
+            pytest.fail(f"the sanitized native library does not compile clean: {exc}")
+        pytest.skip(f"the sanitized native library cannot be built here (no sanitizer runtime?): {exc}")
     finally:
         mp.undo()
 
 
 @pytest.fixture(scope="module")
 def sanitized_host(tmp_path_factory) -> Path:
-    return compile_host(tmp_path_factory.mktemp("sanitized_host"), sanitize=True)
+    folder = tmp_path_factory.mktemp("sanitized_host")
+    host = compile_host(folder, sanitize=True)
+    # the runtime must work on this machine at all (some kernels' address-space layout
+    # breaks older sanitizer runtimes): the host without arguments prints its usage, exit 2
+    proc = subprocess.run([str(host)], capture_output=True, text=True, timeout=60, check=False)
+    if proc.returncode != 2 or "usage:" not in proc.stderr:
+        pytest.skip(f"the sanitizer runtime does not run here (exit {proc.returncode}): {proc.stderr[-300:]}")
+    return host
 
 
 def _suppressions(folder: Path) -> Path:
