@@ -25,7 +25,8 @@
  *                     fmi2SetFMUstate and the second half again (outputs must repeat bit for
  *                     bit), the same from fmi2DeSerializeFMUstate, then a freed state passed to
  *                     fmi2SetFMUstate and fmi2FreeFMUstate (must be fmi2Error, without reading
- *                     it: the sanitizer test), and fmi2SetDebugLogging with NULL categories
+ *                     it: the sanitizer test), a state overwritten in place and left for
+ *                     fmi2FreeInstance to free, and fmi2SetDebugLogging with NULL categories
  *                     (0 of them: fmi2OK; a NULL entry: fmi2Warning; a NULL array for 2: fmi2Error).
  *
  * The FMI 2.0 types are declared here (the standard's fmi2FunctionTypes.h, reduced to what
@@ -228,6 +229,17 @@ static void exercise_states(Run *run, fmi2Component c, fmi2FMUstate state, int k
     check(run, "fmi2FreeFMUstate", api->free_state(c, &restored));
     expect(run, "fmi2SetFMUstate(freed state)", api->set_state(c, stale), fmi2Error);
     expect(run, "fmi2FreeFMUstate(freed state)", api->free_state(c, &stale), fmi2Error);
+
+    /* a state taken, overwritten in place, and left to fmi2FreeInstance (LeakSanitizer would
+       report its memory if that did not free it) */
+    fmi2FMUstate left = NULL;
+    check(run, "fmi2GetFMUstate", api->get_state(c, &left));
+    fmi2FMUstate same = left;
+    check(run, "fmi2GetFMUstate(overwrite)", api->get_state(c, &left));
+    if (left != same) {
+        fprintf(stderr, "host %s: fmi2GetFMUstate did not overwrite the state it was given\n", run->name);
+        run->failures++;
+    }
 
     fmi2String some[2] = {"logStatusError", NULL};
     expect(run, "fmi2SetDebugLogging(0, NULL)", api->set_debug_logging(c, 1, 0, NULL), fmi2OK);
