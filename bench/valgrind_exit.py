@@ -4,7 +4,7 @@
 
 Builds Track.fmu, Vehicle.fmu (N = 3) and WheelRail.fmu (paper-fig8c) with the package's builder
 (which installs the native binary), keeps one copy with the native binary and puts pythonfmu
-0.7's own export library back into another (:func:`use_pythonfmu_binary`), and runs one life cycle of each (instantiate, setupExperiment, enter/exitInitializationMode,
+0.7's own export library back into another (tests/native_support.py's ``use_pythonfmu_binary``), and runs one life cycle of each (instantiate, setupExperiment, enter/exitInitializationMode,
 setReal of the input, 10 doSteps, getReal, terminate, freeInstance, normal process exit)
 under ``PYTHONMALLOC=malloc valgrind``, in an fmpy host (a fresh Python process) and in the C
 host of tests/c_host/host.c (pythonfmu's binary needs libpython in LD_PRELOAD there, ours
@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import re
 import shutil
@@ -28,10 +29,9 @@ import sys
 import sysconfig
 import tempfile
 import time
-import zipfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 ROOT = Path(__file__).resolve().parents[1]
 HOST_SOURCE = ROOT / "tests" / "c_host" / "host.c"
@@ -63,34 +63,18 @@ def lifecycle(unzipped: str) -> None:
     values = fmu.getReal(outs)
     fmu.terminate()
     fmu.freeInstance()
-    if not all(v == v for v in values):
-        raise RuntimeError(f"NaN output: {values}")
+    if not all(math.isfinite(v) for v in values):
+        raise RuntimeError(f"non-finite output: {values}")
 
 
 # -- building the FMUs --------------------------------------------------------------------
-def use_pythonfmu_binary(fmu: Path) -> None:
-    """Put pythonfmu's own export library into ``fmu`` (as pythonfmu's builder writes it:
-    binaries/linux64/<modelIdentifier>.so), undoing install_native_library, whose GUID file goes too."""
-    import pythonfmu
-
-    from fmu_src.native import GUID_FILE
-
-    library = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
-    tmp = fmu.with_name(f".{fmu.name}.pythonfmu")
-    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
-        binary = next(n for n in src.namelist() if n.startswith("binaries/linux64/") and n.endswith(".so"))
-        for item in src.infolist():
-            if item.filename == binary:
-                dst.writestr(item, library.read_bytes())
-            elif item.filename != f"resources/{GUID_FILE}":
-                dst.writestr(item, src.read(item.filename))
-    os.replace(tmp, fmu)
-
-
 def build(folder: Path, kinds: Sequence[str] = KINDS) -> dict[str, dict[str, Path]]:
     """{binary: {kind: extracted FMU folder}} for both binaries, built into ``folder``."""
     sys.path.insert(0, str(ROOT))
     from fmpy import extract
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from native_support import use_pythonfmu_binary
 
     from fmu_src.build import build_coupled_fmu, build_fmus
     from fmu_src.native import install_native_library
@@ -116,9 +100,14 @@ def build(folder: Path, kinds: Sequence[str] = KINDS) -> dict[str, dict[str, Pat
 
 # -- the C host -----------------------------------------------------------------------------
 def compile_host(folder: Path) -> Path:
+    """The C host, with the native layer's warning flags (errors)."""
+    sys.path.insert(0, str(ROOT))
+    from fmu_src.native.compile import WARNING_FLAGS
+
     exe = folder / "host"
     gcc = shutil.which("gcc") or shutil.which("cc")
-    subprocess.run([gcc, "-std=c11", "-O1", "-g", "-o", str(exe), str(HOST_SOURCE), "-ldl"], check=True)
+    subprocess.run([gcc, "-std=c99", *WARNING_FLAGS, "-O1", "-g", "-o", str(exe), str(HOST_SOURCE), "-ldl", "-lpthread"],
+                   check=True)
     return exe
 
 
@@ -194,7 +183,7 @@ def count_records(log: str) -> tuple[int, int, int]:
 def run_valgrind(command: list[str], env: dict[str, str], log: Path, cwd: Path) -> Count:
     start = time.perf_counter()
     proc = subprocess.run(["valgrind", "--error-limit=no", "--num-callers=50", f"--log-file={log}", *command],
-                          env=env, cwd=cwd, capture_output=True, text=True)
+                          env=env, cwd=cwd, capture_output=True, text=True, check=False)
     seconds = time.perf_counter() - start
     if proc.returncode != 0:
         sys.stderr.write(proc.stderr[-2000:])

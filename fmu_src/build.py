@@ -238,7 +238,8 @@ def _finish(built: Path, target: Path, table: Sequence[Var], record: BuildRecord
     root = ET.fromstring(complete_model_description(md, table, record, description))
     binary = native_binary(root.find("CoSimulation").get("modelIdentifier"))
     if binary is not None:
-        entries = [e for e in entries if e[0].filename != binary[0].filename] + [binary]
+        replaced = {info.filename for info, _ in binary}
+        entries = [e for e in entries if e[0].filename not in replaced] + binary
     guid = content_guid(entries, root)
     root.set("guid", guid)
     md = ET.tostring(root, encoding="UTF-8", xml_declaration=True)

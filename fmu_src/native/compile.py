@@ -6,7 +6,8 @@
 * :func:`native_binary` ``(model_identifier)`` and :func:`guid_entry` ``(guid)``: the zip
   entries that :mod:`fmu_src.build` writes while it finishes an FMU (one pass);
 * :func:`install_native_library` ``(fmu_path)`` replaces ``binaries/linux64/<id>.so`` in an
-  existing .fmu, and adds ``resources/fmi2_python_guid.txt``; False with a warning when it
+  existing .fmu, and adds ``resources/fmi2_python_guid.txt`` and ``resources/fmi2_python_helpers.py``
+  (the binary's Python part); False with a warning when it
   cannot (the FMU then keeps pythonfmu's binary).
 
 The library is compiled once per (source hash, Python build) into a cache folder
@@ -34,14 +35,26 @@ from wheelrail.atomic import atomic_path
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "fmi2_python.c"
 HEADER = HERE / "fmi2_types.h"
+#: The Python part of the binary (load the slave class, read its variables, describe an
+#: exception), shipped in every FMU's resources as :data:`HELPERS_FILE`.
+HELPERS = HERE / "fmi2_python_helpers.py"
 #: The resources file naming the FMU's GUID, for hosts that extract no modelDescription.xml.
+#: The one definition: the C source gets it (and HELPERS_FILE) as a -D from :func:`_command`.
 GUID_FILE = "fmi2_python_guid.txt"
+HELPERS_FILE = HELPERS.name
 #: The FMI 2.0 platform folder this library is built for.
 PLATFORM = "linux64"
 #: The date of the zip entries this module writes (fixed: the same library, the same entry).
 ENTRY_DATE = (2020, 1, 1, 0, 0, 0)
 
-_CFLAGS = ("-std=c11", "-O2", "-Wall", "-Wextra", "-fPIC", "-fvisibility=hidden", "-shared")
+#: Warnings are errors, always (not only in CI): the source compiles clean with gcc and clang.
+WARNING_FLAGS = ("-Wall", "-Wextra", "-Werror")
+_CFLAGS = ("-std=c99", "-O2", *WARNING_FLAGS, "-fPIC", "-fvisibility=hidden", "-shared")
+#: ``WHEELRAIL_NATIVE_SANITIZE=1`` builds with AddressSanitizer and UndefinedBehaviorSanitizer
+#: (for tests/test_native_sanitizers.py: a host built with the same flags loads it); the
+#: flags are part of the cache key, so a sanitized library never replaces a plain one.
+SANITIZE_ENV = "WHEELRAIL_NATIVE_SANITIZE"
+SANITIZER_FLAGS = ("-fsanitize=address,undefined", "-fno-sanitize-recover=undefined", "-fno-omit-frame-pointer", "-g")
 #: nodelete: a host's dlclose never unmaps the library nor libpython, which Python's objects
 #: and threads still use; defs: an unresolved symbol fails the link, not the host.
 _LDFLAGS = ("-Wl,-z,nodelete", "-Wl,-z,defs")
@@ -88,6 +101,8 @@ def _command(output: Path) -> list[str]:
         *_compiler(), *_CFLAGS, f"-I{include}", f"-I{HERE}",
         # a C host gets this interpreter's environment (its venv's packages) if it still exists
         f"-DFMI2_PYTHON_EXECUTABLE={_c_string(sys.executable)}",
+        f"-DFMI2_GUID_FILE={_c_string(GUID_FILE)}", f"-DFMI2_HELPERS_FILE={_c_string(HELPERS_FILE)}",
+        *(SANITIZER_FLAGS if os.environ.get(SANITIZE_ENV) == "1" else ()),
         "-o", str(output), str(SOURCE),
         f"-L{libdir}", f"-l{lib}", f"-Wl,-rpath,{libdir}", *_LDFLAGS,
     ]
@@ -174,15 +189,17 @@ def _entry(name: str, mode: int) -> zipfile.ZipInfo:
     return info
 
 
-def native_binary(identifier: str) -> tuple[zipfile.ZipInfo, bytes] | None:
-    """The zip entry ``binaries/linux64/<identifier>.so`` of this library and its bytes; None,
-    with a warning saying why, if it cannot be built here."""
+def native_binary(identifier: str) -> list[tuple[zipfile.ZipInfo, bytes]] | None:
+    """The zip entries of this library for an FMU ``identifier``, with their bytes:
+    ``binaries/linux64/<identifier>.so`` and its Python part ``resources/`` :data:`HELPERS_FILE`;
+    None, with a warning saying why, if it cannot be built here."""
     try:
         library = compiled_library()
     except (NativeUnavailable, OSError) as exc:
         _fallback(exc)
         return None
-    return _entry(f"binaries/{PLATFORM}/{identifier}.so", 0o755), library.read_bytes()
+    return [(_entry(f"binaries/{PLATFORM}/{identifier}.so", 0o755), library.read_bytes()),
+            (_entry(f"resources/{HELPERS_FILE}", 0o644), HELPERS.read_bytes())]
 
 
 def guid_entry(guid: str) -> tuple[zipfile.ZipInfo, bytes]:
@@ -192,9 +209,10 @@ def guid_entry(guid: str) -> tuple[zipfile.ZipInfo, bytes]:
 
 def install_native_library(fmu_path: Path) -> bool:
     """Replace ``binaries/linux64/<modelIdentifier>.so`` of the FMU ``fmu_path`` by this
-    library and write ``resources/fmi2_python_guid.txt``.  The FMU is rewritten beside itself
-    and swapped in atomically (:func:`wheelrail.atomic.atomic_path`).  False, with a warning,
-    when the library cannot be built (the FMU is then unchanged).  wheelrail's own builds
+    library (with its helpers, :data:`HELPERS`) and write ``resources/fmi2_python_guid.txt``.
+    The FMU is rewritten beside itself and swapped in atomically
+    (:func:`wheelrail.atomic.atomic_path`).  False, with a warning, when the library cannot
+    be built (the FMU is then unchanged).  wheelrail's own builds
     put the library in while they finish the FMU (:mod:`fmu_src.build`), in the same pass."""
     fmu_path = Path(fmu_path)
     with zipfile.ZipFile(fmu_path) as src:
@@ -202,7 +220,7 @@ def install_native_library(fmu_path: Path) -> bool:
     binary = native_binary(identifier)
     if binary is None:
         return False
-    added = [binary, guid_entry(guid)]
+    added = [*binary, guid_entry(guid)]
     names = {info.filename for info, _ in added}
     with atomic_path(fmu_path) as tmp:
         with zipfile.ZipFile(fmu_path) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
