@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 
 from track_model.params import TrackParams
+from vehicle_model.dense_solve import solve_small
 
 try:  # tests/ on sys.path (pytest rootdir-relative "prepend" import mode)
     from reference.finite_beam_multi import (
         MovingVehicle,
-        _gauss_solve,
         _Law,
         _solve_contact,
         corrugation,
@@ -36,7 +36,6 @@ try:  # tests/ on sys.path (pytest rootdir-relative "prepend" import mode)
 except ImportError:  # pragma: no cover - repository root on sys.path instead
     from tests.reference.finite_beam_multi import (  # type: ignore[no-redef]
         MovingVehicle,
-        _gauss_solve,
         _Law,
         _solve_contact,
         corrugation,
@@ -175,7 +174,7 @@ def test_contact_solver_complementarity() -> None:
         if n == 1:
             assert (P[0] == 0.0) == (s[0] <= 0.0)
     assert lost > 50  # the trials do exercise loss of contact
-    x = _gauss_solve([[0.0, 2.0], [3.0, 1.0]], [4.0, 5.0])  # needs the pivot swap
+    x = solve_small([[0.0, 2.0], [3.0, 1.0]], [4.0, 5.0])  # needs the pivot swap
     assert x == pytest.approx([1.0, 2.0], rel=1e-15)
 
 

@@ -3,22 +3,21 @@ implicit contact solve vectorised over the case axis.
 
 Every operation is the single-case operation of :mod:`vehicle_model.newmark` and
 :mod:`vehicle_model.contact` applied elementwise in the same order (the prediction
-X_pred = t0 + T X0 as one matrix-vector product per case), so a case of a batch gets the
+X_pred = t0 + T X0 as one matrix-vector product per case; the contact laws are their one
+definition in :mod:`vehicle_model.contact_laws`, on arrays), so a case of a batch gets the
 same floating-point numbers as the case run alone.  Arrays come from ``xp`` (numpy by
 default; any numpy-compatible module, e.g. CuPy).
 """
 from __future__ import annotations
 
+from dataclasses import fields
 from typing import Any, Sequence
 
 import numpy as np
 
-from .contact import _MAX_NEWTON, solve_implicit_contact
+from .contact_laws import LAWS, LawDefinition
 from .newmark import NewmarkStepper
-from .params import ContactLaw, ContactParams
-
-#: Integer codes of the contact laws in :class:`BatchContact`.
-LAW_CODES = {ContactLaw.PERMANENT: 0, ContactLaw.LINEAR: 1, ContactLaw.HERTZ: 2}
+from .params import ContactParams
 
 
 class BatchNewmark:
@@ -81,82 +80,110 @@ class BatchNewmark:
         return xp.subtract(X_pred, out, out=out)
 
 
-class BatchContact:
-    """The contact law of each case: ``law`` (B,) codes of :data:`LAW_CODES`, C_H [N/m^1.5]
-    and k_c [N/m] (B,), and the wheel's compliance of the step s [m/N] (B,)."""
+class Constants:
+    """Every contact constant of :class:`~vehicle_model.params.ContactParams` (C_H, k_c, ...)
+    as an array over the cases: the ``c`` of the laws' formulas (:mod:`vehicle_model.contact_laws`)."""
 
-    #: Below this many Hertz cases in one solve, each is solved on its own (plain floats).
+    def __init__(self, contacts: Sequence[ContactParams], xp: Any = np) -> None:
+        self.arrays = {name: xp.asarray(np.array([getattr(c, name) for c in contacts], float)) for name in _CONSTANTS}
+
+    def take(self, idx: Any) -> "_Taken":
+        """The constants of the cases ``idx`` (a slice or an index or mask array)."""
+        return _Taken(self.arrays, idx)
+
+
+class _Taken:
+    """The constants of some cases, each array indexed when a formula first reads it."""
+
+    def __init__(self, arrays: dict[str, Any], idx: Any) -> None:
+        self._arrays, self._idx = arrays, idx
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("_"):
+            raise AttributeError(name)
+        value = self._arrays[name][self._idx]
+        setattr(self, name, value)
+        return value
+
+
+#: The names of the contact constants (every field of ContactParams but the law).
+_CONSTANTS = tuple(f.name for f in fields(ContactParams) if f.name != "law")
+
+
+class BatchContact:
+    """The contact law of each case: ``law`` (B,) the codes of its law
+    (:attr:`~vehicle_model.contact_laws.LawDefinition.code`), its constants
+    (:class:`Constants`), and the wheel's compliance of the step s [m/N] (B,)."""
+
+    #: Below this many cases of an iterative law in one solve, each is solved on its own (plain floats).
     SCALAR_BELOW = 24
 
     def __init__(self, contacts: Sequence[ContactParams], s: Any, xp: Any = np) -> None:
         self.contacts, self.xp = tuple(contacts), xp
-        law = np.array([LAW_CODES[c.law] for c in contacts], dtype=np.int8)
-        C_H = np.array([c.C_H for c in contacts])
+        law = np.array([LAWS[c.law].code for c in contacts], dtype=np.int8)
         self._s_host = np.asarray(s.get() if hasattr(s, "get") and xp is not np else s, float)
-        self.law, self.C_H = xp.asarray(law), xp.asarray(C_H)
-        self.k_c = xp.asarray(np.array([c.k_c for c in contacts]))
+        self.law, self.constants = xp.asarray(law), Constants(contacts, xp)
         self.s = xp.asarray(self._s_host)
-        self.all_hertz = bool((law == 2).all())
-        a = self._s_host * C_H  # the Hertz cubic's a = s C_H, as the scalar solve forms it
-        self._a, self._a3 = xp.asarray(a), xp.asarray(3.0 * a)
+        self._laws = [d for d in LAWS.values() if bool((law == d.code).any())]  # those of the batch
+        self._single = self._laws[0] if len(self._laws) == 1 else None
+
+    def _cases(self, idx: Any) -> Any:
+        return self.xp.arange(self.law.size)[idx]
 
     def solve(self, d: Any, idx: Any) -> Any:
         """P [N] = law(d - s P) of the cases ``idx`` (:func:`vehicle_model.contact.solve_implicit_contact`):
         d = x_pred_w - u_rail [m]."""
+        if self._single is not None:
+            return self._solve(self._single, d, idx)
         xp = self.xp
-        if self.all_hertz:
-            P = xp.zeros(d.shape)
-            hertz = d > 0.0
-        else:
-            law, s, k_c = self.law[idx], self.s[idx], self.k_c[idx]
-            P = xp.where(law == 0, d / s, xp.where(law == 1, (k_c * d) / (1.0 + k_c * s), 0.0))
-            hertz = (law == 2) & (d > 0.0)
-        if bool(hertz.all()):
-            return self._hertz(d, idx)
-        if bool(hertz.any()):
-            cases = xp.arange(self.law.size)[idx][hertz]
-            P[hertz] = self._hertz(d[hertz], cases)
+        codes, c, s, cases = self.law[idx], self.constants.take(idx), self.s[idx], None
+        P = xp.zeros(d.shape)
+        for law in self._laws:
+            mine = codes == law.code
+            if law.closed_form and not law.unilateral:  # a formula for every case, then pick
+                P = xp.where(mine, law.implicit_array(c, d, s, xp), P)
+            elif bool(mine.any()):
+                cases = self._cases(idx) if cases is None else cases
+                P[mine] = self._solve(law, d[mine], cases[mine])
         return P
 
-    def _hertz(self, d: Any, idx: Any) -> Any:
+    def _solve(self, law: LawDefinition, d: Any, idx: Any) -> Any:
+        """One law's solve for its cases ``idx``; a unilateral law's force is 0 where d <= 0."""
+        if not law.unilateral:
+            return self._on(law, d, idx)
+        on = d > 0.0
+        if bool(on.all()):
+            return self._on(law, d, idx)
+        P = self.xp.zeros(d.shape)
+        if bool(on.any()):
+            P[on] = self._on(law, d[on], self._cases(idx)[on])
+        return P
+
+    def _on(self, law: LawDefinition, d: Any, idx: Any) -> Any:
         xp = self.xp
-        if d.size < self.SCALAR_BELOW:
+        if not law.closed_form and d.size < self.SCALAR_BELOW:
             cases = np.arange(self.law.size)[idx] if isinstance(idx, slice) else np.asarray(_host(xp, idx))
             dh = np.asarray(_host(xp, d))
-            out = [solve_implicit_contact(self.contacts[i], float(di), float(self._s_host[i])) for i, di in zip(cases, dh)]
+            out = [law.implicit(self.contacts[i], float(di), float(self._s_host[i])) for i, di in zip(cases, dh)]
             return xp.asarray(np.array(out, float))
-        return _hertz(xp, d, self._a[idx], self._a3[idx], self.C_H[idx])
+        return law.implicit_array(self.constants.take(idx), d, self.s[idx], xp)
 
     def force(self, xi: Any, idx: Any) -> Any:
         """P(xi) [N] (:func:`vehicle_model.contact.contact_force`); 0 for permanent contact
         (its rest state starts on the rail with P = 0)."""
         xp = self.xp
-        law, C_H, k_c = self.law[idx], self.C_H[idx], self.k_c[idx]
-        pos = xp.where(xi > 0.0, xi, 0.0)
-        hertz = xp.where(xi > 0.0, (C_H * xi) * xp.sqrt(pos), 0.0)
-        return xp.where(law == 2, hertz, xp.where(law == 1, k_c * xi, 0.0))
-
-
-def _hertz(xp: Any, d: Any, a: Any, a3: Any, C_H: Any) -> Any:
-    """The Hertz branch of solve_implicit_contact for d > 0: Newton on a y^3 + y^2 = d,
-    y = sqrt(xi), from min(sqrt(d), (d/a)^(1/3)); each case stops where it would alone
-    (a = s C_H, a3 = 3 a)."""
-    y = xp.sqrt(d)
-    # min(sqrt(d), (d/a)^(1/3)) is sqrt(d) by a margin of >= 10 % where d a^2 < 1/2, far
-    # beyond the rounding of either: the power (the costliest operation here) only elsewhere
-    near = d * a * a >= 0.5
-    if bool(near.any()):
-        y = xp.where(near, xp.minimum(y, (d / a) ** (1.0 / 3.0)), y)
-    go = xp.ones(y.shape, dtype=bool)
-    for _ in range(_MAX_NEWTON):
-        f = (a * y + 1.0) * y * y - d
-        step = f / (y * (a3 * y + 2.0))
-        y_new = y - step
-        go &= ~((y_new >= y) | (step <= 1e-16 * y))
-        if not bool(go.any()):
-            break
-        y = xp.where(go, y_new, y)
-    return C_H * y * y * y
+        codes, c = self.law[idx], self.constants.take(idx)
+        P = xp.zeros(xi.shape)
+        for law in self._laws:
+            if not law.has_force:
+                continue
+            if law.unilateral:
+                on = xi > 0.0
+                value = xp.where(on, law.force(c, xp.where(on, xi, 0.0), xp), 0.0)
+            else:
+                value = law.force(c, xi, xp)
+            P = value if law is self._single else xp.where(codes == law.code, value, P)
+        return P
 
 
 def _host(xp: Any, a: Any) -> Any:

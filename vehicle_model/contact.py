@@ -1,34 +1,28 @@
-"""Wheel–rail contact laws (paper Eqs. 7, 16–17) and their implicit solve inside a step.
+"""Wheel–rail contact (paper Eqs. 7, 16–17): the force of a contact and the implicit solve
+inside a step, of one wheel and of n wheels, for every law of :data:`~vehicle_model.contact_laws.LAWS`.
 
 xi = w_wheel - u_rail is the contact compression [m] (Eq. 17 with u_rail = w0 + z),
 positive in compression; P [N] is positive in compression.
 """
 from __future__ import annotations
 
-import math
-
-from .params import ContactLaw, ContactParams
-
-#: Newton iterations on the Hertz cubic; monotone convergence needs far fewer.
-_MAX_NEWTON = 60
+from .contact_laws import LAWS
+from .dense_solve import solve_small
+from .params import ContactParams
 
 
 def contact_force(contact: ContactParams, xi: float) -> float:
-    """P(xi) [N]: Hertz (Eq. 16, zero in tension) or a bilateral linear spring k_c xi."""
-    if contact.law is ContactLaw.HERTZ:
-        return contact.C_H * xi * math.sqrt(xi) if xi > 0.0 else 0.0
-    if contact.law is ContactLaw.LINEAR:
-        return contact.k_c * xi
-    raise ValueError("permanent contact has no force law: P is the constraint reaction")
+    """P(xi) [N] of the contact's law (a unilateral law: 0 off the rail, xi <= 0); permanent
+    contact has none (ValueError)."""
+    law = LAWS[contact.law]
+    if law.unilateral and not xi > 0.0:
+        return 0.0
+    return law.force(contact, xi)
 
 
 def static_compression(contact: ContactParams, P: float) -> float:
     """Compression xi [m] carrying a static force P >= 0 [N]; 0 for permanent contact."""
-    if contact.law is ContactLaw.HERTZ:
-        return (P / contact.C_H) ** (2.0 / 3.0)
-    if contact.law is ContactLaw.LINEAR:
-        return P / contact.k_c
-    return 0.0
+    return LAWS[contact.law].compression(contact, P)
 
 
 def solve_implicit_contact(contact: ContactParams, d: float, s: float) -> float:
@@ -36,57 +30,20 @@ def solve_implicit_contact(contact: ContactParams, d: float, s: float) -> float:
 
     The step gives the wheel displacement as w = w_pred - s*P (s > 0 the wheel's
     compliance of the step); with d = w_pred - u_rail the compression is xi = d - s*P.
-    Solves P = law(d - s*P):
+    Solves P = law(d - s*P) (:meth:`~vehicle_model.contact_laws.LawDefinition.implicit`):
       permanent: xi = 0, P = d/s (tension allowed);
       linear:    P = k_c d/(1 + k_c s) (a bilateral spring: tension allowed);
-      Hertz:     with y = sqrt(xi): a y^3 + y^2 - d = 0, a = s C_H, a unique root in
-                 (0, sqrt(d)); Newton from an upper bound converges monotonically
-                 because the cubic is increasing and convex for y > 0.
+      Hertz:     0 for d <= 0, else Newton on the cubic in y = sqrt(xi).
     """
-    law = contact.law
-    if law is ContactLaw.PERMANENT:
-        return d / s
-    if law is ContactLaw.LINEAR:
-        return contact.k_c * d / (1.0 + contact.k_c * s)
-    if d <= 0.0:
+    law = LAWS[contact.law]
+    if law.unilateral and d <= 0.0:
         return 0.0
-    a = s * contact.C_H
-    y = min(math.sqrt(d), (d / a) ** (1.0 / 3.0))
-    for _ in range(_MAX_NEWTON):
-        f = (a * y + 1.0) * y * y - d
-        step = f / (y * (3.0 * a * y + 2.0))
-        y_new = y - step
-        if y_new >= y or step <= 1e-16 * y:
-            break
-        y = y_new
-    return contact.C_H * y * y * y
+    return law.implicit(contact, d, s)
 
 
 #: Newton iterations on the n-wheel contact system; a handful suffice (the step's wheel
 #: compliance matrix is nearly diagonal: the wheel masses dominate it).
 _MAX_NEWTON_N = 50
-
-
-def _solve_small(J: list[list[float]], R: list[float]) -> list[float]:
-    """x with J x = R by Gaussian elimination with partial pivoting (n <= ~6, plain floats:
-    faster than a LAPACK call at this size).  J is regular (see the caller)."""
-    n = len(R)
-    A = [row[:] + [R[i]] for i, row in enumerate(J)]
-    for k in range(n):
-        p = max(range(k, n), key=lambda i: abs(A[i][k]))
-        A[k], A[p] = A[p], A[k]
-        pivot = A[k][k]
-        for i in range(k + 1, n):
-            f = A[i][k] / pivot
-            if f != 0.0:
-                Ai, Ak = A[i], A[k]
-                for j in range(k, n + 1):
-                    Ai[j] -= f * Ak[j]
-    x = [0.0] * n
-    for k in range(n - 1, -1, -1):
-        Ak = A[k]
-        x[k] = (Ak[n] - sum(Ak[j] * x[j] for j in range(k + 1, n))) / Ak[k]
-    return x
 
 
 class ImplicitContacts:
@@ -99,38 +56,29 @@ class ImplicitContacts:
         self.contacts, self.S = tuple(contacts), np.asarray(S, dtype=float)
         self.n = len(self.contacts)
         self.laws = [c.law for c in self.contacts]
+        self._defs = [LAWS[law] for law in self.laws]
         self._S = self.S.tolist()
         self._diag = [self._S[i][i] for i in range(self.n)]
-        self._hertz = [law is ContactLaw.HERTZ for law in self.laws]
-        self._kind = ("permanent" if all(law is ContactLaw.PERMANENT for law in self.laws) else
-                      "linear" if all(law is ContactLaw.LINEAR for law in self.laws) else "mixed")
-        if self._kind == "linear":
-            k = np.array([c.k_c for c in self.contacts])
-            self._lin = (np.eye(self.n) + k[:, None] * self.S, k)
+        self._unilateral = [law.unilateral for law in self._defs]
+        rows = [law.affine(c) for law, c in zip(self._defs, self.contacts)]
+        self._linear = None  # every law affine, m_i P_i = k_i xi_i: (diag(m) + k S) P = k d
+        if all(row is not None for row in rows):
+            m, k = np.array(rows).T
+            self._linear = (np.diag(m) + k[:, None] * self.S, k)
 
     def _residual(self, dl: list[float], P: list[float], jacobian: bool = True
                   ) -> tuple[list[float], list[list[float]] | None]:
-        """R [N] and (if ``jacobian``) dR/dP of every wheel's law: P - law(xi) (a Hertz wheel
-        off the rail: P), the permanent constraint xi = 0 divided by the wheel's compliance
-        s_ii so that every row compares alike."""
-        n, Sl = self.n, self._S
+        """R [N] and (if ``jacobian``) dR/dP of every wheel's row
+        (:meth:`~vehicle_model.contact_laws.LawDefinition.residual`)."""
+        n, Sl, defs, contacts = self.n, self._S, self._defs, self.contacts
         R = [0.0] * n
         J: list[list[float]] | None = [] if jacobian else None
         for i in range(n):
-            row, c, law = Sl[i], self.contacts[i], self.laws[i]
+            row = Sl[i]
             acc = 0  # sum(row[j] * P[j]) as a loop: the same additions, from 0
             for s, p in zip(row, P):
                 acc += s * p
-            xi = dl[i] - acc
-            if law is ContactLaw.PERMANENT:
-                R[i], d_p, d_xi = xi / row[i], 0.0, 1.0 / row[i]
-            elif law is ContactLaw.LINEAR:
-                R[i], d_p, d_xi = P[i] - c.k_c * xi, 1.0, -c.k_c
-            elif xi > 0.0:
-                root = math.sqrt(xi)
-                R[i], d_p, d_xi = P[i] - c.C_H * xi * root, 1.0, -1.5 * c.C_H * root
-            else:
-                R[i], d_p, d_xi = P[i], 1.0, 0.0
+            R[i], d_p, d_xi = defs[i].residual(contacts[i], P[i], dl[i] - acc, row[i])
             if J is not None:
                 Ji = [-d_xi * s for s in row]
                 Ji[i] += d_p
@@ -140,21 +88,19 @@ class ImplicitContacts:
     def __call__(self, d: "np.ndarray") -> "np.ndarray":
         import numpy as np
 
-        if self._kind == "permanent":
-            return np.linalg.solve(self.S, d)
-        if self._kind == "linear":
-            A, k = self._lin
+        if self._linear is not None:
+            A, k = self._linear
             return np.linalg.solve(A, k * d)
         return np.array(self.solve([float(x) for x in d]))
 
     def solve(self, dl: list[float]) -> list[float]:
         """:meth:`__call__` on plain floats: the forces [N] for the gaps ``dl`` [m] (one per
         wheel), the same operations."""
-        if self._kind != "mixed":
+        if self._linear is not None:
             import numpy as np
 
             return self(np.array(dl)).tolist()
-        n, hertz, diag = self.n, self._hertz, self._diag
+        n, unilateral, diag = self.n, self._unilateral, self._diag
         P = [solve_implicit_contact(c, x, s) for c, x, s in zip(self.contacts, dl, diag)]
         scale = max(abs(x / s) for x, s in zip(dl, diag))  # the force that would close the largest gap [N]
         if max(map(abs, self._residual(dl, P, jacobian=False)[0])) <= 1e-14 * max(scale, max(map(abs, P)), 1e-300):
@@ -164,11 +110,11 @@ class ImplicitContacts:
             norm = max(abs(r) for r in R)
             if norm <= 1e-14 * max(scale, max(abs(p) for p in P), 1e-300):
                 break
-            step = _solve_small(J, R)
+            step = solve_small(J, R)
             lam = 1.0
             while True:
                 trial = [P[i] - lam * step[i] for i in range(n)]
-                trial = [max(x, 0.0) if hertz[i] else x for i, x in enumerate(trial)]  # a Hertz force is never < 0
+                trial = [max(x, 0.0) if unilateral[i] else x for i, x in enumerate(trial)]  # never < 0 off the rail
                 R_trial, J_trial = self._residual(dl, trial)
                 if max(abs(r) for r in R_trial) < norm or lam < 1e-6:
                     break
@@ -187,8 +133,9 @@ def solve_implicit_contacts(contacts: tuple[ContactParams, ...], d: "np.ndarray"
     compressions are xi = d - S P, and wheel i's law holds: P_i = law_i(xi_i) (permanent:
     xi_i = 0).  Newton's method on R(P) = 0, from the wheels' uncoupled solutions (exact
     when S is diagonal), with a backtracking line search on |R|; the Jacobian stays
-    regular (S is positive definite, every law non-decreasing).  Hertz wheels that lift
-    off get P_i = 0 exactly.  Plain floats: n is a handful of wheels, and this runs for
-    every evaluation of every step (:class:`ImplicitContacts` prepares S once per step size).
+    regular (S is positive definite, every law non-decreasing).  Unilateral (Hertz) wheels
+    that lift off get P_i = 0 exactly; when every law is affine it is one linear solve.
+    Plain floats: n is a handful of wheels, and this runs for every evaluation of every step
+    (:class:`ImplicitContacts` prepares S once per step size).
     """
     return ImplicitContacts(contacts, S)(d)

@@ -5,6 +5,8 @@ import math
 from dataclasses import dataclass, field
 from enum import Enum
 
+from .contact_laws import ContactLaw  # the laws' vocabulary and definitions: one home
+
 
 def check_number(name: str, value: float, unit: str, low: float = 0.0, allow_low: bool = False) -> float:
     """Return ``float(value)`` if finite and > low (>= low if ``allow_low``), else raise ValueError."""
@@ -29,17 +31,6 @@ def parse_enum(enum_type: type[Enum], name: str, value: object) -> Enum:
     raise ValueError(f"`{name}` must be one of {allowed}, got {value!r}")
 
 
-class ContactLaw(str, Enum):
-    """Wheel–rail contact law."""
-
-    PERMANENT = "permanent"  # Eq. 7: w1 = u_rail, tension allowed
-    LINEAR = "linear"  # P = k_c * xi: bilateral linear spring (e.g. linearised Hertz, Fig. 5's k1)
-    HERTZ = "hertz"  # Eq. 16: P = C_H * xi^(3/2) * H(xi)
-
-    __str__ = str.__str__  # the value, as in f-strings and messages
-    __format__ = str.__format__
-
-
 class Gravity(str, Enum):
     """Where the weight acts."""
 
@@ -62,7 +53,7 @@ class InitialState(str, Enum):
 
 @dataclass(frozen=True)
 class ContactParams:
-    """Contact law and its constants.
+    """Contact law and its constants (the laws' formulas: :mod:`vehicle_model.contact_laws`).
 
     law  ContactLaw
     C_H  Hertz constant [N/m^1.5] (Table 1: 98.92 GN/m^1.5)

@@ -3,7 +3,8 @@
 Written for checking the package's several-contact co-simulation ("the dynamic two-wheel case
 against an independent long finite beam with two moving oscillators, within 0.01 in w0_i_bar and
 P_i/P0").  Nothing of the package's physics is imported: only
-:class:`track_model.params.TrackParams` for the parameter values.  It follows
+:class:`track_model.params.TrackParams` for the parameter values, and the dense linear solve
+:func:`vehicle_model.dense_solve.solve_small` (no physics: Gaussian elimination).  It follows
 wheelrail/report/finite_beam.py (one oscillator) in method but shares no code with it.
 
 Problem (SI units; deflections positive downward; contact forces positive in compression)
@@ -117,6 +118,7 @@ import numpy as np
 from scipy import integrate
 
 from track_model.params import TrackParams
+from vehicle_model.dense_solve import solve_small
 
 __all__ = [
     "MovingVehicle",
@@ -362,31 +364,6 @@ class _Law:
     k_c: float
 
 
-def _gauss_solve(J: list, b: list) -> list:
-    """Solve the small dense system J x = b (lists) by Gaussian elimination, partial pivoting."""
-    n = len(b)
-    J = [row[:] for row in J]
-    b = b[:]
-    for col in range(n):
-        piv = max(range(col, n), key=lambda r: abs(J[r][col]))
-        J[col], J[piv] = J[piv], J[col]
-        b[col], b[piv] = b[piv], b[col]
-        for r in range(col + 1, n):
-            m = J[r][col] / J[col][col]
-            if m != 0.0:
-                Jr, Jc = J[r], J[col]
-                for c in range(col, n):
-                    Jr[c] -= m * Jc[c]
-                b[r] -= m * b[col]
-    x = [0.0] * n
-    for r in range(n - 1, -1, -1):
-        acc = b[r]
-        for c in range(r + 1, n):
-            acc -= J[r][c] * x[c]
-        x[r] = acc / J[r][r]
-    return x
-
-
 def _solve_contact(law: _Law, s: np.ndarray, A: np.ndarray,
                    xi0: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
     """Solve xi = s - A P(xi) for (P [N], xi [m], Newton iterations); A [m/N] is the step's
@@ -422,7 +399,7 @@ def _solve_contact(law: _Law, s: np.ndarray, A: np.ndarray,
         if max(abs(g) for g in G) <= tol:
             return np.array(f), np.array(x), it
         J = [[(1.0 if i == j else 0.0) + Al[i][j] * 1.5 * C_H * r[j] for j in rng] for i in rng]
-        d = _gauss_solve(J, G)
+        d = solve_small(J, G)
         lam = 1.0
         while True:
             x_new = [x[i] - lam * d[i] for i in rng]
