@@ -7,12 +7,27 @@ kept when it is safe) and share its ``update(x, x_tilde)`` protocol.
 """
 from __future__ import annotations
 
-import bisect
 import math
 
 import numpy as np
 
 from .updates import InterfaceUpdate
+from .vector_searches import (
+    _HERTZ,
+    STALL_UPDATES,
+    STRUCTURED_STALL_UPDATES,
+    _NewtonSearch,
+    _StructuredSearch,
+    _TrackModel,
+)
+
+#: A bracket that has not shrunk to this fraction of its width two updates ago has stalled (the
+#: proposals land on one side): its safe point replaces the proposal.  Halving is what bisection
+#: guarantees, so a working secant beats it.
+BRACKET_SHRINK = 0.5
+#: An update counts as progress for the stall counts (:data:`STALL_UPDATES`) when it brings the
+#: best max |x_tilde - x| of the step below this fraction of the previous best: halving.
+PROGRESS = 0.5
 
 
 class Bracket:
@@ -77,7 +92,7 @@ class Bracket:
             return p
         widths = self._widths
         widths.append(hi - lo)
-        stalled = len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]
+        stalled = len(widths) >= 3 and widths[-1] > BRACKET_SHRINK * widths[-3]
         if stalled or not (lo < p < hi):
             return self.safe_point()
         return p
@@ -108,209 +123,6 @@ class Bracketed(InterfaceUpdate):
         return proposal if guarded == p else np.array([guarded])
 
 
-#: Updates without halving the smallest residual after which the quasi-Newton model is abandoned
-#: for this step (it belongs to another contact regime) in favour of :class:`_NewtonSearch`.
-STALL_UPDATES = 4
-#: Sufficient decrease of the residual norm a Newton step of length lambda must give (Armijo).
-ARMIJO = 1e-4
-#: Relative size of the finite-difference perturbations of the Jacobian.
-FD_STEP = 1e-7
-
-
-class _NewtonSearch:
-    """Newton's method on G(x) = F(x) - x with a finite-difference Jacobian and Armijo
-    backtracking on |G|, driven one evaluation at a time (each call gets F of the point the
-    previous call returned).  Robust where the quasi-Newton model fails: the Jacobian is that
-    of the current contact regime, and the line search keeps every accepted point better than
-    the last.  Unilateral components (``lower``) stay >= 0."""
-
-    def __init__(self, x: np.ndarray, x_tilde: np.ndarray, lower: np.ndarray) -> None:
-        self.lower = lower
-        self._base(x, x_tilde)
-
-    def _base(self, x: np.ndarray, x_tilde: np.ndarray) -> None:
-        self.x, self.r = x.copy(), x_tilde - x
-        self.norm = float(np.linalg.norm(self.r))
-        scale = max(float(np.abs(x).max()), float(np.abs(x_tilde).max()), 1e-300)
-        self.h = FD_STEP * scale
-        self.columns: list[np.ndarray] = []  # d r / d x_j, one per evaluation
-        self.step: np.ndarray | None = None
-        self.lam = 1.0
-
-    def _probe(self, j: int) -> np.ndarray:
-        e = self.x.copy()
-        e[j] += self.h  # forward difference: also from P = 0 into contact
-        return e
-
-    def first(self) -> np.ndarray:
-        return self._probe(0)
-
-    def _clip(self, p: np.ndarray) -> np.ndarray:
-        return np.where(self.lower, np.maximum(p, 0.0), p)
-
-    def next(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
-        r = x_tilde - x
-        if self.step is None:  # a Jacobian column
-            self.columns.append((r - self.r) / self.h)
-            if len(self.columns) < self.x.size:
-                return self._probe(len(self.columns))
-            J = np.column_stack(self.columns)
-            try:
-                self.step = -np.linalg.solve(J, self.r)
-            except np.linalg.LinAlgError:
-                self.step = np.linalg.lstsq(J, -self.r, rcond=None)[0]
-            return self._clip(self.x + self.step)
-        norm = float(np.linalg.norm(r))
-        rejected = not np.all(np.isfinite(r)) or norm > (1.0 - ARMIJO * self.lam) * self.norm
-        if rejected and self.lam > 1e-6:  # Armijo backtracking
-            self.lam *= 0.5
-            return self._clip(self.x + self.lam * self.step)
-        self._base(x, x_tilde)  # accepted (or the search is exhausted): a new base point
-        return self._probe(0)
-
-
-class _WheelModel:
-    """One wheel's response P = phi(u) [N] to its rail displacement [m] (non-increasing: more
-    rail deflection, less compression), known by this step's samples.  Interpolated linearly
-    in q = P^(2/3), which is linear in u for a Hertz wheel (P = C_H xi^1.5, xi = d - u - s P,
-    up to the small s P), so the model is nearly exact where a regula falsi in P would stall
-    on the convex law; flat at 0 beyond a sample with P = 0; extrapolated with the steepest
-    secant of q seen (or the one carried from an earlier step)."""
-
-    def __init__(self, slope: float) -> None:
-        self.u: list[float] = []
-        self.q: list[float] = []
-        self.default = slope  # dq/du < 0 while this step has no secant (carried across steps)
-        self.seen: float | None = None
-        self._last_off = False  # the last sample off the rail (for the Illinois halving)
-
-    @property
-    def slope(self) -> float:
-        return self.default if self.seen is None else self.seen
-
-    def add(self, u: float, P: float) -> None:
-        off = P <= 0.0
-        if off and self._last_off and self.q:  # off twice in a row: Illinois, halve the retained
-            inside = [k for k, (uk, qk) in enumerate(zip(self.u, self.q)) if qk > 0 and uk < u]  # end
-            if inside:
-                k = max(inside, key=self.u.__getitem__)
-                self.q[k] *= 0.5
-        self._last_off = off
-        self.u.append(u)
-        self.q.append(max(P, 0.0) ** (2.0 / 3.0))
-        order = sorted(range(len(self.u)), key=self.u.__getitem__)
-        self.u, self.q = [self.u[k] for k in order], [self.q[k] for k in order]
-        for k in range(len(self.u) - 1):
-            du = self.u[k + 1] - self.u[k]
-            if du > 0 and self.q[k + 1] > 0 and self.q[k + 1] < self.q[k]:
-                secant = (self.q[k + 1] - self.q[k]) / du
-                self.seen = secant if self.seen is None else min(self.seen, secant)
-
-    def __call__(self, u: float) -> float:
-        us, qs = self.u, self.q
-        if u <= us[0]:
-            q = qs[0] + self.slope * (u - us[0])
-        elif u >= us[-1]:
-            q = 0.0 if qs[-1] <= 0.0 else qs[-1] + self.slope * (u - us[-1])
-        else:
-            k = bisect.bisect_right(us, u) - 1
-            w = (u - us[k]) / (us[k + 1] - us[k])
-            q = qs[k] + w * (qs[k + 1] - qs[k])
-        return max(q, 0.0) ** 1.5
-
-
-class _StructuredSearch:
-    """The last resort for several unilateral contacts, in place of :class:`_NewtonSearch`
-    when the track's response is known: the track is affine in the forces within a step
-    (u = A P + c, both track models), and each wheel's response to its rail displacement is
-    monotone and one-dimensional (the vehicle couples the wheels only through its step
-    compliance, ~1e-10 of the wheels' own).  Each evaluation adds a sample of every wheel's
-    response (:class:`_WheelModel`); the next guess is the root of the model system
-    P = phi(A P + c), found without evaluations by nonlinear Gauss-Seidel over the wheels with
-    an exact scalar solve each.  The wheels' models sharpen where the root is, like a scalar
-    regula falsi per wheel, with the coupling through the rail exact."""
-
-    def __init__(self, A: np.ndarray, slopes: list[float]) -> None:
-        self.A = A
-        self.models = [_WheelModel(s) for s in slopes]
-
-    def next(self, x: np.ndarray, u: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
-        for model, ui, Pi in zip(self.models, u.tolist(), x_tilde.tolist()):
-            model.add(ui, Pi)
-        A = self.A
-        c = u - A @ x
-        P = x_tilde.astype(float).copy()  # start from the images
-        n = P.size
-        for _ in range(200):
-            change = 0.0
-            for i in range(n):
-                rest = float(A[i] @ P - A[i, i] * P[i] + c[i])
-                new = self._scalar_root(self.models[i], float(A[i, i]), rest, P[i])
-                change = max(change, abs(new - P[i]))
-                P[i] = new
-            if change <= 1e-13 * max(1.0, float(np.abs(P).max())):
-                break
-        for i, model in enumerate(self.models):  # seen only off the rail: where it lands is
-            if max(model.q) <= 0.0:  # unknown, so its image, 0, as one wheel's bracket does
-                P[i] = 0.0
-        return P
-
-    @staticmethod
-    def _scalar_root(model: _WheelModel, a: float, rest: float, start: float) -> float:
-        """p >= 0 with p = phi(a p + rest): g(p) = p - phi(a p + rest) increases in p (a > 0)."""
-        from scipy.optimize import brentq  # deferred: only this fallback needs it
-
-        def g(p: float) -> float:
-            return p - model(a * p + rest)
-
-        if g(0.0) >= 0.0:
-            return 0.0
-        hi = max(start, 1.0)
-        while g(hi) < 0.0:
-            hi *= 2.0
-        return float(brentq(g, 0.0, hi, xtol=1e-12, rtol=4 * np.finfo(float).eps, maxiter=200))
-
-
-class _TrackModel:
-    """The track's response to the forces as seen by the master, u = A P + c: A from pairs of
-    evaluations within a step (c cancels), kept across steps (the same step size, the same A).
-
-    :meth:`observe` only records the differences (every evaluation calls it); :attr:`A` is
-    fitted when asked for (only once a wheel is off the rail), from the last 4 n differences,
-    and the last fit of full rank is kept."""
-
-    def __init__(self, n: int) -> None:
-        self.n = n
-        self.dX: list[np.ndarray] = []
-        self.dU: list[np.ndarray] = []
-        self._A: np.ndarray | None = None
-        self._fresh = False  # differences recorded since the last fit
-        self._last: tuple[np.ndarray, np.ndarray, list[float]] | None = None  # x, u, x as floats
-
-    def begin_step(self) -> None:
-        self._last = None
-
-    def observe(self, x: np.ndarray, u: np.ndarray) -> None:
-        xl = x.tolist()
-        last = self._last
-        if last is not None:  # plain floats for the test: the same comparison, exactly
-            if max(abs(a - b) for a, b in zip(xl, last[2])) > 1e-9 * max(1.0, max(map(abs, xl))):
-                self.dX.append(x - last[0])
-                self.dU.append(u - last[1])
-                del self.dX[:-4 * self.n], self.dU[:-4 * self.n]
-                self._fresh = True
-        self._last = (x.copy(), u.copy(), xl)
-
-    @property
-    def A(self) -> np.ndarray | None:
-        if self._fresh and len(self.dX) >= self.n:
-            self._fresh = False
-            X = np.array(self.dX)
-            if np.linalg.matrix_rank(X, tol=1e-8 * np.abs(X).max()) == self.n:
-                self._A = np.linalg.lstsq(X, np.array(self.dU), rcond=None)[0].T
-        return self._A
-
-
 class Safeguarded(InterfaceUpdate):
     """Safeguard for the vector loop x = F(x) of several contacts (x: one contact force per
     wheel), the n-dimensional counterpart of :class:`Bracketed`.
@@ -338,9 +150,13 @@ class Safeguarded(InterfaceUpdate):
       iteration switches to :class:`_StructuredSearch`: a model of each wheel's monotone
       response to its rail displacement, sharpened by every evaluation, coupled through the
       exact A; what a scalar bracket does for one wheel, with the cross-coupling right;
-    * when the residual has not halved for :data:`STALL_UPDATES` updates (twice that in the
-      structured search), the last resort is Newton's method with a finite-difference Jacobian
-      and a line search (:class:`_NewtonSearch`) from the best point.
+    * when the residual has not halved for :data:`STALL_UPDATES` updates
+      (:data:`STRUCTURED_STALL_UPDATES` in the structured search), the last resort is Newton's
+      method with a finite-difference Jacobian and a line search (:class:`_NewtonSearch`) from
+      the best point.
+
+    Each of these is a mode, a small strategy object behind :class:`_Mode` (:class:`_Proposals`,
+    :class:`_Structured`, :class:`_Newton`), over what the step has seen (:class:`_StepLog`).
 
     Measured (tests/test_vector_safeguard.py, wheels at the edge of contact, predictor 10 % of
     the static load off): mean 9 iterations for 2-4 wheels against 13 for one wheel's bracket.
@@ -349,7 +165,7 @@ class Safeguarded(InterfaceUpdate):
     def __init__(self, inner: InterfaceUpdate) -> None:
         self.inner = inner
         self._track_model: _TrackModel | None = None  # the track's u = A P + c, learnt (observe)
-        self._slopes: list[float] | None = None  # each wheel's steepest dP/du seen [N/m]
+        self._slopes: list[float] | None = None  # each wheel's steepest dq/du seen, carried across steps
         self.begin_step()
 
     def observe(self, x: np.ndarray, u: np.ndarray) -> None:
@@ -364,64 +180,73 @@ class Safeguarded(InterfaceUpdate):
         self.inner.begin_step()
         if self._track_model is not None:
             self._track_model.begin_step()
-        if getattr(self, "_structured", None) is not None:
-            self._slopes = [m.slope for m in self._structured.models]
-        self._structured: _StructuredSearch | None = None
+        mode = getattr(self, "mode", None)
+        if isinstance(mode, _Structured):  # the wheels' slopes are a good start for the next step
+            self._slopes = [m.slope for m in mode.search.models]
         self._u: np.ndarray | None = None
-        self._samples: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (x, u, x_tilde) this step
-        self._best: tuple[float, np.ndarray, np.ndarray] | None = None  # (merit, x, x_tilde)
-        self._since_best = 0
-        self._zero_seen: np.ndarray | None = None
-        self._negative_seen: np.ndarray | None = None
-        self._regime: np.ndarray | None = None  # the wheels off the rail at the last evaluation
-        self._brackets: list[Bracket] = []  # made when first needed (_made_brackets) from ...
-        self._records: list[tuple[list[float], list[float]]] = []  # ... the (x, x_tilde) recorded so far
-        self._newton: _NewtonSearch | None = None
+        self.log = _StepLog()
+        self.mode: _Mode = _Proposals(self)
 
-    def _track(self, x: np.ndarray, x_tilde: np.ndarray, merit: float | None = None) -> None:
+    def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
+        if self._u is not None:
+            self.log.samples.append((x.copy(), self._u, x_tilde.copy()))
+        return self.mode.update(x, x_tilde)
+
+    def start_newton(self, lower: np.ndarray) -> np.ndarray:
+        """Switch to :class:`_Newton` from the best point of the step: its first guess."""
+        _, xb, xtb = self.log.best
+        mode = _Newton(self, _NewtonSearch(xb, xtb, lower))
+        self.mode = mode
+        return mode.search.first()
+
+    def start_structured(self) -> _StructuredSearch | None:
+        """The structured search of this step's samples, if the track's A is known (else None)."""
+        A = None if self._track_model is None else self._track_model.A
+        if A is None or not self.log.samples or not np.all(np.diag(A) > 0):
+            return None
+        search = _StructuredSearch(A, self._slopes or [_HERTZ.Q_SLOPE_BOUND] * A.shape[0])
+        for xs, us, xts in self.log.samples[:-1]:
+            for model, ui, Pi in zip(search.models, us.tolist(), xts.tolist()):
+                model.add(ui, Pi)
+        return search
+
+
+class _StepLog:
+    """What :class:`Safeguarded` has seen in one step: the samples, the best point, the wheels
+    seen off the rail (images 0) or in tension (negative images), the regime of the last
+    evaluation and each wheel's :class:`Bracket`."""
+
+    def __init__(self) -> None:
+        self.samples: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (x, u, x_tilde)
+        self.best: tuple[float, np.ndarray, np.ndarray] | None = None  # (merit, x, x_tilde)
+        self.since_best = 0  # updates since the merit last halved
+        self.zero_seen: np.ndarray | None = None
+        self.negative_seen: np.ndarray | None = None
+        self.regime: np.ndarray | None = None  # the wheels off the rail at the last evaluation
+        self._brackets: list[Bracket] = []  # made when first needed (brackets) from ...
+        self._records: list[tuple[list[float], list[float]]] = []  # ... the (x, x_tilde) recorded so far
+
+    def track(self, x: np.ndarray, x_tilde: np.ndarray, merit: float | None = None) -> None:
+        """Keep the best point by max |x_tilde - x| and count the updates without halving it."""
         if merit is None:
             merit = float(np.max(np.abs(x_tilde - x)))
-        if self._best is None or merit < self._best[0]:
-            halved = self._best is None or merit < 0.5 * self._best[0]
-            self._best = (merit, x.copy(), x_tilde.copy())
-            self._since_best = 0 if halved else self._since_best + 1
+        if self.best is None or merit < self.best[0]:
+            halved = self.best is None or merit < PROGRESS * self.best[0]
+            self.best = (merit, x.copy(), x_tilde.copy())
+            self.since_best = 0 if halved else self.since_best + 1
         else:
-            self._since_best += 1
+            self.since_best += 1
 
-    def _in_contact(self, x: np.ndarray, x_tilde: np.ndarray, xl: list[float], xtl: list[float]) -> np.ndarray:
-        """The rest of :meth:`update` while every wheel has kept contact this step (no image 0
-        or negative so far): no wheel is unilateral yet and the regime is 'all on the rail', so
-        it is the wrapped update's proposal, tracked for stalls; plain floats, the same result."""
-        n = len(xl)
-        if self._zero_seen is None:
-            self._zero_seen, self._negative_seen = np.zeros(n, bool), np.zeros(n, bool)
-        if self._regime is not None and self._regime.any():
-            self._fresh_model()  # the secants so far belong to another regime
-        self._regime = self._zero_seen  # all False: no wheel off the rail
-        self._track(x, x_tilde, max(abs(a - b) for a, b in zip(xtl, xl)))  # max |x_tilde - x| in floats
-        return self._propose(x, x_tilde, None)
+    def record(self, xl: list[float], xtl: list[float]) -> None:
+        """Every wheel's bracket records the evaluation (most steps never need them: then only
+        what they would have recorded is kept)."""
+        if self._brackets:
+            for bracket, xv, xt in zip(self._brackets, xl, xtl):
+                bracket.record(xv, xt)
+        else:
+            self._records.append((xl, xtl))
 
-    def _propose(self, x: np.ndarray, x_tilde: np.ndarray, unilateral: np.ndarray | None) -> np.ndarray:
-        """After the regime bookkeeping: Newton's method once the residual stalls, else the
-        wrapped update's proposal (x_tilde if it is not finite), each ``unilateral`` wheel's
-        guarded by its bracket (None: no wheel is)."""
-        if self._since_best >= STALL_UPDATES:
-            _, xb, xtb = self._best
-            lower = np.zeros(x.size, bool) if unilateral is None else unilateral
-            self._newton = _NewtonSearch(xb, xtb, lower)
-            return self._newton.first()
-        proposal = self.inner.update(x, x_tilde)
-        if not math.isfinite(float(proposal.sum())):  # a NaN or inf anywhere reaches the sum
-            self._fresh_model()
-            proposal = x_tilde.copy()
-        if unilateral is not None and unilateral.any():
-            proposal = proposal.copy()
-            brackets = self._made_brackets()
-            for i in np.flatnonzero(unilateral):
-                proposal[i] = max(brackets[i].guard(float(proposal[i])), 0.0)
-        return proposal
-
-    def _made_brackets(self) -> list[Bracket]:
+    def brackets(self) -> list[Bracket]:
         """Each wheel's :class:`Bracket` of this step, made on first use from every (x,
         x_tilde) recorded so far, in order: the same brackets as if recorded as they came."""
         if not self._brackets:
@@ -432,54 +257,111 @@ class Safeguarded(InterfaceUpdate):
             self._records = []
         return self._brackets
 
-    def _fresh_model(self) -> None:
-        self.inner.forget()
+    def see(self, x_tilde: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Note the images 0 and < 0: (the unilateral wheels so far, the wheels at 0 now)."""
+        zero, negative = x_tilde == 0.0, x_tilde < 0.0
+        self.zero_seen = zero if self.zero_seen is None else self.zero_seen | zero
+        self.negative_seen = negative if self.negative_seen is None else self.negative_seen | negative
+        return self.zero_seen & ~self.negative_seen, zero
 
-    def _start_structured(self) -> _StructuredSearch | None:
-        A = None if self._track_model is None else self._track_model.A
-        if A is None or not self._samples or not np.all(np.diag(A) > 0):
-            return None
-        # dq/du of a Hertz wheel: C_H^(2/3) = 2.1e7 N^(2/3)/m for Table 1's; steeper is the safe side
-        slopes = self._slopes or [-1e8] * A.shape[0]
-        search = _StructuredSearch(A, slopes)
-        for xs, us, xts in self._samples[:-1]:
-            for model, ui, Pi in zip(search.models, us.tolist(), xts.tolist()):
-                model.add(ui, Pi)
-        return search
+    @property
+    def unilateral(self) -> np.ndarray:
+        """The wheels seen at 0 and never below: unilateral contacts."""
+        return self.zero_seen & ~self.negative_seen
+
+
+class _Mode:
+    """How :class:`Safeguarded` picks the next guess in the current state of the step."""
+
+    def __init__(self, guard: Safeguarded) -> None:
+        self.guard = guard
 
     def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
-        if self._u is not None:
-            self._samples.append((x.copy(), self._u, x_tilde.copy()))
-        if self._structured is not None:
-            self._track(x, x_tilde)
-            if self._since_best < 2 * STALL_UPDATES:
-                return self._structured.next(x, self._u, x_tilde)
-            self._structured = None  # no progress: Newton's method from the best point
-            _, xb, xtb = self._best
-            self._newton = _NewtonSearch(xb, xtb, (self._zero_seen & ~self._negative_seen))
-            return self._newton.first()
+        raise NotImplementedError
+
+
+class _Proposals(_Mode):
+    """The wrapped update's proposals (the mode every step starts in): its secants dropped when
+    the regime changes, each unilateral wheel's proposal guarded by its bracket; on to
+    :class:`_Structured` once a wheel is off the rail and the track is known, or to
+    :class:`_Newton` when the residual stalls."""
+
+    def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
+        guard, log = self.guard, self.guard.log
         xl, xtl = x.tolist(), x_tilde.tolist()
-        if self._brackets:
-            for bracket, xv, xt in zip(self._brackets, xl, xtl):
-                bracket.record(xv, xt)
-        else:  # most steps never need them: keep what they would have recorded
-            self._records.append((xl, xtl))
-        if self._newton is None and min(xtl) > 0.0 and (self._zero_seen is None or not self._zero_seen.any()):
+        log.record(xl, xtl)
+        if min(xtl) > 0.0 and (log.zero_seen is None or not log.zero_seen.any()):
             return self._in_contact(x, x_tilde, xl, xtl)
-        zero, negative = x_tilde == 0.0, x_tilde < 0.0
-        self._zero_seen = zero if self._zero_seen is None else self._zero_seen | zero
-        self._negative_seen = negative if self._negative_seen is None else self._negative_seen | negative
-        unilateral = self._zero_seen & ~self._negative_seen
-        if self._newton is not None:
-            self._newton.lower = unilateral
-            return self._newton.next(x, x_tilde)
+        unilateral, zero = log.see(x_tilde)
         off = zero & unilateral
-        if off.any() and self._u is not None:  # a wheel off the rail: the structured search, if it can
-            self._structured = self._start_structured()
-            if self._structured is not None:
-                return self._structured.next(x, self._u, x_tilde)
-        if self._regime is not None and not np.array_equal(off, self._regime):
-            self._fresh_model()  # the secants so far belong to another regime
-        self._regime = off
-        self._track(x, x_tilde)
+        if off.any() and guard._u is not None:  # a wheel off the rail: the structured search, if it can
+            search = guard.start_structured()
+            if search is not None:
+                guard.mode = _Structured(guard, search)
+                return search.next(x, guard._u, x_tilde)
+        if log.regime is not None and not np.array_equal(off, log.regime):
+            guard.inner.forget()  # the secants so far belong to another regime
+        log.regime = off
+        log.track(x, x_tilde)
         return self._propose(x, x_tilde, unilateral)
+
+    def _in_contact(self, x: np.ndarray, x_tilde: np.ndarray, xl: list[float], xtl: list[float]) -> np.ndarray:
+        """The rest of :meth:`update` while every wheel has kept contact this step (no image 0
+        or negative so far): no wheel is unilateral yet and the regime is 'all on the rail', so
+        it is the wrapped update's proposal, tracked for stalls; plain floats, the same result."""
+        log, n = self.guard.log, len(xl)
+        if log.zero_seen is None:
+            log.zero_seen, log.negative_seen = np.zeros(n, bool), np.zeros(n, bool)
+        if log.regime is not None and log.regime.any():
+            self.guard.inner.forget()  # the secants so far belong to another regime
+        log.regime = log.zero_seen  # all False: no wheel off the rail
+        log.track(x, x_tilde, max(abs(a - b) for a, b in zip(xtl, xl)))  # max |x_tilde - x| in floats
+        return self._propose(x, x_tilde, None)
+
+    def _propose(self, x: np.ndarray, x_tilde: np.ndarray, unilateral: np.ndarray | None) -> np.ndarray:
+        """Newton's method once the residual stalls, else the wrapped update's proposal
+        (x_tilde if it is not finite), each ``unilateral`` wheel's guarded by its bracket
+        (None: no wheel is)."""
+        guard = self.guard
+        if guard.log.since_best >= STALL_UPDATES:
+            return guard.start_newton(np.zeros(x.size, bool) if unilateral is None else unilateral)
+        proposal = guard.inner.update(x, x_tilde)
+        if not math.isfinite(float(proposal.sum())):  # a NaN or inf anywhere reaches the sum
+            guard.inner.forget()
+            proposal = x_tilde.copy()
+        if unilateral is not None and unilateral.any():
+            proposal = proposal.copy()
+            brackets = guard.log.brackets()
+            for i in np.flatnonzero(unilateral):
+                proposal[i] = max(brackets[i].guard(float(proposal[i])), 0.0)
+        return proposal
+
+
+class _Structured(_Mode):
+    """:class:`_StructuredSearch` until the residual stalls for :data:`STRUCTURED_STALL_UPDATES`
+    updates, then :class:`_Newton` from the best point."""
+
+    def __init__(self, guard: Safeguarded, search: _StructuredSearch) -> None:
+        super().__init__(guard)
+        self.search = search
+
+    def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
+        guard = self.guard
+        guard.log.track(x, x_tilde)
+        if guard.log.since_best < STRUCTURED_STALL_UPDATES:
+            return self.search.next(x, guard._u, x_tilde)
+        return guard.start_newton(guard.log.unilateral)  # no progress: Newton's method from the best point
+
+
+class _Newton(_Mode):
+    """:class:`_NewtonSearch` for the rest of the step, its unilateral wheels kept up to date."""
+
+    def __init__(self, guard: Safeguarded, search: _NewtonSearch) -> None:
+        super().__init__(guard)
+        self.search = search
+
+    def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
+        log = self.guard.log
+        log.record(x.tolist(), x_tilde.tolist())
+        self.search.lower, _ = log.see(x_tilde)
+        return self.search.next(x, x_tilde)
