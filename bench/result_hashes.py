@@ -19,6 +19,9 @@ from pathlib import Path
 import numpy as np
 
 FIELDS = ("w0", "z", "u_rail", "P", "w", "iterations")
+#: Fields with one row per contact: a one-wheel run's single row is hashed as the 1-D series
+#: it was before results became per wheel, so its hashes compare with older records.
+PER_CONTACT = ("w0", "z", "u_rail", "P")
 
 
 def fingerprint(name: str, backend: str) -> dict[str, dict]:
@@ -28,6 +31,8 @@ def fingerprint(name: str, backend: str) -> dict[str, dict]:
     out = {}
     for field in FIELDS:
         a = np.ascontiguousarray(np.asarray(getattr(result, field), dtype=float))
+        if field in PER_CONTACT and a.shape[0] == 1:
+            a = a[0]  # one wheel: the row, hashed and shaped as before results were per wheel
         out[field] = {"sha256": hashlib.sha256(a.tobytes()).hexdigest(), "shape": list(a.shape),
                       "values": a.ravel().tolist()}
     return out

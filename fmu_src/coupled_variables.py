@@ -13,10 +13,12 @@ from typing import Any, Mapping
 
 from wheelrail.choices import allowed
 from wheelrail.cosim.coupled import STATS_OUTPUTS
+from wheelrail.cosim.interface import FORCE, TRACK_OUTPUTS
 from wheelrail.model.choices import FIELD_CHOICES
 from wheelrail.model.fmu_parameters import FLAT_KEYS
 from wheelrail.model.fmu_variables import (
-    CONTINUOUS, DISCRETE, FIXED, INPUT, OUTPUT, PARAMETER, Value, Var, track_variables, vehicle_variables,
+    CONTINUOUS, DISCRETE, FIXED, INPUT, OUTPUT, PARAMETER, Value, Var, contact_variables, displacement_variables,
+    track_variables, vehicle_variables,
 )
 from wheelrail.model.scenario import Scenario, build
 from wheelrail.model.vehicle_fmu import VEHICLE_FMU_KEYS
@@ -90,26 +92,11 @@ def coupled_variables(scenario: Scenario) -> tuple[Var, ...]:
     rows.append(Var("F_ext", INPUT, CONTINUOUS, "N",
                     f"External vertical force on the car body ({body}), positive down; the value set at "
                     "communication point t is held over the step to t + H", 0.0))
-    m = scenario.n_contacts
-    if m == 1:
-        rows += [
-            Var("P", OUTPUT, CONTINUOUS, "N", "Contact force, positive in compression"),
-            Var("w0", OUTPUT, CONTINUOUS, "m", "Rail deflection under the wheel, positive down"),
-            Var("z", OUTPUT, CONTINUOUS, "m", "Rail irregularity under the wheel at x = v t, positive down"),
-            Var("u_rail", OUTPUT, CONTINUOUS, "m", "Rail surface displacement under the wheel, w0 + z, positive down"),
-        ]
-    else:  # the FMI array names of Track.fmu and Vehicle.fmu with several contacts
-        a = scenario.trailing
-        rows += [Var(f"P[{i}]", OUTPUT, CONTINUOUS, "N", f"Contact force at wheel {i}, positive in compression")
-                 for i in range(1, m + 1)]
-        rows += [Var(f"{name}[{i}]", OUTPUT, CONTINUOUS, "m", text.format(i=i, a=a[i - 1]))
-                 for name, text in (
-                     ("w0", "Rail deflection under wheel {i} ({a:g} m behind wheel 1), positive down"),
-                     ("z", "Rail irregularity under wheel {i} at x = v t - {a:g} m, positive down"),
-                     ("u_rail", "Rail surface displacement under wheel {i}, w0[{i}] + z[{i}], positive down"))
-                 for i in range(1, m + 1)]
-    rows += [Var(f"w[{i}]", OUTPUT, CONTINUOUS, "m", f"Displacement of vehicle DOF {i}, positive down")
-             for i in range(1, n + 1)]
+    m = scenario.n_contacts  # the names of Track.fmu and Vehicle.fmu, as outputs
+    behind = tuple(f"{a:g} m" for a in scenario.trailing)
+    for quantity in (FORCE, *TRACK_OUTPUTS):
+        rows += contact_variables(quantity, OUTPUT, m, behind=behind)
+    rows += displacement_variables(tuple(f"Displacement of vehicle DOF {i}, positive down" for i in range(1, n + 1)))
     rows += [Var(name, OUTPUT, DISCRETE, None, _STATS[name], integer=True) for name in STATS_OUTPUTS]
     return tuple(rows)
 

@@ -159,7 +159,7 @@ def test_libcosim_runs_paper_fig8c_as_wheelrail_run_does(coupled_fmu):
     got = cosim.run(index, refs, ["P", "w0", "z", "u_rail", "w[1]", "w[2]", "w[3]"], n)
     k = np.arange(1, n + 1) * every
     P_scale, w_scale = np.abs(direct.P).max(), np.abs(direct.w).max()
-    assert np.max(np.abs(got["P"] - direct.P[k])) <= 1e-6 * P_scale
+    assert np.max(np.abs(got["P"] - direct.P[0, k])) <= 1e-6 * P_scale
     for i in range(3):
         assert np.max(np.abs(got[f"w[{i + 1}]"] - direct.w[i, k])) <= 1e-6 * w_scale
     for name in ("w0", "z", "u_rail"):
@@ -219,7 +219,7 @@ def test_libcosim_connects_a_force_source_to_F_ext(coupled_fmu, tmp_path):
     np.testing.assert_allclose(got["F_ext"], [held(t) for t in np.arange(1, n + 1) * H], atol=1e-9)
     loaded, plain = _direct_with_load(s, held), run_scenario(s, backend="direct").result
     k = np.arange(1, n + 1) * every
-    assert np.max(np.abs(got["P"] - loaded.P[k])) <= 1e-6 * np.abs(loaded.P).max()
+    assert np.max(np.abs(got["P"] - loaded.P[0, k])) <= 1e-6 * np.abs(loaded.P).max()
     assert np.max(np.abs(got["w[3]"] - loaded.w[2, k])) <= 1e-6 * np.abs(loaded.w).max()
     # the effect is real: a 20 kN body force changes the contact force by kilonewtons
     assert np.max(np.abs(loaded.P - plain.P)) > 2e3
@@ -246,8 +246,8 @@ def test_any_communication_step_is_taken_in_equal_substeps(coupled_fmu, open_fmu
     assert inst.fmu.getInteger(vr) == [2 * n]
     direct = run_scenario(s.replace(step=5e-5), backend="direct").result
     P, w0 = np.array(got).T
-    np.testing.assert_array_equal(P, direct.P[2::2])
-    np.testing.assert_array_equal(w0, direct.w0[2::2])
+    np.testing.assert_array_equal(P, direct.P[0, 2::2])
+    np.testing.assert_array_equal(w0, direct.w0[0, 2::2])
 
 
 def test_a_whole_multiple_keeps_the_internal_step(coupled_fmu, open_fmu):
@@ -260,7 +260,7 @@ def test_a_whole_multiple_keeps_the_internal_step(coupled_fmu, open_fmu):
         inst.step(k * H, H)
         got.append(inst.get(["P"])[0])
     direct = run_scenario(s, backend="direct").result
-    np.testing.assert_array_equal(got, direct.P[2::2])
+    np.testing.assert_array_equal(got, direct.P[0, 2::2])
 
 
 def test_static_start_under_a_constant_F_ext(coupled_fmu, open_fmu):
@@ -330,4 +330,4 @@ def test_cli_builds_the_coupled_fmu_with_a_vehicle_file(tmp_path, open_fmu):
     direct = run_scenario(builtin("paper-fig8c").replace(vehicle_file=str(RESILIENT_WHEEL_TOML), tend=0.008),
                           backend="direct").result
     got = inst.get(["P", "w[1]", "w[4]"])
-    assert got == [direct.P[-1], direct.w[0, -1], direct.w[3, -1]]
+    assert got == [direct.P[0, -1], direct.w[0, -1], direct.w[3, -1]]

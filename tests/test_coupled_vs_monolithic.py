@@ -60,7 +60,7 @@ def test_contact_loss_and_impact_match_the_reference():
     ws = s.w_static
     assert np.max(np.abs(res.w0 - ref["w0"])) / ws < 1e-3
     assert max(np.max(np.abs(res.w[i] - ref["x"][i])) for i in range(3)) / ws < 1e-3
-    ours = contact_loss_intervals(res.t, res.P)
+    ours = contact_loss_intervals(res.t, res.P[0])
     theirs = ref["loss_intervals"]
     assert len(ours) == len(theirs) == 2
     for (a, b), (ra, rb) in zip(ours, theirs):

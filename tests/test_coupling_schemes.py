@@ -97,7 +97,7 @@ def test_schemes_solve_the_loop_exactly(mode, ordering, update):
     expected = [exact_P(tr, ve, t) for t in res.t]
     # converged: the last update moved P by <= rtol |P| = 1e-12 |P|; through a loop of gain 70
     # the root may still be up to (1 + 70) such steps away: 7.1e-11 (measured <= 2.1e-11)
-    np.testing.assert_allclose(res.P, expected, rtol=7.1e-11)
+    np.testing.assert_allclose(res.P[0], expected, rtol=7.1e-11)
     assert res.iterations[1:].max() <= 8
 
 

@@ -49,7 +49,7 @@ def _refinement(name: str, steps=(2e-4, 1e-4, 5e-5), tend: float = 0.3) -> list[
         s = builtin(name).replace(step=h, tend=tend)
         res = run_scenario(s, backend="direct").result
         assert np.all(np.isfinite(res.w0)) and np.all(np.isfinite(res.P))
-        w = res.w0[:: int(round(steps[0] / h))] / s.w_static
+        w = res.w0[0, :: int(round(steps[0] / h))] / s.w_static
         if prev is not None:
             diffs.append(float(np.max(np.abs(w - prev))))
         prev = w

@@ -111,7 +111,7 @@ def _threshold(contact: str, step: float = 2e-5) -> float:
     for _ in range(10):
         v = 0.5 * (lo + hi)
         s = base.replace(v=v, tend=step * round((0.05 + 0.12) / v / step))
-        if _run(s).P[1:].min() <= 0.0:
+        if _run(s).P[0, 1:].min() <= 0.0:
             hi = v
         else:
             lo = v

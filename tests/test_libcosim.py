@@ -145,7 +145,7 @@ def test_explicit_master_diverges_on_quasi_static_hertz(fmu_build, fmu_dir) -> N
     wheelrail's iterating master stays in contact with a smooth force."""
     scenario = builtin("paper-fig8b").replace(tend=T_QUASI_STATIC)
     reference = run_scenario(scenario, backend="fmu", fmu_dir=fmu_dir).result
-    assert np.all(np.isfinite(reference.P)) and np.all(reference.P[1:] > 0)
+    assert np.all(np.isfinite(reference.P)) and np.all(reference.P[0, 1:] > 0)
     P_ref = float(reference.P.max())  # 0.45 P0 at 8 ms
     for step in QUASI_STATIC_STEPS:
         series = _libcosim_run(scenario, fmu_build, step, T_QUASI_STATIC)

@@ -129,9 +129,9 @@ def test_quasi_static_fig7c_matches_a_direct_run(claims):
     r = run_scenario(s, backend="direct").result
     W = (r.t >= 0.2 - 1e-9) & (r.t <= 0.4 + 1e-9)
     c = claims["quasi-static"]["undamped"]
-    assert c["corrugation_contact_loss"] == bool(np.any(r.P[W] <= 0.0))
-    assert c["P_max_over_P0"] == pytest.approx(float(np.max(r.P[W])) / s.P0, rel=1e-9)
-    assert c["P_min_over_P0"] == pytest.approx(float(np.min(r.P[W])) / s.P0, rel=1e-9, abs=1e-12)
+    assert c["corrugation_contact_loss"] == bool(np.any(r.P[0, W] <= 0.0))
+    assert c["P_max_over_P0"] == pytest.approx(float(np.max(r.P[0, W])) / s.P0, rel=1e-9)
+    assert c["P_min_over_P0"] == pytest.approx(float(np.min(r.P[0, W])) / s.P0, rel=1e-9, abs=1e-12)
     assert claims["fig7c_timing"]["quasi-static"]["fmu_vs_direct_max_abs_diff_bar"] < 1e-9
 
 

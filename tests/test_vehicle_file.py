@@ -167,7 +167,7 @@ def test_direct_run_with_the_resilient_wheel():
     r = run_scenario(s, backend="direct").result
     assert r.w.shape == (4, r.t.size) and r.status == "ok"
     # static start: the tyre is pressed in by the full weight, P(0) = P0
-    assert r.P[0] == pytest.approx(98.1e3, rel=1e-9)
+    assert r.P[0, 0] == pytest.approx(98.1e3, rel=1e-9)
     # smooth rail until 0.2 s: nothing moves; on the corrugation the contact force varies
-    assert np.ptp(r.P[r.t < 0.19]) < 1e-6 * 98.1e3
-    assert np.ptp(r.P[r.t > 0.2]) > 1e3
+    assert np.ptp(r.P[0, r.t < 0.19]) < 1e-6 * 98.1e3
+    assert np.ptp(r.P[0, r.t > 0.2]) > 1e3

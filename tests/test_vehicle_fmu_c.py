@@ -87,7 +87,7 @@ def test_converges_to_paper_fig8c_at_first_order(c_fmu) -> None:
         r = run_scenario(s, backend="direct").result
         ref = reference_run(**paper_case("fig8c"), t_eval=r.t)
         errors.append(float(np.max(np.abs(r.w0 / s.w_static - ref["w_bar"]))))
-        assert np.all(r.P[1:] > 0)  # paper-fig8c stays in contact (P = 0 only at the start, from rest)
+        assert np.all(r.P[0, 1:] > 0)  # paper-fig8c stays in contact (P = 0 only at the start, from rest)
     orders = [math.log2(a / b) for a, b in zip(errors, errors[1:])]
     print("\nC vehicle FMU vs paper-fig8c (monolithic), max |w0_bar error| over 0.6 s:")
     for h, e in zip(STEPS, errors):
@@ -153,8 +153,8 @@ def test_iterating_steps_over_a_held_input_is_unstable(c_fmu) -> None:
     lie = s.replace(coupling="iterate", vehicle_fmu_map={**C_VEHICLE_MAP, "input_semantics": "step-end"})
     bad = run_scenario(lie, backend="direct").result
     assert bad.status == "ok"  # every step converged ...
-    assert good.P[1:].min() > 0 and good.P.max() < 1.6 * P0
-    assert bad.P.max() > 2.5 * P0 and np.mean(bad.P[1:] <= 0) > 0.2  # ... and the wheel bounces (measured 3.7, 0.40)
+    assert good.P[0, 1:].min() > 0 and good.P.max() < 1.6 * P0
+    assert bad.P.max() > 2.5 * P0 and np.mean(bad.P[0, 1:] <= 0) > 0.2  # ... and the wheel bounces (measured 3.7, 0.40)
 
 
 # -- FMUs that do not fit ---------------------------------------------------------------------

@@ -236,7 +236,7 @@ def test_converges_to_the_monolithic_solve_at_second_order(progressive_fmu, refe
         every = round(h / 5e-5)
         assert np.allclose(r.t, t_ref[::every], rtol=0, atol=1e-12)
         errors.append(float(np.max(np.abs(r.w0 - w0_ref[::every])) / s.w_static))
-        assert r.status == "ok" and np.all(r.P[1:] > 0)
+        assert r.status == "ok" and np.all(r.P[0, 1:] > 0)
     order = math.log2(errors[0] / errors[1])
     print(f"\nprogressive vehicle FMU vs monolithic, max |w0_bar error|: {errors} (order {order:.3f})")
     assert errors[0] < TOLERANCE_1E4, errors

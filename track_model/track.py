@@ -15,8 +15,6 @@ own position.
 """
 from __future__ import annotations
 
-import functools
-
 from dataclasses import dataclass
 from enum import Enum
 from typing import Any, Protocol
@@ -134,19 +132,6 @@ class TrackSetup:
         return len(self.trailing)
 
 
-#: Names of the track's outputs, in the order :func:`outputs` gives them (one contact).
-OUTPUT_NAMES = ("w0", "z", "u_rail")
-
-
-@functools.lru_cache(maxsize=32)
-def output_names(n_contacts: int = 1) -> tuple[str, ...]:
-    """The track's outputs: w0, z, u_rail for one contact; w0[i], z[i], u_rail[i] (FMI arrays)
-    for several, all w0 first, then all z, then all u_rail."""
-    if n_contacts == 1:
-        return OUTPUT_NAMES
-    return tuple(f"{name}[{i}]" for name in OUTPUT_NAMES for i in range(1, n_contacts + 1))
-
-
 def initial(setup: TrackSetup, P) -> TrackState:  # noqa: ANN001
     """The state at t = 0 under the contact force P [N] (the response's own start; one
     value per contact for several)."""
@@ -163,22 +148,22 @@ def advance(setup: TrackSetup, state: TrackState, P_end, t_end: float, h: float)
     return TrackState(t_end, P_end, setup.response.advance(state.r, P_start, P_end, h))
 
 
-def outputs(setup: TrackSetup, state: TrackState) -> dict[str, float]:
+def outputs(setup: TrackSetup, state: TrackState) -> tuple[float, ...]:
     """w0 (rail deflection at the contact), z (irregularity at x = v t, the rail's plus the
-    wheel's own, e.g. a flat) and u_rail = w0 + z [m]; for several contacts w0[i], z[i],
-    u_rail[i], wheel i at x = v t - a_i."""
+    wheel's own, e.g. a flat) and u_rail = w0 + z [m], in this order; for several contacts
+    all w0_i, then all z_i, then all u_rail_i, wheel i at x = v t - a_i (their names:
+    :func:`wheelrail.cosim.interface.track_output_names`)."""
     if len(setup.trailing) == 1:
         w0 = setup.response.deflection(state.r, state.P)
         x = setup.v * state.t
         z = setup.irregularity(x)
         if setup.wheel_irregularities and setup.wheel_irregularities[0] is not None:
             z += setup.wheel_irregularities[0](x)
-        return {"w0": w0, "z": z, "u_rail": w0 + z}
+        return (w0, z, w0 + z)
     w0 = state.w0 if state.w0 is not None else setup.response.deflections(state.r, state.P).tolist()
     x = setup.v * state.t
     z = [setup.irregularity(x - a) for a in setup.trailing]
     for i, flat in enumerate(setup.wheel_irregularities):
         if flat is not None:
             z[i] += flat(x - setup.trailing[i])
-    values = [*w0, *z, *[w + zi for w, zi in zip(w0, z)]]
-    return dict(zip(output_names(len(setup.trailing)), values))
+    return (*w0, *z, *[w + zi for w, zi in zip(w0, z)])

@@ -9,7 +9,6 @@ the model object only caches the per-step factorisations.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 from .linear import LinearVehicle
 from .load import ExtraLoad
@@ -32,24 +31,13 @@ class VehicleSetup:
         object.__setattr__(self, "initial", parse_enum(InitialState, "initial", self.initial))
 
 
-@lru_cache(maxsize=None)
-def force_names(n_contacts: int) -> tuple[str, ...]:
-    """Names of the contact forces: P for one wheel, P[1]..P[n] for several (FMI arrays)."""
-    return ("P",) if n_contacts == 1 else tuple(f"P[{i}]" for i in range(1, n_contacts + 1))
-
-
-@lru_cache(maxsize=None)
-def output_names(n: int, n_contacts: int = 1) -> tuple[str, ...]:
-    """Names of the vehicle outputs: the contact forces, then w[1]..w[n]."""
-    return force_names(n_contacts) + tuple(f"w[{i}]" for i in range(1, n + 1))
-
-
-def outputs(state: VehicleState) -> dict[str, float]:
-    """The contact force(s) [N] and w[1..n] [m] of a state."""
+def outputs(state: VehicleState) -> tuple[float, ...]:
+    """The contact force(s) P [N] (one per wheel), then the displacements w[1..n] [m] of a
+    state (the names: :func:`wheelrail.cosim.interface.vehicle_output_names`)."""
     n = state.X.size // 3
     if isinstance(state.P, tuple):
-        return dict(zip(output_names(n, len(state.P)), (*state.P, *state.X[:n].tolist())))
-    return dict(zip(output_names(n), (state.P, *state.X[:n].tolist())))
+        return (*state.P, *state.X[:n].tolist())
+    return (state.P, *state.X[:n].tolist())
 
 
 class VehicleModel:

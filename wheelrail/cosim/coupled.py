@@ -26,13 +26,17 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
-from track_model.track import output_names as track_output_names
 from vehicle_model.load import ExtraLoad
-from vehicle_model.vehicle import output_names as vehicle_output_names
 
 from ..errors import ConvergenceError, StepRefused
 from .coupling.config import CouplingConfig
 from .coupling.schemes import StepStats, make_scheme
+from .interface import (
+    displacement_names,
+    force_names,
+    track_output_names,
+    vehicle_output_names,
+)
 from .subsystem import Subsystem
 
 #: Names of the coupling statistics outputs (integers).
@@ -49,8 +53,7 @@ MAX_SUBSTEPS = 10**6
 def output_names(n_dofs: int, n_contacts: int = 1) -> tuple[str, ...]:
     """All outputs of a coupled system with ``n_dofs`` vehicle degrees of freedom: P (P[i]),
     the track's w0, z, u_rail (w0[i], z[i], u_rail[i]), w[1..n_dofs], the statistics."""
-    vehicle = vehicle_output_names(n_dofs, n_contacts)
-    return (*vehicle[:n_contacts], *track_output_names(n_contacts), *vehicle[n_contacts:], *STATS_OUTPUTS)
+    return (*force_names(n_contacts), *track_output_names(n_contacts), *displacement_names(n_dofs), *STATS_OUTPUTS)
 
 
 @dataclass(frozen=True, eq=False)

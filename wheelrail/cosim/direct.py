@@ -9,25 +9,32 @@ components (:mod:`fmu_src.component_slave`).
 from __future__ import annotations
 
 from functools import partial
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import track_model.track as track
 from track_model.track import TrackSetup, TrackState
 from vehicle_model.newmark import VehicleState
-from vehicle_model.vehicle import VehicleModel, VehicleSetup, force_names
+from vehicle_model.vehicle import VehicleModel, VehicleSetup
 
 from .component import InputMode, SampledComponent
+from .interface import force_names, rail_names, track_output_names, vehicle_output_names
 
 
 def _zeros(n: int) -> float | tuple[float, ...]:
     return 0.0 if n == 1 else (0.0,) * n
 
 
+def _named(names: tuple[str, ...], values: Callable[[Any], tuple[float, ...]], state: Any) -> dict[str, float]:
+    """The outputs of a physics model, which gives them in the order of ``names``, by name."""
+    return dict(zip(names, values(state)))
+
+
 def track_component(setup: TrackSetup, input_mode: InputMode = InputMode.SAMPLE) -> SampledComponent[TrackState]:
     """The track as a :class:`SampledComponent` (input P, outputs w0, z, u_rail; per contact
     for several)."""
     return SampledComponent(
-        partial(track.initial, setup), partial(track.advance, setup), partial(track.outputs, setup),
+        partial(track.initial, setup), partial(track.advance, setup),
+        partial(_named, track_output_names(setup.n_contacts), partial(track.outputs, setup)),
         input_mode, start_input=_zeros(setup.n_contacts), copy_state=TrackState.copy,
     )
 
@@ -35,14 +42,10 @@ def track_component(setup: TrackSetup, input_mode: InputMode = InputMode.SAMPLE)
 def vehicle_component(setup: VehicleSetup, input_mode: InputMode = InputMode.SAMPLE) -> SampledComponent[VehicleState]:
     """The vehicle as a :class:`SampledComponent` (input u_rail, outputs P, w[1..n]; the
     contact values per wheel for several)."""
-    model = VehicleModel(setup)
-    return SampledComponent(model.initial, model.advance, model.outputs, input_mode,
-                            start_input=_zeros(setup.vehicle.n_contacts), copy_state=VehicleState.copy)
-
-
-def rail_names(n_contacts: int) -> tuple[str, ...]:
-    """The rail displacement(s) under the wheel(s): u_rail, or u_rail[1..n]."""
-    return ("u_rail",) if n_contacts == 1 else tuple(f"u_rail[{i}]" for i in range(1, n_contacts + 1))
+    model, n_contacts = VehicleModel(setup), setup.vehicle.n_contacts
+    names = vehicle_output_names(setup.vehicle.n, n_contacts)
+    return SampledComponent(model.initial, model.advance, partial(_named, names, model.outputs), input_mode,
+                            start_input=_zeros(n_contacts), copy_state=VehicleState.copy)
 
 
 class DirectSubsystem:

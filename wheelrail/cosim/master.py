@@ -9,13 +9,10 @@ from typing import Callable
 
 import numpy as np
 
-from track_model.track import OUTPUT_NAMES as TRACK_OUTPUTS
-from track_model.track import output_names as track_output_names
-from vehicle_model.vehicle import output_names as vehicle_output_names
-
 from ..errors import ConvergenceError, FMUError, ScenarioError, SimulationError
 from .coupling.config import CouplingConfig
 from .coupling.schemes import StepStats, make_scheme
+from .interface import TRACK_OUTPUTS, track_output_names, vehicle_output_names
 from .subsystem import Subsystem
 
 #: At most this fraction of the machine's memory may go to the recorded time series: a run
@@ -27,9 +24,9 @@ MEMORY_FRACTION = 0.5
 class SimulationResult:
     """Time series at the communication points and run statistics.
 
-    t [s]; w0, z, u_rail [m] (track); P [N] and w (n_masses x n_points) [m] (vehicle);
-    iterations per point; flagged: points accepted without convergence (WARN mode).  With
-    several contacts w0, z, u_rail and P are n_contacts x n_points, row i wheel i.
+    t [s]; w0, z, u_rail [m] (track) and P [N] (vehicle), n_contacts x n_points, row i
+    wheel i (one row for one wheel); w (n_dofs x n_points) [m] (vehicle); iterations per
+    point; flagged: points accepted without convergence (WARN mode).
     """
 
     t: np.ndarray
@@ -46,7 +43,12 @@ class SimulationResult:
 
     @property
     def n_contacts(self) -> int:
-        return 1 if self.P.ndim == 1 else self.P.shape[0]
+        return self.P.shape[0]
+
+
+def run_status(flagged: int) -> tuple[str, str]:
+    """(status, message) of a run with ``flagged`` points accepted without convergence."""
+    return ("ok", "") if not flagged else ("warning", f"{flagged} steps not converged")
 
 
 @dataclass(frozen=True)
@@ -119,14 +121,14 @@ def simulate(
     scheme = make_scheme(track, vehicle, plan.config, plan.P_scale, plan.u_scale)
     t_names = track_output_names(nc)
     w_names = vehicle_output_names(plan.n_dofs, nc)
-    T = np.empty((n + 1, len(t_names)))
-    V = np.empty((n + 1, len(w_names)))
+    T = np.empty((len(t_names), n + 1))  # rows: w0, z, u_rail of each contact
+    V = np.empty((len(w_names), n + 1))  # rows: P of each contact, w[1..n_dofs]
     iters = np.zeros(n + 1, dtype=int)
     flagged = np.zeros(n + 1, dtype=bool)
 
     def record(k: int, stats: StepStats) -> None:
-        T[k] = track.get_outputs(t_names)
-        V[k] = vehicle.get_outputs(w_names)
+        T[:, k] = track.get_outputs(t_names)
+        V[:, k] = vehicle.get_outputs(w_names)
         iters[k] = stats.iterations
         flagged[k] = not stats.converged
 
@@ -145,20 +147,8 @@ def simulate(
         raise SimulationError(f"the run failed at t = {t:.6g} s: {type(exc).__name__}: {exc}", t) from exc
     wall = time.perf_counter() - start
     t = t0 + h * np.arange(n + 1)
-    if nc > 1:  # rows per contact
-        w0, z, u_rail, P = T[:, :nc].T.copy(), T[:, nc:2 * nc].T.copy(), T[:, 2 * nc:].T.copy(), V[:, :nc].T.copy()
-    else:
-        w0, z, u_rail, P = T[:, 0], T[:, 1], T[:, 2], V[:, 0]
+    status, message = run_status(int(flagged.sum()))
     return SimulationResult(
-        t=t,
-        w0=w0,
-        z=z,
-        u_rail=u_rail,
-        P=P,
-        w=V[:, nc:].T.copy(),
-        iterations=iters,
-        flagged=flagged,
-        wall_s=wall,
-        status="ok" if not flagged.any() else "warning",
-        message="" if not flagged.any() else f"{int(flagged.sum())} steps not converged",
+        t=t, w0=T[:nc], z=T[nc:2 * nc], u_rail=T[2 * nc:], P=V[:nc], w=V[nc:], iterations=iters, flagged=flagged,
+        wall_s=wall, status=status, message=message,
     )

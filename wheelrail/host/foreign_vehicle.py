@@ -18,7 +18,7 @@ from typing import Any, Sequence
 import numpy as np
 from fmpy import read_model_description
 
-from ..cosim.direct import rail_names
+from ..cosim.interface import rail_names
 from ..cosim.master import SimulationResult
 from ..errors import InterfaceError, SimulationError
 from ..model.choices import CouplingMode
@@ -123,8 +123,7 @@ def static_load(prepared: Prepared) -> float:
 def check_explicit_run(label: str, result: SimulationResult) -> None:
     """Refuse the result of an explicit coupling that chatters at the step (see
     :data:`CHATTER_FRACTION`) with a SimulationError at the time the chatter starts."""
-    P = np.atleast_2d(result.P)
-    d = np.diff(P, axis=1)
+    d = np.diff(result.P, axis=1)
     flips = d[:, 1:] * d[:, :-1] < 0
     fraction = float(flips.mean(axis=1).max()) if flips.size else 0.0
     if fraction <= CHATTER_FRACTION:

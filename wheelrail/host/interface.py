@@ -19,22 +19,20 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
+from ..cosim.interface import force_names, rail_names
 from ..errors import InterfaceError
 from ..model.build_record import BuildRecord
+from ..model.fmu_variables import (
+    displacement_variables,
+    track_interface,
+    vehicle_interface,
+)
 
 log = logging.getLogger(__name__)
 
-#: Coupling variables of one contact: name -> (causality, unit).
-TRACK_INTERFACE = {"P": ("input", "N"), "w0": ("output", "m"), "z": ("output", "m"), "u_rail": ("output", "m")}
-VEHICLE_INTERFACE = {"u_rail": ("input", "m"), "P": ("output", "N")}
-
-
-def _per_contact(interface: Mapping[str, tuple[str, str]], n_contacts: int) -> dict[str, tuple[str, str]]:
-    """The coupling variables of ``n_contacts``: the names as they are for one, FMI arrays
-    name[1..n] for several."""
-    if n_contacts == 1:
-        return dict(interface)
-    return {f"{name}[{i}]": kind for name, kind in interface.items() for i in range(1, n_contacts + 1)}
+def _coupling(rows: Iterable[Any]) -> dict[str, tuple[str, str]]:
+    """name -> (causality, unit) of coupling variables (rows of wheelrail.model.fmu_variables)."""
+    return {v.name: (v.causality, v.unit) for v in rows}
 
 
 def _check_interface(
@@ -68,7 +66,7 @@ def check_track_interface(
     """Refuse a track FMU without input P [N] and outputs w0, z, u_rail [m] (each per contact
     for several; fmpy's ModelDescription), without ``parameters``, or without state
     save/restore if needed."""
-    _check_interface(model_description, "track", _per_contact(TRACK_INTERFACE, n_contacts), needs_state, parameters)
+    _check_interface(model_description, "track", _coupling(track_interface(n_contacts)), needs_state, parameters)
 
 
 def check_vehicle_interface(
@@ -82,8 +80,8 @@ def check_vehicle_interface(
     several) and, given ``n_dofs``, outputs w[1..n_dofs] [m]; without ``parameters``; or
     without state save/restore if ``needs_state``.  Raises :class:`InterfaceError` naming
     the variable."""
-    required = _per_contact(VEHICLE_INTERFACE, n_contacts)
-    required.update({f"w[{i}]": ("output", "m") for i in range(1, (n_dofs or 0) + 1)})
+    required = _coupling(vehicle_interface(n_contacts))
+    required.update(_coupling(displacement_variables(("",) * (n_dofs or 0))))  # w[i]: causality, unit
     _check_interface(model_description, "vehicle", required, needs_state, parameters)
 
 
@@ -211,9 +209,10 @@ def check_vehicle_fmu_interface(md: Any, label: str, vmap: Any, parameters: Mapp
         raise InterfaceError(f"{label} has no co-simulation interface (FMI 2.0 co-simulation is needed)")
     variables = {v.name: v for v in md.modelVariables}
     found: dict[str, Conversion] = {}
+    forces, rail = force_names(vmap.n_contacts), rail_names(vmap.n_contacts)
     for ours, (mapped, entry) in vmap.variables().items():
-        causality = "input" if ours.startswith("u_rail") else "output"
-        si = "N" if ours.startswith("P") else "m"
+        causality = "input" if ours in rail else "output"
+        si = "N" if ours in forces else "m"
         what = f"[vehicle_fmu_map] {entry}"
         var = variables.get(mapped.name)
         if var is None:
@@ -231,8 +230,7 @@ def check_vehicle_fmu_interface(md: Any, label: str, vmap: Any, parameters: Mapp
         if not isinstance(value, _TYPES.get(var.type, ())) or (var.type != "Boolean" and isinstance(value, bool)):
             raise InterfaceError(f"{label}: parameter `{name}` is {var.type}; [vehicle_fmu_parameters] gives {value!r}")
     missing = ""
-    for i in range(1, vmap.n_contacts + 1):
-        P, u = ("P", "u_rail") if vmap.n_contacts == 1 else (f"P[{i}]", f"u_rail[{i}]")
+    for P, u in zip(forces, rail):
         if not _depends(md, found[P].theirs, found[u].theirs):
             missing = missing or (f"`{found[P].theirs}` ({P}) does not depend directly on `{found[u].theirs}` "
                                   f"({u}) in its ModelStructure")
@@ -252,7 +250,7 @@ def check_vehicle_fmu_coupling(fi: ForeignInterface, vmap: Any, iterate: bool) -
     * without either, ``explicit = true`` in the map accepts a loop solve that degenerates to one
       exchange per step (first order, stable only for weak loops: warned)."""
     sample = vmap.input_semantics == "sample"
-    u = fi.variables["u_rail" if vmap.n_contacts == 1 else "u_rail[1]"].theirs
+    u = fi.variables[rail_names(vmap.n_contacts)[0]].theirs
     if iterate:
         if not fi.state_save:
             alt = "use --coupling loop-solve" if fi.feedthrough else "it has no direct feedthrough either " \

@@ -11,10 +11,9 @@ from typing import Any, Callable, Iterator
 from fmpy import read_model_description
 
 from ..choices import parse_choice
-from vehicle_model.vehicle import force_names
 
 from ..cosim.component import InputMode
-from ..cosim.direct import rail_names
+from ..cosim.interface import force_names, rail_names
 from ..cosim.master import SimulationResult, check_memory, simulate
 from ..errors import ScenarioError
 from ..cosim.direct import DirectSubsystem, track_component

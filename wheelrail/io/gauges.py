@@ -39,7 +39,7 @@ def gauges(scenario: Scenario, result: SimulationResult) -> GaugeSeries | None:
     """The gauges' series of a run, or None without ``x_obs``."""
     if not scenario.x_obs:
         return None
-    P = result.P.T if result.P.ndim == 2 else result.P[:, None]
+    P = result.P.T  # n_points x n_contacts
     a = np.asarray(scenario.trailing)
     x = np.asarray(scenario.x_obs)
     if scenario.track_model == TrackModel.QUASI_STATIC:

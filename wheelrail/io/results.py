@@ -78,73 +78,59 @@ def _gauge_summary(g: GaugeSeries | None, scenario: Scenario) -> dict[str, Any]:
     ]}
 
 
-def _summary_multi(scenario: Scenario, result: SimulationResult, g: GaugeSeries | None) -> dict[str, Any]:
-    """Several wheels: per-wheel extremes and contact losses, and over all wheels the keys a
-    one-wheel summary has (maxima and minima over the wheels, the longest loss)."""
+def _wheels(scenario: Scenario, result: SimulationResult) -> list[dict[str, Any]]:
+    """Each wheel's extremes and contact losses (Hertz contact only: the other laws never
+    lose contact); contact_loss_s sums the intervals' lengths plus a step each."""
     ws, P0 = scenario.w_static, scenario.P0
     hertz = scenario.contact == ContactLaw.HERTZ
     wheels = []
-    for i in range(result.n_contacts):
-        intervals = contact_loss_intervals(result.t, result.P[i]) if hertz else []
+    for i, (P, w0) in enumerate(zip(result.P, result.w0)):
+        intervals = contact_loss_intervals(result.t, P) if hertz else []
         wheels.append({
             "wheel": i + 1, "trailing_m": scenario.trailing[i],
-            "P_max_over_P0": float(result.P[i].max() / P0), "P_min_over_P0": float(result.P[i].min() / P0),
-            "w0_bar_max": float(result.w0[i].max() / ws), "contact_loss": intervals,
+            "P_max_over_P0": float(P.max() / P0), "P_min_over_P0": float(P.min() / P0),
+            "w0_bar_max": float(w0.max() / ws), "contact_loss": intervals,
             "contact_loss_s": float(sum(b - a for a, b in intervals) + scenario.step * len(intervals)),
         })
+    return wheels
+
+
+def _run_numbers(scenario: Scenario, result: SimulationResult) -> dict[str, Any]:
+    """The coupling's statistics over the steps, the run's status and its scenario."""
     it = result.iterations[1:]
-    s: dict[str, Any] = {
-        "P0": P0, "w_static": ws, "n_contacts": result.n_contacts,
-        "w0_bar_max": max(w["w0_bar_max"] for w in wheels),
-        "P_max": float(result.P.max()), "P_min": float(result.P.min()),
-        "contact_loss": [w["contact_loss"] for w in wheels],
-        "contact_loss_s": max(w["contact_loss_s"] for w in wheels),
-        "wheels": wheels,
+    return {
+        "iterations_mean": float(np.mean(it)) if it.size else 0.0,
+        "iterations_max": int(np.max(it)) if it.size else 0,
+        "steps": int(it.size), "flagged_steps": int(result.flagged.sum()), "wall_s": result.wall_s,
+        "status": result.status, "message": result.message, "scenario": scenario.to_dict(),
     }
-    s.update(_gauge_summary(g, scenario))
-    s.update(
-        iterations_mean=float(np.mean(it)) if it.size else 0.0,
-        iterations_max=int(np.max(it)) if it.size else 0,
-        steps=int(it.size), flagged_steps=int(result.flagged.sum()), wall_s=result.wall_s,
-        status=result.status, message=result.message, scenario=scenario.to_dict(),
-    )
-    return s
 
 
 def summary(
     scenario: Scenario, result: SimulationResult, g: GaugeSeries | None = None, notes: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The run's key numbers (SI units; *_bar are normalised by w_static = P0 alpha(0));
-    ``notes`` (a vehicle FMU's: where P0 came from, the coupling, ignored keys) under "vehicle_fmu"."""
+    ``notes`` (a vehicle FMU's: where P0 came from, the coupling, ignored keys) under "vehicle_fmu".
+
+    Over all wheels: w0_bar_max, P_max, P_min, contact_loss_s (the longest); one wheel adds
+    w1_bar_max..wN_bar_max (the vehicle's DOFs) and its contact-loss intervals, several wheels
+    n_contacts, the intervals per wheel and each wheel's own numbers under "wheels"."""
     if notes:
         return {**summary(scenario, result, g), "vehicle_fmu": notes}
-    if result.n_contacts > 1:
-        return _summary_multi(scenario, result, g)
-    ws = scenario.w_static
-    s: dict[str, Any] = {
-        "P0": scenario.P0,
-        "w_static": ws,
-        "w0_bar_max": float(np.max(result.w0) / ws),
-    }
-    for i, wi in enumerate(result.w, start=1):
-        s[f"w{i}_bar_max"] = float(np.max(wi) / ws)
-    intervals = contact_loss_intervals(result.t, result.P) if scenario.contact == ContactLaw.HERTZ else []
-    it = result.iterations[1:]
-    s.update(
-        P_max=float(np.max(result.P)),
-        P_min=float(np.min(result.P)),
-        contact_loss=intervals,
-        contact_loss_s=float(sum(b - a for a, b in intervals) + scenario.step * len(intervals)),
-        iterations_mean=float(np.mean(it)) if it.size else 0.0,
-        iterations_max=int(np.max(it)) if it.size else 0,
-        steps=int(it.size),
-        flagged_steps=int(result.flagged.sum()),
-        wall_s=result.wall_s,
-        status=result.status,
-        message=result.message,
-        scenario=scenario.to_dict(),
-    )
-    s.update(_gauge_summary(g, scenario))
+    ws, wheels = scenario.w_static, _wheels(scenario, result)
+    w0_bar_max = max(w["w0_bar_max"] for w in wheels)
+    P_max, P_min = float(result.P.max()), float(result.P.min())
+    s: dict[str, Any] = {"P0": scenario.P0, "w_static": ws}
+    if result.n_contacts == 1:  # the one-wheel layout (keys in this order)
+        s.update(w0_bar_max=w0_bar_max, **{f"w{i}_bar_max": float(np.max(wi) / ws) for i, wi in enumerate(result.w, 1)})
+        s.update(P_max=P_max, P_min=P_min, contact_loss=wheels[0]["contact_loss"],
+                 contact_loss_s=wheels[0]["contact_loss_s"], **_run_numbers(scenario, result))
+        s.update(_gauge_summary(g, scenario))
+        return s
+    s.update(n_contacts=result.n_contacts, w0_bar_max=w0_bar_max, P_max=P_max, P_min=P_min,
+             contact_loss=[w["contact_loss"] for w in wheels], contact_loss_s=max(w["contact_loss_s"] for w in wheels),
+             wheels=wheels, **_gauge_summary(g, scenario))
+    s.update(_run_numbers(scenario, result))
     return s
 
 
@@ -166,20 +152,16 @@ def timeseries_csv(scenario: Scenario, result: SimulationResult, g: GaugeSeries 
     under each wheel, without the irregularity), z_1..z_n, w0_1_bar..w0_n_bar, the vehicle's
     DOFs by name, iterations, flagged.  Gauges (x_obs): w_obs_k [m] and M_obs_k [N.m]."""
     ws = scenario.w_static
-    n = len(result.w)
-    if result.n_contacts > 1:
-        m = result.n_contacts
-        cols = [("t", result.t)]
-        cols += [(f"P_{i}", result.P[i - 1]) for i in range(1, m + 1)]
-        cols += [(f"w0_{i}", result.w0[i - 1]) for i in range(1, m + 1)]
-        cols += [(f"z_{i}", result.z[i - 1]) for i in range(1, m + 1)]
-        cols += [(f"w0_{i}_bar", result.w0[i - 1] / ws) for i in range(1, m + 1)]
-        cols += list(zip(_dof_names(scenario), result.w))
+    if result.n_contacts == 1:  # the one-wheel layout
+        (w0,), (P,), (z,) = result.w0, result.P, result.z
+        cols = [("t", result.t), ("w0", w0), *((f"w{i}", wi) for i, wi in enumerate(result.w, 1))]
+        cols += [("P", P), ("z", z), ("w0_bar", w0 / ws), *((f"w{i}_bar", wi / ws) for i, wi in enumerate(result.w, 1))]
     else:
-        cols = [("t", result.t), ("w0", result.w0)]
-        cols += [(f"w{i}", result.w[i - 1]) for i in range(1, n + 1)]
-        cols += [("P", result.P), ("z", result.z), ("w0_bar", result.w0 / ws)]
-        cols += [(f"w{i}_bar", result.w[i - 1] / ws) for i in range(1, n + 1)]
+        cols = [("t", result.t)]
+        for name, suffix, rows in (("P", "", result.P), ("w0", "", result.w0), ("z", "", result.z),
+                                   ("w0", "_bar", result.w0 / ws)):
+            cols += [(f"{name}_{i}{suffix}", row) for i, row in enumerate(rows, 1)]
+        cols += list(zip(_dof_names(scenario), result.w))
     cols += _gauge_columns(g)
     cols += [("iterations", result.iterations), ("flagged", result.flagged.astype(int))]
     buf = io.StringIO()
@@ -195,11 +177,10 @@ def _plot_multi(scenario: Scenario, result: SimulationResult, g: GaugeSeries | N
     ws, P0 = scenario.w_static, scenario.P0
     rows = 3 if g is not None else 2
     fig, axes = plt.subplots(rows, 1, figsize=(8, 2.6 * rows + 0.6), sharex=True)
-    w0, P = np.atleast_2d(result.w0), np.atleast_2d(result.P)  # one wheel: a row each
-    for i in range(result.n_contacts):
+    for i, (w0, P) in enumerate(zip(result.w0, result.P)):
         label = f"wheel {i + 1} (a = {scenario.trailing[i]:g} m)"
-        axes[0].plot(result.t, w0[i] / ws, lw=0.9, label=label)
-        axes[1].plot(result.t, P[i] / P0, lw=0.8, label=label)
+        axes[0].plot(result.t, w0 / ws, lw=0.9, label=label)
+        axes[1].plot(result.t, P / P0, lw=0.8, label=label)
     axes[0].set_ylabel(r"$\bar w_{0,i}$ (rail under wheel i)")
     axes[0].set_title(f"{scenario.name}: {scenario.description}", fontsize=9)
     axes[1].set_ylabel(r"$P_i/P_0$")
@@ -245,12 +226,12 @@ def _plot_flat(scenario: Scenario, result: SimulationResult, plt) -> Any:  # noq
     motion relative to the start (a static start under gravity = "each" sits far from 0)."""
     ws = scenario.w_static
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, height_ratios=[3, 1.6])
-    ax1.plot(result.t, result.P / scenario.P0, color="k", lw=0.8)
+    ax1.plot(result.t, result.P[0] / scenario.P0, color="k", lw=0.8)
     ax1.set_ylabel(r"$P/P_0$")
     ax1.set_title(f"{scenario.name}: {scenario.description}", fontsize=9)
     ax1.grid(alpha=0.3)
     _mark_flats(ax1, scenario, float(result.t[-1]))
-    ax2.plot(result.t, (result.w0 - result.w0[0]) / ws, label=r"$\bar w_0$ (rail)", lw=1.0)
+    ax2.plot(result.t, (result.w0[0] - result.w0[0, 0]) / ws, label=r"$\bar w_0$ (rail)", lw=1.0)
     ax2.plot(result.t, (result.w[0] - result.w[0, 0]) / ws, label=r"$\bar w_1$ (wheel)", lw=0.8)
     ax2.set_ylabel("change from the start")
     ax2.set_xlabel("t [s]")
@@ -264,14 +245,14 @@ def _plot_one(scenario: Scenario, result: SimulationResult, plt) -> Any:
         return _plot_flat(scenario, result, plt)
     ws = scenario.w_static
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, height_ratios=[3, 1.3])
-    ax1.plot(result.t, result.w0 / ws, label=r"$\bar w_0$ (rail)", lw=1.2)
+    ax1.plot(result.t, result.w0[0] / ws, label=r"$\bar w_0$ (rail)", lw=1.2)
     for i, wi in enumerate(result.w, start=1):
         ax1.plot(result.t, wi / ws, label=rf"$\bar w_{i}$", lw=0.9)
     ax1.set_ylabel("normalised deflection")
     ax1.set_title(f"{scenario.name}: {scenario.description}", fontsize=9)
     ax1.legend(loc="upper right", fontsize=8, ncol=2)
     ax1.grid(alpha=0.3)
-    ax2.plot(result.t, result.P / scenario.P0, color="k", lw=0.8)
+    ax2.plot(result.t, result.P[0] / scenario.P0, color="k", lw=0.8)
     ax2.set_ylabel(r"$P/P_0$")
     ax2.set_xlabel("t [s]")
     ax2.grid(alpha=0.3)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -28,7 +28,7 @@ from ..cosim.batch.engine import BatchPlan, BatchResult, case_bytes, run_lockste
 from ..cosim.batch.loop import BatchConfig
 from ..cosim.batch.pair import BatchCases
 from ..cosim.coupling.config import Ordering
-from ..cosim.master import SimulationResult, physical_memory, step_count
+from ..cosim.master import SimulationResult, physical_memory, run_status, step_count
 from ..errors import ScenarioError
 from .assemble import track_setup, vehicle_setup
 from .choices import ContactLaw, TrackModel
@@ -232,18 +232,7 @@ def _outcome(b: _Built, res: BatchResult, j: int, wanted: Sequence[int]) -> Case
         "iterations_max": int(m["iterations_max"][j]), "steps": n, "flagged_steps": flagged,
         "wall_s": res.wall_s / len(res.errors),
     }
-    status, message = ("warning", f"{flagged} steps not converged") if flagged else ("ok", "")
-    result = _series(res, j, wanted, s, status, message) if j in wanted else None
+    status, message = run_status(flagged)
+    result = replace(res.series[list(wanted).index(j)], wall_s=metrics["wall_s"], status=status, message=message) \
+        if j in wanted else None
     return CaseOutcome(status, message, metrics, result)
-
-
-def _series(res: BatchResult, j: int, wanted: Sequence[int], s: Scenario, status: str, message: str
-            ) -> SimulationResult:
-    row = list(wanted).index(j)
-    sr = res.series
-    n = res.n_steps
-    return SimulationResult(
-        t=0.0 + s.step * np.arange(n + 1), w0=sr.w0[row].copy(), z=sr.z[row].copy(), u_rail=sr.u_rail[row].copy(),
-        P=sr.P[row].copy(), w=sr.w[row].copy(), iterations=sr.iterations[row].copy(),
-        flagged=sr.flagged[row].copy(), wall_s=res.wall_s / len(res.errors), status=status, message=message,
-    )

@@ -19,6 +19,7 @@ from vehicle_model.params import ChainParams, ContactLaw, ContactParams, Gravity
 
 from ..choices import allowed as _choices
 from ..cosim.component import InputMode
+from ..cosim.interface import FORCE, RAIL, displacement_names, force_names, per_contact, rail_names
 from ..errors import ScenarioError
 from .choices import TrackModel
 
@@ -94,9 +95,61 @@ _INPUT_MODE = Var(
     InputMode.SAMPLE.value,
 )
 
+# -- the per-contact interface (names: wheelrail.cosim.interface) -----------------------------
+#: Unit and description of each contact quantity; {wheel} is "the wheel" or "wheel i" (and
+#: what the vehicle says of it), {behind} its position behind wheel 1, {w0} and {z} the names.
+CONTACT_QUANTITIES: dict[str, tuple[str, str]] = {
+    FORCE: ("N", "Contact force on the rail at {wheel}, positive in compression"),
+    "w0": ("m", "Rail deflection under {wheel}, positive down"),
+    "z": ("m", "Rail irregularity under {wheel} at x = v t{behind}, positive down"),
+    RAIL: ("m", "Rail surface displacement under {wheel}, {w0} + {z}, positive down"),
+}
+
+
+def contact_variables(
+    quantity: str, causality: str, n_contacts: int, depends_on: tuple[str, ...] = (),
+    wheels: tuple[str, ...] = (), behind: tuple[str, ...] = (),
+) -> tuple[Var, ...]:
+    """The variables of a contact quantity (:data:`CONTACT_QUANTITIES`) for ``n_contacts``:
+    the quantity's name for one, name[1..n] for several; inputs start at 0.  ``wheels`` and
+    ``behind``, per wheel: how to call it (default "wheel i") and its distance behind wheel 1
+    (default "a[i]", the Track FMU's parameter)."""
+    unit, text = CONTACT_QUANTITIES[quantity]
+    w0, z = per_contact("w0", n_contacts), per_contact("z", n_contacts)
+    rows = []
+    for i, name in enumerate(per_contact(quantity, n_contacts)):
+        one = n_contacts == 1
+        wheel = "the wheel" if one else (wheels[i] if wheels else f"wheel {i + 1}")
+        after = "" if one else f" - {behind[i] if behind else f'a[{i + 1}]'}"
+        rows.append(Var(name, causality, CONTINUOUS, unit, text.format(wheel=wheel, behind=after, w0=w0[i], z=z[i]),
+                        0.0 if causality == INPUT else None, depends_on))
+    return tuple(rows)
+
+
+def track_interface(n_contacts: int = 1) -> tuple[Var, ...]:
+    """The Track FMU's coupling variables: input(s) P, outputs w0, z, u_rail, every w0 and
+    u_rail depending on every P (the rail couples the wheels)."""
+    forces = force_names(n_contacts)
+    return (*contact_variables(FORCE, INPUT, n_contacts), *contact_variables("w0", OUTPUT, n_contacts, forces),
+            *contact_variables("z", OUTPUT, n_contacts), *contact_variables(RAIL, OUTPUT, n_contacts, forces))
+
+
+def vehicle_interface(n_contacts: int = 1, wheels: tuple[str, ...] = ()) -> tuple[Var, ...]:
+    """A Vehicle FMU's coupling variables: input(s) u_rail, output(s) P, every P depending on
+    every u_rail (``wheels``: see :func:`contact_variables`)."""
+    return (*contact_variables(RAIL, INPUT, n_contacts, wheels=wheels),
+            *contact_variables(FORCE, OUTPUT, n_contacts, rail_names(n_contacts), wheels=wheels))
+
+
+def displacement_variables(descriptions: tuple[str, ...], depends_on: tuple[str, ...] = ()) -> tuple[Var, ...]:
+    """The vehicle's outputs w[1..n] [m], one description each."""
+    return tuple(Var(name, OUTPUT, CONTINUOUS, "m", text, depends_on=depends_on)
+                 for name, text in zip(displacement_names(len(descriptions)), descriptions))
+
+
 _TP, _CORR = TrackParams(), Corrugation()
 
-TRACK_VARIABLES: tuple[Var, ...] = (
+TRACK_PARAMETERS: tuple[Var, ...] = (
     _param("E", "Pa", "Young's modulus of the rail (> 0)", _TP.E),
     _param("I", "m4", "Second moment of area of the rail cross-section (> 0)", _TP.I),
     _param("rho", "kg/m", "Mass of the rail per unit length (> 0)", _TP.rho),
@@ -135,12 +188,9 @@ TRACK_VARIABLES: tuple[Var, ...] = (
                             "(>= 0; 0 = not)", 10.0),
     _param("wheel_radius", "m", "Wheel radius, for the wheel flats (> 0)", 0.46),
     _INPUT_MODE,
-    Var("P", INPUT, CONTINUOUS, "N", "Contact force on the rail at the wheel, positive in compression", 0.0),
-    Var("w0", OUTPUT, CONTINUOUS, "m", "Rail deflection under the wheel, positive down", depends_on=("P",)),
-    Var("z", OUTPUT, CONTINUOUS, "m", "Rail irregularity under the wheel at x = v t, positive down"),
-    Var("u_rail", OUTPUT, CONTINUOUS, "m", "Rail surface displacement under the wheel, w0 + z, positive down",
-        depends_on=("P",)),
 )
+#: The Track FMU's variables for one contact, without the wheel flats.
+TRACK_VARIABLES: tuple[Var, ...] = (*TRACK_PARAMETERS, *track_interface(1))
 
 
 def _flat_rows(n: int) -> list[Var]:
@@ -164,27 +214,16 @@ def track_variables(n_contacts: int = 1) -> tuple[Var, ...]:
         raise ScenarioError(f"`contacts` must be an integer in 1..{MAX_CONTACTS}, got {n_contacts!r}", key="contacts")
     flats = _flat_rows(n_contacts)
     if n_contacts == 1:
-        params = [v for v in TRACK_VARIABLES if v.causality == PARAMETER]
-        return (*params, *flats, *(v for v in TRACK_VARIABLES if v.causality != PARAMETER))
+        return (*TRACK_PARAMETERS, *flats, *track_interface(1))
     n = n_contacts
-    forces = tuple(f"P[{i}]" for i in range(1, n + 1))
-    rows = [v for v in TRACK_VARIABLES if v.causality == PARAMETER]
+    rows = list(TRACK_PARAMETERS)
     rows += [_param(f"a[{i}]", "m", f"How far wheel {i} trails wheel 1 (> a[{i - 1}]; a[1] = 0)", 2.5 * (i - 1),
                     key="trailing") for i in range(2, n + 1)]
     rows += flats
     rows.append(_param("coupling_tol", None, "Dynamic track: error bound of the wheel-to-wheel couplings "
                        "relative to alpha(0; v), in (0, 0.1); a coupling below it at every frequency is dropped",
                        1e-4))
-    rows += [Var(f, INPUT, CONTINUOUS, "N", f"Contact force on the rail at wheel {i}, positive in compression", 0.0)
-             for i, f in enumerate(forces, start=1)]
-    rows += [Var(f"w0[{i}]", OUTPUT, CONTINUOUS, "m", f"Rail deflection under wheel {i}, positive down",
-                 depends_on=forces) for i in range(1, n + 1)]
-    rows += [Var(f"z[{i}]", OUTPUT, CONTINUOUS, "m", f"Rail irregularity under wheel {i} at x = v t - a[{i}], positive down")
-             for i in range(1, n + 1)]
-    rows += [Var(f"u_rail[{i}]", OUTPUT, CONTINUOUS, "m",
-                 f"Rail surface displacement under wheel {i}, w0[{i}] + z[{i}], positive down", depends_on=forces)
-             for i in range(1, n + 1)]
-    return tuple(rows)
+    return (*rows, *track_interface(n))
 
 
 def _chain_default(values: tuple[float, ...], count: int) -> list[float]:
@@ -220,13 +259,10 @@ def vehicle_variables(n_masses: int = 3) -> tuple[Var, ...]:
             InitialState.REST.value),
         _param("g", "m/s2", "Gravitational acceleration (> 0)", chain.g),
         _INPUT_MODE,
-        Var("u_rail", INPUT, CONTINUOUS, "m", "Rail surface displacement under the wheel, positive down", 0.0),
-        Var("P", OUTPUT, CONTINUOUS, "N", "Contact force, positive in compression", depends_on=("u_rail",)),
+        *vehicle_interface(1),
     ]
-    rows += [
-        Var(f"w[{i}]", OUTPUT, CONTINUOUS, "m", f"Displacement of mass {i}, positive down", depends_on=("u_rail",))
-        for i in range(1, n + 1)
-    ]
+    rows += displacement_variables(tuple(f"Displacement of mass {i}, positive down" for i in range(1, n + 1)),
+                                   rail_names(1))
     return tuple(rows)
 
 
@@ -269,20 +305,15 @@ def _multi_wheel_variables(config: Mapping[str, Any], wheels: list[int]) -> tupl
     n, m = len(config["dofs"]), len(wheels)
     one = {"dofs": config["dofs"], "dof_descriptions": config["dof_descriptions"], "contact": config["contact"],
            "initial": config["initial"], "g": config["g"], "gravity": config["gravity"], "wheel": wheels[0]}
-    rails = tuple(f"u_rail[{i}]" for i in range(1, m + 1))
+    rails = rail_names(m)
     rows = [v for v in linear_vehicle_variables(one) if v.causality == PARAMETER]
     rows += [Var(f"a[{i}]", CALCULATED, FIXED, "m", f"How far wheel {i} (DOF {wheels[i - 1] + 1}, "
                  f"{config['dofs'][wheels[i - 1]]}) trails wheel 1: the vehicle's contact position",
                  float(config["positions"][i - 1])) for i in range(2, m + 1)]
-    rows += [Var(r, INPUT, CONTINUOUS, "m", f"Rail surface displacement under wheel {i}, positive down", 0.0)
-             for i, r in enumerate(rails, start=1)]
-    rows += [Var(f"P[{i}]", OUTPUT, CONTINUOUS, "N", f"Contact force of wheel {i} (DOF {wheels[i - 1] + 1}, "
-                 f"{config['dofs'][wheels[i - 1]]}), positive in compression", depends_on=rails)
-             for i in range(1, m + 1)]
+    rows += vehicle_interface(m, tuple(f"wheel {i} (DOF {d + 1}, {config['dofs'][d]})" for i, d in enumerate(wheels, 1)))
+    texts = []
     for i in range(1, n + 1):
         what = config["dofs"][i - 1] + (f" (wheel {wheels.index(i - 1) + 1} in contact)" if i - 1 in wheels else "")
         detail = config["dof_descriptions"][i - 1]
-        rows.append(Var(f"w[{i}]", OUTPUT, CONTINUOUS, "m",
-                        f"Displacement of DOF {i}, {what}{': ' + detail if detail else ''}; positive down",
-                        depends_on=rails))
-    return tuple(rows)
+        texts.append(f"Displacement of DOF {i}, {what}{': ' + detail if detail else ''}; positive down")
+    return (*rows, *displacement_variables(tuple(texts), rails))

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from ..choices import Choice, parse_choice
+from ..cosim.interface import FORCE, RAIL, displacement_names, per_contact
 from ..errors import ScenarioError
 from .fmu_variables import MAX_CONTACTS
 
@@ -84,17 +85,12 @@ class VehicleFmuMap:
     def variables(self) -> dict[str, tuple[Mapped, str]]:
         """wheelrail's name -> (their variable, the map entry naming it): P, u_rail (P[i],
         u_rail[i] for several contacts) and w[1..n]."""
-        n = self.n_contacts
-
-        def ours(base: str, i: int) -> str:
-            return base if n == 1 else f"{base}[{i}]"
-
         out: dict[str, tuple[Mapped, str]] = {}
-        for base in ("P", "u_rail"):
-            for i, m in enumerate(getattr(self, base), start=1):
-                out[ours(base, i)] = (m, ours(base, i))
-        for i, m in enumerate(self.outputs, start=1):
-            out[f"w[{i}]"] = (m, f"outputs[{i}]")
+        for base in (FORCE, RAIL):
+            for name, m in zip(per_contact(base, self.n_contacts), getattr(self, base)):
+                out[name] = (m, name)
+        for i, (name, m) in enumerate(zip(displacement_names(len(self.outputs)), self.outputs), start=1):
+            out[name] = (m, f"outputs[{i}]")
         return out
 
 

@@ -54,7 +54,8 @@ def cost(case: Case) -> float:
 
 @dataclass(frozen=True)
 class Series:
-    """What the report keeps of a run (SI units; w is n_masses x n_points)."""
+    """What the report keeps of a run of one wheel (SI units; w0, P, z that wheel's, w is
+    n_masses x n_points)."""
 
     key: str
     scenario: Scenario
@@ -121,7 +122,7 @@ def _result(case: Case, record: Mapping) -> Series | Failure:
         return Failure(case.case_id, scenario, record["error"])
     mean, largest = record["iterations_mean"], record["iterations_max"]
     return Series(
-        key=case.case_id, scenario=scenario, t=record["t"], w0=record["w0"], P=record["P"], z=record["z"],
+        key=case.case_id, scenario=scenario, t=record["t"], w0=record["w0"][0], P=record["P"][0], z=record["z"][0],
         w=record["w"], wall_s=float(record["wall_s"]), iterations_mean=float(mean), iterations_max=int(largest),
         flagged=int(record["flagged_steps"]),
     )

@@ -64,7 +64,7 @@ def _time_fmu(series: Series) -> dict[str, float]:
     run_scenario(s, backend="direct")  # timed alone, like the FMU run (the pool's runs share the cores)
     direct = time.perf_counter() - start
     r = run.result
-    diff = max(float(np.max(np.abs(r.w0 - series.w0))), float(np.max(np.abs(r.P - series.P))) * s.w_static / s.P0)
+    diff = max(float(np.max(np.abs(r.w0[0] - series.w0))), float(np.max(np.abs(r.P[0] - series.P))) * s.w_static / s.P0)
     return {"fmu_total_s": total, "fmu_loop_s": float(r.wall_s), "direct_s": direct, "direct_pool_loop_s": series.wall_s,
             "steps": int(r.t.size - 1), "step_s": s.step, "fmu_vs_direct_max_abs_diff_bar": diff / s.w_static}
 

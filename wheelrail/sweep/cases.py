@@ -21,7 +21,7 @@ METRIC_KEYS = (
     "w0_bar_max", "P_max", "P_min", "contact_loss_s", "iterations_mean", "iterations_max",
     "steps", "flagged_steps", "wall_s",
 )
-#: Time series a series record carries (SI units; w is n_dofs x n_points).
+#: Time series a series record carries (SI units; w0, P, z are n_contacts x n_points, w n_dofs x n_points).
 SERIES_KEYS = ("t", "w0", "P", "z", "w")
 
 

@@ -16,10 +16,10 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ...errors import ConvergenceError, ScenarioError
-from ..master import MEMORY_FRACTION, physical_memory, result_bytes
+from ..master import MEMORY_FRACTION, SimulationResult, physical_memory, result_bytes
 from .loop import ALL, BatchConfig, BatchLoop, StepOutcome
 from .pair import BatchCases, BatchPair
-from .record import BatchSeries, Recorder
+from .record import Recorder
 
 log = logging.getLogger(__name__)
 
@@ -48,12 +48,13 @@ class BatchPlan:
 @dataclass
 class BatchResult:
     """Per case (arrays over the case axis, host memory): the running metrics of
-    :meth:`Recorder.metrics`, each case's error (None when it ran to the end), the series
-    of the selected cases, and the wall time of the whole batch [s]."""
+    :meth:`Recorder.metrics`, each case's error (None when it ran to the end), the full
+    results of the selected cases (in the order asked for; wall time and status not yet
+    set), and the wall time of the whole batch [s]."""
 
     metrics: dict[str, np.ndarray]
     errors: list[ConvergenceError | None]
-    series: BatchSeries
+    series: list[SimulationResult]
     wall_s: float
     n_steps: int
     warnings: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
@@ -118,7 +119,7 @@ def run_lockstep(
     warned = metrics["flagged"] > 0
     for i in np.nonzero(warned & np.array([e is None for e in errors]))[0]:
         log.warning("case %d of the batch: %d coupling steps not converged", i, int(metrics["flagged"][i]))
-    return BatchResult(metrics, errors, rec.series, wall, plan.n_steps, warned)
+    return BatchResult(metrics, errors, rec.results, wall, plan.n_steps, warned)
 
 
 def _indices(xp: Any, alive: Any) -> Any:

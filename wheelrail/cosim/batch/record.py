@@ -8,30 +8,18 @@ in time order), the iteration counts of the steps and the flagged points.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
 from typing import Any, Sequence
 
 import numpy as np
 
-
-@dataclass
-class BatchSeries:
-    """Full series of the selected cases (rows in ``cases`` order): w0, z, u_rail, P
-    (n_sel x n_points) [m, N]; w (n_sel x N x n_points) [m]; iterations; flagged."""
-
-    cases: np.ndarray
-    w0: np.ndarray
-    z: np.ndarray
-    u_rail: np.ndarray
-    P: np.ndarray
-    w: np.ndarray
-    iterations: np.ndarray
-    flagged: np.ndarray
+from ..master import SimulationResult
 
 
 class Recorder:
-    """Running metrics of B cases over the points 0..n of the time grid ``t``, and series
-    of the cases ``series`` (indices)."""
+    """Running metrics of B cases over the points 0..n of the time grid ``t``, and the full
+    series of the cases ``series`` (indices): :attr:`results`, one SimulationResult each (one
+    contact), recorded in place (its wall time and status are the caller's to fill in)."""
 
     def __init__(self, B: int, t: np.ndarray, n_dofs: int, series: Sequence[int] = (), xp: Any = np) -> None:
         self.xp, self.t_host = xp, np.asarray(t)
@@ -45,10 +33,12 @@ class Recorder:
         self.it_max = xp.zeros(B, dtype=np.int64)
         self.flagged = xp.zeros(B, dtype=np.int64)
         sel = np.asarray(series, dtype=np.intp)
-        self.series = BatchSeries(
-            sel, *(np.empty((sel.size, n)) for _ in range(4)), np.empty((sel.size, n_dofs, n)),
-            np.zeros((sel.size, n), dtype=int), np.zeros((sel.size, n), dtype=bool),
-        )
+        # the selected cases side by side: (w0, z, u_rail, P) x case x 1 contact x point, w, iterations, flags
+        contact, w = np.empty((4, sel.size, 1, n)), np.empty((sel.size, n_dofs, n))
+        iterations, flagged = np.zeros((sel.size, n), dtype=int), np.zeros((sel.size, n), dtype=bool)
+        self._series = contact, w, iterations, flagged
+        self.results = [SimulationResult(self.t_host, *contact[:, j], w[j], iterations[j], flagged[j], math.nan)
+                        for j in range(sel.size)]
         self._sel = xp.asarray(sel)
 
     def point(self, k: int, alive: Any, w0: Any, z: Any, u: Any, P: Any, w: Any, iterations: Any, converged: Any) -> None:
@@ -65,12 +55,12 @@ class Recorder:
             self._close(alive & ~off & (self.run_start >= 0), k - 1)
             self.run_start = where(off & (self.run_start < 0), k, self.run_start)
         if self._sel.size:
-            s, sel = self.series, self._sel
-            for name, values in (("w0", w0), ("z", z), ("u_rail", u), ("P", P)):
-                getattr(s, name)[:, k] = _host(xp, values[sel])
-            s.w[:, :, k] = _host(xp, w[sel])
-            s.iterations[:, k] = _host(xp, iterations[sel])
-            s.flagged[:, k] = ~_host(xp, converged[sel])
+            (contact, w_all, its, flags), sel = self._series, self._sel
+            for row, values in enumerate((w0, z, u, P)):  # SimulationResult's order
+                contact[row, :, 0, k] = _host(xp, values[sel])
+            w_all[:, :, k] = _host(xp, w[sel])
+            its[:, k] = _host(xp, iterations[sel])
+            flags[:, k] = ~_host(xp, converged[sel])
 
     def _close(self, ending: Any, k_end: int) -> None:
         """End the contact-loss intervals of ``ending`` at point k_end."""

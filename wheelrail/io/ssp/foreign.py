@@ -25,9 +25,11 @@ import zipfile
 from pathlib import Path
 from typing import Any, Mapping
 
+from ...cosim.interface import FORCE, RAIL, base_name, force_names, rail_names
 from ...errors import ScenarioError
 from ...model.build_record import BuildRecord
 from ...model.fmu_parameters import TRACK, VEHICLE
+from ...model.fmu_variables import CONTACT_QUANTITIES
 from ...model.scenario import Scenario
 from ...model.vehicle_fmu import MAP_KEY, PARAMETERS_KEY
 
@@ -49,22 +51,15 @@ def _interface(scenario: Scenario) -> Any:
                                        scenario.vehicle_fmu_parameters)
 
 
-def _names(n: int) -> list[tuple[str, str, str]]:
-    """(wheelrail's force, the track's force input, the track's rail output) per contact."""
-    if n == 1:
-        return [("P", "P", "u_rail")]
-    return [(f"P[{i}]", f"P[{i}]", f"u_rail[{i}]") for i in range(1, n + 1)]
-
-
 def links(scenario: Scenario) -> list[tuple[str, str, str, str, float, float]]:
     """(start, connector, end, connector, factor, offset) of every connection: their force to
     Track's P (P = scale F + shift) and Track's u_rail to their input (theirs = (u - shift) / scale)."""
     fi = _interface(scenario)
     out = []
-    for P, track_P, track_u in _names(scenario.n_contacts):
-        force, rail = fi.variables[P], fi.variables[track_u]
-        out.append((VEHICLE, force.theirs, TRACK, track_P, force.scale, force.shift))
-        out.append((TRACK, track_u, VEHICLE, rail.theirs, 1.0 / rail.scale, -rail.shift / rail.scale))
+    for P, u in zip(force_names(scenario.n_contacts), rail_names(scenario.n_contacts)):  # the same names on both sides
+        force, rail = fi.variables[P], fi.variables[u]
+        out.append((VEHICLE, force.theirs, TRACK, P, force.scale, force.shift))
+        out.append((TRACK, u, VEHICLE, rail.theirs, 1.0 / rail.scale, -rail.shift / rail.scale))
     return out
 
 
@@ -165,8 +160,9 @@ def vehicle_fmu_keys(
     variables = {v.name: v for v in md.modelVariables}
     vmap = dict(annotation.get(MAP_KEY) or {})
     forces, rails = [], []
-    for _, track_P, track_u in _names(n_contacts):
-        for role, track_var, si, bucket in ((TRACK, track_P, "N", forces), (VEHICLE, track_u, "m", rails)):
+    (si_P, _), (si_u, _) = CONTACT_QUANTITIES[FORCE], CONTACT_QUANTITIES[RAIL]
+    for track_P, track_u in zip(force_names(n_contacts), rail_names(n_contacts)):
+        for role, track_var, si, bucket in ((TRACK, track_P, si_P, forces), (VEHICLE, track_u, si_u, rails)):
             if (role, track_var) not in found:
                 raise ScenarioError(f"the SSP does not connect the vehicle FMU to Track.{track_var}")
             theirs, factor, offset = found[(role, track_var)]
@@ -183,7 +179,7 @@ def vehicle_fmu_keys(
                                     f"(factor {factor:g}, offset {offset:g}) is not a sign flip of its unit {var.unit!r}")
             bucket.append({"name": theirs, "sign": 1 if sign > 0 else -1})
     for key in list(vmap):
-        if key in ("P", "u_rail") or re.fullmatch(r"(P|u_rail)\[\d+\]", key):
+        if base_name(key) in (FORCE, RAIL):
             del vmap[key]
-    vmap.update(P=forces if n_contacts > 1 else forces[0], u_rail=rails if n_contacts > 1 else rails[0])
+    vmap.update({FORCE: forces if n_contacts > 1 else forces[0], RAIL: rails if n_contacts > 1 else rails[0]})
     return {"vehicle_fmu": str(stored), MAP_KEY: vmap, PARAMETERS_KEY: dict(values)}

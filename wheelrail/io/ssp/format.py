@@ -5,13 +5,13 @@ Shared by the export (:mod:`wheelrail.io.ssp.export`) and the import (:mod:`whee
 from __future__ import annotations
 
 import io
-import re
 import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ...cosim.interface import FORCE, base_name, force_names, rail_names
 from ...errors import ScenarioError
 from ...model.fmu_parameters import TRACK, VEHICLE
 
@@ -25,23 +25,21 @@ for _prefix, _uri in (("ssd", SSD), ("ssc", SSC), ("ssv", SSV), ("osp", OSP), ("
     ET.register_namespace(_prefix, _uri)
 
 SSD_NAME = "SystemStructure.ssd"
-#: (start component, connector, end component, connector): the loop wheelrail couples (one contact).
-CONNECTIONS = ((VEHICLE, "P", TRACK, "P"), (TRACK, "u_rail", VEHICLE, "u_rail"))
-
-
 def connections(n_contacts: int = 1) -> tuple[tuple[str, str, str, str], ...]:
-    """The loop of ``n_contacts`` contacts: :data:`CONNECTIONS` for one, every P[i] and
-    u_rail[i] pair (FMI array names) for several."""
-    if n_contacts == 1:
-        return CONNECTIONS
-    return tuple(link for i in range(1, n_contacts + 1)
-                 for link in ((VEHICLE, f"P[{i}]", TRACK, f"P[{i}]"), (TRACK, f"u_rail[{i}]", VEHICLE, f"u_rail[{i}]")))
+    """(start component, connector, end component, connector) of the loop wheelrail couples:
+    Vehicle.P -> Track.P and Track.u_rail -> Vehicle.u_rail for each contact (the FMI array
+    names P[i], u_rail[i] for several)."""
+    return tuple(link for P, u in zip(force_names(n_contacts), rail_names(n_contacts))
+                 for link in ((VEHICLE, P, TRACK, P), (TRACK, u, VEHICLE, u)))
 
 
 def track_contacts(info: "FmuInfo") -> int:
     """How many contacts a Track FMU has: its inputs P (one) or P[1..n]."""
-    n = sum(1 for v in info.variables.values() if v.causality == "input" and re.fullmatch(r"P\[\d+\]", v.name))
+    n = sum(1 for v in info.variables.values()
+            if v.causality == "input" and v.name != FORCE and base_name(v.name) == FORCE)
     return n or 1
+
+
 #: Scenario keys carried by the SSP's experiment, not by the wheelrail annotation.
 EXPERIMENT_KEYS = ("step", "tend")
 
