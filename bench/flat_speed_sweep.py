@@ -31,8 +31,9 @@ def case(v: float):
     s = base.replace(v=v, step=step, tend=tend)
     r = run_scenario(s, backend="direct").result
     late = r.t >= base.flat_x0[0] / v - 1e-9
-    loss = contact_loss_intervals(r.t, r.P)
-    return s, float(r.P[late].max() / s.P0), float(r.P[late].min() / s.P0), sum(b - a for a, b in loss)
+    (P,) = r.P  # one wheel
+    loss = contact_loss_intervals(r.t, P)
+    return s, float(P[late].max() / s.P0), float(P[late].min() / s.P0), sum(b - a for a, b in loss)
 
 
 def main() -> None:

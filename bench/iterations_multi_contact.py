@@ -21,7 +21,7 @@ def main() -> None:
     for name in NAMES:
         s = builtin(name)
         r = run_scenario(s, backend="direct").result
-        P = r.P if r.P.ndim == 2 else r.P[None]
+        P = r.P  # one row per wheel
         late = r.t > 0.05
         print(f"{name:26s} {np.mean(r.iterations[1:]):5.2f} {int(r.iterations.max()):4d}  "
               f"{[round(float(p.max() / s.P0), 4) for p in P]}; {[round(float(p[late].min() / s.P0), 4) for p in P]}")
