@@ -163,7 +163,7 @@ def test_libcosim_runs_paper_fig8c_as_wheelrail_run_does(coupled_fmu):
     for i in range(3):
         assert np.max(np.abs(got[f"w[{i + 1}]"] - direct.w[i, k])) <= 1e-6 * w_scale
     for name in ("w0", "z", "u_rail"):
-        assert np.max(np.abs(got[name] - getattr(direct, name)[k])) <= 1e-6 * w_scale
+        assert np.max(np.abs(got[name] - getattr(direct, name)[0, k])) <= 1e-6 * w_scale
     # the stiff Hertz loop over the corrugation: the contact is lost and regained
     assert direct.P.min() == 0.0 and direct.P.max() > 1.4 * s.P0
     stats = cosim.observer.last_integer_values(index, [refs["steps"], refs["iterations_total"]])
