@@ -310,7 +310,8 @@ def _multi_wheel_variables(config: Mapping[str, Any], wheels: list[int]) -> tupl
     rows += [Var(f"a[{i}]", CALCULATED, FIXED, "m", f"How far wheel {i} (DOF {wheels[i - 1] + 1}, "
                  f"{config['dofs'][wheels[i - 1]]}) trails wheel 1: the vehicle's contact position",
                  float(config["positions"][i - 1])) for i in range(2, m + 1)]
-    rows += vehicle_interface(m, tuple(f"wheel {i} (DOF {d + 1}, {config['dofs'][d]})" for i, d in enumerate(wheels, 1)))
+    named = tuple(f"wheel {i} (DOF {d + 1}, {config['dofs'][d]})" for i, d in enumerate(wheels, start=1))
+    rows += vehicle_interface(m, named)
     texts = []
     for i in range(1, n + 1):
         what = config["dofs"][i - 1] + (f" (wheel {wheels.index(i - 1) + 1} in contact)" if i - 1 in wheels else "")
