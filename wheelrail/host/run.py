@@ -5,10 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from vehicle_model.vehicle import force_names
-
 from ..cosim.component import InputMode
-from ..cosim.direct import rail_names
+from ..cosim.interface import force_names, rail_names
 from ..cosim.direct import DirectSubsystem, track_component
 from ..cosim.subsystem import Subsystem
 from ..model.assemble import input_mode_for, track_setup

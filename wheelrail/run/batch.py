@@ -4,14 +4,13 @@ as ``--backend direct`` assembles it (:mod:`wheelrail.model.batch`, :mod:`wheelr
 and run by the lockstep engine (:mod:`wheelrail.cosim.batch`)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Sequence
 
-import numpy as np
 
 from ..cosim.batch.device import array_module
 from ..cosim.batch.engine import BatchResult, run_lockstep
-from ..cosim.master import SimulationResult
+from ..cosim.master import SimulationResult, run_status
 from ..model.batch import Builder, Built, assemble
 from ..model.choices import ContactLaw
 from ..model.scenario import Scenario
@@ -88,18 +87,9 @@ def _outcome(b: Built, res: BatchResult, j: int, wanted: Sequence[int]) -> CaseO
         "iterations_max": int(m["iterations_max"][j]), "steps": n, "flagged_steps": flagged,
         "wall_s": res.wall_s / len(res.errors),
     }
-    status, message = ("warning", f"{flagged} steps not converged") if flagged else ("ok", "")
-    result = _series(res, j, wanted, s, status, message) if j in wanted else None
+    status, message = run_status(flagged)
+    result = replace(res.series[list(wanted).index(j)], wall_s=metrics["wall_s"], status=status, message=message) \
+        if j in wanted else None
     return CaseOutcome(status, message, metrics, result)
 
 
-def _series(res: BatchResult, j: int, wanted: Sequence[int], s: Scenario, status: str, message: str
-            ) -> SimulationResult:
-    row = list(wanted).index(j)
-    sr = res.series
-    n = res.n_steps
-    return SimulationResult(
-        t=0.0 + s.step * np.arange(n + 1), w0=sr.w0[row].copy(), z=sr.z[row].copy(), u_rail=sr.u_rail[row].copy(),
-        P=sr.P[row].copy(), w=sr.w[row].copy(), iterations=sr.iterations[row].copy(),
-        flagged=sr.flagged[row].copy(), wall_s=res.wall_s / len(res.errors), status=status, message=message,
-    )
