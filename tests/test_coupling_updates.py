@@ -129,12 +129,11 @@ def test_bracketed_update_keeps_quasi_newton_speed_inside_the_bracket():
 _finite = st.floats(-1e6, 1e6, allow_nan=False)
 
 
-@settings(max_examples=300, deadline=None)
-@given(st.integers(2, 12).flatmap(lambda n: st.tuples(*[st.lists(s, min_size=n, max_size=n) for s in (
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 12).flatmap(lambda n: st.tuples(*[st.lists(s, min_size=n, max_size=n) for s in (
     _finite, _finite, st.floats(1e-12, 10.0))])), st.floats(1e-14, 1e-2))
-def test_convergence_measure_of_a_few_values_is_the_array_formula_to_the_bit(values, rtol):
-    """The plain-float path for a few wheels does the array formula's IEEE operations in the
-    same order, so it gives the same bits (not merely close ones)."""
+def test_convergence_measure_is_the_largest_ratio_of_the_values(values, rtol):
+    """residual = max_i |new_i - old_i| / (atol_i + rtol |new_i|), converged when <= 1."""
     from wheelrail.cosim.coupling.convergence import ConvergenceMeasure
 
     new, old, atol = (np.array(v) for v in values)
@@ -143,31 +142,52 @@ def test_convergence_measure_of_a_few_values_is_the_array_formula_to_the_bit(val
     assert ratio == want and ok == (want <= 1.0)
 
 
-@settings(max_examples=60, deadline=None)
-@given(st.integers(2, 6), st.integers(0, 2**32 - 1), st.integers(0, 3))
-def test_iqn_ils_of_a_few_values_in_floats_follows_the_array_path(n, seed, reuse):
-    """IQN-ILS computes in plain floats up to SMALL interface values (a few wheels). On random
-    linear loops x = b - G x over several steps (secants reused), every proposal agrees with
-    the array path to rounding: 1e-9 of the proposal's size (a few ulps of each dot product,
-    amplified by the conditioning of the filtered least squares, which the QR filter bounds
-    at 1/filter_eps = 1e6). Measured: identical bits in 5400 proposals of 300 such loops."""
-    import wheelrail.cosim.coupling.updates as updates
+@pytest.mark.parametrize("where", [0, 1, 2])
+def test_convergence_measure_of_a_nan_value_is_not_converged(where):
+    from wheelrail.cosim.coupling.convergence import ConvergenceMeasure
 
-    rng = np.random.default_rng(seed)
-    G = np.eye(n) * 50.0 + rng.normal(0.0, 5.0, (n, n))  # a stiff loop, like Hertz on the track
-    small, array = IQNILS(reuse=reuse), IQNILS(reuse=reuse)
-    for step in range(3):
-        b = rng.normal(1.0, 0.2, n)
-        small.begin_step()
-        array.begin_step()
-        x = rng.normal(0.0, 0.1, n)
-        for _ in range(6):
-            xt = b - G @ x
-            got = small.update(x, xt)
-            saved, updates.SMALL = updates.SMALL, 0
-            try:
-                want = array.update(x, xt)
-            finally:
-                updates.SMALL = saved
-            assert np.max(np.abs(got - want)) <= 1e-9 * max(1.0, float(np.max(np.abs(want))))
-            x = want
+    new = np.array([1.0, 2.0, 3.0])
+    new[where] = np.nan
+    ratio, ok = ConvergenceMeasure(1e-10, (1e-6,) * 3).measure(np.ones(3), new)
+    assert np.isnan(ratio) and not ok
+
+
+def test_iqn_ils_qr_filter_drops_a_column_collinear_with_a_newer_one():
+    """Columns newest first: v1 = (1, 0), then v2 = (1, 1e-9) adds a new direction of 1e-9 of
+    its norm, below filter_eps: dropped, so its (huge) image w2 takes no part; a = -r . v1."""
+    import math
+
+    from wheelrail.cosim.coupling.updates import secant_proposal, unit
+
+    def column(v, w):
+        norm = math.sqrt(v[0] ** 2 + v[1] ** 2)
+        return v, w, norm, unit(v, norm)
+
+    cols = [column([1.0, 0.0], [2.0, 3.0]), column([1.0, 1e-9], [1e12, 1e12])]
+    x_tilde, r = [10.0, 20.0], [0.5, 0.25]
+    got = secant_proposal(x_tilde, [-b for b in r], cols, 1e-6, math.sqrt)
+    assert got == [10.0 - 0.5 * 2.0, 20.0 - 0.5 * 3.0]
+    kept = secant_proposal(x_tilde, [-b for b in r], cols, 1e-10, math.sqrt)  # a finer filter keeps it
+    assert abs(kept[0]) > 1e12
+
+
+def test_iqn_ils_reuse_solves_the_next_step_of_a_linear_loop_at_once():
+    """n = 3 values: a step of the linear loop x = b - G x learns G's n secants; the next
+    step (same G, new b) is solved by its first update with the reused columns."""
+    rng = np.random.default_rng(7)
+    n = 3
+    G = np.eye(n) * 50.0 + rng.normal(0.0, 5.0, (n, n))
+    upd = IQNILS(reuse=1, omega0=0.01)
+    b = rng.normal(1.0, 0.2, n)
+    iterate(upd, lambda x: b - G @ x, np.zeros(n))
+    b2 = rng.normal(1.0, 0.2, n)
+    xs2 = np.linalg.solve(np.eye(n) + G, b2)
+    x, k, _ = iterate(upd, lambda x: b2 - G @ x, xs2 + 1e-3)
+    np.testing.assert_allclose(x, xs2, rtol=1e-9)
+    assert k == 2
+
+
+@pytest.mark.parametrize("bad", [-0.1, 1.0, 2.0])
+def test_iqn_ils_filter_is_validated(bad):
+    with pytest.raises(ValueError, match="filter_eps"):
+        IQNILS(filter_eps=bad)

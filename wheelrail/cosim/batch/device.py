@@ -31,6 +31,11 @@ def array_module(device: str = "cpu") -> Any:
     return cupy
 
 
+def to_host(xp: Any, a: Any) -> Any:
+    """``a`` in host memory: a numpy copy of a CuPy array, anything else as it is."""
+    return a.get() if xp is not np and hasattr(a, "get") else a
+
+
 def gpu_available() -> bool:
     """Whether ``--device gpu`` would run here."""
     try:

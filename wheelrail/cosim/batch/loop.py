@@ -16,6 +16,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ..coupling.config import CouplingConfig, CouplingMode, OnNonConvergence, Ordering, UpdateKind
+from ..coupling.convergence import residual_ratio
+from .device import to_host
 from .updates import BatchAitken, BatchBracketed, BatchFixedPoint, BatchIQNILS, BatchRelaxation, BatchUpdate
 
 #: F(x) for the cases ``idx``: evaluate(x, idx) -> x_tilde.
@@ -133,7 +135,7 @@ class BatchLoop:
         with np.errstate(all="ignore"):
             for k in range(1, self.max_global + 1):
                 x_t = evaluate(x, idx)
-                ratio = xp.abs(x_t - x) / (self.atol[idx] + self.rtol[idx] * xp.abs(x_t))
+                ratio = residual_ratio(x, x_t, self.atol[idx], self.rtol[idx])
                 residuals.append((idx, ratio))
                 iterations[idx] = k
                 ok = ratio <= 1.0
@@ -171,7 +173,7 @@ class BatchLoop:
 
     def _failures(self, cases: Any, residuals: list) -> list[tuple[int, list[float]]]:
         out = []
-        for case in np.asarray(_host(self.xp, cases)).tolist():
+        for case in np.asarray(to_host(self.xp, cases)).tolist():
             hist = []
             for idx, ratio in residuals:
                 pos = _position(self.xp, idx, case)
@@ -192,9 +194,5 @@ def _position(xp: Any, idx: Any, case: int) -> int | None:
     """Where case ``case`` sits in ``idx`` (None if it is not there)."""
     if isinstance(idx, slice):
         return case
-    hit = np.nonzero(np.asarray(_host(xp, idx)) == case)[0]
+    hit = np.nonzero(np.asarray(to_host(xp, idx)) == case)[0]
     return int(hit[0]) if hit.size else None
-
-
-def _host(xp: Any, a: Any) -> Any:
-    return a.get() if hasattr(a, "get") and xp is not np else a

@@ -20,6 +20,7 @@ from vehicle_model.linear import LinearVehicle
 from vehicle_model.newmark import initial_state
 from vehicle_model.params import ContactParams, InitialState
 
+from .device import to_host
 from .loop import ALL
 
 
@@ -78,10 +79,10 @@ class BatchPair:
         w0 = c.track.deflection(c.track.initial(x, idx), idx) if self.dynamic else c.track.deflection(x, idx)
         u = w0 + self.z[idx]
         P = c.contact.force(-u, idx)
-        cases = np.arange(c.B)[idx] if isinstance(idx, slice) else np.asarray(_host(self.xp, idx))
+        cases = np.arange(c.B)[idx] if isinstance(idx, slice) else np.asarray(to_host(self.xp, idx))
         static = self.static[cases]
         if static.any():
-            u_host = np.asarray(_host(self.xp, u))
+            u_host = np.asarray(to_host(self.xp, u))
             values = [initial_state(c.vehicles[i], c.contacts[i], InitialState.STATIC, float(u_host[j])).P
                       for j, i in zip(np.nonzero(static)[0], cases[static])]
             P[self.xp.asarray(np.nonzero(static)[0])] = self.xp.asarray(np.array(values))
@@ -93,9 +94,9 @@ class BatchPair:
         c, xp = self.cases, self.xp
         if self.dynamic:
             self.r = c.track.initial(self.last_x, ALL)
-        u = np.asarray(_host(xp, self.last_u))
+        u = np.asarray(to_host(xp, self.last_u))
         X = np.zeros((c.B, 3 * c.n_dofs))
-        cases = np.arange(c.B)[alive] if isinstance(alive, slice) else np.asarray(_host(xp, alive))
+        cases = np.arange(c.B)[alive] if isinstance(alive, slice) else np.asarray(to_host(xp, alive))
         for i in cases:
             X[i] = initial_state(c.vehicles[i], c.contacts[i], c.initial[i], float(u[i])).X
         self.X = xp.asarray(X)
@@ -135,7 +136,3 @@ class BatchPair:
     def w(self) -> Any:
         """Vehicle displacements w[1..N] [m] of every case (B, N)."""
         return self.X[:, : self.cases.n_dofs]
-
-
-def _host(xp: Any, a: Any) -> Any:
-    return a.get() if xp is not np and hasattr(a, "get") else a

@@ -13,6 +13,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from .device import to_host as _host
+
 
 @dataclass
 class BatchSeries:
@@ -94,7 +96,3 @@ class Recorder:
         out = {"w0_max": self.w0_max, "P_max": self.P_max, "P_min": self.P_min, "contact_loss_s": loss,
                "iterations_sum": self.it_sum, "iterations_max": self.it_max, "flagged": self.flagged}
         return {k: np.asarray(_host(xp, v)) for k, v in out.items()}
-
-
-def _host(xp: Any, a: Any) -> Any:
-    return a.get() if xp is not np and hasattr(a, "get") else a

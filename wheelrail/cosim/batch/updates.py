@@ -4,14 +4,17 @@ Each class is its single-case counterpart in :mod:`wheelrail.cosim.coupling.upda
 (:class:`~wheelrail.cosim.coupling.updates.IQNILS` with one interface value, Aitken,
 constant relaxation, the plain fixed point and the :class:`~wheelrail.cosim.coupling.safeguards.Bracket`
 safeguard) with its state held as arrays over the case axis.  ``idx`` selects the cases a
-call is about (an index array, or ``slice(None)`` for all); every formula is the scalar one,
-in the same order, so each case follows exactly the iterates it would follow alone.
+call is about (an index array, or ``slice(None)`` for all).  The updates call the formula
+functions of :mod:`wheelrail.cosim.coupling.updates` with arrays over the cases where the
+single case has floats, so each case follows exactly the iterates it would follow alone.
 """
 from __future__ import annotations
 
 from typing import Any
 
 import numpy as np
+
+from ..coupling.updates import FILTER_EPS, aitken_factor, relaxation, secant_column, secant_proposal, unit
 
 
 class BatchUpdate:
@@ -42,7 +45,7 @@ class BatchRelaxation(BatchUpdate):
         self.omega = xp.asarray(omega, dtype=float)
 
     def update(self, idx: Any, x: Any, x_tilde: Any) -> Any:
-        return x + self.omega[idx] * (x_tilde - x)
+        return relaxation(x, x_tilde - x, self.omega[idx])
 
 
 class BatchAitken(BatchUpdate):
@@ -65,16 +68,16 @@ class BatchAitken(BatchUpdate):
         r_prev, omega = self.r_prev[idx], self.omega[idx]
         dr = r - r_prev
         denom = dr * dr
-        new = xp.clip((-omega) * (r_prev * dr) / denom, -self.omega_max, self.omega_max)
-        new = xp.where(new == 0.0, self.omega0[idx], new)  # `or omega0`
+        new = aitken_factor(xp, omega, r_prev * dr, denom, self.omega0[idx], self.omega_max)
         omega = xp.where(self.has_prev[idx] & (denom > 0.0), new, omega)
         self.omega[idx], self.r_prev[idx], self.has_prev[idx] = omega, r, True
-        return x + omega * r
+        return relaxation(x, r, omega)
 
 
 class BatchIQNILS(BatchUpdate):
-    """IQN-ILS with one interface value: the newest secant column (dv, dw) alone (the QR
-    filter keeps no other), from this step or, with ``reuse`` > 0, the last step that made one."""
+    """IQN-ILS with one interface value per case.  Its QR filter keeps only the newest
+    secant column (v, w), from this step or, with ``reuse`` > 0, the last step that made
+    one, so each case holds that column alone."""
 
     def __init__(self, B: int, omega0: Any, reuse: Any, xp: Any = np) -> None:
         super().__init__(B, xp)
@@ -82,7 +85,7 @@ class BatchIQNILS(BatchUpdate):
         self.no_reuse = xp.asarray(np.asarray(reuse) == 0)
         self.r_last, self.xt_last = xp.zeros(B), xp.zeros(B)
         self.has_last = xp.zeros(B, dtype=bool)
-        self.v, self.w = xp.zeros(B), xp.zeros(B)
+        self.v, self.w, self.v_norm = xp.zeros(B), xp.zeros(B), xp.zeros(B)
         self.has_col = xp.zeros(B, dtype=bool)
 
     def begin_step(self, idx: Any) -> None:
@@ -90,16 +93,17 @@ class BatchIQNILS(BatchUpdate):
         self.has_col[idx] &= ~self.no_reuse[idx]
 
     def update(self, idx: Any, x: Any, x_tilde: Any) -> Any:
-        xp = self.xp
+        xp, where = self.xp, self.xp.where
         r = x_tilde - x
-        dv = r - self.r_last[idx]
-        add = self.has_last[idx] & (dv != 0.0)
-        v = xp.where(add, dv, self.v[idx])
-        w = xp.where(add, x_tilde - self.xt_last[idx], self.w[idx])
+        (dv,), (dw,), dv_norm, kept = secant_column([r], [self.r_last[idx]], [x_tilde], [self.xt_last[idx]], xp.sqrt)
+        add = self.has_last[idx] & kept
+        v, w = where(add, dv, self.v[idx]), where(add, dw, self.w[idx])
+        v_norm = where(add, dv_norm, self.v_norm[idx])
         has = self.has_col[idx] | add
-        self.v[idx], self.w[idx], self.has_col[idx] = v, w, has
+        self.v[idx], self.w[idx], self.v_norm[idx], self.has_col[idx] = v, w, v_norm, has
         self.r_last[idx], self.xt_last[idx], self.has_last[idx] = r, x_tilde, True
-        return xp.where(has, x_tilde - w * (r / v), x + self.omega0[idx] * r)
+        (proposal,) = secant_proposal([x_tilde], [-r], [([v], [w], v_norm, unit([v], v_norm))], FILTER_EPS, xp.sqrt)
+        return where(has, proposal, relaxation(x, r, self.omega0[idx]))
 
 
 class BatchBracket:

@@ -2,8 +2,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+
+
+def residual_ratio(old: Any, new: Any, atol: Any, rtol: Any) -> Any:
+    """|x_new - x_old| / (atol + rtol |x_new|) of one interface value: <= 1 means converged.
+    A float, or an array over a case axis (:mod:`wheelrail.cosim.batch.loop` calls it too)."""
+    return abs(new - old) / (atol + rtol * abs(new))
 
 
 @dataclass(frozen=True)
@@ -12,28 +19,18 @@ class ConvergenceMeasure:
 
     rtol  relative tolerance (-)
     atol  absolute tolerance per interface value, in that value's unit (the paper's eps)
-    The returned residual is max_i |x_new - x_old|_i / (atol_i + rtol*|x_new|_i): <= 1 means
-    converged.
+    The returned residual is the largest :func:`residual_ratio` over the values (NaN if any is NaN):
+    <= 1 means converged.  It computes in plain floats: the interface values are a few (one
+    or two per wheel), where numpy's cost per call exceeds the arithmetic.
     """
 
     rtol: float
     atol: tuple[float, ...]
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_atol", np.asarray(self.atol, dtype=float))
-
     def measure(self, old: np.ndarray, new: np.ndarray) -> tuple[float, bool]:
-        if new.size == 1:
-            n = float(new[0])
-            ratio = abs(n - float(old[0])) / (self.atol[0] + self.rtol * abs(n))
-            return ratio, ratio <= 1.0
-        if new.size <= 8:  # a few wheels: plain floats (the same IEEE operations, the same bits)
-            rtol, ratio = self.rtol, None
-            for a, b, at in zip(new.tolist(), old.tolist(), self.atol):
-                r = abs(a - b) / (at + rtol * abs(a))
-                if ratio is None or r > ratio:  # max() of them, a NaN where max() would keep it
-                    ratio = r
-            return ratio, ratio <= 1.0
-        bound = self._atol + self.rtol * np.abs(new)
-        ratio = float(np.max(np.abs(new - old) / bound))
-        return ratio, ratio <= 1.0
+        rtol, worst = self.rtol, 0.0
+        for a, b, at in zip(old.tolist(), new.tolist(), self.atol):
+            r = residual_ratio(a, b, at, rtol)
+            if r > worst or r != r:  # the largest; a NaN stays (nothing compares greater)
+                worst = r
+        return worst, worst <= 1.0
