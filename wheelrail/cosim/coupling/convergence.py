@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import isnan
 from typing import Any
 
 import numpy as np
@@ -31,6 +32,6 @@ class ConvergenceMeasure:
         rtol, worst = self.rtol, 0.0
         for a, b, at in zip(old.tolist(), new.tolist(), self.atol):
             r = residual_ratio(a, b, at, rtol)
-            if r > worst or r != r:  # the largest; a NaN stays (nothing compares greater)
+            if r > worst or isnan(r):  # the largest; a NaN stays (nothing compares greater)
                 worst = r
         return worst, worst <= 1.0

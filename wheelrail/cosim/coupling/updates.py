@@ -14,8 +14,9 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections import deque
+from collections.abc import Callable, Iterable, Sequence
 from operator import neg, sub
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any
 
 import numpy as np
 
