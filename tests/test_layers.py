@@ -8,6 +8,7 @@ functions and TYPE_CHECKING imports count: grimp reads every import statement).
 """
 from __future__ import annotations
 
+import logging
 import sys
 from pathlib import Path
 
@@ -28,7 +29,15 @@ def graph():
 
 
 def test_layer_contracts_are_kept(capsys):
-    code = importlinter_cli.lint_imports(config_filename=str(ROOT / "pyproject.toml"), no_cache=True)
+    # import-linter configures logging with disable_existing_loggers: the package's loggers that
+    # exist already would stay disabled for the tests after this one (their caplog sees nothing)
+    before = {name: lg.disabled for name, lg in logging.Logger.manager.loggerDict.items()
+              if isinstance(lg, logging.Logger)}
+    try:
+        code = importlinter_cli.lint_imports(config_filename=str(ROOT / "pyproject.toml"), no_cache=True)
+    finally:
+        for name, disabled in before.items():
+            logging.getLogger(name).disabled = disabled
     out = capsys.readouterr().out
     assert code == 0, out
 
