@@ -11,8 +11,15 @@
 #define fmi2TypesPlatform "default"
 #define fmi2Version "2.0"
 
-/* Only the fmi2 functions leave the library: everything else is hidden (-fvisibility=hidden). */
+/* Only the fmi2 functions leave the library: everything else is hidden (-fvisibility=hidden).
+ * A build may define FMI2_Export itself (e.g. __declspec(dllexport) on Windows). */
+#ifndef FMI2_Export
+#if defined(_WIN32)
+#define FMI2_Export __declspec(dllexport)
+#else
 #define FMI2_Export __attribute__((visibility("default")))
+#endif
+#endif
 
 typedef void *fmi2Component;
 typedef void *fmi2ComponentEnvironment;

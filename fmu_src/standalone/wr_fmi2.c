@@ -1,0 +1,662 @@
+/*
+ * The FMI 2.0 co-simulation layer of wheelrail's standalone FMUs, around one model
+ * (wr_model: initial / advance / outputs of a flat state of doubles).
+ *
+ * Input semantics (parameter input_mode), as wheelrail.cosim.component.SampledComponent:
+ *   "sample" (standard FMI): the input set at communication point t is the value at t; the
+ *     step that ends at t stays pending until the next doStep, and reading outputs after
+ *     setting the input re-runs it with that end value (direct feedthrough);
+ *   "step-end": the input set before doStep(t, h) is the value at t + h; outputs change
+ *     only in doStep (for masters that iterate whole steps with rollback).
+ * Statuses (docs/fmus.md): an invalid parameter is fmi2Error with a log message; a call out of
+ * order is fmi2Error; a non-finite input, or a step whose outputs would not be finite, is
+ * fmi2Discard (the FMU stays at t); every refusal is logged through the FMI logger.
+ * The instance's dynamic data is one block of bytes without pointers, so an FMU state is a
+ * copy of it and its serialisation those bytes behind a header.  No global mutable state.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "wr_fmu.h"
+
+enum { PH_INSTANTIATED, PH_INIT, PH_RUN, PH_TERMINATED, PH_ERROR };
+enum { MODE_SAMPLE, MODE_STEP_END };
+
+/* Relative and absolute slack of the doStep time check (the host's round-off of t). */
+#define TIME_RTOL 1e-9
+#define TIME_ATOL 1e-12
+/* Serialised state: magic, format version, the block's size. */
+#define STATE_MAGIC 0x57525354u /* "WRST" */
+#define STATE_VERSION 1u
+#define MAX_INPUTS 8
+
+typedef struct {
+    int phase, has_time, has_accepted, has_pending, has_step, mode;
+    double time, step_t_end, step_h;
+} Head;
+
+typedef struct {
+    char *name;
+    fmi2CallbackLogger logger;
+    fmi2ComponentEnvironment env;
+    int logging;
+    void *work;
+    int n_state, n_in, n_out;
+    int in_index[MAX_INPUTS];
+    int *out_index;
+    size_t dyn_size;
+    unsigned char *dyn, *backup; /* Head, values[n_vars], accepted[n_state], pending[n_state] */
+    Head *head;
+    double *values, *accepted, *pending, *scratch, *out;
+    char msg[WR_MSG];
+} Instance;
+
+typedef struct {
+    unsigned magic, version;
+    size_t size;
+} StateHeader;
+
+int wr_index(const char *name) {
+    for (int i = 0; i < wr_n_vars; i++)
+        if (strcmp(wr_vars[i].name, name) == 0) return i;
+    return -1;
+}
+
+/* -- logging ------------------------------------------------------------------------ */
+static void say(Instance *in, fmi2Status status, const char *fmt, ...) {
+    char text[WR_MSG + 256];
+    va_list ap;
+    if (!in->logger || (status == fmi2OK && !in->logging)) return;
+    va_start(ap, fmt);
+    vsnprintf(text, sizeof text, fmt, ap);
+    va_end(ap);
+    for (char *p = text; *p; p++)
+        if (*p == '%') *p = '#'; /* the logger takes the message as a format */
+    in->logger(in->env, in->name, status, status >= fmi2Error ? "logStatusError" : "logAll", text);
+}
+
+static fmi2Status refuse(Instance *in, fmi2Status status, const char *fmt, const char *arg) {
+    say(in, status, fmt, arg);
+    return status;
+}
+
+/* -- component semantics ------------------------------------------------------------ */
+static WrModelArgs args(Instance *in) {
+    WrModelArgs m;
+    m.values = in->values;
+    m.work = in->work;
+    return m;
+}
+
+static void input_values(Instance *in, double *u) {
+    for (int i = 0; i < in->n_in; i++) u[i] = in->values[in->in_index[i]];
+}
+
+/* The state at the current communication point (NULL with in->msg on failure). */
+static const double *current(Instance *in, int *code) {
+    Head *h = in->head;
+    WrModelArgs m = args(in);
+    double u[MAX_INPUTS];
+    *code = WR_OK;
+    if (h->mode == MODE_STEP_END && h->has_accepted) return in->accepted;
+    if (!h->has_pending) {
+        input_values(in, u);
+        if (!h->has_accepted)
+            *code = wr_model.initial(&m, u, in->pending, in->msg);
+        else
+            *code = wr_model.advance(&m, in->accepted, u, h->step_t_end, h->step_h, in->pending, in->msg);
+        if (*code != WR_OK) return NULL;
+        h->has_pending = 1;
+    }
+    return in->pending;
+}
+
+static int read_mode(Instance *in) {
+    int i = wr_index("input_mode");
+    return i >= 0 && (int)in->values[i] == 1 ? MODE_STEP_END : MODE_SAMPLE;
+}
+
+static void reset_values(Instance *in) {
+    memset(in->dyn, 0, in->dyn_size);
+    for (int i = 0; i < wr_n_vars; i++) in->values[i] = wr_vars[i].start;
+    in->head->phase = PH_INSTANTIATED;
+}
+
+/* -- instantiation ---------------------------------------------------------------------- */
+FMI2_Export const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+FMI2_Export const char *fmi2GetVersion(void) { return fmi2Version; }
+
+FMI2_Export fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
+                                          const fmi2CallbackFunctions *cb, fmi2Boolean visible,
+                                          fmi2Boolean logging) {
+    Instance probe;
+    (void)resources;
+    (void)visible;
+    memset(&probe, 0, sizeof probe);
+    probe.name = (char *)(name ? name : "?");
+    probe.logger = cb ? cb->logger : NULL;
+    probe.env = cb ? cb->componentEnvironment : NULL;
+    if (type != fmi2CoSimulation) {
+        say(&probe, fmi2Error, "fmi2Instantiate: this FMU is for co-simulation only");
+        return NULL;
+    }
+    if (!guid || strcmp(guid, wr_guid) != 0) {
+        say(&probe, fmi2Error, "fmi2Instantiate: GUID %s does not match this FMU's %s", guid ? guid : "(null)",
+            wr_guid);
+        return NULL;
+    }
+    Instance *in = calloc(1, sizeof *in);
+    if (!in) return NULL;
+    *in = probe;
+    in->logging = logging;
+    in->name = malloc(strlen(probe.name) + 1);
+    in->n_state = wr_model.state_size();
+    in->out_index = calloc((size_t)wr_n_vars, sizeof(int));
+    for (int i = 0; i < wr_n_vars; i++) {
+        if (wr_vars[i].causality == WR_INPUT && in->n_in < MAX_INPUTS) in->in_index[in->n_in++] = i;
+        if (wr_vars[i].causality == WR_OUTPUT && in->out_index) in->out_index[in->n_out++] = i;
+    }
+    in->dyn_size = sizeof(Head) + sizeof(double) * (size_t)(wr_n_vars + 2 * in->n_state);
+    in->dyn = calloc(1, in->dyn_size);
+    in->backup = calloc(1, in->dyn_size);
+    in->scratch = calloc((size_t)in->n_state + 1, sizeof(double));
+    in->out = calloc((size_t)wr_n_vars + 1, sizeof(double));
+    in->work = wr_model.create();
+    if (!in->name || !in->out_index || !in->dyn || !in->backup || !in->scratch || !in->out || !in->work) {
+        say(&probe, fmi2Error, "fmi2Instantiate: out of memory");
+        if (in->work) wr_model.destroy(in->work);
+        free(in->name); free(in->out_index); free(in->dyn); free(in->backup); free(in->scratch); free(in->out);
+        free(in);
+        return NULL;
+    }
+    strcpy(in->name, probe.name);
+    in->head = (Head *)(void *)in->dyn;
+    in->values = (double *)(void *)(in->dyn + sizeof(Head));
+    in->accepted = in->values + wr_n_vars;
+    in->pending = in->accepted + in->n_state;
+    reset_values(in);
+    return in;
+}
+
+FMI2_Export void fmi2FreeInstance(fmi2Component c) {
+    Instance *in = c;
+    if (!in) return;
+    wr_model.destroy(in->work);
+    free(in->name); free(in->out_index); free(in->dyn); free(in->backup); free(in->scratch); free(in->out);
+    free(in);
+}
+
+FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
+    Instance *in = c;
+    (void)n;
+    (void)cats;
+    if (!in) return fmi2Error;
+    in->logging = on;
+    return fmi2OK;
+}
+
+/* -- life cycle ------------------------------------------------------------------------- */
+static int phase_is(Instance *in, const char *call, int a, int b) {
+    if (!in) return 0;
+    if (in->head->phase == a || in->head->phase == b) return 1;
+    say(in, fmi2Error, "%s: not allowed in this state of the FMU (phase %d)", call, in->head->phase);
+    return 0;
+}
+
+FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol,
+                                           fmi2Real start, fmi2Boolean stop_defined, fmi2Real stop) {
+    Instance *in = c;
+    (void)tol_defined; (void)tol; (void)stop_defined; (void)stop;
+    if (!phase_is(in, "fmi2SetupExperiment", PH_INSTANTIATED, PH_INSTANTIATED)) return fmi2Error;
+    if (!isfinite(start)) {
+        say(in, fmi2Error, "fmi2SetupExperiment: the start time must be finite, got %g", start);
+        return fmi2Error;
+    }
+    in->head->time = start;
+    in->head->has_time = 1;
+    if (start != 0.0) {
+        say(in, fmi2Warning, "start time %g s: the wheel starts at x = 0 at t = 0", start);
+        return fmi2Warning;
+    }
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    Instance *in = c;
+    if (!phase_is(in, "fmi2EnterInitializationMode", PH_INSTANTIATED, PH_INSTANTIATED)) return fmi2Error;
+    in->head->phase = PH_INIT;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    Instance *in = c;
+    WrModelArgs m;
+    int code;
+    if (!phase_is(in, "fmi2ExitInitializationMode", PH_INIT, PH_INIT)) return fmi2Error;
+    m = args(in);
+    if (wr_model.check(&m, in->msg) != WR_OK) {
+        in->head->phase = PH_ERROR;
+        return refuse(in, fmi2Error, "invalid parameter: %s", in->msg);
+    }
+    in->head->mode = read_mode(in);
+    if (!in->head->has_time) in->head->time = 0.0, in->head->has_time = 1;
+    in->head->has_pending = 0;
+    if (in->head->mode == MODE_STEP_END) { /* the start state is fixed now */
+        if (!current(in, &code)) {
+            in->head->phase = PH_ERROR;
+            return refuse(in, fmi2Error, "initial state: %s", in->msg);
+        }
+        memcpy(in->accepted, in->pending, sizeof(double) * (size_t)in->n_state);
+        in->head->has_accepted = 1;
+        in->head->has_pending = 0;
+    }
+    in->head->phase = PH_RUN;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2Terminate(fmi2Component c) {
+    Instance *in = c;
+    if (!phase_is(in, "fmi2Terminate", PH_RUN, PH_ERROR)) return fmi2Error;
+    in->head->phase = PH_TERMINATED;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2Reset(fmi2Component c) {
+    Instance *in = c;
+    if (!in) return fmi2Error;
+    reset_values(in);
+    return fmi2OK;
+}
+
+/* -- getters ---------------------------------------------------------------------------- */
+/* Fill in->out with the outputs at the current point; 0 (and NaN outputs) if none. */
+static int compute_outputs(Instance *in) {
+    WrModelArgs m = args(in);
+    int code;
+    const double *s;
+    int phase = in->head->phase;
+    if (phase != PH_INIT && phase != PH_RUN) return 0;
+    if (phase == PH_INIT) {
+        in->head->mode = read_mode(in);
+        if (wr_model.check(&m, in->msg) != WR_OK) return 0;
+    }
+    s = current(in, &code);
+    if (!s) return 0;
+    wr_model.outputs(&m, s, in->out);
+    return 1;
+}
+
+static fmi2Status get_values(Instance *in, const char *call, const fmi2ValueReference vr[], size_t n,
+                             double *out, int want) {
+    int computed = -1;
+    if (!in) return fmi2Error;
+    if (in->head->phase == PH_ERROR && 0) return fmi2Error;
+    for (size_t k = 0; k < n; k++) {
+        if (vr[k] >= (fmi2ValueReference)wr_n_vars || wr_vars[vr[k]].type != want) {
+            say(in, fmi2Error, "%s: no variable of this type with value reference %u", call, (unsigned)vr[k]);
+            return fmi2Error;
+        }
+        const WrVar *var = &wr_vars[vr[k]];
+        if (var->causality != WR_OUTPUT) {
+            out[k] = in->values[vr[k]];
+            continue;
+        }
+        if (computed < 0) computed = compute_outputs(in);
+        int j = 0;
+        while (j < in->n_out && in->out_index[j] != (int)vr[k]) j++;
+        out[k] = computed ? in->out[j] : NAN;
+    }
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real value[]) {
+    return get_values(c, "fmi2GetReal", vr, n, value, WR_REAL);
+}
+
+static fmi2Status get_ints(Instance *in, const char *call, const fmi2ValueReference vr[], size_t n, int *value,
+                           int want) {
+    double x;
+    for (size_t k = 0; k < n; k++) {
+        fmi2Status s = get_values(in, call, vr + k, 1, &x, want);
+        if (s != fmi2OK) return s;
+        value[k] = isfinite(x) ? (int)x : 0;
+    }
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
+    return get_ints(c, "fmi2GetInteger", vr, n, v, WR_INTEGER);
+}
+
+FMI2_Export fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
+    return get_ints(c, "fmi2GetBoolean", vr, n, v, WR_BOOLEAN);
+}
+
+FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
+    Instance *in = c;
+    double x;
+    for (size_t k = 0; k < n; k++) {
+        fmi2Status s = get_values(in, "fmi2GetString", vr + k, 1, &x, WR_STRING);
+        if (s != fmi2OK) return s;
+        v[k] = wr_vars[vr[k]].choices[(int)x];
+    }
+    return fmi2OK;
+}
+
+/* -- setters ---------------------------------------------------------------------------- */
+static fmi2Status set_value(Instance *in, const char *call, fmi2ValueReference vr, double x, int want) {
+    const WrVar *var;
+    int phase = in->head->phase;
+    if (vr >= (fmi2ValueReference)wr_n_vars || wr_vars[vr].type != want) {
+        say(in, fmi2Error, "%s: no variable of this type with value reference %u", call, (unsigned)vr);
+        return fmi2Error;
+    }
+    var = &wr_vars[vr];
+    if (var->causality == WR_OUTPUT)
+        return refuse(in, fmi2Error, "`%s` is an output and cannot be set; ignored", var->name);
+    if (phase == PH_TERMINATED || phase == PH_ERROR)
+        return refuse(in, fmi2Error, "`%s` cannot be set after the FMU terminated or failed", var->name);
+    if (var->causality == WR_INPUT) {
+        in->values[vr] = x;
+        if (in->head->mode == MODE_SAMPLE || !in->head->has_accepted) in->head->has_pending = 0;
+        return fmi2OK;
+    }
+    if (var->kind == WR_BUILD && x != var->start && !(isnan(x) && isnan(var->start))) {
+        if (var->type == WR_STRING)
+            say(in, fmi2Error, "parameter `%s` = \"%s\" is fixed when a standalone FMU is built (built with \"%s\"): "
+                "rebuild the FMU (wheelrail build --standalone) for another value", var->name,
+                var->choices[(int)x], var->choices[(int)var->start]);
+        else
+            say(in, fmi2Error, "parameter `%s` = %.17g is fixed when a standalone FMU is built (built with %.17g): "
+                "rebuild the FMU (wheelrail build --standalone) for another value", var->name, x, var->start);
+        return fmi2Error;
+    }
+    if (phase == PH_RUN && var->kind != WR_TUNABLE)
+        return refuse(in, fmi2Error, "`%s` is a fixed parameter: set it before initialisation ends", var->name);
+    if (phase == PH_RUN) { /* tunable: the new value must be valid, and applies from the next evaluation */
+        double old = in->values[vr];
+        WrModelArgs m;
+        in->values[vr] = x;
+        m = args(in);
+        if (wr_model.check(&m, in->msg) != WR_OK) {
+            in->values[vr] = old;
+            return refuse(in, fmi2Error, "invalid parameter: %s; the previous value is kept", in->msg);
+        }
+        in->head->has_pending = 0;
+        return fmi2OK;
+    }
+    in->values[vr] = x;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                   const fmi2Real value[]) {
+    fmi2Status worst = fmi2OK;
+    if (!c) return fmi2Error;
+    for (size_t k = 0; k < n; k++) {
+        fmi2Status s = set_value(c, "fmi2SetReal", vr[k], value[k], WR_REAL);
+        if (s > worst) worst = s;
+    }
+    return worst;
+}
+
+FMI2_Export fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                      const fmi2Integer value[]) {
+    fmi2Status worst = fmi2OK;
+    if (!c) return fmi2Error;
+    for (size_t k = 0; k < n; k++) {
+        fmi2Status s = set_value(c, "fmi2SetInteger", vr[k], (double)value[k], WR_INTEGER);
+        if (s > worst) worst = s;
+    }
+    return worst;
+}
+
+FMI2_Export fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                      const fmi2Boolean value[]) {
+    fmi2Status worst = fmi2OK;
+    if (!c) return fmi2Error;
+    for (size_t k = 0; k < n; k++) {
+        fmi2Status s = set_value(c, "fmi2SetBoolean", vr[k], value[k] ? 1.0 : 0.0, WR_BOOLEAN);
+        if (s > worst) worst = s;
+    }
+    return worst;
+}
+
+FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                     const fmi2String value[]) {
+    Instance *in = c;
+    fmi2Status worst = fmi2OK;
+    if (!in) return fmi2Error;
+    for (size_t k = 0; k < n; k++) {
+        const WrVar *var = vr[k] < (fmi2ValueReference)wr_n_vars ? &wr_vars[vr[k]] : NULL;
+        int j = 0;
+        fmi2Status s;
+        if (!var || var->type != WR_STRING) {
+            say(in, fmi2Error, "fmi2SetString: no String variable with value reference %u", (unsigned)vr[k]);
+            return fmi2Error;
+        }
+        while (var->choices[j] && (!value[k] || strcmp(var->choices[j], value[k]) != 0)) j++;
+        if (!var->choices[j]) {
+            char allowed[WR_MSG] = "";
+            for (int i = 0; var->choices[i]; i++) {
+                size_t len = strlen(allowed);
+                snprintf(allowed + len, sizeof allowed - len, "%s\"%s\"", i ? " | " : "", var->choices[i]);
+            }
+            say(in, fmi2Error, "invalid parameter: `%s` must be one of %s in this standalone FMU, got \"%s\"%s",
+                var->name, allowed, value[k] ? value[k] : "(null)",
+                var->kind == WR_BUILD ? " (fixed when the FMU is built: rebuild it, wheelrail build --standalone)"
+                                      : "");
+            s = fmi2Error;
+        } else {
+            s = set_value(in, "fmi2SetString", vr[k], (double)j, WR_STRING);
+        }
+        if (s > worst) worst = s;
+    }
+    return worst;
+}
+
+/* -- stepping --------------------------------------------------------------------------- */
+static fmi2Status step_refused(Instance *in, fmi2Status status, double t, const char *why) {
+    memcpy(in->dyn, in->backup, in->dyn_size);
+    say(in, status, "doStep(%.17g) refused: %s; the FMU stays at t", t, why);
+    return status;
+}
+
+FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean new_step) {
+    Instance *in = c;
+    Head *hd;
+    WrModelArgs m;
+    double u[MAX_INPUTS];
+    int code;
+    const double *s;
+    (void)new_step;
+    if (!phase_is(in, "fmi2DoStep", PH_RUN, PH_RUN)) return fmi2Error;
+    hd = in->head;
+    input_values(in, u);
+    for (int i = 0; i < in->n_in; i++)
+        if (!isfinite(u[i]))
+            return refuse(in, fmi2Discard, "doStep refused: input `%s` must be finite", wr_vars[in->in_index[i]].name);
+    if (!(isfinite(h) && h > 0.0)) {
+        say(in, fmi2Error, "doStep refused: the step size must be finite and > 0 s, got %g", h);
+        return fmi2Error;
+    }
+    if (!isfinite(t) || fabs(t - hd->time) > fmax(TIME_RTOL * fmax(fabs(t), fabs(hd->time)), TIME_ATOL)) {
+        say(in, fmi2Error, "doStep refused: from t = %.17g s, but the FMU is at t = %.17g s (time may not go "
+            "backwards or skip ahead; restore an FMU state to go back)", t, hd->time);
+        return fmi2Error;
+    }
+    memcpy(in->backup, in->dyn, in->dyn_size);
+    m = args(in);
+    if (hd->mode == MODE_STEP_END) {
+        code = wr_model.advance(&m, in->accepted, u, t + h, h, in->scratch, in->msg);
+        if (code != WR_OK) return step_refused(in, code == WR_REFUSED ? fmi2Discard : fmi2Error, t, in->msg);
+        memcpy(in->accepted, in->scratch, sizeof(double) * (size_t)in->n_state);
+    } else {
+        s = current(in, &code);
+        if (!s) return step_refused(in, code == WR_REFUSED ? fmi2Discard : fmi2Error, t, in->msg);
+        memcpy(in->accepted, s, sizeof(double) * (size_t)in->n_state);
+        hd->has_accepted = 1;
+        hd->has_pending = 0;
+        hd->has_step = 1;
+        hd->step_t_end = t + h;
+        hd->step_h = h;
+    }
+    s = current(in, &code);
+    if (!s) return step_refused(in, code == WR_REFUSED ? fmi2Discard : fmi2Error, t, in->msg);
+    wr_model.outputs(&m, s, in->out);
+    for (int j = 0; j < in->n_out; j++)
+        if (!isfinite(in->out[j])) return step_refused(in, fmi2Discard, t, "the outputs would not be finite");
+    hd->time = t + h;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2CancelStep(fmi2Component c) {
+    Instance *in = c;
+    if (in) say(in, fmi2Error, "fmi2CancelStep: steps are never asynchronous here");
+    return fmi2Error;
+}
+
+static fmi2Status no_status(fmi2Component c, const char *call) {
+    Instance *in = c;
+    if (in) say(in, fmi2Discard, "%s: no asynchronous status to report", call);
+    return fmi2Discard;
+}
+
+FMI2_Export fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *v) {
+    (void)s; (void)v;
+    return no_status(c, "fmi2GetStatus");
+}
+
+FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *v) {
+    Instance *in = c;
+    if (in && s == fmi2LastSuccessfulTime) {
+        *v = in->head->time;
+        return fmi2OK;
+    }
+    return no_status(c, "fmi2GetRealStatus");
+}
+
+FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *v) {
+    (void)s; (void)v;
+    return no_status(c, "fmi2GetIntegerStatus");
+}
+
+FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v) {
+    (void)s; (void)v;
+    return no_status(c, "fmi2GetBooleanStatus");
+}
+
+FMI2_Export fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *v) {
+    (void)s; (void)v;
+    return no_status(c, "fmi2GetStringStatus");
+}
+
+FMI2_Export fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                                   const fmi2Integer order[], const fmi2Real value[]) {
+    Instance *in = c;
+    (void)vr; (void)n; (void)order; (void)value;
+    if (in) say(in, fmi2Error, "fmi2SetRealInputDerivatives: not supported (canInterpolateInputs = false)");
+    return fmi2Error;
+}
+
+FMI2_Export fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                                    const fmi2Integer order[], fmi2Real value[]) {
+    Instance *in = c;
+    (void)vr; (void)n; (void)order; (void)value;
+    if (in) say(in, fmi2Error, "fmi2GetRealOutputDerivatives: not supported (maxOutputDerivativeOrder = 0)");
+    return fmi2Error;
+}
+
+FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
+                                                    const fmi2ValueReference z[], size_t nz,
+                                                    const fmi2Real du[], fmi2Real dz[]) {
+    Instance *in = c;
+    (void)u; (void)nu; (void)z; (void)nz; (void)du; (void)dz;
+    if (in) say(in, fmi2Error, "fmi2GetDirectionalDerivative: not supported (providesDirectionalDerivative = false)");
+    return fmi2Error;
+}
+
+/* -- FMU state -------------------------------------------------------------------------- */
+FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
+    Instance *in = c;
+    unsigned char *copy;
+    if (!in || !state) return fmi2Error;
+    copy = *state ? *state : malloc(in->dyn_size);  /* a state given back is overwritten */
+    if (!copy) {
+        say(in, fmi2Error, "fmi2GetFMUstate: out of memory");
+        return fmi2Error;
+    }
+    memcpy(copy, in->dyn, in->dyn_size);
+    *state = copy;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
+    Instance *in = c;
+    if (!in) return fmi2Error;
+    if (!state) {
+        say(in, fmi2Error, "fmi2SetFMUstate: no state given");
+        return fmi2Error;
+    }
+    memcpy(in->dyn, state, in->dyn_size);
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) {
+    (void)c;
+    if (state) {
+        free(*state);
+        *state = NULL;
+    }
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size) {
+    Instance *in = c;
+    (void)state;
+    if (!in || !size) return fmi2Error;
+    *size = sizeof(StateHeader) + in->dyn_size;
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size) {
+    Instance *in = c;
+    StateHeader head;
+    if (!in || !state) return fmi2Error;
+    if (size < sizeof head + in->dyn_size) {
+        say(in, fmi2Error, "fmi2SerializeFMUstate: the buffer holds %g bytes, the state needs %g",
+            (double)size, (double)(sizeof head + in->dyn_size));
+        return fmi2Error;
+    }
+    head.magic = STATE_MAGIC;
+    head.version = STATE_VERSION;
+    head.size = in->dyn_size;
+    memcpy(bytes, &head, sizeof head);
+    memcpy(bytes + sizeof head, state, in->dyn_size);
+    return fmi2OK;
+}
+
+FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size,
+                                               fmi2FMUstate *state) {
+    Instance *in = c;
+    StateHeader head;
+    unsigned char *copy;
+    if (!in || !state || !bytes) return fmi2Error;
+    if (size != sizeof head + in->dyn_size) {
+        say(in, fmi2Error, "fmi2DeSerializeFMUstate: %g bytes are not a state of this FMU", (double)size);
+        return fmi2Error;
+    }
+    memcpy(&head, bytes, sizeof head);
+    if (head.magic != STATE_MAGIC || head.version != STATE_VERSION || head.size != in->dyn_size) {
+        say(in, fmi2Error, "fmi2DeSerializeFMUstate: the bytes are not a state of this FMU");
+        return fmi2Error;
+    }
+    copy = malloc(in->dyn_size);
+    if (!copy) return fmi2Error;
+    memcpy(copy, bytes + sizeof head, in->dyn_size);
+    *state = copy;
+    return fmi2OK;
+}

@@ -1,0 +1,67 @@
+/*
+ * wheelrail standalone FMUs: what the generic FMI 2.0 co-simulation layer (wr_fmi2.c) and a
+ * model (wr_track.c, wr_vehicle.c) share.  The variable table and the model's data are
+ * generated at build time (wr_data.c, by fmu_src/standalone_build.py); the FMI 2.0 types come
+ * from the native layer's one declaration header, fmi2_types.h.  C99 and libm only.
+ */
+#ifndef WR_FMU_H
+#define WR_FMU_H
+
+#include <stddef.h>
+
+#include "fmi2_types.h"
+
+enum { WR_REAL, WR_INTEGER, WR_BOOLEAN, WR_STRING };          /* FMI type of a variable */
+enum { WR_PARAMETER, WR_INPUT, WR_OUTPUT };                    /* causality */
+/* What may be done with a parameter: set before initialisation ends (FREE), not changed from
+ * the build's value at all (BUILD: it would need Python to recompute, so: rebuild), or set
+ * also between steps (TUNABLE). */
+enum { WR_FREE, WR_BUILD, WR_TUNABLE };
+
+typedef struct {
+    const char *name;
+    int type;
+    int causality;
+    int kind;                     /* parameters: WR_FREE | WR_BUILD | WR_TUNABLE */
+    double start;                 /* a String's start is its index in choices */
+    const char *const *choices;   /* String: the accepted values, NULL-terminated */
+} WrVar;
+
+/* Size of the message buffer a model writes its refusals into. */
+#define WR_MSG 512
+
+/* A model's status: OK, a step refused that can be retried (fmi2Discard), an error. */
+enum { WR_OK = 0, WR_REFUSED = 1, WR_FAILED = 2 };
+
+/* Current values of every variable by table index (Integer, Boolean and String choice
+ * indices as doubles), and per model its work data (caches). */
+typedef struct {
+    const double *values;
+    void *work;
+} WrModelArgs;
+
+typedef struct {
+    int (*state_size)(void);   /* doubles in one model state */
+    void *(*create)(void);     /* the work data (caches); NULL: out of memory */
+    void (*destroy)(void *work);
+    /* 0, or WR_FAILED with msg naming the invalid parameter */
+    int (*check)(const WrModelArgs *m, char *msg);
+    /* the state at the start for input u */
+    int (*initial)(const WrModelArgs *m, const double *u, double *s, char *msg);
+    /* the state at t_end = t0 + h from s0, input u_end at the step end */
+    int (*advance)(const WrModelArgs *m, const double *s0, const double *u_end, double t_end, double h,
+                   double *s1, char *msg);
+    /* the output values, in table order of the outputs */
+    void (*outputs)(const WrModelArgs *m, const double *s, double *out);
+} WrModel;
+
+/* Generated per FMU (wr_data.c, wr_guid.c) and per model (wr_track.c or wr_vehicle.c). */
+extern const WrVar wr_vars[];
+extern const int wr_n_vars;
+extern const char wr_guid[];
+extern const WrModel wr_model;
+
+/* The table index of variable `name`, or -1. */
+int wr_index(const char *name);
+
+#endif /* WR_FMU_H */
