@@ -259,9 +259,9 @@ def compile_sources(source_dir: str | Path, output: str | Path, extra_flags: Seq
     if not cc:
         raise RuntimeError("no C compiler (cc or gcc) to build a standalone FMU")
     source_dir = Path(source_dir)
-    files = sorted(str(p) for p in source_dir.glob("*.c"))
-    command = [cc, *CFLAGS, *extra_flags, "-I", str(source_dir), "-o", str(output), *files, "-lm"]
-    proc = subprocess.run(command, capture_output=True, text=True)
+    files = sorted(p.name for p in source_dir.glob("*.c"))  # relative: no build folder in the binary
+    command = [cc, *CFLAGS, *extra_flags, "-I", ".", "-o", str(Path(output).resolve()), *files, "-lm"]
+    proc = subprocess.run(command, capture_output=True, text=True, cwd=source_dir)
     if proc.returncode != 0:
         raise RuntimeError(f"compiling {source_dir} failed:\n{proc.stderr}")
     return Path(output)

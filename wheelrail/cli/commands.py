@@ -28,6 +28,9 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
                    help="build WheelRail.fmu, track and vehicle coupled inside one FMU, "
                         "parameter defaults from SCENARIO (default paper-fig8c)")
 
+    b.add_argument("--standalone", default=None, metavar="SCENARIO",
+                   help="build the standalone (C, no Python at run time) Track.fmu and Vehicle.fmu of SCENARIO")
+
     sub.add_parser("list", help="list the built-in scenarios")
 
     r = sub.add_parser("run", help="run a scenario (built-in name, TOML file or SSP)")
@@ -38,6 +41,8 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
     r.add_argument("--step", type=positive_float("--step"), default=None, help="communication step [s]")
     r.add_argument("--tend", type=positive_float("--tend"), default=None, help="end time [s]")
     r.add_argument("--fmu-dir", default=None, help="folder holding Track.fmu and Vehicle.fmu (checked against the scenario)")
+    r.add_argument("--fmus", choices=("python", "standalone"), default=None,
+                   help="the kind of FMU of the fmu backend (default: python)")
     r.add_argument("--no-plot", action="store_true", help="skip plot.png")
     return {"build": _cmd_build, "list": _cmd_list, "run": _cmd_run}
 
@@ -50,6 +55,10 @@ def _cmd_build(args: argparse.Namespace) -> int:
     from ..io.resolve import load_scenario
     from ..model.vehicle_file import load_vehicle_toml
 
+    if args.standalone is not None:
+        from .standalone import build_standalone
+
+        return build_standalone(args)
     if args.masses is not None and (args.vehicle or args.coupled):
         raise ScenarioError("--masses applies to the chain only, not to --vehicle or --coupled")
     if args.contacts is not None and args.coupled is not None:
@@ -101,7 +110,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
         scenario = scenario.replace(**changes)
     out = check_output_folder(Path(args.out) if args.out else default_out_dir(scenario))
     with progress_bar(step_count(0.0, scenario.tend, scenario.step), scenario.name) as bar:
-        run = run_scenario(scenario, fmu_dir=args.fmu_dir, progress=bar)
+        if args.fmus == "standalone":
+            from ..host.standalone_run import run_standalone
+
+            run = run_standalone(scenario, args.fmu_dir, progress=bar)
+        else:
+            run = run_scenario(scenario, fmu_dir=args.fmu_dir, progress=bar)
     summ = write_run(out, run.scenario, run.result, plot=not args.no_plot, notes=run.notes)
     keys = ("w0_bar_max", "P_max", "contact_loss", "iterations_mean", "steps", "wall_s")
     print(json.dumps({k: summ[k] for k in keys}))

@@ -1,0 +1,25 @@
+"""``wheelrail build --standalone SCENARIO [--out DIR]``: the standalone (C) Track.fmu and
+Vehicle.fmu of a scenario (:mod:`fmu_src.standalone_build`; docs/fmus.md, "Standalone FMUs (C)")."""
+from __future__ import annotations
+
+import argparse
+
+from .commands import EXIT_OK
+
+
+def build_standalone(args: argparse.Namespace) -> int:
+    from fmu_src.standalone_build import build_standalone_fmus
+
+    from ..errors import ScenarioError
+    from ..io.destinations import check_output_folder
+    from ..io.resolve import load_scenario
+
+    for flag, value in (("--masses", args.masses), ("--vehicle", args.vehicle), ("--contacts", args.contacts),
+                        ("--coupled", args.coupled)):
+        if value is not None:
+            raise ScenarioError(f"{flag} does not apply to --standalone (its scenario sets the vehicle and contacts)")
+    scenario = load_scenario(args.standalone)
+    out = check_output_folder(args.out)
+    for path in build_standalone_fmus(scenario, out):
+        print(path)
+    return EXIT_OK
