@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-from .commands import EXIT_OK
-
 
 def build_standalone(args: argparse.Namespace) -> int:
     from fmu_src.standalone_build import build_standalone_fmus
@@ -22,4 +20,4 @@ def build_standalone(args: argparse.Namespace) -> int:
     out = check_output_folder(args.out)
     for path in build_standalone_fmus(scenario, out):
         print(path)
-    return EXIT_OK
+    return 0  # success: EXIT_OK of wheelrail.cli.main (not imported: cli.commands imports this module)
