@@ -329,3 +329,38 @@ def test_lifecycle_under_address_and_undefined_sanitizers(built, tmp_path: Path)
     assert "ERROR: AddressSanitizer" not in report and "runtime error" not in report
     assert "LeakSanitizer" not in report
     assert "done failures=0" in proc.stdout
+
+
+def test_fmpy_build_rebuilds_from_the_fmus_own_sources(built, tmp_path: Path) -> None:
+    """fmpy.build.build_platform_binary (CMake over sources/); fmpy's CMakeLists links no
+    libm, so the standard libraries are given (docs/fmus.md)."""
+    if shutil.which("cmake") is None:
+        pytest.skip("no cmake")
+    from fmpy.build import build_platform_binary
+
+    folder = _extract(built["Track"], tmp_path / "cmake")
+    (folder / "binaries" / "linux64" / "Track.so").unlink()
+    (tmp_path / "build").mkdir()
+    build_platform_binary(str(folder), build_dir=str(tmp_path / "build"),
+                          cmake_options={"CMAKE_C_STANDARD_LIBRARIES": "-lm"})
+    rebuilt = Driver(built["Track"], folder, "cmake", track_parameters(builtin(SCENARIO), InputMode.SAMPLE))
+    fresh = _track(built, tmp_path)
+    for d in (rebuilt, fresh):
+        d.fmu.exitInitializationMode()
+    a, b = _drive_track(rebuilt, 100), _drive_track(fresh, 100)
+    assert np.allclose(a, b, rtol=1e-12, atol=0.0)
+
+
+def test_instances_share_no_state(built, tmp_path: Path) -> None:
+    """Two instances stepped in turn give what each gives alone (no global state)."""
+    alone = _track(built, tmp_path)
+    alone.fmu.exitInitializationMode()
+    expected = _drive_track(alone, 40)
+    one, two = _track(built, tmp_path / "a"), _track(built, tmp_path / "b")
+    for d in (one, two):
+        d.fmu.exitInitializationMode()
+    rows = [[], []]
+    for k in range(40):
+        for i, d in enumerate((one, two)):
+            rows[i].append(_drive_track(d, 1, k0=k)[0])
+    assert np.array_equal(np.array(rows[0]), expected) and np.array_equal(np.array(rows[1]), expected)
