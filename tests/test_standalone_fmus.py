@@ -194,7 +194,8 @@ def test_statuses(built, tmp_path: Path) -> None:
     _refused(lambda: d.fmu.doStep(0.0, 1e-4), fmi2Error)  # out of order: still initialising
     d.fmu.exitInitializationMode()
     _refused(lambda: d.set("w0", 1.0), fmi2Error)  # an output
-    _refused(lambda: d.set("hold", "end"), fmi2Error)  # a fixed parameter after initialisation
+    d.fmu.setString([d.vr["hold"]], ["end"])  # a fixed parameter after initialisation: fmi2Warning, ignored
+    assert d.fmu.getString([d.vr["hold"]]) in ([b"linear"], ["linear"])
     _refused(lambda: d.fmu.doStep(0.0, float("nan")), fmi2Error)
     _refused(lambda: d.fmu.doStep(1.0, 1e-4), fmi2Error)  # skips ahead
     d.set("P", float("nan"))

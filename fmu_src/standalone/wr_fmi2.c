@@ -374,8 +374,9 @@ static fmi2Status set_value(Instance *in, const char *call, fmi2ValueReference v
                 "rebuild the FMU (wheelrail build --standalone) for another value", var->name, x, var->start);
         return fmi2Error;
     }
-    if (phase == PH_RUN && var->kind != WR_TUNABLE)
-        return refuse(in, fmi2Error, "`%s` is a fixed parameter: set it before initialisation ends", var->name);
+    if (phase == PH_RUN && var->kind != WR_TUNABLE) /* as the Python FMUs: ignored, with a warning */
+        return refuse(in, fmi2Warning, "`%s` is a fixed parameter: set it before initialisation ends; ignored",
+                      var->name);
     if (phase == PH_RUN) { /* tunable: the new value must be valid, and applies from the next evaluation */
         double old = in->values[vr];
         WrModelArgs m;
