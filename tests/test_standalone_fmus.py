@@ -187,21 +187,34 @@ def _refused(call, status: int) -> None:  # noqa: ANN001
 
 
 def test_statuses(built, tmp_path: Path) -> None:
+    """The table of docs/fmus.md: an error of an allowed call puts the instance into the error
+    state (fmi2Reset starts over); a call out of order is fmi2Error and changes nothing; a
+    non-finite input is fmi2Discard, the FMU staying at t."""
     d = _track(built, tmp_path)
-    _refused(lambda: d.set("v", 50.0), fmi2Error)  # needs a new fit: rebuild
-    _refused(lambda: d.set("track_model", "quasi-static"), fmi2Error)
-    _refused(lambda: d.set("psd", "fra-4"), fmi2Error)
+    for bad in (lambda: d.set("v", 50.0), lambda: d.set("track_model", "quasi-static"),
+                lambda: d.set("psd", "fra-4")):  # each would need a rebuild
+        _refused(bad, fmi2Error)
+        _refused(lambda: d.set("e", 0.0), fmi2Error)  # the error state: no more setting
+        d.fmu.reset()
+        d.fmu.setupExperiment(startTime=0.0)
+        d.fmu.enterInitializationMode()
     _refused(lambda: d.fmu.doStep(0.0, 1e-4), fmi2Error)  # out of order: still initialising
+    d.set("e", 1e-4)  # ... and nothing changed
     d.fmu.exitInitializationMode()
-    _refused(lambda: d.set("w0", 1.0), fmi2Error)  # an output
     d.fmu.setString([d.vr["hold"]], ["end"])  # a fixed parameter after initialisation: fmi2Warning, ignored
     assert d.fmu.getString([d.vr["hold"]]) in ([b"linear"], ["linear"])
-    _refused(lambda: d.fmu.doStep(0.0, float("nan")), fmi2Error)
-    _refused(lambda: d.fmu.doStep(1.0, 1e-4), fmi2Error)  # skips ahead
     d.set("P", float("nan"))
     _refused(lambda: d.fmu.doStep(0.0, 1e-4), fmi2Discard)  # retry with a finite input
     d.set("P", 1e5)
     d.fmu.doStep(0.0, 1e-4)
+    for bad in (lambda: d.fmu.doStep(1.0, 1e-4), lambda: d.fmu.doStep(1e-4, float("nan")),
+                lambda: d.set("w0", 1.0)):  # skips ahead; not a step size; an output
+        state = d.fmu.getFMUstate()
+        _refused(bad, fmi2Error)
+        _refused(lambda: d.fmu.doStep(1e-4, 1e-4), fmi2Error)  # the error state
+        d.fmu.setFMUstate(state)  # a state from before the error makes it usable again
+        d.fmu.freeFMUstate(state)
+    d.fmu.doStep(1e-4, 1e-4)
     d.close()
 
 
@@ -224,6 +237,9 @@ def test_bad_parameter_is_an_error_with_a_message(built, tmp_path: Path) -> None
     fmu.enterInitializationMode()
     _refused(lambda: fmu.setReal([vr["v"]], [50.0]), fmi2Error)
     assert "`v`" in messages[-1] and "rebuild" in messages[-1]
+    fmu.reset()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
     fmu.setReal([vr["e"]], [-1.0])
     _refused(fmu.exitInitializationMode, fmi2Error)
     assert "`e`" in messages[-1]
@@ -244,9 +260,10 @@ def test_vehicle_parameters_are_tunable(built, tmp_path: Path) -> None:
                 d.set("m[1]", change)
             d.set("u_rail", 1e-5 * k)
             d.fmu.doStep(k * 8e-5, 8e-5)
-        _refused(lambda: d.set("m[1]", -1.0), fmi2Error)
         runs.append(d.get("P", "w[1]"))
-        d.close()
+        _refused(lambda: d.set("m[1]", -1.0), fmi2Error)
+        assert d.get("m[1]") == [change or s.m[0]]  # the old value kept (and the error state)
+        d.fmu.freeInstance()
     assert runs[0] != runs[1] and all(np.isfinite(runs[1]))
 
 

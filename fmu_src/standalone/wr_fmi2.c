@@ -83,6 +83,13 @@ static fmi2Status refuse(Instance *in, fmi2Status status, const char *fmt, const
     return status;
 }
 
+/* An error of an allowed call: the instance goes to the error state (FMI 2.0), where only the
+ * getters, the FMU-state functions, fmi2Reset and fmi2FreeInstance are accepted. */
+static fmi2Status failed(Instance *in) {
+    in->head->phase = PH_ERROR;
+    return fmi2Error;
+}
+
 /* -- component semantics ------------------------------------------------------------ */
 static WrModelArgs args(Instance *in) {
     WrModelArgs m;
@@ -213,7 +220,7 @@ FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defi
     if (!phase_is(in, "fmi2SetupExperiment", PH_INSTANTIATED, PH_INSTANTIATED)) return fmi2Error;
     if (!isfinite(start)) {
         say(in, fmi2Error, "fmi2SetupExperiment: the start time must be finite, got %g", start);
-        return fmi2Error;
+        return failed(in);
     }
     in->head->time = start;
     in->head->has_time = 1;
@@ -259,7 +266,7 @@ FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
 
 FMI2_Export fmi2Status fmi2Terminate(fmi2Component c) {
     Instance *in = c;
-    if (!phase_is(in, "fmi2Terminate", PH_RUN, PH_ERROR)) return fmi2Error;
+    if (!phase_is(in, "fmi2Terminate", PH_RUN, PH_RUN)) return fmi2Error;
     in->head->phase = PH_TERMINATED;
     return fmi2OK;
 }
@@ -293,7 +300,10 @@ static fmi2Status get_values(Instance *in, const char *call, const fmi2ValueRefe
                              double *out, int want) {
     int computed = -1;
     if (!in) return fmi2Error;
-    if (in->head->phase == PH_ERROR && 0) return fmi2Error;
+    if (in->head->phase == PH_INSTANTIATED) {
+        say(in, fmi2Error, "%s: not allowed before fmi2EnterInitializationMode", call);
+        return fmi2Error;
+    }
     for (size_t k = 0; k < n; k++) {
         if (vr[k] >= (fmi2ValueReference)wr_n_vars || wr_vars[vr[k]].type != want) {
             say(in, fmi2Error, "%s: no variable of this type with value reference %u", call, (unsigned)vr[k]);
@@ -319,6 +329,7 @@ FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[
 static fmi2Status get_ints(Instance *in, const char *call, const fmi2ValueReference vr[], size_t n, int *value,
                            int want) {
     double x;
+    if (!in || get_values(in, call, vr, 0, &x, want) != fmi2OK) return fmi2Error; /* the phase */
     for (size_t k = 0; k < n; k++) {
         fmi2Status s = get_values(in, call, vr + k, 1, &x, want);
         if (s != fmi2OK) return s;
@@ -338,6 +349,7 @@ FMI2_Export fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference 
 FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
     Instance *in = c;
     double x;
+    if (!in || get_values(in, "fmi2GetString", vr, 0, &x, WR_STRING) != fmi2OK) return fmi2Error; /* the phase */
     for (size_t k = 0; k < n; k++) {
         fmi2Status s = get_values(in, "fmi2GetString", vr + k, 1, &x, WR_STRING);
         if (s != fmi2OK) return s;
@@ -347,6 +359,28 @@ FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference v
 }
 
 /* -- setters ---------------------------------------------------------------------------- */
+static int refs_ok(Instance *in, const char *call, const fmi2ValueReference vr[], size_t n, int want) {
+    for (size_t k = 0; k < n; k++)
+        if (vr[k] >= (fmi2ValueReference)wr_n_vars || wr_vars[vr[k]].type != want) {
+            say(in, fmi2Error, "%s: no variable of this type with value reference %u; nothing set", call,
+                (unsigned)vr[k]);
+            return 0;
+        }
+    return 1;
+}
+
+/* Whether values may be set now (not after fmi2Terminate, nor in the error state) at these
+ * references (all known and of the type: otherwise nothing is set). */
+static int set_allowed(Instance *in, const char *call, const fmi2ValueReference vr[], size_t n, int want) {
+    if (!in) return 0;
+    if (!refs_ok(in, call, vr, n, want)) return 0;
+    if (in->head->phase == PH_TERMINATED || in->head->phase == PH_ERROR) {
+        say(in, fmi2Error, "%s: not allowed after the FMU terminated or failed (fmi2Reset starts over)", call);
+        return 0;
+    }
+    return 1;
+}
+
 static fmi2Status set_value(Instance *in, const char *call, fmi2ValueReference vr, double x, int want) {
     const WrVar *var;
     int phase = in->head->phase;
@@ -355,8 +389,10 @@ static fmi2Status set_value(Instance *in, const char *call, fmi2ValueReference v
         return fmi2Error;
     }
     var = &wr_vars[vr];
-    if (var->causality == WR_OUTPUT)
-        return refuse(in, fmi2Error, "`%s` is an output and cannot be set; ignored", var->name);
+    if (var->causality == WR_OUTPUT) {
+        say(in, fmi2Error, "`%s` is an output and cannot be set", var->name);
+        return failed(in);
+    }
     if (phase == PH_TERMINATED || phase == PH_ERROR)
         return refuse(in, fmi2Error, "`%s` cannot be set after the FMU terminated or failed", var->name);
     if (var->causality == WR_INPUT) {
@@ -372,7 +408,7 @@ static fmi2Status set_value(Instance *in, const char *call, fmi2ValueReference v
         else
             say(in, fmi2Error, "parameter `%s` = %.17g is fixed when a standalone FMU is built (built with %.17g): "
                 "rebuild the FMU (wheelrail build --standalone) for another value", var->name, x, var->start);
-        return fmi2Error;
+        return failed(in);
     }
     if (phase == PH_RUN && var->kind != WR_TUNABLE) /* as the Python FMUs: ignored, with a warning */
         return refuse(in, fmi2Warning, "`%s` is a fixed parameter: set it before initialisation ends; ignored",
@@ -384,19 +420,21 @@ static fmi2Status set_value(Instance *in, const char *call, fmi2ValueReference v
         m = args(in);
         if (wr_model.check(&m, in->msg) != WR_OK) {
             in->values[vr] = old;
-            return refuse(in, fmi2Error, "invalid parameter: %s; the previous value is kept", in->msg);
+            say(in, fmi2Error, "invalid parameter: %s; the previous value is kept", in->msg);
+            return failed(in);
         }
         in->head->has_pending = 0;
         return fmi2OK;
     }
     in->values[vr] = x;
+    in->head->has_pending = 0; /* outputs read in initialisation follow the parameters */
     return fmi2OK;
 }
 
 FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                    const fmi2Real value[]) {
     fmi2Status worst = fmi2OK;
-    if (!c) return fmi2Error;
+    if (!set_allowed(c, "fmi2SetReal", vr, n, WR_REAL)) return fmi2Error;
     for (size_t k = 0; k < n; k++) {
         fmi2Status s = set_value(c, "fmi2SetReal", vr[k], value[k], WR_REAL);
         if (s > worst) worst = s;
@@ -407,7 +445,7 @@ FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[
 FMI2_Export fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                       const fmi2Integer value[]) {
     fmi2Status worst = fmi2OK;
-    if (!c) return fmi2Error;
+    if (!set_allowed(c, "fmi2SetInteger", vr, n, WR_INTEGER)) return fmi2Error;
     for (size_t k = 0; k < n; k++) {
         fmi2Status s = set_value(c, "fmi2SetInteger", vr[k], (double)value[k], WR_INTEGER);
         if (s > worst) worst = s;
@@ -418,7 +456,7 @@ FMI2_Export fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference 
 FMI2_Export fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                       const fmi2Boolean value[]) {
     fmi2Status worst = fmi2OK;
-    if (!c) return fmi2Error;
+    if (!set_allowed(c, "fmi2SetBoolean", vr, n, WR_BOOLEAN)) return fmi2Error;
     for (size_t k = 0; k < n; k++) {
         fmi2Status s = set_value(c, "fmi2SetBoolean", vr[k], value[k] ? 1.0 : 0.0, WR_BOOLEAN);
         if (s > worst) worst = s;
@@ -430,7 +468,7 @@ FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference v
                                      const fmi2String value[]) {
     Instance *in = c;
     fmi2Status worst = fmi2OK;
-    if (!in) return fmi2Error;
+    if (!set_allowed(in, "fmi2SetString", vr, n, WR_STRING)) return fmi2Error;
     for (size_t k = 0; k < n; k++) {
         const WrVar *var = vr[k] < (fmi2ValueReference)wr_n_vars ? &wr_vars[vr[k]] : NULL;
         int j = 0;
@@ -450,7 +488,7 @@ FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference v
                 var->name, allowed, value[k] ? value[k] : "(null)",
                 var->kind == WR_BUILD ? " (fixed when the FMU is built: rebuild it, wheelrail build --standalone)"
                                       : "");
-            s = fmi2Error;
+            s = in->head->phase == PH_TERMINATED || in->head->phase == PH_ERROR ? fmi2Error : failed(in);
         } else {
             s = set_value(in, "fmi2SetString", vr[k], (double)j, WR_STRING);
         }
@@ -463,7 +501,7 @@ FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference v
 static fmi2Status step_refused(Instance *in, fmi2Status status, double t, const char *why) {
     memcpy(in->dyn, in->backup, in->dyn_size);
     say(in, status, "doStep(%.17g) refused: %s; the FMU stays at t", t, why);
-    return status;
+    return status == fmi2Error ? failed(in) : status;
 }
 
 FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean new_step) {
@@ -482,12 +520,12 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2B
             return refuse(in, fmi2Discard, "doStep refused: input `%s` must be finite", wr_vars[in->in_index[i]].name);
     if (!(isfinite(h) && h > 0.0)) {
         say(in, fmi2Error, "doStep refused: the step size must be finite and > 0 s, got %g", h);
-        return fmi2Error;
+        return failed(in);
     }
     if (!isfinite(t) || fabs(t - hd->time) > fmax(TIME_RTOL * fmax(fabs(t), fabs(hd->time)), TIME_ATOL)) {
         say(in, fmi2Error, "doStep refused: from t = %.17g s, but the FMU is at t = %.17g s (time may not go "
             "backwards or skip ahead; restore an FMU state to go back)", t, hd->time);
-        return fmi2Error;
+        return failed(in);
     }
     memcpy(in->backup, in->dyn, in->dyn_size);
     m = args(in);
@@ -520,39 +558,48 @@ FMI2_Export fmi2Status fmi2CancelStep(fmi2Component c) {
     return fmi2Error;
 }
 
-static fmi2Status no_status(fmi2Component c, const char *call) {
+/* The status functions: after a step or fmi2Terminate only; what is known is the last
+ * step's status (fmi2OK: steps are synchronous), the last successful time, and that the
+ * FMU does not ask to terminate; anything else is fmi2Discard. */
+static fmi2Status status_call(fmi2Component c, const char *call, int known) {
     Instance *in = c;
-    if (in) say(in, fmi2Discard, "%s: no asynchronous status to report", call);
-    return fmi2Discard;
+    if (!in) return fmi2Error;
+    if (in->head->phase != PH_RUN && in->head->phase != PH_TERMINATED) {
+        say(in, fmi2Error, "%s: only after a step or fmi2Terminate", call);
+        return fmi2Error;
+    }
+    if (!known) say(in, fmi2Discard, "%s: no such status here", call);
+    return known ? fmi2OK : fmi2Discard;
 }
 
 FMI2_Export fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *v) {
-    (void)s; (void)v;
-    return no_status(c, "fmi2GetStatus");
+    fmi2Status r = status_call(c, "fmi2GetStatus", s == fmi2DoStepStatus);
+    if (r == fmi2OK) *v = fmi2OK;
+    return r;
 }
 
 FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *v) {
-    Instance *in = c;
-    if (in && s == fmi2LastSuccessfulTime) {
-        *v = in->head->time;
-        return fmi2OK;
-    }
-    return no_status(c, "fmi2GetRealStatus");
+    fmi2Status r = status_call(c, "fmi2GetRealStatus", s == fmi2LastSuccessfulTime);
+    if (r == fmi2OK) *v = ((Instance *)c)->head->time;
+    return r;
 }
 
 FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *v) {
-    (void)s; (void)v;
-    return no_status(c, "fmi2GetIntegerStatus");
+    (void)s;
+    (void)v;
+    return status_call(c, "fmi2GetIntegerStatus", 0);
 }
 
 FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v) {
-    (void)s; (void)v;
-    return no_status(c, "fmi2GetBooleanStatus");
+    fmi2Status r = status_call(c, "fmi2GetBooleanStatus", s == fmi2Terminated);
+    if (r == fmi2OK) *v = fmi2False;
+    return r;
 }
 
 FMI2_Export fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *v) {
-    (void)s; (void)v;
-    return no_status(c, "fmi2GetStringStatus");
+    (void)s;
+    (void)v;
+    return status_call(c, "fmi2GetStringStatus", 0);
 }
 
 FMI2_Export fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
@@ -588,7 +635,7 @@ FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
     copy = *state ? *state : malloc(in->dyn_size);  /* a state given back is overwritten */
     if (!copy) {
         say(in, fmi2Error, "fmi2GetFMUstate: out of memory");
-        return fmi2Error;
+        return failed(in);
     }
     memcpy(copy, in->dyn, in->dyn_size);
     *state = copy;
@@ -600,7 +647,7 @@ FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
     if (!in) return fmi2Error;
     if (!state) {
         say(in, fmi2Error, "fmi2SetFMUstate: no state given");
-        return fmi2Error;
+        return failed(in);
     }
     memcpy(in->dyn, state, in->dyn_size);
     return fmi2OK;
@@ -630,7 +677,7 @@ FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state
     if (size < sizeof head + in->dyn_size) {
         say(in, fmi2Error, "fmi2SerializeFMUstate: the buffer holds %g bytes, the state needs %g",
             (double)size, (double)(sizeof head + in->dyn_size));
-        return fmi2Error;
+        return failed(in);
     }
     head.magic = STATE_MAGIC;
     head.version = STATE_VERSION;
@@ -648,12 +695,12 @@ FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b
     if (!in || !state || !bytes) return fmi2Error;
     if (size != sizeof head + in->dyn_size) {
         say(in, fmi2Error, "fmi2DeSerializeFMUstate: %g bytes are not a state of this FMU", (double)size);
-        return fmi2Error;
+        return failed(in);
     }
     memcpy(&head, bytes, sizeof head);
     if (head.magic != STATE_MAGIC || head.version != STATE_VERSION || head.size != in->dyn_size) {
         say(in, fmi2Error, "fmi2DeSerializeFMUstate: the bytes are not a state of this FMU");
-        return fmi2Error;
+        return failed(in);
     }
     copy = malloc(in->dyn_size);
     if (!copy) return fmi2Error;
