@@ -49,3 +49,21 @@ def test_build_standalone_refuses_what_phase_1_lacks(tmp_path: Path, scenario: s
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and f"`{key}`" in lines[0] and "not yet supported" in lines[0]
+
+
+def test_a_built_pair_runs_and_refuses_another_speed(tmp_path: Path) -> None:
+    from fmu_src.standalone_build import build_standalone_fmus
+    from wheelrail.errors import FMUError
+
+    s = builtin("paper-fig8c").replace(tend=0.004)
+    build_standalone_fmus(s, tmp_path)
+    ours = run_standalone(s, tmp_path).result
+    assert np.array_equal(ours.P, run_standalone(s).result.P)  # the same pair, built again: the same numbers
+    with pytest.raises(FMUError, match=r"`v`.*rebuild"):
+        run_standalone(s.replace(v=50.0), tmp_path)
+
+
+def test_run_command_with_standalone_fmus(tmp_path: Path) -> None:
+    proc = _cli("run", "paper-fig5", "--fmus", "standalone", "--tend", "0.004", "--no-plot", "--out", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "summary.json").is_file()

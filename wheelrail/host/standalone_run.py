@@ -1,7 +1,7 @@
 """Run a scenario through the standalone (C) Track.fmu and Vehicle.fmu with wheelrail's master.
 
-:func:`run_standalone` builds the pair (:mod:`fmu_src.standalone_build`), checks both FMUs'
-interfaces as for the Python FMUs (:mod:`wheelrail.host.interface`), instantiates them through
+:func:`run_standalone` builds the pair (:mod:`fmu_src.standalone_build`) or takes a built one,
+checks both FMUs' interfaces as for the Python FMUs (:mod:`wheelrail.host.interface`), instantiates them through
 fmpy (:class:`~wheelrail.host.fmpy_subsystem.FMUSubsystem`) with the scenario's parameters and
 couples them (:func:`wheelrail.cosim.master.simulate`), in either coupling mode.
 """
@@ -54,14 +54,17 @@ def standalone_subsystems(scenario: Scenario, fmu_dir: str | Path) -> tuple[FMUS
 
 
 def run_standalone(
-    scenario: Scenario, out_dir: str | Path | None = None, progress: Callable[[int], None] | None = None,
+    scenario: Scenario, fmu_dir: str | Path | None = None, progress: Callable[[int], None] | None = None,
 ) -> RunOutput:
-    """Build the standalone pair for ``scenario`` into ``out_dir`` (default: a temporary
-    folder, removed after the run) and run it with the master."""
+    """Run ``scenario`` through the standalone pair in ``fmu_dir`` (built by ``wheelrail build
+    --standalone``; one built for other values of the build-time parameters is refused by the
+    FMU itself, naming the parameter), or, without ``fmu_dir``, through a pair built for it
+    into a temporary folder (removed after the run)."""
     check_supported(scenario)
     with tempfile.TemporaryDirectory(prefix="wheelrail_standalone_run_") as tmp:
-        folder = Path(out_dir) if out_dir is not None else Path(tmp)
-        build_standalone_fmus(scenario, folder)
+        folder = Path(fmu_dir) if fmu_dir is not None else Path(tmp)
+        if fmu_dir is None:
+            build_standalone_fmus(scenario, folder)
         with interrupt_between_steps(progress) as step:
             track, vehicle = standalone_subsystems(scenario, folder)
             try:
