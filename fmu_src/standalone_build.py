@@ -2,7 +2,7 @@
 
 Python stays the builder: it fits the dynamic track's receptance (track_model.realisation),
 writes the variable table and the model's data as C (``wr_data.c``), and compiles the C
-sources of :data:`SOURCE_DIR` (the FMI 2.0 layer ``wr_fmi2.c`` and the model, ``wr_track.c``
+sources of :data:`SOURCE_DIR` (the FMI 2.0 layer ``wr_fmi2.c``, ``wr_state.c`` and the model, ``wr_track.c``
 or ``wr_vehicle.c``) with the native layer's FMI 2.0 declaration header into
 ``binaries/linux64/<id>.so``.  The FMU carries those sources in ``sources/`` with
 ``sources/buildDescription.xml`` and lists them in modelDescription.xml's ``<SourceFiles>``,
@@ -45,7 +45,7 @@ HERE = Path(__file__).resolve().parent
 SOURCE_DIR = HERE / "standalone"
 #: The FMI 2.0 declarations: the native layer's one header, shipped in every FMU's sources.
 FMI2_HEADER = HERE / "native" / "fmi2_types.h"
-COMMON_SOURCES = ("wr_fmu.h", "wr_fmi2.c")
+COMMON_SOURCES = ("wr_fmu.h", "wr_instance.h", "wr_fmi2.c", "wr_state.c")
 MODEL_SOURCES = {"Track": "wr_track.c", "Vehicle": "wr_vehicle.c"}
 #: Generated per build; the GUID file is left out of the content GUID (it holds it).
 DATA_FILE, GUID_FILE = "wr_data.c", "wr_guid.c"

@@ -12,7 +12,8 @@
  * order is fmi2Error; a non-finite input, or a step whose outputs would not be finite, is
  * fmi2Discard (the FMU stays at t); every refusal is logged through the FMI logger.
  * The instance's dynamic data is one block of bytes without pointers, so an FMU state is a
- * copy of it and its serialisation those bytes behind a header.  No global mutable state.
+ * copy of it and its serialisation those bytes behind a header (wr_state.c).  No global
+ * mutable state.
  */
 #include <math.h>
 #include <stdarg.h>
@@ -20,44 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "wr_fmu.h"
-
-enum { PH_INSTANTIATED, PH_INIT, PH_RUN, PH_TERMINATED, PH_ERROR };
-enum { MODE_SAMPLE, MODE_STEP_END };
-
-/* Relative and absolute slack of the doStep time check (the host's round-off of t). */
-#define TIME_RTOL 1e-9
-#define TIME_ATOL 1e-12
-/* Serialised state: magic, format version, the block's size. */
-#define STATE_MAGIC 0x57525354u /* "WRST" */
-#define STATE_VERSION 1u
-#define MAX_INPUTS 8
-
-typedef struct {
-    int phase, has_time, has_accepted, has_pending, has_step, mode;
-    double time, step_t_end, step_h;
-} Head;
-
-typedef struct {
-    char *name;
-    fmi2CallbackLogger logger;
-    fmi2ComponentEnvironment env;
-    int logging;
-    void *work;
-    int n_state, n_in, n_out;
-    int in_index[MAX_INPUTS];
-    int *out_index;
-    size_t dyn_size;
-    unsigned char *dyn, *backup; /* Head, values[n_vars], accepted[n_state], pending[n_state] */
-    Head *head;
-    double *values, *accepted, *pending, *scratch, *out;
-    char msg[WR_MSG];
-} Instance;
-
-typedef struct {
-    unsigned magic, version;
-    size_t size;
-} StateHeader;
+#include "wr_instance.h"
 
 int wr_index(const char *name) {
     for (int i = 0; i < wr_n_vars; i++)
@@ -66,7 +30,7 @@ int wr_index(const char *name) {
 }
 
 /* -- logging ------------------------------------------------------------------------ */
-static void say(Instance *in, fmi2Status status, const char *fmt, ...) {
+void wr_say(Instance *in, fmi2Status status, const char *fmt, ...) {
     char text[WR_MSG + 256];
     va_list ap;
     if (!in->logger || (status == fmi2OK && !in->logging)) return;
@@ -79,13 +43,13 @@ static void say(Instance *in, fmi2Status status, const char *fmt, ...) {
 }
 
 static fmi2Status refuse(Instance *in, fmi2Status status, const char *fmt, const char *arg) {
-    say(in, status, fmt, arg);
+    wr_say(in, status, fmt, arg);
     return status;
 }
 
 /* An error of an allowed call: the instance goes to the error state (FMI 2.0), where only the
  * getters, the FMU-state functions, fmi2Reset and fmi2FreeInstance are accepted. */
-static fmi2Status failed(Instance *in) {
+fmi2Status wr_failed(Instance *in) {
     in->head->phase = PH_ERROR;
     return fmi2Error;
 }
@@ -147,11 +111,11 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2St
     probe.logger = cb ? cb->logger : NULL;
     probe.env = cb ? cb->componentEnvironment : NULL;
     if (type != fmi2CoSimulation) {
-        say(&probe, fmi2Error, "fmi2Instantiate: this FMU is for co-simulation only");
+        wr_say(&probe, fmi2Error, "fmi2Instantiate: this FMU is for co-simulation only");
         return NULL;
     }
     if (!guid || strcmp(guid, wr_guid) != 0) {
-        say(&probe, fmi2Error, "fmi2Instantiate: GUID %s does not match this FMU's %s", guid ? guid : "(null)",
+        wr_say(&probe, fmi2Error, "fmi2Instantiate: GUID %s does not match this FMU's %s", guid ? guid : "(null)",
             wr_guid);
         return NULL;
     }
@@ -173,7 +137,7 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2St
     in->out = calloc((size_t)wr_n_vars + 1, sizeof(double));
     in->work = wr_model.create();
     if (!in->name || !in->out_index || !in->dyn || !in->backup || !in->scratch || !in->out || !in->work) {
-        say(&probe, fmi2Error, "fmi2Instantiate: out of memory");
+        wr_say(&probe, fmi2Error, "fmi2Instantiate: out of memory");
         if (in->work) wr_model.destroy(in->work);
         free(in->name); free(in->out_index); free(in->dyn); free(in->backup); free(in->scratch); free(in->out);
         free(in);
@@ -209,7 +173,7 @@ FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size
 static int phase_is(Instance *in, const char *call, int a, int b) {
     if (!in) return 0;
     if (in->head->phase == a || in->head->phase == b) return 1;
-    say(in, fmi2Error, "%s: not allowed in this state of the FMU (phase %d)", call, in->head->phase);
+    wr_say(in, fmi2Error, "%s: not allowed in this state of the FMU (phase %d)", call, in->head->phase);
     return 0;
 }
 
@@ -219,13 +183,13 @@ FMI2_Export fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defi
     (void)tol_defined; (void)tol; (void)stop_defined; (void)stop;
     if (!phase_is(in, "fmi2SetupExperiment", PH_INSTANTIATED, PH_INSTANTIATED)) return fmi2Error;
     if (!isfinite(start)) {
-        say(in, fmi2Error, "fmi2SetupExperiment: the start time must be finite, got %g", start);
-        return failed(in);
+        wr_say(in, fmi2Error, "fmi2SetupExperiment: the start time must be finite, got %g", start);
+        return wr_failed(in);
     }
     in->head->time = start;
     in->head->has_time = 1;
     if (start != 0.0) {
-        say(in, fmi2Warning, "start time %g s: the wheel starts at x = 0 at t = 0", start);
+        wr_say(in, fmi2Warning, "start time %g s: the wheel starts at x = 0 at t = 0", start);
         return fmi2Warning;
     }
     return fmi2OK;
@@ -301,12 +265,12 @@ static fmi2Status get_values(Instance *in, const char *call, const fmi2ValueRefe
     int computed = -1;
     if (!in) return fmi2Error;
     if (in->head->phase == PH_INSTANTIATED) {
-        say(in, fmi2Error, "%s: not allowed before fmi2EnterInitializationMode", call);
+        wr_say(in, fmi2Error, "%s: not allowed before fmi2EnterInitializationMode", call);
         return fmi2Error;
     }
     for (size_t k = 0; k < n; k++) {
         if (vr[k] >= (fmi2ValueReference)wr_n_vars || wr_vars[vr[k]].type != want) {
-            say(in, fmi2Error, "%s: no variable of this type with value reference %u", call, (unsigned)vr[k]);
+            wr_say(in, fmi2Error, "%s: no variable of this type with value reference %u", call, (unsigned)vr[k]);
             return fmi2Error;
         }
         const WrVar *var = &wr_vars[vr[k]];
@@ -362,7 +326,7 @@ FMI2_Export fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference v
 static int refs_ok(Instance *in, const char *call, const fmi2ValueReference vr[], size_t n, int want) {
     for (size_t k = 0; k < n; k++)
         if (vr[k] >= (fmi2ValueReference)wr_n_vars || wr_vars[vr[k]].type != want) {
-            say(in, fmi2Error, "%s: no variable of this type with value reference %u; nothing set", call,
+            wr_say(in, fmi2Error, "%s: no variable of this type with value reference %u; nothing set", call,
                 (unsigned)vr[k]);
             return 0;
         }
@@ -375,7 +339,7 @@ static int set_allowed(Instance *in, const char *call, const fmi2ValueReference 
     if (!in) return 0;
     if (!refs_ok(in, call, vr, n, want)) return 0;
     if (in->head->phase == PH_TERMINATED || in->head->phase == PH_ERROR) {
-        say(in, fmi2Error, "%s: not allowed after the FMU terminated or failed (fmi2Reset starts over)", call);
+        wr_say(in, fmi2Error, "%s: not allowed after the FMU terminated or failed (fmi2Reset starts over)", call);
         return 0;
     }
     return 1;
@@ -385,13 +349,13 @@ static fmi2Status set_value(Instance *in, const char *call, fmi2ValueReference v
     const WrVar *var;
     int phase = in->head->phase;
     if (vr >= (fmi2ValueReference)wr_n_vars || wr_vars[vr].type != want) {
-        say(in, fmi2Error, "%s: no variable of this type with value reference %u", call, (unsigned)vr);
+        wr_say(in, fmi2Error, "%s: no variable of this type with value reference %u", call, (unsigned)vr);
         return fmi2Error;
     }
     var = &wr_vars[vr];
     if (var->causality == WR_OUTPUT) {
-        say(in, fmi2Error, "`%s` is an output and cannot be set", var->name);
-        return failed(in);
+        wr_say(in, fmi2Error, "`%s` is an output and cannot be set", var->name);
+        return wr_failed(in);
     }
     if (phase == PH_TERMINATED || phase == PH_ERROR)
         return refuse(in, fmi2Error, "`%s` cannot be set after the FMU terminated or failed", var->name);
@@ -402,13 +366,13 @@ static fmi2Status set_value(Instance *in, const char *call, fmi2ValueReference v
     }
     if (var->kind == WR_BUILD && x != var->start && !(isnan(x) && isnan(var->start))) {
         if (var->type == WR_STRING)
-            say(in, fmi2Error, "parameter `%s` = \"%s\" is fixed when a standalone FMU is built (built with \"%s\"): "
+            wr_say(in, fmi2Error, "parameter `%s` = \"%s\" is fixed when a standalone FMU is built (built with \"%s\"): "
                 "rebuild the FMU (wheelrail build --standalone) for another value", var->name,
                 var->choices[(int)x], var->choices[(int)var->start]);
         else
-            say(in, fmi2Error, "parameter `%s` = %.17g is fixed when a standalone FMU is built (built with %.17g): "
+            wr_say(in, fmi2Error, "parameter `%s` = %.17g is fixed when a standalone FMU is built (built with %.17g): "
                 "rebuild the FMU (wheelrail build --standalone) for another value", var->name, x, var->start);
-        return failed(in);
+        return wr_failed(in);
     }
     if (phase == PH_RUN && var->kind != WR_TUNABLE) /* as the Python FMUs: ignored, with a warning */
         return refuse(in, fmi2Warning, "`%s` is a fixed parameter: set it before initialisation ends; ignored",
@@ -420,8 +384,8 @@ static fmi2Status set_value(Instance *in, const char *call, fmi2ValueReference v
         m = args(in);
         if (wr_model.check(&m, in->msg) != WR_OK) {
             in->values[vr] = old;
-            say(in, fmi2Error, "invalid parameter: %s; the previous value is kept", in->msg);
-            return failed(in);
+            wr_say(in, fmi2Error, "invalid parameter: %s; the previous value is kept", in->msg);
+            return wr_failed(in);
         }
         in->head->has_pending = 0;
         return fmi2OK;
@@ -474,7 +438,7 @@ FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference v
         int j = 0;
         fmi2Status s;
         if (!var || var->type != WR_STRING) {
-            say(in, fmi2Error, "fmi2SetString: no String variable with value reference %u", (unsigned)vr[k]);
+            wr_say(in, fmi2Error, "fmi2SetString: no String variable with value reference %u", (unsigned)vr[k]);
             return fmi2Error;
         }
         while (var->choices[j] && (!value[k] || strcmp(var->choices[j], value[k]) != 0)) j++;
@@ -484,11 +448,11 @@ FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference v
                 size_t len = strlen(allowed);
                 snprintf(allowed + len, sizeof allowed - len, "%s\"%s\"", i ? " | " : "", var->choices[i]);
             }
-            say(in, fmi2Error, "invalid parameter: `%s` must be one of %s in this standalone FMU, got \"%s\"%s",
+            wr_say(in, fmi2Error, "invalid parameter: `%s` must be one of %s in this standalone FMU, got \"%s\"%s",
                 var->name, allowed, value[k] ? value[k] : "(null)",
                 var->kind == WR_BUILD ? " (fixed when the FMU is built: rebuild it, wheelrail build --standalone)"
                                       : "");
-            s = in->head->phase == PH_TERMINATED || in->head->phase == PH_ERROR ? fmi2Error : failed(in);
+            s = in->head->phase == PH_TERMINATED || in->head->phase == PH_ERROR ? fmi2Error : wr_failed(in);
         } else {
             s = set_value(in, "fmi2SetString", vr[k], (double)j, WR_STRING);
         }
@@ -500,8 +464,8 @@ FMI2_Export fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference v
 /* -- stepping --------------------------------------------------------------------------- */
 static fmi2Status step_refused(Instance *in, fmi2Status status, double t, const char *why) {
     memcpy(in->dyn, in->backup, in->dyn_size);
-    say(in, status, "doStep(%.17g) refused: %s; the FMU stays at t", t, why);
-    return status == fmi2Error ? failed(in) : status;
+    wr_say(in, status, "doStep(%.17g) refused: %s; the FMU stays at t", t, why);
+    return status == fmi2Error ? wr_failed(in) : status;
 }
 
 FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean new_step) {
@@ -519,13 +483,13 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2B
         if (!isfinite(u[i]))
             return refuse(in, fmi2Discard, "doStep refused: input `%s` must be finite", wr_vars[in->in_index[i]].name);
     if (!(isfinite(h) && h > 0.0)) {
-        say(in, fmi2Error, "doStep refused: the step size must be finite and > 0 s, got %g", h);
-        return failed(in);
+        wr_say(in, fmi2Error, "doStep refused: the step size must be finite and > 0 s, got %g", h);
+        return wr_failed(in);
     }
     if (!isfinite(t) || fabs(t - hd->time) > fmax(TIME_RTOL * fmax(fabs(t), fabs(hd->time)), TIME_ATOL)) {
-        say(in, fmi2Error, "doStep refused: from t = %.17g s, but the FMU is at t = %.17g s (time may not go "
+        wr_say(in, fmi2Error, "doStep refused: from t = %.17g s, but the FMU is at t = %.17g s (time may not go "
             "backwards or skip ahead; restore an FMU state to go back)", t, hd->time);
-        return failed(in);
+        return wr_failed(in);
     }
     memcpy(in->backup, in->dyn, in->dyn_size);
     m = args(in);
@@ -549,162 +513,5 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2B
     for (int j = 0; j < in->n_out; j++)
         if (!isfinite(in->out[j])) return step_refused(in, fmi2Discard, t, "the outputs would not be finite");
     hd->time = t + h;
-    return fmi2OK;
-}
-
-FMI2_Export fmi2Status fmi2CancelStep(fmi2Component c) {
-    Instance *in = c;
-    if (in) say(in, fmi2Error, "fmi2CancelStep: steps are never asynchronous here");
-    return fmi2Error;
-}
-
-/* The status functions: after a step or fmi2Terminate only; what is known is the last
- * step's status (fmi2OK: steps are synchronous), the last successful time, and that the
- * FMU does not ask to terminate; anything else is fmi2Discard. */
-static fmi2Status status_call(fmi2Component c, const char *call, int known) {
-    Instance *in = c;
-    if (!in) return fmi2Error;
-    if (in->head->phase != PH_RUN && in->head->phase != PH_TERMINATED) {
-        say(in, fmi2Error, "%s: only after a step or fmi2Terminate", call);
-        return fmi2Error;
-    }
-    if (!known) say(in, fmi2Discard, "%s: no such status here", call);
-    return known ? fmi2OK : fmi2Discard;
-}
-
-FMI2_Export fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *v) {
-    fmi2Status r = status_call(c, "fmi2GetStatus", s == fmi2DoStepStatus);
-    if (r == fmi2OK) *v = fmi2OK;
-    return r;
-}
-
-FMI2_Export fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *v) {
-    fmi2Status r = status_call(c, "fmi2GetRealStatus", s == fmi2LastSuccessfulTime);
-    if (r == fmi2OK) *v = ((Instance *)c)->head->time;
-    return r;
-}
-
-FMI2_Export fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *v) {
-    (void)s;
-    (void)v;
-    return status_call(c, "fmi2GetIntegerStatus", 0);
-}
-
-FMI2_Export fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v) {
-    fmi2Status r = status_call(c, "fmi2GetBooleanStatus", s == fmi2Terminated);
-    if (r == fmi2OK) *v = fmi2False;
-    return r;
-}
-
-FMI2_Export fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *v) {
-    (void)s;
-    (void)v;
-    return status_call(c, "fmi2GetStringStatus", 0);
-}
-
-FMI2_Export fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                                   const fmi2Integer order[], const fmi2Real value[]) {
-    Instance *in = c;
-    (void)vr; (void)n; (void)order; (void)value;
-    if (in) say(in, fmi2Error, "fmi2SetRealInputDerivatives: not supported (canInterpolateInputs = false)");
-    return fmi2Error;
-}
-
-FMI2_Export fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
-                                                    const fmi2Integer order[], fmi2Real value[]) {
-    Instance *in = c;
-    (void)vr; (void)n; (void)order; (void)value;
-    if (in) say(in, fmi2Error, "fmi2GetRealOutputDerivatives: not supported (maxOutputDerivativeOrder = 0)");
-    return fmi2Error;
-}
-
-FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
-                                                    const fmi2ValueReference z[], size_t nz,
-                                                    const fmi2Real du[], fmi2Real dz[]) {
-    Instance *in = c;
-    (void)u; (void)nu; (void)z; (void)nz; (void)du; (void)dz;
-    if (in) say(in, fmi2Error, "fmi2GetDirectionalDerivative: not supported (providesDirectionalDerivative = false)");
-    return fmi2Error;
-}
-
-/* -- FMU state -------------------------------------------------------------------------- */
-FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
-    Instance *in = c;
-    unsigned char *copy;
-    if (!in || !state) return fmi2Error;
-    copy = *state ? *state : malloc(in->dyn_size);  /* a state given back is overwritten */
-    if (!copy) {
-        say(in, fmi2Error, "fmi2GetFMUstate: out of memory");
-        return failed(in);
-    }
-    memcpy(copy, in->dyn, in->dyn_size);
-    *state = copy;
-    return fmi2OK;
-}
-
-FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
-    Instance *in = c;
-    if (!in) return fmi2Error;
-    if (!state) {
-        say(in, fmi2Error, "fmi2SetFMUstate: no state given");
-        return failed(in);
-    }
-    memcpy(in->dyn, state, in->dyn_size);
-    return fmi2OK;
-}
-
-FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) {
-    (void)c;
-    if (state) {
-        free(*state);
-        *state = NULL;
-    }
-    return fmi2OK;
-}
-
-FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size) {
-    Instance *in = c;
-    (void)state;
-    if (!in || !size) return fmi2Error;
-    *size = sizeof(StateHeader) + in->dyn_size;
-    return fmi2OK;
-}
-
-FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size) {
-    Instance *in = c;
-    StateHeader head;
-    if (!in || !state) return fmi2Error;
-    if (size < sizeof head + in->dyn_size) {
-        say(in, fmi2Error, "fmi2SerializeFMUstate: the buffer holds %g bytes, the state needs %g",
-            (double)size, (double)(sizeof head + in->dyn_size));
-        return failed(in);
-    }
-    head.magic = STATE_MAGIC;
-    head.version = STATE_VERSION;
-    head.size = in->dyn_size;
-    memcpy(bytes, &head, sizeof head);
-    memcpy(bytes + sizeof head, state, in->dyn_size);
-    return fmi2OK;
-}
-
-FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size,
-                                               fmi2FMUstate *state) {
-    Instance *in = c;
-    StateHeader head;
-    unsigned char *copy;
-    if (!in || !state || !bytes) return fmi2Error;
-    if (size != sizeof head + in->dyn_size) {
-        say(in, fmi2Error, "fmi2DeSerializeFMUstate: %g bytes are not a state of this FMU", (double)size);
-        return failed(in);
-    }
-    memcpy(&head, bytes, sizeof head);
-    if (head.magic != STATE_MAGIC || head.version != STATE_VERSION || head.size != in->dyn_size) {
-        say(in, fmi2Error, "fmi2DeSerializeFMUstate: the bytes are not a state of this FMU");
-        return failed(in);
-    }
-    copy = malloc(in->dyn_size);
-    if (!copy) return fmi2Error;
-    memcpy(copy, bytes + sizeof head, in->dyn_size);
-    *state = copy;
     return fmi2OK;
 }
