@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from wheelrail import run_scenario
-from wheelrail.host.standalone_run import run_standalone
 from wheelrail.model.scenario_files import builtin
 
 #: The coupling converges to 1e-10; C sums in another order than numpy.
@@ -26,7 +25,7 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
 @pytest.mark.parametrize("name", ["paper-fig7c", "paper-fig7c-dynamic", "paper-fig8c", "paper-fig5"])
 def test_standalone_pair_equals_the_direct_backend(name: str, coupling: str) -> None:
     s = builtin(name).replace(coupling=coupling)
-    ours = run_standalone(s).result
+    ours = run_scenario(s, backend="fmu", fmus="standalone").result
     direct = run_scenario(s, backend="direct").result
     assert ours.status == "ok" and ours.t.size == direct.t.size
     assert _rel(ours.P, direct.P) <= RTOL
@@ -57,10 +56,11 @@ def test_a_built_pair_runs_and_refuses_another_speed(tmp_path: Path) -> None:
 
     s = builtin("paper-fig8c").replace(tend=0.004)
     build_standalone_fmus(s, tmp_path)
-    ours = run_standalone(s, tmp_path).result
-    assert np.array_equal(ours.P, run_standalone(s).result.P)  # the same pair, built again: the same numbers
+    ours = run_scenario(s, backend="fmu", fmu_dir=tmp_path, fmus="standalone").result
+    again = run_scenario(s, backend="fmu", fmus="standalone").result  # the same pair, built again
+    assert np.array_equal(ours.P, again.P)
     with pytest.raises(FMUError, match=r"`v`.*rebuild"):
-        run_standalone(s.replace(v=50.0), tmp_path)
+        run_scenario(s.replace(v=50.0), backend="fmu", fmu_dir=tmp_path, fmus="standalone")
 
 
 def test_run_command_with_standalone_fmus(tmp_path: Path) -> None:

@@ -113,12 +113,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         scenario = scenario.replace(**changes)
     out = check_output_folder(Path(args.out) if args.out else default_out_dir(scenario))
     with progress_bar(step_count(0.0, scenario.tend, scenario.step), scenario.name) as bar:
-        if args.fmus == "standalone":
-            from ..host.standalone_run import run_standalone
-
-            run = run_standalone(scenario, args.fmu_dir, progress=bar)
-        else:
-            run = run_scenario(scenario, fmu_dir=args.fmu_dir, progress=bar)
+        run = run_scenario(scenario, fmu_dir=args.fmu_dir, progress=bar, fmus=args.fmus or "python")
     summ = write_run(out, run.scenario, run.result, plot=not args.no_plot, notes=run.notes)
     keys = ("w0_bar_max", "P_max", "contact_loss", "iterations_mean", "steps", "wall_s")
     print(json.dumps({k: summ[k] for k in keys}))

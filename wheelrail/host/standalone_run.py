@@ -1,33 +1,34 @@
-"""Run a scenario through the standalone (C) Track.fmu and Vehicle.fmu with wheelrail's master.
+"""The standalone (C) Track.fmu and Vehicle.fmu as subsystems of wheelrail's master.
 
-:func:`run_standalone` builds the pair (:mod:`fmu_src.standalone_build`) or takes a built one,
-checks both FMUs' interfaces as for the Python FMUs (:mod:`wheelrail.host.interface`), instantiates them through
-fmpy (:class:`~wheelrail.host.fmpy_subsystem.FMUSubsystem`) with the scenario's parameters and
-couples them (:func:`wheelrail.cosim.master.simulate`), in either coupling mode.
+:func:`standalone_subsystems` builds the pair for a scenario (:mod:`fmu_src.standalone_build`)
+or takes a built one, checks both FMUs' interfaces as for the Python FMUs
+(:mod:`wheelrail.host.interface`) and instantiates them through fmpy
+(:class:`~wheelrail.host.fmpy_subsystem.FMUSubsystem`) with the scenario's parameters; the run
+is :func:`wheelrail.run.scenario.run_scenario` with ``fmus="standalone"``.
 """
 from __future__ import annotations
 
-import tempfile
 from pathlib import Path
-from typing import Callable
 
 from fmu_src.standalone_build import build_standalone_fmus, check_supported
-from vehicle_model.vehicle import force_names
 
 from ..cosim.component import InputMode
-from ..cosim.direct import rail_names
-from ..cosim.master import simulate
-from ..model.assemble import input_mode_for, run_plan
+from ..cosim.interface import force_names, rail_names
+from ..model.assemble import input_mode_for
 from ..model.fmu_parameters import track_parameters, vehicle_parameters
 from ..model.scenario import Scenario
 from .fmpy_subsystem import ExtractedFMU, FMUSubsystem
 from .interface import check_track_interface, check_vehicle_interface
-from .run import RunOutput, interrupt_between_steps
 
 
-def standalone_subsystems(scenario: Scenario, fmu_dir: str | Path) -> tuple[FMUSubsystem, FMUSubsystem]:
-    """The standalone pair in ``fmu_dir`` (Track.fmu, Vehicle.fmu), checked, parameterised for
-    ``scenario`` and in initialisation mode."""
+def standalone_subsystems(scenario: Scenario, fmu_dir: str | Path, build: bool) -> tuple[FMUSubsystem, FMUSubsystem]:
+    """The standalone pair in ``fmu_dir`` (Track.fmu, Vehicle.fmu; built there first if
+    ``build``), checked, parameterised for ``scenario`` and in initialisation mode.  A pair built
+    for other values of the build-time parameters is refused by the FMU itself, naming the
+    parameter."""
+    check_supported(scenario)
+    if build:
+        build_standalone_fmus(scenario, Path(fmu_dir))
     input_mode = input_mode_for(scenario)
     needs_state = input_mode is InputMode.STEP_END  # the step iteration rolls back
     track_params, vehicle_params = track_parameters(scenario, input_mode), vehicle_parameters(scenario, input_mode)
@@ -51,25 +52,3 @@ def standalone_subsystems(scenario: Scenario, fmu_dir: str | Path) -> tuple[FMUS
         track.terminate()
         raise
     return track, vehicle
-
-
-def run_standalone(
-    scenario: Scenario, fmu_dir: str | Path | None = None, progress: Callable[[int], None] | None = None,
-) -> RunOutput:
-    """Run ``scenario`` through the standalone pair in ``fmu_dir`` (built by ``wheelrail build
-    --standalone``; one built for other values of the build-time parameters is refused by the
-    FMU itself, naming the parameter), or, without ``fmu_dir``, through a pair built for it
-    into a temporary folder (removed after the run)."""
-    check_supported(scenario)
-    with tempfile.TemporaryDirectory(prefix="wheelrail_standalone_run_") as tmp:
-        folder = Path(fmu_dir) if fmu_dir is not None else Path(tmp)
-        if fmu_dir is None:
-            build_standalone_fmus(scenario, folder)
-        with interrupt_between_steps(progress) as step:
-            track, vehicle = standalone_subsystems(scenario, folder)
-            try:
-                result = simulate(track, vehicle, run_plan(scenario), step)
-            finally:
-                track.terminate()
-                vehicle.terminate()
-    return RunOutput(scenario, result)

@@ -17,7 +17,7 @@ from ..cosim.coupling.config import CouplingMode, OnNonConvergence, Ordering, Up
 
 __all__ = [
     "TrackModel", "IrregularityKind", "Backend", "Hold", "ContactLaw", "Gravity", "InitialState",
-    "InputMode", "CouplingMode", "Ordering", "UpdateKind", "OnNonConvergence", "FIELD_CHOICES",
+    "FmuKind", "InputMode", "CouplingMode", "Ordering", "UpdateKind", "OnNonConvergence", "FIELD_CHOICES",
 ]
 
 
@@ -43,6 +43,13 @@ class Backend(Choice):
     FMU = "fmu"  # Track.fmu and Vehicle.fmu through fmpy
     DIRECT = "direct"  # the same physics in-process
     BATCH = "batch"  # the same physics in-process, many one-wheel cases in lockstep (wheelrail.model.batch)
+
+
+class FmuKind(Choice):
+    """Which FMUs the fmu backend runs."""
+
+    PYTHON = "python"  # pythonfmu slaves: the physics in Python inside each FMU
+    STANDALONE = "standalone"  # C99 and data only (fmu_src.standalone_build; no Python at run time)
 
 
 #: Scenario field -> its Enum.

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import contextlib
 import signal
+import tempfile
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,7 +22,7 @@ from ..model.assemble import (
     input_mode_for,
     run_plan,
 )
-from ..model.choices import Backend
+from ..model.choices import Backend, FmuKind
 from ..model.scenario import Scenario
 from .batch import run_single
 
@@ -83,6 +84,19 @@ def _run_fmus(scenario: Scenario, plan: RunPlan, fmu_dir: str | Path | None,
     return RunOutput(scenario, result)
 
 
+def _run_standalone(scenario: Scenario, plan: RunPlan, fmu_dir: str | Path | None,
+                    progress: Callable[[int], None] | None) -> RunOutput:
+    """The standalone (C) pair in ``fmu_dir`` (built by ``wheelrail build --standalone``), or,
+    without ``fmu_dir``, a pair built for the scenario into a temporary folder."""
+    from ..host.standalone_run import standalone_subsystems  # fmpy: only where FMUs run
+
+    with tempfile.TemporaryDirectory(prefix="wheelrail_standalone_run_") as tmp:
+        folder, build = (Path(fmu_dir), False) if fmu_dir is not None else (Path(tmp), True)
+        with interrupt_between_steps(progress) as step:
+            result = _simulate(lambda: standalone_subsystems(scenario, folder, build), plan, step)
+    return RunOutput(scenario, result)
+
+
 def _run_vehicle_fmu(scenario: Scenario, backend: Backend, fmu_dir: str | Path | None,
                      progress: Callable[[int], None] | None) -> RunOutput:
     from ..host.foreign_vehicle import (  # another tool's FMU: fmpy
@@ -108,15 +122,20 @@ def run_scenario(
     backend: str | Backend | None = None,
     fmu_dir: str | Path | None = None,
     progress: Callable[[int], None] | None = None,
+    fmus: str | FmuKind = FmuKind.PYTHON,
 ) -> RunOutput:
-    """Run ``scenario`` with the given backend ("fmu", "direct" or "batch"; default: the scenario's).
+    """Run ``scenario`` with the given backend ("fmu", "direct" or "batch"; default: the scenario's);
+    the fmu backend runs the Python FMUs or, with ``fmus="standalone"``, the C ones.
 
     The Scenario is the one validation boundary: everything below takes its (validated, cached)
     physics objects as they are."""
     try:
         backend = parse_choice(Backend, "backend", backend or scenario.backend)
+        fmus = parse_choice(FmuKind, "fmus", fmus)
     except ValueError as exc:
-        raise ScenarioError(str(exc), key="backend") from None
+        raise ScenarioError(str(exc), key="fmus" if "fmus" in str(exc) else "backend") from None
+    if fmus is FmuKind.STANDALONE and backend is not Backend.FMU:
+        raise ScenarioError(f'`fmus` = "standalone" runs the fmu backend only, not {backend.value!r}', key="fmus")
     plan = run_plan(scenario)
     check_memory(plan.n_steps, plan.n_dofs)  # the time grid and its memory, before building anything
     if backend is Backend.DIRECT and not scenario.vehicle_fmu:  # track_setup checks the wheels before its fit
@@ -126,4 +145,6 @@ def run_scenario(
         return RunOutput(scenario, run_single(scenario, progress=progress))
     if scenario.vehicle_fmu:
         return _run_vehicle_fmu(scenario, backend, fmu_dir, progress)
+    if fmus is FmuKind.STANDALONE:
+        return _run_standalone(scenario, plan, fmu_dir, progress)
     return _run_fmus(scenario, plan, fmu_dir, progress)
