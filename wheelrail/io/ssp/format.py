@@ -4,15 +4,14 @@ Shared by the export (:mod:`wheelrail.io.ssp.export`) and the import (:mod:`whee
 """
 from __future__ import annotations
 
-import io
 import xml.etree.ElementTree as ET
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ...cosim.interface import FORCE, base_name, force_names, rail_names
 from ...errors import ScenarioError
+from ...model.build_record import model_description_root
 from ...model.fmu_parameters import TRACK, VEHICLE
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -71,16 +70,7 @@ class FmuInfo:
 def read_fmu_info(fmu: bytes | str | Path, what: str = "the FMU") -> FmuInfo:
     """Parse the modelDescription.xml of an FMU (a path or the FMU's bytes); ScenarioError
     naming ``what`` if it is no FMU."""
-    source = io.BytesIO(fmu) if isinstance(fmu, bytes) else fmu
-    try:
-        with zipfile.ZipFile(source) as archive:
-            root = ET.fromstring(archive.read("modelDescription.xml"))
-    except zipfile.BadZipFile:
-        raise ScenarioError(f"{what} is not an FMU (not a zip archive)") from None
-    except KeyError:
-        raise ScenarioError(f"{what} is not an FMU (no modelDescription.xml)") from None
-    except ET.ParseError as exc:
-        raise ScenarioError(f"{what}: invalid modelDescription.xml: {exc}") from None
+    root = model_description_root(fmu, what)
     cs = root.find("CoSimulation")
     if cs is None:
         raise ScenarioError(f"{what} has no CoSimulation interface")
