@@ -10,9 +10,10 @@ from typing import Any
 
 import numpy as np
 
+from vehicle_model.contact_laws import LAWS
+
 from ..atomic import atomic_write_bytes
 from ..cosim.master import SimulationResult
-from ..model.choices import ContactLaw
 from ..model.scenario import Scenario
 from .gauges import GaugeSeries, gauges
 
@@ -79,10 +80,10 @@ def _gauge_summary(g: GaugeSeries | None, scenario: Scenario) -> dict[str, Any]:
 
 
 def _wheels(scenario: Scenario, result: SimulationResult) -> list[dict[str, Any]]:
-    """Each wheel's extremes and contact losses (Hertz contact only: the other laws never
-    lose contact); contact_loss_s sums the intervals' lengths plus a step each."""
+    """Each wheel's extremes and contact losses (a unilateral law only, e.g. Hertz: the others
+    never lose contact); contact_loss_s sums the intervals' lengths plus a step each."""
     ws, P0 = scenario.w_static, scenario.P0
-    hertz = scenario.contact == ContactLaw.HERTZ
+    hertz = LAWS[scenario.contact].unilateral
     wheels = []
     for i, (P, w0) in enumerate(zip(result.P, result.w0)):
         intervals = contact_loss_intervals(result.t, P) if hertz else []

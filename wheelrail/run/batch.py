@@ -7,12 +7,12 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Any, Callable, Sequence
 
+from vehicle_model.contact_laws import LAWS
 
 from ..cosim.batch.device import array_module
 from ..cosim.batch.engine import BatchResult, run_lockstep
 from ..cosim.master import SimulationResult, run_status
 from ..model.batch import Builder, Built, assemble
-from ..model.choices import ContactLaw
 from ..model.scenario import Scenario
 
 
@@ -82,7 +82,7 @@ def _outcome(b: Built, res: BatchResult, j: int, wanted: Sequence[int]) -> CaseO
     metrics = {
         "w0_bar_max": float(m["w0_max"][j] / b.w_static),
         "P_max": float(m["P_max"][j]), "P_min": float(m["P_min"][j]),
-        "contact_loss_s": float(m["contact_loss_s"][j]) if s.contact == ContactLaw.HERTZ else 0.0,
+        "contact_loss_s": float(m["contact_loss_s"][j]) if LAWS[s.contact].unilateral else 0.0,
         "iterations_mean": float(m["iterations_sum"][j]) / n if n else 0.0,
         "iterations_max": int(m["iterations_max"][j]), "steps": n, "flagged_steps": flagged,
         "wall_s": res.wall_s / len(res.errors),
