@@ -52,6 +52,13 @@ def test_run_writes_timeseries_summary_and_plot(tmp_path, capsys):
     assert summ["w0_bar_max"] == pytest.approx(data[:, col["w0_bar"]].max())
     assert summ["scenario"]["tend"] == 0.25 and summ["scenario"]["name"] == "paper-fig7c"
     assert summ["steps"] == 2500 and summ["contact_loss"] == []
+    # the whole wait, in parts: the simulation is wall_s (stepping only); the parts add up to
+    # no more than the total (which also holds the command's own overhead)
+    t = summ["timings"]
+    assert set(t) == {"resolve_s", "setup_s", "simulate_s", "postprocess_s", "write_s", "total_s"}
+    assert all(v >= 0.0 for v in t.values()) and t["simulate_s"] == summ["wall_s"]
+    assert sum(v for k, v in t.items() if k != "total_s") <= t["total_s"]
+    assert f"in {t['total_s']:.2f} s" in capsys.readouterr().out.splitlines()[-1]
     png = (out / "plot.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
 

@@ -3,12 +3,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import time
 from pathlib import Path
 from typing import Callable
 
 from .options import integer_at_least, positive_float
 
 EXIT_OK = 0
+#: When the command began (this module loads before the arguments are parsed): the origin of
+#: the total wait that ``run`` reports.
+COMMAND_START = time.perf_counter()
 
 
 def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: ANN001
@@ -103,6 +107,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from ..io.results import default_out_dir, write_run
     from ..run import run_scenario
 
+    started = COMMAND_START
     scenario = load_scenario(args.scenario)
     changes = {
         k: v
@@ -112,10 +117,20 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if changes:
         scenario = scenario.replace(**changes)
     out = check_output_folder(Path(args.out) if args.out else default_out_dir(scenario))
-    with progress_bar(step_count(0.0, scenario.tend, scenario.step), scenario.name) as bar:
+    resolved = time.perf_counter()
+    n_steps = step_count(0.0, scenario.tend, scenario.step)
+    with progress_bar(n_steps, scenario.name) as bar:
         run = run_scenario(scenario, fmu_dir=args.fmu_dir, progress=bar, fmus=args.fmus or "python")
-    summ = write_run(out, run.scenario, run.result, plot=not args.no_plot, notes=run.notes)
+    ran = time.perf_counter()
+    wall = run.result.wall_s
+    timings = {"resolve_s": resolved - started, "setup_s": ran - resolved - wall, "simulate_s": wall}
+    with progress_bar(n_steps, f"{scenario.name}: rail gauges", enabled=bool(scenario.x_obs)) as bar:
+        summ = write_run(out, run.scenario, run.result, plot=not args.no_plot, notes=run.notes, timings=timings,
+                         started=started, progress=bar)
     keys = ("w0_bar_max", "P_max", "contact_loss", "iterations_mean", "steps", "wall_s")
     print(json.dumps({k: summ[k] for k in keys}))
-    print(f"wrote {out}/timeseries.csv, summary.json" + ("" if args.no_plot else ", plot.png"))
+    t = summ["timings"]
+    print(f"wrote {out}/timeseries.csv, summary.json" + ("" if args.no_plot else ", plot.png")
+          + f" in {t['total_s']:.2f} s: set-up {t['resolve_s'] + t['setup_s']:.2f}, "
+          f"simulation {t['simulate_s']:.2f}, gauges {t['postprocess_s']:.2f}, writing {t['write_s']:.2f}")
     return EXIT_OK

@@ -26,7 +26,8 @@ class SimulationResult:
 
     t [s]; w0, z, u_rail [m] (track) and P [N] (vehicle), n_contacts x n_points, row i
     wheel i (one row for one wheel); w (n_dofs x n_points) [m] (vehicle); iterations per
-    point; flagged: points accepted without convergence (WARN mode).
+    point; flagged: points accepted without convergence (WARN mode).  wall_s [s] is the
+    stepping alone; init_s [s] the subsystems' initialisation before it (an FMU's fits).
     """
 
     t: np.ndarray
@@ -40,6 +41,7 @@ class SimulationResult:
     wall_s: float
     status: str = "ok"
     message: str = ""
+    init_s: float = 0.0
 
     @property
     def n_contacts(self) -> int:
@@ -132,10 +134,11 @@ def simulate(
         iters[k] = stats.iterations
         flagged[k] = not stats.converged
 
-    start = time.perf_counter()
+    init_start = time.perf_counter()
     k = 0
     try:
-        record(0, scheme.initialize(t0))
+        record(0, scheme.initialize(t0))  # an FMU's initialisation (its fits) is set-up, not simulation
+        start = time.perf_counter()
         for k in range(n):
             record(k + 1, scheme.advance(t0 + k * h, h))
             if progress is not None:
@@ -150,5 +153,5 @@ def simulate(
     status, message = run_status(int(flagged.sum()))
     return SimulationResult(
         t=t, w0=T[:nc], z=T[nc:2 * nc], u_rail=T[2 * nc:], P=V[:nc], w=V[nc:], iterations=iters, flagged=flagged,
-        wall_s=wall, status=status, message=message,
+        wall_s=wall, status=status, message=message, init_s=start - init_start,
     )

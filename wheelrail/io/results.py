@@ -5,8 +5,9 @@ import io
 import json
 import math
 import re
+import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -285,14 +286,27 @@ def _mark_flats(ax, scenario: Scenario, t_end: float) -> None:  # noqa: ANN001
 
 def write_run(
     out_dir: str | Path, scenario: Scenario, result: SimulationResult, plot: bool = True,
-    notes: dict[str, Any] | None = None,
+    notes: dict[str, Any] | None = None, timings: dict[str, float] | None = None,
+    started: float | None = None, progress: Callable[[int], None] | None = None,
 ) -> dict[str, Any]:
-    """Write timeseries.csv, summary.json (and plot.png) into out_dir; return the summary."""
+    """Write timeseries.csv, summary.json (and plot.png) into out_dir; return the summary.
+
+    ``progress`` follows the gauges' pass over the history.  With ``timings`` (the caller's
+    wait so far [s]: ``resolve_s``, ``setup_s``, ``simulate_s``), the summary gets them under
+    "timings" with ``postprocess_s`` (the gauges) and ``write_s`` (CSV and plot) measured here,
+    and ``total_s`` since ``started`` (a ``time.perf_counter()`` value: the command's start)."""
     d = Path(out_dir)
-    g = gauges(scenario, result)
-    summ = summary(scenario, result, g, notes)
-    atomic_write_bytes(d / "timeseries.csv", timeseries_csv(scenario, result, g))
+    start = time.perf_counter()
+    g = gauges(scenario, result, progress)
+    post = time.perf_counter()
+    csv = timeseries_csv(scenario, result, g)
+    atomic_write_bytes(d / "timeseries.csv", csv)
     if plot:
         atomic_write_bytes(d / "plot.png", plot_png(scenario, result, g))
+    summ = summary(scenario, result, g, notes)
+    if timings is not None:
+        now = time.perf_counter()
+        summ["timings"] = {**timings, "postprocess_s": post - start, "write_s": now - post,
+                           **({"total_s": now - started} if started is not None else {})}
     atomic_write_bytes(d / "summary.json", json_bytes(summ))
     return summ
