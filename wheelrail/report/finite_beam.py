@@ -230,6 +230,29 @@ def residual_flexibility(params: TrackParams, length: float, n_modes: int) -> fl
 # --------------------------------------------------------------------------------------
 # The monolithic trapezoidal integrator
 # --------------------------------------------------------------------------------------
+def _trapezoid_coefficients(
+    params: TrackParams, L: float, n_modes: int, h: float
+) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The modes' wavenumbers k [1/m] and the trapezoidal step's coefficients of
+    :func:`_trapezoid_run` (T0 of q_j, T1 of q'_j, E of phi P incl. 2/L; rows q, q')."""
+    EI, K1, K0, c, rho = _track_constants(params)
+    k = np.arange(1, n_modes + 1, dtype=float) * (math.pi / L)
+    s = (EI * k * k + K1) * k * k + K0
+    om2 = s / rho
+    gam = c / rho
+    D = 1.0 + 0.5 * h * gam + 0.25 * h * h * om2
+    T0 = np.empty((2, n_modes))  # coefficients multiplying q_j
+    T1 = np.empty((2, n_modes))  # coefficients multiplying q'_j
+    E = np.empty((2, n_modes))  # coefficients multiplying phi*P (contains 2/L)
+    T0[0] = (1.0 + 0.5 * h * gam - 0.25 * h * h * om2) / D
+    T0[1] = -h * om2 / D
+    T1[0] = h / D
+    T1[1] = (1.0 - 0.5 * h * gam - 0.25 * h * h * om2) / D
+    E[0] = (2.0 / L) * h * h / (4.0 * rho * D)
+    E[1] = (2.0 / L) * h / (2.0 * rho * D)
+    return k, T0, T1, E
+
+
 def _trapezoid_run(
     params: TrackParams,
     v: float,
@@ -251,23 +274,9 @@ def _trapezoid_run(
     x_{j+1} = T x_j + S (F_j + F_{j+1}) with T = (I - hA/2)^{-1} (I + hA/2),
     S = (I - hA/2)^{-1} (h/2) B, written out below (D = det(I - hA/2)).
     """
-    EI, K1, K0, c, rho = _track_constants(params)
     h = dt
     L = length
-    k = np.arange(1, n_modes + 1, dtype=float) * (math.pi / L)
-    s = (EI * k * k + K1) * k * k + K0
-    om2 = s / rho
-    gam = c / rho
-    D = 1.0 + 0.5 * h * gam + 0.25 * h * h * om2
-    T0 = np.empty((2, n_modes))  # coefficients multiplying q_j
-    T1 = np.empty((2, n_modes))  # coefficients multiplying q'_j
-    E = np.empty((2, n_modes))  # coefficients multiplying phi*P (contains 2/L)
-    T0[0] = (1.0 + 0.5 * h * gam - 0.25 * h * h * om2) / D
-    T0[1] = -h * om2 / D
-    T1[0] = h / D
-    T1[1] = (1.0 - 0.5 * h * gam - 0.25 * h * h * om2) / D
-    E[0] = (2.0 / L) * h * h / (4.0 * rho * D)
-    E[1] = (2.0 / L) * h / (2.0 * rho * D)
+    k, T0, T1, E = _trapezoid_coefficients(params, L, n_modes, h)
     e1 = E[0]
     R = residual_flexibility(params, L, n_modes) if static_correction else 0.0
 
