@@ -43,26 +43,18 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any
 
 import pytest
 
 from fmu_src.native import unavailable_reason
+from fmi_fuzz_support import EXAMPLES, checked_statuses, run_driver as _driver, explain as _explain
 from seeds import FMI_FUZZ_SEED as SEED
 
 OK, WARNING, DISCARD, ERROR = range(4)
-DRIVER = Path(__file__).with_name("fmi_call_fuzz_driver.py")
 BOGIE_TOML = Path(__file__).resolve().parents[1] / "wheelrail" / "model" / "vehicles" / "bogie.toml"
-EXAMPLES = int(os.environ.get("WHEELRAIL_FMI_FUZZ_EXAMPLES", "50"))
-#: A hang shows as a timeout: per example (the driver's faulthandler) and per process, both
-#: before pytest's own (pyproject.toml), so that the failure shows the calls that hung.
-EXAMPLE_TIMEOUT = 120.0  # [s]
-PROCESS_TIMEOUT = 300.0  # [s]
 KINDS = ["Track-1-contact", "Track-2-contacts", "Vehicle-chain", "Vehicle-bogie-file", "WheelRail"]
 
 
@@ -77,28 +69,6 @@ def fmus(fmu_build, coupled_fmu, tmp_path_factory) -> dict[str, Path]:
     chain = fmu_build(3)
     track2, bogie = build_fmus(tmp_path_factory.mktemp("fuzz_bogie"), vehicle=load_vehicle_toml(BOGIE_TOML))
     return dict(zip(KINDS, [chain.track, track2, chain.vehicle, bogie, coupled_fmu]))
-
-
-def _driver(config: dict[str, Any], folder: Path) -> subprocess.CompletedProcess:
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / "p.csv").write_text("x, z\n0, 0\n1, -1e-4\n2, 0\n")
-    config = {"log": str(folder / "calls.log"), "csv": str(folder / "p.csv"), "example_timeout": EXAMPLE_TIMEOUT,
-              **config}
-    (folder / "config.json").write_text(json.dumps(config))
-    try:  # the session's $WHEELRAIL_CACHE (tests/conftest.py) is inherited: the dynamic track's fits go there
-        return subprocess.run([sys.executable, str(DRIVER), str(folder / "config.json")], capture_output=True,
-                              text=True, cwd=folder, timeout=PROCESS_TIMEOUT)
-    except subprocess.TimeoutExpired as exc:
-        return subprocess.CompletedProcess(exc.cmd, f"timeout after {PROCESS_TIMEOUT} s", exc.stdout or "",
-                                           exc.stderr or "")
-
-
-def _explain(proc: subprocess.CompletedProcess, folder: Path, seed: int | None = None) -> str:
-    log = folder / "calls.log"
-    tail = "".join(log.read_text().splitlines(keepends=True)[-40:]) if log.is_file() else "(no log)"
-    stderr = proc.stderr if isinstance(proc.stderr, str) else (proc.stderr or b"").decode()
-    again = f"WHEELRAIL_FMI_FUZZ_SEED={seed} " if seed is not None else ""
-    return (f"{again}exit {proc.returncode}\n--- last calls ({log}) ---\n{tail}\n--- stderr ---\n{stderr[-6000:]}")
 
 
 @pytest.fixture(scope="module")
@@ -117,14 +87,7 @@ def fuzzed(fmus, tmp_path_factory) -> dict[str, tuple[subprocess.CompletedProces
 @pytest.mark.parametrize("kind", KINDS)
 def test_random_call_sequences_never_crash_and_return_documented_statuses(kind: str, fuzzed) -> None:
     proc, folder = fuzzed[kind]
-    assert proc.returncode == 0, _explain(proc, folder, SEED)
-    summary = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert summary["examples"] == EXAMPLES
-    statuses = summary["statuses"]
-    for function, seen in statuses.items():
-        assert set(seen) <= {"0", "1", "2", "3"}, (function, seen)
-    # the examples reach the interesting places: steps taken, and refused with an error
-    assert statuses["fmi2DoStep"].get("0", 0) > 0 and statuses["fmi2DoStep"].get("3", 0) > 0, statuses
+    statuses = checked_statuses(proc, folder, SEED)
     assert statuses["fmi2ExitInitializationMode"].get("0", 0) > 0, statuses
 
 
