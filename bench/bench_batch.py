@@ -92,7 +92,8 @@ for i in range(0, len(cases), size):
 wall, cpu = time.perf_counter() - start, time.process_time() - cpu
 ok = sum(r["status"] != "error" for r in records)
 loss = sum(r["status"] != "error" and r["contact_loss_s"] > 0 for r in records)
-print(json.dumps({{"wall": wall, "cpu": cpu, "base_kib": base, "peak_kib": hwm(), "ok": ok, "n": len(records), "loss": loss}}))
+print(json.dumps({{"wall": wall, "cpu": cpu, "base_kib": base, "peak_kib": hwm(), "ok": ok,
+                  "n": len(records), "loss": loss}}))
 """
 
 

@@ -35,7 +35,8 @@ def main() -> None:
         t_dyn = best(dyn.replace(coupling=coupling), "fmu", fmu_dir, args.repeat)
         t_dyn2 = best(dyn.replace(coupling=coupling, tend=1.2), "fmu", fmu_dir, args.repeat)
         print(f"[{coupling}] fig7c {t_qs:.2f} s, fig7c-dynamic {t_dyn:.2f} s: ratio {t_dyn / t_qs:.2f} (target <= 2)")
-        print(f"[{coupling}] fig7c-dynamic 0.6 s {t_dyn:.2f} s, 1.2 s {t_dyn2:.2f} s: ratio {t_dyn2 / t_dyn:.2f} (target <= 2.2)")
+        print(f"[{coupling}] fig7c-dynamic 0.6 s {t_dyn:.2f} s, 1.2 s {t_dyn2:.2f} s: ratio {t_dyn2 / t_dyn:.2f} "
+              f"(target <= 2.2)")
     print("peak memory of direct runs (tracemalloc) against the number of output points:")
     for tend in (0.3, 0.6, 1.2):
         tracemalloc.start()

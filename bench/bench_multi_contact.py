@@ -75,11 +75,13 @@ def main() -> None:
             got["single"], got["bogie"], got["car"], got["half"])
         t_single, t_car = cases["paper-fig8c-dynamic"].tend, cases["car-fig8c-dynamic"].tend
         print(f"[{coupling}] paper-fig8c-dynamic {single:.2f} s ({single_it:.2f} iterations/step)")
-        print(f"[{coupling}] bogie-fig8c-dynamic {bogie:.2f} s ({bogie_it:.2f}): ratio {bogie / single:.2f} (target <= 2)")
+        print(f"[{coupling}] bogie-fig8c-dynamic {bogie:.2f} s ({bogie_it:.2f}): ratio {bogie / single:.2f} "
+              f"(target <= 2)")
         ratio = (car / t_car) / (single / t_single)
         print(f"[{coupling}] car-fig8c-dynamic {car:.2f} s for {t_car} s ({car_it:.2f}): ratio per simulated "
               f"second {ratio:.2f} (target <= 4)")
-        print(f"[{coupling}] bogie 0.3 s {half:.2f} s, 0.6 s {bogie:.2f} s: ratio {bogie / half:.2f} (flat cost per step: 2)")
+        print(f"[{coupling}] bogie 0.3 s {half:.2f} s, 0.6 s {bogie:.2f} s: ratio {bogie / half:.2f} "
+              f"(flat cost per step: 2)")
     print("one-off set-up, the rational fits of the dynamic track per distinct offset (cold process):")
     for name in ("bogie-fig8c-dynamic", "car-fig8c-dynamic"):
         out = subprocess.run([sys.executable, "-c", COLD_FIT.format(name=name)], capture_output=True, text=True,

@@ -91,10 +91,12 @@ def serial(spec) -> float:
     return time.perf_counter() - start
 
 
-def distributed(spec, workers: int, scheduler: str | None, fmt: StoreFormat = StoreFormat.PARQUET) -> tuple[float, float]:
+def distributed(spec, workers: int, scheduler: str | None,
+                fmt: StoreFormat = StoreFormat.PARQUET) -> tuple[float, float]:
     """(wall time of run_sweep, mean time of one case on its worker) [s]."""
     with tempfile.TemporaryDirectory() as tmp:
-        options = SweepOptions(Path(tmp), fmt, workers=None if scheduler else workers, scheduler=scheduler, progress=False)
+        options = SweepOptions(Path(tmp), fmt, workers=None if scheduler else workers, scheduler=scheduler,
+                               progress=False)
         start = time.perf_counter()
         report = run_sweep(spec, options)
         wall = time.perf_counter() - start
@@ -197,7 +199,8 @@ def main() -> None:
     n, w = args.cases, args.workers
     print(f"\n{n} cases of tend {args.tend} s ({args.backend} backend), {w} workers, best of {args.repeat}")
     print(f"  {'serial loop, one process':44s} {t_serial:7.2f} s   {t_serial / n:6.3f} s/case")
-    print(f"  {'run_sweep end to end (own LocalCluster)':44s} {t_end_to_end:7.2f} s   speed-up {t_serial / t_end_to_end:4.2f}x")
+    print(f"  {'run_sweep end to end (own LocalCluster)':44s} {t_end_to_end:7.2f} s   "
+          f"speed-up {t_serial / t_end_to_end:4.2f}x")
     print(f"  {'run_sweep on a running cluster':44s} {t_warm:7.2f} s   speed-up {t_serial / t_warm:4.2f}x")
     print(f"  {'  one case on its worker (mean)':44s} {t_case_worker:7.3f} s   vs {t_serial / n:.3f} s serial")
     print(f"  {'LocalCluster start-up':44s} {t_startup:7.2f} s")

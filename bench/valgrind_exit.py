@@ -2,15 +2,17 @@
 
     python bench/valgrind_exit.py [--fmus DIR] [--hosts fmpy,c] [--kinds Track,Vehicle,WheelRail]
 
-Builds Track.fmu, Vehicle.fmu (N = 3) and WheelRail.fmu (paper-fig8c) with the package's builder
-(which installs the native binary), keeps one copy with the native binary and puts pythonfmu
-0.7's own export library back into another (tests/native_support.py's ``use_pythonfmu_binary``), and runs one life cycle of each (instantiate, setupExperiment, enter/exitInitializationMode,
-setReal of the input, 10 doSteps, getReal, terminate, freeInstance, normal process exit)
-under ``PYTHONMALLOC=malloc valgrind``, in an fmpy host (a fresh Python process) and in the C
-host of tests/c_host/host.c (pythonfmu's binary needs libpython in LD_PRELOAD there, ours
-does not).  Per case it prints the invalid-read/invalid-write records whose stack runs
-through the FMU binary (``.../binaries/linux64/*.so``; "any" also counts the stacks of the
-freeing and allocation), all invalid records, the exit code and the wall time.
+Builds Track.fmu, Vehicle.fmu (N = 3) and WheelRail.fmu (paper-fig8c) with the package's
+builder (which installs the native binary), keeps one copy with the native binary and puts
+pythonfmu 0.7's own export library back into another (tests/native_support.py's
+``use_pythonfmu_binary``), and runs one life cycle of each (instantiate, setupExperiment,
+enter/exitInitializationMode, setReal of the input, 10 doSteps, getReal, terminate,
+freeInstance, normal process exit) under ``PYTHONMALLOC=malloc valgrind``, in an fmpy host (a
+fresh Python process) and in the C host of tests/c_host/host.c (pythonfmu's binary needs
+libpython in LD_PRELOAD there, ours does not).  Per case it prints the
+invalid-read/invalid-write records whose stack runs through the FMU binary
+(``.../binaries/linux64/*.so``; "any" also counts the stacks of the freeing and allocation),
+all invalid records, the exit code and the wall time.
 
 valgrind's own exit code says nothing here (CPython and the loader give records with no FMU
 loaded): the counts through the binary are the measure (docs: notes/fmi.md).  Slow: a few
@@ -106,8 +108,8 @@ def compile_host(folder: Path) -> Path:
 
     exe = folder / "host"
     gcc = shutil.which("gcc") or shutil.which("cc")
-    subprocess.run([gcc, "-std=c99", *WARNING_FLAGS, "-O1", "-g", "-o", str(exe), str(HOST_SOURCE), "-ldl", "-lpthread"],
-                   check=True)
+    subprocess.run([gcc, "-std=c99", *WARNING_FLAGS, "-O1", "-g", "-o", str(exe), str(HOST_SOURCE),
+                    "-ldl", "-lpthread"], check=True)
     return exe
 
 
@@ -211,8 +213,8 @@ def main(argv: list[str] | None = None) -> int:
         unzipped = build(folder, args.kinds.split(","))
         host = compile_host(Path(tmp)) if "c" in args.hosts.split(",") else None
         rows = []
-        print(f"{'host':5} {'FMU':10} {'binary':10} {'via .so':>8} {'any':>5} {'invalid':>8} {'exit':>5} {'time [s]':>9}",
-              flush=True)
+        print(f"{'host':5} {'FMU':10} {'binary':10} {'via .so':>8} {'any':>5} {'invalid':>8} {'exit':>5} "
+              f"{'time [s]':>9}", flush=True)
         for host_name in args.hosts.split(","):
             for kind in args.kinds.split(","):
                 for binary in args.binaries.split(","):
@@ -225,8 +227,9 @@ def main(argv: list[str] | None = None) -> int:
                         command = c_host_command(host, target, work)
                     count = run_valgrind(command, host_environment(binary, host_name), work / "valgrind.log", work)
                     rows.append({"host": host_name, "fmu": kind, "binary": binary, **count.__dict__})
-                    print(f"{host_name:5} {kind:10} {binary:10} {count.through_binary:8d} {count.through_binary_any:5d} "
-                          f"{count.invalid:8d} {count.returncode:5d} {count.seconds:9.1f}", flush=True)
+                    print(f"{host_name:5} {kind:10} {binary:10} {count.through_binary:8d} "
+                          f"{count.through_binary_any:5d} {count.invalid:8d} {count.returncode:5d} "
+                          f"{count.seconds:9.1f}", flush=True)
         if args.json:
             args.json.write_text(json.dumps(rows, indent=1))
     return 0

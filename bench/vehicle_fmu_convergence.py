@@ -36,7 +36,8 @@ def main() -> None:
         fmu = chain_vehicle_fmu(compile_chain_vehicle(Path(tmp)), Path(tmp) / "Their.fmu")
         base = builtin("paper-fig8c").replace(vehicle_fmu=str(fmu), vehicle_fmu_map=C_VEHICLE_MAP,
                                               vehicle_fmu_P0=98100.0)
-        print(f"{'h [s]':>8}  {'w0_bar error':>12}  {'w1..3 error':>12}  {'order':>6}  {'iter/step':>9}  {'wall [s]':>8}")
+        print(f"{'h [s]':>8}  {'w0_bar error':>12}  {'w1..3 error':>12}  {'order':>6}  {'iter/step':>9}  "
+              f"{'wall [s]':>8}")
         previous = None
         for h in args.steps:
             s = base.replace(step=h)

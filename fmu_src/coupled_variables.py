@@ -84,11 +84,13 @@ def coupled_variables(scenario: Scenario) -> tuple[Var, ...]:
             default = float(default)
         rows.append(Var(key, PARAMETER, FIXED, unit, text.format(_choices(key)) if key in FIELD_CHOICES else text,
                         default, key=key))
-    done = {r.name.partition("[")[0] for r in rows} | set(FIXED_KEYS) | ({"m", "k", "c_vehicle", "gravity", "g"} if general else set())
+    done = ({r.name.partition("[")[0] for r in rows} | set(FIXED_KEYS)
+            | ({"m", "k", "c_vehicle", "gravity", "g"} if general else set()))
     for key in (k for k in s if k not in done):  # keys added to Scenario later: plain rows
         rows.append(Var(key, PARAMETER, FIXED, None, f"Scenario key `{key}` (see wheelrail.model.scenario)", s[key],
                         key=key))
-    body = "mass N, the top of the chain" if not general else f"DOF {scenario.body_dof() + 1}, the vehicle file's `body`"
+    body = ("mass N, the top of the chain" if not general
+            else f"DOF {scenario.body_dof() + 1}, the vehicle file's `body`")
     rows.append(Var("F_ext", INPUT, CONTINUOUS, "N",
                     f"External vertical force on the car body ({body}), positive down; the value set at "
                     "communication point t is held over the step to t + H", 0.0))

@@ -165,7 +165,8 @@ def _c_table(table: Sequence[CVar]) -> str:
             start, ref = str(CHOICES[var.name].index(row.start)) + ".0", f"choices_{i}"
         else:
             start, ref = ("0.0" if row.start is None else _c_number(float(row.start))), "NULL"
-        ctype = {"Real": "WR_REAL", "Integer": "WR_INTEGER", "Boolean": "WR_BOOLEAN", "String": "WR_STRING"}[row.fmi_type]
+        ctype = {"Real": "WR_REAL", "Integer": "WR_INTEGER", "Boolean": "WR_BOOLEAN",
+                 "String": "WR_STRING"}[row.fmi_type]
         causality = {PARAMETER: "WR_PARAMETER", INPUT: "WR_INPUT", OUTPUT: "WR_OUTPUT"}[var.causality]
         lines.append(f"    {{{json.dumps(var.name)}, {ctype}, {causality}, {row.kind}, {start}, {ref}}},")
     return "\n".join([*choices, "const WrVar wr_vars[] = {", *lines, "};", f"const int wr_n_vars = {len(table)};", ""])

@@ -35,7 +35,7 @@ from wheelrail.model.assemble import direct_subsystems
 from wheelrail.model.scenario import Scenario
 from wheelrail.model.scenario_files import builtin
 
-from conftest import FMI2_ERROR, FMI2_DISCARD, RESILIENT_WHEEL_TOML
+from conftest import FMI2_ERROR, RESILIENT_WHEEL_TOML
 
 
 NS = 1_000_000_000  # libcosim's time unit
@@ -187,7 +187,8 @@ def _source_fmu(folder: Path) -> Path:
                 self.A, self.f, self.F = 20e3, 15.0, 0.0
                 self.register_variable(Real("A", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed))
                 self.register_variable(Real("f", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed))
-                self.register_variable(Real("F", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous))
+                self.register_variable(Real("F", causality=Fmi2Causality.output,
+                                            variability=Fmi2Variability.continuous))
 
             def do_step(self, t, h):
                 self.F = self.A * math.sin(2 * math.pi * self.f * (t + h))

@@ -87,7 +87,9 @@ def test_doppler_split_of_radiated_wavenumbers(params):
 
 def _threshold(params, v):
     """Omega_c(v) = min_k (omega(k) - k v): lowest moving-frame frequency that radiates."""
-    f = lambda k: math.sqrt((params.EI * k**4 + params.K1 * k**2 + params.K0) / params.rho) - k * v
+    def f(k):
+        return math.sqrt((params.EI * k**4 + params.K1 * k**2 + params.K0) / params.rho) - k * v
+
     return minimize_scalar(f, bounds=(0.0, 10.0), method="bounded", options={"xatol": 1e-12}).fun
 
 

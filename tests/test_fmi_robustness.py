@@ -24,7 +24,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 import pytest
 
-from conftest import FMI2_DISCARD, FMI2_ERROR, FMI2_OK, FmuInstance
+from conftest import FMI2_ERROR, FMI2_OK, FmuInstance
 from wheelrail.cosim.component import InputMode
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
 from wheelrail.model.scenario_files import builtin

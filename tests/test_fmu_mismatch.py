@@ -19,7 +19,6 @@ import shutil
 import zipfile
 from pathlib import Path
 
-import pytest
 
 from wheelrail.cli import main
 

@@ -12,7 +12,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from fmu_src.build import build_coupled_fmu, build_scenario_fmus
+from fmu_src.build import build_scenario_fmus
 from wheelrail.cli import main
 from wheelrail.errors import InterfaceError
 from wheelrail.host.interface import check_contact_positions, vehicle_offsets
@@ -184,7 +184,8 @@ def test_dynamic_two_contact_track_state_round_trips_and_reads_alike(dynamic_bog
         for k in range(k0, k0 + n):
             t = k * h
             for trial in (1.02, 1.0):  # a rejected evaluation, then the one kept: the loop solve's pattern
-                inst.set({"P[1]": trial * 98.1e3 * (1 + 0.1 * np.sin(300 * t)), "P[2]": 98.1e3 * (1 - 0.1 * np.cos(200 * t))})
+                inst.set({"P[1]": trial * 98.1e3 * (1 + 0.1 * np.sin(300 * t)),
+                          "P[2]": 98.1e3 * (1 - 0.1 * np.cos(200 * t))})
                 inst.get(["u_rail[1]", "u_rail[2]"])
             rows.append(inst.get(outputs))
             inst.step(t, h)

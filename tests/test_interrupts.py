@@ -116,7 +116,8 @@ def test_ctrl_c_at_any_moment_of_a_sweep_is_an_interrupt(delay: float, tmp_path:
     """While the cluster starts (SIGINT blocked in the workers' start, held pending in the
     client), while cases run, or as they finish: always exit 130, never a lost interrupt."""
     sweep = tmp_path / "sweep.toml"
-    sweep.write_text('scenario = "paper-fig8c"\nbackend = "direct"\ntend = 4.0\n[grid]\nv = [40.0, 60.0, 80.0, 100.0]\n')
+    sweep.write_text('scenario = "paper-fig8c"\nbackend = "direct"\ntend = 4.0\n'
+                     '[grid]\nv = [40.0, 60.0, 80.0, 100.0]\n')
     p = Process(["sweep", str(sweep), "--out", str(tmp_path / "o"), "--workers", "2", "--no-progress"], tmp_path)
     time.sleep(delay)
     assert p.proc.poll() is None, p.err.decode()

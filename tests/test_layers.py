@@ -117,7 +117,8 @@ def _shipped(module: str) -> bool:
     from fmu_src.build import SHIPPED
 
     path = module.replace(".", "/")
-    return any(path == entry.removesuffix(".py") or path.startswith(entry.removesuffix("/__init__.py").removesuffix(".py") + "/")
+    return any(path == entry.removesuffix(".py")
+               or path.startswith(entry.removesuffix("/__init__.py").removesuffix(".py") + "/")
                or (entry.endswith("/__init__.py") and path == entry.removesuffix("/__init__.py"))
                for entry in SHIPPED)
 

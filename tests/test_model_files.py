@@ -73,7 +73,8 @@ def test_profile_csv_non_finite_values(tmp_path: Path, text: str) -> None:
 
 @pytest.mark.parametrize("text", ["", "x,z\n", "0,0\n"])
 def test_profile_csv_needs_two_rows(tmp_path: Path, text: str) -> None:
-    with pytest.raises(ValueError, match=r"`profile_file` profile.csv: `x` and `z` must hold the same number \(>= 2\) of samples"):
+    with pytest.raises(ValueError, match=r"`profile_file` profile.csv: `x` and `z` must hold the same number "
+                                         r"\(>= 2\) of samples"):
         read_profile_csv(write(tmp_path, text))
 
 

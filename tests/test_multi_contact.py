@@ -94,7 +94,9 @@ def test_offset_fit_time_responses(xi):
 def test_single_contact_equals_dynamic_response():
     multi, single = dynamic_multi_response(TABLE1, V, [0.0]), dynamic_response(TABLE1, V)
     assert multi.n_states == single.n_states
-    P = lambda t: 1e5 * (1.0 + 0.3 * math.sin(300 * t))
+    def P(t):
+        return 1e5 * (1.0 + 0.3 * math.sin(300 * t))
+
     u = _run(multi, lambda t: np.array([P(t)]), 1e-4, 500)[:, 0]
     r, w = single.initial(P(0.0)), [0.0]
     for i in range(500):
@@ -131,7 +133,9 @@ def test_two_wheels_far_apart_behave_like_single_wheels():
     assert set(bounds) == {(0, 1), (1, 0)}
     assert 0.5e-2 < bounds[(0, 1)] < 2e-2 and 0.5e-2 < bounds[(1, 0)] < 2e-2
     single = dynamic_multi_response(TABLE1, V, [0.0])
-    P = lambda t: np.array([1e5, 7e4]) * (1.0 + 0.2 * math.sin(200 * t))
+    def P(t):
+        return np.array([1e5, 7e4]) * (1.0 + 0.2 * math.sin(200 * t))
+
     u = _run(dyn, P, 2e-4, 1500)
     for j in (0, 1):
         uj = _run(single, lambda t, j=j: P(t)[j:j + 1], 2e-4, 1500)[:, 0]

@@ -408,7 +408,8 @@ def test_binary_links_libpython_and_exports_fmi2_only(fmus, tmp_path: Path) -> N
     from fmpy import read_model_description
 
     assert guid_file == read_model_description(fmus["native"]["Vehicle"]).guid
-    dynamic = subprocess.run(["readelf", "-d", str(tmp_path / "Vehicle.so")], capture_output=True, text=True, check=False).stdout
+    dynamic = subprocess.run(["readelf", "-d", str(tmp_path / "Vehicle.so")], capture_output=True, text=True,
+                             check=False).stdout
     assert "libpython3" in dynamic and "NODELETE" in dynamic
     table = subprocess.run(["nm", "-D", "--defined-only", str(tmp_path / "Vehicle.so")], capture_output=True,
                            text=True, check=False).stdout

@@ -42,7 +42,8 @@ def test_build_standalone_command(tmp_path: Path) -> None:
     assert (tmp_path / "Track.fmu").is_file() and (tmp_path / "Vehicle.fmu").is_file()
 
 
-@pytest.mark.parametrize("scenario, key", [("bogie-fig8c-dynamic", "vehicle_file"), ("wheel-flat-dynamic", "flat_length")])
+@pytest.mark.parametrize("scenario, key", [("bogie-fig8c-dynamic", "vehicle_file"),
+                                           ("wheel-flat-dynamic", "flat_length")])
 def test_build_standalone_refuses_what_phase_1_lacks(tmp_path: Path, scenario: str, key: str) -> None:
     proc = _cli("build", "--standalone", scenario, "--out", str(tmp_path))
     assert proc.returncode == 2

@@ -72,8 +72,10 @@ def test_issue_example_parses_to_four_cases(tmp_path):
 @pytest.mark.parametrize(
     "text, message",
     [
-        ('scenario = "paper-fig8c"\n[grid]\nwavelenght = [1.0]\n', "unknown scenario key `wavelenght`; did you mean `wavelength`?"),
-        ('scenario = "paper-fig8c"\n[grid]\nvelocity = [1.0]\n', "unknown scenario key `velocity`; allowed keys: name, description, E,"),
+        ('scenario = "paper-fig8c"\n[grid]\nwavelenght = [1.0]\n',
+         "unknown scenario key `wavelenght`; did you mean `wavelength`?"),
+        ('scenario = "paper-fig8c"\n[grid]\nvelocity = [1.0]\n',
+         "unknown scenario key `velocity`; allowed keys: name, description, E,"),
         ('scenario = "paper-fig8c"\n[grid]\nv = ["fast"]\n', "scenario key `v` must be a number"),
         ('scenario = "paper-fig8c"\n[grid]\nv = 60.0\n', "`v` must be a non-empty list"),
         ('scenario = "paper-fig8c"\n[grid]\ncontact = ["hertz", "glue"]\n', "`contact` must be one of"),
@@ -325,7 +327,8 @@ def test_failing_case_is_recorded_and_the_sweep_goes_on(tmp_path, scheduler_addr
     assert main(["run", str(out / "cases" / f"{bad['case_id']}.toml"), "--out", str(tmp_path / "r")]) == 2
 
     # a longer grid resumes into the same folder; other fixed settings do not
-    longer = parse_sweep({"scenario": "paper-fig8c", **SHORT, "grid": {"v": [60.0, 700.0, 100.0, 80.0], "wavelength": [1.0]}})
+    longer = parse_sweep({"scenario": "paper-fig8c", **SHORT,
+                          "grid": {"v": [60.0, 700.0, 100.0, 80.0], "wavelength": [1.0]}})
     report = run_sweep(longer, SweepOptions(out, StoreFormat.CSV, scheduler=scheduler_address, progress=False))
     assert (report.skipped, report.ok, len(read_results(out)[0])) == (3, 1, 4)
     other = parse_sweep({"scenario": "paper-fig8c", **SHORT, "tend": 0.02, "grid": {"v": [60.0]}})

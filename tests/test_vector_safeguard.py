@@ -65,7 +65,8 @@ def reference_root(A: np.ndarray, d: np.ndarray) -> np.ndarray:
                     xi = d - A @ P - S_WHEEL * P
                     xa = np.maximum(xi[idx], 1e-30)
                     R = P[idx] - C_H * xa**1.5
-                    J = np.eye(len(idx)) + 1.5 * C_H * np.sqrt(xa)[:, None] * (A[np.ix_(idx, idx)] + S_WHEEL * np.eye(len(idx)))
+                    J = np.eye(len(idx)) + 1.5 * C_H * np.sqrt(xa)[:, None] * (A[np.ix_(idx, idx)]
+                                                                                + S_WHEEL * np.eye(len(idx)))
                     step = np.linalg.solve(J, R)
                     P[idx] -= step
                     P[idx] = np.maximum(P[idx], 0.0)

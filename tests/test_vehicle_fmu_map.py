@@ -67,7 +67,8 @@ def test_map_forms() -> None:
     assert set(listed.variables()) == {"P[1]", "P[2]", "u_rail[1]", "u_rail[2]"}
     for bad, text in (({"P": "F", "u_rail": "F"}, "mapped 2 times"), ({"P[2]": "F"}, "numbered 1..n"),
                       ({"input_semantics": "later"}, '"sample" | "step-end"'), ({"explicit": 1}, "true or false"),
-                      ({"P": ["a", "b"], "u_rail": ["c", "d"], "positions": [0.0, -1.0]}, "starting at 0 and increasing"),
+                      ({"P": ["a", "b"], "u_rail": ["c", "d"], "positions": [0.0, -1.0]},
+                       "starting at 0 and increasing"),
                       ({"outputs": "x"}, "must be a list")):
         with pytest.raises(ScenarioError, match=text):
             parse_map(bad)
@@ -80,7 +81,8 @@ def test_scenario_keys(tmp_path) -> None:
     fmu.parent.mkdir()
     fmu.write_bytes(b"not checked before a run")
     (tmp_path / "sub" / "s.toml").write_text('scenario = "paper-fig8c"\nvehicle_fmu = "Their.fmu"\n'
-                                             '[vehicle_fmu_map]\noutputs = ["a", "b"]\n[vehicle_fmu_parameters]\nx = 1\n')
+                                             '[vehicle_fmu_map]\noutputs = ["a", "b"]\n'
+                                             '[vehicle_fmu_parameters]\nx = 1\n')
     t = load_toml(tmp_path / "sub" / "s.toml")
     assert t.vehicle_fmu == str(fmu.resolve()) and t.n_masses == 2 and t.n_contacts == 1
     assert set(VEHICLE_FMU_KEYS) <= set(t.to_dict()) and t.replace(tend=0.1).vehicle_fmu_parameters == {"x": 1}

@@ -60,7 +60,8 @@ def test_start_values_are_sweep_axes(folder, tmp_path) -> None:
 
 def test_random_ranges_and_bad_start_values(folder) -> None:
     base = {"scenario": str(folder / "their.toml")}
-    spec = parse_sweep({**base, "random": {"samples": 3, "vehicle_fmu_parameters": {"m_body": {"min": 5e3, "max": 7e3}}}})
+    spec = parse_sweep({**base, "random": {"samples": 3,
+                                           "vehicle_fmu_parameters": {"m_body": {"min": 5e3, "max": 7e3}}}})
     values = [c.scenario["vehicle_fmu_parameters"]["m_body"] for c in expand(spec)]
     assert len(set(values)) == 3 and all(5e3 <= v <= 7e3 for v in values)
     with pytest.raises(ScenarioError, match=r"`m_body` must be a number, true/false or a string"):

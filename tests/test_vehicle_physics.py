@@ -333,7 +333,8 @@ def highest_frequency(veh: LinearVehicle, ct: ContactParams) -> float:
     K = veh.K.copy()
     if ct.law is ContactLaw.PERMANENT:
         keep = list(range(1, veh.n))
-        return math.sqrt(np.linalg.eigvals(np.linalg.solve(veh.M[np.ix_(keep, keep)], K[np.ix_(keep, keep)])).real.max())
+        return math.sqrt(np.linalg.eigvals(np.linalg.solve(veh.M[np.ix_(keep, keep)],
+                                                           K[np.ix_(keep, keep)])).real.max())
     k_lin = ct.k_c if ct.law is ContactLaw.LINEAR else 1.5 * ct.C_H ** (2 / 3) * veh.total_load ** (1 / 3)
     K[veh.wheel, veh.wheel] += k_lin
     return math.sqrt(np.linalg.eigvals(np.linalg.solve(veh.M, K)).real.max())

@@ -86,7 +86,8 @@ def test_the_cache_builds_the_vehicle_fmu_from_the_file(tmp_path, monkeypatch):
 
 def test_cli_build_vehicle(tmp_path):
     out = subprocess.run(
-        [sys.executable, "-m", "wheelrail.cli", "build", "--vehicle", str(RESILIENT_WHEEL_TOML), "--out", str(tmp_path)],
+        [sys.executable, "-m", "wheelrail.cli", "build", "--vehicle", str(RESILIENT_WHEEL_TOML),
+         "--out", str(tmp_path)],
         capture_output=True, text=True, cwd=ROOT, timeout=120,
     )
     assert out.returncode == 0, out.stderr
@@ -128,7 +129,8 @@ def _strip_unit(name: str):
 
 def _unit(name: str, unit: str, new: str):
     return lambda xml: xml.replace(
-        xml[xml.index(f'name="{name}"'):], xml[xml.index(f'name="{name}"'):].replace(f'unit="{unit}"', f'unit="{new}"', 1)
+        xml[xml.index(f'name="{name}"'):],
+        xml[xml.index(f'name="{name}"'):].replace(f'unit="{unit}"', f'unit="{new}"', 1)
     )
 
 
@@ -159,7 +161,8 @@ def test_a_misfit_fmu_is_refused_before_the_run(toml_fmu_dir, fmu_dir, tmp_path)
     with pytest.raises(InterfaceError, match="`P` has no unit"):
         run_scenario(scenario(tend=0.01), backend="fmu", fmu_dir=folder)
     # and a chain Vehicle.fmu for a vehicle-file scenario: its build record says so
-    with pytest.raises(InterfaceError, match=r"built for a chain of 3 masses, the scenario needs a vehicle file of 4 DOFs"):
+    with pytest.raises(InterfaceError,
+                       match=r"built for a chain of 3 masses, the scenario needs a vehicle file of 4 DOFs"):
         run_scenario(scenario(tend=0.01), backend="fmu", fmu_dir=fmu_dir)
 
 

@@ -100,9 +100,11 @@ def model_description(variant: Variant = Variant()) -> str:
     unit_xml = "\n".join(f'  <Unit name="{u}"><BaseUnit {_UNITS[u]}/></Unit>' if _UNITS.get(u) else
                          f'  <Unit name="{u}"/>' for u in units)
     state = "true" if variant.state else "false"
+    about = ("Three-mass chain on a Hertz contact; heights up positive; input held over a step, contact force from "
+             "the state at the step start and that input")
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="chain_vehicle" guid="{GUID}" generationTool="hand-written C"
-  description="Three-mass chain on a Hertz contact; heights up positive; input held over a step, contact force from the state at the step start and that input" variableNamingConvention="flat" numberOfEventIndicators="0">
+  description="{about}" variableNamingConvention="flat" numberOfEventIndicators="0">
 <CoSimulation modelIdentifier="{MODEL_IDENTIFIER}" canHandleVariableCommunicationStepSize="true"
   canGetAndSetFMUstate="{state}" canSerializeFMUstate="{state}" canInterpolateInputs="false"/>
 <UnitDefinitions>

@@ -6,9 +6,14 @@ positive in compression; P [N] is positive in compression.
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from .contact_laws import LAWS
 from .dense_solve import solve_small
 from .params import ContactParams
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 def contact_force(contact: ContactParams, xi: float) -> float:

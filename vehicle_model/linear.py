@@ -140,7 +140,8 @@ def wheel_reactions(K: np.ndarray, loads: np.ndarray, wheels: tuple[int, ...]) -
     try:
         sol = np.linalg.solve(A, np.concatenate([loads, np.zeros(m)]))
     except np.linalg.LinAlgError:
-        raise ValueError("vehicle has no static equilibrium on its wheels: `K` with the wheels fixed is singular") from None
+        raise ValueError("vehicle has no static equilibrium on its wheels: `K` with the wheels fixed "
+                         "is singular") from None
     return sol[n:]
 
 

@@ -149,7 +149,8 @@ class NewmarkStepper:
             if F1 != 0.0:
                 X_pred = X_pred + self._load[h] * F1  # a new array: the cached prediction stays
         if self._multi:  # plain floats for the few wheels: the same operations as on arrays
-            u = tuple(map(float, u_end)) if type(u_end) is tuple else tuple(np.asarray(u_end, dtype=float).ravel().tolist())
+            u = (tuple(map(float, u_end)) if type(u_end) is tuple
+                 else tuple(np.asarray(u_end, dtype=float).ravel().tolist()))
             if len(u) != len(self._wheels):
                 raise ValueError(f"`u_end` must be {len(self._wheels)} rail displacements in m, got {u_end!r}")
             P = s.solve([X_pred.item(w) - ui for w, ui in zip(self._wheels, u)])
@@ -194,7 +195,8 @@ def static_state(vehicle: LinearVehicle, contact: ContactParams, u0: float) -> V
     try:
         lu = np.linalg.inv(A)
     except np.linalg.LinAlgError:
-        raise ValueError("vehicle has no static equilibrium on the wheel: `K` with the wheel fixed is singular") from None
+        raise ValueError("vehicle has no static equilibrium on the wheel: `K` with the wheel fixed "
+                         "is singular") from None
     b = np.concatenate([vehicle.G, [u0]])
     sol0 = lu @ b
     dsol = lu[:, n]  # derivative of (x, P) with respect to the wheel position
@@ -241,7 +243,8 @@ def _static_state_multi(vehicle: LinearVehicle, contacts: tuple[ContactParams, .
     try:
         inv = np.linalg.inv(A)
     except np.linalg.LinAlgError:
-        raise ValueError("vehicle has no static equilibrium on its wheels: `K` with the wheels fixed is singular") from None
+        raise ValueError("vehicle has no static equilibrium on its wheels: `K` with the wheels fixed "
+                         "is singular") from None
     sol0 = inv @ np.concatenate([vehicle.G, u0])
     dsol = inv[:, n:]  # derivative of (x, P) with respect to the wheel positions
     P_a, P_b = sol0[n:], dsol[n:]

@@ -332,7 +332,9 @@ def two_chains(a: float = 2.5, **chain_kwargs) -> MovingVehicle:
     M, C, K, G = paper_chain(**chain_kwargs)
     n = G.size
     z = np.zeros((n, n))
-    blk = lambda A: np.block([[A, z], [z, A]])
+    def blk(A):
+        return np.block([[A, z], [z, A]])
+
     return MovingVehicle(blk(M), blk(C), blk(K), np.concatenate((G, G)), (0, n), (0.0, float(a)))
 
 
@@ -651,6 +653,8 @@ def richardson(coarse: MultiReferenceResult, fine: MultiReferenceResult) -> Mult
     n = coarse.t.size - 1
     if fine.t.size - 1 != 2 * n or not np.allclose(fine.t[::2], coarse.t, rtol=0.0, atol=1e-12):
         raise ValueError("`fine` must be the same run on the grid refined by exactly 2")
-    ex = lambda c, f: (4.0 * f[:, ::2] - c) / 3.0
+    def ex(c, f):
+        return (4.0 * f[:, ::2] - c) / 3.0
+
     return MultiReferenceResult(t=coarse.t.copy(), P=ex(coarse.P, fine.P),
                                 w0=ex(coarse.w0, fine.w0), q=ex(coarse.q, fine.q))

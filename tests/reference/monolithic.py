@@ -204,7 +204,8 @@ def contact_compression(P: float, contact: str, C_H: float, k_c: float) -> float
 # --------------------------------------------------------------------------------------
 # Vehicle matrices
 # --------------------------------------------------------------------------------------
-def chain_matrices(m: Sequence[float], k: Sequence[float], c: Sequence[float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def chain_matrices(m: Sequence[float], k: Sequence[float],
+                   c: Sequence[float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mass [kg], damping [N.s/m] and stiffness [N/m] matrices of the free chain."""
     m = np.asarray(m, dtype=float)
     n = m.size

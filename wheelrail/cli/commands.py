@@ -43,7 +43,8 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
     r.add_argument("--coupling", choices=("iterate", "loop-solve"), default=None)
     r.add_argument("--step", type=positive_float("--step"), default=None, help="communication step [s]")
     r.add_argument("--tend", type=positive_float("--tend"), default=None, help="end time [s]")
-    r.add_argument("--fmu-dir", default=None, help="folder holding Track.fmu and Vehicle.fmu (checked against the scenario)")
+    r.add_argument("--fmu-dir", default=None,
+                   help="folder holding Track.fmu and Vehicle.fmu (checked against the scenario)")
     r.add_argument("--fmus", choices=("python", "standalone"), default=None,
                    help="the kind of FMU of the fmu backend (default: python)")
     r.add_argument("--no-plot", action="store_true", help="skip plot.png")

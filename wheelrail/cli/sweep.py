@@ -25,7 +25,8 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
     s.add_argument("--device", choices=("cpu", "gpu"), default="cpu",
                    help="--backend batch: numpy on the CPU (default) or CuPy on a GPU")
     s.add_argument("--format", choices=("parquet", "csv"), default="parquet", help="results format (default parquet)")
-    s.add_argument("--retries", type=integer_at_least("--retries", 0), default=2, help="extra attempts per case (default 2)")
+    s.add_argument("--retries", type=integer_at_least("--retries", 0), default=2,
+                   help="extra attempts per case (default 2)")
     s.add_argument("--fmu-dir", default=None, help="folder holding Track.fmu and Vehicle.fmu")
     s.add_argument("--retry-errors", action="store_true", help="run the cases recorded as errors again")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -35,7 +36,8 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
     p.add_argument("--x", required=True, metavar="KEY")
     p.add_argument("--y", required=True, metavar="KEY")
     p.add_argument("--metric", required=True, metavar="NAME", help="e.g. P_max, contact_loss_s, w0_bar_max")
-    p.add_argument("--agg", choices=("max", "min", "mean"), default="max", help="several cases in one cell (default max)")
+    p.add_argument("--agg", choices=("max", "min", "mean"), default="max",
+                   help="several cases in one cell (default max)")
     p.add_argument("--where", action="append", default=[], metavar="KEY=VALUE",
                    help="only the rows with this value of a key (repeatable), e.g. --where e=0.00035")
     p.add_argument("--out", default=None, metavar="FILE.png", help="default: DIR/METRIC_X_Y.png")

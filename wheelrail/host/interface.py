@@ -104,7 +104,8 @@ def check_build(fmu: str | Path, wanted: BuildRecord, source: str | None = None)
     if why is not None:
         raise InterfaceError(f"{path} does not fit the scenario: {why}")
     if source is not None and record.source != source:
-        log.warning("%s was built from other wheelrail sources (%s, this installation: %s)", path, record.source, source)
+        log.warning("%s was built from other wheelrail sources (%s, this installation: %s)", path, record.source,
+                    source)
 
 
 def check_contact_positions(
@@ -250,7 +251,8 @@ def check_vehicle_fmu_coupling(fi: ForeignInterface, vmap: Any, iterate: bool) -
                 'declare input_semantics = "step-end" in [vehicle_fmu_map] if it takes the input as its step-end value'
             raise InterfaceError(
                 f"{fi.label} holds its input `{u}` over each step (standard FMI, input_semantics = \"sample\"), so its "
-                f"force comes from its start-of-step state; iterating steps with rollback is unstable on this loop: {alt}")
+                f"force comes from its start-of-step state; iterating steps with rollback is unstable on this loop: "
+                f"{alt}")
         return False
     if not sample:
         raise InterfaceError(f'{fi.label} takes its input `{u}` as the step-end value (input_semantics = "step-end"), '

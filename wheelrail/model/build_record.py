@@ -81,7 +81,8 @@ class BuildRecord:
         return cls(**values)
 
 
-def model_description_root(fmu: bytes | str | Path, what: str, error: type[ScenarioError] = ScenarioError) -> ET.Element:
+def model_description_root(fmu: bytes | str | Path, what: str,
+                           error: type[ScenarioError] = ScenarioError) -> ET.Element:
     """The parsed modelDescription.xml of an FMU (its path or its bytes), for what fmpy's
     ``read_model_description`` does not keep (the build record); ``error`` (a ScenarioError,
     e.g. InterfaceError) naming ``what`` if it is not an FMU."""

@@ -24,7 +24,6 @@ from ..cosim.component import InputMode
 from .choices import InitialState, IrregularityKind
 from .fmu_variables import (
     PARAMETER,
-    TRACK_VARIABLES,
     Value,
     Var,
     track_variables,

@@ -292,7 +292,8 @@ def linear_vehicle_variables(config: Mapping[str, Any]) -> tuple[Var, ...]:
             i = int(var.name[2:-1])
             what = config["dofs"][i - 1] + (" (wheel in contact)" if i - 1 == config["wheel"] else "")
             detail = config["dof_descriptions"][i - 1]
-            var = replace(var, description=f"Displacement of DOF {i}, {what}{': ' + detail if detail else ''}; positive down")
+            var = replace(var, description=f"Displacement of DOF {i}, {what}{': ' + detail if detail else ''}; "
+                                           f"positive down")
         rows.append(var)
     return tuple(rows)
 

@@ -104,7 +104,8 @@ class VehicleSpec:
         object.__setattr__(self, "wheel", wheels[0])
         positions = tuple(float(a) for a in self.positions) or (0.0,) * (len(wheels) == 1)
         if len(positions) != len(wheels):
-            raise ValueError(f"`positions` must hold {len(wheels)} distances in m (one per wheel), got {list(positions)}")
+            raise ValueError(f"`positions` must hold {len(wheels)} distances in m (one per wheel), "
+                             f"got {list(positions)}")
         if positions[0] != 0.0 or any(not math.isfinite(a) for a in positions) or any(
             b <= a for a, b in zip(positions, positions[1:])
         ):
@@ -120,7 +121,8 @@ class VehicleSpec:
         if n < 1 or len(set(self.dofs)) != n or not all(isinstance(d, str) and d for d in self.dofs):
             raise ValueError(f"`dofs` must be distinct non-empty names, got {list(self.dofs)!r}")
         if len(self.dof_descriptions) != n:
-            raise ValueError(f"`dof_descriptions` must hold {n} strings (one per DOF), got {len(self.dof_descriptions)}")
+            raise ValueError(f"`dof_descriptions` must hold {n} strings (one per DOF), "
+                             f"got {len(self.dof_descriptions)}")
         if not 0 <= self.body < n:
             raise ValueError(f"`body` must be a DOF index in 0..{n - 1} (0-based), got {self.body!r}")
         vehicle = self.linear_vehicle()  # validates M, C, K, G and wheel

@@ -21,23 +21,29 @@ PAPER = {
 }
 
 DEFINITIONS = {
-    "corrugation_window": "W = [x_z1/v, x_z2/v] = [0.2, 0.4] s, the communication points while the wheel is on the corrugation",
-    "hertz_vs_permanent_pct": "100 (max_t w0[Hertz, Fig. 7b/8b] / max_t w0[permanent, Fig. 7a/8a] - 1), t over the whole run 0-0.6 s",
+    "corrugation_window": ("W = [x_z1/v, x_z2/v] = [0.2, 0.4] s, the communication points while the wheel is on "
+                           "the corrugation"),
+    "hertz_vs_permanent_pct": ("100 (max_t w0[Hertz, Fig. 7b/8b] / max_t w0[permanent, Fig. 7a/8a] - 1), "
+                               "t over the whole run 0-0.6 s"),
     "hertz_vs_permanent_p2p_pct": f"the same with the peak-to-peak amplitude (max - min of w0) on [{SETTLE_T}, 0.6] s",
     "hertz_vs_permanent_pointwise_pct": "100 max_t |w0[Hertz] - w0[permanent]| / w_static",
     "corrugation_contact_loss": "P <= 0 at a communication point in W (Fig. 7c/8c)",
     "corrugation_contact_loss_s": "number of communication points in W with P <= 0 times the step",
     "contact_loss_run_s": "the same over the whole run (t > 0)",
-    "corrugation_rise_pct": "100 (max_W w0[Fig. 7c/8c] / max_W w0[Fig. 7b/8b] - 1): reference peak = the same setup on the smooth rail, same window",
-    "corrugation_rise_over_static_pct": "100 (max_W w0_bar[Fig. 7c/8c] - 1): reference = the static deflection w_static",
+    "corrugation_rise_pct": ("100 (max_W w0[Fig. 7c/8c] / max_W w0[Fig. 7b/8b] - 1): reference peak = the same setup "
+                             "on the smooth rail, same window"),
+    "corrugation_rise_over_static_pct": ("100 (max_W w0_bar[Fig. 7c/8c] - 1): reference = the static deflection "
+                                         "w_static"),
     "corrugation_increment_pct": "100 max_W (w0[7c/8c] - w0[7b/8b]) / w_static: the largest pointwise increase",
     "P_max_over_P0": "max_W P / P0 of Fig. 7c/8c",
     "P_min_over_P0": "min_W P / P0 of Fig. 7c/8c",
     "P_min_before_over_P0": f"min P / P0 on [{MARGIN_T}, 0.2) s: the contact margin before the corrugation",
     "approach_to_one": f"mean and largest |w0_bar - 1| on [{LATE_T}, 0.6] s",
     "w_static": "P0 I(v)/2pi = P0 alpha(0; v) (Figs. 7-8), m1 g I(v)/2pi (Fig. 5)",
-    "fig7c_wall_s": "wall time of run_scenario(paper-fig7c, backend='fmu') with the FMUs already built: instantiation, initialisation, every coupled step, termination",
-    "study_max_iterations": f"the parameter study runs with max_iterations = {STUDY_MAX_ITERATIONS} (50 in the built-ins)",
+    "fig7c_wall_s": ("wall time of run_scenario(paper-fig7c, backend='fmu') with the FMUs already built: "
+                     "instantiation, initialisation, every coupled step, termination"),
+    "study_max_iterations": (f"the parameter study runs with max_iterations = {STUDY_MAX_ITERATIONS} "
+                             "(50 in the built-ins)"),
 }
 
 

@@ -92,7 +92,8 @@ def main_rows(cl: Mapping[str, Any]) -> list[str]:
         g = f5[t]
         if "w0_max_abs_diff" in g:
             ok = max(g["w0_max_abs_diff"], g["w1_max_abs_diff"]) <= 0.02
-            cells.append(f"max abs diff w0_bar {g['w0_max_abs_diff']:.4f}, w1_bar {g['w1_max_abs_diff']:.4f} ({_verdict(ok)})")
+            cells.append(f"max abs diff w0_bar {g['w0_max_abs_diff']:.4f}, w1_bar {g['w1_max_abs_diff']:.4f} "
+                         f"({_verdict(ok)})")
         else:
             cells.append("reference not available")
     add("Fig. 5 validation: agreement with an independent solution", "agrees with Dimitrovová's analytical solution",
@@ -147,12 +148,14 @@ def study_table(rows: Sequence[Mapping[str, Any]], dimension: str, label: str, f
 
 def _critical(cl: Mapping[str, Any]) -> list[str]:
     est = {(e["track_model"], e["damping"]): e for e in cl["linear_analysis"]["estimate"] if e["wavelength_m"] == 1.0}
-    out = ["| Track model | Damping | simulated: smallest depth losing contact (bisection bracket) | linear harmonic estimate e_harm = 2 P0 / abs(T) |",
+    out = ["| Track model | Damping | simulated: smallest depth losing contact (bisection bracket) "
+           "| linear harmonic estimate e_harm = 2 P0 / abs(T) |",
            "|---|---|---|---|"]
     for c in cl["parameter_study"]["critical_depth"]:
         lo, hi = c["e_lo_mm"], c["e_hi_mm"]
         if hi is None:
-            sim = f"none up to {max(r['value'] for r in cl['parameter_study']['rows'] if r['dimension'] == 'depth') * 1e3:.1f} mm"
+            deepest = max(r["value"] for r in cl["parameter_study"]["rows"] if r["dimension"] == "depth")
+            sim = f"none up to {deepest * 1e3:.1f} mm"
         elif lo is None:
             sim = f"<= {hi:.2f} mm"
         else:
@@ -166,11 +169,14 @@ def _critical(cl: Mapping[str, Any]) -> list[str]:
 def _linear_table(cl: Mapping[str, Any]) -> list[str]:
     est = {(e["track_model"], e["damping"], e["wavelength_m"]): e for e in cl["linear_analysis"]["estimate"]}
     lams = sorted({e["wavelength_m"] for e in cl["linear_analysis"]["estimate"]}, reverse=True)
-    out = ["| wavelength [m] | v/wavelength [Hz] | dynamic abs(alpha)/alpha0, phase | abs(T) quasi-static [N/m] | abs(T) dynamic [N/m] | (e/2) abs(T)/P0 quasi-static | (e/2) abs(T)/P0 dynamic | e_harm quasi-static | e_harm dynamic |",
+    out = ["| wavelength [m] | v/wavelength [Hz] | dynamic abs(alpha)/alpha0, phase | abs(T) quasi-static [N/m] "
+           "| abs(T) dynamic [N/m] | (e/2) abs(T)/P0 quasi-static | (e/2) abs(T)/P0 dynamic | e_harm quasi-static "
+           "| e_harm dynamic |",
            "|---|---|---|---|---|---|---|---|---|"]
     for lam in lams:
         q, d = est[("quasi-static", "damped", lam)], est[("dynamic", "damped", lam)]
-        out.append(f"| {lam:g} | {q['frequency_hz']:.1f} | {d['alpha_r_over_alpha0']:.3f}, {d['alpha_r_phase_deg']:.0f} deg | "
+        out.append(f"| {lam:g} | {q['frequency_hz']:.1f} | "
+                   f"{d['alpha_r_over_alpha0']:.3f}, {d['alpha_r_phase_deg']:.0f} deg | "
                    f"{q['T_N_per_m']:.3g} | {d['T_N_per_m']:.3g} | {q['dP_over_P0']:.3f} | {d['dP_over_P0']:.3f} | "
                    f"{q['e_harm_mm']:.2f} mm | {d['e_harm_mm']:.2f} mm |")
     return out
@@ -180,13 +186,16 @@ def _reproducing(cl: Mapping[str, Any]) -> list[str]:
     rep = cl["parameter_study"]["reproduces_contact_loss"]
     if not rep:
         return ["No variant of the study loses contact with both the undamped and the damped oscillator."]
-    out = ["| Track model | Variant | loss undamped / damped [s] | rise undamped / damped (paper +85 / +57 %) | rise over static undamped / damped |",
+    out = ["| Track model | Variant | loss undamped / damped [s] | rise undamped / damped (paper +85 / +57 %) "
+           "| rise over static undamped / damped |",
            "|---|---|---|---|---|"]
     for r in rep:
         v = r["value"]
-        val = f"{v * 1e3:g} mm" if r["dimension"] == "depth" else (f"{v:g} m" if r["dimension"] == "wavelength" else str(v))
+        val = (f"{v * 1e3:g} mm" if r["dimension"] == "depth"
+               else (f"{v:g} m" if r["dimension"] == "wavelength" else str(v)))
         out.append(f"| {r['track_model']} | {r['dimension']} = {val} | {r['contact_loss_s']['undamped']:.4f} / "
-                   f"{r['contact_loss_s']['damped']:.4f} | {_pct(r['rise_pct']['undamped'])} / {_pct(r['rise_pct']['damped'])} | "
+                   f"{r['contact_loss_s']['damped']:.4f} | "
+                   f"{_pct(r['rise_pct']['undamped'])} / {_pct(r['rise_pct']['damped'])} | "
                    f"{_pct(r['rise_over_static_pct']['undamped'])} / {_pct(r['rise_over_static_pct']['damped'])} |")
     return out
 
@@ -211,19 +220,21 @@ def render(cl: Mapping[str, Any]) -> str:
               "Each variant changes one thing of Fig. 7c (undamped) / Fig. 8c (damped); cells: contact kept or "
               "lost (duration on W), the range of P/P0 on W, and the rise (max_W w0 over the smooth-rail run's "
               "max_W w0, minus 1). Every wavelength fits a whole number of times into the 20 m corrugation (the "
-              "resonance wavelengths of `wheelrail.report.linear.resonance` are rounded to 20/n m): Eq. 18 is cut off at x_z1 "
-              "and x_z2, not tapered, so another wavelength would make z jump there, and on the dynamic track, which "
-              "has no instantaneous compliance (h(0) = 0), a jump of the rail surface is taken up by the Hertz spring "
-              "alone and unloads the wheel by itself. The study runs with max_iterations = "
+              "resonance wavelengths of `wheelrail.report.linear.resonance` are rounded to 20/n m): Eq. 18 is cut off "
+              "at x_z1 and x_z2, not tapered, so another wavelength would make z jump there, and on the dynamic "
+              "track, which has no instantaneous compliance (h(0) = 0), a jump of the rail surface is taken up by the "
+              "Hertz spring alone and unloads the wheel by itself. The study runs with max_iterations = "
               f"{cl['parameter_study']['max_iterations']} and resolves each corrugation period with at least "
               f"{cl['parameter_study']['points_per_period']} steps.", "",
               "### Corrugation wavelength (e = 0.35 mm)", "",
-              *study_table(rows, "wavelength", "wavelength [m] (v/wavelength)", lambda v: f"{v:g} ({100.0 / v:.0f} Hz)"), "",
+              *study_table(rows, "wavelength", "wavelength [m] (v/wavelength)",
+                           lambda v: f"{v:g} ({100.0 / v:.0f} Hz)"), "",
               "### Corrugation depth (wavelength 1 m)", "",
               *study_table(rows, "depth", "depth e [mm]", lambda v: f"{v * 1e3:g}"), "",
               "### Sign of z, gravity convention, initial state (e = 0.35 mm, wavelength 1 m)", "",
-              *study_table(rows, "sign", "sign of z", lambda v: {"flipped": "flipped (a dip, z >= 0)",
-                                                                   "printed-profile": "as printed, via a sampled profile (check)"}[v]),
+              *study_table(rows, "sign", "sign of z",
+                           lambda v: {"flipped": "flipped (a dip, z >= 0)",
+                                      "printed-profile": "as printed, via a sampled profile (check)"}[v]),
               *study_table(rows, "gravity", "gravity", lambda v: f"{v} (each mass its own weight)")[2:],
               *study_table(rows, "initial", "initial state", lambda v: f"{v} (static equilibrium)")[2:], "",
               "### Smallest depth that loses contact (wavelength 1 m)", "", *_critical(cl), "",

@@ -130,7 +130,8 @@ def heatmap_png(hm: HeatMap, title: str = "") -> bytes:
             for (i, j), v in np.ndenumerate(hm.values):
                 if np.isfinite(v):
                     ax.text(j, i, f"{v:.4g}", ha="center", va="center", fontsize=8, color="w" if v < mid else "k")
-        ax.set_xticks(range(len(hm.x_values)), [_label(v) for v in hm.x_values], rotation=45 if len(hm.x_values) > 8 else 0)
+        ax.set_xticks(range(len(hm.x_values)), [_label(v) for v in hm.x_values],
+                      rotation=45 if len(hm.x_values) > 8 else 0)
         ax.set_yticks(range(len(hm.y_values)), [_label(v) for v in hm.y_values])
         ax.set_xlabel(hm.x)
         ax.set_ylabel(hm.y)

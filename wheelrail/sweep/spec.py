@@ -165,7 +165,8 @@ def _linked_axis(name: str, tables: list, where: str) -> Axis:
     values, labels = [], []
     for i, table in enumerate(tables):
         if not isinstance(table, dict) or not table:
-            raise ScenarioError(f"{where}: `{name}` is not a scenario key, so it must be a list of tables of scenario keys")
+            raise ScenarioError(f"{where}: `{name}` is not a scenario key, so it must be a list of tables "
+                                f"of scenario keys")
         table = dict(table)
         label = table.pop("label", None)
         values.append(tuple((k, normalize(k, v, f"{where} `{name}`[{i}]")) for k, v in table.items()))
@@ -213,7 +214,8 @@ def _range_axis(name: str, spec: dict, where: str) -> Axis:
     lo, hi, use_log = spec["min"], spec["max"], spec.get("log", False)
     integer = kind == "int"
     if not (_is_number(lo) and _is_number(hi)) or (integer and not (isinstance(lo, int) and isinstance(hi, int))):
-        raise ScenarioError(f"{where}: `{name}` min and max must be {'integers' if integer else 'numbers'}, got {lo!r}, {hi!r}")
+        raise ScenarioError(f"{where}: `{name}` min and max must be {'integers' if integer else 'numbers'}, "
+                            f"got {lo!r}, {hi!r}")
     if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
         raise ScenarioError(f"{where}: `{name}` needs finite min <= max, got min = {lo!r}, max = {hi!r}")
     if not isinstance(use_log, bool) or (use_log and lo <= 0):
@@ -351,7 +353,8 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
-        return repr(value) if math.isfinite(value) else ("nan" if math.isnan(value) else ("inf" if value > 0 else "-inf"))
+        return (repr(value) if math.isfinite(value)
+                else ("nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")))
     if isinstance(value, int):
         return str(value)
     if isinstance(value, str):

@@ -42,7 +42,8 @@ class Recorder:
                         for j in range(sel.size)]
         self._sel = xp.asarray(sel)
 
-    def point(self, k: int, alive: Any, w0: Any, z: Any, u: Any, P: Any, w: Any, iterations: Any, converged: Any) -> None:
+    def point(self, k: int, alive: Any, w0: Any, z: Any, u: Any, P: Any, w: Any, iterations: Any,
+              converged: Any) -> None:
         """Record point k of the cases where ``alive`` (bool mask) holds."""
         xp, where = self.xp, self.xp.where
         self.w0_max = where(alive, xp.maximum(self.w0_max, w0), self.w0_max)

@@ -149,7 +149,8 @@ def vehicle_fmu_keys(
     found: dict[tuple[str, str], tuple[str, float, float]] = {}
     for conn in system.iter(f"{{{ssd}}}Connection"):
         start, end = names.get(conn.get("startElement")), names.get(conn.get("endElement"))
-        what = f"{conn.get('startElement')}.{conn.get('startConnector')} -> {conn.get('endElement')}.{conn.get('endConnector')}"
+        what = (f"{conn.get('startElement')}.{conn.get('startConnector')} -> "
+                f"{conn.get('endElement')}.{conn.get('endConnector')}")
         if {start, end} != {TRACK, VEHICLE}:
             raise ScenarioError(f"SSP connection {what} does not join the track and the vehicle")
         track_end = conn.get("endConnector") if end == TRACK else conn.get("startConnector")
@@ -178,7 +179,8 @@ def vehicle_fmu_keys(
             if not (math.isclose(abs(sign), 1.0, rel_tol=FACTOR_RTOL)
                     and math.isclose(offset, sign * shift, rel_tol=FACTOR_RTOL, abs_tol=1e-300)):
                 raise ScenarioError(f"SSP connection of `{theirs}` to Track.{track_var}: the transformation "
-                                    f"(factor {factor:g}, offset {offset:g}) is not a sign flip of its unit {var.unit!r}")
+                                    f"(factor {factor:g}, offset {offset:g}) is not a sign flip of its unit "
+                                    f"{var.unit!r}")
             bucket.append({"name": theirs, "sign": 1 if sign > 0 else -1})
     for key in list(vmap):
         if base_name(key) in (FORCE, RAIL):

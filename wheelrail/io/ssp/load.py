@@ -98,7 +98,8 @@ def _parameter_set(node: ET.Element, what: str) -> dict[str, Any]:
         try:
             values[param.get("name")] = converters[tag](text)
         except ValueError:
-            raise ScenarioError(f"{what}: parameter {param.get('name')!r} = {text!r} is not a valid ssv:{tag}") from None
+            raise ScenarioError(f"{what}: parameter {param.get('name')!r} = {text!r} "
+                                f"is not a valid ssv:{tag}") from None
     return values
 
 
