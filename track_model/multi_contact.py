@@ -65,8 +65,11 @@ _MAX_PAIRS = 160  # pole pairs per offset (about one per turn of the phase, ~20 
 _DPHASE = 0.2  # rad of phase xi sqrt(Omega/a) between samples: resolves the turns
 _EXTEND = 2.0  # samples reach _EXTEND x the band edge; poles are kept inside that radius
 _N_LOG = 12  # log-spaced starting poles (the resonant part); the rest follow the phase
-_VF_PASSES = 12  # relocation passes per pole count; the best pass is kept
+_VF_PASSES = 12  # relocation passes per pole count at most; the first within tol is kept
+_STALL = 2  # passes without a 10 % better error end an attempt (converged above tol)
 _N_STEP = 4  # pole pairs added per attempt
+_MARGIN = 8  # pairs added to the phase-turn count for the first attempt: the Table 1 track's
+#              offsets 2.5-20.5 m (v = 100 m/s) need 4-8 more; a failed attempt costs ~all passes
 _MAX_ATTEMPTS = 10  # attempts per offset (VF from ~turns + 40 pairs: it converges well before)
 
 
@@ -109,17 +112,18 @@ def _samples(params: TrackParams, v: float, xi: float, tol: float, a_ref: float)
     return om_b, Om, chk
 
 
-def _vf_attempt(s, f, chk, f_chk, n_pairs, om_hi, static, gamma):
-    """Relaxed VF from log + phase-spaced starting poles; (error, poles, residues) of the best
-    pass.  Poles right of Re p = -gamma are moved onto it: every mode of Eq. 1 decays at least
-    like e^{-gamma t} (h(xi, t) e^{gamma t} is the Green's function of an undamped track), so
-    alpha is analytic for Re(i Omega) > -gamma."""
+def _vf_attempt(s, f, chk, f_chk, n_pairs, om_hi, static, gamma, target):
+    """Relaxed VF from log + phase-spaced starting poles; (error, poles, residues) of the first
+    stable pass within ``target`` [m/N], else of the best pass once the error has stopped
+    improving (_STALL passes) or after _VF_PASSES.  Poles right of Re p = -gamma are moved
+    onto it: every mode of Eq. 1 decays at least like e^{-gamma t} (h(xi, t) e^{gamma t} is
+    the Green's function of an undamped track), so alpha is analytic for Re(i Omega) > -gamma."""
     lo, sc = s.imag[s.imag > 0][0], 1j * chk
     n_ph = max(n_pairs - _N_LOG, 0)
     im = np.r_[np.geomspace(lo, om_hi, min(_N_LOG, n_pairs)),
                np.linspace(math.sqrt(lo), math.sqrt(om_hi), n_ph + 2)[1:-1] ** 2]
     poles = -im / 50.0 + 1j * im
-    best = (math.inf, None, None)
+    best, stall = (math.inf, None, None), 0
     for _ in range(_VF_PASSES):
         poles = relocate_poles(s, f, poles, om_hi)
         poles = np.where(poles.real > -gamma, -gamma + 1j * poles.imag, poles)
@@ -127,8 +131,12 @@ def _vf_attempt(s, f, chk, f_chk, n_pairs, om_hi, static, gamma):
         fit = PoleResidueFit(poles, res, np.where(poles.imag > 0, 2.0, 1.0))
         err = max(np.abs(fit.receptance(s / 1j) - f).max(),
                   np.abs(fit.receptance(sc / 1j) - f_chk).max())
-        if err < best[0] and np.all(poles.real < 0):
+        stable = bool(np.all(poles.real < 0))
+        stall = 0 if err < 0.9 * best[0] else stall + 1
+        if err < best[0] and stable:
             best = (err, poles, res)
+        if best[0] <= target or stall >= _STALL:
+            break
     return best
 
 
@@ -177,7 +185,8 @@ def fit_offset_receptance(
     """Stable rational fit of alpha(Omega; v, xi) with max error <= tol * alpha(0; v), or a
     dropped coupling if |alpha(Omega; v, xi)| <= tol * alpha(0; v) on the band (module
     docstring).  xi = 0 is :func:`track_model.realisation.fit_receptance`.  Pole pairs start at
-    the number of phase turns and grow by 4 (cached per arguments)."""
+    the number of phase turns plus 8 and grow by 4; the first relocation pass within tol is kept
+    (cached per arguments)."""
     v = check_speed(params, v)
     if params.c <= 0:
         raise ValueError("`c` must be > 0 N.s/m^2 for the dynamic realisation, got 0")
@@ -198,8 +207,9 @@ def fit_offset_receptance(
     if start > max_pairs:
         raise ValueError(_too_far(xi, start, max_pairs, tol, sup))
     gamma, best = params.c / (2.0 * params.rho), (math.inf, None, None)
-    for n_pairs in range(start, min(max_pairs, start + _N_STEP * (_MAX_ATTEMPTS - 1)) + 1, _N_STEP):
-        att = _vf_attempt(1j * Om, f, chk, f_chk, n_pairs, _EXTEND * om_b, static, gamma)
+    first = min(start + _MARGIN, max_pairs)
+    for n_pairs in range(first, min(max_pairs, first + _N_STEP * (_MAX_ATTEMPTS - 1)) + 1, _N_STEP):
+        att = _vf_attempt(1j * Om, f, chk, f_chk, n_pairs, _EXTEND * om_b, static, gamma, tol * a_ref)
         best = min(best, att, key=lambda b: b[0])
         if best[0] <= tol * a_ref:
             p, r = best[1], best[2]
