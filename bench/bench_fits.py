@@ -3,9 +3,10 @@
     python bench/bench_fits.py [--speeds 10]
 
 Prints, measured in one run (run it on a quiet machine; under load compare the ratios only):
-* for bogie-fig8c-dynamic and car-fig8c-dynamic: the cold fit time (every per-offset fit of
-  :func:`track_model.multi_contact.dynamic_multi_response` made afresh, the in-process caches
-  cleared and no disk cache), the warm simulation (``run_scenario(s, backend="direct")`` with
+* for bogie-fig8c-dynamic and car-fig8c-dynamic: the cold fit time (what a first run does
+  before simulating: :func:`track_model.multi_contact.check_offsets` and every per-offset fit
+  of :func:`track_model.multi_contact.dynamic_multi_response`, the in-process caches cleared,
+  no disk cache), the warm simulation (``run_scenario(s, backend="direct")`` with
   the fits cached: its ``wall_s``) and their ratio (target <= 1);
 * the fit share of a sweep of the car over ``--speeds`` speeds v = 60..105 m/s: cold fits at
   every speed against the same fits plus one warm simulation per speed (the 100 m/s one
@@ -28,9 +29,11 @@ SCENARIOS = ("bogie-fig8c-dynamic", "car-fig8c-dynamic")
 
 def cold_fits(scenario) -> tuple[float, int]:
     """Seconds to fit every offset of ``scenario`` from nothing, and the pole count."""
-    multi_contact.fit_offset_receptance.cache_clear()
-    realisation.fit_receptance.cache_clear()
+    for cached in (multi_contact.fit_offset_receptance, multi_contact._check_offsets,
+                   multi_contact._offset_size, realisation.fit_receptance):
+        cached.cache_clear()
     t0 = time.perf_counter()
+    multi_contact.check_offsets(scenario.track_params(), scenario.v, scenario.trailing, scenario.coupling_tol)
     response = multi_contact.dynamic_multi_response(
         scenario.track_params(), scenario.v, scenario.trailing, coupling_tol=scenario.coupling_tol)
     return time.perf_counter() - t0, int(response.poles.size)

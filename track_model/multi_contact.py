@@ -140,11 +140,14 @@ def _vf_attempt(s, f, chk, f_chk, n_pairs, om_hi, static, gamma, target):
     return best
 
 
+@functools.lru_cache(maxsize=32)
 def _offset_size(params: TrackParams, v: float, xi: float, tol: float, a_ref: float):
-    """The fit's samples, alpha on them, the coupling's size sup|alpha|/alpha(0; v) and the
-    pole pairs it starts from (about one per phase turn over the band)."""
+    """The fit's samples, alpha on them (read-only), the coupling's size sup|alpha|/alpha(0; v)
+    and the pole pairs it starts from (about one per phase turn over the band); kept, as
+    :func:`check_offsets` and the fit that follows it sample the same offsets."""
     om_b, Om, chk = _samples(params, v, xi, tol, a_ref)
     f, f_chk = alpha_offset(params, v, xi, Om), alpha_offset(params, v, xi, chk)
+    Om, chk, f, f_chk = (frozen(x) for x in (Om, chk, f, f_chk))
     sup = float(max(np.abs(f).max(), np.abs(f_chk).max()) / a_ref)
     turns = abs(xi) * math.sqrt(_EXTEND * om_b / math.sqrt(params.EI / params.rho)) / (2 * math.pi)
     return om_b, Om, chk, f, f_chk, sup, max(_N_LOG, int(turns))
