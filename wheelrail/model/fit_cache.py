@@ -1,6 +1,6 @@
 """The dynamic track's rational fits per contact offset, kept on disk between runs.
 
-A car's far offsets (15-20 m) take ~100 pole pairs each and 5-7 s of vector fitting
+A car's far offsets (15-20 m) take 84-109 pole pairs each and 1-4 s of vector fitting
 (:func:`track_model.multi_contact.fit_offset_receptance`); a process caches them in memory,
 this module across processes: ``wheelrail run``, sweeps and every Track.fmu instantiation
 (the FMU builds its track through :func:`wheelrail.model.assemble.track_setup`).
