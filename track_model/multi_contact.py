@@ -303,7 +303,10 @@ class DynamicMultiResponse:
 
     def __post_init__(self) -> None:
         fits = [c[2] for c in self.couplings]
-        cat = (lambda g: np.concatenate([g(f) for f in fits]) if fits else np.zeros(0))
+
+        def cat(g: Callable) -> np.ndarray:  # one array over the kept pairs' modes
+            return np.concatenate([g(f) for f in fits]) if fits else np.zeros(0)
+
         object.__setattr__(self, "poles", cat(lambda f: f.poles).astype(complex))
         object.__setattr__(self, "weights", cat(lambda f: f.mult * f.residues).astype(complex))
         src = [np.full(c[2].poles.size, c[1]) for c in self.couplings]
