@@ -144,7 +144,7 @@ def build_scenario_fmus(scenario: Scenario, out_dir: str | Path) -> tuple[Path, 
 def build_coupled_fmu(scenario: Scenario, out_dir: str | Path) -> Path:
     """Write ``out_dir``/WheelRail.fmu: ``scenario``'s track and vehicle coupled inside one
     FMU by wheelrail's master, the scenario's values as parameter defaults."""
-    from .coupled_variables import COUPLED_CONFIG, coupled_variables
+    from wheelrail.model.coupled_variables import COUPLED_CONFIG, coupled_variables
 
     table = coupled_variables(scenario)
     data = scenario.to_dict()

@@ -22,7 +22,7 @@ from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 from fmu_src.component_slave import ComponentSlave
-from fmu_src.coupled_variables import COUPLED_CONFIG, coupled_variables, scenario_from_values
+from wheelrail.model.coupled_variables import COUPLED_CONFIG, coupled_variables, scenario_from_values
 from wheelrail.model.assemble import coupled_system
 from wheelrail.model.fmu_variables import Value
 from wheelrail.model.scenario import build

@@ -25,7 +25,7 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
-from fmu_src.coupled_variables import FIXED_KEYS
+from wheelrail.model.coupled_variables import FIXED_KEYS
 from vehicle_model.load import ExtraLoad
 from wheelrail.cosim.coupling.config import CouplingMode
 from wheelrail.cosim.master import simulate

@@ -121,7 +121,7 @@ class BatchContact:
     def __init__(self, contacts: Sequence[ContactParams], s: Any, xp: Any = np) -> None:
         self.contacts, self.xp = tuple(contacts), xp
         law = np.array([LAWS[c.law].code for c in contacts], dtype=np.int8)
-        self._s_host = np.asarray(s.get() if hasattr(s, "get") and xp is not np else s, float)
+        self._s_host = np.asarray(to_host(xp, s), float)
         self.law, self.constants = xp.asarray(law), Constants(contacts, xp)
         self.s = xp.asarray(self._s_host)
         self._laws = [d for d in LAWS.values() if bool((law == d.code).any())]  # those of the batch
@@ -162,8 +162,8 @@ class BatchContact:
     def _on(self, law: LawDefinition, d: Any, idx: Any) -> Any:
         xp = self.xp
         if not law.closed_form and d.size < self.SCALAR_BELOW:
-            cases = np.arange(self.law.size)[idx] if isinstance(idx, slice) else np.asarray(_host(xp, idx))
-            dh = np.asarray(_host(xp, d))
+            cases = np.arange(self.law.size)[idx] if isinstance(idx, slice) else np.asarray(to_host(xp, idx))
+            dh = np.asarray(to_host(xp, d))
             out = [law.implicit(self.contacts[i], float(di), float(self._s_host[i])) for i, di in zip(cases, dh)]
             return xp.asarray(np.array(out, float))
         return law.implicit_array(self.constants.take(idx), d, self.s[idx], xp)
@@ -186,5 +186,7 @@ class BatchContact:
         return P
 
 
-def _host(xp: Any, a: Any) -> Any:
+def to_host(xp: Any, a: Any) -> Any:
+    """``a`` in host memory: a numpy copy of a CuPy array (``xp`` its module), anything else as
+    it is (the one definition: the batch engine of wheelrail.cosim.batch uses it too)."""
     return a.get() if xp is not np and hasattr(a, "get") else a

@@ -5,6 +5,8 @@ from typing import Any
 
 import numpy as np
 
+from vehicle_model.batch import to_host  # noqa: F401 -- the one definition, in the physics' batch module
+
 from ...errors import ScenarioError
 
 #: The devices a batch runs on.
@@ -29,11 +31,6 @@ def array_module(device: str = "cpu") -> Any:
     except Exception as exc:  # noqa: BLE001 -- CuPy without a usable GPU
         raise ScenarioError(f"--device gpu: CuPy finds no usable GPU ({exc})", key="device") from None
     return cupy
-
-
-def to_host(xp: Any, a: Any) -> Any:
-    """``a`` in host memory: a numpy copy of a CuPy array, anything else as it is."""
-    return a.get() if xp is not np and hasattr(a, "get") else a
 
 
 def gpu_available() -> bool:

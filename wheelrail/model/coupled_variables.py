@@ -3,7 +3,8 @@
 Every model and coupling key of :class:`wheelrail.scenario.Scenario` is a parameter with
 the scenario's value as default (except name, description, tend, backend and
 vehicle_file, which the build fixes); the rows of keys the Track and Vehicle FMUs share
-are taken from their tables, so names, units and descriptions match.  This module is
+are taken from their tables, so names, units and descriptions match.  It lives in the model
+layer beside the Track and Vehicle tables (the one scenario <-> WheelRail.fmu mapping), and is
 shipped inside WheelRail.fmu, which carries the fmpy-free part of the wheelrail package.
 """
 from __future__ import annotations
@@ -11,17 +12,17 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Any, Mapping
 
-from wheelrail.choices import allowed
-from wheelrail.cosim.coupled import STATS_OUTPUTS
-from wheelrail.cosim.interface import FORCE, TRACK_OUTPUTS
-from wheelrail.model.choices import FIELD_CHOICES
-from wheelrail.model.fmu_parameters import FLAT_KEYS
-from wheelrail.model.fmu_variables import (
+from ..choices import allowed
+from ..cosim.coupled import STATS_OUTPUTS
+from ..cosim.interface import FORCE, TRACK_OUTPUTS
+from .choices import FIELD_CHOICES
+from .fmu_parameters import FLAT_KEYS
+from .fmu_variables import (
     CONTINUOUS, DISCRETE, FIXED, INPUT, OUTPUT, PARAMETER, Value, Var, contact_variables, displacement_variables,
     track_variables, vehicle_variables,
 )
-from wheelrail.model.scenario import Scenario, build
-from wheelrail.model.vehicle_fmu import VEHICLE_FMU_KEYS
+from .scenario import Scenario, build
+from .vehicle_fmu import VEHICLE_FMU_KEYS
 
 #: Resource file of WheelRail.fmu: {"scenario": {...}, "vehicle_file": NAME or null}.
 COUPLED_CONFIG = "wheelrail_coupled_config.json"
