@@ -140,10 +140,17 @@ def observe(
 #: The output phase e^{-i k v t_n} is recomputed by exp every this many steps (between, it is
 #: rotated by one multiplication per step: rounding grows by ~1e-16 a step, so < 1e-13).
 PHASE_REFRESH = 512
-#: Steps per block: the block's forces and outputs are each one contraction (einsum's own
-#: loops: a threaded BLAS is many times slower on these thin products when the machine is
-#: loaded); 64 x N complex (5 MB at N = 5000) per block array.
+#: Steps per block: the block's forces and outputs are each one real matrix product; 64 x N
+#: complex (5 MB at N = 5000) per block array.
 BLOCK = 64
+
+
+def _real_rows(W: np.ndarray) -> np.ndarray:
+    """(2N, n_rows) real: column r holds (Re W_rk, -Im W_rk) interleaved, so that a complex
+    (T, N) array D viewed as float (T, 2N) gives D.view(float) @ this = Re(D W^T)."""
+    out = np.empty((W.shape[1], 2, W.shape[0]))
+    out[:, 0, :], out[:, 1, :] = W.real.T, -W.imag.T
+    return out.reshape(2 * W.shape[1], W.shape[0])
 
 
 class _ModalSteps:
@@ -183,8 +190,9 @@ class _ModalRing:
         wts = np.full(k.size, 2.0 / grid.length)
         wts[0] = 1.0 / grid.length
         Wx = wts * np.exp(1j * np.outer(x, k))  # (n_obs, N)
-        self.WM = np.concatenate((Wx, EI * Wx * k**2))  # w rows, then M rows
-        self.WM_kappa = self.WM / kappa
+        WM = np.concatenate((Wx, EI * Wx * k**2))  # w rows, then M rows
+        # Re(sum_k D_k W_k) as one real product: D viewed as (re, im) pairs against (Re W, -Im W)
+        self.W_ri, self.W_kappa_ri = _real_rows(WM), _real_rows(WM / kappa)
         self.steps = _ModalSteps(mu - self.lam, self.to_q, self.lam)
 
     def outputs(self, t: np.ndarray, P: np.ndarray, preload: bool,
@@ -192,12 +200,12 @@ class _ModalRing:
         """The dynamic remainder's (w rows, M rows) at every t[n]: (n_t, 2 n_obs)."""
         n_k, lam = self.lam.size, self.lam
         s = (self.Ea @ P[0] / (lam - self.mu)) * self.to_q if preload else np.zeros((2, n_k), dtype=complex)
-        out = np.empty((t.size, self.WM.shape[0]))
+        out = np.empty((t.size, self.W_ri.shape[1]))
         phase = np.exp(lam * t[0])
         C_prev = None
         for b0 in range(0, t.size, BLOCK):
             b1 = min(b0 + BLOCK, t.size)
-            ri = np.einsum("tj,jk->tk", P[b0:b1], self.Ea_ri)  # C(P_n) of the block's points
+            ri = P[b0:b1] @ self.Ea_ri  # C(P_n) of the block's points
             C = ri[:, :n_k] + 1j * ri[:, n_k:]
             D = np.empty_like(C)  # (s+ - s-) at each point of the block
             Phi = np.empty_like(C)  # e^{-i k v t_n}
@@ -209,7 +217,7 @@ class _ModalRing:
                 C_prev = C[i]
             D *= Phi
             Phi *= C  # C_prev (a row of C) is still needed
-            out[b0:b1] = (np.einsum("tk,ok->to", D, self.WM) - np.einsum("tk,ok->to", Phi, self.WM_kappa)).real
+            out[b0:b1] = D.view(float) @ self.W_ri - Phi.view(float) @ self.W_kappa_ri
             if progress is not None:
                 progress(b1 - b0 - (b0 == 0))
         return out

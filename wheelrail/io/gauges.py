@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from track_model.observation import RingGrid, observe
 from track_model.offset_receptance import deflection_line, moment_line
@@ -54,6 +55,7 @@ def gauges(scenario: Scenario, result: SimulationResult,
         return GaugeSeries(tuple(scenario.x_obs), w, M)
     span = float(np.abs(x[None, :, None] - (scenario.v * result.t[:, None, None] - a[None, None, :])).max())
     grid = RingGrid(length=max(RingGrid().length, RING_MARGIN * span * 1.01))
-    obs = observe(scenario.track_params(), scenario.v, scenario.trailing, result.t, P, scenario.x_obs,
-                  preload=scenario.initial == InitialState.STATIC, grid=grid, progress=progress)
+    with threadpool_limits(limits=1, user_api="blas"):  # thin products: BLAS threads only wait on each other
+        obs = observe(scenario.track_params(), scenario.v, scenario.trailing, result.t, P, scenario.x_obs,
+                      preload=scenario.initial == InitialState.STATIC, grid=grid, progress=progress)
     return GaugeSeries(tuple(scenario.x_obs), obs.w.T.copy(), obs.M.T.copy())
