@@ -1,0 +1,56 @@
+"""The rail gauge's cost: ``track_model.observation.observe`` on a two-wheel history.
+
+    python bench/bench_gauges.py [--steps 7500] [--repeat 3]
+
+A 0.6 s history at 8e-5 s (bogie-fig8c-dynamic's grid: two wheels 2.5 m apart at 100 m/s, a
+gauge at 30 m, the default 2000 m ring of ~5000 modes), forces with a 100 Hz and a 789 Hz
+part.  Times the best of ``--repeat`` with BLAS held to one thread (as wheelrail.io.gauges
+runs it) and with BLAS's own thread count, side by side.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from track_model.observation import RingGrid, observe
+from track_model.params import TrackParams
+
+
+def history(steps: int, h: float = 8e-5) -> tuple[np.ndarray, np.ndarray]:
+    t = h * np.arange(steps + 1)
+    shape = 1 + 0.1 * np.sin(2 * np.pi * 100 * t) + 0.05 * np.sin(2 * np.pi * 789 * t)
+    return t, 98.1e3 * shape[:, None] * np.ones(2)
+
+
+def best(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=7500)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args(argv)
+    t, P = history(args.steps)
+    run = lambda: observe(TrackParams(), 100.0, [0.0, 2.5], t, P, [30.0], grid=RingGrid())  # noqa: E731
+
+    def one_thread() -> None:
+        with threadpool_limits(limits=1, user_api="blas"):
+            run()
+
+    single, default = best(one_thread, args.repeat), best(run, args.repeat)
+    print(f"{args.steps} steps: one BLAS thread {single:.3f} s ({1e6 * single / args.steps:.0f} us/step), "
+          f"BLAS's own threads {default:.3f} s; ratio {default / single:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
