@@ -1,4 +1,4 @@
-"""The standalone (C) pair run by wheelrail's master (wheelrail.host.standalone_run) equals the
+"""The standalone (C) pair run by wheelrail's master (wheelrail.host.standalone) equals the
 direct backend within 1e-9 relative on P and w0, in both coupling modes, on the built-ins that
 phase 1 covers; and the command builds it or refuses, naming the key."""
 from __future__ import annotations

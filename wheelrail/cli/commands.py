@@ -17,7 +17,7 @@ COMMAND_START = time.perf_counter()
 
 def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: ANN001
     """Add ``build``, ``list`` and ``run``; the handler by command name."""
-    from ..model.choices import Backend
+    from ..model.choices import Backend, FmuKind
     from ..model.fmu_variables import MAX_CHAIN_MASSES, MAX_CONTACTS
 
     b = sub.add_parser("build", help="build Track.fmu and Vehicle.fmu, or WheelRail.fmu (--coupled)")
@@ -49,7 +49,7 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
     r.add_argument("--tend", type=positive_float("--tend"), default=None, help="end time [s]")
     r.add_argument("--fmu-dir", default=None,
                    help="folder holding Track.fmu and Vehicle.fmu (checked against the scenario)")
-    r.add_argument("--fmus", choices=("python", "standalone"), default=None,
+    r.add_argument("--fmus", choices=[k.value for k in FmuKind], default=FmuKind.PYTHON.value,
                    help="the kind of FMU of the fmu backend (default: python)")
     r.add_argument("--no-plot", action="store_true", help="skip plot.png")
     return {"build": _cmd_build, "list": _cmd_list, "run": _cmd_run}
@@ -121,7 +121,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     resolved = time.perf_counter()
     n_steps = step_count(0.0, scenario.tend, scenario.step)
     with progress_bar(n_steps, scenario.name) as bar:
-        run = run_scenario(scenario, fmu_dir=args.fmu_dir, progress=bar, fmus=args.fmus or "python")
+        run = run_scenario(scenario, fmu_dir=args.fmu_dir, progress=bar, fmus=args.fmus)
     ran = time.perf_counter()
     wall = run.result.wall_s
     timings = {"resolve_s": resolved - started, "setup_s": ran - resolved - wall, "simulate_s": wall}

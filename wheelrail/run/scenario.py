@@ -88,10 +88,11 @@ def _run_standalone(scenario: Scenario, plan: RunPlan, fmu_dir: str | Path | Non
                     progress: Callable[[int], None] | None) -> RunOutput:
     """The standalone (C) pair in ``fmu_dir`` (built by ``wheelrail build --standalone``), or,
     without ``fmu_dir``, a pair built for the scenario into a temporary folder."""
-    from ..host.standalone_run import standalone_subsystems  # fmpy: only where FMUs run
+    from ..host.standalone import standalone_subsystems  # fmpy: only where FMUs run
 
-    with tempfile.TemporaryDirectory(prefix="wheelrail_standalone_run_") as tmp:
-        folder, build = (Path(fmu_dir), False) if fmu_dir is not None else (Path(tmp), True)
+    build = fmu_dir is None
+    with tempfile.TemporaryDirectory(prefix="wheelrail_standalone_run_") if build else \
+            contextlib.nullcontext(fmu_dir) as folder:
         with interrupt_between_steps(progress) as step:
             result = _simulate(lambda: standalone_subsystems(scenario, folder, build), plan, step)
     return RunOutput(scenario, result)
