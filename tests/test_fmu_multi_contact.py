@@ -83,7 +83,7 @@ def test_fmus_of_another_vehicle_or_contact_count_are_refused(bogie_fmus: Path) 
     refused by the build records, naming both; contact positions that differ are refused
     naming both lists (the check the host runs on any pair, with or without records)."""
     with pytest.raises(InterfaceError, match=r"2 contact\(s\).*4 contact\(s\)"):
-        run_scenario(builtin("car-fig8c-dynamic").replace(tend=0.01), backend="fmu", fmu_dir=bogie_fmus)
+        run_scenario(builtin("car-fig8c-dynamic").replace(tend=0.0096), backend="fmu", fmu_dir=bogie_fmus)
     md = read_model_description(str(bogie_fmus / "Vehicle.fmu"))
     with pytest.raises(InterfaceError, match=r"Track.fmu's contacts trail the first by \[0.0, 3.0\] m, "
                                              r"Vehicle.fmu's wheels by \[0.0, 2.5\] m"):
@@ -137,15 +137,16 @@ def test_wheelrail_fmu_of_the_bogie_under_libcosim(tmp_path: Path) -> None:
 
 def test_libcosim_runs_the_bogie_ssp(tmp_path: Path, monkeypatch) -> None:
     """export-ssp connects every P[i]/u_rail[i] pair; libcosim's own loading of the archive runs
-    the bogie on the dynamic track with its explicit coupling (first order in the step: 5e-6 s,
-    as for one wheel in tests/test_ssp.py) and follows wheelrail's iterating master to a few
-    per cent (measured 0.032 in P_i/P0 and 0.024 in w0_i, as for one wheel: 0.029 and 0.024)."""
+    the bogie on the dynamic track with its explicit coupling (first order in the step: 4e-6 s,
+    an eighth of the bogie's 3.2e-5 s; 5e-6 s for one wheel in tests/test_ssp.py) and follows
+    wheelrail's iterating master to a few per cent (measured 0.025 in P_i/P0 and 0.019 in w0_i;
+    one wheel at 5e-6 s: 0.029 and 0.024)."""
     pytest.importorskip("libcosimpy")
     from libcosim_support import run, ssp_execution
 
     monkeypatch.setenv("WHEELRAIL_CACHE", str(tmp_path / "cache"))
     base = builtin("bogie-fig8c-dynamic").replace(tend=0.02, x_obs=[])
-    step = 5e-6
+    step = 4e-6
     ssp = export_ssp(base.replace(step=step), tmp_path / "bogie.ssp")
     execution = ssp_execution(ssp)
     track = execution.slave_index_from_instance_name("Track")

@@ -1,6 +1,6 @@
 """Several wheels in-process (issue 12): the bogie's bounce equivalence, static reactions, the
 coupled runs against single-wheel runs, the offset receptance by quadrature, and the dynamic
-two-wheel case against the long finite beam of tests/reference/finite_beam_multi.py.
+several-contact built-ins against the long finite beam of tests/reference/finite_beam_multi.py.
 
 Tolerances: the coupling converges every step to rtol = 1e-10 (and atol_P = 1e-6 N), so two runs
 that solve the same equations agree to ~1e-9 P0; differences of physics or discretisation are
@@ -9,6 +9,7 @@ stated where they are measured.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 from pathlib import Path
 
@@ -33,7 +34,7 @@ from vehicle_model.params import ChainParams, Gravity
 from wheelrail.io.results import contact_loss_intervals, write_run
 from wheelrail.model.vehicle_file import VEHICLES_DIR, load_vehicle_toml
 
-from reference.finite_beam_multi import corrugation, reference_run, two_chains
+from reference.finite_beam_multi import MovingVehicle, corrugation, reference_run, richardson, two_chains
 
 P0 = 98100.0  # N: (1125 + 2000 + 6875) kg x 9.81, the paper's static wheel load
 #: Two runs of the same equations converge each step to rtol = 1e-10; their difference is a
@@ -152,8 +153,9 @@ def test_far_wheels_on_the_dynamic_track(tmp_path: Path, capsys) -> None:
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "`coupling_tol`" in err[0] and "0.0133 alpha(0)" in err[0]
     two = _run("two-wheel-fig8c-dynamic", vehicle_file=far, tend=0.3, x_obs=[], coupling_tol=0.014)
-    lead = _run("paper-fig8c-dynamic", tend=0.3)
-    smooth = _run("paper-fig8c-dynamic", tend=0.3, irregularity="none")
+    step = wheelrail.builtin("two-wheel-fig8c-dynamic").step  # the single wheels on the same grid
+    lead = _run("paper-fig8c-dynamic", tend=0.3, step=step)
+    smooth = _run("paper-fig8c-dynamic", tend=0.3, irregularity="none", step=step)
     for row, single in ((0, lead), (1, smooth)):
         assert np.max(np.abs(two.P[row] - single.P)) <= SAME * P0
 
@@ -180,28 +182,52 @@ def test_steady_deflections_follow_the_offset_receptance_by_quadrature() -> None
     assert r.w0[1, -1] - r.w0[0, -1] == pytest.approx(P0 * (behind - ahead), rel=1e-6)
 
 
+#: The several-contact dynamic built-ins and the accuracy they are held to (issue 21): 1e-3 P0 in
+#: P_i and 1e-3 in w0_i/w_static at their default settings (step 3.2e-5 s).
+SEVERAL_DYNAMIC = ("two-wheel-fig8c-dynamic", "bogie-fig8c-dynamic", "car-fig8c-dynamic")
+ACCURACY = 1e-3
+
+
+def _moving_vehicle(s) -> MovingVehicle:
+    """The scenario's vehicle (its matrices, wheels and trailing distances) for the finite beam."""
+    veh = s.vehicle()
+    return MovingVehicle(veh.M, veh.C, veh.K, veh.G, tuple(veh.wheels), tuple(s.trailing))
+
+
+@functools.cache
+def _against_finite_beam(name: str):
+    """The built-in at its default settings (direct backend) and the long finite beam with the same
+    vehicle: Richardson of 2.5e-5 and 1.25e-5 s (its own error 2.0e-4 in P/P0 and 2.5e-6 in
+    w0/w_static on the two-wheel case, tests/reference/finite_beam_multi.py), from rest, Hertz."""
+    s = wheelrail.builtin(name)
+    run = wheelrail.run_scenario(s, backend="direct")
+    coarse, fine = (reference_run(s.track_params(), s.v, _moving_vehicle(s), s.tend, dt, contact="hertz",
+                                  C_H=s.C_H, irregularity=corrugation(), initial="rest")[0]
+                    for dt in (2.5e-5, 1.25e-5))
+    return run, richardson(coarse, fine)
+
+
 @pytest.fixture(scope="module")
 def dynamic_two_wheel():
-    """two-wheel-fig8c-dynamic (0.6 s at the built-in 8e-5 s) and the long finite beam with two
-    moving chains at 1.25e-5 s (its own error 5.7e-4 in P/P0, test_finite_beam_multi)."""
-    s = wheelrail.builtin("two-wheel-fig8c-dynamic")
-    run = wheelrail.run_scenario(s, backend="direct")
-    ref, _ = reference_run(s.track_params(), s.v, two_chains(2.5), s.tend, 1.25e-5, contact="hertz",
-                           C_H=s.C_H, irregularity=corrugation(), initial="rest")
-    return run, ref
+    return _against_finite_beam("two-wheel-fig8c-dynamic")
 
 
-def test_dynamic_two_wheels_against_the_long_finite_beam(dynamic_two_wheel) -> None:
-    """Within 0.01 in P_i/P0 and w0_i/w_static (issue 12).  Measured: 3.2e-3 and 5.5e-5 at
-    8e-5 s, 7.1e-4 at 4e-5 s, 4.8e-4 at 2e-5 s (then the reference's own error): the package's
-    error is the step's, second order, led by the 789 Hz rail mode trapped between the wheels."""
-    run, ref = dynamic_two_wheel
+@pytest.mark.parametrize("name", SEVERAL_DYNAMIC)
+def test_several_dynamic_contacts_within_1e_3_of_the_long_finite_beam(name: str) -> None:
+    """Within 1e-3 P0 in P_i and 1e-3 in w0_i/w_static (issue 21, point 4).  The package's error is
+    the step's, second order, led by the 789 Hz rail mode trapped between neighbouring wheels.
+    Measured against Richardson of 1.25e-5 and 6.25e-6 s (error ~4e-5): two-wheel and bogie 3.5e-3
+    at 8e-5 s, 8.7e-4 at 4e-5 s, 5.5e-4 at 3.2e-5 s (the default), 3.4e-4 at 2.5e-5 s; the car 3.9e-3
+    at 8e-5 s, 6.8e-4 at 3.2e-5 s, 4.1e-4 at 2.5e-5 s; w0_i/w_static 1.1e-5 at 3.2e-5 s.  Against
+    this test's reference: 5.5e-4 (two-wheel, bogie) and 7.2e-4 (car)."""
+    run, ref = _against_finite_beam(name)
     r, s = run.result, run.scenario
-    for i in range(2):
-        dP = np.max(np.abs(np.interp(r.t, ref.t, ref.P[i]) - r.P[i])) / P0
+    assert s.step == 3.2e-5
+    for i in range(r.P.shape[0]):
+        dP = np.max(np.abs(np.interp(r.t, ref.t, ref.P[i]) - r.P[i])) / s.P0
         dw = np.max(np.abs(np.interp(r.t, ref.t, ref.w0[i]) - r.w0[i])) / s.w_static
-        assert dP <= 0.01 and dw <= 0.01, (i, dP, dw)
-    assert r.P.max() > 1.3 * P0
+        assert dP <= ACCURACY and dw <= ACCURACY, (i, dP, dw)
+    assert r.P.max() > 1.3 * s.P0
 
 
 def test_outputs_of_several_wheels(dynamic_two_wheel, tmp_path: Path) -> None:

@@ -186,7 +186,8 @@ class _ModalRing:
         self.to_q = 1.0 / (rho * (mu[0] - mu[1]))
         self.mu, self.lam = mu, -1j * k * v
         self.Ea = np.exp(1j * np.outer(k, a))  # C(P) = Ea @ P
-        self.Ea_ri = np.concatenate((self.Ea.real.T, self.Ea.imag.T), axis=1)  # (n_c, 2N): C's parts
+        # (n_c, 2N) real, (Re, Im) interleaved: P @ this, viewed as complex, is C(P) without a copy
+        self.Ea_ri = np.ascontiguousarray(self.Ea.T).view(float)
         wts = np.full(k.size, 2.0 / grid.length)
         wts[0] = 1.0 / grid.length
         Wx = wts * np.exp(1j * np.outer(x, k))  # (n_obs, N)
@@ -205,8 +206,7 @@ class _ModalRing:
         C_prev = None
         for b0 in range(0, t.size, BLOCK):
             b1 = min(b0 + BLOCK, t.size)
-            ri = P[b0:b1] @ self.Ea_ri  # C(P_n) of the block's points
-            C = ri[:, :n_k] + 1j * ri[:, n_k:]
+            C = (P[b0:b1] @ self.Ea_ri).view(complex)  # C(P_n) of the block's points
             D = np.empty_like(C)  # (s+ - s-) at each point of the block
             Phi = np.empty_like(C)  # e^{-i k v t_n}
             for i, n in enumerate(range(b0, b1)):

@@ -69,7 +69,12 @@ class ImplicitContacts:
         self._linear = None  # every law affine, m_i P_i = k_i xi_i: (diag(m) + k S) P = k d
         if all(row is not None for row in rows):
             m, k = np.array(rows).T
-            self._linear = (np.diag(m) + k[:, None] * self.S, k)
+            A = np.diag(m) + k[:, None] * self.S
+            # each row scaled by a power of two (exact) to a largest entry in [0.5, 1): a permanent
+            # wheel's row (m/N) next to a linear wheel's (1 + k S) would let LAPACK's partial
+            # pivoting choose a tiny coupling entry as pivot and lose digits
+            r = np.ldexp(1.0, -np.frexp(np.abs(A).max(axis=1))[1])
+            self._linear = (r[:, None] * A, r * k)
 
     def _residual(self, dl: list[float], P: list[float], jacobian: bool = True
                   ) -> tuple[list[float], list[list[float]] | None]:
