@@ -11,8 +11,9 @@ so any host can rebuild it.  The variables (names, units, causality) are the Pyt
 the track parameters, the track model) is fixed at its built value: fmi2Set* of another value
 is fmi2Error, naming the parameter and saying to rebuild.
 
-Phase 1 (:func:`check_supported`): one contact, the chain vehicle, the irregularities "none"
-and "corrugation", no wheel flats, no vehicle FMU of another tool.
+Supported (:func:`check_supported`): one or several contacts on either track, the chain and
+vehicle files, the three contact laws, the irregularities "none" and "corrugation" with wheel
+flats; not yet a measured profile or a random (PSD) irregularity, nor a vehicle FMU of another tool.
 """
 from __future__ import annotations
 
@@ -33,10 +34,12 @@ from wheelrail import __version__
 from wheelrail.atomic import atomic_path
 from wheelrail.cosim.component import InputMode
 from wheelrail.errors import ScenarioError
-from wheelrail.model.build_record import CHAIN, MODEL_DESCRIPTION, BuildRecord
+from wheelrail.model.build_record import MODEL_DESCRIPTION, BuildRecord
 from wheelrail.model.choices import IrregularityKind, TrackModel
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
-from wheelrail.model.fmu_variables import INPUT, OUTPUT, PARAMETER, Var, track_variables, vehicle_variables
+from wheelrail.model.fmu_variables import (
+    CALCULATED, INPUT, OUTPUT, PARAMETER, Var, linear_vehicle_variables, track_variables, vehicle_variables,
+)
 from wheelrail.model.scenario import Scenario
 
 from .model_structure import complete_model_description
@@ -46,7 +49,8 @@ SOURCE_DIR = HERE / "standalone"
 #: The FMI 2.0 declarations: the native layer's one header, shipped in every FMU's sources.
 FMI2_HEADER = HERE / "native" / "fmi2_types.h"
 COMMON_SOURCES = ("wr_fmu.h", "wr_instance.h", "wr_fmi2.c", "wr_state.c")
-MODEL_SOURCES = {"Track": "wr_track.c", "Vehicle": "wr_vehicle.c"}
+MODEL_SOURCES = {"Track": ("wr_track.h", "wr_track.c", "wr_irregularity.c"),
+                 "Vehicle": ("wr_vehicle.h", "wr_vehicle.c", "wr_contact.c")}
 #: Generated per build; the GUID file is left out of the content GUID (it holds it).
 DATA_FILE, GUID_FILE = "wr_data.c", "wr_guid.c"
 PLATFORM = "linux64"
@@ -66,9 +70,10 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "profile_file": ("",),  # phase 1: no measured profile
     "psd": ("",),  # phase 1: no random irregularity
 }
-#: Track parameters that a rebuild must change (the receptance fit or alpha(0; v) depend on
-#: them; phase 1 refuses flats and profiles): fmi2Set* of another value is fmi2Error.
-TRACK_BUILD = ("E", "I", "rho", "K0", "c", "G_P", "H_P", "v", "track_model", "profile_file", "psd", "flat_length[1]")
+#: Track parameters that a rebuild must change (the receptance fits, alpha(0; v) and the
+#: coupling matrix depend on them, or the irregularity tables): fmi2Set* of another value is
+#: fmi2Error.  The offsets a[2..n] are BUILD too (:func:`track_table`).
+TRACK_BUILD = ("E", "I", "rho", "K0", "c", "G_P", "H_P", "v", "track_model", "profile_file", "psd", "coupling_tol")
 #: Parameters that may change between steps (the C code refactors what depends on them).
 TRACK_TUNABLE = ("e",)
 VEHICLE_TUNABLE_PREFIXES = ("m[", "k[", "c[")
@@ -89,16 +94,10 @@ def check_supported(scenario: Scenario) -> None:
 
     if scenario.vehicle_fmu:
         refuse("vehicle_fmu", scenario.vehicle_fmu)
-    if scenario.vehicle_file:
-        refuse("vehicle_file", scenario.vehicle_file)
-    if scenario.n_contacts != 1:
-        refuse("contacts", scenario.n_contacts)
     if scenario.irregularity not in (IrregularityKind.NONE, IrregularityKind.CORRUGATION):
         refuse("irregularity", str(scenario.irregularity))
     if scenario.psd:
         refuse("psd", scenario.psd)
-    if any(scenario.flat_length):
-        refuse("flat_length", list(scenario.flat_length))
 
 
 @dataclass(frozen=True)
@@ -129,17 +128,41 @@ def _table(rows: Sequence[Var], values: Mapping[str, object], kind_of) -> list[C
 def track_table(scenario: Scenario, input_mode: InputMode = InputMode.SAMPLE) -> list[CVar]:
     """Track.fmu's variables (the Python Track.fmu's), start values from ``scenario``."""
     def kind(name: str) -> str:
-        return _BUILD if name in TRACK_BUILD else _TUNABLE if name in TRACK_TUNABLE else _FREE
+        if name in TRACK_BUILD or name.startswith("a["):
+            return _BUILD
+        return _TUNABLE if name in TRACK_TUNABLE else _FREE
 
-    return _table(track_variables(1), track_parameters(scenario, input_mode), kind)
+    return _table(track_variables(scenario.n_contacts), track_parameters(scenario, input_mode), kind)
 
 
 def vehicle_table(scenario: Scenario, input_mode: InputMode = InputMode.SAMPLE) -> list[CVar]:
-    """Vehicle.fmu's variables (the Python chain Vehicle.fmu's), start values from ``scenario``."""
+    """Vehicle.fmu's variables (the Python Vehicle.fmu's: the chain's, or a vehicle file's),
+    start values from ``scenario``."""
     def kind(name: str) -> str:
         return _TUNABLE if name.startswith(VEHICLE_TUNABLE_PREFIXES) or name in VEHICLE_TUNABLE else _FREE
 
-    return _table(vehicle_variables(scenario.n_masses), vehicle_parameters(scenario, input_mode), kind)
+    spec = scenario.vehicle_spec()
+    rows = vehicle_variables(scenario.n_masses) if spec is None else linear_vehicle_variables(spec.to_config())
+    return _table(rows, vehicle_parameters(scenario, input_mode), kind)
+
+
+def vehicle_data(scenario: Scenario) -> str:
+    """The C of the vehicle: its DOFs and wheels; a vehicle file's M, K, C and loads G (with
+    the g they were made with, 0 for explicit loads)."""
+    spec = scenario.vehicle_spec()
+    n = scenario.n_masses
+    out = [f"const int wr_vehicle_n = {n};\n", f"const int wr_vehicle_chain = {int(spec is None)};\n"]
+    if spec is None:
+        out += ["const int wr_vehicle_n_wheels = 1;\n", _c_ints("wr_vehicle_wheels", [0])]
+        out += [_c_array(name, []) for name in ("wr_vehicle_M", "wr_vehicle_K", "wr_vehicle_C", "wr_vehicle_G")]
+        out.append("const double wr_vehicle_g = 0.0;\n")
+        return "".join(out)
+    vehicle = spec.linear_vehicle()
+    out += [f"const int wr_vehicle_n_wheels = {spec.n_contacts};\n", _c_ints("wr_vehicle_wheels", spec.wheels)]
+    for name, A in (("M", vehicle.M), ("K", vehicle.K), ("C", vehicle.C), ("G", vehicle.G)):
+        out.append(_c_array(f"wr_vehicle_{name}", A.ravel().tolist()))
+    out.append(f"const double wr_vehicle_g = {_c_number(spec.g if spec.gravity is not None else 0.0)};\n")
+    return "".join(out)
 
 
 # -- C data --------------------------------------------------------------------------------
@@ -155,6 +178,11 @@ def _c_array(name: str, values: Sequence[float]) -> str:
     return f"const double {name}[] = {{{body}}};\n"
 
 
+def _c_ints(name: str, values: Sequence[int]) -> str:
+    body = ", ".join(str(int(v)) for v in values) or "0"
+    return f"const int {name}[] = {{{body}}};\n"
+
+
 def _c_table(table: Sequence[CVar]) -> str:
     lines, choices = [], []
     for i, row in enumerate(table):
@@ -167,26 +195,42 @@ def _c_table(table: Sequence[CVar]) -> str:
             start, ref = ("0.0" if row.start is None else _c_number(float(row.start))), "NULL"
         ctype = {"Real": "WR_REAL", "Integer": "WR_INTEGER", "Boolean": "WR_BOOLEAN",
                  "String": "WR_STRING"}[row.fmi_type]
-        causality = {PARAMETER: "WR_PARAMETER", INPUT: "WR_INPUT", OUTPUT: "WR_OUTPUT"}[var.causality]
+        causality = {PARAMETER: "WR_PARAMETER", INPUT: "WR_INPUT", OUTPUT: "WR_OUTPUT",
+                     CALCULATED: "WR_CALCULATED"}[var.causality]
         lines.append(f"    {{{json.dumps(var.name)}, {ctype}, {causality}, {row.kind}, {start}, {ref}}},")
     return "\n".join([*choices, "const WrVar wr_vars[] = {", *lines, "};", f"const int wr_n_vars = {len(table)};", ""])
 
 
 def track_data(scenario: Scenario) -> str:
-    """The C of the track's response: alpha(0; v), or the dynamic fit's poles and residues."""
+    """The C of the track's response: the contacts' offsets; the quasi-static compliance A
+    (alpha(0; v) for one contact, the offset receptance matrix for several); or the dynamic
+    fits' modes, every kept pair's poles with its weights mult r and source and receiver
+    contact (:class:`track_model.multi_contact.DynamicMultiResponse`'s arrays)."""
+    import numpy as np
+
     from wheelrail.model.assemble import track_setup
 
-    response = track_setup(scenario).response
-    out = [f"const double wr_track_alpha0 = {_c_number(_alpha0(scenario))};\n"]
-    if scenario.track_model == TrackModel.DYNAMIC:
+    setup = track_setup(scenario)
+    response, n = setup.response, setup.n_contacts
+    out = [f"const int wr_track_n = {n};\n", _c_array("wr_track_trailing", setup.trailing)]
+    poles = weights = np.zeros(0, complex)
+    src = dst = np.zeros(0, int)
+    if scenario.track_model == TrackModel.DYNAMIC and n == 1:
         fit = response.fit
-        out.append(f"const int wr_track_n_poles = {fit.poles.size};\n")
-        out.append(_c_array("wr_track_poles", [x for p in fit.poles for x in (p.real, p.imag)]))
-        out.append(_c_array("wr_track_residues", [x for r in fit.residues for x in (r.real, r.imag)]))
-        out.append(_c_array("wr_track_mult", fit.mult.tolist()))
+        poles, weights = fit.poles, fit.mult * fit.residues
+        src = dst = np.zeros(poles.size, int)
+        A = np.zeros((1, 1))
+    elif scenario.track_model == TrackModel.DYNAMIC:
+        poles, weights, src, dst = response.poles, response.weights, response.src, response.dst
+        A = np.zeros((n, n))
     else:
-        out.append("const int wr_track_n_poles = 0;\n")
-        out += [_c_array(name, []) for name in ("wr_track_poles", "wr_track_residues", "wr_track_mult")]
+        A = np.array([[_alpha0(scenario)]]) if n == 1 else np.asarray(response.A)
+    out.append(_c_array("wr_track_A", A.ravel().tolist()))
+    out.append(f"const int wr_track_n_poles = {poles.size};\n")
+    out.append(_c_array("wr_track_poles", [x for p in poles for x in (p.real, p.imag)]))
+    out.append(_c_array("wr_track_weights", [x for w in weights for x in (w.real, w.imag)]))
+    out.append(_c_ints("wr_track_src", src.tolist()))
+    out.append(_c_ints("wr_track_dst", dst.tolist()))
     return "".join(out)
 
 
@@ -223,6 +267,7 @@ def _model_description(fmu: str, table: Sequence[CVar], scenario: Scenario, sour
         attrs = {"name": var.name, "valueReference": str(vr), "description": var.description,
                  "causality": var.causality,
                  "variability": ("tunable" if row.kind == _TUNABLE else "fixed") if var.causality == PARAMETER
+                 else "fixed" if var.causality == CALCULATED
                  else "continuous" if row.fmi_type == "Real" else "discrete"}
         sv = ET.SubElement(variables, "ScalarVariable", attrs)
         typed = ET.SubElement(sv, row.fmi_type)
@@ -270,7 +315,7 @@ def compile_sources(source_dir: str | Path, output: str | Path, extra_flags: Seq
 
 def _write_fmu(fmu: str, dest: Path, table: Sequence[CVar], data: str, scenario: Scenario, description: str,
                record: BuildRecord) -> Path:
-    sources = {name: (SOURCE_DIR / name).read_bytes() for name in (*COMMON_SOURCES, MODEL_SOURCES[fmu])}
+    sources = {name: (SOURCE_DIR / name).read_bytes() for name in (*COMMON_SOURCES, *MODEL_SOURCES[fmu])}
     sources[FMI2_HEADER.name] = FMI2_HEADER.read_bytes()
     sources[DATA_FILE] = ("/* Generated by fmu_src/standalone_build.py: the variable table and the model's data. */\n"
                           '#include "wr_fmu.h"\n\n' + _c_table(table) + data).encode()
@@ -309,24 +354,31 @@ def build_standalone_track(scenario: Scenario, dest: str | Path) -> Path:
     check_supported(scenario)
     what = "dynamic (pole-residue realisation of the moving Green's function)" \
         if scenario.track_model == TrackModel.DYNAMIC else "quasi-static (Eq. 5, w0 = alpha(0; v) P)"
+    n = scenario.n_contacts
+    wheels = "the wheel" if n == 1 else (f"{n} wheels a[i] m behind wheel 1 (fixed at build time), coupled "
+                                         "through the rail")
     description = (f"Standalone C Track.fmu (no Python at run time): the rail on a Pasternak-Winkler "
-                   f"foundation under the moving contact force P, {what}, v = {scenario.v:g} m/s fixed at build "
-                   "time, with the corrugation of Eq. 18 under the wheel. Input P [N]; outputs w0, z, u_rail = "
-                   "w0 + z [m]. input_mode \"sample\" (standard FMI, direct feedthrough) or \"step-end\".")
+                   f"foundation under the moving contact force(s) of {wheels}, {what}, v = {scenario.v:g} m/s "
+                   "fixed at build time, with the corrugation of Eq. 18 and the wheel flats under the wheels. "
+                   "Input P [N]; outputs w0, z, u_rail = w0 + z [m] (several contacts: P[i], w0[i], z[i], "
+                   "u_rail[i]). input_mode \"sample\" (standard FMI, direct feedthrough) or \"step-end\".")
     return _write_fmu("Track", Path(dest), track_table(scenario), track_data(scenario), scenario, description,
-                      BuildRecord("Track", contacts=1))
+                      BuildRecord("Track", contacts=n))
 
 
 def build_standalone_vehicle(scenario: Scenario, dest: str | Path) -> Path:
     """Write the standalone (chain) Vehicle.fmu of ``scenario`` (file ``dest``)."""
     check_supported(scenario)
-    n = scenario.n_masses
-    description = (f"Standalone C Vehicle.fmu (no Python at run time): a chain of {n} masses (mass 1 = wheel) "
-                   "integrated with Newmark's average-acceleration rule, the contact force implicit at the step "
-                   "end; contact permanent, linear or Hertz with loss of contact. Input u_rail [m]; outputs P [N], "
-                   "w[1..N] [m]. m, k, c, C_H and k_c are tunable. input_mode \"sample\" or \"step-end\".")
-    return _write_fmu("Vehicle", Path(dest), vehicle_table(scenario), f"const int wr_vehicle_n = {n};\n",
-                      scenario, description, BuildRecord("Vehicle", CHAIN, n))
+    n, spec = scenario.n_masses, scenario.vehicle_spec()
+    what = (f"a chain of {n} masses (mass 1 = wheel); m, k, c, C_H and k_c are tunable" if spec is None else
+            f"the vehicle file {spec.name!r} ({n} DOFs, {spec.n_contacts} wheel(s) in contact, its M, K, C "
+            "compiled in); C_H and k_c are tunable")
+    description = (f"Standalone C Vehicle.fmu (no Python at run time): {what}; integrated with Newmark's "
+                   "average-acceleration rule, the contact forces implicit at the step end; contact permanent, "
+                   "linear or Hertz with loss of contact. Input(s) u_rail [m]; outputs P [N], w[1..n] [m]. "
+                   "input_mode \"sample\" or \"step-end\".")
+    return _write_fmu("Vehicle", Path(dest), vehicle_table(scenario), vehicle_data(scenario),
+                      scenario, description, BuildRecord.vehicle_of(scenario))
 
 
 def build_standalone_fmus(scenario: Scenario, out_dir: str | Path) -> tuple[Path, Path]:

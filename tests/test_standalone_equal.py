@@ -1,6 +1,14 @@
 """The standalone (C) pair run by wheelrail's master (wheelrail.host.standalone) equals the
-direct backend within 1e-9 relative on P and w0, in both coupling modes, on the built-ins that
-phase 1 covers; and the command builds it or refuses, naming the key."""
+direct backend within 1e-9 relative on P and w0 on every built-in (but those with another
+tool's vehicle FMU), in both coupling modes; and the command builds it or refuses, naming the key.
+
+CI runs each built-in up to :data:`QUICK_TEND` with the loop solve (past the start of the Eq. 18
+corrugation at 20 m, 0.2 s at 100 m/s, and past the wheel flat's first impacts at 5 m, 0.17 s at
+30 m/s: the start transient, the first excitation and loss of contact are what differ between
+kinds of code) and up to :data:`ITERATE_TEND` with the step iteration (which rolls the
+FMUs back with their states); the whole runs, both modes, are ``slow`` (``-m slow``), as is
+the four-axle car (its far offsets' fits take minutes on an empty cache).
+"""
 from __future__ import annotations
 
 import subprocess
@@ -10,26 +18,78 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fmu_src.standalone_build import build_standalone_fmus, track_data, track_table, vehicle_data, vehicle_table
 from wheelrail import run_scenario
-from wheelrail.model.scenario_files import builtin
+from wheelrail.cosim.component import InputMode
+from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
+from wheelrail.model.scenario_files import builtin, builtin_names
 
-#: The coupling converges to 1e-10; C sums in another order than numpy.
+#: The coupling converges to 1e-10; C sums in another order than numpy (seen: at most 8.0e-10
+#: on P, paper-fig7a-dynamic's rigid permanent contact on the dynamic track; 3.4e-10 the car).
 RTOL = 1e-9
+#: [s] the CI runs' ends (module docstring).
+QUICK_TEND, ITERATE_TEND = 0.22, 0.02
+#: Built-ins whose fits cost minutes on an empty cache: in the slow runs only.
+SLOW_BUILTINS = ("car-fig8c-dynamic",)
+BUILTINS = [name for name in builtin_names() if not builtin(name).vehicle_fmu]
+QUICK = [name for name in BUILTINS if name not in SLOW_BUILTINS]
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
 
 
-@pytest.mark.parametrize("coupling", ["loop-solve", "iterate"])
-@pytest.mark.parametrize("name", ["paper-fig7c", "paper-fig7c-dynamic", "paper-fig8c", "paper-fig5"])
-def test_standalone_pair_equals_the_direct_backend(name: str, coupling: str) -> None:
+def _build_key(name: str) -> tuple:
+    """What a standalone pair is built from: the compiled data, and the start values the run
+    does not set (or may not change: the build-time parameters).  Built-ins that share it share
+    one pair (the contact law, the coupling and the like are run-time parameters)."""
+    s = builtin(name)
+    rows = []
+    for table, given in ((track_table(s), track_parameters(s, InputMode.SAMPLE)),
+                         (vehicle_table(s), vehicle_parameters(s, InputMode.SAMPLE))):
+        rows += [(r.var.name, r.start) for r in table if r.var.name not in given or r.kind == "WR_BUILD"]
+    return track_data(s), vehicle_data(s), tuple(rows)
+
+
+@pytest.fixture(scope="module")
+def pairs(tmp_path_factory) -> dict[str, Path]:
+    """Each built-in's standalone pair, built once per build key (both coupling modes use it:
+    the input mode is a parameter)."""
+    root, built, out = tmp_path_factory.mktemp("standalone_pairs"), {}, {}
+    for name in QUICK:
+        key = _build_key(name)
+        if key not in built:
+            built[key] = build_standalone_fmus(builtin(name), root / name)[0].parent
+        out[name] = built[key]
+    return out
+
+
+def _check(name: str, coupling: str, tend: float | None, fmu_dir: Path | None = None) -> None:
     s = builtin(name).replace(coupling=coupling)
-    ours = run_scenario(s, backend="fmu", fmus="standalone").result
+    if tend is not None and tend < s.tend:
+        s = s.replace(tend=tend)
+    ours = run_scenario(s, backend="fmu", fmus="standalone", fmu_dir=fmu_dir).result
     direct = run_scenario(s, backend="direct").result
     assert ours.status == "ok" and ours.t.size == direct.t.size
     assert _rel(ours.P, direct.P) <= RTOL
     assert _rel(ours.w0, direct.w0) <= RTOL
+
+
+@pytest.mark.parametrize("name", QUICK)
+def test_standalone_pair_equals_the_direct_backend(name: str, pairs) -> None:
+    _check(name, "loop-solve", QUICK_TEND, pairs[name])
+
+
+@pytest.mark.parametrize("name", QUICK)
+def test_standalone_pair_equals_the_direct_backend_iterating_steps(name: str, pairs) -> None:
+    _check(name, "iterate", ITERATE_TEND, pairs[name])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("coupling", ["loop-solve", "iterate"])
+@pytest.mark.parametrize("name", BUILTINS)
+def test_standalone_pair_equals_the_direct_backend_over_the_whole_run(name: str, coupling: str) -> None:
+    _check(name, coupling, None)
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
@@ -42,17 +102,16 @@ def test_build_standalone_command(tmp_path: Path) -> None:
     assert (tmp_path / "Track.fmu").is_file() and (tmp_path / "Vehicle.fmu").is_file()
 
 
-@pytest.mark.parametrize("scenario, key", [("bogie-fig8c-dynamic", "vehicle_file"),
-                                           ("wheel-flat-dynamic", "flat_length")])
-def test_build_standalone_refuses_what_phase_1_lacks(tmp_path: Path, scenario: str, key: str) -> None:
-    proc = _cli("build", "--standalone", scenario, "--out", str(tmp_path))
+def test_build_standalone_refuses_what_it_lacks(tmp_path: Path) -> None:
+    scenario = tmp_path / "random.toml"
+    scenario.write_text('scenario = "paper-fig8c"\nirregularity = "psd"\npsd = "fra-5"\n')
+    proc = _cli("build", "--standalone", str(scenario), "--out", str(tmp_path))
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and f"`{key}`" in lines[0] and "not yet supported" in lines[0]
+    assert len(lines) == 1 and "`irregularity`" in lines[0] and "not yet supported" in lines[0]
 
 
 def test_a_built_pair_runs_and_refuses_another_speed(tmp_path: Path) -> None:
-    from fmu_src.standalone_build import build_standalone_fmus
     from wheelrail.errors import FMUError
 
     s = builtin("paper-fig8c").replace(tend=0.004)

@@ -20,6 +20,7 @@ from fmpy.fmi2 import FMU2Slave, fmi2Discard, fmi2Error
 from fmu_src.standalone_build import CFLAGS, CHOICES, build_standalone_fmus, compile_sources
 from wheelrail import run_scenario
 from wheelrail.cosim.component import InputMode
+from wheelrail.cosim.interface import per_contact
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
 from wheelrail.model.scenario_files import builtin
 
@@ -35,6 +36,19 @@ HOST_RTOL = 1e-9
 def built(tmp_path_factory) -> dict[str, Path]:
     out = tmp_path_factory.mktemp("standalone")
     track, vehicle = build_standalone_fmus(builtin(SCENARIO), out)
+    return {"Track": track, "Vehicle": vehicle}
+
+
+#: A pair of several contacts: the bogie (two wheels, a 5-DOF vehicle file) on the dynamic track.
+MULTI = "bogie-fig8c-dynamic"
+#: Its steps in the C host (0.1 s of the 0.6 s: the wheels reach the corrugation at 20 m later;
+#: the coupled start and the rail's couplings between the wheels are what is checked here).
+MULTI_STEPS = 1250
+
+
+@pytest.fixture(scope="module")
+def built_multi(tmp_path_factory) -> dict[str, Path]:
+    track, vehicle = build_standalone_fmus(builtin(MULTI), tmp_path_factory.mktemp("standalone_multi"))
     return {"Track": track, "Vehicle": vehicle}
 
 
@@ -110,10 +124,10 @@ def test_no_python_in_the_binaries(built) -> None:
         assert not any(word in dynamic for word in ("python", "numpy", "scipy"))
 
 
-def test_fmpy_validates_both(built) -> None:
+def test_fmpy_validates_both(built, built_multi) -> None:
     from fmpy.validation import validate_fmu
 
-    for fmu in built.values():
+    for fmu in (*built.values(), *built_multi.values()):
         assert validate_fmu(str(fmu)) == []
         root = read_model_description(str(fmu))
         assert root.coSimulation.canGetAndSetFMUstate and root.coSimulation.canSerializeFMUstate
@@ -268,8 +282,9 @@ def test_vehicle_parameters_are_tunable(built, tmp_path: Path) -> None:
 
 
 # -- the pair in C -----------------------------------------------------------------------
-def _pair_args(built, folder: Path, n_steps: int, out: Path) -> list[str]:  # noqa: ANN001
-    s = builtin(SCENARIO)
+def _pair_args(built, folder: Path, n_steps: int, out: Path, scenario: str = SCENARIO) -> list[str]:  # noqa: ANN001
+    s = builtin(scenario)
+    n = s.n_contacts
     args = []
     mds = {}
     for name in ("Track", "Vehicle"):
@@ -278,8 +293,8 @@ def _pair_args(built, folder: Path, n_steps: int, out: Path) -> list[str]:  # no
     args += [repr(s.step), str(n_steps), str(out)]
     tv = {v.name: v for v in mds["Track"].modelVariables}
     vv = {v.name: v for v in mds["Vehicle"].modelVariables}
-    args += [",".join(str(tv[n].valueReference) for n in ("P", "w0", "u_rail")),
-             ",".join(str(vv[n].valueReference) for n in ("u_rail", "P"))]
+    args += [",".join(str(tv[name].valueReference) for q in ("P", "w0", "u_rail") for name in per_contact(q, n)),
+             ",".join(str(vv[name].valueReference) for q in ("u_rail", "P") for name in per_contact(q, n))]
     for prefix, table, values in (("t", tv, track_parameters(s, InputMode.SAMPLE)),
                                   ("v", vv, vehicle_parameters(s, InputMode.SAMPLE))):
         for key, value in values.items():
@@ -322,7 +337,32 @@ def test_c_host_runs_the_pair_without_python_and_equals_the_direct_backend(built
         assert rel <= HOST_RTOL, rel
 
 
-def test_lifecycle_under_address_and_undefined_sanitizers(built, tmp_path: Path) -> None:
+def test_c_host_runs_a_several_contact_pair_and_equals_the_direct_backend(built_multi, tmp_path: Path) -> None:
+    exe = _pair_host(tmp_path)
+    folder = tmp_path / "fmus"
+    for name, fmu in built_multi.items():
+        _extract(fmu, folder / name)
+    out = tmp_path / "pair.txt"
+    s = builtin(MULTI)
+    proc = subprocess.run([str(exe), *_pair_args(built_multi, folder, MULTI_STEPS, out, MULTI)], capture_output=True,
+                          text=True, env=_no_python_env(), timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "state round trip ok" in proc.stdout and "done failures=0" in proc.stdout
+    rows = np.loadtxt(out)
+    direct = run_scenario(s.replace(tend=MULTI_STEPS * s.step), backend="direct").result
+    assert rows.shape == (direct.t.size, 2 + 3 * s.n_contacts)
+    P, w0 = rows[:, 2::3].T, rows[:, 3::3].T  # the result holds one row per contact
+    for ours, ref in ((P, direct.P), (w0, direct.w0)):
+        rel = np.max(np.abs(ours - ref)) / np.max(np.abs(ref))
+        assert rel <= HOST_RTOL, rel
+
+
+@pytest.mark.parametrize("pair", ["built", "built_multi"])
+def test_lifecycle_under_address_and_undefined_sanitizers(pair: str, request, tmp_path: Path) -> None:
+    """One contact (the chain on the dynamic track), and several (the bogie: the n-wheel
+    contact solve, the rail's couplings, the vehicle file's matrices)."""
+    built = request.getfixturevalue(pair)
+    scenario = SCENARIO if pair == "built" else MULTI
     flags = ("-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-fno-sanitize-recover=undefined")
     try:
         exe = _pair_host(tmp_path, flags)
@@ -335,12 +375,12 @@ def test_lifecycle_under_address_and_undefined_sanitizers(built, tmp_path: Path)
         binary.unlink()
         compile_sources(folder / name / "sources", binary, flags)
     env = _no_python_env() | {"ASAN_OPTIONS": "detect_leaks=1:halt_on_error=1", "UBSAN_OPTIONS": "print_stacktrace=1"}
-    proc = subprocess.run([str(exe), *_pair_args(built, folder, N_STEPS, tmp_path / "asan.txt")],
+    proc = subprocess.run([str(exe), *_pair_args(built, folder, N_STEPS, tmp_path / "asan.txt", scenario)],
                           capture_output=True, text=True, env=env, timeout=300)
     report = proc.stderr
     if "LeakSanitizer does not work under ptrace" in report:
         env["ASAN_OPTIONS"] = "detect_leaks=0:halt_on_error=1"
-        proc = subprocess.run([str(exe), *_pair_args(built, folder, N_STEPS, tmp_path / "asan.txt")],
+        proc = subprocess.run([str(exe), *_pair_args(built, folder, N_STEPS, tmp_path / "asan.txt", scenario)],
                               capture_output=True, text=True, env=env, timeout=300)
         report = proc.stderr
     assert proc.returncode == 0, proc.stdout + report

@@ -1,6 +1,8 @@
 """The FMI call fuzzer (tests/fmi_call_fuzz_driver.py, see tests/test_fmi_call_fuzz.py) against
-the standalone (C) Track.fmu and Vehicle.fmu: random call sequences never crash the host and
-return only the documented statuses, with the same state-machine properties as the Python FMUs.
+the standalone (C) Track.fmu and Vehicle.fmu, of one contact (the chain on the dynamic track) and of
+several (the bogie's vehicle file, two wheels, on the dynamic track): random call sequences never
+crash the host and return only the documented statuses, with the same state-machine properties as
+the Python FMUs.
 The seed is CI's fixed one there, random locally (tests/seeds.py)."""
 from __future__ import annotations
 
@@ -14,13 +16,20 @@ from seeds import FMI_FUZZ_SEED as SEED
 from wheelrail.model.scenario_files import builtin
 
 
+SCENARIOS = ("paper-fig7c-dynamic", "bogie-fig8c-dynamic")
+
+
 @pytest.fixture(scope="module")
-def fmus(tmp_path_factory) -> dict[str, Path]:
-    track, vehicle = build_standalone_fmus(builtin("paper-fig7c-dynamic"), tmp_path_factory.mktemp("fuzz_sa"))
-    return {"Track": track, "Vehicle": vehicle}
+def fmus(tmp_path_factory) -> dict[tuple[str, str], Path]:
+    out = {}
+    for name in SCENARIOS:
+        track, vehicle = build_standalone_fmus(builtin(name), tmp_path_factory.mktemp("fuzz_sa"))
+        out[name, "Track"], out[name, "Vehicle"] = track, vehicle
+    return out
 
 
+@pytest.mark.parametrize("scenario", SCENARIOS)
 @pytest.mark.parametrize("kind", ["Track", "Vehicle"])
-def test_random_call_sequences_on_standalone_fmus(kind: str, fmus, tmp_path: Path) -> None:
-    proc = run_driver({"fmu": str(fmus[kind]), "examples": EXAMPLES, "seed": SEED}, tmp_path)
+def test_random_call_sequences_on_standalone_fmus(kind: str, scenario: str, fmus, tmp_path: Path) -> None:
+    proc = run_driver({"fmu": str(fmus[scenario, kind]), "examples": EXAMPLES, "seed": SEED}, tmp_path)
     checked_statuses(proc, tmp_path, SEED)

@@ -353,8 +353,9 @@ static fmi2Status set_value(Instance *in, const char *call, fmi2ValueReference v
         return fmi2Error;
     }
     var = &wr_vars[vr];
-    if (var->causality == WR_OUTPUT) {
-        wr_say(in, fmi2Error, "`%s` is an output and cannot be set", var->name);
+    if (var->causality == WR_OUTPUT || var->causality == WR_CALCULATED) {
+        wr_say(in, fmi2Error, "`%s` is %s and cannot be set", var->name,
+            var->causality == WR_OUTPUT ? "an output" : "a calculated parameter");
         return wr_failed(in);
     }
     if (phase == PH_TERMINATED || phase == PH_ERROR)

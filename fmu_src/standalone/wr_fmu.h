@@ -12,7 +12,7 @@
 #include "fmi2_types.h"
 
 enum { WR_REAL, WR_INTEGER, WR_BOOLEAN, WR_STRING };          /* FMI type of a variable */
-enum { WR_PARAMETER, WR_INPUT, WR_OUTPUT };                    /* causality */
+enum { WR_PARAMETER, WR_INPUT, WR_OUTPUT, WR_CALCULATED };     /* causality */
 /* What may be done with a parameter: set before initialisation ends (FREE), not changed from
  * the build's value at all (BUILD: it would need Python to recompute, so: rebuild), or set
  * also between steps (TUNABLE). */

@@ -13,7 +13,7 @@ enum { MODE_SAMPLE, MODE_STEP_END };
 /* Relative and absolute slack of the doStep time check (the host's round-off of t). */
 #define TIME_RTOL 1e-9
 #define TIME_ATOL 1e-12
-#define MAX_INPUTS 8
+#define MAX_INPUTS 32 /* fmu_variables.MAX_CONTACTS */
 
 typedef struct {
     int phase, has_time, has_accepted, has_pending, has_step, mode;

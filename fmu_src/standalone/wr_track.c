@@ -1,13 +1,18 @@
 /*
- * Track.fmu's model (one contact), as track_model/track.py: the rail deflection w0 under
- * the moving wheel, quasi-static (Eq. 5, w0 = alpha(0; v) P) or dynamic (the pole-residue
- * realisation of track_model/realisation.py, DynamicResponse: modes x_j' = p_j x_j + P,
- * advanced exactly for P linear over a step, w0 = sum_j m_j Re(r_j x_j)); the corrugation of
- * Eq. 18 (track_model/irregularity.py, Corrugation) under the wheel at x = v t; outputs w0, z,
- * u_rail = w0 + z.  The fit (poles, residues) is computed by the Python builder and compiled
- * in (wr_data.c); what would change it (v, the track parameters) is fixed at build time.
+ * Track.fmu's model, as track_model/track.py: the rail deflections w0_i under the n moving
+ * wheels, quasi-static (Eq. 5, w0 = A P with A_ij = alpha(0; v, a_j - a_i); one contact:
+ * alpha(0; v)) or dynamic (the pole-residue realisation: one contact,
+ * track_model/realisation.py; several, the per-offset fits of track_model/multi_contact.py,
+ * every kept pair (i, j) carrying the modes of its offset driven by P_j).  Each mode
+ * x' = p x + P_src is advanced exactly for P linear over a step (first-order hold,
+ * track_model/pole_residue.foh_coefficients: x(t+h) = E x + G0 P_start + G1 P_end,
+ * E = e^z, G0 = h (phi1 - phi2)(z), G1 = h phi2(z), z = p h), P_start the previous accepted
+ * force ("linear") or P_end ("end"); w0_dst = sum Re(w x), w = mult r.  The fits (poles,
+ * weights, source and receiver contacts) are computed by the Python builder and compiled in
+ * (wr_data.c); what would change them (v, the track parameters, a[i]) is fixed at build time.
+ * The irregularities under the wheels: wr_irregularity.c.
  *
- * State: [t, P, Re x_1, Im x_1, ..., Re x_n, Im x_n].
+ * State: [t, P_1..P_n, Re x_1, Im x_1, ..., Re x_m, Im x_m].
  */
 #include <complex.h>
 #include <math.h>
@@ -15,87 +20,64 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "wr_fmu.h"
+#include "wr_track.h"
 
 /* Generated (wr_data.c): the rail response of the build. */
+extern const double wr_track_A[];            /* n x n quasi-static compliance [m/N], row-major */
 extern const int wr_track_n_poles;           /* 0: quasi-static */
-extern const double wr_track_alpha0;         /* alpha(0; v) [m/N] */
 extern const double wr_track_poles[];        /* re, im pairs [rad/s] */
-extern const double wr_track_residues[];     /* re, im pairs [m/(N s)] */
-extern const double wr_track_mult[];         /* 2 for a conjugate pair, 1 for a real pole */
+extern const double wr_track_weights[];      /* re, im pairs: mult r [m/(N s)] */
+extern const int wr_track_src[];             /* the contact whose force drives the mode */
+extern const int wr_track_dst[];             /* the contact whose deflection it adds to */
 
-#define WR_PI 3.14159265358979323846
 /* Steps whose coefficients are kept (steps are usually constant). */
 #define N_CACHED 4
-/* |z| below which phi1, phi2 come from their Taylor series (as realisation._phi12). */
+/* |z| below which phi1, phi2 come from their Taylor series (as pole_residue.phi12). */
 #define PHI_SMALL 0.5
 #define PHI_TERMS 20
 
 typedef struct {
-    int n;
     double h[N_CACHED];
     double complex *E[N_CACHED], *G0[N_CACHED], *G1[N_CACHED];
-    int next;
-    int iv, ie, ix1, ix2, iwl, iinit, ihold;
+    int n, next;
+    int iinit, ihold;
+    WrIrregularity irr;
 } Work;
 
-static int state_size(void) { return 2 + 2 * wr_track_n_poles; }
-
-static void *create(void) {
-    Work *w = calloc(1, sizeof *w);
-    size_t n = (size_t)(wr_track_n_poles > 0 ? wr_track_n_poles : 1);
-    if (!w) return NULL;
-    for (int k = 0; k < N_CACHED; k++) {
-        w->E[k] = calloc(n, sizeof(double complex));
-        w->G0[k] = calloc(n, sizeof(double complex));
-        w->G1[k] = calloc(n, sizeof(double complex));
-        if (!w->E[k] || !w->G0[k] || !w->G1[k]) {
-            for (int j = 0; j <= k; j++) free(w->E[j]), free(w->G0[j]), free(w->G1[j]);
-            free(w);
-            return NULL;
-        }
-    }
-    w->iv = wr_index("v");
-    w->ie = wr_index("e");
-    w->ix1 = wr_index("x_z1");
-    w->ix2 = wr_index("x_z2");
-    w->iwl = wr_index("wavelength");
-    w->iinit = wr_index("initial");
-    w->ihold = wr_index("hold");
-    return w;
-}
+static int state_size(void) { return 1 + wr_track_n + 2 * wr_track_n_poles; }
 
 static void destroy(void *work) {
     Work *w = work;
     if (!w) return;
     for (int k = 0; k < N_CACHED; k++) free(w->E[k]), free(w->G0[k]), free(w->G1[k]);
+    wr_irregularity_free(&w->irr);
     free(w);
+}
+
+static void *create(void) {
+    Work *w = calloc(1, sizeof *w);
+    size_t n = (size_t)(wr_track_n_poles > 0 ? wr_track_n_poles : 1);
+    int ok;
+    if (!w) return NULL;
+    ok = wr_irregularity_init(&w->irr);
+    for (int k = 0; k < N_CACHED; k++) {
+        w->E[k] = calloc(n, sizeof(double complex));
+        w->G0[k] = calloc(n, sizeof(double complex));
+        w->G1[k] = calloc(n, sizeof(double complex));
+        ok = ok && w->E[k] && w->G0[k] && w->G1[k];
+    }
+    if (!ok) {
+        destroy(w);
+        return NULL;
+    }
+    w->iinit = wr_index("initial");
+    w->ihold = wr_index("hold");
+    return w;
 }
 
 static int check(const WrModelArgs *m, char *msg) {
     const Work *w = m->work;
-    double e = m->values[w->ie], x1 = m->values[w->ix1], x2 = m->values[w->ix2], wl = m->values[w->iwl];
-    if (!(isfinite(e) && e >= 0.0)) {
-        snprintf(msg, WR_MSG, "`e` must be finite and >= 0 m, got %.17g", e);
-        return WR_FAILED;
-    }
-    if (!(isfinite(wl) && wl > 0.0)) {
-        snprintf(msg, WR_MSG, "`wavelength` must be finite and > 0 m, got %.17g", wl);
-        return WR_FAILED;
-    }
-    if (!isfinite(x1)) {
-        snprintf(msg, WR_MSG, "`x_z1` must be a finite position in m, got %.17g", x1);
-        return WR_FAILED;
-    }
-    if (!isfinite(x2)) {
-        snprintf(msg, WR_MSG, "`x_z2` must be a finite position in m, got %.17g", x2);
-        return WR_FAILED;
-    }
-    if (x2 < x1) {
-        snprintf(msg, WR_MSG, "`x_z2` must be >= x_z1 = %.17g m, got %.17g", x1, x2);
-        return WR_FAILED;
-    }
-    return WR_OK;
+    return wr_irregularity_check(m->values, &w->irr, msg);
 }
 
 /* re + i im (C99 has no CMPLX; a complex is laid out as an array of two). */
@@ -108,17 +90,25 @@ static double complex cmplx(double re, double im) {
 
 static double complex pole(int j) { return cmplx(wr_track_poles[2 * j], wr_track_poles[2 * j + 1]); }
 
+static double complex mode(const double *s, int j) {
+    const double *x = s + 1 + wr_track_n + 2 * j;
+    return cmplx(x[0], x[1]);
+}
+
+static void set_mode(double *s, int j, double complex x) {
+    double *to = s + 1 + wr_track_n + 2 * j;
+    to[0] = creal(x);
+    to[1] = cimag(x);
+}
+
 static int initial(const WrModelArgs *m, const double *u, double *s, char *msg) {
     const Work *w = m->work;
     int preload = (int)m->values[w->iinit] == 1; /* "static": the steady state under P */
     (void)msg;
     s[0] = 0.0;
-    s[1] = u[0];
-    for (int j = 0; j < wr_track_n_poles; j++) {
-        double complex x = preload ? -u[0] / pole(j) : 0.0;
-        s[2 + 2 * j] = creal(x);
-        s[3 + 2 * j] = cimag(x);
-    }
+    for (int i = 0; i < wr_track_n; i++) s[1 + i] = u[i];
+    for (int j = 0; j < wr_track_n_poles; j++)
+        set_mode(s, j, preload ? -u[wr_track_src[j]] / pole(j) : 0.0);
     return WR_OK;
 }
 
@@ -160,45 +150,40 @@ static int coefficients(Work *w, double h) {
 static int advance(const WrModelArgs *m, const double *s0, const double *u_end, double t_end, double h,
                    double *s1, char *msg) {
     Work *w = m->work;
-    double P_end = u_end[0];
-    double P_start = (int)m->values[w->ihold] == 0 ? s0[1] : P_end; /* "linear" | "end" */
+    int linear = (int)m->values[w->ihold] == 0; /* "linear" | "end" */
     (void)msg;
     if (wr_track_n_poles > 0) {
         int k = coefficients(w, h);
         for (int j = 0; j < wr_track_n_poles; j++) {
-            double complex x = cmplx(s0[2 + 2 * j], s0[3 + 2 * j]);
-            x = w->E[k][j] * x + w->G0[k][j] * P_start + w->G1[k][j] * P_end;
-            s1[2 + 2 * j] = creal(x);
-            s1[3 + 2 * j] = cimag(x);
+            int src = wr_track_src[j];
+            double P_end = u_end[src], P_start = linear ? s0[1 + src] : P_end;
+            set_mode(s1, j, w->E[k][j] * mode(s0, j) + w->G0[k][j] * P_start + w->G1[k][j] * P_end);
         }
     }
     s1[0] = t_end;
-    s1[1] = P_end;
+    for (int i = 0; i < wr_track_n; i++) s1[1 + i] = u_end[i];
     return WR_OK;
 }
 
-/* Eq. 18: z = -(e/2) (1 - cos(2 pi x / wavelength)) on [x_z1, x_z2], else 0. */
-static double corrugation(const WrModelArgs *m, const Work *w, double x) {
-    double e = m->values[w->ie];
-    if (x < m->values[w->ix1] || x > m->values[w->ix2] || e == 0.0) return 0.0;
-    return -0.5 * e * (1.0 - cos(2.0 * WR_PI * x / m->values[w->iwl]));
-}
-
+/* Outputs in table order: w0_1..w0_n, z_1..z_n, u_rail_1..u_rail_n. */
 static void outputs(const WrModelArgs *m, const double *s, double *out) {
     const Work *w = m->work;
-    double w0 = 0.0;
-    if (wr_track_n_poles == 0) {
-        w0 = wr_track_alpha0 * s[1];
-    } else {
-        for (int j = 0; j < wr_track_n_poles; j++) {
-            double re = wr_track_residues[2 * j] * s[2 + 2 * j] - wr_track_residues[2 * j + 1] * s[3 + 2 * j];
-            w0 += wr_track_mult[j] * re;
-        }
+    int n = wr_track_n;
+    double *w0 = out, *z = out + n, *u = out + 2 * n;
+    for (int i = 0; i < n; i++) {
+        double acc = 0.0;
+        if (wr_track_n_poles == 0)
+            for (int j = 0; j < n; j++) acc += wr_track_A[i * n + j] * s[1 + j];
+        w0[i] = acc;
     }
-    double z = corrugation(m, w, m->values[w->iv] * s[0]);
-    out[0] = w0;
-    out[1] = z;
-    out[2] = w0 + z;
+    for (int j = 0; j < wr_track_n_poles; j++) { /* Re(w x) = Re w Re x - Im w Im x */
+        const double *x = s + 1 + n + 2 * j;
+        w0[wr_track_dst[j]] += wr_track_weights[2 * j] * x[0] - wr_track_weights[2 * j + 1] * x[1];
+    }
+    for (int i = 0; i < n; i++) {
+        z[i] = wr_irregularity_z(m->values, &w->irr, i, s[0]);
+        u[i] = w0[i] + z[i];
+    }
 }
 
 const WrModel wr_model = {state_size, create, destroy, check, initial, advance, outputs};

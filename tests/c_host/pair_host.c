@@ -1,12 +1,14 @@
 /*
  * A C co-simulation master for the standalone Track.fmu + Vehicle.fmu pair, used by
  * tests/test_standalone_fmus.py.  It dlopens both FMU binaries (no Python anywhere in the
- * process), solves the wheel-rail loop at every communication point (secant on the contact
- * force P: both FMUs in input_mode "sample", outputs depending directly on inputs), steps
- * both, and writes "k t P w0 u_rail" lines (%.17g) to OUT_FILE.
+ * process), solves the wheel-rail loop of the n contacts at every communication point (Newton
+ * on the contact forces P with a finite-difference Jacobian; one contact: the secant; both
+ * FMUs in input_mode "sample", outputs depending directly on inputs), steps both, and writes
+ * "k t P_1 w0_1 u_rail_1 ... P_n w0_n u_rail_n" lines (%.17g) to OUT_FILE.
  *
  *   pair_host TRACK_SO TRACK_GUID VEHICLE_SO VEHICLE_GUID STEP NSTEPS OUT_FILE
- *             TRACK_VRS(P,w0,u_rail) VEHICLE_VRS(u_rail,P) [t|v:r|i|s:VR=VALUE]...
+ *             TRACK_VRS(P[1..n],w0[1..n],u_rail[1..n]) VEHICLE_VRS(u_rail[1..n],P[1..n])
+ *             [t|v:r|i|s:VR=VALUE]...
  *
  * Half-way it saves both FMUs' states, serialises and deserialises them, runs 10 steps,
  * restores and runs them again, and checks that the two continuations are bit for bit the
@@ -97,10 +99,13 @@ static void load(Fmu *f, const char *path) {
     LOAD(f, deserialize, "fmi2DeSerializeFMUstate");
 }
 
-static void parse_vrs(const char *text, fmi2ValueReference *vr, int n) {
+/* The comma-separated value references of text (at most max); how many. */
+static int parse_vrs(const char *text, fmi2ValueReference *vr, int max) {
     char *copy = strdup(text), *tok = strtok(copy, ",");
-    for (int i = 0; i < n && tok; i++, tok = strtok(NULL, ",")) vr[i] = (fmi2ValueReference)strtoul(tok, NULL, 10);
+    int i = 0;
+    for (; i < max && tok; i++, tok = strtok(NULL, ",")) vr[i] = (fmi2ValueReference)strtoul(tok, NULL, 10);
     free(copy);
+    return i;
 }
 
 /* A state saved, serialised and deserialised: the copy that comes back. */
@@ -117,35 +122,75 @@ static fmi2FMUstate save(Fmu *f) {
     return back;
 }
 
+#define MAX_N 32 /* contacts */
+
 typedef struct {
     Fmu *track, *vehicle;
-    fmi2ValueReference tvr[3], vvr[2]; /* track P, w0, u_rail; vehicle u_rail, P */
-    double P;
+    int n;
+    fmi2ValueReference tvr[3 * MAX_N], vvr[2 * MAX_N]; /* track P, w0, u_rail; vehicle u_rail, P */
+    double P[MAX_N];
 } Pair;
 
-/* u_rail(P) through the track, then P(u_rail) through the vehicle: the loop's map. */
-static double loop_map(Pair *p, double P, double *y) {
-    double u, Pv;
-    check("fmi2SetReal", p->track->set_real(p->track->c, &p->tvr[0], 1, &P));
-    check("fmi2GetReal", p->track->get_real(p->track->c, &p->tvr[1], 2, y));
-    u = y[1];
-    check("fmi2SetReal", p->vehicle->set_real(p->vehicle->c, &p->vvr[0], 1, &u));
-    check("fmi2GetReal", p->vehicle->get_real(p->vehicle->c, &p->vvr[1], 1, &Pv));
-    return Pv;
+/* F(P) = P_vehicle(u_rail(P)) - P: the loop's residual; y = the track's w0 and u_rail. */
+static void residual(Pair *p, const double *P, double *F, double *y) {
+    int n = p->n;
+    double Pv[MAX_N];
+    check("fmi2SetReal", p->track->set_real(p->track->c, p->tvr, (size_t)n, P));
+    check("fmi2GetReal", p->track->get_real(p->track->c, p->tvr + n, (size_t)(2 * n), y));
+    check("fmi2SetReal", p->vehicle->set_real(p->vehicle->c, p->vvr, (size_t)n, y + n));
+    check("fmi2GetReal", p->vehicle->get_real(p->vehicle->c, p->vvr + n, (size_t)n, Pv));
+    for (int i = 0; i < n; i++) F[i] = Pv[i] - P[i];
 }
 
-/* Solve P = map(P) at the current point (secant), leaving both FMUs' inputs consistent. */
-static void solve(Pair *p, double *y) {
-    double P0 = p->P, f0 = loop_map(p, P0, y) - P0;
-    double P1 = P0 + f0, f1;
-    for (int it = 0; it < 100; it++) {
-        f1 = loop_map(p, P1, y) - P1;
-        if (fabs(f1) <= 1e-12 * fmax(fabs(P1), 1.0)) break;
-        if (f1 == f0) break;
-        double P2 = P1 - f1 * (P1 - P0) / (f1 - f0);
-        P0 = P1, f0 = f1, P1 = P2;
+static int converged(const double *F, const double *P, int n) {
+    for (int i = 0; i < n; i++)
+        if (fabs(F[i]) > 1e-12 * fmax(fabs(P[i]), 1.0)) return 0;
+    return 1;
+}
+
+/* x with J x = b (n x n, partial pivoting; J and b overwritten); 0 if singular. */
+static int gauss(double *J, double *b, int n) {
+    for (int k = 0; k < n; k++) {
+        int q = k;
+        for (int i = k + 1; i < n; i++)
+            if (fabs(J[i * n + k]) > fabs(J[q * n + k])) q = i;
+        if (J[q * n + k] == 0.0) return 0;
+        for (int j = 0; j < n; j++) {
+            double t = J[k * n + j]; J[k * n + j] = J[q * n + j]; J[q * n + j] = t;
+        }
+        double t = b[k]; b[k] = b[q]; b[q] = t;
+        for (int i = k + 1; i < n; i++) {
+            double f = J[i * n + k] / J[k * n + k];
+            for (int j = k; j < n; j++) J[i * n + j] -= f * J[k * n + j];
+            b[i] -= f * b[k];
+        }
     }
-    p->P = P1;
+    for (int k = n - 1; k >= 0; k--) {
+        for (int j = k + 1; j < n; j++) b[k] -= J[k * n + j] * b[j];
+        b[k] /= J[k * n + k];
+    }
+    return 1;
+}
+
+/* Solve F(P) = 0 at the current point (Newton, forward differences of 1e-6 relative; the
+ * loop's map is piecewise smooth), leaving both FMUs' inputs consistent with the solution. */
+static void solve(Pair *p, double *y) {
+    int n = p->n;
+    double F[MAX_N], Fd[MAX_N], Pd[MAX_N], J[MAX_N * MAX_N];
+    residual(p, p->P, F, y);
+    for (int it = 0; it < 50 && !converged(F, p->P, n); it++) {
+        for (int j = 0; j < n; j++) {
+            double dP = 1e-6 * fmax(fabs(p->P[j]), 1.0);
+            memcpy(Pd, p->P, sizeof(double) * (size_t)n);
+            Pd[j] += dP;
+            residual(p, Pd, Fd, y);
+            for (int i = 0; i < n; i++) J[i * n + j] = (Fd[i] - F[i]) / dP;
+        }
+        for (int i = 0; i < n; i++) Fd[i] = -F[i];
+        if (!gauss(J, Fd, n)) break;
+        for (int i = 0; i < n; i++) p->P[i] += Fd[i];
+        residual(p, p->P, F, y);
+    }
 }
 
 static void step(Pair *p, double t, double h) {
@@ -162,11 +207,17 @@ int main(int argc, char **argv) {
     Callbacks cb = {logger, calloc, free, NULL, NULL};
     double h = atof(argv[5]);
     int nsteps = atoi(argv[6]);
-    Pair p = {&track, &vehicle, {0, 0, 0}, {0, 0}, 0.0};
+    Pair p;
+    memset(&p, 0, sizeof p);
+    p.track = &track;
+    p.vehicle = &vehicle;
     load(&track, argv[1]);
     load(&vehicle, argv[3]);
-    parse_vrs(argv[8], p.tvr, 3);
-    parse_vrs(argv[9], p.vvr, 2);
+    p.n = parse_vrs(argv[8], p.tvr, 3 * MAX_N) / 3;
+    if (p.n < 1 || parse_vrs(argv[9], p.vvr, 2 * MAX_N) != 2 * p.n) {
+        fprintf(stderr, "pair_host: TRACK_VRS must hold 3 n and VEHICLE_VRS 2 n value references\n");
+        return 2;
+    }
     track.c = track.instantiate("track", 1, argv[2], "", &cb, 0, 0);
     vehicle.c = vehicle.instantiate("vehicle", 1, argv[4], "", &cb, 0, 0);
     if (!track.c || !vehicle.c) return 1;
@@ -194,33 +245,36 @@ int main(int argc, char **argv) {
     for (int k = 0; k < 2; k++) check("fmi2ExitInitializationMode", both[k]->exit_init(both[k]->c));
     FILE *out = fopen(argv[7], "w");
     if (!out) return 2;
-    double y[2], ref[10], again[10];
+    double y[2 * MAX_N], ref[10 * MAX_N], again[10 * MAX_N], P_saved[MAX_N];
+    size_t nP = sizeof(double) * (size_t)p.n;
     int half = nsteps / 2;
     for (int k = 0; k <= nsteps; k++) {
         solve(&p, y);
-        fprintf(out, "%d %.17g %.17g %.17g %.17g\n", k, k * h, p.P, y[0], y[1]);
+        fprintf(out, "%d %.17g", k, k * h);
+        for (int i = 0; i < p.n; i++) fprintf(out, " %.17g %.17g %.17g", p.P[i], y[i], y[p.n + i]);
+        fprintf(out, "\n");
         if (k == half && k + 10 <= nsteps) { /* the state round trip */
             fmi2FMUstate ts = save(&track), vs = save(&vehicle);
-            double P_saved = p.P;
+            memcpy(P_saved, p.P, nP);
             for (int pass = 0; pass < 2; pass++) {
                 double *rec = pass ? again : ref;
                 if (pass) {
                     check("fmi2SetFMUstate", track.set_state(track.c, ts));
                     check("fmi2SetFMUstate", vehicle.set_state(vehicle.c, vs));
-                    p.P = P_saved; /* the state holds the inputs as they were solved */
+                    memcpy(p.P, P_saved, nP); /* the state holds the inputs as they were solved */
                 }
                 for (int j = 0; j < 10; j++) {
                     step(&p, (k + j) * h, h);
                     solve(&p, y);
-                    rec[j] = p.P;
+                    memcpy(rec + j * p.n, p.P, nP);
                 }
             }
-            printf(memcmp(ref, again, sizeof ref) == 0 ? "state round trip ok\n" : "state round trip DIFFERS\n");
+            printf(memcmp(ref, again, 10 * nP) == 0 ? "state round trip ok\n" : "state round trip DIFFERS\n");
             check("fmi2SetFMUstate", track.set_state(track.c, ts));
             check("fmi2SetFMUstate", vehicle.set_state(vehicle.c, vs));
             check("fmi2FreeFMUstate", track.free_state(track.c, &ts));
             check("fmi2FreeFMUstate", vehicle.free_state(vehicle.c, &vs));
-            p.P = P_saved;
+            memcpy(p.P, P_saved, nP);
         }
         if (k < nsteps) step(&p, k * h, h);
     }

@@ -15,10 +15,10 @@ from fmu_src.standalone_build import build_standalone_fmus, check_supported
 from ..cosim.component import InputMode
 from ..cosim.interface import force_names, rail_names
 from ..model.assemble import input_mode_for
-from ..model.fmu_parameters import track_parameters, vehicle_parameters
+from ..model.fmu_parameters import track_parameters, track_trailing, vehicle_parameters
 from ..model.scenario import Scenario
 from .fmpy_subsystem import ExtractedFMU, FMUSubsystem
-from .interface import check_track_interface, check_vehicle_interface
+from .interface import check_contact_positions, check_track_interface, check_vehicle_interface, vehicle_offsets
 
 
 def standalone_subsystems(scenario: Scenario, fmu_dir: str | Path, build: bool) -> tuple[FMUSubsystem, FMUSubsystem]:
@@ -32,6 +32,7 @@ def standalone_subsystems(scenario: Scenario, fmu_dir: str | Path, build: bool) 
     input_mode = input_mode_for(scenario)
     needs_state = input_mode is InputMode.STEP_END  # the step iteration rolls back
     track_params, vehicle_params = track_parameters(scenario, input_mode), vehicle_parameters(scenario, input_mode)
+    n = scenario.n_contacts
     track_fmu = ExtractedFMU.open(Path(fmu_dir, "Track.fmu"))
     try:
         vehicle_fmu = ExtractedFMU.open(Path(fmu_dir, "Vehicle.fmu"))
@@ -39,15 +40,17 @@ def standalone_subsystems(scenario: Scenario, fmu_dir: str | Path, build: bool) 
         track_fmu.remove()
         raise
     try:
-        check_track_interface(track_fmu.md, needs_state, track_params, 1)
-        check_vehicle_interface(vehicle_fmu.md, scenario.n_masses, needs_state, vehicle_params, 1)
-        track = FMUSubsystem(track_fmu, force_names(1), track_params, "Track", scenario.tend)
+        check_track_interface(track_fmu.md, needs_state, track_params, n)
+        check_vehicle_interface(vehicle_fmu.md, scenario.n_masses, needs_state, vehicle_params, n)
+        check_contact_positions("Track.fmu", track_trailing(track_params), "Vehicle.fmu",
+                                vehicle_offsets(vehicle_fmu.md))
+        track = FMUSubsystem(track_fmu, force_names(n), track_params, "Track", scenario.tend)
     except BaseException:
         track_fmu.remove()
         vehicle_fmu.remove()
         raise
     try:
-        vehicle = FMUSubsystem(vehicle_fmu, rail_names(1), vehicle_params, "Vehicle", scenario.tend)
+        vehicle = FMUSubsystem(vehicle_fmu, rail_names(n), vehicle_params, "Vehicle", scenario.tend)
     except BaseException:
         track.terminate()
         raise

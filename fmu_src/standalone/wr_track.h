@@ -1,0 +1,30 @@
+/*
+ * The standalone Track.fmu's parts shared by the rail response (wr_track.c) and the
+ * irregularities under the wheels (wr_irregularity.c).  C99 and libm only.
+ */
+#ifndef WR_TRACK_H
+#define WR_TRACK_H
+
+#include "wr_fmu.h"
+
+/* Generated (wr_data.c): the contacts of the build. */
+extern const int wr_track_n;                 /* contacts */
+extern const double wr_track_trailing[];     /* a_i [m]: how far contact i trails contact 1 */
+
+#define WR_PI 3.14159265358979323846
+
+/* Table indices of the irregularity parameters (-1: absent). */
+typedef struct {
+    int iv, ie, ix1, ix2, iwl, iradius;
+    int *ilength, *idepth, *ix0;   /* per contact: flat_length[i], flat_depth[i], flat_x0[i] */
+} WrIrregularity;
+
+/* The indices for wr_track_n contacts; 0 if out of memory. */
+int wr_irregularity_init(WrIrregularity *irr);
+void wr_irregularity_free(WrIrregularity *irr);
+/* WR_OK, or WR_FAILED with msg naming the invalid parameter. */
+int wr_irregularity_check(const double *values, const WrIrregularity *irr, char *msg);
+/* z [m] under contact i at time t: the rail's irregularity at x_i = v t - a_i plus the wheel's flat. */
+double wr_irregularity_z(const double *values, const WrIrregularity *irr, int i, double t);
+
+#endif /* WR_TRACK_H */

@@ -1,0 +1,32 @@
+/*
+ * The standalone Vehicle.fmu's parts shared by the vehicle (wr_vehicle.c) and the contact
+ * laws with their implicit solves and the small dense solves (wr_contact.c).  C99, libm.
+ */
+#ifndef WR_VEHICLE_H
+#define WR_VEHICLE_H
+
+#include "wr_fmu.h"
+
+enum { PERMANENT, LINEAR, HERTZ };   /* contact choices, in table order (vehicle_model.contact_laws) */
+
+typedef struct {
+    int law;
+    double C_H, k_c;
+} WrContact;
+
+/* P(xi) [N] (Hertz: 0 off the rail). */
+double wr_contact_force(const WrContact *c, double xi);
+/* xi [m] carrying a static force P >= 0 [N] (0 for permanent contact). */
+double wr_static_compression(const WrContact *c, double P);
+/* P = law(d - s P): one wheel's force at the end of an implicit step (contact.solve_implicit_contact). */
+double wr_implicit_contact(const WrContact *c, double d, double s);
+/* The n-wheel implicit solve (contact.ImplicitContacts.solve): P with P_i = law(d_i - (S P)_i),
+ * S the n x n step compliance (row-major); scratch holds >= wr_contacts_scratch(n) doubles.
+ * 0 if a linear system was singular. */
+int wr_implicit_contacts(const WrContact *c, int n, const double *S, const double *d, double *P, double *scratch);
+size_t wr_contacts_scratch(int n);
+/* X with A X = B (A n x n, B n x m, row-major; both overwritten, X in B), Gaussian
+ * elimination with partial pivoting; 0 if A is singular. */
+int wr_solve(double *A, double *B, int n, int m);
+
+#endif /* WR_VEHICLE_H */
