@@ -11,9 +11,10 @@ so any host can rebuild it.  The variables (names, units, causality) are the Pyt
 the track parameters, the track model) is fixed at its built value: fmi2Set* of another value
 is fmi2Error, naming the parameter and saying to rebuild.
 
-Supported (:func:`check_supported`): one or several contacts on either track, the chain and
-vehicle files, the three contact laws, the irregularities "none" and "corrugation" with wheel
-flats; not yet a measured profile or a random (PSD) irregularity, nor a vehicle FMU of another tool.
+Supported: one or several contacts on either track, the chain and vehicle files, the three
+contact laws, every irregularity (the corrugation, a measured profile and a random realisation,
+tabulated at build time, and wheel flats); :func:`check_supported` refuses a vehicle FMU of
+another tool (for it, Track.fmu alone: :func:`build_standalone_track`).
 """
 from __future__ import annotations
 
@@ -49,7 +50,7 @@ SOURCE_DIR = HERE / "standalone"
 #: The FMI 2.0 declarations: the native layer's one header, shipped in every FMU's sources.
 FMI2_HEADER = HERE / "native" / "fmi2_types.h"
 COMMON_SOURCES = ("wr_fmu.h", "wr_instance.h", "wr_fmi2.c", "wr_state.c")
-MODEL_SOURCES = {"Track": ("wr_track.h", "wr_track.c", "wr_irregularity.c"),
+MODEL_SOURCES = {"Track": ("wr_track.h", "wr_track.c", "wr_irregularity.c", "wr_profile.c"),
                  "Vehicle": ("wr_vehicle.h", "wr_vehicle.c", "wr_contact.c")}
 #: Generated per build; the GUID file is left out of the content GUID (it holds it).
 DATA_FILE, GUID_FILE = "wr_data.c", "wr_guid.c"
@@ -67,13 +68,14 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "track_model": ("quasi-static", "dynamic"),
     "contact": ("permanent", "linear", "hertz"),
     "gravity": ("wheel", "each"),
-    "profile_file": ("",),  # phase 1: no measured profile
-    "psd": ("",),  # phase 1: no random irregularity
+    "profile_file": ("",),  # a build with a profile adds its file (track_choices)
+    "psd": ("",),  # a build with a random irregularity adds its spectrum (track_choices)
 }
 #: Track parameters that a rebuild must change (the receptance fits, alpha(0; v) and the
 #: coupling matrix depend on them, or the irregularity tables): fmi2Set* of another value is
 #: fmi2Error.  The offsets a[2..n] are BUILD too (:func:`track_table`).
-TRACK_BUILD = ("E", "I", "rho", "K0", "c", "G_P", "H_P", "v", "track_model", "profile_file", "psd", "coupling_tol")
+TRACK_BUILD = ("E", "I", "rho", "K0", "c", "G_P", "H_P", "v", "track_model", "profile_file", "psd", "seed",
+               "lambda_min", "lambda_max", "coupling_tol")
 #: Parameters that may change between steps (the C code refactors what depends on them).
 TRACK_TUNABLE = ("e",)
 VEHICLE_TUNABLE_PREFIXES = ("m[", "k[", "c[")
@@ -94,10 +96,6 @@ def check_supported(scenario: Scenario) -> None:
 
     if scenario.vehicle_fmu:
         refuse("vehicle_fmu", scenario.vehicle_fmu)
-    if scenario.irregularity not in (IrregularityKind.NONE, IrregularityKind.CORRUGATION):
-        refuse("irregularity", str(scenario.irregularity))
-    if scenario.psd:
-        refuse("psd", scenario.psd)
 
 
 @dataclass(frozen=True)
@@ -107,6 +105,7 @@ class CVar:
     var: Var
     kind: str
     start: float | int | str
+    choices: tuple[str, ...] = ()  # a String's accepted values
 
     @property
     def fmi_type(self) -> str:
@@ -114,15 +113,27 @@ class CVar:
         return "String" if v.is_string else "Boolean" if v.is_boolean else "Integer" if v.is_integer else "Real"
 
 
-def _table(rows: Sequence[Var], values: Mapping[str, object], kind_of) -> list[CVar]:  # noqa: ANN001
+def _table(rows: Sequence[Var], values: Mapping[str, object], kind_of,  # noqa: ANN001
+           choices: Mapping[str, tuple[str, ...]] = CHOICES) -> list[CVar]:
     table = []
     for var in rows:
         start = values.get(var.name, var.default) if var.causality != OUTPUT else None
-        if var.is_string and start not in CHOICES[var.name]:
+        accepted = choices[var.name] if var.is_string else ()
+        if var.is_string and start not in accepted:
             raise StandaloneUnsupported(f"parameter `{var.name}` = {start!r} is not yet supported by the standalone "
                                         "FMUs", key=var.key)
-        table.append(CVar(var, kind_of(var.name) if var.causality == PARAMETER else _FREE, start))
+        table.append(CVar(var, kind_of(var.name) if var.causality == PARAMETER else _FREE, start, accepted))
     return table
+
+
+def track_choices(scenario: Scenario, values: Mapping[str, object]) -> dict[str, tuple[str, ...]]:
+    """The accepted String values of the Track.fmu of ``scenario``: :data:`CHOICES`, and the
+    built profile file and spectrum (their tables are compiled in: fixed at build time)."""
+    out = dict(CHOICES)
+    for name in ("profile_file", "psd"):
+        if values.get(name):
+            out[name] = ("", str(values[name]))
+    return out
 
 
 def track_table(scenario: Scenario, input_mode: InputMode = InputMode.SAMPLE) -> list[CVar]:
@@ -132,7 +143,8 @@ def track_table(scenario: Scenario, input_mode: InputMode = InputMode.SAMPLE) ->
             return _BUILD
         return _TUNABLE if name in TRACK_TUNABLE else _FREE
 
-    return _table(track_variables(scenario.n_contacts), track_parameters(scenario, input_mode), kind)
+    values = track_parameters(scenario, input_mode)
+    return _table(track_variables(scenario.n_contacts), values, kind, track_choices(scenario, values))
 
 
 def vehicle_table(scenario: Scenario, input_mode: InputMode = InputMode.SAMPLE) -> list[CVar]:
@@ -188,9 +200,9 @@ def _c_table(table: Sequence[CVar]) -> str:
     for i, row in enumerate(table):
         var = row.var
         if var.is_string:
-            names = ", ".join(json.dumps(c) for c in CHOICES[var.name])
+            names = ", ".join(json.dumps(c) for c in row.choices)
             choices.append(f"static const char *const choices_{i}[] = {{{names}, NULL}};")
-            start, ref = str(CHOICES[var.name].index(row.start)) + ".0", f"choices_{i}"
+            start, ref = str(row.choices.index(row.start)) + ".0", f"choices_{i}"
         else:
             start, ref = ("0.0" if row.start is None else _c_number(float(row.start))), "NULL"
         ctype = {"Real": "WR_REAL", "Integer": "WR_INTEGER", "Boolean": "WR_BOOLEAN",
@@ -231,6 +243,36 @@ def track_data(scenario: Scenario) -> str:
     out.append(_c_array("wr_track_weights", [x for w in weights for x in (w.real, w.imag)]))
     out.append(_c_ints("wr_track_src", src.tolist()))
     out.append(_c_ints("wr_track_dst", dst.tolist()))
+    return "".join(out) + irregularity_data(scenario)
+
+
+def irregularity_data(scenario: Scenario) -> str:
+    """The C of the tabulated irregularities: a measured profile's samples; a random
+    realisation's harmonics (f_j, phi_j, a_j), its cosine's Taylor coefficients and its grid
+    (z_k, h z'_k: wheelrail.model.irregularities.random_profile), bit for bit the Python's."""
+    from track_model import random_irregularity
+    from wheelrail.model.irregularities import random_profile
+    from wheelrail.model.profile_file import read_profile_csv
+
+    xs = zs = freq = turns = amp = coeffs = z = dz = ()
+    start = end = step = 0.0
+    if scenario.irregularity == IrregularityKind.PROFILE:
+        profile = read_profile_csv(scenario.profile_file)
+        xs, zs = profile.x, profile.z
+    if scenario.psd:
+        grid = random_profile(scenario.psd, scenario.seed, scenario.lambda_min, scenario.lambda_max)
+        source = grid.source  # its arrays as they are: the C evaluates the same operations on them
+        freq, turns, amp = (getattr(source, name).tolist() for name in ("_freq", "_turns", "_amp"))
+        coeffs = random_irregularity._COEFFS
+        z, dz = grid._z.tolist(), grid._dz.tolist()
+        start, end, step = grid.x_start, grid.x_end, grid.step
+    out = [f"const int wr_profile_n = {len(xs)};\n", _c_array("wr_profile_x", xs), _c_array("wr_profile_z", zs),
+           f"const int wr_random_n = {len(freq)};\n", _c_array("wr_random_freq", freq),
+           _c_array("wr_random_turns", turns), _c_array("wr_random_amp", amp),
+           f"const int wr_random_n_coeffs = {len(coeffs)};\n", _c_array("wr_random_coeffs", coeffs),
+           f"const int wr_grid_n = {len(z)};\n", _c_array("wr_grid_z", z), _c_array("wr_grid_dz", dz)]
+    out += [f"const double wr_grid_{name} = {_c_number(x)};\n" for name, x in
+            (("start", start), ("end", end), ("step", step))]
     return "".join(out)
 
 
@@ -350,8 +392,8 @@ def _write_fmu(fmu: str, dest: Path, table: Sequence[CVar], data: str, scenario:
 
 
 def build_standalone_track(scenario: Scenario, dest: str | Path) -> Path:
-    """Write the standalone Track.fmu of ``scenario`` (file ``dest``)."""
-    check_supported(scenario)
+    """Write the standalone Track.fmu of ``scenario`` (file ``dest``; any scenario, one with
+    another tool's vehicle FMU too)."""
     what = "dynamic (pole-residue realisation of the moving Green's function)" \
         if scenario.track_model == TrackModel.DYNAMIC else "quasi-static (Eq. 5, w0 = alpha(0; v) P)"
     n = scenario.n_contacts
@@ -381,8 +423,11 @@ def build_standalone_vehicle(scenario: Scenario, dest: str | Path) -> Path:
                       scenario, description, BuildRecord.vehicle_of(scenario))
 
 
-def build_standalone_fmus(scenario: Scenario, out_dir: str | Path) -> tuple[Path, Path]:
-    """Write ``out_dir``/Track.fmu and ``out_dir``/Vehicle.fmu, standalone, for ``scenario``."""
-    check_supported(scenario)
+def build_standalone_fmus(scenario: Scenario, out_dir: str | Path) -> tuple[Path, ...]:
+    """Write ``out_dir``/Track.fmu and ``out_dir``/Vehicle.fmu, standalone, for ``scenario``;
+    Track.fmu alone for a scenario with another tool's vehicle FMU (``vehicle_fmu``)."""
     out = Path(out_dir)
-    return build_standalone_track(scenario, out / "Track.fmu"), build_standalone_vehicle(scenario, out / "Vehicle.fmu")
+    track = build_standalone_track(scenario, out / "Track.fmu")
+    if scenario.vehicle_fmu:
+        return (track,)
+    return track, build_standalone_vehicle(scenario, out / "Vehicle.fmu")

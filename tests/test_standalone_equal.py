@@ -102,13 +102,40 @@ def test_build_standalone_command(tmp_path: Path) -> None:
     assert (tmp_path / "Track.fmu").is_file() and (tmp_path / "Vehicle.fmu").is_file()
 
 
-def test_build_standalone_refuses_what_it_lacks(tmp_path: Path) -> None:
-    scenario = tmp_path / "random.toml"
-    scenario.write_text('scenario = "paper-fig8c"\nirregularity = "psd"\npsd = "fra-5"\n')
-    proc = _cli("build", "--standalone", str(scenario), "--out", str(tmp_path))
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "`irregularity`" in lines[0] and "not yet supported" in lines[0]
+#: A measured profile (x [m], z [m]): a 0.1 mm dip at 10 m and a 50 um bump at 30 m.
+PROFILE_CSV = "x, z\n0, 0\n10, 0\n10.5, -1e-4\n11, 0\n30, 5e-5\n31, 0\n"
+
+
+@pytest.mark.parametrize("base, keys", [
+    ("paper-fig8c", {"irregularity": "profile"}),
+    ("paper-fig8c-dynamic", {"irregularity": "psd", "psd": "fra-5"}),
+    ("paper-fig7c-dynamic", {"irregularity": "corrugation", "psd": "fra-4", "seed": 3, "psd_ramp": 5.0}),
+    ("bogie-fig8c-dynamic", {"irregularity": "profile", "psd": "fra-5", "psd_ramp": 0.0}),
+    ("two-wheel-fig8c", {"flat_length": [0.0, 0.1], "flat_x0": [0.0, 3.0], "step": 5e-5}),
+], ids=["profile", "psd", "corrugation+psd-ramped", "bogie-profile+psd", "flat-on-wheel-2"])
+def test_every_irregularity_kind(base: str, keys: dict, tmp_path: Path) -> None:
+    """The profile (numpy.interp's linear interpolation), the random realisation (its grid's
+    cubic Hermite and, outside it, the direct sum, in the same operations: z is the same bits),
+    their sums and ramps and the wheel flats under each wheel, to 0.3 s (the profile's dip at
+    10 m, the flat's impacts from 3 m)."""
+    if keys.get("irregularity") == "profile":
+        (tmp_path / "profile.csv").write_text(PROFILE_CSV)
+        keys = {**keys, "profile_file": str(tmp_path / "profile.csv")}
+    s = builtin(base).replace(tend=0.3, **keys)
+    ours = run_scenario(s, backend="fmu", fmus="standalone").result
+    direct = run_scenario(s, backend="direct").result
+    assert ours.status == "ok" and np.array_equal(ours.z, direct.z)
+    assert np.ptp(direct.z) > 0
+    assert _rel(ours.P, direct.P) <= RTOL
+    assert _rel(ours.w0, direct.w0) <= RTOL
+
+
+def test_build_standalone_writes_track_alone_for_a_foreign_vehicle(vehicle_toml_fmu, tmp_path: Path) -> None:
+    s = builtin("paper-fig8c").replace(vehicle_fmu=str(vehicle_toml_fmu), vehicle_fmu_P0=98100.0)
+    (track,) = build_standalone_fmus(s, tmp_path)
+    assert track.name == "Track.fmu" and not (tmp_path / "Vehicle.fmu").exists()
+    proc = _cli("build", "--standalone", "no-such-scenario", "--out", str(tmp_path / "none"))
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
 
 
 def test_a_built_pair_runs_and_refuses_another_speed(tmp_path: Path) -> None:

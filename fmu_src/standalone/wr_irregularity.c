@@ -1,7 +1,9 @@
 /*
  * Track.fmu's irregularities under the wheels, as track_model/track.py's outputs: wheel i at
- * x_i = v t - a_i sees the rail's irregularity z(x_i), the corrugation of Eq. 18
- * (track_model/irregularity.py, Corrugation), plus its own wheel flat
+ * x_i = v t - a_i sees the rail's irregularity z(x_i) -- the corrugation of Eq. 18
+ * (track_model/irregularity.py, Corrugation) or a measured profile, plus a random realisation
+ * faded in over psd_ramp by a raised cosine (RampedIrregularity; the tables: wr_profile.c) --
+ * plus its own wheel flat
  * (track_model/wheel_flat.py, WheelFlat: a haversine dip of depth d, default L^2/(16 R), every
  * revolution 2 pi R from x0 on).  The same operations in the same order as the Python, so
  * the same libm gives the same bits.
@@ -24,6 +26,7 @@ int wr_irregularity_init(WrIrregularity *irr) {
     irr->ix2 = wr_index("x_z2");
     irr->iwl = wr_index("wavelength");
     irr->iradius = wr_index("wheel_radius");
+    irr->iramp = wr_index("psd_ramp");
     irr->ilength = calloc(n, sizeof(int));
     irr->idepth = calloc(n, sizeof(int));
     irr->ix0 = calloc(n, sizeof(int));
@@ -111,6 +114,11 @@ int wr_irregularity_check(const double *values, const WrIrregularity *irr, char 
         snprintf(msg, WR_MSG, "`x_z2` must be >= x_z1 = %.17g m, got %.17g", x1, x2);
         return WR_FAILED;
     }
+    double ramp = value(values, irr->iramp, 0.0);
+    if (wr_has_random() && !(isfinite(ramp) && ramp >= 0.0)) {
+        snprintf(msg, WR_MSG, "`psd_ramp` must be finite and >= 0 m, got %.17g", ramp);
+        return WR_FAILED;
+    }
     for (int i = 0; i < wr_track_n; i++)
         if (check_flat(values, irr, i, msg) != WR_OK) return WR_FAILED;
     return WR_OK;
@@ -134,9 +142,19 @@ static double flat(const double *values, const WrIrregularity *irr, int i, doubl
     return 0.5 * flat_depth(values, irr, i, L, R) * (1.0 - cos(2.0 * WR_PI * s / L));
 }
 
+/* The random realisation faded in from x = 0 over psd_ramp (RampedIrregularity; 0 = not). */
+static double random_part(const double *values, const WrIrregularity *irr, double x) {
+    double length = value(values, irr->iramp, 0.0);
+    if (length <= 0.0) return wr_random_z_at(x);
+    if (x <= 0.0) return 0.0;
+    if (x >= length) return wr_random_z_at(x);
+    return 0.5 * (1.0 - cos(WR_PI * x / length)) * wr_random_z_at(x);
+}
+
 double wr_irregularity_z(const double *values, const WrIrregularity *irr, int i, double t) {
     double x = values[irr->iv] * t - wr_track_trailing[i];
-    double z = corrugation(values, irr, x);
+    double z = wr_has_profile() ? wr_profile_z_at(x) : corrugation(values, irr, x);
+    if (wr_has_random()) z += random_part(values, irr, x);
     if (irr->ilength[i] >= 0) z += flat(values, irr, i, x);
     return z;
 }

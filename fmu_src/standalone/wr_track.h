@@ -15,7 +15,7 @@ extern const double wr_track_trailing[];     /* a_i [m]: how far contact i trail
 
 /* Table indices of the irregularity parameters (-1: absent). */
 typedef struct {
-    int iv, ie, ix1, ix2, iwl, iradius;
+    int iv, ie, ix1, ix2, iwl, iradius, iramp;
     int *ilength, *idepth, *ix0;   /* per contact: flat_length[i], flat_depth[i], flat_x0[i] */
 } WrIrregularity;
 
@@ -26,5 +26,11 @@ void wr_irregularity_free(WrIrregularity *irr);
 int wr_irregularity_check(const double *values, const WrIrregularity *irr, char *msg);
 /* z [m] under contact i at time t: the rail's irregularity at x_i = v t - a_i plus the wheel's flat. */
 double wr_irregularity_z(const double *values, const WrIrregularity *irr, int i, double t);
+
+/* The tabulated irregularities (wr_profile.c): whether the build has them, and z [m] at x [m]. */
+int wr_has_profile(void);
+int wr_has_random(void);
+double wr_profile_z_at(double x);
+double wr_random_z_at(double x);
 
 #endif /* WR_TRACK_H */

@@ -1,5 +1,6 @@
 """``wheelrail build --standalone SCENARIO [--out DIR]``: the standalone (C) Track.fmu and
-Vehicle.fmu of a scenario (:mod:`fmu_src.standalone_build`; docs/fmus.md, "Standalone FMUs (C)")."""
+Vehicle.fmu of a scenario (Track.fmu alone for one with another tool's `vehicle_fmu`; :mod:`fmu_src.standalone_build`;
+docs/fmus.md, "Standalone FMUs (C)")."""
 from __future__ import annotations
 
 import argparse
