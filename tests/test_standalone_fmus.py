@@ -22,6 +22,7 @@ from wheelrail import run_scenario
 from wheelrail.cosim.component import InputMode
 from wheelrail.cosim.interface import per_contact
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
+from wheelrail.model.scenario import Scenario
 from wheelrail.model.scenario_files import builtin
 
 SCENARIO = "paper-fig7c-dynamic"  # the dynamic track, the corrugation, Hertz contact, 3 masses
@@ -50,6 +51,22 @@ MULTI_STEPS = 1250
 def built_multi(tmp_path_factory) -> dict[str, Path]:
     track, vehicle = build_standalone_fmus(builtin(MULTI), tmp_path_factory.mktemp("standalone_multi"))
     return {"Track": track, "Vehicle": vehicle}
+
+
+def irregular(folder: Path) -> Scenario:
+    """The dynamic track under a measured profile (a file in ``folder``) plus a random
+    realisation, and a wheel flat meeting the rail at 0.5 m: every tabulated irregularity."""
+    (folder / "profile.csv").write_text("x, z\n0, 0\n0.4, 0\n0.8, -5e-5\n1.2, 0\n")
+    return builtin(SCENARIO).replace(irregularity="profile", profile_file=str(folder / "profile.csv"), psd="fra-5",
+                                     psd_ramp=0.5, flat_length=[0.1], flat_x0=[0.5])
+
+
+@pytest.fixture(scope="module")
+def built_irregular(tmp_path_factory) -> tuple[dict[str, Path], Scenario]:
+    folder = tmp_path_factory.mktemp("standalone_irregular")
+    s = irregular(folder)
+    track, vehicle = build_standalone_fmus(s, folder)
+    return {"Track": track, "Vehicle": vehicle}, s
 
 
 def _extract(fmu: Path, where: Path) -> Path:
@@ -282,8 +299,8 @@ def test_vehicle_parameters_are_tunable(built, tmp_path: Path) -> None:
 
 
 # -- the pair in C -----------------------------------------------------------------------
-def _pair_args(built, folder: Path, n_steps: int, out: Path, scenario: str = SCENARIO) -> list[str]:  # noqa: ANN001
-    s = builtin(scenario)
+def _pair_args(built, folder: Path, n_steps: int, out: Path, scenario: str | Scenario = SCENARIO) -> list[str]:  # noqa: ANN001
+    s = builtin(scenario) if isinstance(scenario, str) else scenario
     n = s.n_contacts
     args = []
     mds = {}
@@ -357,12 +374,15 @@ def test_c_host_runs_a_several_contact_pair_and_equals_the_direct_backend(built_
         assert rel <= HOST_RTOL, rel
 
 
-@pytest.mark.parametrize("pair", ["built", "built_multi"])
+@pytest.mark.parametrize("pair", ["built", "built_multi", "built_irregular"])
 def test_lifecycle_under_address_and_undefined_sanitizers(pair: str, request, tmp_path: Path) -> None:
-    """One contact (the chain on the dynamic track), and several (the bogie: the n-wheel
-    contact solve, the rail's couplings, the vehicle file's matrices)."""
+    """One contact (the chain on the dynamic track), several (the bogie: the n-wheel contact
+    solve, the rail's couplings, the vehicle file's matrices), and the tabulated irregularities
+    with a wheel flat."""
     built = request.getfixturevalue(pair)
-    scenario = SCENARIO if pair == "built" else MULTI
+    scenario = {"built": SCENARIO, "built_multi": MULTI}.get(pair)
+    if scenario is None:
+        built, scenario = built
     flags = ("-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-fno-sanitize-recover=undefined")
     try:
         exe = _pair_host(tmp_path, flags)

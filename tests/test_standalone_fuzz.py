@@ -1,6 +1,7 @@
 """The FMI call fuzzer (tests/fmi_call_fuzz_driver.py, see tests/test_fmi_call_fuzz.py) against
 the standalone (C) Track.fmu and Vehicle.fmu, of one contact (the chain on the dynamic track) and of
-several (the bogie's vehicle file, two wheels, on the dynamic track): random call sequences never
+several (the bogie's vehicle file, two wheels, on the dynamic track), and the Track.fmu of every
+tabulated irregularity with a wheel flat (test_standalone_fmus.irregular): random call sequences never
 crash the host and return only the documented statuses, with the same state-machine properties as
 the Python FMUs.
 The seed is CI's fixed one there, random locally (tests/seeds.py)."""
@@ -11,12 +12,14 @@ from pathlib import Path
 import pytest
 
 from fmi_fuzz_support import EXAMPLES, checked_statuses, run_driver
-from fmu_src.standalone_build import build_standalone_fmus
+from fmu_src.standalone_build import build_standalone_fmus, build_standalone_track
 from seeds import FMI_FUZZ_SEED as SEED
+from test_standalone_fmus import irregular
 from wheelrail.model.scenario_files import builtin
 
 
 SCENARIOS = ("paper-fig7c-dynamic", "bogie-fig8c-dynamic")
+IRREGULAR = "irregular"
 
 
 @pytest.fixture(scope="module")
@@ -25,11 +28,13 @@ def fmus(tmp_path_factory) -> dict[tuple[str, str], Path]:
     for name in SCENARIOS:
         track, vehicle = build_standalone_fmus(builtin(name), tmp_path_factory.mktemp("fuzz_sa"))
         out[name, "Track"], out[name, "Vehicle"] = track, vehicle
+    folder = tmp_path_factory.mktemp("fuzz_sa_irregular")
+    out[IRREGULAR, "Track"] = build_standalone_track(irregular(folder), folder / "Track.fmu")
     return out
 
 
-@pytest.mark.parametrize("scenario", SCENARIOS)
-@pytest.mark.parametrize("kind", ["Track", "Vehicle"])
+@pytest.mark.parametrize("scenario, kind", [(name, kind) for name in SCENARIOS for kind in ("Track", "Vehicle")]
+                         + [(IRREGULAR, "Track")])
 def test_random_call_sequences_on_standalone_fmus(kind: str, scenario: str, fmus, tmp_path: Path) -> None:
     proc = run_driver({"fmu": str(fmus[scenario, kind]), "examples": EXAMPLES, "seed": SEED}, tmp_path)
     checked_statuses(proc, tmp_path, SEED)
