@@ -36,7 +36,7 @@ from wheelrail.atomic import atomic_path
 from wheelrail.cosim.component import InputMode
 from wheelrail.errors import ScenarioError
 from wheelrail.model.build_record import MODEL_DESCRIPTION, BuildRecord
-from wheelrail.model.choices import IrregularityKind, TrackModel
+from wheelrail.model.choices import FmuKind, IrregularityKind, TrackModel
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
 from wheelrail.model.fmu_variables import (
     CALCULATED, INPUT, OUTPUT, PARAMETER, Var, linear_vehicle_variables, track_variables, vehicle_variables,
@@ -364,7 +364,7 @@ def _write_fmu(fmu: str, dest: Path, table: Sequence[CVar], data: str, scenario:
     names = sorted([*sources, GUID_FILE])
     root = _model_description(fmu, table, scenario, names, description)
     record = replace(record, source=hashlib.sha256(b"".join(sources[n] for n in sorted(sources))).hexdigest()[:16],
-                     version=__version__)
+                     version=__version__, kind=FmuKind.STANDALONE.value)
     md = complete_model_description(ET.tostring(root, encoding="UTF-8", xml_declaration=True),
                                     [row.var for row in table], record)
     guid = _guid(md, sources)

@@ -150,6 +150,26 @@ def test_a_built_pair_runs_and_refuses_another_speed(tmp_path: Path) -> None:
         run_scenario(s.replace(v=50.0), backend="fmu", fmu_dir=tmp_path, fmus="standalone")
 
 
+def test_build_records_refuse_the_other_kind_and_another_vehicle(tmp_path: Path) -> None:
+    """The build record says standalone: a standalone pair is refused by the Python FMUs' run
+    and a Python pair by the standalone run, as a pair built for another vehicle is."""
+    from wheelrail.errors import InterfaceError
+    from wheelrail.host.cache import ensure_fmus
+    from wheelrail.host.interface import read_build_record
+
+    s = builtin("paper-fig8c").replace(tend=0.004)
+    build_standalone_fmus(s, tmp_path)
+    assert read_build_record(tmp_path / "Track.fmu").kind == "standalone"
+    with pytest.raises(InterfaceError, match=r"a standalone FMU built for a track.*needs a python FMU"):
+        run_scenario(s, backend="fmu", fmus="python", fmu_dir=tmp_path)
+    with pytest.raises(InterfaceError, match=r"built for a track with 1 contact\(s\), the scenario needs a track with 2"):
+        run_scenario(builtin("bogie-fig8c").replace(tend=0.004), backend="fmu", fmus="standalone", fmu_dir=tmp_path)
+    python_pair = ensure_fmus(s)[0].parent
+    assert read_build_record(python_pair / "Track.fmu").kind == "python"
+    with pytest.raises(InterfaceError, match=r"a python FMU built for a track.*needs a standalone FMU"):
+        run_scenario(s, backend="fmu", fmus="standalone", fmu_dir=python_pair)
+
+
 def test_run_command_with_standalone_fmus(tmp_path: Path) -> None:
     proc = _cli("run", "paper-fig5", "--fmus", "standalone", "--tend", "0.004", "--no-plot", "--out", str(tmp_path))
     assert proc.returncode == 0, proc.stderr

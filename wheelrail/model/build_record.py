@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 from ..errors import ScenarioError
+from .choices import FmuKind
 from .scenario import Scenario
 
 TOOL = "wheelrail"
@@ -26,7 +27,9 @@ CHAIN, FILE = "chain", "file"
 class BuildRecord:
     """fmu: "Track" | "Vehicle" | "WheelRail"; vehicle: "chain" (n_dofs masses) | "file"
     (a vehicle file, by the digest of its contents) | "" (Track: any vehicle); contacts:
-    wheel-rail contacts; source: digest of the code the FMU carries; version: wheelrail's."""
+    wheel-rail contacts; source: digest of the code the FMU carries; version: wheelrail's;
+    kind: "python" (a pythonfmu slave) | "standalone" (C99 and data, fmu_src.standalone_build;
+    read as "python" from the records written before kinds were recorded)."""
 
     fmu: str
     vehicle: str = ""
@@ -35,6 +38,7 @@ class BuildRecord:
     contacts: int = 1
     source: str = ""
     version: str = ""
+    kind: str = FmuKind.PYTHON.value
 
     @classmethod
     def vehicle_of(cls, scenario: Scenario) -> "BuildRecord":
@@ -56,9 +60,12 @@ class BuildRecord:
 
     def mismatch(self, wanted: "BuildRecord") -> str | None:
         """Why this FMU does not fit ``wanted`` (None if it does); source and version ignored."""
-        keys = ("fmu", "vehicle", "n_dofs", "vehicle_digest", "contacts")
+        keys = ("fmu", "vehicle", "n_dofs", "vehicle_digest", "contacts", "kind")
         if all(getattr(self, k) == getattr(wanted, k) for k in keys):
             return None
+        if self.kind != wanted.kind:
+            return (f"it is a {self.kind} FMU built for {self.describe()}, the run needs a {wanted.kind} FMU "
+                    f"built for {wanted.describe()}")
         return f"it was built for {self.describe()}, the scenario needs {wanted.describe()}"
 
     # -- XML ----------------------------------------------------------------------------
