@@ -1,0 +1,147 @@
+"""The standalone (C) FMUs against the Python FMUs, side by side in one run (issue 20).
+
+    python bench/bench_standalone.py [--scenario paper-fig7c] [--calls 3000] [--repeat 2] [--json F]
+
+Builds both kinds of Track.fmu and Vehicle.fmu for the scenario (the Python pair from the FMU
+cache, the standalone pair into a temporary folder; building is not timed), then:
+
+* **FMI per step**: per FMU and kind, one instance through fmpy with the scenario's parameters,
+  the time of one communication point as a master makes it -- fmi2SetReal of the input(s),
+  fmi2DoStep, fmi2GetReal of the Real outputs -- over ``--calls`` points, best of 3, in
+  microseconds; the pair's cost is the sum of its two FMUs';
+* **the run**: the scenario through wheelrail's master with each pair (and the direct backend),
+  the stepping's wall time (``wall_s``), best of ``--repeat``.
+
+Wall times on this shared 2-core machine move by +-10 %.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+import zipfile
+from pathlib import Path
+
+#: Points before the timing (the first steps factor the Newmark matrix and fill caches).
+WARM_UP = 50
+
+
+def _fmu(path: Path, folder: Path, params: dict):  # noqa: ANN202
+    from fmpy import read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    with zipfile.ZipFile(path) as z:
+        z.extractall(folder)
+    md = read_model_description(str(path))
+    by_name = {v.name: v for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName=path.stem)
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    for name, value in params.items():
+        var = by_name[name]
+        setter = {"Real": fmu.setReal, "Integer": fmu.setInteger, "Boolean": fmu.setBoolean,
+                  "String": fmu.setString}[var.type]
+        setter([var.valueReference], [value])
+    fmu.exitInitializationMode()
+    return fmu, md
+
+
+def call_us(path: Path, folder: Path, params: dict, u: float, h: float, calls: int) -> tuple[float, float]:
+    """Best of 3 mean times [us] of set input(s) + doStep + get outputs: through fmpy's
+    FMU2Slave methods (as wheelrail's master calls them), and as bare ctypes calls on arrays
+    made once (the FMU's own cost plus ctypes')."""
+    from ctypes import c_double, c_uint
+
+    fmu, md = _fmu(path, folder, params)
+    inputs = [v.valueReference for v in md.modelVariables if v.causality == "input"]
+    outputs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+    values = [u] * len(inputs)
+    vr_in, val_in = (c_uint * len(inputs))(*inputs), (c_double * len(inputs))(*values)
+    vr_out, val_out = (c_uint * len(outputs))(*outputs), (c_double * len(outputs))()
+    k = 0
+
+    def fmpy_point() -> None:
+        fmu.setReal(inputs, values)
+        fmu.doStep(k * h, h)
+        fmu.getReal(outputs)
+
+    def bare_point() -> None:
+        fmu.fmi2SetReal(fmu.component, vr_in, len(inputs), val_in)
+        fmu.fmi2DoStep(fmu.component, k * h, h, 1)
+        fmu.fmi2GetReal(fmu.component, vr_out, len(outputs), val_out)
+
+    out = []
+    for point in (fmpy_point, bare_point):
+        for _ in range(WARM_UP):
+            point()
+            k += 1
+        best = float("inf")
+        for _ in range(3):
+            start = time.perf_counter()
+            for _ in range(calls):
+                point()
+                k += 1
+            best = min(best, (time.perf_counter() - start) / calls)
+        out.append(best * 1e6)
+    fmu.terminate()
+    fmu.freeInstance()
+    return out[0], out[1]
+
+
+def main(argv: list[str] | None = None) -> int:
+    from fmu_src.standalone_build import build_standalone_fmus
+    from wheelrail import run_scenario
+    from wheelrail.cosim.component import InputMode
+    from wheelrail.host.cache import ensure_fmus
+    from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
+    from wheelrail.model.scenario_files import builtin
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default="paper-fig7c", help="built-in (default paper-fig7c)")
+    parser.add_argument("--calls", type=int, default=3000, help="communication points timed per FMU (default 3000)")
+    parser.add_argument("--repeat", type=int, default=2, help="runs of the scenario per kind, best kept (default 2)")
+    parser.add_argument("--json", type=Path, help="also write the results here")
+    args = parser.parse_args(argv)
+    s = builtin(args.scenario)
+    with tempfile.TemporaryDirectory(prefix="bench_standalone_") as tmp:
+        pairs = {"python": ensure_fmus(s), "standalone": build_standalone_fmus(s, Path(tmp, "standalone"))}
+        params = {"Track": track_parameters(s, InputMode.SAMPLE), "Vehicle": vehicle_parameters(s, InputMode.SAMPLE)}
+        inputs = {"Track": s.P0, "Vehicle": 1e-4}  # a wheel load [N]; a rail displacement [m]
+        costs: dict[str, dict[str, list[float]]] = {}
+        print(f"FMI per step (set input + doStep + get outputs), {args.scenario}, best of 3 x {args.calls} [us]:")
+        print(f"{'FMU':8} {'calls':6} {'python':>8} {'standalone':>11} {'ratio':>6}")
+        for i, name in enumerate(("Track", "Vehicle", "pair")):
+            for kind, pair in pairs.items():
+                if name == "pair":
+                    costs[kind][name] = [a + b for a, b in zip(costs[kind]["Track"], costs[kind]["Vehicle"])]
+                else:
+                    costs.setdefault(kind, {})[name] = list(call_us(pair[i], Path(tmp, kind, name), params[name],
+                                                                    inputs[name], s.step, args.calls))
+            for j, calls in enumerate(("fmpy", "ctypes")):
+                py, sa = costs["python"][name][j], costs["standalone"][name][j]
+                print(f"{name:8} {calls:6} {py:8.2f} {sa:11.2f} {py / sa:6.1f}", flush=True)
+        walls: dict[str, float] = {}
+        for kind, pair in (*pairs.items(), ("direct", None)):
+            best = float("inf")
+            for _ in range(args.repeat):
+                if pair is None:
+                    result = run_scenario(s, backend="direct").result
+                else:
+                    result = run_scenario(s, backend="fmu", fmus=kind, fmu_dir=pair[0].parent).result
+                best = min(best, result.wall_s)
+            walls[kind] = best
+        print(f"\n{args.scenario} through wheelrail's master ({int(round(s.tend / s.step))} steps, "
+              f"best of {args.repeat}): python pair {walls['python']:.3f} s, standalone pair "
+              f"{walls['standalone']:.3f} s (x{walls['python'] / walls['standalone']:.2f}), "
+              f"direct {walls['direct']:.3f} s")
+        if args.json:
+            args.json.write_text(json.dumps({"scenario": args.scenario, "fmi_us": costs, "wall_s": walls}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
