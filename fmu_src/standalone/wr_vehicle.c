@@ -339,9 +339,9 @@ static int advance(const WrModelArgs *a, const double *s0, const double *u_end, 
     for (int k = 0; k < nw; k++) gap[k] = s1[wr_vehicle_wheels[k]] - u_end[k];
     if (nw == 1) {
         P[0] = wr_implicit_contact(&c, gap[0], w->S[0]);
-    } else if (!wr_implicit_contacts(&c, nw, w->S, gap, P, w->scratch)) {
-        snprintf(msg, WR_MSG, "the wheels' contact system is singular for h = %.17g s", h);
-        return WR_FAILED;
+    } else if (!wr_implicit_contacts(&c, nw, w->S, gap, P, w->scratch)) { /* not finite: the step is refused */
+        snprintf(msg, WR_MSG, "the wheels' contact system has no finite solution for h = %.17g s", h);
+        return WR_REFUSED;
     }
     for (int i = 0; i < n3; i++) {
         double acc = 0.0;
