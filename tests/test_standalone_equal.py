@@ -163,7 +163,8 @@ def test_build_records_refuse_the_other_kind_and_another_vehicle(tmp_path: Path)
     with pytest.raises(InterfaceError, match=r"a standalone FMU built for a track.*needs a python FMU"):
         run_scenario(s, backend="fmu", fmus="python", fmu_dir=tmp_path)
     bogie = builtin("bogie-fig8c").replace(tend=0.004)
-    with pytest.raises(InterfaceError, match=r"built for a track with 1 contact\(s\), the scenario needs a track with 2"):
+    other = r"built for a track with 1 contact\(s\), the scenario needs a track with 2"
+    with pytest.raises(InterfaceError, match=other):
         run_scenario(bogie, backend="fmu", fmus="standalone", fmu_dir=tmp_path)
     python_pair = ensure_fmus(s)[0].parent
     assert read_build_record(python_pair / "Track.fmu").kind == "python"
