@@ -40,7 +40,7 @@ def main() -> None:
                 s = base.replace(coupling=coupling, update=update)
                 t_fmu, it_mean, it_max = best_wall(s, "fmu", fmu_dir, args.repeat)
                 t_dir, _, _ = best_wall(s, "direct", None, args.repeat)
-                steps = round(s.tend / s.step)
+                steps = round(s.run.tend / s.run.step)
                 print(f"{name:22s} {coupling:10s} {update:8s} {steps:6d} {t_fmu:8.2f} {t_dir:10.2f} "
                       f"{t_fmu / t_dir:10.2f} {it_mean:8.2f} {it_max:6d}")
 

@@ -48,7 +48,7 @@ def main() -> None:
               f"iterations, plus the master's record buffers)")
     from track_model.realisation import dynamic_response
 
-    resp = dynamic_response(dyn.track_params(), dyn.v)
+    resp = dynamic_response(dyn.track.params, dyn.track.v)
     print(f"  track state: {resp.n_states} floats, independent of the simulated time")
 
 

@@ -15,7 +15,6 @@ Prints, measured in one run (run it on a quiet machine; under load compare the r
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import time
 
 import numpy as np
@@ -33,9 +32,9 @@ def cold_fits(scenario) -> tuple[float, int]:
                    multi_contact._offset_size, realisation.fit_receptance):
         cached.cache_clear()
     t0 = time.perf_counter()
-    multi_contact.check_offsets(scenario.track_params(), scenario.v, scenario.trailing, scenario.coupling_tol)
+    multi_contact.check_offsets(scenario.track.params, scenario.track.v, scenario.trailing, scenario.track.coupling_tol)
     response = multi_contact.dynamic_multi_response(
-        scenario.track_params(), scenario.v, scenario.trailing, coupling_tol=scenario.coupling_tol)
+        scenario.track.params, scenario.track.v, scenario.trailing, coupling_tol=scenario.track.coupling_tol)
     return time.perf_counter() - t0, int(response.poles.size)
 
 
@@ -59,7 +58,7 @@ def main() -> None:
     car = builtin("car-fig8c-dynamic")
     total = 0.0
     for v in np.linspace(60.0, 105.0, args.speeds):
-        fit_s, _ = cold_fits(dataclasses.replace(car, v=float(v)))
+        fit_s, _ = cold_fits(car.replace(v=float(v)))
         total += fit_s
         print(f"  car sweep v = {v:5.1f} m/s: cold fits {fit_s:6.2f} s", flush=True)
     sweep_sim = args.speeds * sim["car-fig8c-dynamic"]

@@ -32,7 +32,7 @@ from track_model.multi_contact import dynamic_multi_response
 from wheelrail.model.scenario_files import builtin
 s = builtin({name!r})
 t = time.perf_counter()
-r = dynamic_multi_response(s.track_params(), s.v, s.trailing)
+r = dynamic_multi_response(s.track.params, s.track.v, s.trailing)
 print(f"{{time.perf_counter() - t:.1f}} s for {{len(set(round(c[2].xi, 9) for c in r.couplings))}} offsets, "
       f"{{r.n_states}} floats of state")
 """
@@ -73,7 +73,7 @@ def main() -> None:
         }, args.repeat)
         (single, single_it), (bogie, bogie_it), (car, car_it), (half, _) = (
             got["single"], got["bogie"], got["car"], got["half"])
-        t_single, t_car = cases["paper-fig8c-dynamic"].tend, cases["car-fig8c-dynamic"].tend
+        t_single, t_car = cases["paper-fig8c-dynamic"].run.tend, cases["car-fig8c-dynamic"].run.tend
         print(f"[{coupling}] paper-fig8c-dynamic {single:.2f} s ({single_it:.2f} iterations/step)")
         print(f"[{coupling}] bogie-fig8c-dynamic {bogie:.2f} s ({bogie_it:.2f}): ratio {bogie / single:.2f} "
               f"(target <= 2)")

@@ -55,7 +55,7 @@ def main() -> None:
     names = ap.parse_args().scenarios
     for name in names:
         s = builtin(name)
-        run_scenario(s.replace(tend=20 * s.step), backend="direct")
+        run_scenario(s.replace(tend=20 * s.run.step), backend="direct")
         start = time.perf_counter()
         r = run_scenario(s, backend="direct").result
         total = time.perf_counter() - start

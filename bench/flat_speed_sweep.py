@@ -25,12 +25,12 @@ SPEEDS = (5.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 80.0, 100.0, 120.0)
 
 def case(v: float):
     base = builtin("wheel-flat-dynamic")
-    step = min(base.step, base.flat_length[0] / (20.0 * v))
+    step = min(base.run.step, base.irregularity.flat_length[0] / (20.0 * v))
     step = 1e-5 * math.floor(step / 1e-5) if step >= 1e-5 else step
-    tend = step * math.ceil((base.flat_x0[0] + 1.0) / v / step)
+    tend = step * math.ceil((base.irregularity.flat_x0[0] + 1.0) / v / step)
     s = base.replace(v=v, step=step, tend=tend)
     r = run_scenario(s, backend="direct").result
-    late = r.t >= base.flat_x0[0] / v - 1e-9
+    late = r.t >= base.irregularity.flat_x0[0] / v - 1e-9
     (P,) = r.P  # one wheel
     loss = contact_loss_intervals(r.t, P)
     return s, float(P[late].max() / s.P0), float(P[late].min() / s.P0), sum(b - a for a, b in loss)
@@ -41,17 +41,19 @@ def main() -> None:
     ap.add_argument("--out", default="docs/figures/flat-speed-sweep.png")
     args = ap.parse_args()
     base = builtin("wheel-flat-dynamic")
-    flat = WheelFlat(base.flat_length[0], base.wheel_radius, None, base.flat_x0[0])
-    vc = impact_threshold_speed(flat, base.P0, base.m[0])
+    irr = base.irregularity
+    flat = WheelFlat(irr.flat_length[0], irr.wheel_radius, None, irr.flat_x0[0])
+    vc = impact_threshold_speed(flat, base.P0, base.vehicle.m[0])
     print(f"flat L = {flat.length * 1e3:g} mm, d = {flat.depth * 1e3:.3f} mm, R = {flat.radius} m; rigid-rail "
-          f"loss-of-contact speed of the wheel alone v_c = {vc:.2f} m/s (P0/m1 = {base.P0 / base.m[0]:.1f} m/s2)")
+          f"loss-of-contact speed of the wheel alone v_c = {vc:.2f} m/s "
+          f"(P0/m1 = {base.P0 / base.vehicle.m[0]:.1f} m/s2)")
     print("| v [m/s] | step [s] | P_max/P0 | P_min/P0 | time off the rail [ms] |")
     print("|---|---|---|---|---|")
     rows = []
     for v in SPEEDS:
         s, pmax, pmin, off = case(v)
         rows.append((v, pmax, pmin, off))
-        print(f"| {v:g} | {s.step:.3g} | {pmax:.3f} | {pmin:.3f} | {off * 1e3:.2f} |", flush=True)
+        print(f"| {v:g} | {s.run.step:.3g} | {pmax:.3f} | {pmin:.3f} | {off * 1e3:.2f} |", flush=True)
     import matplotlib
 
     matplotlib.use("Agg")

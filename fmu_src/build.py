@@ -138,7 +138,7 @@ def build_fmus(out_dir: str | Path, n_masses: int = 3, vehicle: VehicleSpec | No
 
 def build_scenario_fmus(scenario: Scenario, out_dir: str | Path) -> tuple[Path, Path]:
     """Track.fmu and the Vehicle.fmu that ``scenario`` needs (its chain or its vehicle file)."""
-    return build_fmus(out_dir, scenario.n_masses, scenario.vehicle_spec())
+    return build_fmus(out_dir, scenario.n_masses, scenario.vehicle.spec)
 
 
 def build_coupled_fmu(scenario: Scenario, out_dir: str | Path) -> Path:
@@ -151,8 +151,8 @@ def build_coupled_fmu(scenario: Scenario, out_dir: str | Path) -> Path:
     if data["profile_file"]:
         data["profile_file"] = str(Path(data["profile_file"]).resolve())
     extra: dict[str, Path] = {}
-    if scenario.vehicle_file:
-        extra[COUPLED_VEHICLE_FILE] = resolve_vehicle_path(scenario.vehicle_file)
+    if scenario.vehicle.vehicle_file:
+        extra[COUPLED_VEHICLE_FILE] = resolve_vehicle_path(scenario.vehicle.vehicle_file)
     data["vehicle_file"] = ""
     config = {"scenario": data, "vehicle_file": COUPLED_VEHICLE_FILE if extra else None}
     vehicle = BuildRecord.vehicle_of(scenario)

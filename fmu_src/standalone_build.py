@@ -87,18 +87,18 @@ def check_supported(scenario: Scenario) -> None:
         raise StandaloneUnsupported(f"scenario key `{key}` = {value!r} is not yet supported by the standalone FMUs",
                                     key=key)
 
-    if scenario.vehicle_fmu:
-        refuse("vehicle_fmu", scenario.vehicle_fmu)
-    if scenario.vehicle_file:
-        refuse("vehicle_file", scenario.vehicle_file)
+    if scenario.vehicle.vehicle_fmu:
+        refuse("vehicle_fmu", scenario.vehicle.vehicle_fmu)
+    if scenario.vehicle.vehicle_file:
+        refuse("vehicle_file", scenario.vehicle.vehicle_file)
     if scenario.n_contacts != 1:
         refuse("contacts", scenario.n_contacts)
-    if scenario.irregularity not in (IrregularityKind.NONE, IrregularityKind.CORRUGATION):
-        refuse("irregularity", str(scenario.irregularity))
-    if scenario.psd:
-        refuse("psd", scenario.psd)
-    if any(scenario.flat_length):
-        refuse("flat_length", list(scenario.flat_length))
+    if scenario.irregularity.kind not in (IrregularityKind.NONE, IrregularityKind.CORRUGATION):
+        refuse("irregularity", str(scenario.irregularity.kind))
+    if scenario.irregularity.psd:
+        refuse("psd", scenario.irregularity.psd)
+    if any(scenario.irregularity.flat_length):
+        refuse("flat_length", list(scenario.irregularity.flat_length))
 
 
 @dataclass(frozen=True)
@@ -178,7 +178,7 @@ def track_data(scenario: Scenario) -> str:
 
     response = track_setup(scenario).response
     out = [f"const double wr_track_alpha0 = {_c_number(_alpha0(scenario))};\n"]
-    if scenario.track_model == TrackModel.DYNAMIC:
+    if scenario.track.track_model == TrackModel.DYNAMIC:
         fit = response.fit
         out.append(f"const int wr_track_n_poles = {fit.poles.size};\n")
         out.append(_c_array("wr_track_poles", [x for p in fit.poles for x in (p.real, p.imag)]))
@@ -193,7 +193,7 @@ def track_data(scenario: Scenario) -> str:
 def _alpha0(scenario: Scenario) -> float:
     from track_model.receptance import alpha0
 
-    return alpha0(scenario.track_params(), scenario.v)
+    return alpha0(scenario.track.params, scenario.track.v)
 
 
 # -- modelDescription.xml --------------------------------------------------------------------
@@ -215,8 +215,8 @@ def _model_description(fmu: str, table: Sequence[CVar], scenario: Scenario, sour
     logs = ET.SubElement(root, "LogCategories")
     for name in ("logStatusError", "logAll"):
         ET.SubElement(logs, "Category", name=name)
-    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime=repr(scenario.tend),
-                  stepSize=repr(scenario.step))
+    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime=repr(scenario.run.tend),
+                  stepSize=repr(scenario.run.step))
     variables = ET.SubElement(root, "ModelVariables")
     for vr, row in enumerate(table):
         var = row.var
@@ -308,9 +308,9 @@ def build_standalone_track(scenario: Scenario, dest: str | Path) -> Path:
     """Write the standalone Track.fmu of ``scenario`` (file ``dest``)."""
     check_supported(scenario)
     what = "dynamic (pole-residue realisation of the moving Green's function)" \
-        if scenario.track_model == TrackModel.DYNAMIC else "quasi-static (Eq. 5, w0 = alpha(0; v) P)"
+        if scenario.track.track_model == TrackModel.DYNAMIC else "quasi-static (Eq. 5, w0 = alpha(0; v) P)"
     description = (f"Standalone C Track.fmu (no Python at run time): the rail on a Pasternak-Winkler "
-                   f"foundation under the moving contact force P, {what}, v = {scenario.v:g} m/s fixed at build "
+                   f"foundation under the moving contact force P, {what}, v = {scenario.track.v:g} m/s fixed at build "
                    "time, with the corrugation of Eq. 18 under the wheel. Input P [N]; outputs w0, z, u_rail = "
                    "w0 + z [m]. input_mode \"sample\" (standard FMI, direct feedthrough) or \"step-end\".")
     return _write_fmu("Track", Path(dest), track_table(scenario), track_data(scenario), scenario, description,

@@ -58,7 +58,8 @@ class WheelRail(ComponentSlave):
         scenario = build(self._base)
         super().__init__(coupled_variables(scenario), **kwargs)
         self.description = DESCRIPTION + f" Built from scenario {scenario.name!r}: {scenario.description}"
-        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=scenario.tend, step_size=scenario.step)
+        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=scenario.run.tend,
+                                                    step_size=scenario.run.step)
 
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
         super().setup_experiment(start_time, stop_time, tolerance)

@@ -127,4 +127,4 @@ def test_a_batch_scenario_runs_from_the_command_line(tmp_path):
     scenario = tmp_path / "s.toml"
     scenario.write_text('scenario = "paper-fig8c"\ntend = 0.02\nbackend = "batch"\n')
     assert main(["run", str(scenario), "--out", str(tmp_path / "r"), "--no-plot"]) == 0
-    assert from_dict({"scenario": "paper-fig8c", "backend": "batch"}).backend == "batch"
+    assert from_dict({"scenario": "paper-fig8c", "backend": "batch"}).run.backend == "batch"

@@ -138,7 +138,7 @@ ROWS = [
         ("`contact` table", "glue"),
         _both(_write("v.toml", VEHICLE_WITH_G.format(G="[1.0, 1.0]") + '[contact]\nlaw = "glue"\n'),
               _write("s.toml", 'vehicle_file = "v.toml"\n'))),
-    # every scenario key whose physics field has another name (wheelrail.model.scenario.RENAMED)
+    # every scenario key whose physics field has another name (wheelrail.model.scenario_keys.KEYS)
     Row("a negative vehicle dashpot names c_vehicle", ("run", "{tmp}/s.toml", *DIRECT, "--out", "{tmp}/o"), 2,
         ("scenario key `c_vehicle[1]` must be finite and >= 0",), _write("s.toml", "c_vehicle = [-23e3, 20e3]\n")),
     Row("too few vehicle dashpots names c_vehicle", ("run", "{tmp}/s.toml", *DIRECT, "--out", "{tmp}/o"), 2,

@@ -119,7 +119,7 @@ def test_every_scenario_key_is_a_parameter_with_units(coupled_fmu):
     # no direct feedthrough: F_ext acts through the steps only
     assert all(not u.dependencies for u in md.outputs)
     assert md.coSimulation.canGetAndSetFMUstate
-    assert float(md.defaultExperiment.stepSize) == s.step and float(md.defaultExperiment.stopTime) == s.tend
+    assert float(md.defaultExperiment.stepSize) == s.run.step and float(md.defaultExperiment.stopTime) == s.run.tend
 
 
 def test_nothing_inside_imports_fmpy(coupled_fmu, tmp_path):
@@ -150,12 +150,13 @@ def test_nothing_inside_imports_fmpy(coupled_fmu, tmp_path):
 
 def test_libcosim_runs_paper_fig8c_as_wheelrail_run_does(coupled_fmu):
     s = builtin("paper-fig8c")
-    assert s.coupling == CouplingMode.LOOP_SOLVE.value and s.contact == "hertz" and s.irregularity == "corrugation"
+    assert s.coupling.mode == CouplingMode.LOOP_SOLVE.value and s.contact.law == "hertz"
+    assert s.irregularity.kind == "corrugation"
     direct = run_scenario(s, backend="direct").result
     every = 5  # host step 4e-4 s = 5 internal steps of 8e-5 s
-    cosim = Cosim(every * s.step)
+    cosim = Cosim(every * s.run.step)
     index, refs = cosim.add(coupled_fmu, "wheelrail")
-    n = round(s.tend / cosim.step_size)
+    n = round(s.run.tend / cosim.step_size)
     got = cosim.run(index, refs, ["P", "w0", "z", "u_rail", "w[1]", "w[2]", "w[3]"], n)
     k = np.arange(1, n + 1) * every
     P_scale, w_scale = np.abs(direct.P).max(), np.abs(direct.w).max()
@@ -167,7 +168,7 @@ def test_libcosim_runs_paper_fig8c_as_wheelrail_run_does(coupled_fmu):
     # the stiff Hertz loop over the corrugation: the contact is lost and regained
     assert direct.P.min() == 0.0 and direct.P.max() > 1.4 * s.P0
     stats = cosim.observer.last_integer_values(index, [refs["steps"], refs["iterations_total"]])
-    assert stats == [round(s.tend / s.step), int(direct.iterations[1:].sum())]
+    assert stats == [round(s.run.tend / s.run.step), int(direct.iterations[1:].sum())]
 
 
 def _source_fmu(folder: Path) -> Path:
@@ -204,12 +205,12 @@ def _source_fmu(folder: Path) -> Path:
 def test_libcosim_connects_a_force_source_to_F_ext(coupled_fmu, tmp_path):
     s = builtin("paper-fig8c").replace(tend=0.16)  # before the corrugation: the load's effect alone
     every, A, f = 10, 20e3, 15.0
-    H = every * s.step
+    H = every * s.run.step
     cosim = Cosim(H)
     wr, wr_refs = cosim.add(coupled_fmu, "wheelrail")
     src, src_refs = cosim.add(_source_fmu(tmp_path), "source")
     assert cosim.ex.connect_real_variables(src, src_refs["F"], wr, wr_refs["F_ext"]) == 0  # C status: 0 = ok
-    n = round(s.tend / H)
+    n = round(s.run.tend / H)
     got = cosim.run(wr, wr_refs, ["P", "w[1]", "w[3]", "F_ext"], n)
 
     def held(t: float) -> float:  # the source's value at the start of the host step ending at or after t
@@ -255,7 +256,7 @@ def test_a_whole_multiple_keeps_the_internal_step(coupled_fmu, open_fmu):
     """H = 2 h: exactly the steps of the direct run at the scenario's own step."""
     s = builtin("paper-fig8c").replace(tend=0.008, x_z1=0.0)
     inst = _instance(open_fmu, coupled_fmu, {"x_z1": 0.0})
-    H = 2 * s.step
+    H = 2 * s.run.step
     got = []
     for k in range(50):
         inst.step(k * H, H)

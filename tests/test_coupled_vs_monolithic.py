@@ -61,5 +61,5 @@ def test_contact_loss_and_impact_match_the_reference():
     theirs = ref["loss_intervals"]
     assert len(ours) == len(theirs) == 2
     for (a, b), (ra, rb) in zip(ours, theirs):
-        assert abs(a - ra) <= s.step and abs(b - rb) <= s.step
+        assert abs(a - ra) <= s.run.step and abs(b - rb) <= s.run.step
     assert res.iterations[1:].max() <= 20

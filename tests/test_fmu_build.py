@@ -45,7 +45,8 @@ def test_model_description(fmu_dir, name):
         assert var.unit is None or var.unit in units
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
     de, s = md.defaultExperiment, Scenario()  # the default scenario's step and end time
-    assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, s.tend, s.step) == (0.0, 0.6, 8e-5)
+    grid = (float(de.startTime), float(de.stopTime), float(de.stepSize))
+    assert grid == (0.0, s.run.tend, s.run.step) == (0.0, 0.6, 8e-5)
     assert "sample" in md.description and "step-end" in md.description
 
 

@@ -122,9 +122,9 @@ def test_wheelrail_fmu_of_the_bogie_under_libcosim(tmp_path: Path) -> None:
     s = builtin("bogie-fig8c").replace(tend=0.3)
     direct = run_scenario(s, backend="direct").result
     every = 5
-    cosim = Cosim(every * s.step)
+    cosim = Cosim(every * s.run.step)
     index, refs = cosim.add(path, "wheelrail")
-    n = round(s.tend / cosim.step_size)
+    n = round(s.run.tend / cosim.step_size)
     names = ["P[1]", "P[2]", "w0[1]", "w0[2]", "u_rail[2]", "w[1]", "w[5]"]
     got = cosim.run(index, refs, names, n)
     k = np.arange(1, n + 1) * every
@@ -151,10 +151,10 @@ def test_libcosim_runs_the_bogie_ssp(tmp_path: Path, monkeypatch) -> None:
     track = execution.slave_index_from_instance_name("Track")
     vehicle = execution.slave_index_from_instance_name("Vehicle")
     observed = {f"P{i}": (vehicle, f"P[{i}]") for i in (1, 2)} | {f"w0{i}": (track, f"w0[{i}]") for i in (1, 2)}
-    series = run(execution, observed, base.tend, step)
+    series = run(execution, observed, base.run.tend, step)
     assert series.completed and series.all_finite()
     reference = run_scenario(base, backend="direct").result
-    every = round(base.step / step)
+    every = round(base.run.step / step)
     for i in (1, 2):
         dP = np.max(np.abs(series[f"P{i}"][::every] - reference.P[i - 1])) / base.P0
         dw = np.max(np.abs(series[f"w0{i}"][::every] - reference.w0[i - 1])) / np.max(np.abs(reference.w0))

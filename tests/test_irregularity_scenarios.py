@@ -34,12 +34,13 @@ def test_the_track_feeds_the_realisation_under_each_wheel() -> None:
     another profile."""
     s = wheelrail.builtin("bogie-fig8c").replace(psd="fra-5", seed=7, tend=0.4, x_obs=[])
     r = _run(s)
-    exact = RampedIrregularity(RandomIrregularity("fra-5", 7, s.lambda_min, s.lambda_max), s.psd_ramp)
-    bound = random_profile("fra-5", 7, s.lambda_min, s.lambda_max).error_bound
-    corrugation = Corrugation(s.e, s.x_z1, s.x_z2, s.wavelength)
+    irr = s.irregularity
+    exact = RampedIrregularity(RandomIrregularity("fra-5", 7, irr.lambda_min, irr.lambda_max), irr.psd_ramp)
+    bound = random_profile("fra-5", 7, s.irregularity.lambda_min, s.irregularity.lambda_max).error_bound
+    corrugation = Corrugation(s.irregularity.e, s.irregularity.x_z1, s.irregularity.x_z2, s.irregularity.wavelength)
     assert bound < 5e-9  # lambda_min/32: 2e-5 of the static Hertz compression (1e-4 m)
     for i, a in enumerate(s.trailing):
-        x = s.v * r.t - a
+        x = s.track.v * r.t - a
         want = np.array([exact(xx) + corrugation(xx) for xx in x])
         assert np.max(np.abs(r.z[i] - want)) <= bound + 1e-15
     assert np.std(r.z) > 1e-3  # fra-5 over 1-120 m: millimetres
@@ -55,12 +56,12 @@ def test_a_flat_moves_with_its_wheel() -> None:
     s = wheelrail.builtin("bogie-fig8c").replace(irregularity="none", tend=0.2, x_obs=[],
                                                  flat_length=[0.0, 0.1], flat_x0=[0.0, 3.0], step=5e-5)
     r = _run(s)
-    flat = WheelFlat(0.1, s.wheel_radius, None, 3.0)
+    flat = WheelFlat(0.1, s.irregularity.wheel_radius, None, 3.0)
     assert np.array_equal(r.z[0], np.zeros_like(r.t))
     # the track evaluates the scalar flat (math.cos), values() numpy's: their last bits may differ.
     # Just after the leading edge s = x - x0 is ~1e-3 m from x ~ 3 m, so it carries ulp(3)/s ~ 4e-13
     # relative rounding, and z ~ s^2 twice that: 1e-10 relative, and 1e-16 d near the edges
-    np.testing.assert_allclose(r.z[1], flat.values(s.v * r.t - 2.5), rtol=1e-10, atol=1e-16 * flat.depth)
+    np.testing.assert_allclose(r.z[1], flat.values(s.track.v * r.t - 2.5), rtol=1e-10, atol=1e-16 * flat.depth)
     assert np.count_nonzero(r.z[1]) > 10 and r.z[1].max() == pytest.approx(flat.depth, rel=1e-3)
 
 
@@ -161,4 +162,4 @@ def test_flat_keys_have_one_spelling() -> None:
     scenario compares equal however it was written (and comes back equal from the FMUs' values)."""
     a = wheelrail.builtin("bogie-fig8c").replace(flat_length=[0.1, 0.0], flat_depth=[0.0, 0.0], flat_x0=[2.0, 0.0])
     b = wheelrail.builtin("bogie-fig8c").replace(flat_length=[0.1], flat_x0=[2.0])
-    assert a == b and a.flat_depth == ()
+    assert a == b and a.irregularity.flat_depth == ()

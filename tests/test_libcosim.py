@@ -55,7 +55,7 @@ def _libcosim_run(scenario: Scenario, fmu_build, step: float, tend: float):
 
 def _differences(scenario: Scenario, series, reference) -> tuple[float, float]:
     """(max |dP| / P0, max |dw0| / max |w0_ref|) at the reference's communication points."""
-    every = round(scenario.step / (series.t[1] - series.t[0]))
+    every = round(scenario.run.step / (series.t[1] - series.t[0]))
     P, w0 = series["P"][::every], series["w0"][::every]
     assert np.allclose(series.t[::every], reference.t, rtol=0, atol=1e-12)
     dP = float(np.max(np.abs(P - reference.P))) / scenario.P0
@@ -80,7 +80,7 @@ def test_track_model_dynamic_reaches_libcosim(fig8b_dynamic, fmu_build) -> None:
     series = _libcosim_run(fig8b_dynamic, fmu_build, 8e-5, 8e-5 * 3)
     assert series.completed and series.all_finite()
     P1, w1 = series["P"][1], series["w0"][2]
-    quasi_static = alpha0(fig8b_dynamic.track_params(), fig8b_dynamic.v) * P1
+    quasi_static = alpha0(fig8b_dynamic.track.params, fig8b_dynamic.track.v) * P1
     assert 0 < w1 < 0.1 * quasi_static
 
 
@@ -133,8 +133,8 @@ def test_loop_gain_of_the_quasi_static_hertz_case() -> None:
     """The number behind the divergence: linearised Hertz stiffness at the static load,
     k_H = dP/dxi = 1.5 C_H^(2/3) P0^(1/3), times the quasi-static compliance alpha(0; v)."""
     s = builtin("paper-fig8b")
-    k_H = 1.5 * s.C_H ** (2 / 3) * s.P0 ** (1 / 3)
-    gain = k_H * alpha0(s.track_params(), s.v)
+    k_H = 1.5 * s.contact.C_H ** (2 / 3) * s.P0 ** (1 / 3)
+    gain = k_H * alpha0(s.track.params, s.track.v)
     assert 60 < gain < 90  # 77 for Table 1 at v = 100 m/s
 
 

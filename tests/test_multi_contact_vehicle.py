@@ -172,7 +172,7 @@ def test_steady_deflections_follow_the_offset_receptance_by_quadrature() -> None
     Quadrature to epsrel 1e-11; tolerance 1e-8."""
     r = _run("two-wheel-fig8c", irregularity="none", initial="static", tend=0.01, x_obs=[])
     s = wheelrail.builtin("two-wheel-fig8c")
-    p = s.track_params()
+    p = s.track.params
     a0, ahead, behind = (alpha_offset_quadrature(p, 100.0, xi).real for xi in (0.0, 2.5, -2.5))
     assert r.P[:, -1] == pytest.approx([P0, P0], rel=1e-9)
     assert r.w0[:, -1] == pytest.approx([P0 * (a0 + ahead), P0 * (a0 + behind)], rel=1e-8)
@@ -186,8 +186,8 @@ def dynamic_two_wheel():
     moving chains at 1.25e-5 s (its own error 5.7e-4 in P/P0, test_finite_beam_multi)."""
     s = wheelrail.builtin("two-wheel-fig8c-dynamic")
     run = wheelrail.run_scenario(s, backend="direct")
-    ref, _ = reference_run(s.track_params(), s.v, two_chains(2.5), s.tend, 1.25e-5, contact="hertz",
-                           C_H=s.C_H, irregularity=corrugation(), initial="rest")
+    ref, _ = reference_run(s.track.params, s.track.v, two_chains(2.5), s.run.tend, 1.25e-5, contact="hertz",
+                           C_H=s.contact.C_H, irregularity=corrugation(), initial="rest")
     return run, ref
 
 
@@ -214,17 +214,17 @@ def test_outputs_of_several_wheels(dynamic_two_wheel, tmp_path: Path) -> None:
     r, s = run.result, run.scenario
     summ = write_run(tmp_path, s, r, plot=False)
     header = (tmp_path / "timeseries.csv").read_text().splitlines()[0].split(",")
-    spec = s.vehicle_spec()
+    spec = s.vehicle.spec
     assert header == ["t", "P_1", "P_2", "w0_1", "w0_2", "z_1", "z_2", "w0_1_bar", "w0_2_bar",
                       *spec.dofs, "w_obs_1", "M_obs_1", "iterations", "flagged"]
     data = np.loadtxt(tmp_path / "timeseries.csv", delimiter=",", skiprows=1)
     assert data[:, header.index("P_2")] == pytest.approx(r.P[1], rel=1e-15)
     # wheel 2 sees the corrugation a_2/v later
     z2 = data[:, header.index("z_2")]
-    assert np.flatnonzero(z2)[0] * s.step == pytest.approx((20.0 + 2.5) / s.v, abs=2 * s.step)
+    assert np.flatnonzero(z2)[0] * s.run.step == pytest.approx((20.0 + 2.5) / s.track.v, abs=2 * s.run.step)
     w_obs = data[:, header.index("w_obs_1")]
     for i, a in enumerate(s.trailing):
-        t_pass = (30.0 + a) / s.v
+        t_pass = (30.0 + a) / s.track.v
         assert np.interp(t_pass, r.t, w_obs) == pytest.approx(np.interp(t_pass, r.t, r.w0[i]),
                                                               abs=1e-3 * s.w_static)
     wheels = summ["wheels"]
@@ -244,8 +244,8 @@ def test_quasi_static_gauge_is_the_superposed_deflection_lines() -> None:
 
     g = gauges(s, r)
     for i, a in enumerate(s.trailing):
-        k = int(round((30.0 + a) / s.v / s.step))  # a communication point: exactly over the gauge
-        assert r.t[k] * s.v - a == pytest.approx(30.0, abs=1e-9)
+        k = int(round((30.0 + a) / s.track.v / s.run.step))  # a communication point: exactly over the gauge
+        assert r.t[k] * s.track.v - a == pytest.approx(30.0, abs=1e-9)
         assert g.w[0, k] == pytest.approx(r.w0[i, k], rel=1e-9)
 
 
@@ -273,19 +273,19 @@ def test_loss_of_contact_at_one_wheel_while_the_other_keeps_it(tmp_path: Path) -
     off = r.P[:, 1:] <= 0.0
     assert np.count_nonzero(off[0] & ~off[1]) > 10 and np.count_nonzero(off[1] & ~off[0]) > 10
     assert not r.flagged.any() and r.iterations.max() <= 10
-    spec = wheelrail.builtin("two-wheel-fig8c-dynamic").vehicle_spec()
+    spec = wheelrail.builtin("two-wheel-fig8c-dynamic").vehicle.spec
     wheels = list(spec.wheels)
     xi = r.w[wheels] - r.u_rail
     assert np.max(np.abs(r.P - 98.92e9 * np.clip(xi, 0, None) ** 1.5)) <= 1e-6 * P0
     assert np.mean(r.iterations[1:]) <= 1.3 * np.mean(smooth.iterations[1:])
     s = wheelrail.builtin("two-wheel-fig8c-dynamic")
-    ref, _ = reference_run(s.track_params(), s.v, two_chains(2.5), 0.3, 2.5e-5, contact="hertz", C_H=s.C_H,
+    ref, _ = reference_run(s.track.params, s.track.v, two_chains(2.5), 0.3, 2.5e-5, contact="hertz", C_H=s.contact.C_H,
                            irregularity=lambda xx: np.interp(xx, x, z), initial="rest")
     late_r, late_ref = r.t > 0.15, ref.t > 0.15
     for i in range(2):
         got, want = contact_loss_intervals(r.t, r.P[i]), contact_loss_intervals(ref.t, ref.P[i])
         assert len(got) == len(want) >= 1
-        assert np.max(np.abs(np.array(got) - np.array(want))) <= 1.5 * s.step
+        assert np.max(np.abs(np.array(got) - np.array(want))) <= 1.5 * s.run.step
         peak, peak_ref = r.P[i, late_r].max(), ref.P[i, late_ref].max()
         assert peak > 2 * P0 and peak == pytest.approx(peak_ref, rel=0.02)
         impulse = np.trapezoid(r.P[i, late_r], r.t[late_r])

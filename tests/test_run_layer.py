@@ -15,10 +15,15 @@ from track_model.irregularity import Corrugation
 from track_model.params import TrackParams
 from vehicle_model.params import ChainParams, ContactParams
 from wheelrail.cosim.coupling.config import CouplingConfig
-from wheelrail.model.scenario import FIELD_NAMES, RENAMED
+from wheelrail.model.scenario_keys import KEYS, checked, section_keys
 from wheelrail.run import run_scenario
 
-PHYSICS = (TrackParams, ChainParams, ContactParams, CouplingConfig, Corrugation)
+#: Each physics object and the scenario section that builds it from its fields.
+PHYSICS = {TrackParams: "track", ChainParams: "vehicle", ContactParams: "contact", CouplingConfig: "coupling",
+           Corrugation: "irregularity"}
+#: Physics field -> the scenario key the user writes, where they differ (from the one table, KEYS).
+RENAMED = {kind: {f.name: key for f in fields(kind) if (key := section_keys(section)[f.name]) != f.name}
+           for kind, section in PHYSICS.items()}
 
 
 def test_the_public_run_scenario_is_the_run_layers():
@@ -40,10 +45,10 @@ def test_direct_and_batch_runs_never_import_fmpy():
 
 
 def test_every_physics_field_has_the_scenario_key_of_the_one_table():
-    assert set(RENAMED) == set(PHYSICS)
-    for kind in PHYSICS:
+    for kind, section in PHYSICS.items():
         for f in fields(kind):
-            assert RENAMED[kind].get(f.name, f.name) in FIELD_NAMES, (kind.__name__, f.name)
+            key = section_keys(section)[f.name]  # the section's field of the physics field's name
+            assert KEYS[key] == (section, f.name), (kind.__name__, f.name)
 
 
 def _validations(scenario, backend: str) -> Counter:
@@ -80,10 +85,9 @@ BAD = {(ChainParams, "c"): {"c": (-1.0, 1.0)}, (ContactParams, "law"): {"law": "
 @pytest.mark.parametrize("kind, field", sorted(BAD, key=str))
 def test_a_physics_error_names_the_key_the_user_wrote(kind, field):
     from wheelrail.errors import ScenarioError
-    from wheelrail.model.scenario import _checked
 
     assert {(k, f) for k, row in RENAMED.items() for f in row} == set(BAD)
     key = RENAMED[kind][field]
     with pytest.raises(ScenarioError, match=rf"^scenario key `{key}(\[1\])?` must") as err:
-        _checked("name", lambda: kind(**BAD[kind, field]), RENAMED[kind])
+        checked("name", lambda: kind(**BAD[kind, field]), RENAMED[kind])
     assert err.value.key == key

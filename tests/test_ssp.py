@@ -36,7 +36,7 @@ def scenario_fmus(fmu_build, tmp_path_factory):
     built: dict[str, Path] = {}
 
     def folder(scenario) -> Path:  # noqa: ANN001
-        spec = scenario.vehicle_spec()
+        spec = scenario.vehicle.spec
         if spec is None:
             return fmu_build(scenario.n_masses).folder
         if spec.digest() not in built:
@@ -79,22 +79,22 @@ def test_libcosim_runs_the_exported_ssp(fmu_dir: Path, tmp_path: Path) -> None:
     vehicle = execution.slave_index_from_instance_name("Vehicle")
     last = CosimObserver.create_last_value()
     execution.add_observer(last)
-    series = run(execution, {"w0": (track, "w0"), "P": (vehicle, "P")}, scenario.tend, scenario.step)
+    series = run(execution, {"w0": (track, "w0"), "P": (vehicle, "P")}, scenario.run.tend, scenario.run.step)
     assert series.completed and series.all_finite()
-    assert np.allclose(series.t, scenario.step * np.arange(len(series.t)), rtol=0, atol=1e-12)
+    assert np.allclose(series.t, scenario.run.step * np.arange(len(series.t)), rtol=0, atol=1e-12)
     # the String parameters reached the FMUs (libcosim only warns when a value cannot be set)
     assert last.last_string_values(track, [_vr(fmu_dir / "Track.fmu", "track_model")]) == [b"dynamic"]
 
     direct = run_track_vehicle(
         fmu_dir / "Track.fmu", fmu_dir / "Vehicle.fmu",
         track_parameters(scenario, InputMode.SAMPLE), vehicle_parameters(scenario, InputMode.SAMPLE),
-        scenario.tend, scenario.step,
+        scenario.run.tend, scenario.run.step,
     )
     np.testing.assert_array_equal(series["P"], direct["P"])
     np.testing.assert_array_equal(series["w0"], direct["w0"])
 
     reference = run_scenario(base, backend="fmu", fmu_dir=fmu_dir).result
-    every = round(base.step / scenario.step)
+    every = round(base.run.step / scenario.run.step)
     dP = np.max(np.abs(series["P"][::every] - reference.P)) / base.P0
     dw = np.max(np.abs(series["w0"][::every] - reference.w0)) / np.max(np.abs(reference.w0))
     assert dP < LIBCOSIM_TOLERANCE and dw < LIBCOSIM_TOLERANCE, (dP, dw)

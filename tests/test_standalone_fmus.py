@@ -262,7 +262,7 @@ def test_vehicle_parameters_are_tunable(built, tmp_path: Path) -> None:
             d.fmu.doStep(k * 8e-5, 8e-5)
         runs.append(d.get("P", "w[1]"))
         _refused(lambda: d.set("m[1]", -1.0), fmi2Error)
-        assert d.get("m[1]") == [change or s.m[0]]  # the old value kept (and the error state)
+        assert d.get("m[1]") == [change or s.vehicle.m[0]]  # the old value kept (and the error state)
         d.fmu.freeInstance()
     assert runs[0] != runs[1] and all(np.isfinite(runs[1]))
 
@@ -275,7 +275,7 @@ def _pair_args(built, folder: Path, n_steps: int, out: Path) -> list[str]:  # no
     for name in ("Track", "Vehicle"):
         mds[name] = read_model_description(str(built[name]))
         args += [str(folder / name / "binaries" / "linux64" / f"{name}.so"), mds[name].guid]
-    args += [repr(s.step), str(n_steps), str(out)]
+    args += [repr(s.run.step), str(n_steps), str(out)]
     tv = {v.name: v for v in mds["Track"].modelVariables}
     vv = {v.name: v for v in mds["Vehicle"].modelVariables}
     args += [",".join(str(tv[n].valueReference) for n in ("P", "w0", "u_rail")),
@@ -307,7 +307,7 @@ def test_c_host_runs_the_pair_without_python_and_equals_the_direct_backend(built
         _extract(fmu, folder / name)
     out = tmp_path / "pair.txt"
     s = builtin(SCENARIO)
-    n = int(round(s.tend / s.step))
+    n = int(round(s.run.tend / s.run.step))
     proc = subprocess.run([str(exe), *_pair_args(built, folder, n, out)], capture_output=True, text=True,
                           env=_no_python_env(), timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr

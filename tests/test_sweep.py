@@ -62,7 +62,7 @@ def test_issue_example_parses_to_four_cases(tmp_path):
     ]
     for c in cases:
         scn = from_dict(c.scenario)  # every case is a valid scenario ...
-        assert scn.name == "paper-fig8c" and scn.tend == 0.3 and scn.irregularity == "corrugation"
+        assert scn.name == "paper-fig8c" and scn.run.tend == 0.3 and scn.irregularity.kind == "corrugation"
         assert scn.to_dict() == dict(c.scenario)  # ... whose dict is the one hashed
         assert c.case_id == case_id(scn.to_dict())
     assert len({c.case_id for c in cases}) == 4

@@ -156,7 +156,7 @@ def test_scenario_vehicle_file_relative_to_the_scenario(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text('scenario = "paper-fig8c"\nvehicle_file = "veh.toml"\ninitial = "static"\n')
     s = load_toml(path)
-    assert Path(s.vehicle_file).is_absolute() and s.n_masses == 4 and s.body_dof() == 0
+    assert Path(s.vehicle.vehicle_file).is_absolute() and s.n_masses == 4 and s.body_dof() == 0
     assert s.P0 == pytest.approx(98.1e3, rel=1e-12)
     with pytest.raises(ValueError, match="vehicle file"):
         builtin("paper-fig8c").replace(vehicle_file="missing.toml")

@@ -63,11 +63,11 @@ def test_libcosim_on_that_ssp_follows_wheelrail_run(tmp_path, monkeypatch):
     execution = ssp_execution(ssp)
     track = execution.slave_index_from_instance_name("Track")
     vehicle = execution.slave_index_from_instance_name("Vehicle")
-    series = run(execution, {"w0": (track, "w0"), "P": (vehicle, "P")}, base.tend, LIBCOSIM_STEP)
+    series = run(execution, {"w0": (track, "w0"), "P": (vehicle, "P")}, base.run.tend, LIBCOSIM_STEP)
     assert series.completed and series.all_finite()
 
     reference = run_scenario(base, backend="direct").result
-    every = round(base.step / LIBCOSIM_STEP)
+    every = round(base.run.step / LIBCOSIM_STEP)
     P, w0 = series["P"][::every], series["w0"][::every]
     dP = np.max(np.abs(P - reference.P)) / base.P0
     dw = np.max(np.abs(w0 - reference.w0)) / np.max(np.abs(reference.w0))

@@ -53,8 +53,9 @@ def test_two_contacts(tmp_path, monkeypatch) -> None:
     # and through SSP: every P[i] and u_rail[i] connected, read back as the same two-contact map
     monkeypatch.setenv("WHEELRAIL_CACHE", str(tmp_path / "cache"))
     loaded = load_ssp(export_ssp(theirs, tmp_path / "two.ssp", track.parent))
-    assert loaded.vehicle_fmu_spec() == theirs.vehicle_fmu_spec()  # the same map, in list form
-    assert loaded.replace(vehicle_fmu=theirs.vehicle_fmu, vehicle_fmu_map=theirs.vehicle_fmu_map) == theirs
+    assert loaded.vehicle.fmu_spec == theirs.vehicle.fmu_spec  # the same map, in list form
+    assert loaded.replace(vehicle_fmu=theirs.vehicle.vehicle_fmu,
+                          vehicle_fmu_map=theirs.vehicle.vehicle_fmu_map) == theirs
 
 
 def test_map_forms() -> None:
@@ -84,8 +85,8 @@ def test_scenario_keys(tmp_path) -> None:
                                              '[vehicle_fmu_map]\noutputs = ["a", "b"]\n'
                                              '[vehicle_fmu_parameters]\nx = 1\n')
     t = load_toml(tmp_path / "sub" / "s.toml")
-    assert t.vehicle_fmu == str(fmu.resolve()) and t.n_masses == 2 and t.n_contacts == 1
-    assert set(VEHICLE_FMU_KEYS) <= set(t.to_dict()) and t.replace(tend=0.1).vehicle_fmu_parameters == {"x": 1}
+    assert t.vehicle.vehicle_fmu == str(fmu.resolve()) and t.n_masses == 2 and t.n_contacts == 1
+    assert set(VEHICLE_FMU_KEYS) <= set(t.to_dict()) and t.replace(tend=0.1).vehicle.vehicle_fmu_parameters == {"x": 1}
     assert np.isnan(t.P0) and t.replace(vehicle_fmu_P0=5e4).P0 == 5e4
     assert set(IGNORED_KEYS) <= set(t.to_dict())
     for changes, key in (({"vehicle_fmu_P0": -1.0}, "vehicle_fmu_P0"), ({"vehicle_fmu_map": []}, "vehicle_fmu_map"),

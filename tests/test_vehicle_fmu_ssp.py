@@ -45,8 +45,9 @@ def test_export_ships_the_fmu_unchanged_and_load_reads_it_back(c_fmu, fmu_dir, t
     assert '<ssc:LinearTransformation factor="-1000.0" offset="0.0"' in ssd  # kN, up positive -> N, compression
     assert 'endConnector="z_rail"' in ssd and '<ssc:LinearTransformation factor="-1.0"' in ssd
     loaded = load_ssp(path)
-    assert Path(loaded.vehicle_fmu).name == "Their.fmu" and Path(loaded.vehicle_fmu).read_bytes() == c_fmu.read_bytes()
-    assert loaded.replace(vehicle_fmu=s.vehicle_fmu) == s
+    fmu = Path(loaded.vehicle.vehicle_fmu)
+    assert fmu.name == "Their.fmu" and fmu.read_bytes() == c_fmu.read_bytes()
+    assert loaded.replace(vehicle_fmu=s.vehicle.vehicle_fmu) == s
     np.testing.assert_array_equal(run_scenario(loaded, backend="direct").result.P,
                                   run_scenario(s, backend="direct").result.P)
 
@@ -60,12 +61,13 @@ def test_libcosim_runs_the_exported_ssp(c_fmu, fmu_dir, tmp_path) -> None:
     execution = ssp_execution(export_ssp(s, tmp_path / "their.ssp", fmu_dir))
     track = execution.slave_index_from_instance_name("Track")
     vehicle = execution.slave_index_from_instance_name("Vehicle")
-    series = run(execution, {"w0": (track, "w0"), "P": (track, "P"), "F_rail": (vehicle, "F_rail")}, s.tend, s.step)
+    series = run(execution, {"w0": (track, "w0"), "P": (track, "P"), "F_rail": (vehicle, "F_rail")}, s.run.tend,
+                 s.run.step)
     assert series.completed and series.all_finite()
     # libcosim applied the connection's transformation (one step late: it is a Jacobi master)
     np.testing.assert_allclose(series["P"][1:], -1000.0 * series["F_rail"][:-1], rtol=1e-12, atol=1e-9)
     reference = run_scenario(base, backend="fmu", fmu_dir=fmu_dir).result
-    every = round(base.step / s.step)
+    every = round(base.run.step / s.run.step)
     dP = np.max(np.abs(series["P"][::every] - reference.P)) / P0
     dw = np.max(np.abs(series["w0"][::every] - reference.w0)) / np.max(np.abs(reference.w0))
     assert dP < LIBCOSIM_TOLERANCE and dw < LIBCOSIM_TOLERANCE, (dP, dw)

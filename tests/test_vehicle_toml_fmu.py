@@ -75,9 +75,9 @@ def test_fmus_equal_direct_with_the_resilient_wheel(toml_fmu_dir, coupling):
 def test_the_cache_builds_the_vehicle_fmu_from_the_file(tmp_path, monkeypatch):
     monkeypatch.setenv("WHEELRAIL_CACHE", str(tmp_path))
     from wheelrail.host.cache import ensure_fmus
-    from wheelrail.model.scenario import Scenario
+    from wheelrail.model.scenario import build
 
-    scenario = Scenario(vehicle_file=str(RESILIENT_WHEEL_TOML))
+    scenario = build({"vehicle_file": str(RESILIENT_WHEEL_TOML)})
     track, vehicle = ensure_fmus(scenario)
     assert track.parent == vehicle.parent and "-V" in vehicle.parent.name
     assert [v.name for v in read_model_description(str(vehicle)).modelVariables][-1] == "w[4]"

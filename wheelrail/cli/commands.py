@@ -119,13 +119,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         scenario = scenario.replace(**changes)
     out = check_output_folder(Path(args.out) if args.out else default_out_dir(scenario))
     resolved = time.perf_counter()
-    n_steps = step_count(0.0, scenario.tend, scenario.step)
+    n_steps = step_count(0.0, scenario.run.tend, scenario.run.step)
     with progress_bar(n_steps, scenario.name) as bar:
         run = run_scenario(scenario, fmu_dir=args.fmu_dir, progress=bar, fmus=args.fmus)
     ran = time.perf_counter()
     wall = run.result.wall_s
     timings = {"resolve_s": resolved - started, "setup_s": ran - resolved - wall, "simulate_s": wall}
-    with progress_bar(n_steps, f"{scenario.name}: rail gauges", enabled=bool(scenario.x_obs)) as bar:
+    with progress_bar(n_steps, f"{scenario.name}: rail gauges", enabled=bool(scenario.run.x_obs)) as bar:
         summ = write_run(out, run.scenario, run.result, plot=not args.no_plot, notes=run.notes, timings=timings,
                          started=started, progress=bar)
     keys = ("w0_bar_max", "P_max", "contact_loss", "iterations_mean", "steps", "wall_s")

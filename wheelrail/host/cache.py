@@ -71,8 +71,8 @@ def ensure_fmus(scenario: Scenario, fmu_dir: str | Path | None = None) -> tuple[
     from the cache, built there if needed.  With a ``vehicle_fmu`` (another tool's) only
     Track.fmu is wheelrail's; the vehicle is that file, as it is."""
     source = source_digest()
-    if scenario.vehicle_fmu:
-        return _ensure_track(scenario.n_contacts, fmu_dir, source), Path(scenario.vehicle_fmu)
+    if scenario.vehicle.vehicle_fmu:
+        return _ensure_track(scenario.n_contacts, fmu_dir, source), Path(scenario.vehicle.vehicle_fmu)
     if fmu_dir is not None:
         d = Path(fmu_dir)
         track, vehicle = (d / name for name in FMU_NAMES)

@@ -96,8 +96,9 @@ class Prepared:
     def vehicle(self, stop_time: float | None = None) -> ForeignVehicle:
         """A new instance of their FMU (in initialisation mode, start values set)."""
         s = self.scenario
-        fmu = FMUSubsystem(s.vehicle_fmu, [self.interface.variables[n].theirs for n in rail_names(s.n_contacts)],
-                           s.vehicle_fmu_parameters, "Vehicle", stop_time)
+        theirs = [self.interface.variables[n].theirs for n in rail_names(s.n_contacts)]
+        fmu = FMUSubsystem(s.vehicle.vehicle_fmu, theirs,
+                           s.vehicle.vehicle_fmu_parameters, "Vehicle", stop_time)
         return ForeignVehicle(fmu, self.interface, s.n_contacts)
 
 
@@ -147,21 +148,21 @@ def _ignored(scenario: Scenario) -> list[str]:
 def prepare(scenario: Scenario) -> Prepared:
     """Check the vehicle FMU of ``scenario`` (variables, units, start values, the coupling)
     and fix P0; InterfaceError in one line naming the FMU and the variable."""
-    path = Path(scenario.vehicle_fmu)
-    vmap = scenario.vehicle_fmu_spec()
+    path = Path(scenario.vehicle.vehicle_fmu)
+    vmap = scenario.vehicle.fmu_spec
     md = read_model_description(str(path))
-    fi = check_vehicle_fmu_interface(md, path.name, vmap, scenario.vehicle_fmu_parameters)
-    explicit = check_vehicle_fmu_coupling(fi, vmap, scenario.coupling == CouplingMode.ITERATE)
+    fi = check_vehicle_fmu_interface(md, path.name, vmap, scenario.vehicle.vehicle_fmu_parameters)
+    explicit = check_vehicle_fmu_coupling(fi, vmap, scenario.coupling.mode == CouplingMode.ITERATE)
     prepared = Prepared(scenario, fi, explicit)
     source = P0_FROM_KEY
-    if not scenario.vehicle_fmu_P0 > 0:
+    if not scenario.vehicle.vehicle_fmu_P0 > 0:
         data = scenario.to_dict()
         data["vehicle_fmu_P0"] = static_load(prepared)
         scenario, source = build(data), P0_FROM_FMU
     set_keys = _ignored(scenario)
     if set_keys:
         log.warning("%s replaces the vehicle: scenario keys %s are ignored", path.name, ", ".join(set_keys))
-    coupling = "explicit (one exchange per step, first order)" if explicit else scenario.coupling.value
+    coupling = "explicit (one exchange per step, first order)" if explicit else scenario.coupling.mode.value
     notes = {
         "fmu": str(path), "P0_source": source, "coupling": coupling,
         "input_semantics": vmap.input_semantics.value, "feedthrough": fi.feedthrough, "state_save": fi.state_save,

@@ -40,13 +40,13 @@ def fmu_subsystems(
         check_vehicle_interface(vehicle_fmu.md, scenario.n_masses, needs_state, vehicle_params, n)
         check_contact_positions(track_path.name, track_trailing(track_params), vehicle_path.name,
                                 vehicle_offsets(vehicle_fmu.md))
-        track = FMUSubsystem(track_fmu, force_names(n), track_params, "Track", scenario.tend)
+        track = FMUSubsystem(track_fmu, force_names(n), track_params, "Track", scenario.run.tend)
     except BaseException:
         track_fmu.remove()
         vehicle_fmu.remove()
         raise
     try:
-        vehicle = FMUSubsystem(vehicle_fmu, rail_names(n), vehicle_params, "Vehicle", scenario.tend)
+        vehicle = FMUSubsystem(vehicle_fmu, rail_names(n), vehicle_params, "Vehicle", scenario.run.tend)
     except BaseException:
         track.terminate()
         raise
@@ -72,9 +72,9 @@ def vehicle_fmu_subsystems(
         except BaseException:
             track_fmu.remove()
             raise
-        track = FMUSubsystem(track_fmu, force_names(n), track_params, "Track", scenario.tend)
+        track = FMUSubsystem(track_fmu, force_names(n), track_params, "Track", scenario.run.tend)
     try:
-        return track, prepared.vehicle(scenario.tend)
+        return track, prepared.vehicle(scenario.run.tend)
     except BaseException:
         track.terminate()
         raise

@@ -41,13 +41,13 @@ def standalone_subsystems(scenario: Scenario, fmu_dir: str | Path, build: bool) 
     try:
         check_track_interface(track_fmu.md, needs_state, track_params, 1)
         check_vehicle_interface(vehicle_fmu.md, scenario.n_masses, needs_state, vehicle_params, 1)
-        track = FMUSubsystem(track_fmu, force_names(1), track_params, "Track", scenario.tend)
+        track = FMUSubsystem(track_fmu, force_names(1), track_params, "Track", scenario.run.tend)
     except BaseException:
         track_fmu.remove()
         vehicle_fmu.remove()
         raise
     try:
-        vehicle = FMUSubsystem(vehicle_fmu, rail_names(1), vehicle_params, "Vehicle", scenario.tend)
+        vehicle = FMUSubsystem(vehicle_fmu, rail_names(1), vehicle_params, "Vehicle", scenario.run.tend)
     except BaseException:
         track.terminate()
         raise

@@ -41,21 +41,21 @@ def gauges(scenario: Scenario, result: SimulationResult,
            progress: Callable[[int], None] | None = None) -> GaugeSeries | None:
     """The gauges' series of a run, or None without ``x_obs``; ``progress(n)`` after n more
     steps of the dynamic track's history."""
-    if not scenario.x_obs:
+    if not scenario.run.x_obs:
         return None
     P = result.P.T  # n_points x n_contacts
     a = np.asarray(scenario.trailing)
-    x = np.asarray(scenario.x_obs)
-    if scenario.track_model == TrackModel.QUASI_STATIC:
+    x = np.asarray(scenario.run.x_obs)
+    if scenario.track.track_model == TrackModel.QUASI_STATIC:
         # xi = x_obs - x_j(t): the gauge's position in contact j's moving frame
-        xi = x[:, None, None] - (scenario.v * result.t[None, :, None] - a[None, None, :])
-        p, v = scenario.track_params(), scenario.v
+        xi = x[:, None, None] - (scenario.track.v * result.t[None, :, None] - a[None, None, :])
+        p, v = scenario.track.params, scenario.track.v
         w = np.einsum("otj,jt->ot", deflection_line(p, v, xi), P.T)
         M = np.einsum("otj,jt->ot", moment_line(p, v, xi), P.T)
-        return GaugeSeries(tuple(scenario.x_obs), w, M)
-    span = float(np.abs(x[None, :, None] - (scenario.v * result.t[:, None, None] - a[None, None, :])).max())
+        return GaugeSeries(tuple(scenario.run.x_obs), w, M)
+    span = float(np.abs(x[None, :, None] - (scenario.track.v * result.t[:, None, None] - a[None, None, :])).max())
     grid = RingGrid(length=max(RingGrid().length, RING_MARGIN * span * 1.01))
     with threadpool_limits(limits=1, user_api="blas"):  # thin products: BLAS threads only wait on each other
-        obs = observe(scenario.track_params(), scenario.v, scenario.trailing, result.t, P, scenario.x_obs,
-                      preload=scenario.initial == InitialState.STATIC, grid=grid, progress=progress)
-    return GaugeSeries(tuple(scenario.x_obs), obs.w.T.copy(), obs.M.T.copy())
+        obs = observe(scenario.track.params, scenario.track.v, scenario.trailing, result.t, P, scenario.run.x_obs,
+                      preload=scenario.run.initial == InitialState.STATIC, grid=grid, progress=progress)
+    return GaugeSeries(tuple(scenario.run.x_obs), obs.w.T.copy(), obs.M.T.copy())

@@ -84,7 +84,7 @@ def _wheels(scenario: Scenario, result: SimulationResult) -> list[dict[str, Any]
     """Each wheel's extremes and contact losses (a unilateral law only, e.g. Hertz: the others
     never lose contact); contact_loss_s sums the intervals' lengths plus a step each."""
     ws, P0 = scenario.w_static, scenario.P0
-    hertz = LAWS[scenario.contact].unilateral
+    hertz = LAWS[scenario.contact.law].unilateral
     wheels = []
     for i, (P, w0) in enumerate(zip(result.P, result.w0)):
         intervals = contact_loss_intervals(result.t, P) if hertz else []
@@ -92,7 +92,7 @@ def _wheels(scenario: Scenario, result: SimulationResult) -> list[dict[str, Any]
             "wheel": i + 1, "trailing_m": scenario.trailing[i],
             "P_max_over_P0": float(P.max() / P0), "P_min_over_P0": float(P.min() / P0),
             "w0_bar_max": float(w0.max() / ws), "contact_loss": intervals,
-            "contact_loss_s": float(sum(b - a for a, b in intervals) + scenario.step * len(intervals)),
+            "contact_loss_s": float(sum(b - a for a, b in intervals) + scenario.run.step * len(intervals)),
         })
     return wheels
 
@@ -137,7 +137,7 @@ def summary(
 
 
 def _dof_names(scenario: Scenario) -> list[str]:
-    spec = scenario.vehicle_spec()
+    spec = scenario.vehicle.spec
     return [f"w{i}" for i in range(1, scenario.n_masses + 1)] if spec is None else list(spec.dofs)
 
 
@@ -195,7 +195,7 @@ def _plot_multi(scenario: Scenario, result: SimulationResult, g: GaugeSeries | N
             ax.plot(result.t, w / ws, lw=1.0, label=f"deflection at x = {x:g} m")
             twin.plot(result.t, M / 1e3, lw=0.7, ls="--", label=f"moment at x = {x:g} m")
             for a in scenario.trailing:  # when each wheel passes the gauge
-                ax.axvline((x + a) / scenario.v, color="0.8", lw=0.6, zorder=0)
+                ax.axvline((x + a) / scenario.track.v, color="0.8", lw=0.6, zorder=0)
         ax.set_ylabel(r"$w(x_{obs})/w_{static}$")
         twin.set_ylabel("M [kN m]")
         ax.legend(loc="upper left", fontsize=7)
@@ -243,7 +243,7 @@ def _plot_flat(scenario: Scenario, result: SimulationResult, plt) -> Any:  # noq
 
 
 def _plot_one(scenario: Scenario, result: SimulationResult, plt) -> Any:
-    if scenario.wheel_flats():
+    if scenario.irregularity.wheel_flats():
         return _plot_flat(scenario, result, plt)
     ws = scenario.w_static
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, height_ratios=[3, 1.3])
@@ -265,11 +265,11 @@ def flat_impact_times(scenario: Scenario, t_end: float) -> list[tuple[int, float
     """(wheel, t) [s] of every passage of a wheel flat over the rail up to t_end: wheel i's
     flat meets the rail when its position v t - a_i is x0 + k 2 pi R."""
     out = []
-    for i, flat in enumerate(scenario.wheel_flats()):
-        if flat is None or scenario.v <= 0:
+    for i, flat in enumerate(scenario.irregularity.wheel_flats()):
+        if flat is None or scenario.track.v <= 0:
             continue
         k = 0
-        while (t := (flat.x0 + k * flat.circumference + scenario.trailing[i]) / scenario.v) <= t_end:
+        while (t := (flat.x0 + k * flat.circumference + scenario.trailing[i]) / scenario.track.v) <= t_end:
             out.append((i + 1, t))
             k += 1
     return out

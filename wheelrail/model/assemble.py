@@ -22,7 +22,7 @@ from .scenario import Scenario
 
 def input_mode_for(scenario: Scenario) -> InputMode:
     """Step iteration needs STEP_END inputs; the loop solve needs SAMPLE (feedthrough)."""
-    return InputMode.STEP_END if scenario.coupling == CouplingMode.ITERATE else InputMode.SAMPLE
+    return InputMode.STEP_END if scenario.coupling.mode == CouplingMode.ITERATE else InputMode.SAMPLE
 
 
 def track_setup(scenario: Scenario, trailing: tuple[float, ...] | None = None,
@@ -32,26 +32,27 @@ def track_setup(scenario: Scenario, trailing: tuple[float, ...] | None = None,
     vehicle's contact positions (or at ``trailing``, a Track FMU's own a[i]), and the wheels'
     flats (the scenario's, or ``flats``, a Track FMU's own)."""
     response = None  # several contacts on the quasi-static track: TrackSetup's own
-    preload = scenario.initial == InitialState.STATIC
+    preload = scenario.run.initial == InitialState.STATIC
     trailing = scenario.trailing if trailing is None else tuple(trailing)
-    if scenario.track_model == TrackModel.QUASI_STATIC and len(trailing) == 1:
+    if scenario.track.track_model == TrackModel.QUASI_STATIC and len(trailing) == 1:
         response = QuasiStaticResponse(scenario.alpha0)  # Eq. 5, the scenario's alpha(0; v), not a second one
-    elif scenario.track_model == TrackModel.DYNAMIC and len(trailing) == 1:
+    elif scenario.track.track_model == TrackModel.DYNAMIC and len(trailing) == 1:
         from track_model.realisation import dynamic_response  # the vector fit pulls in more scipy
 
-        response = dynamic_response(scenario.track_params(), scenario.v, preload=preload)
-    elif scenario.track_model == TrackModel.DYNAMIC:
+        response = dynamic_response(scenario.track.params, scenario.track.v, preload=preload)
+    elif scenario.track.track_model == TrackModel.DYNAMIC:
         from track_model.multi_contact import dynamic_multi_response
 
         from .fit_cache import cached_fit  # the far offsets' fits take seconds: kept on disk
 
-        params, tol = scenario.track_params(), scenario.coupling_tol
+        params, tol = scenario.track.params, scenario.track.coupling_tol
         check_dynamic_contacts(scenario, trailing)
-        response = dynamic_multi_response(params, scenario.v, trailing, preload=preload, coupling_tol=tol,
+        response = dynamic_multi_response(params, scenario.track.v, trailing, preload=preload, coupling_tol=tol,
                                           fit=cached_fit)
     return TrackSetup(
-        scenario.track_params(), scenario.v, scenario.irregularity_model(), response, scenario.track_hold, trailing,
-        scenario.wheel_flats() if flats is None else tuple(flats),
+        scenario.track.params, scenario.track.v, scenario.irregularity.model, response, scenario.track.track_hold,
+        trailing,
+        scenario.irregularity.wheel_flats() if flats is None else tuple(flats),
     )
 
 
@@ -59,15 +60,16 @@ def check_dynamic_contacts(scenario: Scenario, trailing: tuple[float, ...] | Non
     """Refuse, before any fit, wheels the dynamic track cannot couple: a coupling that can be
     neither fitted nor dropped at ``coupling_tol`` (ScenarioError naming the key)."""
     trailing = scenario.trailing if trailing is None else tuple(trailing)
-    if scenario.track_model != TrackModel.DYNAMIC or len(trailing) == 1:
+    if scenario.track.track_model != TrackModel.DYNAMIC or len(trailing) == 1:
         return
     from track_model.multi_contact import check_offsets
 
     try:
-        check_offsets(scenario.track_params(), scenario.v, trailing, scenario.coupling_tol)
+        check_offsets(scenario.track.params, scenario.track.v, trailing, scenario.track.coupling_tol)
     except ValueError as exc:
         raise ScenarioError(
-            f"scenario key `coupling_tol` = {scenario.coupling_tol:g}: the dynamic track cannot couple these wheels: "
+            f"scenario key `coupling_tol` = {scenario.track.coupling_tol:g}: the dynamic track cannot couple these "
+            "wheels: "
             f"{exc} (raise `coupling_tol`, or use track_model = \"quasi-static\")", key="coupling_tol") from None
 
 
@@ -76,7 +78,7 @@ def vehicle_setup(
 ) -> VehicleSetup:
     """The vehicle of ``scenario`` (or ``vehicle`` instead of the scenario's own), with an
     optional external load on one DOF."""
-    return VehicleSetup(vehicle or scenario.vehicle(), scenario.contact_params(), scenario.initial, extra)
+    return VehicleSetup(vehicle or scenario.vehicle.linear, scenario.contact.params, scenario.run.initial, extra)
 
 
 def direct_subsystems(
@@ -90,15 +92,15 @@ def direct_subsystems(
 def run_plan(scenario: Scenario) -> RunPlan:
     """The master's plan for ``scenario``: its outputs, coupling and time grid 0..tend."""
     return RunPlan(
-        n_dofs=scenario.n_masses, config=scenario.coupling_config(), t0=0.0, t_end=scenario.tend,
-        h=scenario.step, P_scale=scenario.P0, u_scale=scenario.w_static, n_contacts=scenario.n_contacts,
+        n_dofs=scenario.n_masses, config=scenario.coupling.config, t0=0.0, t_end=scenario.run.tend,
+        h=scenario.run.step, P_scale=scenario.P0, u_scale=scenario.w_static, n_contacts=scenario.n_contacts,
     )
 
 
 def coupled_system(scenario: Scenario, t0: float = 0.0) -> CoupledSystem:
     """What WheelRail.fmu runs: the in-process pair coupled inside, F_ext on the body."""
     setup = CoupledSetup(
-        subsystems=partial(direct_subsystems, scenario), config=scenario.coupling_config(), h=scenario.step,
+        subsystems=partial(direct_subsystems, scenario), config=scenario.coupling.config, h=scenario.run.step,
         P_scale=scenario.P0, u_scale=scenario.w_static, n_dofs=scenario.n_masses, body_dof=scenario.body_dof(),
         n_contacts=scenario.n_contacts,
     )

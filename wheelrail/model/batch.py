@@ -52,11 +52,7 @@ BATCHES_PER_WORKER = 2
 def batch_key(scenario: Mapping[str, Any] | Scenario) -> tuple:
     """What cases of one batch share, from a scenario dict (as Scenario.to_dict gives it) or
     a Scenario."""
-    if isinstance(scenario, Mapping):
-        get = scenario.get
-    else:
-        def get(key: str) -> Any:
-            return getattr(scenario, key, None)
+    get = scenario.get  # a dict's keys, or a Scenario's flat keys
     vehicle = get("vehicle_file") or len(get("m") or ())
     return tuple(str(get(k)) for k in ("track_model", "track_hold", "step", "tend", "update")) + (vehicle,)
 
@@ -65,14 +61,15 @@ def check_batchable(scenario: Scenario) -> None:
     """Refuse (ScenarioError naming the key) what the batch engine does not run."""
     if scenario.n_contacts != 1:
         raise ScenarioError(
-            f"scenario key `vehicle_file`: the batch backend runs vehicles with one wheel; {scenario.vehicle_file} "
+            "scenario key `vehicle_file`: the batch backend runs vehicles with one wheel; "
+            f"{scenario.vehicle.vehicle_file} "
             f"has {scenario.n_contacts} (use backend = \"direct\")", key="vehicle_file")
-    if getattr(scenario, "vehicle_fmu", ""):
+    if scenario.vehicle.vehicle_fmu:
         raise ScenarioError("scenario key `vehicle_fmu`: the batch backend runs the package's own vehicles; "
                             'use backend = "direct" or "fmu" with a vehicle FMU', key="vehicle_fmu")
-    if scenario.ordering != Ordering.GAUSS_SEIDEL:
+    if scenario.coupling.ordering != Ordering.GAUSS_SEIDEL:
         raise ScenarioError('scenario key `ordering` must be "gauss-seidel" for the batch backend, '
-                            f'got "{scenario.ordering}"', key="ordering")
+                            f'got "{scenario.coupling.ordering}"', key="ordering")
 
 
 def default_batch_size(n_cases: int, workers: int = 1, n_dofs: int = 3, n_poles: int = 14) -> int:
@@ -113,11 +110,11 @@ class Builder:
         self._steppers: dict[int, NewmarkStepper] = {}
 
     def _vehicle(self, s: Scenario) -> Any:
-        if s.vehicle_file:
-            return s.vehicle()
-        key = (s.m, s.k, s.c_vehicle, s.g, s.gravity.value)
+        if s.vehicle.vehicle_file:
+            return s.vehicle.linear
+        key = (s.vehicle.m, s.vehicle.k, s.vehicle.c, s.vehicle.g, s.vehicle.gravity.value)
         if key not in self._vehicles:
-            self._vehicles[key] = s.vehicle()
+            self._vehicles[key] = s.vehicle.linear
         return self._vehicles[key]
 
     def build(self, i: int, s: Scenario) -> Built:
@@ -135,13 +132,13 @@ class Builder:
 def assemble(built: Sequence[Built], xp: Any = np) -> tuple[BatchCases, BatchPlan]:
     """The stacked physics and the plan of compatible assembled cases."""
     first = built[0].scenario
-    h, n = first.step, step_count(0.0, first.tend, first.step)
+    h, n = first.run.step, step_count(0.0, first.run.tend, first.run.step)
     if len({batch_key(b.scenario) for b in built}) != 1:
         raise ValueError("cases of one batch must share their batch_key")
     tracks = [b.setup[0] for b in built]
     vehicles = [b.setup[1] for b in built]
-    plan = BatchPlan(BatchConfig.of([b.scenario.coupling_config() for b in built]), 0.0, h, n)
-    if first.track_model == TrackModel.DYNAMIC:
+    plan = BatchPlan(BatchConfig.of([b.scenario.coupling.config for b in built]), 0.0, h, n)
+    if first.track.track_model == TrackModel.DYNAMIC:
         track = BatchDynamic.from_responses([t.response for t in tracks], h, tracks[0].hold is Hold.END, xp)
     else:
         track = BatchQuasiStatic(xp.asarray(np.array([t.response.alpha0 for t in tracks])))

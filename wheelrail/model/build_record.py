@@ -39,7 +39,7 @@ class BuildRecord:
     @classmethod
     def vehicle_of(cls, scenario: Scenario) -> "BuildRecord":
         """The record a Vehicle FMU for ``scenario`` must have (source and version aside)."""
-        spec = scenario.vehicle_spec()
+        spec = scenario.vehicle.spec
         if spec is None:
             return cls("Vehicle", CHAIN, scenario.n_masses)
         return cls("Vehicle", FILE, spec.n, spec.digest(), contacts=spec.n_contacts)

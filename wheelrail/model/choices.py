@@ -1,6 +1,6 @@
 """The vocabulary of every scenario choice, each an Enum defined once.
 
-Scenario fields hold these members (str-valued: ``scenario.contact == "hertz"`` holds).
+Scenario fields hold these members (str-valued: ``scenario.contact.law == "hertz"`` holds).
 Physics choices come from the physics packages, coupling choices from the co-simulation
 core; the model adds its own (track model, irregularity, backend).
 """

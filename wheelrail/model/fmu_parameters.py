@@ -57,7 +57,7 @@ def _values(rows: Iterable[Var], s: Scenario) -> dict[str, Value]:
     for var in rows:
         if var.causality != PARAMETER or var.key is None:
             continue
-        value = getattr(s, var.key)
+        value = s.trailing if var.key == "trailing" else s.get(var.key)  # a[i]: no scenario key
         i = _index(var)
         if i is not None and var.key in FLAT_KEYS and i > len(value):
             value = (*value, *([0.0] * (i - len(value))))  # wheels without a flat
@@ -70,9 +70,10 @@ def track_parameters(s: Scenario, input_mode: InputMode) -> dict[str, Value]:
     rows = [v for v in track_variables(s.n_contacts) if v.key not in ("initial", *_IRREGULARITY_PARAMETERS)]
     values = _values(rows, s)
     values["input_mode"] = input_mode.value
-    values["e"] = s.e if s.irregularity == IrregularityKind.CORRUGATION else 0.0
-    values["profile_file"] = str(Path(s.profile_file).resolve()) if s.irregularity == IrregularityKind.PROFILE else ""
-    if s.initial == InitialState.STATIC:
+    values["e"] = s.irregularity.e if s.irregularity.kind == IrregularityKind.CORRUGATION else 0.0
+    profiled = s.irregularity.kind == IrregularityKind.PROFILE
+    values["profile_file"] = str(Path(s.irregularity.profile_file).resolve()) if profiled else ""
+    if s.run.initial == InitialState.STATIC:
         values["initial"] = InitialState.STATIC.value
     return values
 
@@ -80,7 +81,7 @@ def track_parameters(s: Scenario, input_mode: InputMode) -> dict[str, Value]:
 def vehicle_parameters(s: Scenario, input_mode: InputMode) -> dict[str, Value]:
     """The Vehicle FMU's parameter values for scenario ``s`` (a chain of its masses, or
     only the contact keys and ``initial`` for a vehicle file)."""
-    rows = vehicle_variables(s.n_masses) if not s.vehicle_file else [
+    rows = vehicle_variables(s.n_masses) if not s.vehicle.vehicle_file else [
         v for v in vehicle_variables(1) if v.key in VEHICLE_FILE_KEYS
     ]
     values = _values(rows, s)

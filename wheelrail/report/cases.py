@@ -98,9 +98,9 @@ def paper_scenario(name: str, track_model: str, step_factor: float = 1.0) -> Sce
     else:
         full = name if track_model == "quasi-static" else f"{name}-dynamic"
     s = builtin(full)
-    if s.track_model != track_model:  # the built-ins say it; guard against a renamed file
-        raise ValueError(f"built-in {full!r} has track_model {s.track_model!r}, expected {track_model!r}")
-    return s if step_factor == 1.0 else s.replace(step=s.step * step_factor)
+    if s.track.track_model != track_model:  # the built-ins say it; guard against a renamed file
+        raise ValueError(f"built-in {full!r} has track_model {s.track.track_model!r}, expected {track_model!r}")
+    return s if step_factor == 1.0 else s.replace(step=s.run.step * step_factor)
 
 
 def paper_key(name: str, track_model: str) -> str:

@@ -73,7 +73,7 @@ def _per_case(results: Mapping[str, Series | Failure], track: str, damping: str)
         "approach_to_one": {p: approach_to_one(s) for p, s in zip("abc", (a, b, c))},
         "iterations_mean": {p: s.iterations_mean for p, s in zip("abc", (a, b, c))},
         "wall_s": {p: s.wall_s for p, s in zip("abc", (a, b, c))},
-        "step_s": {p: s.scenario.step for p, s in zip("abc", (a, b, c))},
+        "step_s": {p: s.scenario.run.step for p, s in zip("abc", (a, b, c))},
     }
 
 

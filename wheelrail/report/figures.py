@@ -89,8 +89,9 @@ def fig78(figure: str, track_model: str, panels: Mapping[str, Series]):
         ax.plot(t, w0, color="k", lw=1.2, label=r"$\bar w_0$ (rail)")
         for i, wi in enumerate(ws_, start=1):
             ax.plot(t, wi, lw=0.9, label=rf"$\bar w_{i}$ ($m_{i}$)")
-        if s.scenario.irregularity != "none":
-            ax.axvspan(s.scenario.x_z1 / s.scenario.v, s.scenario.x_z2 / s.scenario.v, color="0.9", zorder=0)
+        if s.scenario.irregularity.kind != "none":
+            irr, v = s.scenario.irregularity, s.scenario.track.v
+            ax.axvspan(irr.x_z1 / v, irr.x_z2 / v, color="0.9", zorder=0)
         ax.set_title(PANEL_TITLES[panel], fontsize=9, loc="left")
         ax.set_ylabel(r"$\bar w = w\,/\,(P_0 I/2\pi)$")
         ax.grid(alpha=0.3)
@@ -115,7 +116,7 @@ def contact_force(series: Mapping[tuple[str, str, str], Series]):
                 t, p = _thin(s.t, s.P / s.P0)
                 ax.plot(t, p, color=color, lw=0.8, label=lab)
             sc = series[(damping, track, "c")].scenario
-            ax.axvspan(sc.x_z1 / sc.v, sc.x_z2 / sc.v, color="0.92", zorder=0)
+            ax.axvspan(sc.irregularity.x_z1 / sc.track.v, sc.irregularity.x_z2 / sc.track.v, color="0.92", zorder=0)
             ax.axhline(0.0, color="k", lw=0.6)
             ax.set_title(f"{damping}, {track} track", fontsize=9)
             ax.grid(alpha=0.3)

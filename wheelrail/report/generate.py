@@ -49,8 +49,8 @@ class ReportConfig:
 
 def _fig5_reference(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t, w0_bar, w1_bar) of the independent finite-beam reference (:mod:`.finite_beam`)."""
-    return fig5_normalised(scenario.track_params(), v=scenario.v, m1=scenario.m[0], g=scenario.g,
-                           k1=scenario.k_c, t_end=scenario.tend)
+    return fig5_normalised(scenario.track.params, v=scenario.track.v, m1=scenario.vehicle.m[0], g=scenario.vehicle.g,
+                           k1=scenario.contact.k_c, t_end=scenario.run.tend)
 
 
 def _time_fmu(series: Series) -> dict[str, float]:
@@ -69,7 +69,7 @@ def _time_fmu(series: Series) -> dict[str, float]:
     r = run.result
     diff = max(float(np.max(np.abs(r.w0[0] - series.w0))), float(np.max(np.abs(r.P[0] - series.P))) * s.w_static / s.P0)
     return {"fmu_total_s": total, "fmu_loop_s": float(r.wall_s), "direct_s": direct,
-            "direct_pool_loop_s": series.wall_s, "steps": int(r.t.size - 1), "step_s": s.step,
+            "direct_pool_loop_s": series.wall_s, "steps": int(r.t.size - 1), "step_s": s.run.step,
             "fmu_vs_direct_max_abs_diff_bar": diff / s.w_static}
 
 
@@ -94,7 +94,7 @@ def _study_wavelengths() -> tuple[float, ...]:
     is cut off, not tapered, so any other wavelength makes z jump at the ends, and a jump in
     the rail surface alone unloads the wheel on the dynamic track."""
     s = paper_scenario("paper-fig8c", "quasi-static")
-    length = s.x_z2 - s.x_z1
+    length = s.irregularity.x_z2 - s.irregularity.x_z1
     extra = []
     for tm in TRACK_MODELS:
         lam = lin.resonance(paper_scenario("paper-fig8c", tm))["wavelength_m"]
@@ -122,7 +122,7 @@ def _figures(out: Path, results: Mapping[str, Any], ref, study: Mapping[str, Any
     for tm in TRACK_MODELS:
         for damping, fig in DAMPING_FIGURE.items():
             s = paper_scenario(f"paper-fig{fig}c", tm)
-            curves[(tm, damping)] = 0.5 * s.e * lin.transfer_curve(s, f) / s.P0
+            curves[(tm, damping)] = 0.5 * s.irregularity.e * lin.transfer_curve(s, f) / s.P0
     marks = [100.0 / lam for lam in study["wavelengths"]]
     paths += figs.save(figs.study_transfer(curves, f, marks), out, "study-transfer")
     return [p.name for p in paths]
@@ -149,7 +149,7 @@ def generate_report(config: ReportConfig) -> dict[str, Any]:
     start = time.perf_counter()
     out = Path(config.out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    step = QUICK_STEP if config.quick else paper_scenario("paper-fig7c", "quasi-static").step
+    step = QUICK_STEP if config.quick else paper_scenario("paper-fig7c", "quasi-static").run.step
     wavelengths = _study_wavelengths()
     with tempfile.TemporaryDirectory(prefix="wheelrail-report-") as tmp:
         st = StudySettings(base_step=step, points_per_period=POINTS_PER_PERIOD[config.quick],

@@ -33,16 +33,16 @@ RESONANCE_BAND_HZ = (15.0, 5000.0)
 
 def hertz_stiffness(scenario: Scenario) -> float:
     """Contact stiffness at the static load [N/m]: Hertz linearised at P0, or k_c."""
-    if scenario.contact == "hertz":
-        return 1.5 * scenario.C_H ** (2.0 / 3.0) * scenario.P0 ** (1.0 / 3.0)
-    if scenario.contact == "linear":
-        return scenario.k_c
+    if scenario.contact.law == "hertz":
+        return 1.5 * scenario.contact.C_H ** (2.0 / 3.0) * scenario.P0 ** (1.0 / 3.0)
+    if scenario.contact.law == "linear":
+        return scenario.contact.k_c
     return math.inf
 
 
 def wheel_receptance(scenario: Scenario, Omega: np.ndarray) -> np.ndarray:
     """alpha_w(Omega) [m/N] of the free vehicle at the wheel degree of freedom."""
-    veh = scenario.vehicle()
+    veh = scenario.vehicle.linear
     e = veh.e_w
     out = np.empty(np.shape(Omega), dtype=complex)
     for i, om in enumerate(np.ravel(Omega)):
@@ -53,10 +53,10 @@ def wheel_receptance(scenario: Scenario, Omega: np.ndarray) -> np.ndarray:
 
 def track_receptance(scenario: Scenario, Omega: np.ndarray) -> np.ndarray:
     """alpha_r(Omega) [m/N]: alpha(0; v) (quasi-static) or alpha(Omega; v) (dynamic)."""
-    p = scenario.track_params()
-    if scenario.track_model == "quasi-static":
-        return np.full(np.shape(Omega), alpha0(p, scenario.v), dtype=complex)
-    return alpha_array(p, scenario.v, np.asarray(Omega, dtype=float))
+    p = scenario.track.params
+    if scenario.track.track_model == "quasi-static":
+        return np.full(np.shape(Omega), alpha0(p, scenario.track.v), dtype=complex)
+    return alpha_array(p, scenario.track.v, np.asarray(Omega, dtype=float))
 
 
 def force_transfer(scenario: Scenario, Omega: np.ndarray) -> np.ndarray:
@@ -72,16 +72,16 @@ def resonance(scenario: Scenario, n: int = 4000) -> dict[str, float]:
     f = np.geomspace(*RESONANCE_BAND_HZ, n)
     T = np.abs(force_transfer(scenario, 2.0 * np.pi * f))
     i = int(np.argmax(T))
-    return {"frequency_hz": float(f[i]), "T_abs": float(T[i]), "wavelength_m": scenario.v / float(f[i])}
+    return {"frequency_hz": float(f[i]), "T_abs": float(T[i]), "wavelength_m": scenario.track.v / float(f[i])}
 
 
 def harmonic_estimate(scenario: Scenario, wavelength: float) -> dict[str, float]:
-    """The linear estimate for a corrugation of ``wavelength`` [m] and depth scenario.e."""
-    f = scenario.v / wavelength
+    """The linear estimate for a corrugation of ``wavelength`` [m] and depth scenario.irregularity.e."""
+    f = scenario.track.v / wavelength
     Om = np.array([2.0 * np.pi * f])
     T = abs(complex(force_transfer(scenario, Om)[0]))
     a_r = complex(track_receptance(scenario, Om)[0])
-    a0 = alpha0(scenario.track_params(), scenario.v)
+    a0 = alpha0(scenario.track.params, scenario.track.v)
     return {
         "wavelength_m": wavelength,
         "frequency_hz": f,
@@ -89,7 +89,7 @@ def harmonic_estimate(scenario: Scenario, wavelength: float) -> dict[str, float]
         "alpha_r_phase_deg": math.degrees(math.atan2(a_r.imag, a_r.real)),
         "alpha_w_m_per_N": abs(complex(wheel_receptance(scenario, Om)[0])),
         "T_N_per_m": T,
-        "dP_over_P0": 0.5 * scenario.e * T / scenario.P0,
+        "dP_over_P0": 0.5 * scenario.irregularity.e * T / scenario.P0,
         "e_harm_mm": 2.0 * scenario.P0 / T * 1e3,
     }
 

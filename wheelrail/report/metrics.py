@@ -40,7 +40,7 @@ def window(t: np.ndarray, t0: float, t1: float) -> np.ndarray:
 
 def corrugation_window(series: Series) -> tuple[float, float]:
     s = series.scenario
-    return s.x_z1 / s.v, s.x_z2 / s.v
+    return s.irregularity.x_z1 / s.track.v, s.irregularity.x_z2 / s.track.v
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ def contact_loss(series: Series, t0: float, t1: float) -> ContactLoss:
     off = m & (series.P <= 0.0)
     n = int(off.sum())
     first = float(series.t[off][0]) if n else None
-    return ContactLoss(n > 0, n * series.scenario.step, first)
+    return ContactLoss(n > 0, n * series.scenario.run.step, first)
 
 
 def hertz_vs_permanent(permanent: Series, hertz: Series) -> dict[str, float]:

@@ -62,9 +62,10 @@ def base_scenario(track_model: str, damping: str, step: float) -> Scenario:
 def write_profile(path: Path, scenario: Scenario, sign: float) -> Path:
     """CSV of sign * (e/2)(1 - cos(2 pi x / wavelength)) on [x_z1, x_z2] (sign = -1 is Eq.
     18 as printed, +1 the flipped sign: a dip in the rail)."""
-    n = max(2, int(round((scenario.x_z2 - scenario.x_z1) / scenario.wavelength * PROFILE_POINTS)) + 1)
-    x = np.linspace(scenario.x_z1, scenario.x_z2, n)
-    z = sign * 0.5 * scenario.e * (1.0 - np.cos(2.0 * np.pi * x / scenario.wavelength))
+    irr = scenario.irregularity
+    n = max(2, int(round((irr.x_z2 - irr.x_z1) / irr.wavelength * PROFILE_POINTS)) + 1)
+    x = np.linspace(irr.x_z1, irr.x_z2, n)
+    z = sign * 0.5 * irr.e * (1.0 - np.cos(2.0 * np.pi * x / irr.wavelength))
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savetxt(path, np.column_stack([x, z]), delimiter=",", header="x [m], z [m]", fmt="%.12g")
     return path
@@ -101,7 +102,7 @@ def study_cases(st: StudySettings) -> tuple[list[Case], list[dict]]:
                 sign = ch.pop("_sign", None)
                 lam = ch.get("wavelength", 1.0)
                 base0 = base_scenario(track, damping, st.base_step)
-                base = base0.replace(step=step_for_wavelength(base0.v, lam, st.base_step, st.points_per_period))
+                base = base0.replace(step=step_for_wavelength(base0.track.v, lam, st.base_step, st.points_per_period))
                 if sign is not None:  # the scenario reads its profile when built
                     write_profile(Path(ch["profile_file"]), base, sign)
                 scen = base.replace(**ch)
@@ -126,7 +127,8 @@ def study_row(desc: Mapping[str, Any], results: Mapping[str, Series | Failure]) 
         row.update(status="failed", message=msg, contact_loss=None)
         return row
     m = corrugation_effect(s, c)
-    row.update(status="ok", step=c.scenario.step, frequency_hz=c.scenario.v / c.scenario.wavelength,
+    row.update(status="ok", step=c.scenario.run.step,
+               frequency_hz=c.scenario.track.v / c.scenario.irregularity.wavelength,
                flagged_steps=c.flagged, iterations_max=c.iterations_max, **m)
     return row
 

@@ -43,7 +43,7 @@ def run_batch(
     outcomes: list[CaseOutcome | None] = [None] * len(scenarios)
     built: list[Built] = []
     builder = Builder()
-    for i in sorted(range(len(scenarios)), key=lambda j: scenarios[j].v):  # one fit per speed
+    for i in sorted(range(len(scenarios)), key=lambda j: scenarios[j].track.v):  # one fit per speed
         try:
             built.append(builder.build(i, scenarios[i]))
         except Exception as exc:  # noqa: BLE001 -- a case that cannot be built is its own result
@@ -82,7 +82,7 @@ def _outcome(b: Built, res: BatchResult, j: int, wanted: Sequence[int]) -> CaseO
     metrics = {
         "w0_bar_max": float(m["w0_max"][j] / b.w_static),
         "P_max": float(m["P_max"][j]), "P_min": float(m["P_min"][j]),
-        "contact_loss_s": float(m["contact_loss_s"][j]) if LAWS[s.contact].unilateral else 0.0,
+        "contact_loss_s": float(m["contact_loss_s"][j]) if LAWS[s.contact.law].unilateral else 0.0,
         "iterations_mean": float(m["iterations_sum"][j]) / n if n else 0.0,
         "iterations_max": int(m["iterations_max"][j]), "steps": n, "flagged_steps": flagged,
         "wall_s": res.wall_s / len(res.errors),

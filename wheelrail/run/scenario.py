@@ -131,7 +131,7 @@ def run_scenario(
     The Scenario is the one validation boundary: everything below takes its (validated, cached)
     physics objects as they are."""
     try:
-        backend = parse_choice(Backend, "backend", backend or scenario.backend)
+        backend = parse_choice(Backend, "backend", backend or scenario.run.backend)
         fmus = parse_choice(FmuKind, "fmus", fmus)
     except ValueError as exc:
         raise ScenarioError(str(exc), key="fmus" if "fmus" in str(exc) else "backend") from None
@@ -139,12 +139,12 @@ def run_scenario(
         raise ScenarioError(f'`fmus` = "standalone" runs the fmu backend only, not {backend.value!r}', key="fmus")
     plan = run_plan(scenario)
     check_memory(plan.n_steps, plan.n_dofs)  # the time grid and its memory, before building anything
-    if backend is Backend.DIRECT and not scenario.vehicle_fmu:  # track_setup checks the wheels before its fit
+    if backend is Backend.DIRECT and not scenario.vehicle.vehicle_fmu:  # track_setup checks the wheels before its fit
         return RunOutput(scenario, _simulate(lambda: direct_subsystems(scenario), plan, progress))
     check_dynamic_contacts(scenario)  # wheels the dynamic track can couple, before any FMU or fit
     if backend is Backend.BATCH:  # a batch of one (sweeps run many: wheelrail.run.batch)
         return RunOutput(scenario, run_single(scenario, progress=progress))
-    if scenario.vehicle_fmu:
+    if scenario.vehicle.vehicle_fmu:
         return _run_vehicle_fmu(scenario, backend, fmu_dir, progress)
     if fmus is FmuKind.STANDALONE:
         return _run_standalone(scenario, plan, fmu_dir, progress)

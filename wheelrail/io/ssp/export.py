@@ -47,8 +47,9 @@ from . import foreign
 def _ssp_parameters(scenario: Scenario) -> dict[str, dict[str, Any]]:
     """The FMU parameter values of ``scenario`` with standard FMI input semantics (a vehicle
     FMU's: its start values, :mod:`wheelrail.io.ssp.foreign`)."""
-    if scenario.vehicle_fmu:
-        return {TRACK: track_parameters(scenario, InputMode.SAMPLE), VEHICLE: dict(scenario.vehicle_fmu_parameters)}
+    if scenario.vehicle.vehicle_fmu:
+        return {TRACK: track_parameters(scenario, InputMode.SAMPLE),
+                VEHICLE: dict(scenario.vehicle.vehicle_fmu_parameters)}
     return parameters(scenario, InputMode.SAMPLE)
 
 
@@ -58,7 +59,7 @@ def _scenario_extras(scenario: Scenario) -> dict[str, Any]:
     carried = set(track_keys(values[TRACK])) | set(vehicle_keys(values[VEHICLE]))
     carried |= {"e", "profile_file", *EXPERIMENT_KEYS}
     extras = {k: v for k, v in scenario.to_dict().items() if k not in carried}
-    return foreign.annotation_extras(scenario, extras) if scenario.vehicle_fmu else extras
+    return foreign.annotation_extras(scenario, extras) if scenario.vehicle.vehicle_fmu else extras
 
 
 def _value_element(parent: ET.Element, ns: str, value: Any) -> None:
@@ -109,23 +110,24 @@ def system_structure(scenario: Scenario, infos: Mapping[str, FmuInfo]) -> bytes:
         used |= _component(elements, name, infos[name], values)
     links = ET.SubElement(system, _q(SSD, "Connections"))
     plain = [(*link, 1.0, 0.0) for link in connections(scenario.n_contacts)]
-    for start, start_conn, end, end_conn, factor, offset in foreign.links(scenario) if scenario.vehicle_fmu else plain:
+    pairs = foreign.links(scenario) if scenario.vehicle.vehicle_fmu else plain
+    for start, start_conn, end, end_conn, factor, offset in pairs:
         link = ET.SubElement(links, _q(SSD, "Connection"), startElement=start, startConnector=start_conn,
                              endElement=end, endConnector=end_conn)
         foreign.add_transformation(link, factor, offset, SSC)  # a vehicle FMU's signs and units
     if used:
         units = ET.SubElement(root, _q(SSD, "Units"))
         all_units = {k: v for info in infos.values() for k, v in info.units.items()}
-        factors = foreign.unit_factors(scenario) if scenario.vehicle_fmu else {}
+        factors = foreign.unit_factors(scenario) if scenario.vehicle.vehicle_fmu else {}
         for name in sorted(used):
             unit = ET.SubElement(units, _q(SSC, "Unit"), name=name)
             ET.SubElement(unit, _q(SSC, "BaseUnit"),
                           {**{k: str(e) for k, e in all_units.get(name, {}).items()}, **factors.get(name, {})})
-    experiment = ET.SubElement(root, _q(SSD, "DefaultExperiment"), startTime="0.0", stopTime=repr(scenario.tend))
+    experiment = ET.SubElement(root, _q(SSD, "DefaultExperiment"), startTime="0.0", stopTime=repr(scenario.run.tend))
     osp = ET.SubElement(ET.SubElement(experiment, _q(SSD, "Annotations")), _q(SSC, "Annotation"),
                         type="com.opensimulationplatform")
     ET.SubElement(ET.SubElement(osp, _q(OSP, "Algorithm")), _q(OSP, "FixedStepAlgorithm"),
-                  baseStepSize=repr(scenario.step))
+                  baseStepSize=repr(scenario.run.step))
     annotation = ET.SubElement(ET.SubElement(root, _q(SSD, "Annotations")), _q(SSC, "Annotation"),
                                type=WHEELRAIL)
     keys = ET.SubElement(annotation, _q(WHEELRAIL, "Scenario"))

@@ -57,9 +57,9 @@ def _interface(scenario: Scenario) -> Any:
     """The checked interface of the scenario's vehicle FMU (host.interface)."""
     from ...host.interface import check_vehicle_fmu_interface
 
-    path = Path(scenario.vehicle_fmu)
-    return check_vehicle_fmu_interface(model_description(path), path.name, scenario.vehicle_fmu_spec(),
-                                       scenario.vehicle_fmu_parameters)
+    path = Path(scenario.vehicle.vehicle_fmu)
+    return check_vehicle_fmu_interface(model_description(path), path.name, scenario.vehicle.fmu_spec,
+                                       scenario.vehicle.vehicle_fmu_parameters)
 
 
 def links(scenario: Scenario) -> list[tuple[str, str, str, str, float, float]]:
@@ -82,7 +82,7 @@ def add_transformation(connection: ET.Element, factor: float, offset: float, ssc
 
 def unit_factors(scenario: Scenario) -> dict[str, dict[str, str]]:
     """factor and offset of their FMU's units that have them (for the SSD's unit definitions)."""
-    md = model_description(scenario.vehicle_fmu)
+    md = model_description(scenario.vehicle.vehicle_fmu)
     out = {}
     for unit in md.unitDefinitions:
         b = unit.baseUnit
@@ -95,7 +95,7 @@ def annotation_extras(scenario: Scenario, extras: dict[str, Any]) -> dict[str, A
     """The annotation's keys for a vehicle FMU: its file name instead of its path, and not the
     start values (the component's binding holds them)."""
     out = {k: v for k, v in extras.items() if k not in CARRIED}
-    out["vehicle_fmu"] = Path(scenario.vehicle_fmu).name
+    out["vehicle_fmu"] = Path(scenario.vehicle.vehicle_fmu).name
     return out
 
 

@@ -10,7 +10,6 @@ master on wheelrail's own FMUs.  Anything that cannot be mapped raises a one-lin
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import re
@@ -22,7 +21,7 @@ from typing import Any, Mapping
 
 from ...errors import ScenarioError
 from ...model.fmu_parameters import TRACK, VEHICLE, track_keys, vehicle_keys
-from ...model.scenario import Scenario
+from ...model.scenario import FIELD_NAMES, Scenario
 from ...model.scenario_files import from_dict
 from .format import OSP, SSC, SSD, SSD_NAME, SSV, WHEELRAIL, FmuInfo, connections, read_fmu_info, track_contacts
 from .format import qname as _q
@@ -204,7 +203,7 @@ def _experiment(root: ET.Element) -> dict[str, float]:
 
 def _annotation(root: ET.Element) -> dict[str, Any]:
     """The scenario keys of the wheelrail annotation (JSON values), if there is one."""
-    fields = {f.name for f in dataclasses.fields(Scenario)}
+    fields = set(FIELD_NAMES)
     data: dict[str, Any] = {}
     for ann in root.findall(f"{{{SSD}}}Annotations/{{{SSC}}}Annotation"):
         if ann.get("type") != WHEELRAIL:
