@@ -9,7 +9,6 @@
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import re
@@ -32,7 +31,7 @@ from wheelrail.cosim.master import simulate
 from wheelrail.model.assemble import run_plan
 from wheelrail.run import run_scenario
 from wheelrail.model.assemble import direct_subsystems
-from wheelrail.model.scenario import Scenario
+from wheelrail.model.scenario import FIELD_NAMES, Scenario
 from wheelrail.model.scenario_files import builtin
 
 from conftest import FMI2_ERROR, RESILIENT_WHEEL_TOML
@@ -93,11 +92,11 @@ def test_every_scenario_key_is_a_parameter_with_units(coupled_fmu):
     md = read_model_description(str(coupled_fmu))
     params = {v.name: v for v in md.modelVariables if v.causality == "parameter"}
     s = builtin("paper-fig8c")
-    for f in dataclasses.fields(Scenario):
-        if f.name in FIXED_KEYS:
+    for key in FIELD_NAMES:
+        if key in FIXED_KEYS:
             continue
-        value = getattr(s, f.name)
-        names = [f"{f.name}[{i}]" for i in range(1, len(value) + 1)] if isinstance(value, tuple) else [f.name]
+        value = s.get(key)
+        names = [f"{key}[{i}]" for i in range(1, len(value) + 1)] if isinstance(value, tuple) else [key]
         for name in names:
             assert name in params, name
             var = params[name]
@@ -105,7 +104,7 @@ def test_every_scenario_key_is_a_parameter_with_units(coupled_fmu):
             start = float(var.start) if start is None else start
             expected = value[int(name[name.index("[") + 1:-1]) - 1] if "[" in name else value
             assert start == expected, name
-            if var.type == "Real" and isinstance(expected, float) and f.name not in ("rtol", "omega", "coupling_tol"):
+            if var.type == "Real" and isinstance(expected, float) and key not in ("rtol", "omega", "coupling_tol"):
                 assert var.unit, name  # every physical parameter has a unit (these three are ratios)
     units = {v.name: v.unit for v in md.modelVariables}
     assert (units["E"], units["m[1]"], units["c_vehicle[1]"], units["step"], units["C_H"]) == (
