@@ -59,6 +59,9 @@ class Scenario:
         for key in ("name", "description"):
             if not isinstance(getattr(self, key), str):
                 raise ScenarioError(f"scenario key `{key}` must be a string, got {getattr(self, key)!r}", key=key)
+        for section, cls in SECTIONS.items():
+            if not isinstance(getattr(self, section), cls):  # flat keys go through build()
+                raise TypeError(f"Scenario.{section} must be a {cls.__name__}, got {getattr(self, section)!r}")
         if not self.vehicle.vehicle_fmu and not self.P0 > 0:
             raise ScenarioError(f"the vehicle's total static load P0 must be > 0 N, got {self.P0!r}",
                                 key="vehicle_file" if self.vehicle.vehicle_file else "m")
