@@ -30,10 +30,10 @@ NAMES = ("two-wheel-fig8c-dynamic", "bogie-fig8c-dynamic", "car-fig8c-dynamic")
 
 def reference(s, steps: tuple[float, float]):
     """Richardson of the finite beam at the two steps [s], the scenario's vehicle from rest."""
-    veh = s.vehicle()
+    veh = s.vehicle.linear
     vehicle = MovingVehicle(veh.M, veh.C, veh.K, veh.G, tuple(veh.wheels), tuple(s.trailing))
-    coarse, fine = (reference_run(s.track_params(), s.v, vehicle, s.tend, dt, contact="hertz", C_H=s.C_H,
-                                  irregularity=corrugation(), initial="rest")[0] for dt in steps)
+    coarse, fine = (reference_run(s.track.params, s.track.v, vehicle, s.run.tend, dt, contact="hertz",
+                                  C_H=s.contact.C_H, irregularity=corrugation(), initial="rest")[0] for dt in steps)
     return richardson(coarse, fine)
 
 
@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
         ref = reference(s, tuple(args.reference))
         for h in args.steps:
             dP, dw, wall = errors(s.replace(step=h), ref)
-            mark = " (default)" if h == s.step else ""
+            mark = " (default)" if h == s.run.step else ""
             print(f"| {name} | {h:.3g}{mark} | {dP:.2e} | {dw:.2e} | {wall:.1f} |", flush=True)
     return 0
 

@@ -120,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
                     costs[kind][name] = [a + b for a, b in zip(costs[kind]["Track"], costs[kind]["Vehicle"])]
                 else:
                     costs.setdefault(kind, {})[name] = list(call_us(pair[i], Path(tmp, kind, name), params[name],
-                                                                    inputs[name], s.step, args.calls))
+                                                                    inputs[name], s.run.step, args.calls))
             for j, calls in enumerate(("fmpy", "ctypes")):
                 py, sa = costs["python"][name][j], costs["standalone"][name][j]
                 print(f"{name:8} {calls:6} {py:8.2f} {sa:11.2f} {py / sa:6.1f}", flush=True)
@@ -134,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
                     result = run_scenario(s, backend="fmu", fmus=kind, fmu_dir=pair[0].parent).result
                 best = min(best, result.wall_s)
             walls[kind] = best
-        print(f"\n{args.scenario} through wheelrail's master ({int(round(s.tend / s.step))} steps, "
+        print(f"\n{args.scenario} through wheelrail's master ({int(round(s.run.tend / s.run.step))} steps, "
               f"best of {args.repeat}): python pair {walls['python']:.3f} s, standalone pair "
               f"{walls['standalone']:.3f} s (x{walls['python'] / walls['standalone']:.2f}), "
               f"direct {walls['direct']:.3f} s")

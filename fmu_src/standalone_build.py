@@ -94,8 +94,8 @@ def check_supported(scenario: Scenario) -> None:
         raise StandaloneUnsupported(f"scenario key `{key}` = {value!r} is not yet supported by the standalone FMUs",
                                     key=key)
 
-    if scenario.vehicle_fmu:
-        refuse("vehicle_fmu", scenario.vehicle_fmu)
+    if scenario.vehicle.vehicle_fmu:
+        refuse("vehicle_fmu", scenario.vehicle.vehicle_fmu)
 
 
 @dataclass(frozen=True)
@@ -153,7 +153,7 @@ def vehicle_table(scenario: Scenario, input_mode: InputMode = InputMode.SAMPLE) 
     def kind(name: str) -> str:
         return _TUNABLE if name.startswith(VEHICLE_TUNABLE_PREFIXES) or name in VEHICLE_TUNABLE else _FREE
 
-    spec = scenario.vehicle_spec()
+    spec = scenario.vehicle.spec
     rows = vehicle_variables(scenario.n_masses) if spec is None else linear_vehicle_variables(spec.to_config())
     return _table(rows, vehicle_parameters(scenario, input_mode), kind)
 
@@ -161,7 +161,7 @@ def vehicle_table(scenario: Scenario, input_mode: InputMode = InputMode.SAMPLE) 
 def vehicle_data(scenario: Scenario) -> str:
     """The C of the vehicle: its DOFs and wheels; a vehicle file's M, K, C and loads G (with
     the g they were made with, 0 for explicit loads)."""
-    spec = scenario.vehicle_spec()
+    spec = scenario.vehicle.spec
     n = scenario.n_masses
     out = [f"const int wr_vehicle_n = {n};\n", f"const int wr_vehicle_chain = {int(spec is None)};\n"]
     if spec is None:
@@ -227,12 +227,12 @@ def track_data(scenario: Scenario) -> str:
     out = [f"const int wr_track_n = {n};\n", _c_array("wr_track_trailing", setup.trailing)]
     poles = weights = np.zeros(0, complex)
     src = dst = np.zeros(0, int)
-    if scenario.track_model == TrackModel.DYNAMIC and n == 1:
+    if scenario.track.track_model == TrackModel.DYNAMIC and n == 1:
         fit = response.fit
         poles, weights = fit.poles, fit.mult * fit.residues
         src = dst = np.zeros(poles.size, int)
         A = np.zeros((1, 1))
-    elif scenario.track_model == TrackModel.DYNAMIC:
+    elif scenario.track.track_model == TrackModel.DYNAMIC:
         poles, weights, src, dst = response.poles, response.weights, response.src, response.dst
         A = np.zeros((n, n))
     else:
@@ -252,15 +252,15 @@ def irregularity_data(scenario: Scenario) -> str:
     (z_k, h z'_k: wheelrail.model.irregularities.random_profile), bit for bit the Python's."""
     from track_model import random_irregularity
     from wheelrail.model.irregularities import random_profile
-    from wheelrail.model.profile_file import read_profile_csv
 
     xs = zs = freq = turns = amp = coeffs = z = dz = ()
     start = end = step = 0.0
-    if scenario.irregularity == IrregularityKind.PROFILE:
-        profile = read_profile_csv(scenario.profile_file)
+    if scenario.irregularity.kind == IrregularityKind.PROFILE:
+        profile = scenario.irregularity.profile  # the samples the scenario read
         xs, zs = profile.x, profile.z
-    if scenario.psd:
-        grid = random_profile(scenario.psd, scenario.seed, scenario.lambda_min, scenario.lambda_max)
+    if scenario.irregularity.psd:
+        irr = scenario.irregularity
+        grid = random_profile(irr.psd, irr.seed, irr.lambda_min, irr.lambda_max)
         source = grid.source  # its arrays as they are: the C evaluates the same operations on them
         freq, turns, amp = (getattr(source, name).tolist() for name in ("_freq", "_turns", "_amp"))
         coeffs = random_irregularity._COEFFS
@@ -279,7 +279,7 @@ def irregularity_data(scenario: Scenario) -> str:
 def _alpha0(scenario: Scenario) -> float:
     from track_model.receptance import alpha0
 
-    return alpha0(scenario.track_params(), scenario.v)
+    return alpha0(scenario.track.params, scenario.track.v)
 
 
 # -- modelDescription.xml --------------------------------------------------------------------
@@ -301,8 +301,8 @@ def _model_description(fmu: str, table: Sequence[CVar], scenario: Scenario, sour
     logs = ET.SubElement(root, "LogCategories")
     for name in ("logStatusError", "logAll"):
         ET.SubElement(logs, "Category", name=name)
-    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime=repr(scenario.tend),
-                  stepSize=repr(scenario.step))
+    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime=repr(scenario.run.tend),
+                  stepSize=repr(scenario.run.step))
     variables = ET.SubElement(root, "ModelVariables")
     for vr, row in enumerate(table):
         var = row.var
@@ -395,12 +395,12 @@ def build_standalone_track(scenario: Scenario, dest: str | Path) -> Path:
     """Write the standalone Track.fmu of ``scenario`` (file ``dest``; any scenario, one with
     another tool's vehicle FMU too)."""
     what = "dynamic (pole-residue realisation of the moving Green's function)" \
-        if scenario.track_model == TrackModel.DYNAMIC else "quasi-static (Eq. 5, w0 = alpha(0; v) P)"
+        if scenario.track.track_model == TrackModel.DYNAMIC else "quasi-static (Eq. 5, w0 = alpha(0; v) P)"
     n = scenario.n_contacts
     wheels = "the wheel" if n == 1 else (f"{n} wheels a[i] m behind wheel 1 (fixed at build time), coupled "
                                          "through the rail")
     description = (f"Standalone C Track.fmu (no Python at run time): the rail on a Pasternak-Winkler "
-                   f"foundation under the moving contact force(s) of {wheels}, {what}, v = {scenario.v:g} m/s "
+                   f"foundation under the moving contact force(s) of {wheels}, {what}, v = {scenario.track.v:g} m/s "
                    "fixed at build time, with the corrugation of Eq. 18 and the wheel flats under the wheels. "
                    "Input P [N]; outputs w0, z, u_rail = w0 + z [m] (several contacts: P[i], w0[i], z[i], "
                    "u_rail[i]). input_mode \"sample\" (standard FMI, direct feedthrough) or \"step-end\".")
@@ -411,7 +411,7 @@ def build_standalone_track(scenario: Scenario, dest: str | Path) -> Path:
 def build_standalone_vehicle(scenario: Scenario, dest: str | Path) -> Path:
     """Write the standalone (chain) Vehicle.fmu of ``scenario`` (file ``dest``)."""
     check_supported(scenario)
-    n, spec = scenario.n_masses, scenario.vehicle_spec()
+    n, spec = scenario.n_masses, scenario.vehicle.spec
     what = (f"a chain of {n} masses (mass 1 = wheel); m, k, c, C_H and k_c are tunable" if spec is None else
             f"the vehicle file {spec.name!r} ({n} DOFs, {spec.n_contacts} wheel(s) in contact, its M, K, C "
             "compiled in); C_H and k_c are tunable")
@@ -428,6 +428,6 @@ def build_standalone_fmus(scenario: Scenario, out_dir: str | Path) -> tuple[Path
     Track.fmu alone for a scenario with another tool's vehicle FMU (``vehicle_fmu``)."""
     out = Path(out_dir)
     track = build_standalone_track(scenario, out / "Track.fmu")
-    if scenario.vehicle_fmu:
+    if scenario.vehicle.vehicle_fmu:
         return (track,)
     return track, build_standalone_vehicle(scenario, out / "Vehicle.fmu")

@@ -9,7 +9,6 @@
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import re
@@ -32,7 +31,7 @@ from wheelrail.cosim.master import simulate
 from wheelrail.model.assemble import run_plan
 from wheelrail.run import run_scenario
 from wheelrail.model.assemble import direct_subsystems
-from wheelrail.model.scenario import Scenario
+from wheelrail.model.scenario import FIELD_NAMES, Scenario
 from wheelrail.model.scenario_files import builtin
 
 from conftest import FMI2_ERROR, RESILIENT_WHEEL_TOML
@@ -93,11 +92,11 @@ def test_every_scenario_key_is_a_parameter_with_units(coupled_fmu):
     md = read_model_description(str(coupled_fmu))
     params = {v.name: v for v in md.modelVariables if v.causality == "parameter"}
     s = builtin("paper-fig8c")
-    for f in dataclasses.fields(Scenario):
-        if f.name in FIXED_KEYS:
+    for key in FIELD_NAMES:
+        if key in FIXED_KEYS:
             continue
-        value = getattr(s, f.name)
-        names = [f"{f.name}[{i}]" for i in range(1, len(value) + 1)] if isinstance(value, tuple) else [f.name]
+        value = s.get(key)
+        names = [f"{key}[{i}]" for i in range(1, len(value) + 1)] if isinstance(value, tuple) else [key]
         for name in names:
             assert name in params, name
             var = params[name]
@@ -105,7 +104,7 @@ def test_every_scenario_key_is_a_parameter_with_units(coupled_fmu):
             start = float(var.start) if start is None else start
             expected = value[int(name[name.index("[") + 1:-1]) - 1] if "[" in name else value
             assert start == expected, name
-            if var.type == "Real" and isinstance(expected, float) and f.name not in ("rtol", "omega", "coupling_tol"):
+            if var.type == "Real" and isinstance(expected, float) and key not in ("rtol", "omega", "coupling_tol"):
                 assert var.unit, name  # every physical parameter has a unit (these three are ratios)
     units = {v.name: v.unit for v in md.modelVariables}
     assert (units["E"], units["m[1]"], units["c_vehicle[1]"], units["step"], units["C_H"]) == (
@@ -119,7 +118,7 @@ def test_every_scenario_key_is_a_parameter_with_units(coupled_fmu):
     # no direct feedthrough: F_ext acts through the steps only
     assert all(not u.dependencies for u in md.outputs)
     assert md.coSimulation.canGetAndSetFMUstate
-    assert float(md.defaultExperiment.stepSize) == s.step and float(md.defaultExperiment.stopTime) == s.tend
+    assert float(md.defaultExperiment.stepSize) == s.run.step and float(md.defaultExperiment.stopTime) == s.run.tend
 
 
 def test_nothing_inside_imports_fmpy(coupled_fmu, tmp_path):
@@ -150,12 +149,13 @@ def test_nothing_inside_imports_fmpy(coupled_fmu, tmp_path):
 
 def test_libcosim_runs_paper_fig8c_as_wheelrail_run_does(coupled_fmu):
     s = builtin("paper-fig8c")
-    assert s.coupling == CouplingMode.LOOP_SOLVE.value and s.contact == "hertz" and s.irregularity == "corrugation"
+    assert s.coupling.mode == CouplingMode.LOOP_SOLVE.value and s.contact.law == "hertz"
+    assert s.irregularity.kind == "corrugation"
     direct = run_scenario(s, backend="direct").result
     every = 5  # host step 4e-4 s = 5 internal steps of 8e-5 s
-    cosim = Cosim(every * s.step)
+    cosim = Cosim(every * s.run.step)
     index, refs = cosim.add(coupled_fmu, "wheelrail")
-    n = round(s.tend / cosim.step_size)
+    n = round(s.run.tend / cosim.step_size)
     got = cosim.run(index, refs, ["P", "w0", "z", "u_rail", "w[1]", "w[2]", "w[3]"], n)
     k = np.arange(1, n + 1) * every
     P_scale, w_scale = np.abs(direct.P).max(), np.abs(direct.w).max()
@@ -167,7 +167,7 @@ def test_libcosim_runs_paper_fig8c_as_wheelrail_run_does(coupled_fmu):
     # the stiff Hertz loop over the corrugation: the contact is lost and regained
     assert direct.P.min() == 0.0 and direct.P.max() > 1.4 * s.P0
     stats = cosim.observer.last_integer_values(index, [refs["steps"], refs["iterations_total"]])
-    assert stats == [round(s.tend / s.step), int(direct.iterations[1:].sum())]
+    assert stats == [round(s.run.tend / s.run.step), int(direct.iterations[1:].sum())]
 
 
 def _source_fmu(folder: Path) -> Path:
@@ -204,12 +204,12 @@ def _source_fmu(folder: Path) -> Path:
 def test_libcosim_connects_a_force_source_to_F_ext(coupled_fmu, tmp_path):
     s = builtin("paper-fig8c").replace(tend=0.16)  # before the corrugation: the load's effect alone
     every, A, f = 10, 20e3, 15.0
-    H = every * s.step
+    H = every * s.run.step
     cosim = Cosim(H)
     wr, wr_refs = cosim.add(coupled_fmu, "wheelrail")
     src, src_refs = cosim.add(_source_fmu(tmp_path), "source")
     assert cosim.ex.connect_real_variables(src, src_refs["F"], wr, wr_refs["F_ext"]) == 0  # C status: 0 = ok
-    n = round(s.tend / H)
+    n = round(s.run.tend / H)
     got = cosim.run(wr, wr_refs, ["P", "w[1]", "w[3]", "F_ext"], n)
 
     def held(t: float) -> float:  # the source's value at the start of the host step ending at or after t
@@ -255,7 +255,7 @@ def test_a_whole_multiple_keeps_the_internal_step(coupled_fmu, open_fmu):
     """H = 2 h: exactly the steps of the direct run at the scenario's own step."""
     s = builtin("paper-fig8c").replace(tend=0.008, x_z1=0.0)
     inst = _instance(open_fmu, coupled_fmu, {"x_z1": 0.0})
-    H = 2 * s.step
+    H = 2 * s.run.step
     got = []
     for k in range(50):
         inst.step(k * H, H)

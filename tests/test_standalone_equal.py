@@ -31,7 +31,7 @@ RTOL = 1e-9
 QUICK_TEND, ITERATE_TEND = 0.22, 0.02
 #: Built-ins whose fits cost minutes on an empty cache: in the slow runs only.
 SLOW_BUILTINS = ("car-fig8c-dynamic",)
-BUILTINS = [name for name in builtin_names() if not builtin(name).vehicle_fmu]
+BUILTINS = [name for name in builtin_names() if not builtin(name).vehicle.vehicle_fmu]
 QUICK = [name for name in BUILTINS if name not in SLOW_BUILTINS]
 
 
@@ -66,7 +66,7 @@ def pairs(tmp_path_factory) -> dict[str, Path]:
 
 def _check(name: str, coupling: str, tend: float | None, fmu_dir: Path | None = None) -> None:
     s = builtin(name).replace(coupling=coupling)
-    if tend is not None and tend < s.tend:
+    if tend is not None and tend < s.run.tend:
         s = s.replace(tend=tend)
     ours = run_scenario(s, backend="fmu", fmus="standalone", fmu_dir=fmu_dir).result
     direct = run_scenario(s, backend="direct").result

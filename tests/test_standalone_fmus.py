@@ -293,7 +293,7 @@ def test_vehicle_parameters_are_tunable(built, tmp_path: Path) -> None:
             d.fmu.doStep(k * 8e-5, 8e-5)
         runs.append(d.get("P", "w[1]"))
         _refused(lambda: d.set("m[1]", -1.0), fmi2Error)
-        assert d.get("m[1]") == [change or s.m[0]]  # the old value kept (and the error state)
+        assert d.get("m[1]") == [change or s.vehicle.m[0]]  # the old value kept (and the error state)
         d.fmu.freeInstance()
     assert runs[0] != runs[1] and all(np.isfinite(runs[1]))
 
@@ -307,7 +307,7 @@ def _pair_args(built, folder: Path, n_steps: int, out: Path, scenario: str | Sce
     for name in ("Track", "Vehicle"):
         mds[name] = read_model_description(str(built[name]))
         args += [str(folder / name / "binaries" / "linux64" / f"{name}.so"), mds[name].guid]
-    args += [repr(s.step), str(n_steps), str(out)]
+    args += [repr(s.run.step), str(n_steps), str(out)]
     tv = {v.name: v for v in mds["Track"].modelVariables}
     vv = {v.name: v for v in mds["Vehicle"].modelVariables}
     args += [",".join(str(tv[name].valueReference) for q in ("P", "w0", "u_rail") for name in per_contact(q, n)),
@@ -339,7 +339,7 @@ def test_c_host_runs_the_pair_without_python_and_equals_the_direct_backend(built
         _extract(fmu, folder / name)
     out = tmp_path / "pair.txt"
     s = builtin(SCENARIO)
-    n = int(round(s.tend / s.step))
+    n = int(round(s.run.tend / s.run.step))
     proc = subprocess.run([str(exe), *_pair_args(built, folder, n, out)], capture_output=True, text=True,
                           env=_no_python_env(), timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -366,7 +366,7 @@ def test_c_host_runs_a_several_contact_pair_and_equals_the_direct_backend(built_
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "state round trip ok" in proc.stdout and "done failures=0" in proc.stdout
     rows = np.loadtxt(out)
-    direct = run_scenario(s.replace(tend=MULTI_STEPS * s.step), backend="direct").result
+    direct = run_scenario(s.replace(tend=MULTI_STEPS * s.run.step), backend="direct").result
     assert rows.shape == (direct.t.size, 2 + 3 * s.n_contacts)
     P, w0 = rows[:, 2::3].T, rows[:, 3::3].T  # the result holds one row per contact
     for ours, ref in ((P, direct.P), (w0, direct.w0)):

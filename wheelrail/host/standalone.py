@@ -58,13 +58,13 @@ def standalone_subsystems(scenario: Scenario, fmu_dir: str | Path, build: bool) 
         check_vehicle_interface(vehicle_fmu.md, scenario.n_masses, needs_state, vehicle_params, n)
         check_contact_positions("Track.fmu", track_trailing(track_params), "Vehicle.fmu",
                                 vehicle_offsets(vehicle_fmu.md))
-        track = FMUSubsystem(track_fmu, force_names(n), track_params, "Track", scenario.tend)
+        track = FMUSubsystem(track_fmu, force_names(n), track_params, "Track", scenario.run.tend)
     except BaseException:
         track_fmu.remove()
         vehicle_fmu.remove()
         raise
     try:
-        vehicle = FMUSubsystem(vehicle_fmu, rail_names(n), vehicle_params, "Vehicle", scenario.tend)
+        vehicle = FMUSubsystem(vehicle_fmu, rail_names(n), vehicle_params, "Vehicle", scenario.run.tend)
     except BaseException:
         track.terminate()
         raise
