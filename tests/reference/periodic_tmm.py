@@ -56,13 +56,18 @@ def _field(beam: PeriodicBeam, omega: np.ndarray, length: float) -> np.ndarray:
     return expm(A * length)
 
 
-def point_receptance(beam: PeriodicBeam, omega, s: float) -> np.ndarray:  # noqa: ANN001
-    """w(s)/F per omega [rad/s] for a force F e^{i omega t} at s [m] past a support (0 <= s < d)."""
+def _period(beam: PeriodicBeam, omega, s: float) -> np.ndarray:  # noqa: ANN001
+    """Per omega the state at s + d from the state at s, s in [0, d): field, support at d, field."""
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
     point = np.tile(np.eye(4, dtype=complex), (omega.size, 1, 1))
     point[:, 3, 0] = [beam.support(w) for w in omega]
-    period = _field(beam, omega, s) @ point @ _field(beam, omega, beam.d - s)  # from s round one bay
-    mu, V = np.linalg.eig(period)
+    return _field(beam, omega, s) @ point @ _field(beam, omega, beam.d - s)
+
+
+def point_receptance(beam: PeriodicBeam, omega, s: float) -> np.ndarray:  # noqa: ANN001
+    """w(s)/F per omega [rad/s] for a force F e^{i omega t} at s [m] past a support (0 <= s < d)."""
+    omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    mu, V = np.linalg.eig(_period(beam, omega, s))
     order = np.argsort(np.abs(mu), axis=1)
     V = np.take_along_axis(V, order[:, None, :], axis=2)
     right, left = V[:, :, :2], V[:, :, 2:]  # decaying to the right, to the left
@@ -82,3 +87,22 @@ def pinned_pinned(beam: PeriodicBeam, f_lo: float, f_hi: float) -> float:
         return float(np.linalg.det(F[np.ix_([0, 2], [1, 3])]))
 
     return brentq(det, f_lo, f_hi, xtol=1e-10, rtol=1e-14)
+
+
+def transfer_receptance(beam: PeriodicBeam, omega: float, s: float, dx: float) -> complex:
+    """w(s + dx)/F, dx >= 0 [m], for a force F at s [m] past a support (0 <= s < d): the state
+    just right of the load carried forward through the bays and their supports."""
+    mu, V = np.linalg.eig(_period(beam, omega, s)[0])
+    order = np.argsort(np.abs(mu))
+    right, left = V[:, order[:2]], V[:, order[2:]]
+    jump = np.array([0.0, 0.0, 0.0, -1.0], dtype=complex)
+    y = right @ np.linalg.solve(np.hstack([right, -left]), jump)[:2]
+    point = np.eye(4, dtype=complex)
+    point[3, 0] = beam.support(omega)
+    x, end = s, s + dx
+    while True:
+        support = (math.floor(x / beam.d) + 1) * beam.d  # the next support ahead of x
+        if support > end:
+            return complex((_field(beam, omega, end - x)[0] @ y)[0])
+        y = point @ (_field(beam, omega, support - x)[0] @ y)
+        x = support

@@ -144,14 +144,18 @@ def clamped_compliance(p: DiscreteTrackParams, h: float, x) -> np.ndarray:  # no
     Two exact elements of lengths x and h - x meet at the load; their free node's 2x2 stiffness
     (Przemieniecki's closed form) is inverted."""
     x = np.atleast_1d(np.asarray(x, dtype=float))
-    out = np.zeros_like(x)
-    inside = (x > 1e-9 * h) & (x < (1.0 - 1e-9) * h)  # at a node it is 0 (and 1/x^3 overflows)
-    a, b = x[inside], h - x[inside]
     g = p.EI * p.shear_flexibility
-    phi_a, phi_b = 12.0 * g / a**2, 12.0 * g / b**2
-    ka, kb = p.EI / ((1.0 + phi_a) * a**3), p.EI / ((1.0 + phi_b) * b**3)
+    return np.array([_clamped(p.EI, g, h, float(a)) for a in x.ravel()]).reshape(x.shape)
+
+
+def _clamped(EI: float, g: float, h: float, a: float) -> float:
+    """:func:`clamped_compliance` at one point (scalar arithmetic: it runs every time step)."""
+    b = h - a
+    if not (1e-9 * h < a < (1.0 - 1e-9) * h):  # at a node it is 0 (and 1/a^3 overflows)
+        return 0.0
+    phi_a, phi_b = 12.0 * g / (a * a), 12.0 * g / (b * b)
+    ka, kb = EI / ((1.0 + phi_a) * a**3), EI / ((1.0 + phi_b) * b**3)
     d00 = 12.0 * (ka + kb)
-    d01 = 6.0 * (-ka * a + kb * b)
-    d11 = ka * (4.0 + phi_a) * a**2 + kb * (4.0 + phi_b) * b**2
-    out[inside] = d11 / (d00 * d11 - d01**2)
-    return out
+    d01 = 6.0 * (kb * b - ka * a)
+    d11 = ka * (4.0 + phi_a) * a * a + kb * (4.0 + phi_b) * b * b
+    return d11 / (d00 * d11 - d01 * d01)

@@ -1,0 +1,135 @@
+"""Moving loads on the discrete track (track_model.discrete.moving): the static start, second order
+in the step with a prescribed force and with a Hertzian wheel, the mean contact force, the cost."""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from tests.reference.periodic_tmm import PeriodicBeam, point_receptance, transfer_receptance
+from track_model.discrete.modal import ring_modes
+from track_model.discrete.moving import DiscreteMovingResponse
+from track_model.discrete.params import DiscreteTrackParams
+
+threadpoolctl = pytest.importorskip("threadpoolctl")
+
+P0 = 100e3  # N: the issue's wheel load
+C_H = 98.92e9  # N/m^1.5: the issue's Hertz constant
+M_WHEEL = 600.0  # kg
+UIC60 = DiscreteTrackParams()
+
+
+@pytest.fixture(scope="module")
+def modes():
+    """A light ring for speed: 60 m, 12 elements per bay, modes to 60 kHz."""
+    with threadpoolctl.threadpool_limits(1):
+        return ring_modes(UIC60, 100, 12, 60e3)
+
+
+def test_static_start_against_the_transfer_matrix(modes):
+    """initial() is the static equilibrium: self and cross deflections of two loaded contacts
+    2.5 m apart against the transfer-matrix method (pad in series with ballast)."""
+    p = UIC60
+    beam = PeriodicBeam(p.d, p.EI, p.shear_flexibility, p.rhoA, p.rotary_inertia, p.beta_r, p.support_impedance)
+    for x0 in (0.0, 0.3, 0.4567, -1.0):
+        resp = DiscreteMovingResponse(modes, 50.0, x0, (0.0, 2.5))
+        loads = np.array([P0, 0.6 * P0])
+        w = resp.deflections(resp.initial(loads), loads)
+        s1, s2 = x0 % p.d, (x0 - 2.5) % p.d
+        cross = transfer_receptance(beam, 0.0, s2, 2.5).real  # load at contact 2, seen at contact 1
+        own = [point_receptance(beam, 0.0, si)[0].real for si in (s1, s2)]
+        ref = np.array([own[0] * loads[0] + cross * loads[1], own[1] * loads[1] + cross * loads[0]])
+        assert np.max(np.abs(w / ref - 1.0)) < 1e-4, (x0, w, ref)
+
+
+def _prescribed(modes, h: float, T: float) -> float:
+    """w under a load moving at 50 m/s with P(t) = P0 (1 + 0.2 sin(2 pi 150 t)), at t = T."""
+    resp = DiscreteMovingResponse(modes, 50.0, 0.1)
+    force = lambda t: P0 * (1.0 + 0.2 * math.sin(2.0 * math.pi * 150.0 * t))  # noqa: E731
+    r = resp.initial(force(0.0))
+    n = round(T / h)
+    for k in range(n):
+        r = resp.advance(r, force(k * h), force((k + 1) * h), h)
+    return resp.deflection(r, force(n * h))
+
+
+def test_second_order_prescribed_force(modes):
+    T = 0.004
+    ref = _prescribed(modes, 2.5e-6, T)
+    errors = [abs(_prescribed(modes, h, T) - ref) for h in (4e-5, 2e-5, 1e-5)]
+    order = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all((order > 1.8) & (order < 2.3)), (errors, order)
+
+
+def _wheel_run(resp: DiscreteMovingResponse, h: float, n: int) -> np.ndarray:
+    """A one-DOF wheel (mass M_WHEEL, applied force P0 down; u, w positive down) on Hertz contact,
+    trapezoidal rule for the wheel, the contact force at each step end by Newton on
+    P = C_H max(u - w, 0)^1.5 with u and w affine in it; from static equilibrium."""
+    w_static = resp.deflection(resp.initial(P0), P0)
+    u, vel, P = w_static + (P0 / C_H) ** (2.0 / 3.0), 0.0, P0
+    r = resp.initial(P0)
+    out = np.empty(n)
+    for k in range(n):
+        w0 = resp.deflection(resp.advance(r, P, 0.0, h), 0.0)  # w at the step end for P_end = 0
+        cw = resp.step_compliance(r, h)[0, 0]  # dw/dP_end
+        # wheel: vel1 = vel + h/(2m)(2 P0 - P - P1), u1 = u + h/2 (vel + vel1)
+        u0 = u + h * vel + h * h / (4.0 * M_WHEEL) * (2.0 * P0 - P)
+        cu = -h * h / (4.0 * M_WHEEL)
+        P1 = P
+        for _ in range(50):
+            xi = u0 + cu * P1 - w0 - cw * P1
+            g = C_H * max(xi, 0.0) ** 1.5 - P1
+            dg = 1.5 * C_H * math.sqrt(max(xi, 0.0)) * (cu - cw) - 1.0
+            step = g / dg
+            P1 -= step
+            if abs(step) < 1e-9 * P0:
+                break
+        vel1 = vel + h / (2.0 * M_WHEEL) * (2.0 * P0 - P - P1)
+        u, vel = u + 0.5 * h * (vel + vel1), vel1
+        r = resp.advance(r, P, P1, h)
+        P = P1
+        out[k] = P
+    return out
+
+
+def test_second_order_hertzian_wheel(modes):
+    """P's largest error at t = 1, 2, 3, 4 ms against h = 1.25e-6 s (measured: 2.7, 0.53, 0.13 N)."""
+    resp = DiscreteMovingResponse(modes, 50.0, 0.0)
+    h_ref, T = 1.25e-6, 0.004
+    ref = _wheel_run(resp, h_ref, round(T / h_ref))[round(1e-3 / h_ref) - 1::round(1e-3 / h_ref)]
+    errors = []
+    for h in (4e-5, 2e-5, 1e-5):
+        every = round(1e-3 / h)
+        errors.append(np.max(np.abs(_wheel_run(resp, h, round(T / h))[every - 1::every] - ref)))
+    order = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all((order > 1.8) & (order < 2.5)), (errors, order)
+
+
+def test_mean_contact_force_over_bays(modes):
+    """In the sleeper-passing steady state the wheel's mean acceleration is zero, so P's mean over
+    whole bays is the applied force; P varies over a bay by a few per cent."""
+    v, h = 50.0, 2e-5
+    resp = DiscreteMovingResponse(modes, v, 0.0)
+    P = _wheel_run(resp, h, 10000)  # 0.2 s, 16.7 bays
+    per_bay = round(UIC60.d / (v * h))  # 600 steps
+    last = P[-6 * per_bay:]  # the last six bays
+    assert abs(last.mean() / P0 - 1.0) < 1e-4, last.mean()
+    spread = (last.max() - last.min()) / P0
+    assert 0.005 < spread < 0.2, spread
+
+
+def test_cost_per_step_independent_of_run_length(modes):
+    resp = DiscreteMovingResponse(modes, 50.0, 0.0)
+
+    def per_step(n: int) -> float:
+        r = resp.initial(P0)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            r = resp.advance(r, P0, P0, 2e-5)
+        return (time.perf_counter() - t0) / n, r.size
+
+    (short, size_short), (long_, size_long) = per_step(1000), per_step(2000)
+    assert size_short == size_long == resp.n_states
+    assert 0.6 < long_ / short < 1.6, (short, long_)

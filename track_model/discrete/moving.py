@@ -1,0 +1,153 @@
+"""Moving loads on the discretely supported track, in the fixed frame: constant cost per step, no ends.
+
+The ring's complex modes (:mod:`.modal`) are driven by the contact forces at the moving contact
+points x_i(t) = x0 + v t - a_i (x measured from a sleeper; contact 1 leads, a_i >= 0 behind it):
+
+    y_k' = lambda_k y_k + f_k(t),  f_k = sum_i conj(p_k(x_i)) in_k(s_i) P_i,
+    w(x_i) = (1/N) sum_k weight_k Re(p_k(x_i) out_k(s_i) y_k) + R(s_i) P_i,
+
+s_i the position in its bay, p_k the Bloch phase of its bay, R the residual flexibility of the
+modes left out (quasi-static; its coupling between contacts is left out: it falls off like the
+static field of the waves above f_cut, e^{-k x} with k of order 2 pi/(the element) ~ 500 1/m).
+Over a step f_k is taken linear between its values at the step's ends (the forces linear in time,
+first-order hold; the shapes at the start and end positions) and the modes are advanced exactly
+for it (:func:`track_model.pole_residue.foh_coefficients`): second order, exact for any
+lambda h in the homogeneous part (no numerical damping, so parametric instability is not hidden).
+The cost per step is that of the K modes, whatever the run's length.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..pole_residue import foh_coefficients
+from .cell import _clamped, _coefficients
+from .modal import RingModes
+
+
+@dataclass(frozen=True, eq=False)
+class DiscreteMovingResponse:
+    """Rail deflections under contacts moving at v [m/s] over the ring of :class:`RingModes`.
+
+    x0: contact 1's position at t = 0 [m] past a sleeper (0: above a sleeper, d/2: mid-span);
+    trailing: a_i [m], contact i at x0 + v t - a_i; preload: start from the static equilibrium
+    under the initial forces (else from rest).  State: float64 view of complex [x, y_1..y_K],
+    x the position of contact 1 [m] (never changed in place).
+    """
+
+    modes: RingModes
+    v: float
+    x0: float = 0.0
+    trailing: tuple[float, ...] = (0.0,)
+    preload: bool = True
+    _steps: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.v) and self.v >= 0.0):
+            raise ValueError(f"`v` must be finite and >= 0 m/s, got {self.v!r}")
+        if not math.isfinite(self.x0):
+            raise ValueError(f"`x0` must be a finite position in m, got {self.x0!r}")
+        trailing = tuple(float(a) for a in self.trailing)
+        if not trailing or not all(math.isfinite(a) and a >= 0.0 for a in trailing):
+            raise ValueError(f"`trailing` must be offsets >= 0 m behind contact 1, got {self.trailing!r}")
+        object.__setattr__(self, "trailing", trailing)
+        m = self.modes
+        starts = np.searchsorted(m.bloch, np.arange(m.bloch.max() + 1))  # modes are grouped by q_j
+        if np.any(np.diff(m.bloch) < 0) or starts.size != m.bloch.max() + 1:
+            raise ValueError("`modes` must be grouped by Bloch wavenumber (as ring_modes gives them)")
+        set_ = object.__setattr__
+        set_(self, "_roots", np.exp(2j * math.pi * np.arange(m.n_bays) / m.n_bays))
+        set_(self, "_js", np.arange(m.bloch.max() + 1, dtype=np.int64))
+        set_(self, "_hinv", _coefficients(m.params, m.cell.h))
+        # per element (4, 2K) float64 views of the complex coefficients: N @ them is a real product
+        set_(self, "_inp", np.ascontiguousarray(m.inp).view(np.float64))
+        set_(self, "_out", np.ascontiguousarray(m.out * (m.weight / m.n_bays)).view(np.float64))
+        set_(self, "_shear", m.params.EI * m.params.shear_flexibility)
+        set_(self, "_last", [None])  # the shapes at the last position asked (steps reuse them)
+
+    @property
+    def n_contacts(self) -> int:
+        return len(self.trailing)
+
+    @property
+    def n_states(self) -> int:
+        return 2 * (1 + self.modes.lam.size)
+
+    def _shapes(self, x: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per contact with contact 1 at x [m]: the input conj(p) in_k (n, K), the output
+        (weight/N) p out_k (n, K) and R(s_i) (n,) [m/N]; kept for the last x."""
+        last = self._last[0]
+        if last is not None and last[0] == x:
+            return last[1]
+        m = self.modes
+        d, h, n_el = m.params.d, m.cell.h, m.cell.n_el
+        inp = np.empty((self.n_contacts, m.lam.size), dtype=complex)
+        out = np.empty_like(inp)
+        R = np.empty(self.n_contacts)
+        for i, a in enumerate(self.trailing):
+            X = x - a
+            bay = math.floor(X / d)
+            s = X - bay * d
+            e = min(int(s / h), n_el - 1)
+            xi = s - e * h
+            N = np.array([1.0, xi, xi * xi, xi**3]) @ self._hinv
+            p = self._roots[(self._js * bay) % m.n_bays][m.bloch]  # the Bloch phase of the bay
+            inp[i] = np.conj(p) * (N @ self._inp[e]).view(np.complex128)
+            out[i] = p * (N @ self._out[e]).view(np.complex128)
+            R[i] = N @ m.residual[e] @ N + _clamped(m.params.EI, self._shear, h, xi)
+        self._last[0] = (x, (inp, out, R))
+        return inp, out, R
+
+    def _loads(self, P, name: str = "P") -> np.ndarray:  # noqa: ANN001
+        P = np.atleast_1d(np.asarray(P, dtype=float))
+        if P.shape != (self.n_contacts,) or not np.all(np.isfinite(P)):
+            raise ValueError(f"`{name}` must be {self.n_contacts} finite force(s) in N, got {P!r}")
+        return P
+
+    def initial(self, P) -> np.ndarray:  # noqa: ANN001
+        """The state at t = 0: static equilibrium under P [N] at x0 (preload) or rest."""
+        P = self._loads(P)
+        y = np.zeros(self.modes.lam.size, dtype=complex)
+        if self.preload:
+            inp, _, _ = self._shapes(self.x0)
+            y = -(P @ inp) / self.modes.lam
+        return np.r_[complex(self.x0), y].view(np.float64)
+
+    def deflections(self, r: np.ndarray, P) -> np.ndarray:  # noqa: ANN001
+        """w_i [m] under each contact for state r and the current forces P [N]."""
+        z = r.view(np.complex128)
+        _, out, R = self._shapes(z[0].real)
+        return (out @ z[1:]).real + R * self._loads(P)
+
+    def deflection(self, r: np.ndarray, P) -> float:  # noqa: ANN001
+        """w [m] under contact 1 (the RailResponse protocol, one contact)."""
+        return float(self.deflections(r, P)[0])
+
+    def advance(self, r: np.ndarray, P_start, P_end, h: float) -> np.ndarray:  # noqa: ANN001
+        """The state h [s] later, the forces linear from P_start to P_end [N]."""
+        z = r.view(np.complex128)
+        x = z[0].real
+        E, G0, G1 = foh_coefficients(self.modes.lam, h, self._steps)
+        f0 = self._loads(P_start, "P_start") @ self._shapes(x)[0]
+        x1 = x + self.v * h
+        f1 = self._loads(P_end, "P_end") @ self._shapes(x1)[0]
+        new = np.empty_like(z)
+        new[0] = x1
+        np.multiply(E, z[1:], out=new[1:])
+        new[1:] += G0 * f0
+        new[1:] += G1 * f1
+        return new.view(np.float64)
+
+    def step_compliance(self, r: np.ndarray, h: float) -> np.ndarray:
+        """d w_i(t + h) / d P_end_j [m/N] (n, n) for a step of h [s] from state r: what a contact
+        solve iterates against (w at the step end is affine in P_end)."""
+        G1 = foh_coefficients(self.modes.lam, h, self._steps)[2]
+        inp, out, R = self._shapes(r.view(np.complex128)[0].real + self.v * h)
+        return (out @ (G1[:, None] * inp.T)).real + np.diag(R)
+
+    def bay_positions(self, r: np.ndarray) -> np.ndarray:
+        """Each contact's position in its bay [m], 0 <= s < d (0: above a sleeper)."""
+        X = r.view(np.complex128)[0].real + self._offsets
+        return np.mod(X, self.modes.params.d)
