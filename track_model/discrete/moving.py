@@ -66,6 +66,7 @@ class DiscreteMovingResponse:
         set_(self, "_out", np.ascontiguousarray(m.out * (m.weight / m.n_bays)).view(np.float64))
         set_(self, "_shear", m.params.EI * m.params.shear_flexibility)
         set_(self, "_last", [None])  # the shapes at the last position asked (steps reuse them)
+        set_(self, "_bays", {})  # the Bloch phases of the bays the contacts were last in
 
     @property
     def n_contacts(self) -> int:
@@ -93,18 +94,42 @@ class DiscreteMovingResponse:
             e = min(int(s / h), n_el - 1)
             xi = s - e * h
             N = np.array([1.0, xi, xi * xi, xi**3]) @ self._hinv
-            p = self._roots[(self._js * bay) % m.n_bays][m.bloch]  # the Bloch phase of the bay
-            inp[i] = np.conj(p) * (N @ self._inp[e]).view(np.complex128)
+            p, p_conj = self._phases(bay)
+            inp[i] = p_conj * (N @ self._inp[e]).view(np.complex128)
             out[i] = p * (N @ self._out[e]).view(np.complex128)
             R[i] = N @ m.residual[e] @ N + _clamped(m.params.EI, self._shear, h, xi)
         self._last[0] = (x, (inp, out, R))
         return inp, out, R
 
-    def _loads(self, P, name: str = "P") -> np.ndarray:  # noqa: ANN001
-        P = np.atleast_1d(np.asarray(P, dtype=float))
-        if P.shape != (self.n_contacts,) or not np.all(np.isfinite(P)):
+    def _phases(self, bay: int) -> tuple[np.ndarray, np.ndarray]:
+        """The Bloch phases exp(i q_k m d) of bay m and their conjugates (K,); kept for the
+        last few bays (a contact stays in a bay for many steps)."""
+        cache = self._bays
+        got = cache.get(bay)
+        if got is None:
+            m = self.modes
+            p = self._roots[(self._js * bay) % m.n_bays][m.bloch]
+            if len(cache) >= 2 * self.n_contacts + 2:
+                cache.clear()
+            got = cache[bay] = (p, np.conj(p))
+        return got
+
+    def _loads(self, P, name: str = "P") -> tuple[float, ...]:  # noqa: ANN001
+        """The forces [N] as a tuple of n_contacts finite floats (a float for one contact)."""
+        if self.n_contacts == 1 and isinstance(P, (float, int)) and math.isfinite(P):
+            return (float(P),)  # the common case, without numpy's overhead
+        values = np.atleast_1d(np.asarray(P, dtype=float))
+        if values.shape != (self.n_contacts,) or not np.all(np.isfinite(values)):
             raise ValueError(f"`{name}` must be {self.n_contacts} finite force(s) in N, got {P!r}")
-        return P
+        return tuple(values.tolist())
+
+    @staticmethod
+    def _force(P: tuple[float, ...], inp: np.ndarray) -> np.ndarray:
+        """sum_i P_i in_i (K,): the modes' forcing."""
+        f = P[0] * inp[0]
+        for i in range(1, len(P)):
+            f += P[i] * inp[i]
+        return f
 
     def initial(self, P) -> np.ndarray:  # noqa: ANN001
         """The state at t = 0: static equilibrium under P [N] at x0 (preload) or rest."""
@@ -112,14 +137,14 @@ class DiscreteMovingResponse:
         y = np.zeros(self.modes.lam.size, dtype=complex)
         if self.preload:
             inp, _, _ = self._shapes(self.x0)
-            y = -(P @ inp) / self.modes.lam
+            y = -self._force(P, inp) / self.modes.lam
         return np.r_[complex(self.x0), y].view(np.float64)
 
     def deflections(self, r: np.ndarray, P) -> np.ndarray:  # noqa: ANN001
         """w_i [m] under each contact for state r and the current forces P [N]."""
         z = r.view(np.complex128)
         _, out, R = self._shapes(z[0].real)
-        return (out @ z[1:]).real + R * self._loads(P)
+        return (out @ z[1:]).real + R * np.array(self._loads(P))
 
     def deflection(self, r: np.ndarray, P) -> float:  # noqa: ANN001
         """w [m] under contact 1 (the RailResponse protocol, one contact)."""
@@ -130,14 +155,16 @@ class DiscreteMovingResponse:
         z = r.view(np.complex128)
         x = z[0].real
         E, G0, G1 = foh_coefficients(self.modes.lam, h, self._steps)
-        f0 = self._loads(P_start, "P_start") @ self._shapes(x)[0]
+        f0 = self._force(self._loads(P_start, "P_start"), self._shapes(x)[0])
         x1 = x + self.v * h
-        f1 = self._loads(P_end, "P_end") @ self._shapes(x1)[0]
+        f1 = self._force(self._loads(P_end, "P_end"), self._shapes(x1)[0])
         new = np.empty_like(z)
         new[0] = x1
         np.multiply(E, z[1:], out=new[1:])
-        new[1:] += G0 * f0
-        new[1:] += G1 * f1
+        f0 *= G0
+        f1 *= G1
+        new[1:] += f0
+        new[1:] += f1
         return new.view(np.float64)
 
     def step_compliance(self, r: np.ndarray, h: float) -> np.ndarray:
