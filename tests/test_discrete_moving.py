@@ -133,3 +133,18 @@ def test_cost_per_step_independent_of_run_length(modes):
     (short, size_short), (long_, size_long) = per_step(1000), per_step(2000)
     assert size_short == size_long == resp.n_states
     assert 0.6 < long_ / short < 1.6, (short, long_)
+
+
+def test_no_numerical_damping_on_an_undamped_track():
+    """With beta_r = c_p = c_b = 0 the modes are undamped (Re lambda = 0) and a free step keeps
+    every modal amplitude: nothing would hide a parametric instability (Mathieu zones near
+    2 f0/n = v/d are narrow and grow slowly; the scheme must not close them)."""
+    with threadpoolctl.threadpool_limits(1):
+        modes = ring_modes(DiscreteTrackParams(beta_r=0.0, c_p=0.0, c_b=0.0), 40, 6, 8e3)
+    assert np.max(np.abs(modes.lam.real) / np.abs(modes.lam)) < 1e-9
+    resp = DiscreteMovingResponse(modes, 0.0, 0.3)
+    r = resp.initial(P0)
+    y0 = np.abs(r.view(np.complex128)[1:])
+    for _ in range(200):
+        r = resp.advance(r, 0.0, 0.0, 2e-5)  # released: free vibration
+    assert np.max(np.abs(np.abs(r.view(np.complex128)[1:]) - y0) / y0) < 1e-10
