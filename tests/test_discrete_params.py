@@ -37,3 +37,12 @@ def test_rail_kind_accepts_its_values_only():
     assert DiscreteTrackParams(rail="euler-bernoulli").shear_flexibility == 0.0
     with pytest.raises(ValueError, match="`rail` must be one of"):
         DiscreteTrackParams(rail="rayleigh")
+
+
+def test_ring_sizes_are_checked():
+    from track_model.discrete.cell import bloch_wavenumbers, build_cell
+
+    with pytest.raises(ValueError, match="`n_bays` must be an integer >= 1"):
+        bloch_wavenumbers(DiscreteTrackParams(), 2.5)
+    with pytest.raises(ValueError, match="`n_el` must be an integer >= 1"):
+        build_cell(DiscreteTrackParams(), 0)

@@ -115,6 +115,9 @@ def build_cell(p: DiscreteTrackParams, n_el: int) -> Cell:
 
 def bloch_wavenumbers(p: DiscreteTrackParams, n_bays: int) -> np.ndarray:
     """q_j = 2 pi j/(N d), j = 0..N-1 [rad/m]: the waves that fit a ring of N bays."""
+    if int(n_bays) != n_bays or n_bays < 1:
+        raise ValueError(f"`n_bays` must be an integer >= 1 (bays in the ring), got {n_bays!r}")
+    n_bays = int(n_bays)
     return 2.0 * np.pi * np.arange(n_bays) / (n_bays * p.d)
 
 

@@ -49,7 +49,9 @@ def locate(cell: Cell, s) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
 def half_ring(p: DiscreteTrackParams, n_bays: int) -> tuple[np.ndarray, np.ndarray]:
     """The Bloch wavenumbers q_j, j = 0..N/2, and their weights in the ring's sum: the terms of
     q and -q are equal (D_{-q} = D_q^T, c_{-q} = conj(c_q)), so each inner j counts twice."""
-    q = bloch_wavenumbers(p, n_bays)[: n_bays // 2 + 1]
+    q = bloch_wavenumbers(p, n_bays)
+    n_bays = q.size
+    q = q[: n_bays // 2 + 1]
     weights = np.full(q.size, 2.0)
     weights[0] = 1.0
     if n_bays % 2 == 0:
