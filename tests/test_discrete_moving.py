@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from tests.reference.periodic_tmm import PeriodicBeam, point_receptance, transfer_receptance
+from tests.reference.periodic_tmm import PeriodicBeam, point_receptance, transfer_receptance, transfer_state
 from track_model.discrete.modal import ring_modes
 from track_model.discrete.moving import DiscreteMovingResponse
 from track_model.discrete.params import DiscreteTrackParams
@@ -148,3 +148,41 @@ def test_no_numerical_damping_on_an_undamped_track():
     for _ in range(200):
         r = resp.advance(r, 0.0, 0.0, 2e-5)  # released: free vibration
     assert np.max(np.abs(np.abs(r.view(np.complex128)[1:]) - y0) / y0) < 1e-10
+
+
+def _static_reference(x_load: float, x_obs: np.ndarray) -> np.ndarray:
+    """(w, theta, M, Q) at x_obs >= x_load under P0 at x_load, by the transfer-matrix method."""
+    p = UIC60
+    beam = PeriodicBeam(p.d, p.EI, p.shear_flexibility, p.rhoA, p.rotary_inertia, p.beta_r, p.support_impedance)
+    s = x_load % p.d
+    return np.array([transfer_state(beam, 0.0, s, x - x_load) for x in x_obs]).real * P0
+
+
+def test_gauges_static(modes):
+    """Deflection, moment and pad force at fixed points under a static load at mid-span, against
+    the transfer-matrix method (all the light ring's modes are kept: exact), and the pads
+    together carry the load."""
+    resp = DiscreteMovingResponse(modes, 50.0, 0.3)
+    r = resp.initial(P0)
+    x_obs = np.array([0.3, 0.35, 0.6, 1.0, 1.8, 2.95])
+    w, moment, pad = resp.gauges(r, x_obs)
+    ref = _static_reference(0.3, x_obs)
+    assert np.max(np.abs(w / ref[:, 0] - 1.0)) < 1e-9
+    assert np.max(np.abs(moment - ref[:, 2])) < 1e-9 * np.max(np.abs(ref[:, 2]))
+    sleepers = np.round(x_obs[1:] / UIC60.d) * UIC60.d  # the nearest sleepers, all ahead of the load
+    at_sleepers = _static_reference(0.3, sleepers)[:, 0]
+    assert np.max(np.abs(pad[1:] / (UIC60.support_stiffness * at_sleepers) - 1.0)) < 1e-9
+    all_pads = resp.gauges(r, np.arange(modes.n_bays) * UIC60.d)[2]
+    assert abs(all_pads.sum() / P0 - 1.0) < 1e-9
+
+
+def test_truncated_modes_between_contacts():
+    """With modes left out, their residual is kept for each contact's own deflection only; the
+    cross term 2.5 m away misses the left-out modes' static part (small)."""
+    with threadpoolctl.threadpool_limits(1):
+        truncated = ring_modes(UIC60, 100, 24, 30e3)
+    resp = DiscreteMovingResponse(truncated, 50.0, 0.3, (0.0, 2.5))
+    loads = np.array([P0, 0.0])
+    w = resp.deflections(resp.initial(loads), loads)
+    cross = _static_reference(0.3 - 2.5, np.array([0.3]))[0, 0]  # reciprocity: load at 2, seen at 1
+    assert abs(w[1] / cross - 1.0) < 1e-3, w[1] / cross - 1.0  # measured 3.6e-5 (2342 of 4998 modes kept)

@@ -90,8 +90,14 @@ def pinned_pinned(beam: PeriodicBeam, f_lo: float, f_hi: float) -> float:
 
 
 def transfer_receptance(beam: PeriodicBeam, omega: float, s: float, dx: float) -> complex:
-    """w(s + dx)/F, dx >= 0 [m], for a force F at s [m] past a support (0 <= s < d): the state
-    just right of the load carried forward through the bays and their supports."""
+    """w(s + dx)/F, dx >= 0 [m], for a force F at s [m] past a support (0 <= s < d)."""
+    return complex(transfer_state(beam, omega, s, dx)[0])
+
+
+def transfer_state(beam: PeriodicBeam, omega: float, s: float, dx: float) -> np.ndarray:
+    """The state (w, theta, M, Q) at s + dx, dx >= 0 [m], per unit force at s [m] past a support
+    (0 <= s < d): the state just right of the load carried forward through the bays and their
+    supports (a support at s + dx itself is not yet crossed)."""
     mu, V = np.linalg.eig(_period(beam, omega, s)[0])
     order = np.argsort(np.abs(mu))
     right, left = V[:, order[:2]], V[:, order[2:]]
@@ -102,7 +108,7 @@ def transfer_receptance(beam: PeriodicBeam, omega: float, s: float, dx: float) -
     x, end = s, s + dx
     while True:
         support = (math.floor(x / beam.d) + 1) * beam.d  # the next support ahead of x
-        if support > end:
-            return complex((_field(beam, omega, end - x)[0] @ y)[0])
+        if support >= end:
+            return _field(beam, omega, end - x)[0] @ y
         y = point @ (_field(beam, omega, support - x)[0] @ y)
         x = support

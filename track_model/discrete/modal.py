@@ -32,7 +32,8 @@ DEFAULT_F_CUT = 60e3  # Hz: undamped modes kept up to here, the rest quasi-stati
 class RingModes:
     """The retained modes of a ring of n_bays bays: lam (K,) [1/s], bloch (K,) index j of q_j,
     weight (K,) 1 or 2 (q and -q), out/inp (n_el, 4, K) per element the output and input
-    coefficients on the shape functions, residual (n_el, 4, 4) [m/N]."""
+    coefficients on the shape functions (out: the mode's element DOFs w, theta at both nodes),
+    residual (n_el, 4, 4) [m/N], sleeper (K,)."""
 
     cell: Cell
     n_bays: int
@@ -42,6 +43,7 @@ class RingModes:
     out: np.ndarray
     inp: np.ndarray
     residual: np.ndarray
+    sleeper: np.ndarray  # (K,) the sleeper's displacement in each mode (its bay's phase 1)
 
     @property
     def params(self) -> DiscreteTrackParams:
@@ -96,7 +98,7 @@ def ring_modes(p: DiscreteTrackParams, n_bays: int = DEFAULT_N_BAYS, n_el: int =
     q, wts = half_ring(p, n_bays)
     K, C, M = bloch_matrices(cell, q)
     dofs, wrapped = cell.element_dofs()
-    lams, blochs, weights, outs, inps = [], [], [], [], []
+    lams, blochs, weights, outs, inps, sleepers = [], [], [], [], [], []
     for j in range(q.size):
         lam, X, G = _bloch_modes(K[j], C[j], M[j], f_cut)
         keep = np.ones(lam.size, dtype=bool)
@@ -104,13 +106,15 @@ def ring_modes(p: DiscreteTrackParams, n_bays: int = DEFAULT_N_BAYS, n_el: int =
         outs.append(t[:, :, None] * X[dofs][:, :, keep])
         inps.append(np.conj(t)[:, :, None] * G.T[dofs][:, :, keep])
         lams.append(lam[keep])
+        sleepers.append(X[-1, keep])
         blochs.append(np.full(keep.sum(), j))
         weights.append(np.full(keep.sum(), wts[j]))
     lam, weight = np.concatenate(lams), np.concatenate(weights)
     out, inp = np.concatenate(outs, axis=2), np.concatenate(inps, axis=2)
     kept = np.einsum("k,eak,ebk->eab", weight / -lam, out, inp).real / n_bays
     residual = flexibility_blocks(cell, n_bays) - kept
-    return RingModes(cell, int(n_bays), lam, np.concatenate(blochs), weight, out, inp, residual)
+    return RingModes(cell, int(n_bays), lam, np.concatenate(blochs), weight, out, inp, residual,
+                     np.concatenate(sleepers))
 
 
 def receptance(p: DiscreteTrackParams, f, s, n_bays: int = DEFAULT_N_BAYS,  # noqa: ANN001

@@ -174,6 +174,31 @@ class DiscreteMovingResponse:
         inp, out, R = self._shapes(r.view(np.complex128)[0].real + self.v * h)
         return (out @ (G1[:, None] * inp.T)).real + np.diag(R)
 
+    def gauges(self, r: np.ndarray, x_obs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # noqa: ANN001
+        """At fixed positions x_obs [m] (from the sleeper at x = 0): the rail deflection [m], the
+        bending moment EI theta' [N m] and the force through the pad of the nearest sleeper
+        (positive in compression) [N], from the retained modes.  The residual flexibility is
+        left out: it matters only within about an element of a contact."""
+        m = self.modes
+        d, h, n_el = m.params.d, m.cell.h, m.cell.n_el
+        z = r.view(np.complex128)[1:] * (m.weight / m.n_bays)
+        x_obs = np.atleast_1d(np.asarray(x_obs, dtype=float))
+        curvature = np.array([0.0, 0.0, 2.0, 0.0])
+        w, moment, pad = (np.empty(x_obs.size) for _ in range(3))
+        pad_modal = (m.params.k_p + m.params.c_p * m.lam) * (m.out[0, 0] - m.sleeper)
+        for i, x in enumerate(x_obs):
+            bay = math.floor(x / d)
+            s = x - bay * d
+            e = min(int(s / h), n_el - 1)
+            xi = s - e * h
+            coef = self._phases(bay)[0] * z
+            w[i] = (np.array([1.0, xi, xi * xi, xi**3]) @ self._hinv @ m.out[e] @ coef).real
+            curvature[3] = 6.0 * xi
+            moment[i] = m.params.EI * (curvature @ self._hinv @ m.out[e] @ coef).real
+            nearest = round(x / d)
+            pad[i] = (pad_modal @ (self._phases(nearest)[0] * z)).real
+        return w, moment, pad
+
     def bay_positions(self, r: np.ndarray) -> np.ndarray:
         """Each contact's position in its bay [m], 0 <= s < d (0: above a sleeper)."""
         X = r.view(np.complex128)[0].real + self._offsets
