@@ -46,7 +46,8 @@ def main(speeds: list[float]) -> None:
         print(f"v = {v} m/s ({time.perf_counter() - t0:.0f} s)")
         for key in a:
             scale = P0 if key in ("mean", "max", "min") else b[key]
-            print(f"  {key:11s} model {a[key]:12.3f} N  FE {b[key]:12.3f} N  difference {(a[key] - b[key]) / scale:+.2e}"
+            diff = (a[key] - b[key]) / scale
+            print(f"  {key:11s} model {a[key]:12.3f} N  FE {b[key]:12.3f} N  difference {diff:+.2e}"
                   f" of {'P' if scale == P0 else 'FE'}")
 
 

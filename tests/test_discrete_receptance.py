@@ -57,7 +57,8 @@ def test_pinned_pinned_timoshenko_against_euler_bernoulli():
 def test_static_compliance_at_every_s(p):
     s = np.r_[np.linspace(0.0, p.d, 25), -0.1234, 0.6 * 7 + 0.0517]  # off the grid, other bays
     ref = np.array([point_receptance(_beam(p), 0.0, si % p.d)[0].real for si in s])
-    k_inv = static_compliance(p, s)
+    with threadpoolctl.threadpool_limits(1):
+        k_inv = static_compliance(p, s)
     assert np.max(np.abs(k_inv / ref - 1.0)) < 1e-4
     variation = k_inv.max() / k_inv.min() - 1.0  # the stiffness varies within a bay by ~3 % (Timoshenko)
     assert (0.02 < variation < 0.04) if p.timoshenko else (variation < 0.01)
@@ -75,7 +76,7 @@ def _peak(f: np.ndarray, a: np.ndarray, lo: float, hi: float, minimum: bool = Fa
     A = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / den
     B = (x2 * x2 * (y0 - y1) + x1 * x1 * (y2 - y0) + x0 * x0 * (y1 - y2)) / den
     xv = -B / (2 * A)
-    return xv, math.exp(y1 + A * (xv - x1) ** 2 + B * (xv - x1) + 2 * A * x1 * (xv - x1) - A * (xv - x1) ** 2 * 0)
+    return xv, math.exp(y1 + A * (xv * xv - x1 * x1) + B * (xv - x1))  # the parabola A x^2 + B x + c at xv
 
 
 def test_receptance_features(case):
@@ -101,5 +102,6 @@ def test_receptance_whole_curve(case):
     near_anti = np.any(np.abs(f[:, None] / anti[None, :] - 1.0) <= 0.03, axis=1)
     near_pp = np.abs(f - f_pp) <= 20.0
     for col in range(2):
-        assert np.max(err[~near_anti & ~near_pp, col]) < 0.01, (col, f[np.argmax(np.where(near_anti | near_pp, 0, err[:, col]))])
+        worst = f[np.argmax(np.where(near_anti | near_pp, 0.0, err[:, col]))]
+        assert np.max(err[~near_anti & ~near_pp, col]) < 0.01, (col, worst)
         assert np.max(err[~near_anti & near_pp, col]) < 0.05

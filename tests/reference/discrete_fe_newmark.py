@@ -88,21 +88,27 @@ class FEWheelTrack:
         rows, cols, kv, mv = [], [], [], []
         for e in range(n_nodes - 1):
             idx = np.arange(2 * e, 2 * e + 4)
-            rows.append(np.repeat(idx, 4)); cols.append(np.tile(idx, 4))
-            kv.append(Ke.ravel()); mv.append(Me.ravel())
+            rows.append(np.repeat(idx, 4))
+            cols.append(np.tile(idx, 4))
+            kv.append(Ke.ravel())
+            mv.append(Me.ravel())
         r, c = np.concatenate(rows), np.concatenate(cols)
         Kr = sp.coo_matrix((np.concatenate(kv), (r, c)), shape=(n, n)).tocsc()
         M = sp.coo_matrix((np.concatenate(mv), (r, c)), shape=(n, n)).tocsc()
-        S = sp.lil_matrix((n, n)); D = sp.lil_matrix((n, n)); Ms = sp.lil_matrix((n, n))
+        S, D, Ms = sp.lil_matrix((n, n)), sp.lil_matrix((n, n)), sp.lil_matrix((n, n))
         for j in range(t.n_bays + 1):
             w, z = 2 * j * t.n_el, self.n_rail + j
             for (a, b, sgn) in ((w, w, 1), (z, z, 1), (w, z, -1), (z, w, -1)):
-                S[a, b] += sgn * t.k_p; D[a, b] += sgn * t.c_p
-            S[z, z] += t.k_b; D[z, z] += t.c_b; Ms[z, z] += t.m_s
+                S[a, b] += sgn * t.k_p
+                D[a, b] += sgn * t.c_p
+            S[z, z] += t.k_b
+            D[z, z] += t.c_b
+            Ms[z, z] += t.m_s
         x_nodes = np.arange(n_nodes) * L
         depth = np.maximum(np.maximum(t.absorb - x_nodes, x_nodes - (x_nodes[-1] - t.absorb)), 0.0) / t.absorb
         A = sp.lil_matrix((n, n))
-        A.setdiag(np.r_[np.repeat(t.c_abs * L * depth**2, 2) * np.tile([1.0, 0.0], n_nodes), np.zeros(t.n_bays + 1)])
+        dashpots = np.repeat(t.c_abs * L * depth**2, 2) * np.tile([1.0, 0.0], n_nodes)  # on w, not theta
+        A.setdiag(np.r_[dashpots, np.zeros(t.n_bays + 1)])
         self.K = (Kr + S.tocsc()).tocsc()
         self.C = (t.beta * Kr + D.tocsc() + A.tocsc()).tocsc()
         self.M = (M + Ms.tocsc()).tocsc()
@@ -130,7 +136,8 @@ class FEWheelTrack:
         """P [N] at each step end for the wheel from x_start [m] (static equilibrium there)."""
         h, n = self.h, self.K.shape[0]
         idx, N, g = self.load(x_start)
-        f = np.zeros(n); f[idx] = N * F
+        f = np.zeros(n)
+        f[idx] = N * F
         u = self.lu_static.solve(f)
         vel, acc = np.zeros(n), np.zeros(n)
         P = F

@@ -3,9 +3,10 @@
 Per Bloch wavenumber q_j (j = 0..N/2; the modes of -q are the conjugates of those of q) the
 bay's Hermitian M_j, C_j, K_j (:mod:`.cell`) have undamped modes; on those up to f_cut the
 damped first-order system is diagonalised by its right and left eigenvectors (the damping is
-not proportional: Kelvin–Voigt rail, pad and ballast dampers).  A mode k has eigenvalue lambda_k and, for a point load at x = m d + s, the input
-in_k(s) conj(p) and the output out_k(s) p with the Bloch phase p = exp(i q_j m d); both are
-d-periodic in s given per element by 4 coefficients on the element's shape functions:
+not proportional: Kelvin–Voigt rail, pad and ballast dampers).  A mode k has eigenvalue
+lambda_k and, for a point load at x = m d + s, the input in_k(s) conj(p) and the output
+out_k(s) p with the Bloch phase p = exp(i q_j m d); both are d-periodic in s, given per
+element by 4 coefficients on the element's shape functions:
 
     y_k' = lambda_k y_k + conj(p) in_k(s) P,   w(x) = (1/N) sum_k weight_k Re(p out_k(s) y_k).
 
@@ -25,7 +26,9 @@ from .cell import Cell, bloch_matrices, build_cell, clamped_compliance, shape_fu
 from .frequency import DEFAULT_N_BAYS, DEFAULT_N_EL, flexibility_blocks, half_ring, locate
 from .params import DiscreteTrackParams
 
-DEFAULT_F_CUT = 60e3  # Hz: undamped modes kept up to here, the rest quasi-static (1.4e-5 from all, tests/test_discrete_convergence.py)
+# Hz: undamped modes kept up to here, the rest quasi-static; 1.4e-5 from all modes in
+# alpha(f; s) to 3 kHz (tests/test_discrete_convergence.py)
+DEFAULT_F_CUT = 60e3
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,14 +104,13 @@ def ring_modes(p: DiscreteTrackParams, n_bays: int = DEFAULT_N_BAYS, n_el: int =
     lams, blochs, weights, outs, inps, sleepers = [], [], [], [], [], []
     for j in range(q.size):
         lam, X, G = _bloch_modes(K[j], C[j], M[j], f_cut)
-        keep = np.ones(lam.size, dtype=bool)
         t = np.where(wrapped, np.exp(1j * q[j] * p.d), 1.0)  # (n_el, 4)
-        outs.append(t[:, :, None] * X[dofs][:, :, keep])
-        inps.append(np.conj(t)[:, :, None] * G.T[dofs][:, :, keep])
-        lams.append(lam[keep])
-        sleepers.append(X[-1, keep])
-        blochs.append(np.full(keep.sum(), j))
-        weights.append(np.full(keep.sum(), wts[j]))
+        outs.append(t[:, :, None] * X[dofs])
+        inps.append(np.conj(t)[:, :, None] * G.T[dofs])
+        lams.append(lam)
+        sleepers.append(X[-1])
+        blochs.append(np.full(lam.size, j))
+        weights.append(np.full(lam.size, wts[j]))
     lam, weight = np.concatenate(lams), np.concatenate(weights)
     out, inp = np.concatenate(outs, axis=2), np.concatenate(inps, axis=2)
     kept = np.einsum("k,eak,ebk->eab", weight / -lam, out, inp).real / n_bays

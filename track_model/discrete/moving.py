@@ -7,8 +7,8 @@ points x_i(t) = x0 + v t - a_i (x measured from a sleeper; contact 1 leads, a_i 
     w(x_i) = (1/N) sum_k weight_k Re(p_k(x_i) out_k(s_i) y_k) + R(s_i) P_i,
 
 s_i the position in its bay, p_k the Bloch phase of its bay, R the residual flexibility of the
-modes left out (quasi-static; its coupling between contacts is left out: it falls off like the
-static field of the waves above f_cut, e^{-k x} with k of order 2 pi/(the element) ~ 500 1/m).
+modes left out (quasi-static).  R's coupling between contacts is left out: 6e-5 of the cross
+deflection 2.5 m apart at the defaults (docs/discrete-track.md).
 Over a step f_k is taken linear between its values at the step's ends (the forces linear in time,
 first-order hold; the shapes at the start and end positions) and the modes are advanced exactly
 for it (:func:`track_model.pole_residue.foh_coefficients`): second order, exact for any
@@ -54,9 +54,6 @@ class DiscreteMovingResponse:
             raise ValueError(f"`trailing` must be offsets >= 0 m behind contact 1, got {self.trailing!r}")
         object.__setattr__(self, "trailing", trailing)
         m = self.modes
-        starts = np.searchsorted(m.bloch, np.arange(m.bloch.max() + 1))  # modes are grouped by q_j
-        if np.any(np.diff(m.bloch) < 0) or starts.size != m.bloch.max() + 1:
-            raise ValueError("`modes` must be grouped by Bloch wavenumber (as ring_modes gives them)")
         set_ = object.__setattr__
         set_(self, "_roots", np.exp(2j * math.pi * np.arange(m.n_bays) / m.n_bays))
         set_(self, "_js", np.arange(m.bloch.max() + 1, dtype=np.int64))
