@@ -11,6 +11,7 @@ the four-axle car (its far offsets' fits take minutes on an empty cache).
 """
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -176,3 +177,26 @@ def test_run_command_with_standalone_fmus(tmp_path: Path) -> None:
     proc = _cli("run", "paper-fig5", "--fmus", "standalone", "--tend", "0.004", "--no-plot", "--out", str(tmp_path))
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "summary.json").is_file()
+
+
+def test_scenario_key_fmus_chooses_the_standalone_pair(tmp_path: Path) -> None:
+    """`fmus = "standalone"` in a scenario file runs the C pair as `--fmus standalone` does (the same
+    numbers, bit for bit: the same pair and master), `--fmus python` overrides it, and the key is
+    checked against the backend with a one-line error (exit 2)."""
+    scenario = tmp_path / "c.toml"
+    scenario.write_text('scenario = "paper-fig7c"\nfmus = "standalone"\ntend = 0.02\n')
+    by_key = _cli("run", str(scenario), "--out", str(tmp_path / "key"), "--no-plot")
+    assert by_key.returncode == 0, by_key.stderr
+    direct = run_scenario(builtin("paper-fig7c").replace(tend=0.02), backend="fmu", fmus="standalone").result
+    rows = np.loadtxt(tmp_path / "key" / "timeseries.csv", delimiter=",", skiprows=1)
+    header = (tmp_path / "key" / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert np.array_equal(rows[:, header.index("P")], direct.P[0])
+    summary = json.loads((tmp_path / "key" / "summary.json").read_text())
+    assert summary["scenario"]["fmus"] == "standalone"
+    python = _cli("run", str(scenario), "--fmus", "python", "--out", str(tmp_path / "py"), "--no-plot")
+    assert python.returncode == 0, python.stderr
+    assert json.loads((tmp_path / "py" / "summary.json").read_text())["scenario"]["fmus"] == "python"
+    bad = _cli("run", str(scenario), "--backend", "direct", "--out", str(tmp_path / "bad"))
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr
+    assert bad.stderr.strip().splitlines() == [
+        "wheelrail: error: scenario key `fmus` = \"standalone\" runs the fmu backend only, not backend = 'direct'"]

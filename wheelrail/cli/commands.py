@@ -49,8 +49,8 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
     r.add_argument("--tend", type=positive_float("--tend"), default=None, help="end time [s]")
     r.add_argument("--fmu-dir", default=None,
                    help="folder holding Track.fmu and Vehicle.fmu (checked against the scenario)")
-    r.add_argument("--fmus", choices=[k.value for k in FmuKind], default=FmuKind.PYTHON.value,
-                   help="the kind of FMU of the fmu backend (default: python)")
+    r.add_argument("--fmus", choices=[k.value for k in FmuKind], default=None,
+                   help="the kind of FMU of the fmu backend (default: the scenario's `fmus`, python)")
     r.add_argument("--no-plot", action="store_true", help="skip plot.png")
     return {"build": _cmd_build, "list": _cmd_list, "run": _cmd_run}
 
@@ -112,7 +112,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     changes = {
         k: v
-        for k, v in (("backend", args.backend), ("coupling", args.coupling), ("step", args.step), ("tend", args.tend))
+        for k, v in (("backend", args.backend), ("coupling", args.coupling), ("step", args.step), ("tend", args.tend),
+                     ("fmus", args.fmus))
         if v is not None
     }
     if changes:
@@ -121,7 +122,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     resolved = time.perf_counter()
     n_steps = step_count(0.0, scenario.run.tend, scenario.run.step)
     with progress_bar(n_steps, scenario.name) as bar:
-        run = run_scenario(scenario, fmu_dir=args.fmu_dir, progress=bar, fmus=args.fmus)
+        run = run_scenario(scenario, fmu_dir=args.fmu_dir, progress=bar)
     ran = time.perf_counter()
     wall = run.result.wall_s
     timings = {"resolve_s": resolved - started, "setup_s": ran - resolved - wall, "simulate_s": wall}

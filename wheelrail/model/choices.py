@@ -65,4 +65,5 @@ FIELD_CHOICES: dict[str, type[Enum]] = {
     "update": UpdateKind,
     "on_nonconvergence": OnNonConvergence,
     "backend": Backend,
+    "fmus": FmuKind,
 }

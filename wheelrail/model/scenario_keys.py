@@ -47,6 +47,7 @@ KEYS: dict[str, tuple[str, str]] = {
     **{key: (COUPLING, key) for key in ("ordering", "update", "rtol", "atol_P", "atol_u", "max_iterations", "omega",
                                         "reuse", "extrapolation", "on_nonconvergence", "bracket")},
     "backend": (RUN, "backend"),
+    "fmus": (RUN, "fmus"),  # the fmu backend's kind of FMU: python | standalone (C)
 }
 #: Every flat scenario key: the scenario's own two, then :data:`KEYS`.
 FIELD_NAMES: tuple[str, ...] = ("name", "description", *KEYS)

@@ -28,7 +28,7 @@ from vehicle_model.params import ChainParams, ContactLaw, ContactParams, Gravity
 
 from ..cosim.coupling.config import CouplingConfig, CouplingMode, OnNonConvergence, Ordering, UpdateKind
 from ..errors import ScenarioError
-from .choices import Backend, IrregularityKind, TrackModel
+from .choices import Backend, FmuKind, IrregularityKind, TrackModel
 from .irregularities import random_profile, wheel_flats
 from .scenario_keys import CONTACT, COUPLING, IRREGULARITY, RUN, TRACK, VEHICLE, checked, section_keys, typed
 from .vehicle_file import VehicleSpec
@@ -273,8 +273,12 @@ class RunSection(_Section):
     step: float = 8e-5  # [s]: 0.6 s in 7500 steps; meets 1e-3 on all six built-ins (docs/accuracy.md)
     tend: float = 0.6
     backend: Backend = Backend.FMU
+    fmus: FmuKind = FmuKind.PYTHON  # the fmu backend's FMUs: pythonfmu's, or the standalone C ones
 
     def _check(self) -> None:
+        if self.fmus is FmuKind.STANDALONE and self.backend is not Backend.FMU:
+            raise ScenarioError(f'scenario key `fmus` = "standalone" runs the fmu backend only, not '
+                                f'backend = {self.backend.value!r}', key="fmus")
         if any(not math.isfinite(x) for x in self.x_obs):
             raise ScenarioError(f"scenario key `x_obs` must hold finite track positions in m, got {list(self.x_obs)}",
                                 key="x_obs")

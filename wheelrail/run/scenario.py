@@ -123,16 +123,17 @@ def run_scenario(
     backend: str | Backend | None = None,
     fmu_dir: str | Path | None = None,
     progress: Callable[[int], None] | None = None,
-    fmus: str | FmuKind = FmuKind.PYTHON,
+    fmus: str | FmuKind | None = None,
 ) -> RunOutput:
     """Run ``scenario`` with the given backend ("fmu", "direct" or "batch"; default: the scenario's);
-    the fmu backend runs the Python FMUs or, with ``fmus="standalone"``, the C ones.
+    the fmu backend runs the Python FMUs or, with ``fmus="standalone"``, the C ones (default: the
+    scenario's key `fmus`).
 
     The Scenario is the one validation boundary: everything below takes its (validated, cached)
     physics objects as they are."""
     try:
         backend = parse_choice(Backend, "backend", backend or scenario.run.backend)
-        fmus = parse_choice(FmuKind, "fmus", fmus)
+        fmus = parse_choice(FmuKind, "fmus", fmus or scenario.run.fmus)
     except ValueError as exc:
         raise ScenarioError(str(exc), key="fmus" if "fmus" in str(exc) else "backend") from None
     if fmus is FmuKind.STANDALONE and backend is not Backend.FMU:
