@@ -26,6 +26,15 @@ def fmu_subsystems(
     for ``scenario`` (in initialisation mode).  Each FMU is extracted once and its
     modelDescription read once (:class:`~wheelrail.host.fmpy_subsystem.ExtractedFMU`)."""
     track_path, vehicle_path = ensure_fmus(scenario, fmu_dir)
+    return open_pair(scenario, track_path, vehicle_path, input_mode)
+
+
+def open_pair(scenario: Scenario, track_path: Path, vehicle_path: Path,
+              input_mode: InputMode) -> tuple[FMUSubsystem, FMUSubsystem]:
+    """Track.fmu and Vehicle.fmu (either kind, their build records already checked): each
+    extracted once, their interfaces checked against the scenario's parameters, contacts and
+    wheel positions, then instantiated and parameterised (in initialisation mode); nothing is
+    left extracted or instantiated when a check or an instantiation fails."""
     needs_state = input_mode is InputMode.STEP_END  # the step iteration rolls back
     track_params, vehicle_params = track_parameters(scenario, input_mode), vehicle_parameters(scenario, input_mode)
     n = scenario.n_contacts

@@ -14,18 +14,14 @@ from pathlib import Path
 
 from fmu_src.standalone_build import build_standalone_fmus, check_supported
 
-from ..cosim.component import InputMode
-from ..cosim.interface import force_names, rail_names
 from ..errors import ScenarioError
 from ..model.assemble import input_mode_for
 from ..model.build_record import BuildRecord
 from ..model.choices import FmuKind
-from ..model.fmu_parameters import track_parameters, track_trailing, vehicle_parameters
 from ..model.scenario import Scenario
-from .fmpy_subsystem import ExtractedFMU, FMUSubsystem
-from .interface import (
-    check_build, check_contact_positions, check_track_interface, check_vehicle_interface, vehicle_offsets,
-)
+from .fmpy_subsystem import FMUSubsystem
+from .interface import check_build
+from .run import open_pair
 
 
 def standalone_subsystems(scenario: Scenario, fmu_dir: str | Path, build: bool) -> tuple[FMUSubsystem, FMUSubsystem]:
@@ -43,29 +39,4 @@ def standalone_subsystems(scenario: Scenario, fmu_dir: str | Path, build: bool) 
         if not Path(fmu_dir, name).is_file():
             raise ScenarioError(f"--fmu-dir {str(fmu_dir)!r} holds no {name}")
         check_build(Path(fmu_dir, name), wanted)
-    input_mode = input_mode_for(scenario)
-    needs_state = input_mode is InputMode.STEP_END  # the step iteration rolls back
-    track_params, vehicle_params = track_parameters(scenario, input_mode), vehicle_parameters(scenario, input_mode)
-    n = scenario.n_contacts
-    track_fmu = ExtractedFMU.open(Path(fmu_dir, "Track.fmu"))
-    try:
-        vehicle_fmu = ExtractedFMU.open(Path(fmu_dir, "Vehicle.fmu"))
-    except BaseException:
-        track_fmu.remove()
-        raise
-    try:
-        check_track_interface(track_fmu.md, needs_state, track_params, n)
-        check_vehicle_interface(vehicle_fmu.md, scenario.n_masses, needs_state, vehicle_params, n)
-        check_contact_positions("Track.fmu", track_trailing(track_params), "Vehicle.fmu",
-                                vehicle_offsets(vehicle_fmu.md))
-        track = FMUSubsystem(track_fmu, force_names(n), track_params, "Track", scenario.run.tend)
-    except BaseException:
-        track_fmu.remove()
-        vehicle_fmu.remove()
-        raise
-    try:
-        vehicle = FMUSubsystem(vehicle_fmu, rail_names(n), vehicle_params, "Vehicle", scenario.run.tend)
-    except BaseException:
-        track.terminate()
-        raise
-    return track, vehicle
+    return open_pair(scenario, Path(fmu_dir, "Track.fmu"), Path(fmu_dir, "Vehicle.fmu"), input_mode_for(scenario))
