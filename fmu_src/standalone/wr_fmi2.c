@@ -1,6 +1,6 @@
 /*
  * The FMI 2.0 co-simulation layer of wheelrail's standalone FMUs, around one model
- * (wr_model: initial / advance / outputs of a flat state of doubles).
+ * (wr_fmu_model: initial / advance / outputs of a flat state of doubles).
  *
  * Input semantics (parameter input_mode), as wheelrail.cosim.component.SampledComponent:
  *   "sample" (standard FMI): the input set at communication point t is the value at t; the
@@ -23,11 +23,13 @@
 
 #include "wr_instance.h"
 
-int wr_index(const char *name) {
-    for (int i = 0; i < wr_n_vars; i++)
-        if (strcmp(wr_vars[i].name, name) == 0) return i;
+int wr_index_in(const WrVar *vars, int n, const char *name) {
+    for (int i = 0; i < n; i++)
+        if (strcmp(vars[i].name, name) == 0) return i;
     return -1;
 }
+
+int wr_index(const char *name) { return wr_index_in(wr_vars, wr_n_vars, name); }
 
 /* -- logging ------------------------------------------------------------------------ */
 void wr_say(Instance *in, fmi2Status status, const char *fmt, ...) {
@@ -76,18 +78,20 @@ static const double *current(Instance *in, int *code) {
     if (!h->has_pending) {
         input_values(in, u);
         if (!h->has_accepted)
-            *code = wr_model.initial(&m, u, in->pending, in->msg);
+            *code = wr_fmu_model->initial(&m, u, in->pending, in->msg);
         else
-            *code = wr_model.advance(&m, in->accepted, u, h->step_t_end, h->step_h, in->pending, in->msg);
+            *code = wr_fmu_model->advance(&m, in->accepted, u, h->step_t_end, h->step_h, in->pending, in->msg);
         if (*code != WR_OK) return NULL;
         h->has_pending = 1;
     }
     return in->pending;
 }
 
+/* Without an input_mode parameter (WheelRail.fmu) "step-end": F_ext set before doStep(t, H)
+ * is held over the step, and outputs change only in doStep. */
 static int read_mode(Instance *in) {
     int i = wr_index("input_mode");
-    return i >= 0 && (int)in->values[i] == 1 ? MODE_STEP_END : MODE_SAMPLE;
+    return i < 0 || (int)in->values[i] == 1 ? MODE_STEP_END : MODE_SAMPLE;
 }
 
 static void reset_values(Instance *in) {
@@ -124,7 +128,7 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2St
     *in = probe;
     in->logging = logging;
     in->name = malloc(strlen(probe.name) + 1);
-    in->n_state = wr_model.state_size();
+    in->n_state = wr_fmu_model->state_size();
     in->out_index = calloc((size_t)wr_n_vars, sizeof(int));
     for (int i = 0; i < wr_n_vars; i++) {
         if (wr_vars[i].causality == WR_INPUT && in->n_in < MAX_INPUTS) in->in_index[in->n_in++] = i;
@@ -135,10 +139,10 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2St
     in->backup = calloc(1, in->dyn_size);
     in->scratch = calloc((size_t)in->n_state + 1, sizeof(double));
     in->out = calloc((size_t)wr_n_vars + 1, sizeof(double));
-    in->work = wr_model.create();
+    in->work = wr_fmu_model->create(wr_vars, wr_n_vars);
     if (!in->name || !in->out_index || !in->dyn || !in->backup || !in->scratch || !in->out || !in->work) {
         wr_say(&probe, fmi2Error, "fmi2Instantiate: out of memory");
-        if (in->work) wr_model.destroy(in->work);
+        if (in->work) wr_fmu_model->destroy(in->work);
         free(in->name); free(in->out_index); free(in->dyn); free(in->backup); free(in->scratch); free(in->out);
         free(in);
         return NULL;
@@ -155,18 +159,29 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2St
 FMI2_Export void fmi2FreeInstance(fmi2Component c) {
     Instance *in = c;
     if (!in) return;
-    wr_model.destroy(in->work);
+    wr_free_states(in);
+    wr_fmu_model->destroy(in->work);
     free(in->name); free(in->out_index); free(in->dyn); free(in->backup); free(in->scratch); free(in->out);
     free(in);
 }
 
+/* Logging is on or off as a whole (the categories are not told apart); a NULL category is
+ * ignored with fmi2Warning, a NULL array of n > 0 of them is fmi2Error. */
 FMI2_Export fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
     Instance *in = c;
-    (void)n;
-    (void)cats;
+    fmi2Status status = fmi2OK;
     if (!in) return fmi2Error;
+    if (n > 0 && !cats) {
+        wr_say(in, fmi2Error, "fmi2SetDebugLogging: %g categories but no array of them", (double)n);
+        return fmi2Error;
+    }
+    for (size_t k = 0; k < n; k++)
+        if (!cats[k]) {
+            wr_say(in, fmi2Warning, "fmi2SetDebugLogging: category %g is NULL; ignored", (double)k + 1);
+            status = fmi2Warning;
+        }
     in->logging = on;
-    return fmi2OK;
+    return status;
 }
 
 /* -- life cycle ------------------------------------------------------------------------- */
@@ -208,7 +223,7 @@ FMI2_Export fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     int code;
     if (!phase_is(in, "fmi2ExitInitializationMode", PH_INIT, PH_INIT)) return fmi2Error;
     m = args(in);
-    if (wr_model.check(&m, in->msg) != WR_OK) {
+    if (wr_fmu_model->check(&m, in->msg) != WR_OK) {
         in->head->phase = PH_ERROR;
         return refuse(in, fmi2Error, "invalid parameter: %s", in->msg);
     }
@@ -252,11 +267,11 @@ static int compute_outputs(Instance *in) {
     if (phase != PH_INIT && phase != PH_RUN) return 0;
     if (phase == PH_INIT) {
         in->head->mode = read_mode(in);
-        if (wr_model.check(&m, in->msg) != WR_OK) return 0;
+        if (wr_fmu_model->check(&m, in->msg) != WR_OK) return 0;
     }
     s = current(in, &code);
     if (!s) return 0;
-    wr_model.outputs(&m, s, in->out);
+    wr_fmu_model->outputs(&m, s, in->out);
     return 1;
 }
 
@@ -383,7 +398,7 @@ static fmi2Status set_value(Instance *in, const char *call, fmi2ValueReference v
         WrModelArgs m;
         in->values[vr] = x;
         m = args(in);
-        if (wr_model.check(&m, in->msg) != WR_OK) {
+        if (wr_fmu_model->check(&m, in->msg) != WR_OK) {
             in->values[vr] = old;
             wr_say(in, fmi2Error, "invalid parameter: %s; the previous value is kept", in->msg);
             return wr_failed(in);
@@ -495,7 +510,7 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2B
     memcpy(in->backup, in->dyn, in->dyn_size);
     m = args(in);
     if (hd->mode == MODE_STEP_END) {
-        code = wr_model.advance(&m, in->accepted, u, t + h, h, in->scratch, in->msg);
+        code = wr_fmu_model->advance(&m, in->accepted, u, t + h, h, in->scratch, in->msg);
         if (code != WR_OK) return step_refused(in, code == WR_REFUSED ? fmi2Discard : fmi2Error, t, in->msg);
         memcpy(in->accepted, in->scratch, sizeof(double) * (size_t)in->n_state);
     } else {
@@ -510,7 +525,7 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2B
     }
     s = current(in, &code);
     if (!s) return step_refused(in, code == WR_REFUSED ? fmi2Discard : fmi2Error, t, in->msg);
-    wr_model.outputs(&m, s, in->out);
+    wr_fmu_model->outputs(&m, s, in->out);
     for (int j = 0; j < in->n_out; j++)
         if (!isfinite(in->out[j])) return step_refused(in, fmi2Discard, t, "the outputs would not be finite");
     hd->time = t + h;

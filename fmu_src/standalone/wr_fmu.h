@@ -42,7 +42,9 @@ typedef struct {
 
 typedef struct {
     int (*state_size)(void);   /* doubles in one model state */
-    void *(*create)(void);     /* the work data (caches); NULL: out of memory */
+    /* the work data (caches), its parameters looked up in the table vars[n_vars] (the FMU's,
+     * or inside WheelRail.fmu the component's); NULL: out of memory */
+    void *(*create)(const WrVar *vars, int n_vars);
     void (*destroy)(void *work);
     /* 0, or WR_FAILED with msg naming the invalid parameter */
     int (*check)(const WrModelArgs *m, char *msg);
@@ -55,13 +57,17 @@ typedef struct {
     void (*outputs)(const WrModelArgs *m, const double *s, double *out);
 } WrModel;
 
-/* Generated per FMU (wr_data.c, wr_guid.c) and per model (wr_track.c or wr_vehicle.c). */
+/* Generated per FMU (wr_data.c, wr_guid.c): its variables and its model, one of
+ * wr_track_model (wr_track.c), wr_vehicle_model (wr_vehicle.c), wr_coupled_model (wr_coupled.c). */
 extern const WrVar wr_vars[];
 extern const int wr_n_vars;
 extern const char wr_guid[];
-extern const WrModel wr_model;
+extern const WrModel *const wr_fmu_model;
+extern const WrModel wr_track_model, wr_vehicle_model, wr_coupled_model;
 
-/* The table index of variable `name`, or -1. */
+/* The index of variable `name` in the table vars[n], or -1. */
+int wr_index_in(const WrVar *vars, int n, const char *name);
+/* The index of variable `name` in the FMU's table, or -1. */
 int wr_index(const char *name);
 
 #endif /* WR_FMU_H */

@@ -33,6 +33,8 @@ typedef struct {
     unsigned char *dyn, *backup; /* Head, values[n_vars], accepted[n_state], pending[n_state] */
     Head *head;
     double *values, *accepted, *pending, *scratch, *out;
+    void **states;               /* the live FMU states this instance made (wr_state.c) */
+    size_t n_states, cap_states;
     char msg[WR_MSG];
 } Instance;
 
@@ -40,5 +42,7 @@ typedef struct {
 void wr_say(Instance *in, fmi2Status status, const char *fmt, ...);
 /* An error of an allowed call: the instance goes to the error state; fmi2Error. */
 fmi2Status wr_failed(Instance *in);
+/* Free the FMU states the host left (fmi2FreeInstance). */
+void wr_free_states(Instance *in);
 
 #endif /* WR_INSTANCE_H */

@@ -17,27 +17,27 @@
 /* WheelFlat.MAX_DEPTH_RATIO: the deepest flat as a fraction of the radius. */
 #define MAX_DEPTH_RATIO 0.05
 
-int wr_irregularity_init(WrIrregularity *irr) {
+int wr_irregularity_init(WrIrregularity *irr, const WrVar *vars, int n_vars) {
     char name[64];
     size_t n = (size_t)wr_track_n;
-    irr->iv = wr_index("v");
-    irr->ie = wr_index("e");
-    irr->ix1 = wr_index("x_z1");
-    irr->ix2 = wr_index("x_z2");
-    irr->iwl = wr_index("wavelength");
-    irr->iradius = wr_index("wheel_radius");
-    irr->iramp = wr_index("psd_ramp");
+    irr->iv = wr_index_in(vars, n_vars, "v");
+    irr->ie = wr_index_in(vars, n_vars, "e");
+    irr->ix1 = wr_index_in(vars, n_vars, "x_z1");
+    irr->ix2 = wr_index_in(vars, n_vars, "x_z2");
+    irr->iwl = wr_index_in(vars, n_vars, "wavelength");
+    irr->iradius = wr_index_in(vars, n_vars, "wheel_radius");
+    irr->iramp = wr_index_in(vars, n_vars, "psd_ramp");
     irr->ilength = calloc(n, sizeof(int));
     irr->idepth = calloc(n, sizeof(int));
     irr->ix0 = calloc(n, sizeof(int));
     if (!irr->ilength || !irr->idepth || !irr->ix0) return 0;
     for (int i = 0; i < wr_track_n; i++) {
         snprintf(name, sizeof name, "flat_length[%d]", i + 1);
-        irr->ilength[i] = wr_index(name);
+        irr->ilength[i] = wr_index_in(vars, n_vars, name);
         snprintf(name, sizeof name, "flat_depth[%d]", i + 1);
-        irr->idepth[i] = wr_index(name);
+        irr->idepth[i] = wr_index_in(vars, n_vars, name);
         snprintf(name, sizeof name, "flat_x0[%d]", i + 1);
-        irr->ix0[i] = wr_index(name);
+        irr->ix0[i] = wr_index_in(vars, n_vars, name);
     }
     return 1;
 }

@@ -2,7 +2,9 @@
  * wheelrail's standalone FMI 2.0 layer, part 2: FMU states (get, set, free, serialise), the
  * status functions and the functions these FMUs do not support.  An FMU state is a copy of the
  * instance's dynamic block (no pointers inside); its serialisation is that block behind a
- * header (magic, version, size), refused unless all three match.
+ * header (magic, version, size), refused unless all three match.  The instance keeps a list
+ * of the states it made: one it did not make, or freed, is refused (fmi2Error) without being
+ * read, and fmi2FreeInstance frees those the host left.
  */
 #include <stdlib.h>
 #include <string.h>
@@ -94,11 +96,45 @@ FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2V
 }
 
 /* -- FMU state -------------------------------------------------------------------------- */
+static int find_state(const Instance *in, const void *state) {
+    for (size_t i = 0; i < in->n_states; i++)
+        if (in->states[i] == state) return (int)i;
+    return -1;
+}
+
+/* Whether `state` is one of this instance's live states (else logged). */
+static int known_state(Instance *in, const char *call, const void *state) {
+    if (state && find_state(in, state) >= 0) return 1;
+    wr_say(in, fmi2Error, "%s: %s", call, state ? "not a live FMU state of this instance (freed, or another's)"
+                                                : "no state given");
+    return 0;
+}
+
+/* A new state of the instance's block size, registered; NULL if out of memory. */
+static void *new_state(Instance *in) {
+    if (in->n_states == in->cap_states) {
+        size_t cap = in->cap_states ? 2 * in->cap_states : 4;
+        void **grown = realloc(in->states, cap * sizeof *grown);
+        if (!grown) return NULL;
+        in->states = grown, in->cap_states = cap;
+    }
+    void *copy = malloc(in->dyn_size);
+    if (copy) in->states[in->n_states++] = copy;
+    return copy;
+}
+
+void wr_free_states(Instance *in) {
+    for (size_t i = 0; i < in->n_states; i++) free(in->states[i]);
+    free(in->states);
+    in->states = NULL, in->n_states = in->cap_states = 0;
+}
+
 FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
     Instance *in = c;
     unsigned char *copy;
     if (!in || !state) return fmi2Error;
-    copy = *state ? *state : malloc(in->dyn_size);  /* a state given back is overwritten */
+    if (*state && !known_state(in, "fmi2GetFMUstate", *state)) return fmi2Error;
+    copy = *state ? *state : new_state(in);  /* a state given back is overwritten */
     if (!copy) {
         wr_say(in, fmi2Error, "fmi2GetFMUstate: out of memory");
         return wr_failed(in);
@@ -111,27 +147,28 @@ FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
 FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
     Instance *in = c;
     if (!in) return fmi2Error;
-    if (!state) {
-        wr_say(in, fmi2Error, "fmi2SetFMUstate: no state given");
-        return wr_failed(in);
-    }
+    if (!known_state(in, "fmi2SetFMUstate", state)) return fmi2Error;
     memcpy(in->dyn, state, in->dyn_size);
     return fmi2OK;
 }
 
 FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) {
-    (void)c;
-    if (state) {
-        free(*state);
-        *state = NULL;
-    }
+    Instance *in = c;
+    int i;
+    if (!in) return fmi2Error;
+    if (!state || !*state) return fmi2OK; /* nothing to free */
+    if (!known_state(in, "fmi2FreeFMUstate", *state)) return fmi2Error;
+    i = find_state(in, *state);
+    free(*state);
+    in->states[i] = in->states[--in->n_states];
+    *state = NULL;
     return fmi2OK;
 }
 
 FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size) {
     Instance *in = c;
-    (void)state;
     if (!in || !size) return fmi2Error;
+    if (!known_state(in, "fmi2SerializedFMUstateSize", state)) return fmi2Error;
     *size = sizeof(StateHeader) + in->dyn_size;
     return fmi2OK;
 }
@@ -139,7 +176,8 @@ FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate 
 FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size) {
     Instance *in = c;
     StateHeader head;
-    if (!in || !state) return fmi2Error;
+    if (!in || !bytes) return fmi2Error;
+    if (!known_state(in, "fmi2SerializeFMUstate", state)) return fmi2Error;
     if (size < sizeof head + in->dyn_size) {
         wr_say(in, fmi2Error, "fmi2SerializeFMUstate: the buffer holds %g bytes, the state needs %g",
             (double)size, (double)(sizeof head + in->dyn_size));
@@ -168,8 +206,11 @@ FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b
         wr_say(in, fmi2Error, "fmi2DeSerializeFMUstate: the bytes are not a state of this FMU");
         return wr_failed(in);
     }
-    copy = malloc(in->dyn_size);
-    if (!copy) return fmi2Error;
+    copy = new_state(in);
+    if (!copy) {
+        wr_say(in, fmi2Error, "fmi2DeSerializeFMUstate: out of memory");
+        return fmi2Error;
+    }
     memcpy(copy, bytes + sizeof head, in->dyn_size);
     *state = copy;
     return fmi2OK;

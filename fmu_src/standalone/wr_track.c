@@ -54,12 +54,12 @@ static void destroy(void *work) {
     free(w);
 }
 
-static void *create(void) {
+static void *create(const WrVar *vars, int n_vars) {
     Work *w = calloc(1, sizeof *w);
     size_t n = (size_t)(wr_track_n_poles > 0 ? wr_track_n_poles : 1);
     int ok;
     if (!w) return NULL;
-    ok = wr_irregularity_init(&w->irr);
+    ok = wr_irregularity_init(&w->irr, vars, n_vars);
     for (int k = 0; k < N_CACHED; k++) {
         w->E[k] = calloc(n, sizeof(double complex));
         w->G0[k] = calloc(n, sizeof(double complex));
@@ -70,8 +70,8 @@ static void *create(void) {
         destroy(w);
         return NULL;
     }
-    w->iinit = wr_index("initial");
-    w->ihold = wr_index("hold");
+    w->iinit = wr_index_in(vars, n_vars, "initial");
+    w->ihold = wr_index_in(vars, n_vars, "hold");
     return w;
 }
 
@@ -186,4 +186,4 @@ static void outputs(const WrModelArgs *m, const double *s, double *out) {
     }
 }
 
-const WrModel wr_model = {state_size, create, destroy, check, initial, advance, outputs};
+const WrModel wr_track_model = {state_size, create, destroy, check, initial, advance, outputs};

@@ -19,8 +19,8 @@ typedef struct {
     int *ilength, *idepth, *ix0;   /* per contact: flat_length[i], flat_depth[i], flat_x0[i] */
 } WrIrregularity;
 
-/* The indices for wr_track_n contacts; 0 if out of memory. */
-int wr_irregularity_init(WrIrregularity *irr);
+/* The indices in the table vars[n_vars] for wr_track_n contacts; 0 if out of memory. */
+int wr_irregularity_init(WrIrregularity *irr, const WrVar *vars, int n_vars);
 void wr_irregularity_free(WrIrregularity *irr);
 /* WR_OK, or WR_FAILED with msg naming the invalid parameter. */
 int wr_irregularity_check(const double *values, const WrIrregularity *irr, char *msg);

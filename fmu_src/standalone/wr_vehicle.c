@@ -26,6 +26,7 @@ extern const int wr_vehicle_n_wheels;
 extern const int wr_vehicle_wheels[];    /* the wheels' DOFs (0-based), leading wheel first */
 extern const double wr_vehicle_M[], wr_vehicle_K[], wr_vehicle_C[], wr_vehicle_G[]; /* a vehicle file's */
 extern const double wr_vehicle_g;        /* the g of wr_vehicle_G (0: explicit loads) */
+extern const int wr_vehicle_body;        /* the DOF WheelRail.fmu's F_ext loads (0-based) */
 
 enum { G_WHEEL, G_EACH };            /* gravity choices */
 /* Fixed-point iterations of the static compression (newmark.static_state; several wheels:
@@ -40,6 +41,7 @@ typedef struct {
     double h, *key, *now;          /* the parameters the factorisation was made for, and now */
     double *M, *K, *C, *G;         /* n x n, row-major; G n */
     double *T, *t0, *sv, *S;       /* X_pred = t0 + T X0; X1 = X_pred - sv P1 (sv 3n x nw); S nw x nw */
+    double *fl;                    /* X_pred's change per N of F_ext on the body (3n) */
     double *A, *B, *d, *scratch;   /* scratch */
 } Work;
 
@@ -49,10 +51,10 @@ static void destroy(void *work) {
     Work *w = work;
     if (!w) return;
     free(w->key); free(w->now); free(w->M); free(w->K); free(w->C); free(w->G); free(w->T); free(w->t0);
-    free(w->sv); free(w->S); free(w->A); free(w->B); free(w->d); free(w->scratch); free(w);
+    free(w->fl); free(w->sv); free(w->S); free(w->A); free(w->B); free(w->d); free(w->scratch); free(w);
 }
 
-static void *create(void) {
+static void *create(const WrVar *vars, int n_vars) {
     int n = wr_vehicle_n, nw = wr_vehicle_n_wheels, na = n + nw;
     size_t nn = (size_t)n * (size_t)n, big = (size_t)(3 * n) * (size_t)(3 * n);
     Work *w = calloc(1, sizeof *w);
@@ -69,25 +71,26 @@ static void *create(void) {
     w->T = calloc(big, sizeof(double));
     w->t0 = calloc((size_t)(3 * n), sizeof(double));
     w->sv = calloc((size_t)(3 * n * nw), sizeof(double));
+    w->fl = calloc((size_t)(3 * n), sizeof(double));
     w->S = calloc((size_t)(nw * nw), sizeof(double));
     w->A = calloc((size_t)(na * na) + nn, sizeof(double));
     w->B = calloc((size_t)(na * na) + (size_t)(3 * n) * (size_t)(n + nw), sizeof(double));
     w->d = calloc((size_t)(2 * na), sizeof(double));
     w->scratch = calloc(wr_contacts_scratch(nw), sizeof(double));
-    if (!w->key || !w->now || !w->M || !w->K || !w->C || !w->G || !w->T || !w->t0 || !w->sv || !w->S || !w->A
+    if (!w->key || !w->now || !w->M || !w->K || !w->C || !w->G || !w->T || !w->t0 || !w->sv || !w->fl || !w->S || !w->A
         || !w->B || !w->d || !w->scratch) {
         destroy(w);
         return NULL;
     }
-    w->im = wr_index("m[1]");
-    w->ik = wr_index("k[1]");
-    w->ic = wr_index("c[1]");
-    w->iCH = wr_index("C_H");
-    w->ikc = wr_index("k_c");
-    w->icontact = wr_index("contact");
-    w->igrav = wr_index("gravity");
-    w->iinit = wr_index("initial");
-    w->ig = wr_index("g");
+    w->im = wr_index_in(vars, n_vars, "m[1]");
+    w->ik = wr_index_in(vars, n_vars, "k[1]");
+    w->ic = wr_index_in(vars, n_vars, "c[1]");
+    w->iCH = wr_index_in(vars, n_vars, "C_H");
+    w->ikc = wr_index_in(vars, n_vars, "k_c");
+    w->icontact = wr_index_in(vars, n_vars, "contact");
+    w->igrav = wr_index_in(vars, n_vars, "gravity");
+    w->iinit = wr_index_in(vars, n_vars, "initial");
+    w->ig = wr_index_in(vars, n_vars, "g");
     return w;
 }
 
@@ -212,6 +215,10 @@ static int factor(const WrModelArgs *a, Work *w, double h, char *msg) {
         w->t0[i] = g0;
         w->t0[n + i] = 0.5 * h * c4 * g0;
         w->t0[2 * n + i] = c4 * g0;
+        double f = kinv[i * n + wr_vehicle_body]; /* newmark.NewmarkStepper._load: k_inv e_body */
+        w->fl[i] = f;
+        w->fl[n + i] = c2 * f;
+        w->fl[2 * n + i] = c4 * f;
         for (int k = 0; k < nw; k++) {
             double s_vec = kinv[i * n + wr_vehicle_wheels[k]]; /* k_inv E */
             w->sv[i * nw + k] = s_vec;
@@ -315,40 +322,67 @@ static int equilibrium(Work *w, const double *u0, double *s, const WrContact *c,
     return WR_OK;
 }
 
-static int initial(const WrModelArgs *a, const double *u, double *s, char *msg) {
+int wr_vehicle_start(const WrModelArgs *a, const double *u0, double F0, double *s, char *msg) {
     Work *w = a->work;
     WrContact c = contact_of(a, w);
+    int code;
     matrices(a, w); /* the same matrices as the factorisation's when its key is current */
-    if ((int)a->values[w->iinit] == 1) return equilibrium(w, u, s, &c, msg);
-    return rest(w, u, s, &c, msg);
+    if (F0 != 0.0) w->G[wr_vehicle_body] += F0; /* vehicle.VehicleModel.initial: under G + e_j F(t0) */
+    code = (int)a->values[w->iinit] == 1 ? equilibrium(w, u0, s, &c, msg) : rest(w, u0, s, &c, msg);
+    if (F0 != 0.0) matrices(a, w);
+    return code;
 }
 
-static int advance(const WrModelArgs *a, const double *s0, const double *u_end, double t_end, double h, double *s1,
-                   char *msg) {
+static int initial(const WrModelArgs *a, const double *u, double *s, char *msg) {
+    return wr_vehicle_start(a, u, 0.0, s, msg);
+}
+
+int wr_vehicle_predict(const WrModelArgs *a, const double *s0, double h, double F_end, double *s1,
+                       const double **S, char *msg) {
     Work *w = a->work;
-    int n3 = 3 * w->n, nw = w->nw;
-    WrContact c = contact_of(a, w);
-    double *P = s1 + n3 + nw, *gap = w->d;
-    (void)t_end;
+    int n3 = 3 * w->n;
     if (factor(a, w, h, msg) != WR_OK) return WR_FAILED;
     for (int i = 0; i < n3; i++) {
         double acc = 0.0;
         for (int j = 0; j < n3; j++) acc += w->T[i * n3 + j] * s0[j];
         s1[i] = w->t0[i] + acc;
     }
-    for (int k = 0; k < nw; k++) gap[k] = s1[wr_vehicle_wheels[k]] - u_end[k];
-    if (nw == 1) {
-        P[0] = wr_implicit_contact(&c, gap[0], w->S[0]);
-    } else if (!wr_implicit_contacts(&c, nw, w->S, gap, P, w->scratch)) { /* not finite: the step is refused */
-        snprintf(msg, WR_MSG, "the wheels' contact system has no finite solution for h = %.17g s", h);
-        return WR_REFUSED;
-    }
+    if (F_end != 0.0) /* as newmark.NewmarkStepper.advance: without a load, every bit as before */
+        for (int i = 0; i < n3; i++) s1[i] = s1[i] + w->fl[i] * F_end;
+    *S = w->S;
+    return WR_OK;
+}
+
+void wr_vehicle_correct(const WrModelArgs *a, double *s1, const double *u_end, const double *P) {
+    const Work *w = a->work;
+    int n3 = 3 * w->n, nw = w->nw;
     for (int i = 0; i < n3; i++) {
         double acc = 0.0;
         for (int k = 0; k < nw; k++) acc += w->sv[i * nw + k] * P[k];
         s1[i] -= acc;
     }
-    for (int k = 0; k < nw; k++) s1[n3 + k] = u_end[k];
+    for (int k = 0; k < nw; k++) s1[n3 + k] = u_end[k], s1[n3 + nw + k] = P[k];
+}
+
+WrContact wr_vehicle_contact(const WrModelArgs *a) { return contact_of(a, a->work); }
+
+static int advance(const WrModelArgs *a, const double *s0, const double *u_end, double t_end, double h, double *s1,
+                   char *msg) {
+    Work *w = a->work;
+    int nw = w->nw;
+    WrContact c = contact_of(a, w);
+    double *P = w->d + nw, *gap = w->d;
+    const double *S;
+    (void)t_end;
+    if (wr_vehicle_predict(a, s0, h, 0.0, s1, &S, msg) != WR_OK) return WR_FAILED;
+    for (int k = 0; k < nw; k++) gap[k] = s1[wr_vehicle_wheels[k]] - u_end[k];
+    if (nw == 1) {
+        P[0] = wr_implicit_contact(&c, gap[0], S[0]);
+    } else if (!wr_implicit_contacts(&c, nw, S, gap, P, w->scratch)) { /* not finite: the step is refused */
+        snprintf(msg, WR_MSG, "the wheels' contact system has no finite solution for h = %.17g s", h);
+        return WR_REFUSED;
+    }
+    wr_vehicle_correct(a, s1, u_end, P);
     return WR_OK;
 }
 
@@ -359,4 +393,4 @@ static void outputs(const WrModelArgs *a, const double *s, double *out) {
     for (int i = 0; i < w->n; i++) out[w->nw + i] = s[i];
 }
 
-const WrModel wr_model = {state_size, create, destroy, check, initial, advance, outputs};
+const WrModel wr_vehicle_model = {state_size, create, destroy, check, initial, advance, outputs};

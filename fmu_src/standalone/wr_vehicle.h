@@ -29,4 +29,14 @@ size_t wr_contacts_scratch(int n);
  * elimination with partial pivoting; 0 if A is singular. */
 int wr_solve(double *A, double *B, int n, int m);
 
+/* The vehicle's step in parts, for WheelRail.fmu (wr_coupled.c): the start on rails at u0 [m]
+ * under G + e_body F0 [N]; the prediction s1 = [x; v; a] without contact forces, F_end [N] on
+ * the body at the step end, with the wheels' step compliance *S (nw x nw: x_wheels =
+ * x_pred - S P); and its correction by the forces P at the step end, the rails at u_end. */
+int wr_vehicle_start(const WrModelArgs *a, const double *u0, double F0, double *s, char *msg);
+int wr_vehicle_predict(const WrModelArgs *a, const double *s0, double h, double F_end, double *s1,
+                       const double **S, char *msg);
+void wr_vehicle_correct(const WrModelArgs *a, double *s1, const double *u_end, const double *P);
+WrContact wr_vehicle_contact(const WrModelArgs *a);
+
 #endif /* WR_VEHICLE_H */

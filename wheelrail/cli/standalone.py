@@ -1,5 +1,6 @@
-"""``wheelrail build --standalone SCENARIO [--out DIR]``: the standalone (C) Track.fmu and
-Vehicle.fmu of a scenario (Track.fmu alone for one with another tool's `vehicle_fmu`; :mod:`fmu_src.standalone_build`;
+"""``wheelrail build --standalone SCENARIO [--out DIR]``: the standalone (C) Track.fmu,
+Vehicle.fmu and WheelRail.fmu of a scenario (Track.fmu alone for one with another tool's
+`vehicle_fmu`; :mod:`fmu_src.standalone_build`, :mod:`fmu_src.standalone_coupled`;
 docs/fmus.md, "Standalone FMUs (C)")."""
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import argparse
 
 def build_standalone(args: argparse.Namespace) -> int:
     from fmu_src.standalone_build import build_standalone_fmus
+    from fmu_src.standalone_coupled import build_standalone_wheelrail
 
     from ..errors import ScenarioError
     from ..io.destinations import check_output_folder
@@ -19,6 +21,9 @@ def build_standalone(args: argparse.Namespace) -> int:
             raise ScenarioError(f"{flag} does not apply to --standalone (its scenario sets the vehicle and contacts)")
     scenario = load_scenario(args.standalone)
     out = check_output_folder(args.out)
-    for path in build_standalone_fmus(scenario, out):
+    paths = build_standalone_fmus(scenario, out)
+    if not scenario.vehicle_fmu:  # WheelRail.fmu carries wheelrail's own vehicle
+        paths = (*paths, build_standalone_wheelrail(scenario, out / "WheelRail.fmu"))
+    for path in paths:
         print(path)
     return 0  # success: EXIT_OK of wheelrail.cli.main (not imported: cli.commands imports this module)

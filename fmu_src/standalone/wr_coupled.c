@@ -1,0 +1,288 @@
+/*
+ * WheelRail.fmu's model: the standalone Track.fmu's and Vehicle.fmu's models (wr_track.c,
+ * wr_vehicle.c, their code as it is) coupled inside each internal step by the exact solve of
+ * the wheel-rail loop, as wheelrail.cosim.coupled.CoupledSystem does by iteration.  Over one
+ * step both are linear in the contact forces P at its end:
+ *   track:   w0 = w0_free + A_t P   (w0_free: the track advanced with P_end = 0; A_t: its
+ *            response from a zero state to unit forces, per step size),
+ *   vehicle: x_wheels = x_pred - S_v P   (wr_vehicle_predict: the Newmark prediction),
+ * so P solves P_i = law(d_i - ((S_v + A_t) P)_i), d = x_pred - w0_free - z, with the contact
+ * code of Vehicle.fmu (wr_contact.c: one wheel's Newton on the Hertz cubic, several wheels'
+ * Newton with loss of contact, P >= 0).  Then the track is advanced with P and the vehicle
+ * corrected by it.  The start solves the loop at t = 0 as well: rest, P = law(-(A_0 P + z_0))
+ * (A_0 the track's start response); static equilibrium, the vehicle's static forces on the
+ * rails they deflect, by fixed-point iteration.
+ *
+ * Any host step H is taken in n = ceil(H/h) equal internal steps of H/n <= h (exactly H/h
+ * steps of h when H is a whole multiple of it), on CoupledSystem's time grid; F_ext [N] is the
+ * load on the body DOF, held over the host step at the value set before it (the "step-end"
+ * input of wr_fmi2.c).  Each component sees its own table of values (generated: its FMU's
+ * variables, fed from WheelRail.fmu's by wr_*_from).
+ *
+ * State: [track state, vehicle state, anchor_t, anchor_dt, k, iterations_last,
+ *         iterations_total, steps, unconverged_steps].
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "wr_track.h"
+#include "wr_vehicle.h"
+
+/* Generated (wr_data.c): the component tables and where their values come from. */
+extern const WrVar wr_track_vars[], wr_vehicle_vars[];
+extern const int wr_track_n_vars, wr_vehicle_n_vars;
+extern const int wr_track_from[], wr_vehicle_from[]; /* WheelRail.fmu's index of each row, or -1 */
+extern const int wr_vehicle_n_wheels;
+extern const int wr_vehicle_wheels[];
+
+/* coupled.MAX_SUBSTEPS and _MULTIPLE_RTOL: at most this many internal steps per host step;
+ * the slack when H is a whole multiple of the internal step. */
+#define MAX_SUBSTEPS 1e6
+#define MULTIPLE_RTOL 1e-9
+/* The static start's fixed-point iteration: at most this many passes, done when the forces
+ * change by at most STATIC_RTOL of their largest. */
+#define MAX_STATIC 200
+#define STATIC_RTOL 1e-15
+enum { EXTRA = 7 }; /* anchor_t, anchor_dt, k and the four statistics */
+
+typedef struct {
+    void *tw, *vw;                 /* the components' work data */
+    double *tv, *vv;               /* the components' values */
+    int n, nt, nv, n_dofs, istep, iinit;
+    int has_At;
+    double hA, *keyA;              /* the step and track values A_t was made for */
+    double *At, *S, *d, *P, *u, *zero, *ts, *free_ts, *vs, *tout, *vout, *scratch;
+} Work;
+
+static int state_size(void) {
+    return wr_track_model.state_size() + wr_vehicle_model.state_size() + EXTRA;
+}
+
+static void destroy(void *work) {
+    Work *w = work;
+    if (!w) return;
+    if (w->tw) wr_track_model.destroy(w->tw);
+    if (w->vw) wr_vehicle_model.destroy(w->vw);
+    free(w->tv); free(w->vv); free(w->keyA); free(w->At); free(w->S); free(w->d); free(w->P); free(w->u);
+    free(w->zero); free(w->ts); free(w->free_ts); free(w->vs); free(w->tout); free(w->vout); free(w->scratch);
+    free(w);
+}
+
+static double *zeros(size_t n) { return calloc(n ? n : 1, sizeof(double)); }
+
+static void *create(const WrVar *vars, int n_vars) {
+    Work *w = calloc(1, sizeof *w);
+    if (!w) return NULL;
+    size_t n = (size_t)wr_track_n, nn = n * n;
+    w->n = wr_track_n;
+    w->nt = wr_track_model.state_size();
+    w->nv = wr_vehicle_model.state_size();
+    w->n_dofs = (w->nv - 2 * wr_vehicle_n_wheels) / 3;
+    w->tw = wr_track_model.create(wr_track_vars, wr_track_n_vars);
+    w->vw = wr_vehicle_model.create(wr_vehicle_vars, wr_vehicle_n_vars);
+    w->tv = zeros((size_t)wr_track_n_vars);
+    w->vv = zeros((size_t)wr_vehicle_n_vars);
+    w->keyA = zeros((size_t)wr_track_n_vars);
+    w->At = zeros(nn), w->S = zeros(nn), w->d = zeros(n), w->P = zeros(n), w->u = zeros(n);
+    w->zero = zeros((size_t)w->nt), w->ts = zeros((size_t)w->nt), w->free_ts = zeros((size_t)w->nt);
+    w->vs = zeros((size_t)w->nv);
+    w->tout = zeros(3 * n), w->vout = zeros(n + (size_t)w->n_dofs);
+    w->scratch = zeros(wr_contacts_scratch(w->n));
+    if (!w->tw || !w->vw || !w->tv || !w->vv || !w->keyA || !w->At || !w->S || !w->d || !w->P || !w->u
+        || !w->zero || !w->ts || !w->free_ts || !w->vs || !w->tout || !w->vout || !w->scratch) {
+        destroy(w);
+        return NULL;
+    }
+    for (int i = 0; i < wr_track_n_vars; i++) w->tv[i] = wr_track_vars[i].start;
+    for (int i = 0; i < wr_vehicle_n_vars; i++) w->vv[i] = wr_vehicle_vars[i].start;
+    w->istep = wr_index_in(vars, n_vars, "step");
+    w->iinit = wr_index_in(wr_vehicle_vars, wr_vehicle_n_vars, "initial");
+    return w;
+}
+
+/* The components' values from WheelRail.fmu's; their arguments. */
+static void components(const WrModelArgs *m, WrModelArgs *ta, WrModelArgs *va) {
+    Work *w = m->work;
+    for (int i = 0; i < wr_track_n_vars; i++)
+        if (wr_track_from[i] >= 0) w->tv[i] = m->values[wr_track_from[i]];
+    for (int i = 0; i < wr_vehicle_n_vars; i++)
+        if (wr_vehicle_from[i] >= 0) w->vv[i] = m->values[wr_vehicle_from[i]];
+    ta->values = w->tv, ta->work = w->tw;
+    va->values = w->vv, va->work = w->vw;
+}
+
+static int check(const WrModelArgs *m, char *msg) {
+    const Work *w = m->work;
+    WrModelArgs ta, va;
+    double h = m->values[w->istep];
+    components(m, &ta, &va);
+    if (!(isfinite(h) && h > 0.0)) {
+        snprintf(msg, WR_MSG, "`step` must be finite and > 0 s, got %.17g", h);
+        return WR_FAILED;
+    }
+    if (wr_track_model.check(&ta, msg) != WR_OK) return WR_FAILED;
+    return wr_vehicle_model.check(&va, msg);
+}
+
+/* P with P_i = law(d_i - (S P)_i) (wr_contact.c); 0 if it has no finite solution. */
+static int contact_forces(Work *w, const WrContact *c, const double *S, const double *d, double *P) {
+    if (w->n == 1) P[0] = wr_implicit_contact(c, d[0], S[0]);
+    else if (!wr_implicit_contacts(c, w->n, S, d, P, w->scratch)) return 0;
+    for (int i = 0; i < w->n; i++)
+        if (!isfinite(P[i])) return 0;
+    return 1;
+}
+
+/* The track's w0 per unit force of each wheel (column j: P = e_j): from the start state
+ * (h = 0) or over a step h from a zero state. */
+static void track_response(Work *w, const WrModelArgs *ta, double h, double *A, char *msg) {
+    int n = w->n;
+    for (int j = 0; j < n; j++) {
+        memset(w->u, 0, sizeof(double) * (size_t)n);
+        w->u[j] = 1.0;
+        if (h == 0.0) wr_track_model.initial(ta, w->u, w->ts, msg);
+        else wr_track_model.advance(ta, w->zero, w->u, 0.0, h, w->ts, msg);
+        wr_track_model.outputs(ta, w->ts, w->tout);
+        for (int i = 0; i < n; i++) A[i * n + j] = w->tout[i];
+    }
+}
+
+/* The track at the start (or advanced over h from s0) under the forces P: its state ts and
+ * outputs tout (w0, z, u_rail). */
+static void track_at(Work *w, const WrModelArgs *ta, const double *s0, const double *P, double t_end, double h,
+                     double *ts, char *msg) {
+    if (h == 0.0) wr_track_model.initial(ta, P, ts, msg);
+    else wr_track_model.advance(ta, s0, P, t_end, h, ts, msg);
+    wr_track_model.outputs(ta, ts, w->tout);
+}
+
+static int initial(const WrModelArgs *m, const double *u, double *s, char *msg) {
+    Work *w = m->work;
+    WrModelArgs ta, va;
+    int n = w->n, nt = w->nt, code;
+    double F0 = u[0], *ts = s, *vs = s + nt, *extra = s + nt + w->nv;
+    components(m, &ta, &va);
+    WrContact c = wr_vehicle_contact(&va);
+    track_response(w, &ta, 0.0, w->S, msg);                     /* A_0 */
+    memset(w->P, 0, sizeof(double) * (size_t)n);
+    track_at(w, &ta, NULL, w->P, 0.0, 0.0, ts, msg);            /* z_0 */
+    if ((int)w->vv[w->iinit] == 1) { /* static: the vehicle's forces on the rails they deflect */
+        int it = 0, done = 0;
+        for (; it < MAX_STATIC && !done; it++) {
+            double change = 0.0, scale = 0.0;
+            track_at(w, &ta, NULL, w->P, 0.0, 0.0, ts, msg);
+            if ((code = wr_vehicle_start(&va, w->tout + 2 * n, F0, vs, msg)) != WR_OK) return code;
+            for (int i = 0; i < n; i++) {
+                double P = vs[w->nv - n + i];
+                change = fmax(change, fabs(P - w->P[i]));
+                scale = fmax(scale, fabs(P));
+                w->P[i] = P;
+            }
+            done = change <= STATIC_RTOL * scale;
+        }
+        if (!done) {
+            snprintf(msg, WR_MSG, "the static start did not converge in %d passes", MAX_STATIC);
+            return WR_FAILED;
+        }
+    } else if (c.law != PERMANENT) { /* rest: P = law(-u0), u0 = A_0 P + z_0 */
+        for (int i = 0; i < n; i++) w->d[i] = -w->tout[2 * n + i];
+        if (!contact_forces(w, &c, w->S, w->d, w->P)) {
+            snprintf(msg, WR_MSG, "the start's contact system has no finite solution");
+            return WR_FAILED;
+        }
+    } /* a permanent wheel at rest starts on the rail with P = 0 */
+    track_at(w, &ta, NULL, w->P, 0.0, 0.0, ts, msg);
+    if ((code = wr_vehicle_start(&va, w->tout + 2 * n, F0, vs, msg)) != WR_OK) return code;
+    extra[0] = 0.0, extra[1] = m->values[w->istep], extra[2] = 0.0;
+    extra[3] = 1.0, extra[4] = extra[5] = extra[6] = 0.0; /* one solve of the loop at the start */
+    return WR_OK;
+}
+
+/* A_t of step h, kept while h and the track's values stay. */
+static const double *step_compliance(Work *w, const WrModelArgs *ta, double h, char *msg) {
+    size_t size = sizeof(double) * (size_t)wr_track_n_vars;
+    if (!w->has_At || w->hA != h || memcmp(w->keyA, w->tv, size) != 0) {
+        track_response(w, ta, h, w->At, msg);
+        w->hA = h;
+        memcpy(w->keyA, w->tv, size);
+        w->has_At = 1;
+    }
+    return w->At;
+}
+
+/* One internal step of ts, vs (in place) to t_end = t + h under F_end on the body. */
+static int coupled_step(Work *w, const WrModelArgs *ta, const WrModelArgs *va, double *ts, double *vs, double t_end,
+                        double h, double F_end, char *msg) {
+    int n = w->n, code;
+    const double *At = step_compliance(w, ta, h, msg), *Sv;
+    WrContact c = wr_vehicle_contact(va);
+    memset(w->P, 0, sizeof(double) * (size_t)n);
+    track_at(w, ta, ts, w->P, t_end, h, w->free_ts, msg);        /* the free track: P_end = 0 */
+    if ((code = wr_vehicle_predict(va, vs, h, F_end, w->vs, &Sv, msg)) != WR_OK) return code;
+    for (int i = 0; i < n; i++) {
+        w->d[i] = w->vs[wr_vehicle_wheels[i]] - w->tout[i] - w->tout[n + i];
+        for (int j = 0; j < n; j++) w->S[i * n + j] = Sv[i * n + j] + At[i * n + j];
+    }
+    if (!contact_forces(w, &c, w->S, w->d, w->P)) {
+        snprintf(msg, WR_MSG, "the wheel-rail contact system has no finite solution for h = %.17g s", h);
+        return WR_REFUSED;
+    }
+    track_at(w, ta, ts, w->P, t_end, h, w->ts, msg);
+    memcpy(ts, w->ts, sizeof(double) * (size_t)w->nt);
+    wr_vehicle_correct(va, w->vs, w->tout + 2 * n, w->P);
+    memcpy(vs, w->vs, sizeof(double) * (size_t)w->nv);
+    return WR_OK;
+}
+
+static int advance(const WrModelArgs *m, const double *s0, const double *u_end, double t_end, double H,
+                   double *s1, char *msg) {
+    Work *w = m->work;
+    WrModelArgs ta, va;
+    double h = m->values[w->istep], dt, *extra = s1 + w->nt + w->nv;
+    long steps;
+    (void)t_end;
+    components(m, &ta, &va);
+    memcpy(s1, s0, sizeof(double) * (size_t)state_size());
+    if (H / h > MAX_SUBSTEPS * (1.0 + MULTIPLE_RTOL)) {
+        snprintf(msg, WR_MSG, "the communication step %.17g s would take more than %g internal steps of %.17g s; "
+                 "take shorter communication steps", H, MAX_SUBSTEPS, h);
+        return WR_REFUSED;
+    }
+    steps = (long)nearbyint(H / h); /* CoupledSystem.substeps */
+    if (steps >= 1 && fabs(steps * h - H) <= MULTIPLE_RTOL * fmax(fabs(steps * h), fabs(H))) {
+        dt = h;
+    } else {
+        steps = (long)ceil(H / h);
+        dt = H / (double)steps;
+    }
+    if (dt != extra[1]) { /* a new grid from the current time */
+        extra[0] = extra[0] + extra[2] * extra[1];
+        extra[1] = dt, extra[2] = 0.0;
+    }
+    for (long j = 0; j < steps; j++) {
+        double t = extra[0] + (extra[2] + (double)j) * dt;
+        int code = coupled_step(w, &ta, &va, s1, s1 + w->nt, t + dt, dt, u_end[0], msg);
+        if (code != WR_OK) return code;
+    }
+    extra[2] += (double)steps;
+    extra[3] = 1.0, extra[4] += (double)steps, extra[5] += (double)steps;
+    return WR_OK;
+}
+
+/* Outputs in table order: P, w0, z, u_rail (per contact), w[1..n_dofs], the statistics. */
+static void outputs(const WrModelArgs *m, const double *s, double *out) {
+    Work *w = m->work;
+    WrModelArgs ta, va;
+    int n = w->n;
+    components(m, &ta, &va);
+    wr_track_model.outputs(&ta, s, w->tout);
+    wr_vehicle_model.outputs(&va, s + w->nt, w->vout);
+    memcpy(out, w->vout, sizeof(double) * (size_t)n);
+    memcpy(out + n, w->tout, sizeof(double) * (size_t)(3 * n));
+    memcpy(out + 4 * n, w->vout + n, sizeof(double) * (size_t)w->n_dofs);
+    memcpy(out + 4 * n + w->n_dofs, s + w->nt + w->nv + 3, sizeof(double) * 4);
+}
+
+const WrModel wr_coupled_model = {state_size, create, destroy, check, initial, advance, outputs};
