@@ -34,8 +34,9 @@ RTOL = 1e-9
 #: [s] the CI runs' end: past the corrugation's start at 20 m (0.2 s) and the flat's first impacts.
 QUICK_TEND = 0.22
 #: One of each: quasi-static and dynamic track; Hertz, permanent and linear contact; the
-#: corrugation, none and a wheel flat with the static start; one, two wheels and the bogie file.
-QUICK = ("paper-fig7c", "paper-fig7a-dynamic", "paper-fig5", "wheel-flat-dynamic", "two-wheel-fig8c",
+#: corrugation, none and a wheel flat with the static start; one, two wheels and the bogie file
+#: (paper-fig7c-dynamic and the bogie: the module's FMUs, built for the whole run).
+QUICK = ("paper-fig7c", "paper-fig7c-dynamic", "paper-fig7a", "paper-fig5", "wheel-flat-dynamic", "two-wheel-fig8c",
          "bogie-fig8c-dynamic")
 BUILTINS = [name for name in builtin_names() if not builtin(name).vehicle_fmu]
 SINGLE, MULTI = "paper-fig7c-dynamic", "bogie-fig8c-dynamic"
@@ -70,9 +71,9 @@ def _check_equal(s: Scenario, fmu: Path) -> None:
 
 
 @pytest.mark.parametrize("name", QUICK)
-def test_equals_the_direct_backend(name: str, tmp_path: Path) -> None:
+def test_equals_the_direct_backend(name: str, built, tmp_path: Path) -> None:
     s = builtin(name).replace(tend=QUICK_TEND)
-    _check_equal(s, build_standalone_wheelrail(s, tmp_path / "WheelRail.fmu"))
+    _check_equal(s, built[name] if name in built else build_standalone_wheelrail(s, tmp_path / "WheelRail.fmu"))
 
 
 @pytest.mark.parametrize("name", ["paper-fig7c", "bogie-fig8c"])

@@ -3,13 +3,14 @@
  * wr_vehicle.c, their code as it is) coupled inside each internal step by the exact solve of
  * the wheel-rail loop, as wheelrail.cosim.coupled.CoupledSystem does by iteration.  Over one
  * step both are linear in the contact forces P at its end:
- *   track:   w0 = w0_free + A_t P   (w0_free: the track advanced with P_end = 0; A_t: its
- *            response from a zero state to unit forces, per step size),
+ *   track:   state = free + sum_j P_j R_j, w0 = w0_free + A_t P   (free: the track advanced
+ *            with P_end = 0; R_j, A_t: its state and w0 from a zero state under unit forces
+ *            e_j, per step size),
  *   vehicle: x_wheels = x_pred - S_v P   (wr_vehicle_predict: the Newmark prediction),
  * so P solves P_i = law(d_i - ((S_v + A_t) P)_i), d = x_pred - w0_free - z, with the contact
  * code of Vehicle.fmu (wr_contact.c: one wheel's Newton on the Hertz cubic, several wheels'
- * Newton with loss of contact, P >= 0).  Then the track is advanced with P and the vehicle
- * corrected by it.  The start solves the loop at t = 0 as well: rest, P = law(-(A_0 P + z_0))
+ * Newton with loss of contact, P >= 0).  Then the track's state is the free one plus the
+ * responses to P (the track is advanced once a step), and the vehicle is corrected by P.  The start solves the loop at t = 0 as well: rest, P = law(-(A_0 P + z_0))
  * (A_0 the track's start response); static equilibrium, the vehicle's static forces on the
  * rails they deflect, by fixed-point iteration.
  *
@@ -53,7 +54,7 @@ typedef struct {
     int n, nt, nv, n_dofs, istep, iinit;
     int has_At;
     double hA, *keyA;              /* the step and track values A_t was made for */
-    double *At, *S, *d, *P, *u, *zero, *ts, *free_ts, *vs, *tout, *vout, *scratch;
+    double *At, *R, *S, *d, *P, *u, *zero, *ts, *free_ts, *vs, *tout, *vout, *scratch;
 } Work;
 
 static int state_size(void) {
@@ -65,7 +66,7 @@ static void destroy(void *work) {
     if (!w) return;
     if (w->tw) wr_track_model.destroy(w->tw);
     if (w->vw) wr_vehicle_model.destroy(w->vw);
-    free(w->tv); free(w->vv); free(w->keyA); free(w->At); free(w->S); free(w->d); free(w->P); free(w->u);
+    free(w->tv); free(w->vv); free(w->keyA); free(w->At); free(w->R); free(w->S); free(w->d); free(w->P); free(w->u);
     free(w->zero); free(w->ts); free(w->free_ts); free(w->vs); free(w->tout); free(w->vout); free(w->scratch);
     free(w);
 }
@@ -85,12 +86,12 @@ static void *create(const WrVar *vars, int n_vars) {
     w->tv = zeros((size_t)wr_track_n_vars);
     w->vv = zeros((size_t)wr_vehicle_n_vars);
     w->keyA = zeros((size_t)wr_track_n_vars);
-    w->At = zeros(nn), w->S = zeros(nn), w->d = zeros(n), w->P = zeros(n), w->u = zeros(n);
+    w->At = zeros(nn), w->R = zeros(n * (size_t)w->nt), w->S = zeros(nn), w->d = zeros(n), w->P = zeros(n), w->u = zeros(n);
     w->zero = zeros((size_t)w->nt), w->ts = zeros((size_t)w->nt), w->free_ts = zeros((size_t)w->nt);
     w->vs = zeros((size_t)w->nv);
     w->tout = zeros(3 * n), w->vout = zeros(n + (size_t)w->n_dofs);
     w->scratch = zeros(wr_contacts_scratch(w->n));
-    if (!w->tw || !w->vw || !w->tv || !w->vv || !w->keyA || !w->At || !w->S || !w->d || !w->P || !w->u
+    if (!w->tw || !w->vw || !w->tv || !w->vv || !w->keyA || !w->At || !w->R || !w->S || !w->d || !w->P || !w->u
         || !w->zero || !w->ts || !w->free_ts || !w->vs || !w->tout || !w->vout || !w->scratch) {
         destroy(w);
         return NULL;
@@ -135,16 +136,17 @@ static int contact_forces(Work *w, const WrContact *c, const double *S, const do
     return 1;
 }
 
-/* The track's w0 per unit force of each wheel (column j: P = e_j): from the start state
- * (h = 0) or over a step h from a zero state. */
-static void track_response(Work *w, const WrModelArgs *ta, double h, double *A, char *msg) {
+/* The track's w0 per unit force of each wheel (column j: P = e_j) from the start state
+ * (h = 0) or over a step h from a zero state, with (R: n states, or NULL) those states. */
+static void track_response(Work *w, const WrModelArgs *ta, double h, double *A, double *R, char *msg) {
     int n = w->n;
     for (int j = 0; j < n; j++) {
+        double *to = R ? R + (size_t)j * (size_t)w->nt : w->ts;
         memset(w->u, 0, sizeof(double) * (size_t)n);
         w->u[j] = 1.0;
-        if (h == 0.0) wr_track_model.initial(ta, w->u, w->ts, msg);
-        else wr_track_model.advance(ta, w->zero, w->u, 0.0, h, w->ts, msg);
-        wr_track_model.outputs(ta, w->ts, w->tout);
+        if (h == 0.0) wr_track_model.initial(ta, w->u, to, msg);
+        else wr_track_model.advance(ta, w->zero, w->u, 0.0, h, to, msg);
+        wr_track_model.outputs(ta, to, w->tout);
         for (int i = 0; i < n; i++) A[i * n + j] = w->tout[i];
     }
 }
@@ -165,7 +167,7 @@ static int initial(const WrModelArgs *m, const double *u, double *s, char *msg) 
     double F0 = u[0], *ts = s, *vs = s + nt, *extra = s + nt + w->nv;
     components(m, &ta, &va);
     WrContact c = wr_vehicle_contact(&va);
-    track_response(w, &ta, 0.0, w->S, msg);                     /* A_0 */
+    track_response(w, &ta, 0.0, w->S, NULL, msg);                     /* A_0 */
     memset(w->P, 0, sizeof(double) * (size_t)n);
     track_at(w, &ta, NULL, w->P, 0.0, 0.0, ts, msg);            /* z_0 */
     if ((int)w->vv[w->iinit] == 1) { /* static: the vehicle's forces on the rails they deflect */
@@ -200,11 +202,11 @@ static int initial(const WrModelArgs *m, const double *u, double *s, char *msg) 
     return WR_OK;
 }
 
-/* A_t of step h, kept while h and the track's values stay. */
+/* A_t and R of step h, kept while h and the track's values stay. */
 static const double *step_compliance(Work *w, const WrModelArgs *ta, double h, char *msg) {
     size_t size = sizeof(double) * (size_t)wr_track_n_vars;
     if (!w->has_At || w->hA != h || memcmp(w->keyA, w->tv, size) != 0) {
-        track_response(w, ta, h, w->At, msg);
+        track_response(w, ta, h, w->At, w->R, msg);
         w->hA = h;
         memcpy(w->keyA, w->tv, size);
         w->has_At = 1;
@@ -215,7 +217,7 @@ static const double *step_compliance(Work *w, const WrModelArgs *ta, double h, c
 /* One internal step of ts, vs (in place) to t_end = t + h under F_end on the body. */
 static int coupled_step(Work *w, const WrModelArgs *ta, const WrModelArgs *va, double *ts, double *vs, double t_end,
                         double h, double F_end, char *msg) {
-    int n = w->n, code;
+    int n = w->n, nt = w->nt, code;
     const double *At = step_compliance(w, ta, h, msg), *Sv;
     WrContact c = wr_vehicle_contact(va);
     memset(w->P, 0, sizeof(double) * (size_t)n);
@@ -229,9 +231,17 @@ static int coupled_step(Work *w, const WrModelArgs *ta, const WrModelArgs *va, d
         snprintf(msg, WR_MSG, "the wheel-rail contact system has no finite solution for h = %.17g s", h);
         return WR_REFUSED;
     }
-    track_at(w, ta, ts, w->P, t_end, h, w->ts, msg);
-    memcpy(ts, w->ts, sizeof(double) * (size_t)w->nt);
-    wr_vehicle_correct(va, w->vs, w->tout + 2 * n, w->P);
+    for (int i = 0; i < n; i++) { /* the rail under each wheel: w0_free + A_t P + z */
+        double acc = w->tout[i];
+        for (int j = 0; j < n; j++) acc += At[i * n + j] * w->P[j];
+        w->u[i] = acc + w->tout[n + i];
+    }
+    for (int k = 0; k < nt; k++) { /* the track's state: free + sum_j P_j R_j */
+        double acc = w->free_ts[k];
+        for (int j = 0; j < n; j++) acc += w->P[j] * w->R[(size_t)j * (size_t)nt + (size_t)k];
+        ts[k] = acc;
+    }
+    wr_vehicle_correct(va, w->vs, w->u, w->P);
     memcpy(vs, w->vs, sizeof(double) * (size_t)w->nv);
     return WR_OK;
 }
