@@ -8,6 +8,8 @@ from typing import Callable
 
 def register(subparsers: argparse._SubParsersAction) -> dict[str, Callable[[argparse.Namespace], int]]:
     """Add ``export-ssp``; the handler by command name."""
+    from ..model.choices import FmuKind
+
     p = subparsers.add_parser(
         "export-ssp",
         help="write an SSP 1.0 archive: both FMUs, their connections, the scenario's parameters",
@@ -17,6 +19,9 @@ def register(subparsers: argparse._SubParsersAction) -> dict[str, Callable[[argp
     p.add_argument("scenario", help="built-in name, TOML file or .ssp file")
     p.add_argument("--out", required=True, help="the .ssp file to write")
     p.add_argument("--fmu-dir", default=None, help="folder holding Track.fmu and Vehicle.fmu (default: build/cache)")
+    p.add_argument("--fmus", choices=[k.value for k in FmuKind], default=FmuKind.PYTHON.value,
+                   help="the kind of FMUs in the archive: python (pythonfmu) or standalone (C99, no Python at run "
+                        "time); default %(default)s")
     return {"export-ssp": _cmd_export_ssp}
 
 
@@ -26,6 +31,6 @@ def _cmd_export_ssp(args: argparse.Namespace) -> int:
     from ..io.ssp import export_ssp
 
     out = check_output_file(args.out, suffix=".ssp")
-    path = export_ssp(load_scenario(args.scenario), out, args.fmu_dir)
+    path = export_ssp(load_scenario(args.scenario), out, args.fmu_dir, args.fmus)
     print(path)
     return 0

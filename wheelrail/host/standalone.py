@@ -28,12 +28,9 @@ from .interface import (
 )
 
 
-def standalone_subsystems(scenario: Scenario, fmu_dir: str | Path, build: bool) -> tuple[FMUSubsystem, FMUSubsystem]:
-    """The standalone pair in ``fmu_dir`` (Track.fmu, Vehicle.fmu; built there first if
-    ``build``), checked, parameterised for ``scenario`` and in initialisation mode.  A Python
-    FMU, or one built for another vehicle or number of contacts, is refused by its build record;
-    one built for other values of the build-time parameters by the FMU itself, naming the
-    parameter."""
+def standalone_pair(scenario: Scenario, fmu_dir: str | Path, build: bool) -> tuple[Path, Path]:
+    """Track.fmu and Vehicle.fmu, standalone, in ``fmu_dir`` (built there first if ``build``),
+    their build records checked against ``scenario`` (kind, vehicle, contacts)."""
     check_supported(scenario)
     if build:
         build_standalone_fmus(scenario, Path(fmu_dir))
@@ -43,6 +40,16 @@ def standalone_subsystems(scenario: Scenario, fmu_dir: str | Path, build: bool) 
         if not Path(fmu_dir, name).is_file():
             raise ScenarioError(f"--fmu-dir {str(fmu_dir)!r} holds no {name}")
         check_build(Path(fmu_dir, name), wanted)
+    return Path(fmu_dir, "Track.fmu"), Path(fmu_dir, "Vehicle.fmu")
+
+
+def standalone_subsystems(scenario: Scenario, fmu_dir: str | Path, build: bool) -> tuple[FMUSubsystem, FMUSubsystem]:
+    """The standalone pair in ``fmu_dir`` (Track.fmu, Vehicle.fmu; built there first if
+    ``build``), checked, parameterised for ``scenario`` and in initialisation mode.  A Python
+    FMU, or one built for another vehicle or number of contacts, is refused by its build record;
+    one built for other values of the build-time parameters by the FMU itself, naming the
+    parameter."""
+    standalone_pair(scenario, fmu_dir, build)
     input_mode = input_mode_for(scenario)
     needs_state = input_mode is InputMode.STEP_END  # the step iteration rolls back
     track_params, vehicle_params = track_parameters(scenario, input_mode), vehicle_parameters(scenario, input_mode)

@@ -37,6 +37,7 @@ from typing import Any, Mapping
 from ...atomic import atomic_path
 from ...cosim.component import InputMode
 from ...errors import InterfaceError
+from ...model.choices import FmuKind
 from ...model.fmu_parameters import TRACK, VEHICLE, parameters, track_keys, track_parameters, vehicle_keys
 from ...model.scenario import Scenario
 from .format import EXPERIMENT_KEYS, OSP, SSC, SSD, SSD_NAME, SSV, WHEELRAIL, FmuInfo, connections, read_fmu_info
@@ -135,20 +136,30 @@ def system_structure(scenario: Scenario, infos: Mapping[str, FmuInfo]) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def export_ssp(scenario: Scenario, out_path: str | Path, fmu_dir: str | Path | None = None) -> Path:
+def export_ssp(scenario: Scenario, out_path: str | Path, fmu_dir: str | Path | None = None,
+               fmus: FmuKind | str = FmuKind.PYTHON) -> Path:
     """Write the SSP 1.0 archive of ``scenario`` to ``out_path`` (atomically) and return it.
-    The FMUs are the scenario's (its chain or its vehicle file), from ``fmu_dir`` (checked
-    against the scenario) or wheelrail's FMU cache (built if needed); a ``vehicle_fmu`` is
-    shipped as it is, as resources/Vehicle.fmu."""
-    from ...host.cache import ensure_fmus  # builds FMUs: pythonfmu only when exporting
+    The FMUs are the scenario's (its chain or its vehicle file), of kind ``fmus`` (python:
+    pythonfmu's; standalone: the C99 ones, fmu_src.standalone_build), from ``fmu_dir``
+    (checked against the scenario) or else built (the Python ones in wheelrail's FMU cache);
+    a ``vehicle_fmu`` is shipped as it is, as resources/Vehicle.fmu (Python kind only)."""
+    import tempfile
 
-    fmus = dict(zip((TRACK, VEHICLE), ensure_fmus(scenario, fmu_dir)))
-    infos = {name: read_fmu_info(path) for name, path in fmus.items()}
-    ssd = system_structure(scenario, infos)
-    out = Path(out_path)
-    with atomic_path(out) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:
-        archive.writestr(SSD_NAME, ssd)
-        for name, path in fmus.items():
-            archive.write(path, f"resources/{name}.fmu")
+    from ...host.cache import ensure_fmus  # builds FMUs: pythonfmu only when exporting
+    from ...host.standalone import standalone_pair
+
+    with tempfile.TemporaryDirectory(prefix="wheelrail_ssp_") as tmp:
+        if FmuKind(fmus) is FmuKind.STANDALONE:
+            paths = standalone_pair(scenario, fmu_dir or tmp, build=fmu_dir is None)
+        else:
+            paths = ensure_fmus(scenario, fmu_dir)
+        fmus_by_name = dict(zip((TRACK, VEHICLE), paths))
+        infos = {name: read_fmu_info(path) for name, path in fmus_by_name.items()}
+        ssd = system_structure(scenario, infos)
+        out = Path(out_path)
+        with atomic_path(out) as target, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as archive:
+            archive.writestr(SSD_NAME, ssd)
+            for name, path in fmus_by_name.items():
+                archive.write(path, f"resources/{name}.fmu")
     return out
 
