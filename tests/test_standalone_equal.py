@@ -99,7 +99,7 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
 def test_build_standalone_command(tmp_path: Path) -> None:
     proc = _cli("build", "--standalone", "paper-fig5", "--out", str(tmp_path))
     assert proc.returncode == 0, proc.stderr
-    assert (tmp_path / "Track.fmu").is_file() and (tmp_path / "Vehicle.fmu").is_file()
+    assert all((tmp_path / name).is_file() for name in ("Track.fmu", "Vehicle.fmu", "WheelRail.fmu"))
 
 
 #: A measured profile (x [m], z [m]): a 0.1 mm dip at 10 m and a 50 um bump at 30 m.

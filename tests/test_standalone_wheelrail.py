@@ -22,7 +22,7 @@ from fmpy.fmi2 import FMU2Slave, fmi2Error
 from fmu_src.standalone_build import compile_sources
 from fmu_src.standalone_coupled import build_standalone_wheelrail
 from native_support import compile_host
-from test_standalone_fmus import _extract, _no_python_env, _refused
+from test_standalone_fmus import _extract, _no_python_env, _refused, irregular
 from wheelrail import run_scenario
 from wheelrail.model.assemble import coupled_system
 from wheelrail.model.coupled_variables import coupled_variables
@@ -79,6 +79,13 @@ def test_equals_the_direct_backend(name: str, built, tmp_path: Path) -> None:
 @pytest.mark.parametrize("name", ["paper-fig7c", "bogie-fig8c"])
 def test_static_start_equals_the_direct_backend(name: str, tmp_path: Path) -> None:
     s = builtin(name).replace(tend=0.05, initial="static")
+    _check_equal(s, build_standalone_wheelrail(s, tmp_path / "WheelRail.fmu"))
+
+
+def test_tabulated_irregularities_equal_the_direct_backend(tmp_path: Path) -> None:
+    """A measured profile plus a random realisation and a wheel flat on the dynamic track
+    (test_standalone_fmus.irregular), to 0.1 s."""
+    s = irregular(tmp_path).replace(tend=0.1)
     _check_equal(s, build_standalone_wheelrail(s, tmp_path / "WheelRail.fmu"))
 
 
