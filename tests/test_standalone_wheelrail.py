@@ -213,9 +213,10 @@ def test_c_host_runs_it_without_python_and_equals_the_direct_backend(name: str, 
     assert _rel(rows[:, 2 + n:2 + 2 * n].T, direct.w0.reshape(n, -1)) <= RTOL
 
 
-@pytest.mark.parametrize("name", [SINGLE, MULTI])
-def test_lifecycle_under_address_and_undefined_sanitizers(name: str, built, tmp_path: Path) -> None:
-    """The host's whole life cycle with the FMU-state functions (HOST_STATES) on a sanitized build."""
+def test_lifecycle_under_address_and_undefined_sanitizers(built, tmp_path: Path) -> None:
+    """The host's whole life cycle with the FMU-state functions (HOST_STATES) on a sanitized build
+    of the bogie's WheelRail.fmu (both component models, the n-wheel solve, the vehicle file)."""
+    name = MULTI
     flags = ("-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-fno-sanitize-recover=undefined")
     exe = compile_host(tmp_path, sanitize=True)
     folder = _extract(built[name], tmp_path / "fmu")
