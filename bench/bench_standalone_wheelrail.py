@@ -63,12 +63,12 @@ def main() -> None:
         best = {name: float("inf") for name in SCENARIOS}
         for _ in range(args.rounds):
             for name in SCENARIOS:
-                ms = time_fmu(exe, fmus[name], root / name / "x", builtin(name).step, args.steps, args.repeat)
+                ms = time_fmu(exe, fmus[name], root / name / "x", builtin(name).run.step, args.steps, args.repeat)
                 best[name] = min(best[name], ms)
         per_step = {name: 1e3 * best[name] / args.steps for name in SCENARIOS}
         print(f"{'scenario':24s} {'step [s]':>9s} {'modes':>5s} {'steps':>6s} {'wall ms':>9s} {'us/step':>8s}")
         for name in SCENARIOS:
-            print(f"{name:24s} {builtin(name).step:9.2e} {_modes(name):5d} {args.steps:6d} {best[name]:9.2f} "
+            print(f"{name:24s} {builtin(name).run.step:9.2e} {_modes(name):5d} {args.steps:6d} {best[name]:9.2f} "
                   f"{per_step[name]:8.2f}")
         print(f"{MULTI} / {SINGLE} per step: {per_step[MULTI] / per_step[SINGLE]:.2f}x")
 

@@ -20,6 +20,7 @@ from wheelrail.model.choices import FIELD_CHOICES, IrregularityKind
 from wheelrail.model.coupled_variables import coupled_variables
 from wheelrail.model.fmu_variables import PARAMETER
 from wheelrail.model.scenario import Scenario
+from wheelrail.model.scenario_keys import COUPLING, section_keys
 
 from .standalone_build import (
     _BUILD, _FREE, CVar, _c_ints, _c_table, _write_fmu, check_supported, track_data, track_table,
@@ -27,8 +28,7 @@ from .standalone_build import (
 )
 
 #: Keys of wheelrail's coupling iteration: accepted, without effect on the exact C solve.
-ITERATION_KEYS = ("coupling", "ordering", "update", "rtol", "atol_P", "atol_u", "max_iterations", "omega", "reuse",
-                  "extrapolation", "on_nonconvergence", "bracket")
+ITERATION_KEYS = tuple(section_keys(COUPLING).values())  # the coupling section's keys
 
 
 def _coupled_name(row: CVar, names: set[str], scenario: Scenario) -> str | None:
@@ -36,7 +36,7 @@ def _coupled_name(row: CVar, names: set[str], scenario: Scenario) -> str | None:
     var = row.var
     if var.causality != PARAMETER or row.kind == _BUILD:
         return None  # fixed in the component at its built value
-    if var.name == "e" and scenario.irregularity != IrregularityKind.CORRUGATION:
+    if var.name == "e" and scenario.irregularity.kind != IrregularityKind.CORRUGATION:
         return None  # the track's amplitude is 0 then (fmu_parameters.track_parameters)
     if var.name in names:
         return var.name

@@ -38,7 +38,7 @@ QUICK_TEND = 0.22
 #: (paper-fig7c-dynamic and the bogie: the module's FMUs, built for the whole run).
 QUICK = ("paper-fig7c", "paper-fig7c-dynamic", "paper-fig7a", "paper-fig5", "wheel-flat-dynamic", "two-wheel-fig8c",
          "bogie-fig8c-dynamic")
-BUILTINS = [name for name in builtin_names() if not builtin(name).vehicle_fmu]
+BUILTINS = [name for name in builtin_names() if not builtin(name).vehicle.vehicle_fmu]
 SINGLE, MULTI = "paper-fig7c-dynamic", "bogie-fig8c-dynamic"
 #: Communication steps of the C host runs.
 HOST_STEPS = 400
