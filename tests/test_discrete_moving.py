@@ -3,7 +3,6 @@ in the step with a prescribed force and with a Hertzian wheel, the mean contact 
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -121,18 +120,24 @@ def test_mean_contact_force_over_bays(modes):
 
 
 def test_cost_per_step_independent_of_run_length(modes):
+    """O(1) per step: the state keeps its size however long the run (the load's position and the
+    K modal amplitudes, no history), and the response itself gains nothing as it steps (its
+    arrays' bytes are the same after 1000 and 2000 steps).  Tests assert no wall times; the cost
+    per step at two run lengths is measured by bench/bench_discrete_steady.py."""
     resp = DiscreteMovingResponse(modes, 50.0, 0.0)
 
-    def per_step(n: int) -> float:
+    def held() -> int:
+        return sum(a.nbytes for a in vars(resp).values() if isinstance(a, np.ndarray))
+
+    before = held()
+    sizes = []
+    for n in (1000, 2000):
         r = resp.initial(P0)
-        t0 = time.perf_counter()
         for _ in range(n):
             r = resp.advance(r, P0, P0, 2e-5)
-        return (time.perf_counter() - t0) / n, r.size
-
-    (short, size_short), (long_, size_long) = per_step(1000), per_step(2000)
-    assert size_short == size_long == resp.n_states
-    assert 0.6 < long_ / short < 1.6, (short, long_)
+        sizes.append(r.size)
+    assert sizes == [resp.n_states, resp.n_states]
+    assert held() == before
 
 
 def test_no_numerical_damping_on_an_undamped_track():
