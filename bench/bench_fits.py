@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from track_model import multi_contact, realisation
-from wheelrail.host.run import run_scenario
+from wheelrail.run import run_scenario
 from wheelrail.model.scenario_files import builtin
 
 SCENARIOS = ("bogie-fig8c-dynamic", "car-fig8c-dynamic")

@@ -25,6 +25,7 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 import track_model
 from track_model.multi_contact import DEFAULT_COUPLING_TOL, OffsetFit, fit_offset_receptance
@@ -76,17 +77,21 @@ def cached_fit(params: TrackParams, v: float, xi: float, tol: float = DEFAULT_CO
     """:func:`~track_model.multi_contact.fit_offset_receptance`, from the disk cache when it
     holds the fit (the arguments must be those of that function)."""
     folder = fit_cache_dir()
-    if folder is None:
-        return fit_offset_receptance(params, v, xi, tol)
-    path = folder / f"offset-{fit_key(params, v, xi, tol)}.npz"
-    fit = _load(path)
+    path = None if folder is None else folder / f"offset-{fit_key(params, v, xi, tol)}.npz"
+    fit = None if path is None else _load(path)
     if fit is not None:
         return fit
-    fit = fit_offset_receptance(params, v, xi, tol)
+    # one BLAS thread: the fit's least-squares problems are thin (a few hundred unknowns), and
+    # OpenBLAS's threads only wait on each other there: 2.5x slower on two idle cores, 10-20x
+    # when the other core is busy (a car's first run, bench/bench_command.py)
+    with threadpool_limits(limits=1, user_api="blas"):
+        fit = fit_offset_receptance(params, v, xi, tol)
+    if path is None:
+        return fit
     buf = io.BytesIO()
     np.savez(buf, **fit.to_arrays())
     try:
-        folder.mkdir(parents=True, exist_ok=True)
+        path.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(path, buf.getvalue())
     except OSError:
         pass  # a read-only or full disk: the next run fits again
