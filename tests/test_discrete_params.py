@@ -13,11 +13,14 @@ TRACK_FILE = Path(__file__).resolve().parents[1] / "wheelrail/model/tracks/balla
 
 
 def test_defaults_are_the_shipped_track_file():
+    """The file holds the scenario keys of the discrete track (wheelrail.model.scenario_sections.DISCRETE_KEYS)."""
+    from wheelrail.model.scenario_sections import DISCRETE_KEYS
+
     data = tomllib.loads(TRACK_FILE.read_text())
     assert data.pop("name") == "ballasted-uic60"
-    names = {f.name for f in fields(DiscreteTrackParams)}
-    assert set(data) == names
-    assert DiscreteTrackParams(**data) == DiscreteTrackParams()
+    assert set(DISCRETE_KEYS) == {f.name for f in fields(DiscreteTrackParams)}
+    assert set(data) == set(DISCRETE_KEYS.values())
+    assert DiscreteTrackParams(**{name: data[key] for name, key in DISCRETE_KEYS.items()}) == DiscreteTrackParams()
 
 
 @pytest.mark.parametrize("name, value, unit, rng", [

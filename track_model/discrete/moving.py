@@ -198,5 +198,11 @@ class DiscreteMovingResponse:
 
     def bay_positions(self, r: np.ndarray) -> np.ndarray:
         """Each contact's position in its bay [m], 0 <= s < d (0: above a sleeper)."""
-        X = r.view(np.complex128)[0].real + self._offsets
-        return np.mod(X, self.modes.params.d)
+        return bay_positions(self.modes.params.d, r.view(np.complex128)[0].real, self.trailing)
+
+
+def bay_positions(d: float, x, trailing: tuple[float, ...]) -> np.ndarray:  # noqa: ANN001
+    """Contact i's position in its bay [m], 0 <= s < d (0: above a sleeper), with contact 1 at
+    x [m] (a scalar or an array: the result gets a leading axis of the contacts)."""
+    X = np.asarray(x, dtype=float)[None] - np.asarray(trailing, dtype=float).reshape((-1,) + (1,) * np.ndim(x))
+    return np.mod(X, d)

@@ -2,7 +2,9 @@
 key ``x_obs``) as the vehicle passes, computed after a run from its contact-force history
 through the rail's Green's function (:func:`track_model.observation.observe`) on the dynamic
 track, through the steady deflection and moment lines alpha(0; v, xi) on the quasi-static one
-(the same model as its contacts: Eq. 5 at every offset).
+(the same model as its contacts: Eq. 5 at every offset).  On the discrete track the run's
+response is replayed from the force history (the same steps, :func:`discrete_gauges`), which
+also gives the force through the pad of the sleeper nearest each gauge.
 
 Track.fmu does not output them: the fixed-frame response takes ~5000 wavenumber modes per
 load (the moving-frame realisation the FMU steps covers the contacts only), about 100 times a
@@ -20,7 +22,8 @@ from track_model.observation import RingGrid, observe
 from track_model.offset_receptance import deflection_line, moment_line
 
 from ..cosim.master import SimulationResult
-from ..model.choices import InitialState, TrackModel
+from ..model.assemble import discrete_response
+from ..model.choices import Hold, InitialState, TrackModel
 from ..model.scenario import Scenario
 
 #: Ring circumference [m] at least this many times the farthest contact-gauge distance
@@ -30,11 +33,13 @@ RING_MARGIN = 4.0
 
 @dataclass(frozen=True)
 class GaugeSeries:
-    """w [m] and M [N.m], one row per gauge x_obs [m], one column per communication point."""
+    """w [m] and M [N.m], one row per gauge x_obs [m], one column per communication point;
+    F_sleeper [N] the force through the pad of the nearest sleeper (the discrete track only)."""
 
     x_obs: tuple[float, ...]
     w: np.ndarray
     M: np.ndarray
+    F_sleeper: np.ndarray | None = None
 
 
 def gauges(scenario: Scenario, result: SimulationResult,
@@ -46,6 +51,8 @@ def gauges(scenario: Scenario, result: SimulationResult,
     P = result.P.T  # n_points x n_contacts
     a = np.asarray(scenario.trailing)
     x = np.asarray(scenario.run.x_obs)
+    if scenario.track.track_model == TrackModel.DISCRETE:
+        return discrete_gauges(scenario, result)
     if scenario.track.track_model == TrackModel.QUASI_STATIC:
         # xi = x_obs - x_j(t): the gauge's position in contact j's moving frame
         xi = x[:, None, None] - (scenario.track.v * result.t[None, :, None] - a[None, None, :])
@@ -59,3 +66,20 @@ def gauges(scenario: Scenario, result: SimulationResult,
         obs = observe(scenario.track.params, scenario.track.v, scenario.trailing, result.t, P, scenario.run.x_obs,
                       preload=scenario.run.initial == InitialState.STATIC, grid=grid, progress=progress)
     return GaugeSeries(tuple(scenario.run.x_obs), obs.w.T.copy(), obs.M.T.copy())
+
+
+def discrete_gauges(scenario: Scenario, result: SimulationResult) -> GaugeSeries:
+    """The discrete track's gauges: its response (:func:`wheelrail.model.assemble.discrete_response`)
+    stepped again through the run's contact forces, as the run stepped it (the track's hold), and
+    :meth:`~track_model.discrete.moving.DiscreteMovingResponse.gauges` at each communication point."""
+    response = discrete_response(scenario)
+    P = result.P.T  # n_points x n_contacts
+    end_hold = scenario.track.track_hold == Hold.END
+    out = np.empty((3, len(scenario.run.x_obs), result.t.size))
+    r = response.initial(P[0])
+    with threadpool_limits(limits=1, user_api="blas"):
+        for k in range(result.t.size):
+            if k:
+                r = response.advance(r, P[k] if end_hold else P[k - 1], P[k], float(result.t[k] - result.t[k - 1]))
+            out[:, :, k] = response.gauges(r, scenario.run.x_obs)
+    return GaugeSeries(tuple(scenario.run.x_obs), out[0], out[1], out[2])

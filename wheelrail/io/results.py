@@ -11,10 +11,12 @@ from typing import Any, Callable
 
 import numpy as np
 
+from track_model.discrete.moving import bay_positions
 from vehicle_model.contact_laws import LAWS
 
 from ..atomic import atomic_write_bytes
 from ..cosim.master import SimulationResult
+from ..model.choices import TrackModel
 from ..model.scenario import Scenario
 from .gauges import GaugeSeries, gauges
 
@@ -145,14 +147,26 @@ def _gauge_columns(g: GaugeSeries | None) -> list[tuple[str, np.ndarray]]:
     if g is None:
         return []
     return [(f"w_obs_{k}", w) for k, w in enumerate(g.w, start=1)] + [
-        (f"M_obs_{k}", M) for k, M in enumerate(g.M, start=1)]
+        (f"M_obs_{k}", M) for k, M in enumerate(g.M, start=1)] + (
+        [] if g.F_sleeper is None else [(f"F_sleeper_obs_{k}", F) for k, F in enumerate(g.F_sleeper, start=1)])
+
+
+def _bay_columns(scenario: Scenario, result: SimulationResult) -> list[tuple[str, np.ndarray]]:
+    """The discrete track: each wheel's position in its bay, s_bay_i [m] (0: above a sleeper)."""
+    if scenario.track.track_model != TrackModel.DISCRETE:
+        return []
+    s = bay_positions(scenario.track.sleeper_spacing, scenario.track.bay_x0 + scenario.track.v * result.t,
+                      scenario.trailing)
+    return [(f"s_bay_{i}", row) for i, row in enumerate(s, start=1)]
 
 
 def timeseries_csv(scenario: Scenario, result: SimulationResult, g: GaugeSeries | None = None) -> bytes:
     """One row per communication point.  One wheel: t, w0, w1..wN, P, z, the normalised
     w0_bar..wN_bar, iterations, flagged.  Several: t, P_1..P_n, w0_1..w0_n (rail deflection
     under each wheel, without the irregularity), z_1..z_n, w0_1_bar..w0_n_bar, the vehicle's
-    DOFs by name, iterations, flagged.  Gauges (x_obs): w_obs_k [m] and M_obs_k [N.m]."""
+    DOFs by name, iterations, flagged.  The discrete track: s_bay_i [m], wheel i's position in
+    its bay.  Gauges (x_obs): w_obs_k [m] and M_obs_k [N.m]; the discrete track adds
+    F_sleeper_obs_k [N], the force through the pad of the sleeper nearest gauge k."""
     ws = scenario.w_static
     if result.n_contacts == 1:  # the one-wheel layout
         (w0,), (P,), (z,) = result.w0, result.P, result.z
@@ -164,6 +178,7 @@ def timeseries_csv(scenario: Scenario, result: SimulationResult, g: GaugeSeries 
                                    ("w0", "_bar", result.w0 / ws)):
             cols += [(f"{name}_{i}{suffix}", row) for i, row in enumerate(rows, 1)]
         cols += list(zip(_dof_names(scenario), result.w))
+    cols += _bay_columns(scenario, result)
     cols += _gauge_columns(g)
     cols += [("iterations", result.iterations), ("flagged", result.flagged.astype(int))]
     buf = io.StringIO()

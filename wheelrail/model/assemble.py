@@ -27,10 +27,10 @@ def input_mode_for(scenario: Scenario) -> InputMode:
 
 def track_setup(scenario: Scenario, trailing: tuple[float, ...] | None = None,
                 flats: tuple | None = None) -> TrackSetup:
-    """The track of ``scenario``: quasi-static (Eq. 5) or dynamic (the moving Green's function,
-    fitted once per (track, v) and cached), with its irregularity under the wheels at the
-    vehicle's contact positions (or at ``trailing``, a Track FMU's own a[i]), and the wheels'
-    flats (the scenario's, or ``flats``, a Track FMU's own)."""
+    """The track of ``scenario``: quasi-static (Eq. 5), dynamic (the moving Green's function,
+    fitted once per (track, v) and cached) or discrete (:func:`discrete_response`), with its
+    irregularity under the wheels at the vehicle's contact positions (or at ``trailing``, a
+    Track FMU's own a[i]), and the wheels' flats (the scenario's, or ``flats``, a Track FMU's own)."""
     response = None  # several contacts on the quasi-static track: TrackSetup's own
     preload = scenario.run.initial == InitialState.STATIC
     trailing = scenario.trailing if trailing is None else tuple(trailing)
@@ -40,6 +40,8 @@ def track_setup(scenario: Scenario, trailing: tuple[float, ...] | None = None,
         from track_model.realisation import dynamic_response  # the vector fit pulls in more scipy
 
         response = dynamic_response(scenario.track.params, scenario.track.v, preload=preload)
+    elif scenario.track.track_model == TrackModel.DISCRETE:
+        response = discrete_response(scenario, trailing)
     elif scenario.track.track_model == TrackModel.DYNAMIC:
         from track_model.multi_contact import dynamic_multi_response
 
@@ -54,6 +56,19 @@ def track_setup(scenario: Scenario, trailing: tuple[float, ...] | None = None,
         trailing,
         scenario.irregularity.wheel_flats() if flats is None else tuple(flats),
     )
+
+
+def discrete_response(scenario: Scenario, trailing: tuple[float, ...] | None = None):  # noqa: ANN201
+    """The discrete track's moving-load response (track_model.discrete.moving) for the scenario's
+    wheels (or ``trailing``), wheel 1 at ``bay_x0`` past a sleeper at t = 0, its ring modes set
+    up once per track (:func:`wheelrail.model.fit_cache.cached_ring_modes`)."""
+    from track_model.discrete.moving import DiscreteMovingResponse
+
+    from .fit_cache import cached_ring_modes
+
+    trailing = scenario.trailing if trailing is None else tuple(trailing)
+    return DiscreteMovingResponse(cached_ring_modes(scenario.track.discrete), scenario.track.v,
+                                  scenario.track.bay_x0, trailing, preload=scenario.run.initial == InitialState.STATIC)
 
 
 def check_dynamic_contacts(scenario: Scenario, trailing: tuple[float, ...] | None = None) -> None:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from enum import Enum
 
+from track_model.discrete.params import RailKind
 from track_model.track import Hold
 from vehicle_model.params import ContactLaw, Gravity, InitialState
 
@@ -16,7 +17,7 @@ from ..cosim.component import InputMode
 from ..cosim.coupling.config import CouplingMode, OnNonConvergence, Ordering, UpdateKind
 
 __all__ = [
-    "TrackModel", "IrregularityKind", "Backend", "Hold", "ContactLaw", "Gravity", "InitialState",
+    "TrackModel", "IrregularityKind", "Backend", "Hold", "RailKind", "ContactLaw", "Gravity", "InitialState",
     "FmuKind", "InputMode", "CouplingMode", "Ordering", "UpdateKind", "OnNonConvergence", "FIELD_CHOICES",
 ]
 
@@ -26,6 +27,7 @@ class TrackModel(Choice):
 
     QUASI_STATIC = "quasi-static"  # Eq. 5: w0 = alpha(0; v) P, a spring
     DYNAMIC = "dynamic"  # the moving Green's function h(t), realised O(1) per step
+    DISCRETE = "discrete"  # a rail on pads, sleepers and ballast every d (track_model.discrete)
 
 
 class IrregularityKind(Choice):
@@ -56,6 +58,7 @@ class FmuKind(Choice):
 FIELD_CHOICES: dict[str, type[Enum]] = {
     "track_model": TrackModel,
     "track_hold": Hold,
+    "rail_beam": RailKind,
     "irregularity": IrregularityKind,
     "contact": ContactLaw,
     "gravity": Gravity,

@@ -66,7 +66,9 @@ def _choices(key: str) -> str:
 
 def coupled_variables(scenario: Scenario) -> tuple[Var, ...]:
     """Parameters (defaults from ``scenario``), input F_ext and the outputs."""
-    s, n, general = scenario.to_dict(), scenario.n_masses, bool(scenario.vehicle.vehicle_file)
+    # every key, those its track file gives too (to_dict leaves them out)
+    s = {**(scenario.track.file_values or {}), **scenario.to_dict()}
+    n, general = scenario.n_masses, bool(scenario.vehicle.vehicle_file)
     rows = [replace(var, name=var.key, default=s[var.key]) for var in track_variables(2)  # any n's parameters
             if var.causality == PARAMETER and var.key not in (None, "initial", "trailing", *FLAT_KEYS)]
     track = {v.name: v for v in track_variables(scenario.n_contacts)}  # the flats: one per wheel

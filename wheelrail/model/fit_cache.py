@@ -11,7 +11,7 @@ digest of everything the fit depends on: the track parameters, v, the offset, th
 and the source of the fitting code, so a changed fit never comes from an old file.  Files
 land atomically; one that cannot be read as a stable fit is refitted and replaced; a folder
 that cannot be written only costs the refit.  ``WHEELRAIL_FIT_CACHE=off`` turns the disk
-cache off.
+cache off.  The discrete track's ring modes (:func:`cached_ring_modes`) are kept the same way.
 """
 from __future__ import annotations
 
@@ -27,6 +27,10 @@ from pathlib import Path
 import numpy as np
 
 import track_model
+from track_model.discrete.cell import build_cell
+from track_model.discrete.frequency import DEFAULT_N_BAYS, DEFAULT_N_EL
+from track_model.discrete.modal import RingModes, ring_modes
+from track_model.discrete.params import DiscreteTrackParams
 from track_model.multi_contact import DEFAULT_COUPLING_TOL, OffsetFit, fit_offset_receptance
 from track_model.params import TrackParams
 
@@ -91,3 +95,46 @@ def cached_fit(params: TrackParams, v: float, xi: float, tol: float = DEFAULT_CO
     except OSError:
         pass  # a read-only or full disk: the next run fits again
     return fit
+
+
+#: The modules whose source the discrete track's ring modes depend on (track_model/discrete).
+_RING_SOURCES = ("params.py", "cell.py", "frequency.py", "modal.py")
+_RING_ARRAYS = ("lam", "bloch", "weight", "out", "inp", "residual", "sleeper")
+
+
+@functools.cache
+def _ring_digest() -> str:
+    h = hashlib.sha256()
+    folder = Path(track_model.__file__).resolve().parent / "discrete"
+    for name in _RING_SOURCES:
+        h.update(name.encode())
+        h.update((folder / name).read_bytes())
+    return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=4)
+def cached_ring_modes(params: DiscreteTrackParams) -> RingModes:
+    """:func:`track_model.discrete.modal.ring_modes` at its defaults, kept in memory and in
+    ``fits`` of the cache root (the set-up takes seconds: 5 s for a Timoshenko UIC60 rail),
+    named by a digest of the parameters and the source of track_model/discrete."""
+    folder = fit_cache_dir()
+    if folder is None:
+        return ring_modes(params)
+    data = {"params": {k: str(v) if isinstance(v, str) else v for k, v in dataclasses.asdict(params).items()},
+            "code": _ring_digest()}
+    path = folder / f"ring-{hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:32]}.npz"
+    try:
+        with np.load(path, allow_pickle=False) as arrays:
+            got = {name: arrays[name] for name in _RING_ARRAYS}
+        return RingModes(build_cell(params, DEFAULT_N_EL), DEFAULT_N_BAYS, **got)
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+        pass  # absent, truncated or foreign: set up again
+    modes = ring_modes(params)
+    buf = io.BytesIO()
+    np.savez(buf, **{name: getattr(modes, name) for name in _RING_ARRAYS})
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(path, buf.getvalue())
+    except OSError:
+        pass  # a read-only or full disk: the next run sets up again
+    return modes

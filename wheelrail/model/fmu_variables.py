@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Any, Mapping, Union
 
+from track_model.discrete.params import DiscreteTrackParams
 from track_model.irregularity import Corrugation
 from track_model.params import TrackParams
 from track_model.track import Hold
@@ -149,6 +150,28 @@ def displacement_variables(descriptions: tuple[str, ...], depends_on: tuple[str,
 
 _TP, _CORR = TrackParams(), Corrugation()
 
+_DTP = DiscreteTrackParams()
+#: The discrete track's parameters (track_model = "discrete"; the defaults are ballasted-uic60).
+DISCRETE_PARAMETERS: tuple[Var, ...] = (
+    _param("rail_beam", None, 'Discrete track: the rail\'s beam theory, "timoshenko" | "euler-bernoulli"',
+           _DTP.rail.value),
+    _param("rail_E", "Pa", "Discrete track: Young's modulus of the rail (> 0)", _DTP.E),
+    _param("rail_G", "Pa", "Discrete track: shear modulus of the rail (> 0)", _DTP.G),
+    _param("rail_kappa", "1", "Discrete track: shear coefficient of the rail (> 0, <= 1)", _DTP.kappa),
+    _param("rail_A", "m2", "Discrete track: cross-section area of the rail (> 0)", _DTP.A),
+    _param("rail_I", "m4", "Discrete track: second moment of area of the rail (> 0)", _DTP.I),
+    _param("rail_density", "kg/m3", "Discrete track: density of the rail steel (> 0; not a mass per length)",
+           _DTP.rho),
+    _param("rail_beta", "s", "Discrete track: Kelvin-Voigt rail damping, E(1 + rail_beta d/dt) (>= 0)", _DTP.beta_r),
+    _param("sleeper_spacing", "m", "Discrete track: sleeper spacing (> 0)", _DTP.d),
+    _param("pad_k", "N/m", "Discrete track: rail pad stiffness (> 0)", _DTP.k_p),
+    _param("pad_c", "N.s/m", "Discrete track: rail pad damping (>= 0)", _DTP.c_p),
+    _param("sleeper_mass", "kg", "Discrete track: half-sleeper mass (> 0)", _DTP.m_s),
+    _param("ballast_k", "N/m", "Discrete track: ballast stiffness under a half-sleeper (> 0)", _DTP.k_b),
+    _param("ballast_c", "N.s/m", "Discrete track: ballast damping under a half-sleeper (>= 0)", _DTP.c_b),
+    _param("bay_x0", "m", "Discrete track: wheel 1's position at t = 0 past a sleeper (0: above a sleeper, "
+                          "sleeper_spacing/2: mid-span)", 0.0),
+)
 TRACK_PARAMETERS: tuple[Var, ...] = (
     _param("E", "Pa", "Young's modulus of the rail (> 0)", _TP.E),
     _param("I", "m4", "Second moment of area of the rail cross-section (> 0)", _TP.I),
@@ -167,7 +190,9 @@ TRACK_PARAMETERS: tuple[Var, ...] = (
         'the corrugation; "" = none', ""),
     _param("track_model", None,
         'Rail response: "quasi-static" (Eq. 5, w0 = alpha(0; v) P) | "dynamic" '
-        "(the moving Green's function, realised with O(1) cost per step)", TrackModel.QUASI_STATIC.value),
+        "(the moving Green's function, realised with O(1) cost per step) | \"discrete\" (a rail on pads, "
+        "sleepers and ballast every sleeper_spacing; the keys rail_* .. bay_x0)", TrackModel.QUASI_STATIC.value),
+    *DISCRETE_PARAMETERS,
     _param("initial", None,
         f"Start of a track with memory: {_choices(InitialState)} (undeflected, or in "
         "equilibrium under the start value of P); no effect on the quasi-static track",

@@ -28,7 +28,7 @@ from typing import Any, Mapping
 from track_model import receptance
 
 from ..errors import ScenarioError
-from .choices import FIELD_CHOICES
+from .choices import FIELD_CHOICES, TrackModel
 from .irregularities import check_flats, check_random, normalise_flats
 from .scenario_inputs import Inputs, read_inputs
 from .scenario_keys import FIELD_NAMES, KEYS, section_keys
@@ -127,7 +127,12 @@ class Scenario:
     @cached_property
     def alpha0(self) -> float:
         """alpha(0; v) [m/N] (Eq. 5-6): the steady receptance at the scenario's speed, computed once
-        (the quasi-static track's response and the normalisation share it)."""
+        (the quasi-static track's response and the normalisation share it); for the discrete
+        track the static compliance k^-1(bay_x0) (the normalisation's)."""
+        if self.track.track_model == TrackModel.DISCRETE:  # its static compliance at wheel 1's start
+            from track_model.discrete.frequency import static_compliance
+
+            return float(static_compliance(self.track.discrete, [self.track.bay_x0])[0])
         return receptance.alpha0(self.track.params, self.track.v)
 
     @cached_property
@@ -140,12 +145,16 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         """The flat keys as plain data (str, numbers, lists, tables): what a TOML or JSON file
         holds, in :data:`KEYS`' order.  The vehicle FMU keys are left out when no vehicle FMU is
-        set (the dicts of other scenarios stay as they were)."""
+        set (the dicts of other scenarios stay as they were), and so are the keys whose value
+        the `track_file` gives."""
         out: dict[str, Any] = {}
+        filed = self.track.file_values or {}
         for key in FIELD_NAMES:
             if key in VEHICLE_FMU_KEYS and not self.vehicle.vehicle_fmu:
                 continue
             value = self.get(key)
+            if key in filed and value == filed[key]:
+                continue  # the track file's value: a changed `track_file` brings its own
             out[key] = value.value if key in FIELD_CHOICES else list(value) if isinstance(value, tuple) else (
                 copy.deepcopy(value) if isinstance(value, dict) else value)
         return out
@@ -181,11 +190,13 @@ def build(data: Mapping[str, Any], inputs: Inputs | None = None) -> Scenario:
         if key not in FIELD_NAMES:
             raise ScenarioError(f"unknown scenario key `{key}`; allowed keys: {', '.join(FIELD_NAMES)}", key=key)
     inputs = read_inputs(data) if inputs is None else inputs
-    loaded = {"vehicle": {"spec": inputs.spec}, "irregularity": {"profile": inputs.profile}}
+    loaded = {"vehicle": {"spec": inputs.spec}, "irregularity": {"profile": inputs.profile},
+              "track": {"file_values": inputs.track}}
     sections = {}
     for section, cls in SECTIONS.items():
         keys = section_keys(section)
-        values = {name: data[key] for name, key in keys.items() if key in data}
+        given = {**inputs.track, **data} if section == "track" and inputs.track else data  # the scenario's win
+        values = {name: given[key] for name, key in keys.items() if key in given}
         sections[section] = cls(**values, **loaded.get(section, {}))
     own = {key: data[key] for key in ("name", "description") if key in data}
     return Scenario(**own, **sections)

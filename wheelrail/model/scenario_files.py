@@ -1,8 +1,9 @@
 """Scenario files and the built-ins: TOML files of flat scenario keys.
 
 ``scenario = "NAME"`` in a file (or a dict) starts from that built-in.  File keys
-(``vehicle_file``, ``profile_file``, ``vehicle_fmu``) given as relative paths are relative to the scenario
-file that names them; ``vehicle_file`` may also be the bare name of a shipped vehicle.
+(``vehicle_file``, ``profile_file``, ``vehicle_fmu``, ``track_file``) given as relative paths are relative to
+the scenario file that names them; ``vehicle_file`` and ``track_file`` may also be the bare name of a
+shipped vehicle or track.
 """
 from __future__ import annotations
 
@@ -12,11 +13,12 @@ from typing import Any, Mapping
 from ..errors import ScenarioError
 from .files import read_toml, resolve_relative
 from .scenario import Scenario, build
+from .scenario_inputs import TRACKS_DIR
 from .vehicle_file import VEHICLES_DIR
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 #: Scenario keys that name files.
-FILE_KEYS = ("vehicle_file", "profile_file", "vehicle_fmu")
+FILE_KEYS = ("vehicle_file", "profile_file", "vehicle_fmu", "track_file")
 
 
 def from_dict(data: Mapping[str, Any], base: Mapping[str, Any] | None = None) -> Scenario:
@@ -40,6 +42,8 @@ def _relative_files(data: dict[str, Any], folder: Path) -> None:
             continue
         if key == "vehicle_file" and not (folder / value).exists() and (VEHICLES_DIR / value).is_file():
             continue  # the bare name of a shipped vehicle
+        if key == "track_file" and not (folder / value).exists() and (TRACKS_DIR / value).is_file():
+            continue  # the bare name of a shipped track
         data[key] = resolve_relative(value, folder)
 
 

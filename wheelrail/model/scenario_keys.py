@@ -27,6 +27,10 @@ TRACK, IRREGULARITY, VEHICLE, CONTACT, RUN, COUPLING = "track", "irregularity", 
 KEYS: dict[str, tuple[str, str]] = {
     **{key: (TRACK, key) for key in ("E", "I", "rho", "K0", "c", "G_P", "H_P", "v", "track_model", "track_hold",
                                      "coupling_tol")},
+    # the discrete track (track_model = "discrete"; wheelrail.model.scenario_sections.DISCRETE_KEYS)
+    **{key: (TRACK, key) for key in ("track_file", "rail_beam", "rail_E", "rail_G", "rail_kappa", "rail_A",
+                                     "rail_I", "rail_density", "rail_beta", "sleeper_spacing", "pad_k", "pad_c",
+                                     "sleeper_mass", "ballast_k", "ballast_c", "bay_x0")},
     "irregularity": (IRREGULARITY, "kind"),
     **{key: (IRREGULARITY, key) for key in ("e", "x_z1", "x_z2", "wavelength", "profile_file", "psd", "seed",
                                             "lambda_min", "lambda_max", "psd_ramp", "flat_length", "flat_depth",

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, fields
 from functools import cached_property
 from typing import Any, ClassVar, TypeVar
 
+from track_model.discrete.params import DiscreteTrackParams, RailKind
 from track_model.irregularity import (
     Corrugation, Irregularity, NoIrregularity, ProfileIrregularity, RampedIrregularity, SumIrregularity,
 )
@@ -37,6 +38,18 @@ from .vehicle_fmu import VEHICLE_FMU_KEYS, VehicleFmuMap, check_parameters, chec
 T = TypeVar("T")
 
 _TP, _CORR, _CHAIN, _CONTACT, _CC = TrackParams(), Corrugation(), ChainParams(), ContactParams(), CouplingConfig()
+_DTP = DiscreteTrackParams()
+#: The discrete track's physics field (DiscreteTrackParams) -> its scenario key: prefixed, since the
+#: continuous track's E, I and rho (a mass per length there) are other quantities of another rail.
+DISCRETE_KEYS: dict[str, str] = {
+    "rail": "rail_beam", "E": "rail_E", "G": "rail_G", "kappa": "rail_kappa", "A": "rail_A", "I": "rail_I",
+    "rho": "rail_density", "beta_r": "rail_beta", "d": "sleeper_spacing", "k_p": "pad_k", "c_p": "pad_c",
+    "m_s": "sleeper_mass", "k_b": "ballast_k", "c_b": "ballast_c",
+}
+#: Keys of the discrete track only (refused with another track model when set).
+DISCRETE_ONLY = ("track_file", *DISCRETE_KEYS.values(), "bay_x0")
+#: Keys of the continuous tracks only (refused with the discrete track when set).
+CONTINUOUS_ONLY = ("E", "I", "rho", "K0", "c", "G_P", "H_P", "coupling_tol")
 #: metadata of a field that holds a file's contents, read by wheelrail.model.scenario_inputs: no scenario key
 LOADED = {"loaded": True}
 
@@ -85,8 +98,44 @@ class TrackSection(_Section):
     # dynamic track, several contacts: error bound of the wheel-to-wheel couplings relative to
     # alpha(0; v); a coupling smaller than it everywhere is dropped (track_model.multi_contact)
     coupling_tol: float = 1e-4
+    # the discrete track (track_model = "discrete", track_model.discrete; the DiscreteTrackParams
+    # defaults are ballasted-uic60): a file of these keys, found in wheelrail/model/tracks by bare name
+    track_file: str = ""
+    rail_beam: RailKind = _DTP.rail  # "timoshenko" | "euler-bernoulli"
+    rail_E: float = _DTP.E  # [Pa]
+    rail_G: float = _DTP.G  # [Pa] (Timoshenko)
+    rail_kappa: float = _DTP.kappa  # shear coefficient (Timoshenko)
+    rail_A: float = _DTP.A  # [m^2]
+    rail_I: float = _DTP.I  # [m^4]
+    rail_density: float = _DTP.rho  # [kg/m^3] (the continuous track's `rho` is kg/m)
+    rail_beta: float = _DTP.beta_r  # [s] Kelvin-Voigt: E(1 + rail_beta d/dt)
+    sleeper_spacing: float = _DTP.d  # [m]
+    pad_k: float = _DTP.k_p  # [N/m]
+    pad_c: float = _DTP.c_p  # [N.s/m]
+    sleeper_mass: float = _DTP.m_s  # [kg] a half-sleeper
+    ballast_k: float = _DTP.k_b  # [N/m] under a half-sleeper
+    ballast_c: float = _DTP.c_b  # [N.s/m]
+    bay_x0: float = 0.0  # [m] wheel 1's start past a sleeper: 0 above a sleeper, sleeper_spacing/2 mid-span
+    file_values: dict | None = _loaded()  # the keys of `track_file` (to_dict leaves out what it sets)
 
     def _check(self) -> None:
+        discrete = self.track_model == TrackModel.DISCRETE
+        defaults = {f.name: f.default for f in fields(self)}
+        for key in DISCRETE_ONLY if not discrete else CONTINUOUS_ONLY:
+            if getattr(self, key) != defaults[key]:
+                what = ('track_model = "discrete" only' if not discrete else
+                        'the continuous tracks only, not track_model = "discrete" (its rail: rail_E, rail_I, '
+                        'rail_density [kg/m^3], ...)')
+                raise ScenarioError(f"scenario key `{key}` applies to {what}; got {getattr(self, key)!r} "
+                                    f"with track_model = {self.track_model.value!r}", key=key)
+        if discrete:
+            self.discrete  # noqa: B018
+            if not (math.isfinite(self.v) and self.v >= 0.0):
+                raise ScenarioError(f"scenario key `v` must be finite and >= 0 m/s, got {self.v!r}", key="v")
+            if not math.isfinite(self.bay_x0):
+                raise ScenarioError(f"scenario key `bay_x0` must be a finite position in m past a sleeper, "
+                                    f"got {self.bay_x0!r}", key="bay_x0")
+            return
         params = self.params
         checked("v", lambda: check_speed(params, self.v))
         if self.track_model == TrackModel.DYNAMIC and not self.c > 0:
@@ -100,6 +149,12 @@ class TrackSection(_Section):
     @cached_property
     def params(self) -> TrackParams:
         return self._physics(TrackParams, "E")
+
+    @cached_property
+    def discrete(self) -> DiscreteTrackParams:
+        """The discrete track's parameters (DISCRETE_KEYS: its fields' scenario keys)."""
+        return checked("rail_E", lambda: DiscreteTrackParams(
+            **{name: getattr(self, key) for name, key in DISCRETE_KEYS.items()}), DISCRETE_KEYS)
 
 
 @dataclass(frozen=True)
