@@ -25,6 +25,7 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 import track_model
 from track_model.discrete.cell import build_cell
@@ -119,7 +120,8 @@ def cached_ring_modes(params: DiscreteTrackParams) -> RingModes:
     named by a digest of the parameters and the source of track_model/discrete."""
     folder = fit_cache_dir()
     if folder is None:
-        return ring_modes(params)
+        with threadpool_limits(limits=1, user_api="blas"):
+            return ring_modes(params)
     data = {"params": {k: str(v) if isinstance(v, str) else v for k, v in dataclasses.asdict(params).items()},
             "code": _ring_digest()}
     path = folder / f"ring-{hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:32]}.npz"
@@ -129,7 +131,8 @@ def cached_ring_modes(params: DiscreteTrackParams) -> RingModes:
         return RingModes(build_cell(params, DEFAULT_N_EL), DEFAULT_N_BAYS, **got)
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
         pass  # absent, truncated or foreign: set up again
-    modes = ring_modes(params)
+    with threadpool_limits(limits=1, user_api="blas"):  # many small eigenproblems: 3 s, not 70 s, on a busy machine
+        modes = ring_modes(params)
     buf = io.BytesIO()
     np.savez(buf, **{name: getattr(modes, name) for name in _RING_ARRAYS})
     try:
