@@ -43,6 +43,9 @@ UNITS: dict[str, dict[str, int] | None] = {
     "N/m": {"kg": 1, "s": -2},
     "N.s/m": {"kg": 1, "s": -1},
     "N/m1.5": None,
+    "m2": {"m": 2},
+    "kg/m3": {"kg": 1, "m": -3},
+    "1": None,  # dimensionless (the discrete rail's shear coefficient)
 }
 
 

@@ -65,11 +65,13 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "input_mode": ("sample", "step-end"),
     "hold": ("linear", "end"),
     "initial": ("rest", "static"),
-    "track_model": ("quasi-static", "dynamic"),
+    "track_model": ("quasi-static", "dynamic", "discrete"),  # discrete: refused by check_supported (not in C)
     "contact": ("permanent", "linear", "hertz"),
     "gravity": ("wheel", "each"),
     "profile_file": ("",),  # a build with a profile adds its file (track_choices)
     "psd": ("",),  # a build with a random irregularity adds its spectrum (track_choices)
+    "rail_beam": ("timoshenko", "euler-bernoulli"),  # the discrete track's (refused: check_supported)
+    "track_file": ("",),
 }
 #: Track parameters that a rebuild must change (the receptance fits, alpha(0; v) and the
 #: coupling matrix depend on them, or the irregularity tables): fmi2Set* of another value is
@@ -96,6 +98,8 @@ def check_supported(scenario: Scenario) -> None:
 
     if scenario.vehicle.vehicle_fmu:
         refuse("vehicle_fmu", scenario.vehicle.vehicle_fmu)
+    if scenario.track.track_model == TrackModel.DISCRETE:  # not in C yet (issue 22)
+        refuse("track_model", scenario.track.track_model.value)
 
 
 @dataclass(frozen=True)

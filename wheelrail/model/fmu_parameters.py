@@ -8,6 +8,7 @@ SSP import).  Where a row alone does not say it, the rule is written here once:
 * Track ``e`` is the corrugation depth only when irregularity = "corrugation" (0 = smooth
   rail), and ``profile_file`` (absolute path) only when irregularity = "profile"; back
   from the FMU: a profile file gives "profile", e != 0 "corrugation", else "none";
+* Track ``track_file`` is a user's file by absolute path, a shipped one by its bare name;
 * Track ``initial`` is set only for a static start (its default is "rest");
 * a Vehicle FMU of a vehicle file carries the file's matrices and loads: only the contact
   keys, ``initial`` and ``input_mode`` are set;
@@ -71,6 +72,8 @@ def track_parameters(s: Scenario, input_mode: InputMode) -> dict[str, Value]:
     values = _values(rows, s)
     values["input_mode"] = input_mode.value
     values["e"] = s.irregularity.e if s.irregularity.kind == IrregularityKind.CORRUGATION else 0.0
+    track_file = s.track.track_file  # a user's file by absolute path, like profile_file; a shipped one by name
+    values["track_file"] = str(Path(track_file).resolve()) if track_file and Path(track_file).is_file() else track_file
     profiled = s.irregularity.kind == IrregularityKind.PROFILE
     values["profile_file"] = str(Path(s.irregularity.profile_file).resolve()) if profiled else ""
     if s.run.initial == InitialState.STATIC:

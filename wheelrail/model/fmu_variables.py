@@ -153,6 +153,8 @@ _TP, _CORR = TrackParams(), Corrugation()
 _DTP = DiscreteTrackParams()
 #: The discrete track's parameters (track_model = "discrete"; the defaults are ballasted-uic60).
 DISCRETE_PARAMETERS: tuple[Var, ...] = (
+    _param("track_file", None, "Discrete track: the track file the keys below came from (a shipped one by bare "
+                               "name; the parameters' own values win over it); \"\" = none", ""),
     _param("rail_beam", None, 'Discrete track: the rail\'s beam theory, "timoshenko" | "euler-bernoulli"',
            _DTP.rail.value),
     _param("rail_E", "Pa", "Discrete track: Young's modulus of the rail (> 0)", _DTP.E),
