@@ -28,6 +28,7 @@ EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 #: Modules adding sub-commands (see the module docstring).
 COMMAND_MODULES: tuple[str, ...] = (
     "wheelrail.cli.commands", "wheelrail.cli.sweep", "wheelrail.cli.stats", "wheelrail.cli.ssp", "wheelrail.cli.report",
+    "wheelrail.cli.receptance",
 )
 
 Handler = Callable[[argparse.Namespace], int]
