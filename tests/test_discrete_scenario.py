@@ -121,3 +121,16 @@ def test_two_wheels_bay_columns_and_gauges_replay_the_run():
     assert g.w[0, 0] == pytest.approx(r.w0[0, 0], rel=2e-3)
     assert np.all(g.F_sleeper > 0) and np.all(np.isfinite(g.M))
     assert set(rows.dtype.names) >= {"F_sleeper_obs_1", "F_sleeper_obs_2", "w_obs_2", "M_obs_1"}
+
+
+def test_the_ring_modes_come_back_from_the_disk_cache_bit_for_bit(tmp_path, monkeypatch):
+    from wheelrail.model import fit_cache
+
+    monkeypatch.setenv("WHEELRAIL_CACHE", str(tmp_path))
+    p = DiscreteTrackParams(rail=RailKind.EULER_BERNOULLI)
+    fresh = fit_cache.cached_ring_modes.__wrapped__(p)  # set up and written
+    assert len(list((tmp_path / "fits").glob("ring-*.npz"))) == 1
+    again = fit_cache.cached_ring_modes.__wrapped__(p)  # read back
+    for name in ("lam", "bloch", "weight", "out", "inp", "residual", "sleeper"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(fresh, name))
+    assert again.n_bays == fresh.n_bays and again.cell.n_el == fresh.cell.n_el
