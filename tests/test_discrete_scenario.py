@@ -134,3 +134,11 @@ def test_the_ring_modes_come_back_from_the_disk_cache_bit_for_bit(tmp_path, monk
     for name in ("lam", "bloch", "weight", "out", "inp", "residual", "sleeper"):
         np.testing.assert_array_equal(getattr(again, name), getattr(fresh, name))
     assert again.n_bays == fresh.n_bays and again.cell.n_el == fresh.cell.n_el
+
+
+def test_the_batch_backend_refuses_the_discrete_track():
+    from wheelrail.run.scenario import run_scenario
+
+    with pytest.raises(ScenarioError, match=r"^scenario key `track_model`: the batch backend") as err:
+        run_scenario(build({**WHEEL, "tend": 0.001}), backend="batch")
+    assert err.value.key == "track_model"

@@ -64,6 +64,9 @@ def check_batchable(scenario: Scenario) -> None:
             "scenario key `vehicle_file`: the batch backend runs vehicles with one wheel; "
             f"{scenario.vehicle.vehicle_file} "
             f"has {scenario.n_contacts} (use backend = \"direct\")", key="vehicle_file")
+    if scenario.track.track_model == TrackModel.DISCRETE:
+        raise ScenarioError('scenario key `track_model`: the batch backend runs the continuous tracks, not "discrete" '
+                            '(use backend = "direct" or "fmu")', key="track_model")
     if scenario.vehicle.vehicle_fmu:
         raise ScenarioError("scenario key `vehicle_fmu`: the batch backend runs the package's own vehicles; "
                             'use backend = "direct" or "fmu" with a vehicle FMU', key="vehicle_fmu")
