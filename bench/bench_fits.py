@@ -5,7 +5,8 @@
 Prints, measured in one run (run it on a quiet machine; under load compare the ratios only):
 * for bogie-fig8c-dynamic and car-fig8c-dynamic: the cold fit time (what a first run does
   before simulating: :func:`track_model.multi_contact.check_offsets` and every per-offset fit
-  of :func:`track_model.multi_contact.dynamic_multi_response`, the in-process caches cleared,
+  of :func:`track_model.multi_contact.dynamic_multi_response` through the package's
+  :func:`wheelrail.model.fit_cache.cached_fit`, one BLAS thread, the in-process caches cleared,
   no disk cache), the warm simulation (``run_scenario(s, backend="direct")`` with
   the fits cached: its ``wall_s``) and their ratio (target <= 1);
 * the fit share of a sweep of the car over ``--speeds`` speeds v = 60..105 m/s: cold fits at
@@ -15,12 +16,14 @@ Prints, measured in one run (run it on a quiet machine; under load compare the r
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
 
 from track_model import multi_contact, realisation
 from wheelrail.run import run_scenario
+from wheelrail.model.fit_cache import FIT_CACHE_ENV, cached_fit
 from wheelrail.model.scenario_files import builtin
 
 SCENARIOS = ("bogie-fig8c-dynamic", "car-fig8c-dynamic")
@@ -33,8 +36,9 @@ def cold_fits(scenario) -> tuple[float, int]:
         cached.cache_clear()
     t0 = time.perf_counter()
     multi_contact.check_offsets(scenario.track.params, scenario.track.v, scenario.trailing, scenario.track.coupling_tol)
-    response = multi_contact.dynamic_multi_response(
-        scenario.track.params, scenario.track.v, scenario.trailing, coupling_tol=scenario.track.coupling_tol)
+    response = multi_contact.dynamic_multi_response(  # the package's fit: cached_fit, one BLAS thread
+        scenario.track.params, scenario.track.v, scenario.trailing, coupling_tol=scenario.track.coupling_tol,
+        fit=cached_fit)
     return time.perf_counter() - t0, int(response.poles.size)
 
 
@@ -45,6 +49,7 @@ def warm_simulation(scenario) -> float:
 
 
 def main() -> None:
+    os.environ[FIT_CACHE_ENV] = "off"  # cold: no fit from the disk cache
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--speeds", type=int, default=10, help="speeds of the car sweep")
     args = ap.parse_args()

@@ -27,7 +27,7 @@ log = logging.getLogger(__name__)
 PAPER_PANELS: dict[tuple[str, str], str] = {
     (fig, panel): f"paper-fig{fig}{panel}" for fig in ("7", "8") for panel in ("a", "b", "c")
 }
-TRACK_MODELS = tuple(m.value for m in TrackModel)
+TRACK_MODELS = (TrackModel.QUASI_STATIC.value, TrackModel.DYNAMIC.value)  # the paper's two tracks
 #: Fig. 7 is the undamped oscillator, Fig. 8 the damped one.
 DAMPING_FIGURE = {"undamped": "7", "damped": "8"}
 #: ``--quick`` multiplies every built-in's step by this: the default 8e-5 s becomes 2e-4 s
