@@ -23,6 +23,7 @@ import json
 import os
 import zipfile
 from pathlib import Path
+from typing import Any, Callable, TypeVar
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -36,6 +37,8 @@ from track_model.multi_contact import DEFAULT_COUPLING_TOL, OffsetFit, fit_offse
 from track_model.params import TrackParams
 
 from ..atomic import atomic_write_bytes, cache_root
+
+T = TypeVar("T")
 
 #: Environment variable: "off" disables the disk cache.
 FIT_CACHE_ENV = "WHEELRAIL_FIT_CACHE"
@@ -52,14 +55,18 @@ def fit_cache_dir() -> Path | None:
     return cache_root() / "fits"
 
 
-@functools.cache
-def _code_digest() -> str:
+def _source_digest(folder: Path, names: tuple[str, ...]) -> str:
+    """SHA-256 of the named source files of ``folder``, name and bytes, in order."""
     h = hashlib.sha256()
-    folder = Path(track_model.__file__).resolve().parent
-    for name in _FIT_SOURCES:
+    for name in names:
         h.update(name.encode())
         h.update((folder / name).read_bytes())
     return h.hexdigest()
+
+
+@functools.cache
+def _code_digest() -> str:
+    return _source_digest(Path(track_model.__file__).resolve().parent, _FIT_SOURCES)
 
 
 def fit_key(params: TrackParams, v: float, xi: float, tol: float) -> str:
@@ -69,12 +76,39 @@ def fit_key(params: TrackParams, v: float, xi: float, tol: float) -> str:
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:32]
 
 
-def _load(path: Path) -> OffsetFit | None:
+def _read(path: Path | None, build: Callable[[Any], T]) -> T | None:
+    """``build`` of the arrays in the .npz at ``path``; None when there is no path, or the file
+    is absent, truncated, foreign or (``build`` raising ValueError) not a valid value."""
+    if path is None:
+        return None
     try:
         with np.load(path, allow_pickle=False) as data:
-            return OffsetFit.from_arrays(data)
+            return build(data)
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
-        return None  # absent, truncated or foreign: refit
+        return None
+
+
+def _load(path: Path) -> OffsetFit | None:
+    return _read(path, OffsetFit.from_arrays)
+
+
+def _computed_and_kept(path: Path | None, compute: Callable[[], T], arrays: Callable[[T], dict]) -> T:
+    """``compute()`` under one BLAS thread, written to ``path`` as .npz (atomically) when there
+    is one.  One thread: the fits' least-squares problems are thin (a few hundred unknowns) and
+    the ring's eigenproblems small, and OpenBLAS's threads only wait on each other there: a fit
+    2.5x slower on two idle cores, 10-20x when the other core is busy (a car's first run,
+    bench/bench_command.py); the ring 3 s, not 70 s, on a busy machine."""
+    with threadpool_limits(limits=1, user_api="blas"):
+        value = compute()
+    if path is not None:
+        buf = io.BytesIO()
+        np.savez(buf, **arrays(value))
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_bytes(path, buf.getvalue())
+        except OSError:
+            pass  # a read-only or full disk: the next run computes again
+    return value
 
 
 def cached_fit(params: TrackParams, v: float, xi: float, tol: float = DEFAULT_COUPLING_TOL) -> OffsetFit:
@@ -82,24 +116,10 @@ def cached_fit(params: TrackParams, v: float, xi: float, tol: float = DEFAULT_CO
     holds the fit (the arguments must be those of that function)."""
     folder = fit_cache_dir()
     path = None if folder is None else folder / f"offset-{fit_key(params, v, xi, tol)}.npz"
-    fit = None if path is None else _load(path)
+    fit = _read(path, OffsetFit.from_arrays)
     if fit is not None:
         return fit
-    # one BLAS thread: the fit's least-squares problems are thin (a few hundred unknowns), and
-    # OpenBLAS's threads only wait on each other there: 2.5x slower on two idle cores, 10-20x
-    # when the other core is busy (a car's first run, bench/bench_command.py)
-    with threadpool_limits(limits=1, user_api="blas"):
-        fit = fit_offset_receptance(params, v, xi, tol)
-    if path is None:
-        return fit
-    buf = io.BytesIO()
-    np.savez(buf, **fit.to_arrays())
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_bytes(path, buf.getvalue())
-    except OSError:
-        pass  # a read-only or full disk: the next run fits again
-    return fit
+    return _computed_and_kept(path, lambda: fit_offset_receptance(params, v, xi, tol), OffsetFit.to_arrays)
 
 
 #: The modules whose source the discrete track's ring modes depend on (track_model/discrete).
@@ -109,12 +129,7 @@ _RING_ARRAYS = ("lam", "bloch", "weight", "out", "inp", "residual", "sleeper")
 
 @functools.cache
 def _ring_digest() -> str:
-    h = hashlib.sha256()
-    folder = Path(track_model.__file__).resolve().parent / "discrete"
-    for name in _RING_SOURCES:
-        h.update(name.encode())
-        h.update((folder / name).read_bytes())
-    return h.hexdigest()
+    return _source_digest(Path(track_model.__file__).resolve().parent / "discrete", _RING_SOURCES)
 
 
 @functools.lru_cache(maxsize=4)
@@ -123,25 +138,14 @@ def cached_ring_modes(params: DiscreteTrackParams) -> RingModes:
     ``fits`` of the cache root (the set-up takes seconds: 5 s for a Timoshenko UIC60 rail),
     named by a digest of the parameters and the source of track_model/discrete."""
     folder = fit_cache_dir()
-    if folder is None:
-        with threadpool_limits(limits=1, user_api="blas"):
-            return ring_modes(params)
-    data = {"params": {k: str(v) if isinstance(v, str) else v for k, v in dataclasses.asdict(params).items()},
-            "code": _ring_digest()}
-    path = folder / f"ring-{hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:32]}.npz"
-    try:
-        with np.load(path, allow_pickle=False) as arrays:
-            got = {name: arrays[name] for name in _RING_ARRAYS}
-        return RingModes(build_cell(params, DEFAULT_N_EL), DEFAULT_N_BAYS, **got)
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
-        pass  # absent, truncated or foreign: set up again
-    with threadpool_limits(limits=1, user_api="blas"):  # many small eigenproblems: 3 s, not 70 s, on a busy machine
-        modes = ring_modes(params)
-    buf = io.BytesIO()
-    np.savez(buf, **{name: getattr(modes, name) for name in _RING_ARRAYS})
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        atomic_write_bytes(path, buf.getvalue())
-    except OSError:
-        pass  # a read-only or full disk: the next run sets up again
-    return modes
+    path = None
+    if folder is not None:
+        data = {"params": {k: str(v) if isinstance(v, str) else v for k, v in dataclasses.asdict(params).items()},
+                "code": _ring_digest()}
+        path = folder / f"ring-{hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:32]}.npz"
+    modes = _read(path, lambda arrays: RingModes(build_cell(params, DEFAULT_N_EL), DEFAULT_N_BAYS,
+                                                 **{name: arrays[name] for name in _RING_ARRAYS}))
+    if modes is not None:
+        return modes
+    return _computed_and_kept(path, lambda: ring_modes(params),
+                              lambda m: {name: getattr(m, name) for name in _RING_ARRAYS})
