@@ -60,10 +60,11 @@ def dynamic_two_wheel():
 def test_several_dynamic_contacts_within_1e_3_of_the_long_finite_beam(name: str) -> None:
     """Within 1e-3 P0 in P_i and 1e-3 in w0_i/w_static (issue 21, point 4).  The package's error is
     the step's, second order, led by the 789 Hz rail mode trapped between neighbouring wheels.
-    Measured against Richardson of 1.25e-5 and 6.25e-6 s (error ~4e-5): two-wheel and bogie 3.5e-3
-    at 8e-5 s, 8.7e-4 at 4e-5 s, 5.5e-4 at 3.2e-5 s (the default), 3.4e-4 at 2.5e-5 s; the car 3.9e-3
-    at 8e-5 s, 6.8e-4 at 3.2e-5 s, 4.1e-4 at 2.5e-5 s; w0_i/w_static 1.1e-5 at 3.2e-5 s.  Against
-    this test's reference: 5.5e-4 (two-wheel, bogie) and 7.2e-4 (car)."""
+    Measured (python bench/accuracy_several.py) against this test's reference: two-wheel and bogie
+    3.5e-3 at 8e-5 s, 8.7e-4 at 4e-5 s, 5.5e-4 at 3.2e-5 s (the default), 3.4e-4 at 2.5e-5 s; the car
+    3.9e-3 at 8e-5 s, 7.2e-4 at 3.2e-5 s; w0_i/w_static 1.1e-5 at 3.2e-5 s.  Against Richardson of
+    1.25e-5 and 6.25e-6 s (error ~4e-5; --reference 1.25e-5 6.25e-6) the car gives 6.8e-4 at
+    3.2e-5 s and 4.1e-4 at 2.5e-5 s."""
     run, ref = _against_finite_beam(name)
     r, s = run.result, run.scenario
     assert s.run.step == 3.2e-5
