@@ -58,7 +58,13 @@ def _error(message: object) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     from ..errors import ScenarioError, WheelrailError
 
-    signal.signal(signal.SIGINT, signal.default_int_handler)  # from here on: KeyboardInterrupt
+    interrupted: list[int] = []  # the Ctrl-C's that arrived (a closure's state, not a global)
+
+    def on_interrupt(signum: int, frame: object) -> None:
+        interrupted.append(signum)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, on_interrupt)  # from here on: KeyboardInterrupt
     args = None
     try:
         parser, handlers = build_parser()
@@ -78,6 +84,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         _error(exc)
         return EXIT_FAIL
     except Exception as exc:  # a bug or the machine: one line unless --verbose
+        if interrupted:  # the Ctrl-C surfaced as another error: a C extension's import turns it into
+            print("wheelrail: interrupted", file=sys.stderr)  # ImportError("initialization failed")
+            return EXIT_INTERRUPTED
         if args is not None and args.verbose:
             raise
         _error(f"{type(exc).__name__}: {exc}")
