@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 from ..errors import ScenarioError
-from .choices import FmuKind
+from .choices import FmiVersion, FmuKind
 from .scenario import Scenario
 
 TOOL = "wheelrail"
@@ -29,7 +29,8 @@ class BuildRecord:
     (a vehicle file, by the digest of its contents) | "" (Track: any vehicle); contacts:
     wheel-rail contacts; source: digest of the code the FMU carries; version: wheelrail's;
     kind: "python" (a pythonfmu slave) | "standalone" (C99 and data, fmu_src.standalone_build;
-    read as "python" from the records written before kinds were recorded)."""
+    read as "python" from the records written before kinds were recorded); fmi: the FMI version,
+"2.0" | "3.0" (modelDescription's fmiVersion; "2.0" in records written before it was recorded)."""
 
     fmu: str
     vehicle: str = ""
@@ -39,6 +40,7 @@ class BuildRecord:
     source: str = ""
     version: str = ""
     kind: str = FmuKind.PYTHON.value
+    fmi: str = FmiVersion.FMI2.standard
 
     @classmethod
     def vehicle_of(cls, scenario: Scenario) -> "BuildRecord":
@@ -60,9 +62,12 @@ class BuildRecord:
 
     def mismatch(self, wanted: "BuildRecord") -> str | None:
         """Why this FMU does not fit ``wanted`` (None if it does); source and version ignored."""
-        keys = ("fmu", "vehicle", "n_dofs", "vehicle_digest", "contacts", "kind")
+        keys = ("fmu", "vehicle", "n_dofs", "vehicle_digest", "contacts", "kind", "fmi")
         if all(getattr(self, k) == getattr(wanted, k) for k in keys):
             return None
+        if self.fmi != wanted.fmi:
+            return (f"it is an FMI {self.fmi} FMU built for {self.describe()}, the run needs an FMI {wanted.fmi} "
+                    f"FMU built for {wanted.describe()}")
         if self.kind != wanted.kind:
             return (f"it is a {self.kind} FMU built for {self.describe()}, the run needs a {wanted.kind} FMU "
                     f"built for {wanted.describe()}")

@@ -18,7 +18,7 @@ from ..cosim.coupling.config import CouplingMode, OnNonConvergence, Ordering, Up
 
 __all__ = [
     "TrackModel", "IrregularityKind", "Backend", "Hold", "RailKind", "ContactLaw", "Gravity", "InitialState",
-    "FmuKind", "InputMode", "CouplingMode", "Ordering", "UpdateKind", "OnNonConvergence", "FIELD_CHOICES",
+    "FmuKind", "FmiVersion", "InputMode", "CouplingMode", "Ordering", "UpdateKind", "OnNonConvergence", "FIELD_CHOICES",
 ]
 
 
@@ -54,6 +54,18 @@ class FmuKind(Choice):
     STANDALONE = "standalone"  # C99 and data only (fmu_src.standalone_build; no Python at run time)
 
 
+class FmiVersion(Choice):
+    """The FMI version of the standalone FMUs (``fmi = 2`` or ``3`` in a TOML, ``--fmi`` on the CLI)."""
+
+    FMI2 = "2"  # FMI 2.0 co-simulation: per-contact variables P[1]..P[n]
+    FMI3 = "3"  # FMI 3.0 co-simulation: per-contact arrays, n_contacts a structural parameter
+
+    @property
+    def standard(self) -> str:
+        """The fmiVersion attribute of a modelDescription.xml: "2.0" | "3.0"."""
+        return f"{self.value}.0"
+
+
 #: Scenario field -> its Enum.
 FIELD_CHOICES: dict[str, type[Enum]] = {
     "track_model": TrackModel,
@@ -69,4 +81,5 @@ FIELD_CHOICES: dict[str, type[Enum]] = {
     "on_nonconvergence": OnNonConvergence,
     "backend": Backend,
     "fmus": FmuKind,
+    "fmi": FmiVersion,
 }

@@ -52,6 +52,7 @@ KEYS: dict[str, tuple[str, str]] = {
                                         "reuse", "extrapolation", "on_nonconvergence", "bracket")},
     "backend": (RUN, "backend"),
     "fmus": (RUN, "fmus"),  # the fmu backend's kind of FMU: python | standalone (C)
+    "fmi": (RUN, "fmi"),  # the standalone FMUs' FMI version: 2 | 3
 }
 #: Every flat scenario key: the scenario's own two, then :data:`KEYS`.
 FIELD_NAMES: tuple[str, ...] = ("name", "description", *KEYS)
@@ -85,6 +86,8 @@ def checked(key: str, build: Callable[[], T], renamed: Mapping[str, str] | None 
 def typed(key: str, kind: str, val: Any) -> Any:
     """``val`` checked (and normalised) for a field of type ``kind``; ScenarioError otherwise."""
     if key in FIELD_CHOICES:
+        if isinstance(val, int) and not isinstance(val, bool):  # `fmi = 3`: a choice spelt as a number
+            val = str(val)
         try:
             return parse_choice(FIELD_CHOICES[key], key, val, what="scenario key")
         except ValueError as exc:

@@ -29,7 +29,7 @@ from vehicle_model.params import ChainParams, ContactLaw, ContactParams, Gravity
 
 from ..cosim.coupling.config import CouplingConfig, CouplingMode, OnNonConvergence, Ordering, UpdateKind
 from ..errors import ScenarioError
-from .choices import Backend, FmuKind, IrregularityKind, TrackModel
+from .choices import Backend, FmiVersion, FmuKind, IrregularityKind, TrackModel
 from .irregularities import random_profile, wheel_flats
 from .scenario_keys import CONTACT, COUPLING, IRREGULARITY, RUN, TRACK, VEHICLE, checked, section_keys, typed
 from .vehicle_file import VehicleSpec
@@ -329,8 +329,12 @@ class RunSection(_Section):
     tend: float = 0.6
     backend: Backend = Backend.FMU
     fmus: FmuKind = FmuKind.PYTHON  # the fmu backend's FMUs: pythonfmu's, or the standalone C ones
+    fmi: FmiVersion = FmiVersion.FMI2  # the standalone FMUs' FMI version (the Python FMUs are FMI 2.0)
 
     def _check(self) -> None:
+        if self.fmi is FmiVersion.FMI3 and self.fmus is not FmuKind.STANDALONE:
+            raise ScenarioError(f'scenario key `fmi` = "3" needs fmus = "standalone" (the Python FMUs are '
+                                f'FMI 2.0), got fmus = {self.fmus.value!r}', key="fmi")
         if self.fmus is FmuKind.STANDALONE and self.backend is not Backend.FMU:
             raise ScenarioError(f'scenario key `fmus` = "standalone" runs the fmu backend only, not '
                                 f'backend = {self.backend.value!r}', key="fmus")
