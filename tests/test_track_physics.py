@@ -316,3 +316,24 @@ def test_no_irregularity_and_zero_depth() -> None:
 def test_corrugation_refuses_bad_parameters(kwargs: dict, name: str) -> None:
     with pytest.raises(ValueError, match=rf"`{name}` must be"):
         Corrugation(**kwargs)
+
+
+def test_a_checked_speed_is_trusted_for_its_track_and_checked_again_for_another() -> None:
+    """Validate once: check_speed returns the Speed it made as it is for any track with the same
+    v_cr (so functions calling each other do not re-check), and checks it again for a track with
+    another v_cr, where the same value can be out of range."""
+    import pickle
+
+    from track_model.params import Speed, check_speed
+
+    p = TrackParams()
+    v = check_speed(p, 30.0)
+    assert isinstance(v, Speed) and v == 30.0 and check_speed(p, v) is v
+    assert check_speed(TrackParams(), v) is v  # an equal track: the same v_cr
+    assert type(v * 2.0) is float and repr(v) == "30.0"
+    again = pickle.loads(pickle.dumps(v))
+    assert isinstance(again, Speed) and again.v_cr == v.v_cr and check_speed(p, again) is again
+    soft = TrackParams(K0=p.K0 / 1e6, G_P=0.0)  # v_cr far below 30 m/s
+    assert soft.v_cr < 30.0
+    with pytest.raises(ValueError, match=r"`v` must be >= 0 and < v_cr"):
+        check_speed(soft, v)

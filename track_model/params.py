@@ -76,11 +76,32 @@ class TrackParams:
         return math.sqrt(self.K0 / self.rho)
 
 
-def check_speed(params: TrackParams, v: float) -> float:
-    """Validate the load speed ``v`` [m/s]: 0 <= v < v_cr (no steady receptance at or above v_cr)."""
+class Speed(float):
+    """A load speed [m/s] that :func:`check_speed` accepted for a track of critical velocity
+    ``v_cr``.  Validated once at the boundary, it is trusted below it: ``check_speed`` returns
+    it unchanged for any track with that v_cr, so the functions that call each other here do
+    not check it again.  It is the float it holds (arithmetic gives plain floats)."""
+
+    __slots__ = ("v_cr",)
+    v_cr: float
+
+    def __new__(cls, value: float, v_cr: float) -> "Speed":
+        speed = super().__new__(cls, value)
+        speed.v_cr = v_cr
+        return speed
+
+    def __reduce__(self):  # noqa: ANN204 (pickles, e.g. to Dask workers, with its v_cr)
+        return (Speed, (float(self), self.v_cr))
+
+
+def check_speed(params: TrackParams, v: float) -> Speed:
+    """Validate the load speed ``v`` [m/s]: 0 <= v < v_cr (no steady receptance at or above v_cr);
+    a :class:`Speed` already checked against this v_cr is returned as it is."""
+    if isinstance(v, Speed) and v.v_cr == params.v_cr:
+        return v
     x = check_positive("v", v, "m/s", allow_zero=True)
     if x >= params.v_cr:
         raise ValueError(
             f"`v` must be >= 0 and < v_cr = {params.v_cr:.6g} m/s (critical velocity), got {v!r}"
         )
-    return x
+    return Speed(x, params.v_cr)

@@ -63,7 +63,7 @@ def gauges(scenario: Scenario, result: SimulationResult,
     span = float(np.abs(x[None, :, None] - (scenario.track.v * result.t[:, None, None] - a[None, None, :])).max())
     grid = RingGrid(length=max(RingGrid().length, RING_MARGIN * span * 1.01))
     with threadpool_limits(limits=1, user_api="blas"):  # thin products: BLAS threads only wait on each other
-        obs = observe(scenario.track.params, scenario.track.v, scenario.trailing, result.t, P, scenario.run.x_obs,
+        obs = observe(scenario.track.params, scenario.track.speed, scenario.trailing, result.t, P, scenario.run.x_obs,
                       preload=scenario.run.initial == InitialState.STATIC, grid=grid, progress=progress)
     return GaugeSeries(tuple(scenario.run.x_obs), obs.w.T.copy(), obs.M.T.copy())
 

@@ -39,7 +39,7 @@ def track_setup(scenario: Scenario, trailing: tuple[float, ...] | None = None,
     elif scenario.track.track_model == TrackModel.DYNAMIC and len(trailing) == 1:
         from track_model.realisation import dynamic_response  # the vector fit pulls in more scipy
 
-        response = dynamic_response(scenario.track.params, scenario.track.v, preload=preload)
+        response = dynamic_response(scenario.track.params, scenario.track.speed, preload=preload)
     elif scenario.track.track_model == TrackModel.DISCRETE:
         response = discrete_response(scenario, trailing)
     elif scenario.track.track_model == TrackModel.DYNAMIC:
@@ -49,10 +49,10 @@ def track_setup(scenario: Scenario, trailing: tuple[float, ...] | None = None,
 
         params, tol = scenario.track.params, scenario.track.coupling_tol
         check_dynamic_contacts(scenario, trailing)
-        response = dynamic_multi_response(params, scenario.track.v, trailing, preload=preload, coupling_tol=tol,
+        response = dynamic_multi_response(params, scenario.track.speed, trailing, preload=preload, coupling_tol=tol,
                                           fit=cached_fit)
     return TrackSetup(
-        scenario.track.params, scenario.track.v, scenario.irregularity.model, response, scenario.track.track_hold,
+        scenario.track.params, scenario.track.speed, scenario.irregularity.model, response, scenario.track.track_hold,
         trailing,
         scenario.irregularity.wheel_flats() if flats is None else tuple(flats),
     )
@@ -80,7 +80,7 @@ def check_dynamic_contacts(scenario: Scenario, trailing: tuple[float, ...] | Non
     from track_model.multi_contact import check_offsets
 
     try:
-        check_offsets(scenario.track.params, scenario.track.v, trailing, scenario.track.coupling_tol)
+        check_offsets(scenario.track.params, scenario.track.speed, trailing, scenario.track.coupling_tol)
     except ValueError as exc:
         raise ScenarioError(
             f"scenario key `coupling_tol` = {scenario.track.coupling_tol:g}: the dynamic track cannot couple these "

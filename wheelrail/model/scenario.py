@@ -133,7 +133,7 @@ class Scenario:
             from track_model.discrete.frequency import static_compliance
 
             return float(static_compliance(self.track.discrete, [self.track.bay_x0])[0])
-        return receptance.alpha0(self.track.params, self.track.v)
+        return receptance.alpha0(self.track.params, self.track.speed)
 
     @cached_property
     def w_static(self) -> float:

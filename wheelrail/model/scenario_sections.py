@@ -21,7 +21,7 @@ from track_model.discrete.params import DiscreteTrackParams, RailKind
 from track_model.irregularity import (
     Corrugation, Irregularity, NoIrregularity, ProfileIrregularity, RampedIrregularity, SumIrregularity,
 )
-from track_model.params import TrackParams, check_speed
+from track_model.params import Speed, TrackParams, check_speed
 from track_model.track import Hold
 from track_model.wheel_flat import WheelFlat
 from vehicle_model.linear import LinearVehicle, chain_vehicle
@@ -136,8 +136,7 @@ class TrackSection(_Section):
                 raise ScenarioError(f"scenario key `bay_x0` must be a finite position in m past a sleeper, "
                                     f"got {self.bay_x0!r}", key="bay_x0")
             return
-        params = self.params
-        checked("v", lambda: check_speed(params, self.v))
+        self.speed  # noqa: B018
         if self.track_model == TrackModel.DYNAMIC and not self.c > 0:
             raise ScenarioError(
                 f'scenario key `c` must be > 0 N.s/m^2 for track_model = "dynamic" (an undamped track '
@@ -149,6 +148,13 @@ class TrackSection(_Section):
     @cached_property
     def params(self) -> TrackParams:
         return self._physics(TrackParams, "E")
+
+    @cached_property
+    def speed(self) -> Speed:
+        """``v`` validated once, for a continuous track (0 <= v < v_cr): what the physics takes
+        (trusted below here, :class:`track_model.params.Speed`)."""
+        params = self.params
+        return checked("v", lambda: check_speed(params, self.v))
 
     @cached_property
     def discrete(self) -> DiscreteTrackParams:

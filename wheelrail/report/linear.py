@@ -55,8 +55,8 @@ def track_receptance(scenario: Scenario, Omega: np.ndarray) -> np.ndarray:
     """alpha_r(Omega) [m/N]: alpha(0; v) (quasi-static) or alpha(Omega; v) (dynamic)."""
     p = scenario.track.params
     if scenario.track.track_model == "quasi-static":
-        return np.full(np.shape(Omega), alpha0(p, scenario.track.v), dtype=complex)
-    return alpha_array(p, scenario.track.v, np.asarray(Omega, dtype=float))
+        return np.full(np.shape(Omega), alpha0(p, scenario.track.speed), dtype=complex)
+    return alpha_array(p, scenario.track.speed, np.asarray(Omega, dtype=float))
 
 
 def force_transfer(scenario: Scenario, Omega: np.ndarray) -> np.ndarray:
@@ -81,7 +81,7 @@ def harmonic_estimate(scenario: Scenario, wavelength: float) -> dict[str, float]
     Om = np.array([2.0 * np.pi * f])
     T = abs(complex(force_transfer(scenario, Om)[0]))
     a_r = complex(track_receptance(scenario, Om)[0])
-    a0 = alpha0(scenario.track.params, scenario.track.v)
+    a0 = alpha0(scenario.track.params, scenario.track.speed)
     return {
         "wavelength_m": wavelength,
         "frequency_hz": f,
