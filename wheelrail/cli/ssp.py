@@ -8,7 +8,7 @@ from typing import Callable
 
 def register(subparsers: argparse._SubParsersAction) -> dict[str, Callable[[argparse.Namespace], int]]:
     """Add ``export-ssp``; the handler by command name."""
-    from ..model.choices import FmuKind
+    from ..model.choices import FmiVersion, FmuKind
 
     p = subparsers.add_parser(
         "export-ssp",
@@ -22,6 +22,9 @@ def register(subparsers: argparse._SubParsersAction) -> dict[str, Callable[[argp
     p.add_argument("--fmus", choices=[k.value for k in FmuKind], default=FmuKind.PYTHON.value,
                    help="the kind of FMUs in the archive: python (pythonfmu) or standalone (C99, no Python at run "
                         "time); default %(default)s")
+    p.add_argument("--fmi", choices=[k.value for k in FmiVersion], default=None,
+                   help="the standalone FMUs' FMI version (default: the scenario's `fmi`, 2); SSP 1.0 cannot connect "
+                        "FMI 3.0 arrays, so 3 is refused for FMUs whose per-contact variables are arrays")
     return {"export-ssp": _cmd_export_ssp}
 
 
@@ -31,6 +34,9 @@ def _cmd_export_ssp(args: argparse.Namespace) -> int:
     from ..io.ssp import export_ssp
 
     out = check_output_file(args.out, suffix=".ssp")
-    path = export_ssp(load_scenario(args.scenario), out, args.fmu_dir, args.fmus)
+    scenario = load_scenario(args.scenario)
+    if args.fmi is not None:
+        scenario = scenario.replace(fmi=args.fmi, fmus=args.fmus)
+    path = export_ssp(scenario, out, args.fmu_dir, args.fmus)
     print(path)
     return 0

@@ -40,7 +40,8 @@ from ...errors import InterfaceError
 from ...model.choices import FmuKind
 from ...model.fmu_parameters import TRACK, VEHICLE, parameters, track_keys, track_parameters, vehicle_keys
 from ...model.scenario import Scenario
-from .format import EXPERIMENT_KEYS, OSP, SSC, SSD, SSD_NAME, SSV, WHEELRAIL, FmuInfo, connections, read_fmu_info
+from .format import (EXPERIMENT_KEYS, OSP, SSC, SSD, SSD_NAME, SSP1_TYPES, SSV, WHEELRAIL, FmuInfo, connections,
+                     read_fmu_info)
 from .format import qname as _q
 from . import foreign
 
@@ -82,6 +83,12 @@ def _component(elements: ET.Element, name: str, info: FmuInfo, values: Mapping[s
     for var in info.variables.values():
         if var.causality not in ("input", "output"):
             continue
+        if var.dimensions or var.type not in SSP1_TYPES:
+            what = f"an array ({var.type})" if var.dimensions else f"of FMI 3.0 type {var.type}"
+            raise InterfaceError(
+                f"{name}.fmu's {var.causality} `{var.name}` is {what}, which an SSP 1.0 connector cannot express "
+                f"(SSP 1.0 connects scalars of type Real, Integer, Boolean or String); export the FMI 2.0 "
+                f"FMUs instead (--fmi 2), whose per-contact variables are scalars")
         connector = ET.SubElement(connectors, _q(SSD, "Connector"), name=var.name, kind=var.causality)
         attrs = {"unit": var.unit} if var.unit else {}
         ET.SubElement(connector, _q(SSC, var.type), attrs)

@@ -53,9 +53,10 @@ def qname(ns: str, tag: str) -> str:
 class FmuVariable:
     name: str
     causality: str
-    type: str  # "Real" | "Integer" | "Boolean" | "String"
+    type: str  # "Real" | "Integer" | "Boolean" | "String"; FMI 3.0: its type's element name if SSP 1.0 has none
     start: Any
     unit: str | None
+    dimensions: int = 0  # FMI 3.0 arrays: the number of <Dimension> elements (0: a scalar)
 
 
 @dataclass(frozen=True)
@@ -67,23 +68,33 @@ class FmuInfo:
     units: dict[str, dict[str, int]] = field(default_factory=dict)  # name -> SI exponents
 
 
+#: FMI 3.0 variable types that SSP 1.0's connector types (ssc:Real, ssc:Integer, ssc:Boolean,
+#: ssc:String) express; any other (Float32, the other integer widths, Binary, Clock) keeps its
+#: FMI 3 name, which an SSP 1.0 connector cannot carry.
+SSP_TYPE_OF_FMI3 = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean", "String": "String"}
+SSP1_TYPES = ("Real", "Integer", "Boolean", "String")
+
+
 def read_fmu_info(fmu: bytes | str | Path, what: str = "the FMU") -> FmuInfo:
-    """Parse the modelDescription.xml of an FMU (a path or the FMU's bytes); ScenarioError
-    naming ``what`` if it is no FMU."""
+    """Parse the modelDescription.xml of an FMU, FMI 2.0 or 3.0 (a path or the FMU's bytes);
+    ScenarioError naming ``what`` if it is no FMU."""
     root = model_description_root(fmu, what)
     cs = root.find("CoSimulation")
     if cs is None:
         raise ScenarioError(f"{what} has no CoSimulation interface")
+    fmi3 = root.get("fmiVersion", "").startswith("3")
     variables = {}
-    for sv in root.iter("ScalarVariable"):
-        kind = next(iter(sv))
+    for sv in root.find("ModelVariables") if fmi3 else root.iter("ScalarVariable"):
+        kind = sv if fmi3 else next(iter(sv))
+        tag = SSP_TYPE_OF_FMI3.get(kind.tag, kind.tag) if fmi3 else kind.tag
         start = kind.get("start")
-        if start is not None and kind.tag in ("Real", "Integer"):
-            start = float(start) if kind.tag == "Real" else int(start)
-        elif start is not None and kind.tag == "Boolean":
+        if start is not None and tag in ("Real", "Integer") and " " not in start:
+            start = float(start) if tag == "Real" else int(start)
+        elif start is not None and tag == "Boolean":
             start = start == "true"
         variables[sv.get("name")] = FmuVariable(
-            sv.get("name"), sv.get("causality", "local"), kind.tag, start, kind.get("unit")
+            sv.get("name"), sv.get("causality", "local"), tag, start, kind.get("unit"),
+            len(kind.findall("Dimension")) if fmi3 else 0,
         )
     units = {}
     for unit in root.iter("Unit"):
