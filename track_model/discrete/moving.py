@@ -62,7 +62,8 @@ class DiscreteMovingResponse:
         set_(self, "_inp", np.ascontiguousarray(m.inp).view(np.float64))
         set_(self, "_out", np.ascontiguousarray(m.out * (m.weight / m.n_bays)).view(np.float64))
         set_(self, "_shear", m.params.EI * m.params.shear_flexibility)
-        set_(self, "_last", [None])  # the shapes at the last position asked (steps reuse them)
+        set_(self, "_last", {})  # the shapes at the last two positions asked (a step's start and end)
+        set_(self, "_base", [None])  # the last step's part that does not depend on P_end (trials reuse it)
         set_(self, "_bays", {})  # the Bloch phases of the bays the contacts were last in
 
     @property
@@ -75,10 +76,11 @@ class DiscreteMovingResponse:
 
     def _shapes(self, x: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per contact with contact 1 at x [m]: the input conj(p) in_k (n, K), the output
-        (weight/N) p out_k (n, K) and R(s_i) (n,) [m/N]; kept for the last x."""
-        last = self._last[0]
-        if last is not None and last[0] == x:
-            return last[1]
+        (weight/N) p out_k (n, K) and R(s_i) (n,) [m/N]; kept for the last two x (a step's
+        start and end: the iterations of a step and the next step reuse them)."""
+        last = self._last.get(x)
+        if last is not None:
+            return last
         m = self.modes
         d, h, n_el = m.params.d, m.cell.h, m.cell.n_el
         inp = np.empty((self.n_contacts, m.lam.size), dtype=complex)
@@ -95,7 +97,9 @@ class DiscreteMovingResponse:
             inp[i] = p_conj * (N @ self._inp[e]).view(np.complex128)
             out[i] = p * (N @ self._out[e]).view(np.complex128)
             R[i] = N @ m.residual[e] @ N + _clamped(m.params.EI, self._shear, h, xi)
-        self._last[0] = (x, (inp, out, R))
+        if len(self._last) >= 2:
+            del self._last[next(iter(self._last))]  # the oldest
+        self._last[x] = (inp, out, R)
         return inp, out, R
 
     def _phases(self, bay: int) -> tuple[np.ndarray, np.ndarray]:
@@ -148,19 +152,28 @@ class DiscreteMovingResponse:
         return float(self.deflections(r, P)[0])
 
     def advance(self, r: np.ndarray, P_start, P_end, h: float) -> np.ndarray:  # noqa: ANN001
-        """The state h [s] later, the forces linear from P_start to P_end [N]."""
-        z = r.view(np.complex128)
-        x = z[0].real
-        E, G0, G1 = foh_coefficients(self.modes.lam, h, self._steps)
-        f0 = self._force(self._loads(P_start, "P_start"), self._shapes(x)[0])
-        x1 = x + self.v * h
-        f1 = self._force(self._loads(P_end, "P_end"), self._shapes(x1)[0])
-        new = np.empty_like(z)
-        new[0] = x1
-        np.multiply(E, z[1:], out=new[1:])
-        f0 *= G0
+        """The state h [s] later, the forces linear from P_start to P_end [N].  The state is
+        affine in P_end: the part that is not (e^{lambda h} y + G0 f(P_start)) is kept for the
+        last (r, P_start, h), so a master's trials of P_end for one step cost one forcing each."""
+        start = self._loads(P_start, "P_start")
+        memo = self._base[0]
+        if memo is not None and memo[0] is r and memo[1] == start and memo[2] == h:
+            base = memo[3]
+        else:
+            z = r.view(np.complex128)
+            x = z[0].real
+            E, G0, _ = foh_coefficients(self.modes.lam, h, self._steps)
+            f0 = self._force(start, self._shapes(x)[0])
+            base = np.empty_like(z)
+            base[0] = x + self.v * h
+            np.multiply(E, z[1:], out=base[1:])
+            f0 *= G0
+            base[1:] += f0
+            self._base[0] = (r, start, h, base)  # r is never changed in place: its identity is its value
+        G1 = foh_coefficients(self.modes.lam, h, self._steps)[2]
+        f1 = self._force(self._loads(P_end, "P_end"), self._shapes(base[0].real)[0])
+        new = base.copy()
         f1 *= G1
-        new[1:] += f0
         new[1:] += f1
         return new.view(np.float64)
 
