@@ -52,23 +52,29 @@ _UNITS = {  # name -> BaseUnit attributes (None: no base unit)
 @dataclass(frozen=True)
 class Variant:
     """What the modelDescription declares: the force unit, the rail input's unit, whether
-    F_rail depends directly on z_rail, whether the state can be saved."""
+    F_rail depends directly on z_rail, whether the state can be saved, whether it takes the
+    input's derivative (canInterpolateInputs: a build with ``honour_derivatives``)."""
 
     force_unit: str = "kN"
     rail_unit: str = "m"
     feedthrough: bool = True
     state: bool = True
+    interpolate: bool = False
 
 
-def compile_chain_vehicle(folder: Path, rail_in_mm: bool = False, feedthrough: bool = True) -> Path:
+def compile_chain_vehicle(folder: Path, rail_in_mm: bool = False, feedthrough: bool = True,
+                          honour_derivatives: bool = False) -> Path:
     """The C vehicle as a shared library in ``folder`` (skips the test without a C compiler);
     ``rail_in_mm``: a build that takes z_rail in mm; not ``feedthrough``: a build whose force
-    between steps is that of the input held over the last step."""
+    between steps is that of the input held over the last step; ``honour_derivatives``: a build
+    whose contact force follows the linear input z_rail + (t' - t) dz_rail/dt inside the step
+    (fmi2SetRealInputDerivatives)."""
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.skip("no C compiler (cc or gcc)")
     lib = folder / f"{MODEL_IDENTIFIER}.so"
-    defines = ["-DRAIL_SCALE=1e-3"] * rail_in_mm + ["-DNO_FEEDTHROUGH"] * (not feedthrough)
+    defines = (["-DRAIL_SCALE=1e-3"] * rail_in_mm + ["-DNO_FEEDTHROUGH"] * (not feedthrough)
+               + ["-DHONOUR_DERIVATIVES"] * honour_derivatives)
     subprocess.run([cc, "-std=c11", "-O2", "-Wall", "-Wextra", "-Werror", "-fPIC", "-shared", *defines, "-o",
                     str(lib), str(C_SOURCE), "-lm"], check=True, capture_output=True, text=True)
     return lib
@@ -81,8 +87,9 @@ def model_description(variant: Variant = Variant()) -> str:
     rows.append('  <ScalarVariable name="start_static" valueReference="20" causality="parameter" variability="fixed" '
                 'description="0: from rest (heights 0); 1: static equilibrium on the rail"><Integer start="0"/>'
                 '</ScalarVariable>')
+    over_step = "linear over a step, with its derivative" if variant.interpolate else "held over a step"
     rows.append(f'  <ScalarVariable name="z_rail" valueReference="10" causality="input" variability="continuous" '
-                f'description="Height of the rail surface under the wheel, up positive; held over a step">'
+                f'description="Height of the rail surface under the wheel, up positive; {over_step}">'
                 f'<Real unit="{variant.rail_unit}" start="0.0"/></ScalarVariable>')
     rows.append(f'  <ScalarVariable name="F_rail" valueReference="11" causality="output" variability="continuous" '
                 f'description="Force of the wheel on the rail, up positive (compression gives F_rail &lt; 0)">'
@@ -100,13 +107,16 @@ def model_description(variant: Variant = Variant()) -> str:
     unit_xml = "\n".join(f'  <Unit name="{u}"><BaseUnit {_UNITS[u]}/></Unit>' if _UNITS.get(u) else
                          f'  <Unit name="{u}"/>' for u in units)
     state = "true" if variant.state else "false"
+    interpolate = "true" if variant.interpolate else "false"
     about = ("Three-mass chain on a Hertz contact; heights up positive; input held over a step, contact force from "
-             "the state at the step start and that input")
+             "the state at the step start and that input") if not variant.interpolate else (
+        "Three-mass chain on a Hertz contact; heights up positive; input linear over a step (its derivative set by "
+        "fmi2SetRealInputDerivatives), contact force at every RK4 stage")
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="2.0" modelName="chain_vehicle" guid="{GUID}" generationTool="hand-written C"
   description="{about}" variableNamingConvention="flat" numberOfEventIndicators="0">
 <CoSimulation modelIdentifier="{MODEL_IDENTIFIER}" canHandleVariableCommunicationStepSize="true"
-  canGetAndSetFMUstate="{state}" canSerializeFMUstate="{state}" canInterpolateInputs="false"/>
+  canGetAndSetFMUstate="{state}" canSerializeFMUstate="{state}" canInterpolateInputs="{interpolate}"/>
 <UnitDefinitions>
 {unit_xml}
 </UnitDefinitions>

@@ -20,6 +20,12 @@
  * Built with -DNO_FEEDTHROUGH, the force read between steps is that of the input held over the
  * last step instead (no direct feedthrough: what an FMU declaring none does).
  *
+ * Built with -DHONOUR_DERIVATIVES (an FMU declaring canInterpolateInputs="true"), the contact force
+ * is evaluated at every RK4 stage from the state there and the linear input
+ * z_rail(t') = z_rail + (t' - t) dz_rail/dt over [t, t + h], with the first derivative set by
+ * fmi2SetRealInputDerivatives (order 1; 0, i.e. the input held, when none was set for the step);
+ * the derivative is used for the next step only.
+ *
  * Start (integer parameter start_static): 0 = from rest with all heights 0 (the paper's sudden
  * load); 1 = static equilibrium on the rail height set before fmi2ExitInitializationMode.
  * State save (fmi2Get/SetFMUstate, serialisation) copies the state.  Errors (bad parameters,
@@ -76,6 +82,7 @@ typedef struct { /* everything a state save copies */
     int start_static;
     double z_rail;     /* input [m], up positive */
     double z_rail_held; /* the input the last step held (the start value before the first step) */
+    double dz_rail;    /* HONOUR_DERIVATIVES: dz_rail/dt over the next step [m/s] (0: held) */
     double z[3], v[3]; /* heights [m] and velocities [m/s] of wheel, bogie, body, up positive */
     double time;
     Phase phase;
@@ -124,15 +131,22 @@ static void accelerations(const State *s, const double *z, const double *v, doub
     a[2] = f2 / p[M_BODY];
 }
 
-static void rk4(State *s, double Fc, double dt) { /* one RK4 step of the masses, contact force held */
+/* One RK4 step of the masses from t0 (relative to the communication point): the contact force held
+ * at Fc, or, HONOUR_DERIVATIVES, evaluated at each stage on the linear rail input. */
+static void rk4(State *s, double Fc, double t0, double dt) {
     double z[3], v[3], kz[4][3], kv[4][3];
     const double c[4] = {0.0, 0.5, 0.5, 1.0};
+    (void)t0;
     for (int st = 0; st < 4; ++st) {
         for (int i = 0; i < 3; ++i) {
             z[i] = s->z[i] + (st ? c[st] * dt * kz[st - 1][i] : 0.0);
             v[i] = s->v[i] + (st ? c[st] * dt * kv[st - 1][i] : 0.0);
             kz[st][i] = v[i];
         }
+#ifdef HONOUR_DERIVATIVES
+        double xi = s->z_rail + (t0 + c[st] * dt) * s->dz_rail - z[0];
+        Fc = xi > 0.0 ? s->p[C_HERTZ] * xi * sqrt(xi) : 0.0;
+#endif
         accelerations(s, z, v, Fc, kv[st]);
     }
     for (int i = 0; i < 3; ++i) {
@@ -294,7 +308,8 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
     s->z_rail_held = s->z_rail;
     double Fc = contact(s, s->z[0]); /* held over the step: from the state at t and the input just set */
     int n = (int)ceil(h / MAX_SUBSTEP - 1e-9);
-    for (int k = 0; k < n; ++k) rk4(s, Fc, h / n);
+    for (int k = 0; k < n; ++k) rk4(s, Fc, k * (h / n), h / n);
+    s->dz_rail = 0.0; /* a derivative applies to the step it was set for */
     s->time = t + h;
     for (int i = 0; i < 3; ++i)
         if (!isfinite(s->z[i]) || !isfinite(s->v[i])) return fail(m, fmi2Error, "fmi2DoStep: the state is not finite");
@@ -350,8 +365,18 @@ EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueR
 }
 EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                               const fmi2Integer order[], const fmi2Real value[]) {
+#ifdef HONOUR_DERIVATIVES
+    Model *m = c;
+    for (size_t i = 0; i < n; ++i) {
+        if (vr[i] != VR_Z_RAIL || order[i] != 1 || !isfinite(value[i]))
+            return fail(m, fmi2Error, "fmi2SetRealInputDerivatives: only the first derivative of z_rail, finite");
+        m->s.dz_rail = value[i] * RAIL_SCALE;
+    }
+    return fmi2OK;
+#else
     (void)vr; (void)n; (void)order; (void)value;
     return fail(c, fmi2Error, "fmi2SetRealInputDerivatives: the input is held over a step (canInterpolateInputs=false)");
+#endif
 }
 EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                                const fmi2Integer order[], fmi2Real value[]) {

@@ -52,6 +52,10 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
     r.add_argument("--fmus", choices=[k.value for k in FmuKind], default=None,
                    help="the kind of FMU of the fmu backend (default: the scenario's `fmus`, python)")
     r.add_argument("--no-plot", action="store_true", help="skip plot.png")
+    r.add_argument("--estimate-coupling-error", nargs="?", type=positive_float("--estimate-coupling-error"), const=0.0,
+                   default=None, metavar="TARGET",
+                   help="run again at half the step and estimate the coupling error in w0_bar and P/P0 (Richardson), "
+                        "naming the step for TARGET (default: the accuracy target 1e-3, docs/accuracy.md)")
     return {"build": _cmd_build, "list": _cmd_list, "run": _cmd_run}
 
 
@@ -126,11 +130,21 @@ def _cmd_run(args: argparse.Namespace) -> int:
     ran = time.perf_counter()
     wall = run.result.wall_s
     timings = {"resolve_s": resolved - started, "setup_s": ran - resolved - wall, "simulate_s": wall}
+    estimate = None
+    if args.estimate_coupling_error is not None:  # 0.0: the default target
+        from ..run.coupling_error import estimate_coupling_error
+
+        with progress_bar(2 * n_steps, f"{scenario.name}: the run at half the step") as bar:
+            estimate = estimate_coupling_error(run, args.estimate_coupling_error or None, args.fmu_dir, bar)
+        timings["estimate_s"] = time.perf_counter() - ran
     with progress_bar(n_steps, f"{scenario.name}: rail gauges", enabled=bool(scenario.run.x_obs)) as bar:
         summ = write_run(out, run.scenario, run.result, plot=not args.no_plot, notes=run.notes, timings=timings,
-                         started=started, progress=bar)
+                         started=started, progress=bar,
+                         coupling_error=None if estimate is None else estimate.to_dict())
     keys = ("w0_bar_max", "P_max", "contact_loss", "iterations_mean", "steps", "wall_s")
     print(json.dumps({k: summ[k] for k in keys}))
+    if estimate is not None:
+        print(estimate.line())
     t = summ["timings"]
     print(f"wrote {out}/timeseries.csv, summary.json" + ("" if args.no_plot else ", plot.png")
           + f" in {t['total_s']:.2f} s: set-up {t['resolve_s'] + t['setup_s']:.2f}, "

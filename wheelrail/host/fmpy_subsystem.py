@@ -28,6 +28,7 @@ from fmpy.fmi2 import (
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
     fmi2Discard,
+    fmi2Integer,
     fmi2Real,
     fmi2True,
     fmi2ValueReference,
@@ -115,6 +116,7 @@ class FMUSubsystem:
         self._n_in = n_in
         self._in_vr = (fmi2ValueReference * n_in)(*(self._vr(name) for name in self.input_names))
         self._in_val = (fmi2Real * n_in)()
+        self._der_order, self._der_val = (fmi2Integer * n_in)(*([1] * n_in)), (fmi2Real * n_in)()  # input rates
         self._out_cache: dict[tuple[str, ...], tuple[Any, Any]] = {}
 
     # -- helpers ---------------------------------------------------------------------
@@ -174,6 +176,16 @@ class FMUSubsystem:
             self._set_real(self._c, self._in_vr, self._n_in, self._in_val)
         except FMICallException:
             raise FMUError(f"{self.name}: {self._last('setReal failed')}") from None
+
+    def set_input_derivatives(self, values: Sequence[float]) -> None:
+        """The first time derivatives of the inputs (``input_names``, their units per second)
+        over the next step, by fmi2SetRealInputDerivatives (order 1): for an FMU that declares
+        canInterpolateInputs (:mod:`wheelrail.host.input_derivatives`)."""
+        self._der_val[:] = values
+        try:
+            self.fmu.fmi2SetRealInputDerivatives(self._c, self._in_vr, self._n_in, self._der_order, self._der_val)
+        except FMICallException:
+            raise FMUError(f"{self.name}: {self._last('setRealInputDerivatives failed')}") from None
 
     def get_outputs(self, names: Sequence[str]) -> list[float]:
         key = tuple(names)

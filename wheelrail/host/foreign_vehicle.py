@@ -5,7 +5,9 @@ wheelrail's names and conventions (P, u_rail, w[i]; N and m; compression and dow
 positive), converting signs and declared units on every exchange.  :func:`prepare` checks the
 FMU against its map and the coupling before anything runs (:mod:`wheelrail.host.interface`),
 and fixes the static load P0: the ``vehicle_fmu_P0`` key, or the FMU's contact force after
-initialisation on a rigid rail (u_rail = 0), measured on an instance of its own.
+initialisation on a rigid rail (u_rail = 0), measured on an instance of its own.  An FMU that
+declares canInterpolateInputs gets its inputs' rate over each step
+(:mod:`wheelrail.host.input_derivatives`); one that holds them is warned as first order.
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ from ..model.choices import CouplingMode
 from ..model.scenario import Scenario, build
 from ..model.vehicle_fmu import IGNORED_KEYS
 from .fmpy_subsystem import FMUSubsystem
+from .input_derivatives import HELD, INTERPOLATED, InputRate, input_treatment
 from .interface import ForeignInterface, check_vehicle_fmu_coupling, check_vehicle_fmu_interface
 
 log = logging.getLogger(__name__)
@@ -42,17 +45,22 @@ P0_FROM_FMU = "the FMU's contact force after initialisation on a rigid rail (u_r
 
 class ForeignVehicle:
     """Their vehicle FMU as a :class:`~wheelrail.cosim.subsystem.Subsystem` with wheelrail's
-    variable names: inputs u_rail (u_rail[i]), outputs P (P[i]) and w[1..n]."""
+    variable names: inputs u_rail (u_rail[i]), outputs P (P[i]) and w[1..n].  With ``interpolate``
+    each step starts with fmi2SetRealInputDerivatives of the inputs' rate (:class:`InputRate`)."""
 
-    def __init__(self, fmu: FMUSubsystem, interface: ForeignInterface, n_contacts: int) -> None:
+    def __init__(self, fmu: FMUSubsystem, interface: ForeignInterface, n_contacts: int,
+                 interpolate: bool = False) -> None:
         self.fmu, self.interface = fmu, interface
         self.name = fmu.name
         self.input_names = rail_names(n_contacts)
         self._inputs = [interface.variables[n] for n in self.input_names]
         self._outputs: dict[tuple[str, ...], tuple[list[str], list[float], list[float]]] = {}
+        self._rate = InputRate(n_contacts) if interpolate else None
+        self._theirs: list[float] = [0.0] * n_contacts  # the inputs last set, in their units
 
     def set_inputs(self, values: Sequence[float]) -> None:
-        self.fmu.set_inputs([(v - c.shift) / c.scale for v, c in zip(values, self._inputs)])
+        self._theirs = [(v - c.shift) / c.scale for v, c in zip(values, self._inputs)]
+        self.fmu.set_inputs(self._theirs)
 
     def get_outputs(self, names: Sequence[str]) -> list[float]:
         key = tuple(names)
@@ -68,16 +76,21 @@ class ForeignVehicle:
         self.fmu.start()
 
     def do_step(self, t: float, h: float) -> None:
+        if self._rate is not None:
+            self.fmu.set_input_derivatives(self._rate.rate(t, self._theirs))
         self.fmu.do_step(t, h)
 
     def get_state(self) -> Any:
-        return self.fmu.get_state()
+        """The FMU's state and the inputs' rate memory."""
+        return self.fmu.get_state(), None if self._rate is None else self._rate.memory()
 
     def set_state(self, state: Any) -> None:
-        self.fmu.set_state(state)
+        self.fmu.set_state(state[0])
+        if self._rate is not None:
+            self._rate.restore(state[1])
 
     def free_state(self, state: Any) -> None:
-        self.fmu.free_state(state)
+        self.fmu.free_state(state[0])
 
     def terminate(self) -> None:
         self.fmu.terminate()
@@ -86,12 +99,14 @@ class ForeignVehicle:
 @dataclass(frozen=True)
 class Prepared:
     """A checked vehicle FMU: the scenario as it runs (P0 fixed), the interface, whether the
-    coupling is the explicit first-order one, and what the run's summary reports."""
+    coupling is the explicit first-order one, how it takes its input over a step
+    (:func:`~wheelrail.host.input_derivatives.input_treatment`), and what the run's summary reports."""
 
     scenario: Scenario
     interface: ForeignInterface
     explicit: bool
     notes: dict[str, Any] = field(default_factory=dict)
+    inputs: str = HELD
 
     def vehicle(self, stop_time: float | None = None) -> ForeignVehicle:
         """A new instance of their FMU (in initialisation mode, start values set)."""
@@ -99,7 +114,7 @@ class Prepared:
         theirs = [self.interface.variables[n].theirs for n in rail_names(s.n_contacts)]
         fmu = FMUSubsystem(s.vehicle.vehicle_fmu, theirs,
                            s.vehicle.vehicle_fmu_parameters, "Vehicle", stop_time)
-        return ForeignVehicle(fmu, self.interface, s.n_contacts)
+        return ForeignVehicle(fmu, self.interface, s.n_contacts, self.inputs == INTERPOLATED)
 
 
 def static_load(prepared: Prepared) -> float:
@@ -153,7 +168,8 @@ def prepare(scenario: Scenario) -> Prepared:
     md = read_model_description(str(path))
     fi = check_vehicle_fmu_interface(md, path.name, vmap, scenario.vehicle.vehicle_fmu_parameters)
     explicit = check_vehicle_fmu_coupling(fi, vmap, scenario.coupling.mode == CouplingMode.ITERATE)
-    prepared = Prepared(scenario, fi, explicit)
+    inputs = input_treatment(bool(md.coSimulation.canInterpolateInputs), vmap.input_semantics.value == "sample")
+    prepared = Prepared(scenario, fi, explicit, inputs=inputs)
     source = P0_FROM_KEY
     if not scenario.vehicle.vehicle_fmu_P0 > 0:
         data = scenario.to_dict()
@@ -165,11 +181,16 @@ def prepare(scenario: Scenario) -> Prepared:
     coupling = "explicit (one exchange per step, first order)" if explicit else scenario.coupling.mode.value
     notes = {
         "fmu": str(path), "P0_source": source, "coupling": coupling,
-        "input_semantics": vmap.input_semantics.value, "feedthrough": fi.feedthrough, "state_save": fi.state_save,
+        "input_semantics": vmap.input_semantics.value, "inputs": inputs,
+        "feedthrough": fi.feedthrough, "state_save": fi.state_save,
         "variables": {ours: c.theirs for ours, c in fi.variables.items()},
         "ignored_keys": list(IGNORED_KEYS),
     }
     if explicit:
         log.warning("%s: %s: explicit first-order coupling; stable only for a weak loop (check by halving `step`)",
                     path.name, fi.no_feedthrough)
-    return Prepared(scenario, fi, explicit, notes)
+    if inputs == HELD:
+        log.warning("%s holds its rail input over each step (no canInterpolateInputs): the coupling is first order "
+                    "in `step`; estimate its error with --estimate-coupling-error (a second run at half the step)",
+                    path.name)
+    return Prepared(scenario, fi, explicit, notes, inputs)

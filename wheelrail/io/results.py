@@ -303,8 +303,10 @@ def write_run(
     out_dir: str | Path, scenario: Scenario, result: SimulationResult, plot: bool = True,
     notes: dict[str, Any] | None = None, timings: dict[str, float] | None = None,
     started: float | None = None, progress: Callable[[int], None] | None = None,
+    coupling_error: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Write timeseries.csv, summary.json (and plot.png) into out_dir; return the summary.
+    ``coupling_error`` (:mod:`wheelrail.run.coupling_error`'s estimate) goes under "coupling_error".
 
     ``progress`` follows the gauges' pass over the history.  With ``timings`` (the caller's
     wait so far [s]: ``resolve_s``, ``setup_s``, ``simulate_s``), the summary gets them under
@@ -319,6 +321,8 @@ def write_run(
     if plot:
         atomic_write_bytes(d / "plot.png", plot_png(scenario, result, g))
     summ = summary(scenario, result, g, notes)
+    if coupling_error is not None:
+        summ["coupling_error"] = coupling_error
     if timings is not None:
         now = time.perf_counter()
         summ["timings"] = {**timings, "postprocess_s": post - start, "write_s": now - post,
