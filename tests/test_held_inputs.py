@@ -8,7 +8,9 @@ wheelrail/host/input_derivatives.py) and not (it holds its input: rate 0).  Agai
 reference of paper-fig8c (tests/reference/monolithic.py) over its from-rest transient (0.05 s):
 
 * held, the coupling is first order with a large constant (0.255 at 8e-5 s, as the issue found);
-* interpolated, it is second order (3.7e-3 at 8e-5 s);
+* interpolated, it is second order (3.7e-3 at 8e-5 s, the rate extrapolated by the loop solve);
+  and it can be iterated with rollback (the rate to the step-end iterate), stable and second order
+  with a smaller constant (7.4e-4 at 8e-5 s);
 * the Richardson estimate from one extra run at h/2 is close to the true error and the step it
   names meets the target.
 """
@@ -26,7 +28,8 @@ import pytest
 
 from vehicle_fmu_support import C_VEHICLE_MAP, Variant, chain_vehicle_fmu, compile_chain_vehicle
 from wheelrail.cosim.master import SimulationResult
-from wheelrail.host.input_derivatives import HELD, INTERPOLATED, InputRate
+from wheelrail.errors import InterfaceError
+from wheelrail.host.input_derivatives import HELD, INTERPOLATED, InputRate, StepEndRate
 from wheelrail.model.scenario_files import builtin
 from wheelrail.run import run_scenario
 from wheelrail.run.coupling_error import estimate_coupling_error, richardson, suggested_step
@@ -88,6 +91,22 @@ def test_held_inputs_are_first_order_interpolated_second(fmus) -> None:
     assert interpolated[0] < held[-1] / 50  # measured 2.3e-4 at 2e-5 s against 2.2e-2 held at 5e-6 s
 
 
+def test_an_interpolating_fmu_can_be_iterated_at_second_order(fmus) -> None:
+    """Step iteration with rollback over a held input is refused (unstable, test_vehicle_fmu_c.py);
+    with the rate to the latest step-end iterate the converged step is implicit in the input:
+    stable, second order, and within the project's 1e-3 at the default 8e-5 s (measured 9.8e-4
+    over the whole 0.6 s)."""
+    errors = []
+    for h in (8e-5, 4e-5):
+        s = case(fmus[INTERPOLATED], step=h, coupling="iterate")
+        run = run_scenario(s)
+        assert run.result.status == "ok" and run.notes["coupling"] == "iterate"
+        errors.append(true_error(run.result, s.w_static))
+    assert errors[0] < 1e-3 and INTERPOLATED_ORDER[0] < math.log2(errors[0] / errors[1]) < INTERPOLATED_ORDER[1], errors
+    with pytest.raises(InterfaceError, match=r"held.fmu holds its input `z_rail` over each step"):
+        run_scenario(case(fmus[HELD], coupling="iterate", tend=0.004))
+
+
 def test_the_summary_says_how_it_takes_its_input_and_held_is_warned(fmus, caplog) -> None:
     with caplog.at_level(logging.WARNING):
         held = run_scenario(case(fmus[HELD], tend=0.004))
@@ -102,12 +121,24 @@ def test_the_summary_says_how_it_takes_its_input_and_held_is_warned(fmus, caplog
 
 def test_input_rate_is_the_backward_difference_of_the_step_starts() -> None:
     rate = InputRate(2)
-    assert rate.rate(0.0, [1.0, 2.0]) == (0.0, 0.0)  # no earlier point: held
+    assert rate.step(0.0, 0.5, [1.0, 2.0]) == ((1.0, 2.0), (0.0, 0.0))  # no earlier point: held
     saved = rate.memory()
-    assert rate.rate(0.5, [2.0, 1.0]) == (2.0, -2.0)
+    assert rate.step(0.5, 0.5, [2.0, 1.0]) == ((2.0, 1.0), (2.0, -2.0))
     rate.restore(saved)  # a step redone after a rollback gets the same rate
-    assert rate.rate(0.5, [2.0, 1.0]) == (2.0, -2.0)
-    assert rate.rate(1.0, [2.5, 1.0]) == (1.0, 0.0)
+    assert rate.step(0.5, 0.5, [2.0, 1.0]) == ((2.0, 1.0), (2.0, -2.0))
+    assert rate.step(1.0, 0.5, [2.5, 1.0]) == ((2.5, 1.0), (1.0, 0.0))
+
+
+def test_step_end_rate_starts_each_step_from_the_end_of_the_one_before() -> None:
+    """Iterate: the inputs set are the step-end iterates; every try of a step (after a rollback)
+    starts from the same u(t)."""
+    rate = StepEndRate(1)
+    rate.start([1.0])  # u(t0)
+    saved = rate.memory()
+    assert rate.step(0.0, 0.5, [2.0]) == ((1.0,), (2.0,))  # first iterate of u(0.5)
+    rate.restore(saved)
+    assert rate.step(0.0, 0.5, [1.5]) == ((1.0,), (1.0,))  # second iterate, after the rollback
+    assert rate.step(0.5, 0.5, [1.5]) == ((1.5,), (0.0,))  # accepted: the next step starts from 1.5
 
 
 def test_richardson_is_exact_for_an_error_c_h_to_the_p() -> None:
@@ -130,7 +161,7 @@ def test_the_estimate_is_near_the_true_error(fmus, kind, factor) -> None:
     """At 8e-5 s the estimate is within ``factor`` of the error against the monolithic
     reference: second order, the Richardson remainder is O(h^3) (measured 1.000); held, the
     run is not yet in its asymptotic range (observed order 0.86), so p = 1 underestimates
-    (measured 1.11; 1.4 over the whole 0.6 s)."""
+    (measured 1.11; 1.11 to 1.21 over the whole 0.6 s at 8e-5 to 2e-5 s)."""
     run = run_scenario(case(fmus[kind]))
     est = estimate_coupling_error(run)
     true = true_error(run.result, run.scenario.w_static)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -25,9 +25,9 @@ from ..cosim.master import SimulationResult
 from ..errors import InterfaceError, SimulationError
 from ..model.choices import CouplingMode
 from ..model.scenario import Scenario, build
-from ..model.vehicle_fmu import IGNORED_KEYS
+from ..model.vehicle_fmu import IGNORED_KEYS, InputSemantics
 from .fmpy_subsystem import FMUSubsystem
-from .input_derivatives import HELD, INTERPOLATED, InputRate, input_treatment
+from .input_derivatives import HELD, INTERPOLATED, InputRate, StepEndRate, input_rate, input_treatment
 from .interface import ForeignInterface, check_vehicle_fmu_coupling, check_vehicle_fmu_interface
 
 log = logging.getLogger(__name__)
@@ -45,17 +45,18 @@ P0_FROM_FMU = "the FMU's contact force after initialisation on a rigid rail (u_r
 
 class ForeignVehicle:
     """Their vehicle FMU as a :class:`~wheelrail.cosim.subsystem.Subsystem` with wheelrail's
-    variable names: inputs u_rail (u_rail[i]), outputs P (P[i]) and w[1..n].  With ``interpolate``
-    each step starts with fmi2SetRealInputDerivatives of the inputs' rate (:class:`InputRate`)."""
+    variable names: inputs u_rail (u_rail[i]), outputs P (P[i]) and w[1..n].  With a ``rate``
+    each step starts with fmi2SetRealInputDerivatives of the inputs' rate over it
+    (:mod:`wheelrail.host.input_derivatives`)."""
 
     def __init__(self, fmu: FMUSubsystem, interface: ForeignInterface, n_contacts: int,
-                 interpolate: bool = False) -> None:
+                 rate: InputRate | StepEndRate | None = None) -> None:
         self.fmu, self.interface = fmu, interface
         self.name = fmu.name
         self.input_names = rail_names(n_contacts)
         self._inputs = [interface.variables[n] for n in self.input_names]
         self._outputs: dict[tuple[str, ...], tuple[list[str], list[float], list[float]]] = {}
-        self._rate = InputRate(n_contacts) if interpolate else None
+        self._rate = rate
         self._theirs: list[float] = [0.0] * n_contacts  # the inputs last set, in their units
 
     def set_inputs(self, values: Sequence[float]) -> None:
@@ -73,12 +74,22 @@ class ForeignVehicle:
         return [a * x + b for x, a, b in zip(self.fmu.get_outputs(theirs), scale, shift)]
 
     def start(self) -> None:
+        if self._rate is not None:
+            self._rate.start(self._theirs)
         self.fmu.start()
 
     def do_step(self, t: float, h: float) -> None:
-        if self._rate is not None:
-            self.fmu.set_input_derivatives(self._rate.rate(t, self._theirs))
+        if self._rate is None:
+            self.fmu.do_step(t, h)
+            return
+        begin, rate = self._rate.step(t, h, self._theirs)
+        restart = list(begin) != self._theirs  # iterate: the step starts from u(t), the inputs set are u(t + h)
+        if restart:
+            self.fmu.set_inputs(begin)
+        self.fmu.set_input_derivatives(rate)
         self.fmu.do_step(t, h)
+        if restart:  # its outputs at t + h with u(t + h)
+            self.fmu.set_inputs(self._theirs)
 
     def get_state(self) -> Any:
         """The FMU's state and the inputs' rate memory."""
@@ -114,7 +125,9 @@ class Prepared:
         theirs = [self.interface.variables[n].theirs for n in rail_names(s.n_contacts)]
         fmu = FMUSubsystem(s.vehicle.vehicle_fmu, theirs,
                            s.vehicle.vehicle_fmu_parameters, "Vehicle", stop_time)
-        return ForeignVehicle(fmu, self.interface, s.n_contacts, self.inputs == INTERPOLATED)
+        iterate = s.coupling.mode == CouplingMode.ITERATE
+        rate = input_rate(s.n_contacts, iterate) if self.inputs == INTERPOLATED else None
+        return ForeignVehicle(fmu, self.interface, s.n_contacts, rate)
 
 
 def static_load(prepared: Prepared) -> float:
@@ -167,8 +180,13 @@ def prepare(scenario: Scenario) -> Prepared:
     vmap = scenario.vehicle.fmu_spec
     md = read_model_description(str(path))
     fi = check_vehicle_fmu_interface(md, path.name, vmap, scenario.vehicle.vehicle_fmu_parameters)
-    explicit = check_vehicle_fmu_coupling(fi, vmap, scenario.coupling.mode == CouplingMode.ITERATE)
-    inputs = input_treatment(bool(md.coSimulation.canInterpolateInputs), vmap.input_semantics.value == "sample")
+    can_interpolate = bool(getattr(md.coSimulation, "canInterpolateInputs", False))  # FMI 2.0 only
+    inputs = input_treatment(can_interpolate, vmap.input_semantics is InputSemantics.SAMPLE)
+    # with its input's rate, the master gives an interpolating FMU the linear input to the step-end
+    # value, what the step iteration needs (wheelrail.host.input_derivatives): checked as such
+    as_checked = replace(vmap, input_semantics=InputSemantics.STEP_END) if inputs == INTERPOLATED and \
+        scenario.coupling.mode == CouplingMode.ITERATE else vmap
+    explicit = check_vehicle_fmu_coupling(fi, as_checked, scenario.coupling.mode == CouplingMode.ITERATE)
     prepared = Prepared(scenario, fi, explicit, inputs=inputs)
     source = P0_FROM_KEY
     if not scenario.vehicle.vehicle_fmu_P0 > 0:

@@ -28,7 +28,8 @@ DEFAULT_TARGET = 1e-3
 #: The suggested step aims at this fraction of the target.  Richardson with the nominal order is
 #: only as good as the run is in its asymptotic range: a held-input FMU's error still grows
 #: slower than h at 8e-5 s (observed order 0.85 over 0.05 s, 0.6 over 0.6 s, as its error
-#: saturates), so the p = 1 estimate is low there by up to 1.4 x (tests/test_held_inputs.py).
+#: saturates), so the p = 1 estimate is low there by 1.1 to 1.2 x (tests/test_held_inputs.py,
+#: bench/bench_held_inputs.py).
 SAFETY = 0.5
 #: The order of wheelrail's own converged coupling (the trapezoidal rule, docs/accuracy.md).
 BUILTIN_ORDER = 2
