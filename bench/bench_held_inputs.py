@@ -4,7 +4,9 @@ Compiles tests/c_vehicle/chain_vehicle.c with -DHONOUR_DERIVATIVES (its Hertz co
 at every RK4 stage on the linear input z_rail + (t' - t) dz_rail/dt) and packs it twice: without
 canInterpolateInputs (the master gives no rate: the input is held) and with it (the master sets
 the rate by fmi2SetRealInputDerivatives, wheelrail/host/input_derivatives.py).  Runs paper-fig8c
-with each as the scenario's vehicle_fmu, through Track.fmu (`--backend fmu`) or in-process, and
+with each as the scenario's vehicle_fmu (held: loop-solve; interpolated: loop-solve, whose rate is
+extrapolated, and iterate, whose rate goes to the step-end iterate), through Track.fmu
+(`--backend fmu`) or in-process, and
 prints at each step the max |w0_bar - w0_bar_ref| against the independent monolithic solve
 (tests/reference/monolithic.py), the observed order, and the Richardson estimate of
 --estimate-coupling-error (from the run at h/2) with the step it names for 1e-3.
@@ -43,11 +45,13 @@ def main() -> None:
         lib = compile_chain_vehicle(Path(tmp), honour_derivatives=True)
         print(f"paper-fig8c over {args.tend} s, backend {args.backend}: max |w0_bar error| against the monolithic "
               "reference; the estimate from a run at h/2 and the step it names for 1e-3")
-        print(f"{'inputs':>12}  {'h [s]':>8}  {'error':>10}  {'order':>6}  {'estimate':>10}  {'step for 1e-3':>13}")
-        for kind in (HELD, INTERPOLATED):
+        print(f"{'inputs':>12}  {'coupling':>10}  {'h [s]':>8}  {'error':>10}  {'order':>6}  {'estimate':>10}  "
+              f"{'step for 1e-3':>13}")
+        for kind, coupling in ((HELD, "loop-solve"), (INTERPOLATED, "loop-solve"), (INTERPOLATED, "iterate")):
             fmu = chain_vehicle_fmu(lib, Path(tmp) / f"{kind}.fmu", Variant(interpolate=kind == INTERPOLATED))
             base = builtin("paper-fig8c").replace(vehicle_fmu=str(fmu), vehicle_fmu_map=C_VEHICLE_MAP,
-                                                  vehicle_fmu_P0=P0, tend=args.tend, backend=args.backend)
+                                                  coupling=coupling, vehicle_fmu_P0=P0, tend=args.tend,
+                                                  backend=args.backend)
             previous = None
             for h in args.steps:
                 run = run_scenario(base.replace(step=h))
@@ -55,7 +59,8 @@ def main() -> None:
                 error = float(np.max(np.abs(run.result.w0[0] / run.scenario.w_static - ref["w_bar"])))
                 est = estimate_coupling_error(run)
                 order = f"{math.log(previous[1] / error) / math.log(previous[0] / h):6.2f}" if previous else " " * 6
-                print(f"{kind:>12}  {h:8.0e}  {error:10.3e}  {order}  {est.w0_bar:10.3e}  {est.suggested_step:13.3g}")
+                print(f"{kind:>12}  {coupling:>10}  {h:8.0e}  {error:10.3e}  {order}  {est.w0_bar:10.3e}  "
+                      f"{est.suggested_step:13.3g}")
                 previous = (h, error)
 
 

@@ -107,6 +107,17 @@ def test_an_interpolating_fmu_can_be_iterated_at_second_order(fmus) -> None:
         run_scenario(case(fmus[HELD], coupling="iterate", tend=0.004))
 
 
+@pytest.mark.parametrize("coupling", ["loop-solve", "iterate"])
+def test_track_fmu_and_the_in_process_track_give_the_same_run(fmus, fmu_dir, coupling) -> None:
+    """The rate reaches the vehicle FMU whatever runs the track: the studies above (in-process
+    track, for time) hold for Track.fmu, bit for bit."""
+    s = case(fmus[INTERPOLATED], tend=0.01, coupling=coupling)
+    via_fmu = run_scenario(s, backend="fmu", fmu_dir=fmu_dir).result
+    direct = run_scenario(s, backend="direct").result
+    np.testing.assert_array_equal(via_fmu.P, direct.P)
+    np.testing.assert_array_equal(via_fmu.w0, direct.w0)
+
+
 def test_the_summary_says_how_it_takes_its_input_and_held_is_warned(fmus, caplog) -> None:
     with caplog.at_level(logging.WARNING):
         held = run_scenario(case(fmus[HELD], tend=0.004))
