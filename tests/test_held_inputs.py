@@ -182,6 +182,17 @@ def test_the_estimate_is_near_the_true_error(fmus, kind, factor) -> None:
     assert not est.meets_target
 
 
+def test_the_estimate_for_wheelrails_own_vehicle_is_second_order_and_near_the_true_error() -> None:
+    """Without a vehicle FMU the converged coupling is the trapezoidal rule (order 2): at the
+    default 8e-5 s the estimate is the true error within 1e-3 relative (measured 3.37e-5 both), and
+    the step it names for 1e-3 is longer than the one run."""
+    run = run_scenario(builtin("paper-fig8c").replace(tend=TEND, backend="direct"))
+    est = estimate_coupling_error(run)
+    true = true_error(run.result, run.scenario.w_static)
+    assert est.order == 2 and est.meets_target and est.suggested_step > run.scenario.run.step
+    assert true / est.w0_bar == pytest.approx(1.0, abs=1e-3), (true, est)
+
+
 @pytest.mark.parametrize("kind, target", [(INTERPOLATED, 1e-3), (HELD, 2e-2)])
 def test_the_suggested_step_meets_the_target(fmus, kind, target) -> None:
     """The project's 1e-3 with interpolated inputs (suggested ~3e-5 s); a looser 2e-2 held (its

@@ -207,7 +207,7 @@ def prepare(scenario: Scenario) -> Prepared:
     if explicit:
         log.warning("%s: %s: explicit first-order coupling; stable only for a weak loop (check by halving `step`)",
                     path.name, fi.no_feedthrough)
-    if inputs == HELD:
+    if inputs == HELD and not explicit:  # the explicit coupling is warned as first order already
         log.warning("%s holds its rail input over each step (no canInterpolateInputs): the coupling is first order "
                     "in `step`; estimate its error with --estimate-coupling-error (a second run at half the step)",
                     path.name)
