@@ -27,12 +27,13 @@ import numpy as np
 import pytest
 
 from vehicle_fmu_support import C_VEHICLE_MAP, Variant, chain_vehicle_fmu, compile_chain_vehicle
+from wheelrail.cli import main
 from wheelrail.cosim.master import SimulationResult
 from wheelrail.errors import InterfaceError
 from wheelrail.host.input_derivatives import HELD, INTERPOLATED, InputRate, StepEndRate
 from wheelrail.model.scenario_files import builtin
 from wheelrail.run import run_scenario
-from wheelrail.run.coupling_error import estimate_coupling_error, richardson, suggested_step
+from wheelrail.run.coupling_error import DEFAULT_TARGET, estimate_coupling_error, richardson, suggested_step
 
 from reference.monolithic import paper_case, reference_run
 
@@ -226,3 +227,14 @@ def test_the_cli_reports_the_estimate_and_warns_once(fmus, tmp_path) -> None:
     assert est["half_step"] == 4e-5 and 0 < est["suggested_step"] < 8e-5 and est["meets_target"] is False
     line = next(line for line in proc.stdout.splitlines() if line.startswith("coupling error"))
     assert f"use step = {est['suggested_step']:.3g} s" in line and f"w0_bar {est['w0_bar']:.3g}" in line
+
+
+def test_the_flag_without_a_target_uses_the_accuracy_target(tmp_path, capsys) -> None:
+    """`--estimate-coupling-error` alone: the project's 1e-3 (wheelrail's own vehicle, order 2)."""
+    out = tmp_path / "out"
+    code = main(["run", "paper-fig8c", "--backend", "direct", "--tend", "0.004", "--out", str(out), "--no-plot",
+                 "--estimate-coupling-error"])
+    assert code == 0
+    est = json.loads((out / "summary.json").read_text())["coupling_error"]
+    assert est["target"] == DEFAULT_TARGET == 1e-3 and est["order"] == 2 and est["meets_target"] is True
+    assert "target 0.001: meets it" in capsys.readouterr().out
