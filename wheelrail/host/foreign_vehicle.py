@@ -5,13 +5,15 @@ wheelrail's names and conventions (P, u_rail, w[i]; N and m; compression and dow
 positive), converting signs and declared units on every exchange.  :func:`prepare` checks the
 FMU against its map and the coupling before anything runs (:mod:`wheelrail.host.interface`),
 and fixes the static load P0: the ``vehicle_fmu_P0`` key, or the FMU's contact force after
-initialisation on a rigid rail (u_rail = 0), measured on an instance of its own.
+initialisation on a rigid rail (u_rail = 0), measured on an instance of its own.  An FMU that
+declares canInterpolateInputs gets its inputs' rate over each step
+(:mod:`wheelrail.host.input_derivatives`); one that holds them is warned as first order.
 """
 from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -23,8 +25,9 @@ from ..cosim.master import SimulationResult
 from ..errors import InterfaceError, SimulationError
 from ..model.choices import CouplingMode
 from ..model.scenario import Scenario, build
-from ..model.vehicle_fmu import IGNORED_KEYS
+from ..model.vehicle_fmu import IGNORED_KEYS, InputSemantics
 from .fmpy_subsystem import FMUSubsystem
+from .input_derivatives import HELD, INTERPOLATED, InputRate, StepEndRate, input_rate, input_treatment
 from .interface import ForeignInterface, check_vehicle_fmu_coupling, check_vehicle_fmu_interface
 
 log = logging.getLogger(__name__)
@@ -42,17 +45,23 @@ P0_FROM_FMU = "the FMU's contact force after initialisation on a rigid rail (u_r
 
 class ForeignVehicle:
     """Their vehicle FMU as a :class:`~wheelrail.cosim.subsystem.Subsystem` with wheelrail's
-    variable names: inputs u_rail (u_rail[i]), outputs P (P[i]) and w[1..n]."""
+    variable names: inputs u_rail (u_rail[i]), outputs P (P[i]) and w[1..n].  With a ``rate``
+    each step starts with fmi2SetRealInputDerivatives of the inputs' rate over it
+    (:mod:`wheelrail.host.input_derivatives`)."""
 
-    def __init__(self, fmu: FMUSubsystem, interface: ForeignInterface, n_contacts: int) -> None:
+    def __init__(self, fmu: FMUSubsystem, interface: ForeignInterface, n_contacts: int,
+                 rate: InputRate | StepEndRate | None = None) -> None:
         self.fmu, self.interface = fmu, interface
         self.name = fmu.name
         self.input_names = rail_names(n_contacts)
         self._inputs = [interface.variables[n] for n in self.input_names]
         self._outputs: dict[tuple[str, ...], tuple[list[str], list[float], list[float]]] = {}
+        self._rate = rate
+        self._theirs: list[float] = [0.0] * n_contacts  # the inputs last set, in their units
 
     def set_inputs(self, values: Sequence[float]) -> None:
-        self.fmu.set_inputs([(v - c.shift) / c.scale for v, c in zip(values, self._inputs)])
+        self._theirs = [(v - c.shift) / c.scale for v, c in zip(values, self._inputs)]
+        self.fmu.set_inputs(self._theirs)
 
     def get_outputs(self, names: Sequence[str]) -> list[float]:
         key = tuple(names)
@@ -65,19 +74,34 @@ class ForeignVehicle:
         return [a * x + b for x, a, b in zip(self.fmu.get_outputs(theirs), scale, shift)]
 
     def start(self) -> None:
+        if self._rate is not None:
+            self._rate.start(self._theirs)
         self.fmu.start()
 
     def do_step(self, t: float, h: float) -> None:
+        if self._rate is None:
+            self.fmu.do_step(t, h)
+            return
+        begin, rate = self._rate.step(t, h, self._theirs)
+        restart = list(begin) != self._theirs  # iterate: the step starts from u(t), the inputs set are u(t + h)
+        if restart:
+            self.fmu.set_inputs(begin)
+        self.fmu.set_input_derivatives(rate)
         self.fmu.do_step(t, h)
+        if restart:  # its outputs at t + h with u(t + h)
+            self.fmu.set_inputs(self._theirs)
 
     def get_state(self) -> Any:
-        return self.fmu.get_state()
+        """The FMU's state and the inputs' rate memory."""
+        return self.fmu.get_state(), None if self._rate is None else self._rate.memory()
 
     def set_state(self, state: Any) -> None:
-        self.fmu.set_state(state)
+        self.fmu.set_state(state[0])
+        if self._rate is not None:
+            self._rate.restore(state[1])
 
     def free_state(self, state: Any) -> None:
-        self.fmu.free_state(state)
+        self.fmu.free_state(state[0])
 
     def terminate(self) -> None:
         self.fmu.terminate()
@@ -86,12 +110,14 @@ class ForeignVehicle:
 @dataclass(frozen=True)
 class Prepared:
     """A checked vehicle FMU: the scenario as it runs (P0 fixed), the interface, whether the
-    coupling is the explicit first-order one, and what the run's summary reports."""
+    coupling is the explicit first-order one, how it takes its input over a step
+    (:func:`~wheelrail.host.input_derivatives.input_treatment`), and what the run's summary reports."""
 
     scenario: Scenario
     interface: ForeignInterface
     explicit: bool
     notes: dict[str, Any] = field(default_factory=dict)
+    inputs: str = HELD
 
     def vehicle(self, stop_time: float | None = None) -> ForeignVehicle:
         """A new instance of their FMU (in initialisation mode, start values set)."""
@@ -99,7 +125,9 @@ class Prepared:
         theirs = [self.interface.variables[n].theirs for n in rail_names(s.n_contacts)]
         fmu = FMUSubsystem(s.vehicle.vehicle_fmu, theirs,
                            s.vehicle.vehicle_fmu_parameters, "Vehicle", stop_time)
-        return ForeignVehicle(fmu, self.interface, s.n_contacts)
+        iterate = s.coupling.mode == CouplingMode.ITERATE
+        rate = input_rate(s.n_contacts, iterate) if self.inputs == INTERPOLATED else None
+        return ForeignVehicle(fmu, self.interface, s.n_contacts, rate)
 
 
 def static_load(prepared: Prepared) -> float:
@@ -152,8 +180,14 @@ def prepare(scenario: Scenario) -> Prepared:
     vmap = scenario.vehicle.fmu_spec
     md = read_model_description(str(path))
     fi = check_vehicle_fmu_interface(md, path.name, vmap, scenario.vehicle.vehicle_fmu_parameters)
-    explicit = check_vehicle_fmu_coupling(fi, vmap, scenario.coupling.mode == CouplingMode.ITERATE)
-    prepared = Prepared(scenario, fi, explicit)
+    can_interpolate = bool(getattr(md.coSimulation, "canInterpolateInputs", False))  # FMI 2.0 only
+    inputs = input_treatment(can_interpolate, vmap.input_semantics is InputSemantics.SAMPLE)
+    # with its input's rate, the master gives an interpolating FMU the linear input to the step-end
+    # value, what the step iteration needs (wheelrail.host.input_derivatives): checked as such
+    as_checked = replace(vmap, input_semantics=InputSemantics.STEP_END) if inputs == INTERPOLATED and \
+        scenario.coupling.mode == CouplingMode.ITERATE else vmap
+    explicit = check_vehicle_fmu_coupling(fi, as_checked, scenario.coupling.mode == CouplingMode.ITERATE)
+    prepared = Prepared(scenario, fi, explicit, inputs=inputs)
     source = P0_FROM_KEY
     if not scenario.vehicle.vehicle_fmu_P0 > 0:
         data = scenario.to_dict()
@@ -165,11 +199,16 @@ def prepare(scenario: Scenario) -> Prepared:
     coupling = "explicit (one exchange per step, first order)" if explicit else scenario.coupling.mode.value
     notes = {
         "fmu": str(path), "P0_source": source, "coupling": coupling,
-        "input_semantics": vmap.input_semantics.value, "feedthrough": fi.feedthrough, "state_save": fi.state_save,
+        "input_semantics": vmap.input_semantics.value, "inputs": inputs,
+        "feedthrough": fi.feedthrough, "state_save": fi.state_save,
         "variables": {ours: c.theirs for ours, c in fi.variables.items()},
         "ignored_keys": list(IGNORED_KEYS),
     }
     if explicit:
         log.warning("%s: %s: explicit first-order coupling; stable only for a weak loop (check by halving `step`)",
                     path.name, fi.no_feedthrough)
-    return Prepared(scenario, fi, explicit, notes)
+    if inputs == HELD and not explicit:  # the explicit coupling is warned as first order already
+        log.warning("%s holds its rail input over each step (no canInterpolateInputs): the coupling is first order "
+                    "in `step`; estimate its error with --estimate-coupling-error (a second run at half the step)",
+                    path.name)
+    return Prepared(scenario, fi, explicit, notes, inputs)
