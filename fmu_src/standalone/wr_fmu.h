@@ -1,15 +1,14 @@
 /*
- * wheelrail standalone FMUs: what the generic FMI 2.0 co-simulation layer (wr_fmi2.c) and a
+ * wheelrail standalone FMUs: what the FMI-independent core (wr_api.c, wr_state.c) and a
  * model (wr_track.c, wr_vehicle.c) share.  The variable table and the model's data are
- * generated at build time (wr_data.c, by fmu_src/standalone_build.py); the FMI 2.0 types come
- * from the native layer's one declaration header, fmi2_types.h.  C99 and libm only.
+ * generated at build time (wr_data.c, by fmu_src/standalone_build.py).  The FMI API layers
+ * over the core, wr_fmi2.c (FMI 2.0) and wr_fmi3.c (FMI 3.0), take their types from the
+ * native layer's declaration headers, fmi2_types.h and fmi3_types.h.  C99 and libm only.
  */
 #ifndef WR_FMU_H
 #define WR_FMU_H
 
 #include <stddef.h>
-
-#include "fmi2_types.h"
 
 enum { WR_REAL, WR_INTEGER, WR_BOOLEAN, WR_STRING };          /* FMI type of a variable */
 enum { WR_PARAMETER, WR_INPUT, WR_OUTPUT, WR_CALCULATED };     /* causality */
@@ -30,7 +29,7 @@ typedef struct {
 /* Size of the message buffer a model writes its refusals into. */
 #define WR_MSG 512
 
-/* A model's status: OK, a step refused that can be retried (fmi2Discard), an error. */
+/* A model's status: OK, a step refused that can be retried (fmi2Discard / fmi3Discard), an error. */
 enum { WR_OK = 0, WR_REFUSED = 1, WR_FAILED = 2 };
 
 /* Current values of every variable by table index (Integer, Boolean and String choice
