@@ -2,14 +2,15 @@
 
 Python stays the builder: it fits the dynamic track's receptance (track_model.realisation),
 writes the variable table and the model's data as C (``wr_data.c``), and compiles the C
-sources of :data:`SOURCE_DIR` (the FMI 2.0 layer ``wr_fmi2.c``, ``wr_state.c`` and the model, ``wr_track.c``
-or ``wr_vehicle.c``) with the native layer's FMI 2.0 declaration header into
-``binaries/linux64/<id>.so``.  The FMU carries those sources in ``sources/`` with
-``sources/buildDescription.xml`` and lists them in modelDescription.xml's ``<SourceFiles>``,
+sources of :data:`SOURCE_DIR` (the FMI-independent core ``wr_api.c`` and ``wr_state.c``, the
+FMI layer ``wr_fmi2.c`` or, for FMI 3.0, ``wr_fmi3.c`` (:mod:`fmu_src.standalone_fmi3`), and
+the model, ``wr_track.c`` or ``wr_vehicle.c``) with the native layer's FMI declaration header
+into ``binaries/linux64/<id>.so`` (FMI 3.0: ``x86_64-linux``).  The FMU carries those sources in
+``sources/`` with ``sources/buildDescription.xml`` (FMI 2.0: also listed in ``<SourceFiles>``),
 so any host can rebuild it.  The variables (names, units, causality) are the Python FMUs'
 (:mod:`wheelrail.model.fmu_variables`); a parameter that would need Python to recompute (v,
-the track parameters, the track model) is fixed at its built value: fmi2Set* of another value
-is fmi2Error, naming the parameter and saying to rebuild.
+the track parameters, the track model) is fixed at its built value: Set* of another value
+is Error, naming the parameter and saying to rebuild.
 
 Supported: one or several contacts on either track, the chain and vehicle files, the three
 contact laws, every irregularity (the corrugation, a measured profile and a random realisation,
@@ -36,19 +37,20 @@ from wheelrail.atomic import atomic_path
 from wheelrail.cosim.component import InputMode
 from wheelrail.errors import ScenarioError
 from wheelrail.model.build_record import MODEL_DESCRIPTION, BuildRecord
-from wheelrail.model.choices import FmuKind, IrregularityKind, TrackModel
+from wheelrail.model.choices import FmiVersion, FmuKind, IrregularityKind, TrackModel
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
 from wheelrail.model.fmu_variables import (
     CALCULATED, INPUT, OUTPUT, PARAMETER, Var, linear_vehicle_variables, track_variables, vehicle_variables,
 )
 from wheelrail.model.scenario import Scenario
 
+from . import standalone_fmi3 as fmi3
 from .model_structure import complete_model_description
 
 HERE = Path(__file__).resolve().parent
 SOURCE_DIR = HERE / "standalone"
-#: The FMI 2.0 declarations: the native layer's one header, shipped in every FMU's sources.
-FMI2_HEADER = HERE / "native" / "fmi2_types.h"
+#: The FMI 2.0 declarations (the native layer's one header) and the FMI 3.0 ones, shipped in the FMUs' sources.
+FMI2_HEADER, FMI3_HEADER = HERE / "native" / "fmi2_types.h", HERE / "native" / "fmi3_types.h"
 COMMON_SOURCES = ("wr_fmu.h", "wr_instance.h", "wr_api.c", "wr_state.c")  # the FMI-independent core
 FMI2_SOURCES = ("wr_fmi2.c",)  # the FMI 2.0 layer over it
 MODEL_SOURCES = {"Track": ("wr_track.h", "wr_track.c", "wr_irregularity.c", "wr_profile.c"),
@@ -339,19 +341,6 @@ def _guid(md: bytes, sources: Mapping[str, bytes]) -> str:
     return str(uuid.UUID(bytes=h.digest()[:16], version=5))
 
 
-def build_description(fmu: str, sources: Sequence[str]) -> bytes:
-    """sources/buildDescription.xml (FMI 3.0 layout, read by fmpy.build): every .c, libm."""
-    root = ET.Element("fmiBuildDescription", fmiVersion="3.0")
-    config = ET.SubElement(root, "BuildConfiguration", modelIdentifier=fmu)
-    files = ET.SubElement(config, "SourceFileSet", language="C99")
-    for name in sources:
-        if name.endswith(".c"):
-            ET.SubElement(files, "SourceFile", name=name)
-    ET.SubElement(config, "Library", name="m")
-    ET.indent(root)
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-
-
 def compile_sources(source_dir: str | Path, output: str | Path, extra_flags: Sequence[str] = ()) -> Path:
     """``cc`` over every .c of ``source_dir`` (the FMU's own sources/) into ``output``."""
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
@@ -367,33 +356,39 @@ def compile_sources(source_dir: str | Path, output: str | Path, extra_flags: Seq
 
 
 def _write_fmu(fmu: str, dest: Path, table: Sequence[CVar], data: str, scenario: Scenario, description: str,
-               record: BuildRecord) -> Path:
+               record: BuildRecord, fmi_version: FmiVersion | str = FmiVersion.FMI2) -> Path:
+    v3 = FmiVersion(str(getattr(fmi_version, "value", fmi_version))) == FmiVersion.FMI3
+    header = FMI3_HEADER if v3 else FMI2_HEADER
     sources = {name: (SOURCE_DIR / name).read_bytes()
-               for name in (*COMMON_SOURCES, *FMI2_SOURCES, *MODEL_SOURCES[fmu])}
-    sources[FMI2_HEADER.name] = FMI2_HEADER.read_bytes()
+               for name in (*COMMON_SOURCES, *(fmi3.API_SOURCES if v3 else FMI2_SOURCES), *MODEL_SOURCES[fmu])}
+    sources[header.name] = header.read_bytes()
     sources[DATA_FILE] = ("/* Generated by fmu_src/standalone_build.py: the variable table and the model's data. */\n"
-                          '#include "wr_fmu.h"\n\n' + _c_table(table) + data
+                          '#include "wr_fmu.h"\n\n' + _c_table(table) + data + (fmi3.c_data(table, scenario) if v3 else "")
                           + f"const WrModel *const wr_fmu_model = &{MODEL_SYMBOL[fmu]};\n").encode()
     names = sorted([*sources, GUID_FILE])
-    root = _model_description(fmu, table, scenario, names, description)
     record = replace(record, source=hashlib.sha256(b"".join(sources[n] for n in sorted(sources))).hexdigest()[:16],
-                     version=__version__, kind=FmuKind.STANDALONE.value)
-    md = complete_model_description(ET.tostring(root, encoding="UTF-8", xml_declaration=True),
-                                    [row.var for row in table], record)
+                     version=__version__, kind=FmuKind.STANDALONE.value, fmi=f"{3 if v3 else 2}.0")
+    if v3:
+        md = fmi3.model_description(fmu, table, scenario, description, record, lambda row: row.kind == _TUNABLE)
+    else:
+        root = _model_description(fmu, table, scenario, names, description)
+        md = complete_model_description(ET.tostring(root, encoding="UTF-8", xml_declaration=True),
+                                        [row.var for row in table], record)
     guid = _guid(md, sources)
     root = ET.fromstring(md)
-    root.set("guid", guid)
+    root.set("instantiationToken" if v3 else "guid", guid)
     md = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     sources[GUID_FILE] = f'#include "wr_fmu.h"\n\nconst char wr_guid[] = "{guid}";\n'.encode()
+    platform = fmi3.PLATFORM if v3 else PLATFORM
     with tempfile.TemporaryDirectory(prefix="wheelrail_standalone_") as tmp:
         src = Path(tmp, "sources")
         src.mkdir()
         for name, content in sources.items():
             (src / name).write_bytes(content)
         binary = compile_sources(src, Path(tmp, f"{fmu}.so"))
-        entries = [(MODEL_DESCRIPTION, md), (f"binaries/{PLATFORM}/{fmu}.so", binary.read_bytes())]
+        entries = [(MODEL_DESCRIPTION, md), (f"binaries/{platform}/{fmu}.so", binary.read_bytes())]
         entries += [(f"sources/{name}", sources[name]) for name in sorted(sources)]
-        entries.append(("sources/buildDescription.xml", build_description(fmu, names)))
+        entries.append(("sources/buildDescription.xml", fmi3.build_description(fmu, names)))
         dest.parent.mkdir(parents=True, exist_ok=True)
         with atomic_path(dest) as target, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as z:
             for name, content in entries:
@@ -404,9 +399,9 @@ def _write_fmu(fmu: str, dest: Path, table: Sequence[CVar], data: str, scenario:
     return dest
 
 
-def build_standalone_track(scenario: Scenario, dest: str | Path) -> Path:
+def build_standalone_track(scenario: Scenario, dest: str | Path, fmi_version: FmiVersion | str = "2") -> Path:
     """Write the standalone Track.fmu of ``scenario`` (file ``dest``; any scenario, one with
-    another tool's vehicle FMU too)."""
+    another tool's vehicle FMU too), FMI ``fmi_version`` ("2" | "3", or the FmiVersion)."""
     what = "dynamic (pole-residue realisation of the moving Green's function)" \
         if scenario.track.track_model == TrackModel.DYNAMIC else "quasi-static (Eq. 5, w0 = alpha(0; v) P)"
     n = scenario.n_contacts
@@ -418,11 +413,11 @@ def build_standalone_track(scenario: Scenario, dest: str | Path) -> Path:
                    "Input P [N]; outputs w0, z, u_rail = w0 + z [m] (several contacts: P[i], w0[i], z[i], "
                    "u_rail[i]). input_mode \"sample\" (standard FMI, direct feedthrough) or \"step-end\".")
     return _write_fmu("Track", Path(dest), track_table(scenario), track_data(scenario), scenario, description,
-                      BuildRecord("Track", contacts=n))
+                      BuildRecord("Track", contacts=n), fmi_version)
 
 
-def build_standalone_vehicle(scenario: Scenario, dest: str | Path) -> Path:
-    """Write the standalone (chain) Vehicle.fmu of ``scenario`` (file ``dest``)."""
+def build_standalone_vehicle(scenario: Scenario, dest: str | Path, fmi_version: FmiVersion | str = "2") -> Path:
+    """Write the standalone Vehicle.fmu of ``scenario`` (file ``dest``), FMI ``fmi_version``."""
     check_supported(scenario)
     n, spec = scenario.n_masses, scenario.vehicle.spec
     what = (f"a chain of {n} masses (mass 1 = wheel); m, k, c, C_H and k_c are tunable" if spec is None else
@@ -433,14 +428,15 @@ def build_standalone_vehicle(scenario: Scenario, dest: str | Path) -> Path:
                    "linear or Hertz with loss of contact. Input(s) u_rail [m]; outputs P [N], w[1..n] [m]. "
                    "input_mode \"sample\" or \"step-end\".")
     return _write_fmu("Vehicle", Path(dest), vehicle_table(scenario), vehicle_data(scenario),
-                      scenario, description, BuildRecord.vehicle_of(scenario))
+                      scenario, description, BuildRecord.vehicle_of(scenario), fmi_version)
 
 
-def build_standalone_fmus(scenario: Scenario, out_dir: str | Path) -> tuple[Path, ...]:
-    """Write ``out_dir``/Track.fmu and ``out_dir``/Vehicle.fmu, standalone, for ``scenario``;
-    Track.fmu alone for a scenario with another tool's vehicle FMU (``vehicle_fmu``)."""
+def build_standalone_fmus(scenario: Scenario, out_dir: str | Path,
+                          fmi_version: FmiVersion | str = "2") -> tuple[Path, ...]:
+    """Write ``out_dir``/Track.fmu and ``out_dir``/Vehicle.fmu, standalone, FMI ``fmi_version``,
+    for ``scenario``; Track.fmu alone for a scenario with another tool's vehicle FMU (``vehicle_fmu``)."""
     out = Path(out_dir)
-    track = build_standalone_track(scenario, out / "Track.fmu")
+    track = build_standalone_track(scenario, out / "Track.fmu", fmi_version)
     if scenario.vehicle.vehicle_fmu:
         return (track,)
-    return track, build_standalone_vehicle(scenario, out / "Vehicle.fmu")
+    return track, build_standalone_vehicle(scenario, out / "Vehicle.fmu", fmi_version)

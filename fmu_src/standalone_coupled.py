@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from pathlib import Path
 from wheelrail.model.build_record import BuildRecord
-from wheelrail.model.choices import FIELD_CHOICES, IrregularityKind
+from wheelrail.model.choices import FIELD_CHOICES, FmiVersion, IrregularityKind
 from wheelrail.model.coupled_variables import coupled_variables
 from wheelrail.model.fmu_variables import PARAMETER
 from wheelrail.model.scenario import Scenario
@@ -94,9 +94,9 @@ def coupled_data(scenario: Scenario) -> str:
                     _c_ints("wr_vehicle_from", vehicle_from)])
 
 
-def build_standalone_wheelrail(scenario: Scenario, dest: str | Path) -> Path:
+def build_standalone_wheelrail(scenario: Scenario, dest: str | Path, fmi_version: FmiVersion | str = "2") -> Path:
     """Write the standalone WheelRail.fmu of ``scenario`` (file ``dest``; not for a scenario
-    with another tool's vehicle FMU)."""
+    with another tool's vehicle FMU), FMI ``fmi_version`` ("2" | "3", or the FmiVersion)."""
     check_supported(scenario)
     table, _, _ = coupled_table(scenario)
     vehicle = BuildRecord.vehicle_of(scenario)
@@ -110,4 +110,5 @@ def build_standalone_wheelrail(scenario: Scenario, dest: str | Path) -> Path:
         "the step (fmi2Discard). Input F_ext [N] on the car body, held over each communication step. Outputs: "
         f"P [N], w0, z, u_rail, w[1..N] [m] and the statistics. Built from scenario {scenario.name!r}: "
         f"{scenario.description}")
-    return _write_fmu("WheelRail", Path(dest), table, coupled_data(scenario), scenario, description, record)
+    return _write_fmu("WheelRail", Path(dest), table, coupled_data(scenario), scenario, description, record,
+                      fmi_version)

@@ -35,6 +35,10 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
 
     b.add_argument("--standalone", default=None, metavar="SCENARIO",
                    help="build the standalone (C, no Python at run time) Track.fmu and Vehicle.fmu of SCENARIO")
+    from ..model.choices import FmiVersion
+
+    b.add_argument("--fmi", choices=[v.value for v in FmiVersion], default=None,
+                   help="with --standalone: the FMUs' FMI version, 2 or 3 (default: the scenario's `fmi`, 2)")
 
     sub.add_parser("list", help="list the built-in scenarios")
 
@@ -67,6 +71,8 @@ def _cmd_build(args: argparse.Namespace) -> int:
         from .standalone import build_standalone
 
         return build_standalone(args)
+    if args.fmi is not None:
+        raise ScenarioError("--fmi applies to --standalone only (the Python FMUs are FMI 2.0)")
     if args.masses is not None and (args.vehicle or args.coupled):
         raise ScenarioError("--masses applies to the chain only, not to --vehicle or --coupled")
     if args.contacts is not None and args.coupled is not None:

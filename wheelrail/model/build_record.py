@@ -82,7 +82,7 @@ class BuildRecord:
     @classmethod
     def from_model_description(cls, root: ET.Element) -> "BuildRecord | None":
         """The record of a parsed modelDescription.xml, or None if it has none."""
-        node = root.find(f"VendorAnnotations/Tool[@name='{TOOL}']/Build")
+        node = root.find(f".//Tool[@name='{TOOL}']/Build")  # FMI 2.0 VendorAnnotations, FMI 3.0 Annotations
         if node is None:
             return None
         types = {f.name: f.type for f in fields(cls)}
