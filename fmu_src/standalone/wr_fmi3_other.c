@@ -160,3 +160,59 @@ FMI3_Export fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *dis
     (void)next_event_time_defined; (void)next_event_time;
     return wr3_unsupported(c, "fmi3UpdateDiscreteStates", "hasEventMode = false");
 }
+
+/* -- model exchange and scheduled execution: not these FMUs' interfaces ------------------- */
+FMI3_Export fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) {
+    return wr3_unsupported(c, "fmi3EnterContinuousTimeMode", "co-simulation only");
+}
+
+FMI3_Export fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean no_set_state_prior,
+                                                   fmi3Boolean *enter_event_mode, fmi3Boolean *terminate) {
+    (void)no_set_state_prior; (void)enter_event_mode; (void)terminate;
+    return wr3_unsupported(c, "fmi3CompletedIntegratorStep", "co-simulation only");
+}
+
+FMI3_Export fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 time) {
+    (void)time;
+    return wr3_unsupported(c, "fmi3SetTime", "co-simulation only");
+}
+
+FMI3_Export fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 states[], size_t n) {
+    (void)states; (void)n;
+    return wr3_unsupported(c, "fmi3SetContinuousStates", "co-simulation only");
+}
+
+FMI3_Export fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 derivatives[], size_t n) {
+    (void)derivatives; (void)n;
+    return wr3_unsupported(c, "fmi3GetContinuousStateDerivatives", "co-simulation only");
+}
+
+FMI3_Export fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 indicators[], size_t n) {
+    (void)indicators; (void)n;
+    return wr3_unsupported(c, "fmi3GetEventIndicators", "co-simulation only");
+}
+
+FMI3_Export fmi3Status fmi3GetContinuousStates(fmi3Instance c, fmi3Float64 states[], size_t n) {
+    (void)states; (void)n;
+    return wr3_unsupported(c, "fmi3GetContinuousStates", "co-simulation only");
+}
+
+FMI3_Export fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 nominals[], size_t n) {
+    (void)nominals; (void)n;
+    return wr3_unsupported(c, "fmi3GetNominalsOfContinuousStates", "co-simulation only");
+}
+
+FMI3_Export fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *n) {
+    (void)n;
+    return wr3_unsupported(c, "fmi3GetNumberOfEventIndicators", "co-simulation only");
+}
+
+FMI3_Export fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *n) {
+    (void)n;
+    return wr3_unsupported(c, "fmi3GetNumberOfContinuousStates", "co-simulation only");
+}
+
+FMI3_Export fmi3Status fmi3ActivateModelPartition(fmi3Instance c, fmi3ValueReference clock, fmi3Float64 time) {
+    (void)clock; (void)time;
+    return wr3_unsupported(c, "fmi3ActivateModelPartition", "co-simulation only");
+}
