@@ -21,9 +21,8 @@ static void emit(const Instance *in, WrStatus status, const char *category, cons
     logger(in->env, (fmi3Status)status, category, text);
 }
 
-/* The rows of wr_vars behind the value references vr[0..n-1] of type `want`, into the layer's
- * buffer (in->layer, wr_n_vars rows), from element `from` on; the number of rows, -1 (logged) if a
- * reference is unknown, of another type, or the elements are not nValues.  `time` gives row -1. */
+/* The number of elements of the value references vr[0..n-1] of type `want`; -1 (logged) if a
+ * reference is unknown, of another type, or the elements are not nValues. */
 static long rows_of(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n, size_t n_values,
                     int want) {
     size_t total = 0;
@@ -43,15 +42,32 @@ static long rows_of(Instance *in, const char *call, const fmi3ValueReference vr[
     return (long)total;
 }
 
-/* Expand vr[k] into rows (time: -1, n_contacts: -2); the number written. */
-static int expand(const fmi3ValueReference vr, int *rows) {
-    const Wr3Var *v = &wr3_vars[vr];
-    if (v->kind != WR3_ROWS) {
-        rows[0] = v->kind == WR3_TIME ? -1 : -2;
-        return 1;
+/* The layer's buffers (in->layer): rows and values of one call, grown to its nValues. */
+typedef struct {
+    size_t cap;
+    unsigned *rows;
+    double *values;
+} Buffers;
+
+static Buffers *buffers(Instance *in, size_t n) {
+    Buffers *b = in->layer;
+    if (n > b->cap) {
+        unsigned *rows = realloc(b->rows, n * sizeof *rows);
+        if (rows) b->rows = rows;
+        double *values = realloc(b->values, n * sizeof *values);
+        if (values) b->values = values;
+        if (!rows || !values) {
+            wr_say(in, WS_ERROR, "out of memory for %g values", (double)n);
+            return NULL;
+        }
+        b->cap = n;
     }
-    for (int i = 0; i < v->count; i++) rows[i] = v->first + i;
-    return v->count;
+    return b;
+}
+
+static void free_layer(Instance *in) {
+    Buffers *b = in ? in->layer : NULL;
+    if (b) free(b->rows), free(b->values);
 }
 
 /* -- instantiation ---------------------------------------------------------------------- */
@@ -83,16 +99,20 @@ FMI3_Export fmi3Instance fmi3InstantiateCoSimulation(
     }
     in = wr_instantiate(&probe, call);
     if (!in) return NULL;
-    in->layer = calloc((size_t)wr_n_vars + 1, sizeof(int));
-    if (!in->layer) {
+    in->layer = calloc(1, sizeof(Buffers));
+    if (!in->layer || !buffers(in, (size_t)wr_n_vars + 1)) {
         wr_say(&probe, WS_ERROR, "%s: out of memory", call);
+        free_layer(in);
         wr_free_instance(in);
         return NULL;
     }
     return in;
 }
 
-FMI3_Export void fmi3FreeInstance(fmi3Instance c) { wr_free_instance(c); }
+FMI3_Export void fmi3FreeInstance(fmi3Instance c) {
+    free_layer(c);
+    wr_free_instance(c);
+}
 
 FMI3_Export fmi3Status fmi3SetDebugLogging(fmi3Instance c, fmi3Boolean on, size_t n, const fmi3String cats[]) {
     return (fmi3Status)wr_set_debug_logging(c, "fmi3SetDebugLogging", on, n, cats);
@@ -136,24 +156,30 @@ FMI3_Export fmi3Status fmi3Reset(fmi3Instance c) {
 }
 
 /* -- getters ---------------------------------------------------------------------------- */
-/* The values of vr[0..n-1] (type `want`, nValues elements) as doubles into x[0..nValues-1]. */
+/* The values of vr[0..n-1] (type `want`, nValues elements) as doubles into x[0..nValues-1]:
+ * the rows of every reference in one call of the core (the outputs computed once). */
 static fmi3Status get_numbers(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n, double *x,
                               size_t n_values, int want) {
-    int *rows;
-    size_t at = 0;
+    size_t m = 0, at = 0;
     double probe;
+    Buffers *b;
     if (!in) return fmi3Error;
     if (wr_get_values(in, call, NULL, 0, &probe, want) != WS_OK) return fmi3Error; /* the phase */
-    if (rows_of(in, call, vr, n, n_values, want) < 0) return fmi3Error;
-    rows = in->layer;
+    if (rows_of(in, call, vr, n, n_values, want) < 0 || !(b = buffers(in, n_values))) return fmi3Error;
     for (size_t k = 0; k < n; k++) {
-        int m = expand(vr[k], rows);
-        if (rows[0] == -1) {
+        const Wr3Var *v = &wr3_vars[vr[k]];
+        if (v->kind == WR3_ROWS)
+            for (int i = 0; i < v->count; i++) b->rows[m++] = (unsigned)(v->first + i);
+    }
+    if (wr_get_values(in, call, b->rows, m, b->values, want) != WS_OK) return fmi3Error;
+    m = 0;
+    for (size_t k = 0; k < n; k++) {
+        const Wr3Var *v = &wr3_vars[vr[k]];
+        if (v->kind == WR3_TIME) {
             x[at++] = in->head->time;
             continue;
         }
-        if (wr_get_values(in, call, (const unsigned *)rows, (size_t)m, x + at, want) != WS_OK) return fmi3Error;
-        at += (size_t)m;
+        for (int i = 0; i < v->count; i++) x[at++] = b->values[m++];
     }
     return fmi3OK;
 }
@@ -220,10 +246,11 @@ FMI3_Export fmi3Status fmi3GetUInt64(fmi3Instance c, const fmi3ValueReference vr
  * they fit (all known, of the type, settable now: otherwise nothing is set).  0: refused. */
 static int set_allowed(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n, size_t n_values,
                        int want) {
+    Buffers *b;
     if (!in || rows_of(in, call, vr, n, n_values, want) < 0) return 0;
     for (size_t k = 0; k < n; k++) {
-        int *rows = in->layer, m = expand(vr[k], rows);
-        if (rows[0] == -1) {
+        const Wr3Var *v = &wr3_vars[vr[k]];
+        if (v->kind == WR3_TIME) {
             wr_say(in, WS_ERROR, "%s: `time` is the independent variable and cannot be set; nothing set", call);
             return 0;
         }
@@ -232,7 +259,9 @@ static int set_allowed(Instance *in, const char *call, const fmi3ValueReference 
                    "nothing set", call);
             return 0;
         }
-        if (!wr_set_allowed(in, call, (const unsigned *)rows, (size_t)m, want)) return 0;
+        if (!(b = buffers(in, (size_t)v->count))) return 0;
+        for (int i = 0; i < v->count; i++) b->rows[i] = (unsigned)(v->first + i);
+        if (!wr_set_allowed(in, call, b->rows, (size_t)v->count, want)) return 0;
     }
     return 1;
 }

@@ -1,0 +1,158 @@
+"""The FMI 3.0 standalone pair (per-contact arrays) against the FMI 2.0 standalone pair, side by
+side in one run (issue 23).
+
+    python bench/bench_fmi3.py [--calls 3000] [--json F]
+
+For one wheel (paper-fig8c-dynamic: the chain on the dynamic track) and the bogie
+(bogie-fig8c-dynamic: a vehicle file, two wheels), builds both kinds of the standalone
+Track.fmu and Vehicle.fmu (the same C model core; building is not timed) and times, per FMU and
+kind, one communication point as a master makes it: set the input(s), doStep, get every Float64
+(Real) output.  FMI 2.0: fmpy's FMU2Slave setReal / doStep / getReal, one value reference per
+contact; FMI 3.0: FMU3Slave setFloat64 / doStep / getFloat64, one value reference per array.
+Both through fmpy's Python methods (what wheelrail's master calls; the column "fmpy", nothing
+subtracted) and as bare ctypes calls on arrays made once ("ctypes": the FMU's own cost plus
+ctypes').  Mean over ``--calls`` points after a warm-up, best of 3 rounds, the two kinds
+alternating round by round; the pair's cost is the sum of its FMUs'.  Microseconds per step.
+Wall times on this shared 2-core machine move by +-10 %.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+import zipfile
+from ctypes import byref, c_bool, c_double, c_uint
+from pathlib import Path
+
+SCENARIOS = ("paper-fig8c-dynamic", "bogie-fig8c-dynamic")
+#: Points before the timing (the first steps factor the Newmark matrix and fill caches).
+WARM_UP = 50
+ROUNDS = 3
+
+
+def _open(path: Path, folder: Path):  # noqa: ANN202
+    """(fmu, model description) initialised, for either FMI version."""
+    from fmpy import read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
+
+    with zipfile.ZipFile(path) as z:
+        z.extractall(folder)
+    md = read_model_description(str(path))
+    cls = FMU3Slave if md.fmiVersion.startswith("3") else FMU2Slave
+    fmu = cls(guid=md.guid, unzipDirectory=str(folder), modelIdentifier=md.coSimulation.modelIdentifier,
+              instanceName=path.stem)
+    fmu.instantiate()
+    if cls is FMU2Slave:
+        fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    return fmu, md
+
+
+def points(path: Path, folder: Path, u: float, h: float):  # noqa: ANN201
+    """The two ways of making one point (fmpy, ctypes) of the FMU at ``path``, and its closer."""
+    fmu, md = _open(path, folder)
+    v3 = md.fmiVersion.startswith("3")
+    n = int(next((v.start for v in md.modelVariables if v.name == "n_contacts"), 1))
+    size = {v.name: (n if getattr(v, "dimensions", None) else 1) for v in md.modelVariables}
+    inputs = [v for v in md.modelVariables if v.causality == "input"]
+    outputs = [v for v in md.modelVariables if v.causality == "output" and v.type in ("Real", "Float64")]
+    vin, vout = [v.valueReference for v in inputs], [v.valueReference for v in outputs]
+    n_in, n_out = sum(size[v.name] for v in inputs), sum(size[v.name] for v in outputs)
+    values = [u] * n_in
+    c_vin, c_in = (c_uint * len(vin))(*vin), (c_double * n_in)(*values)
+    c_vout, c_out = (c_uint * len(vout))(*vout), (c_double * n_out)()
+    flags, last = [c_bool() for _ in range(3)], c_double()
+    out_args = (*(byref(f) for f in flags), byref(last))  # made once, as the arrays
+    k = [0]
+
+    if v3:
+        def fmpy_point() -> None:
+            fmu.setFloat64(vin, values)
+            fmu.doStep(k[0] * h, h)
+            fmu.getFloat64(vout, n_out)
+            k[0] += 1
+
+        def bare_point() -> None:
+            fmu.fmi3SetFloat64(fmu.component, c_vin, len(vin), c_in, n_in)
+            fmu.fmi3DoStep(fmu.component, k[0] * h, h, True, *out_args)
+            fmu.fmi3GetFloat64(fmu.component, c_vout, len(vout), c_out, n_out)
+            k[0] += 1
+    else:
+        def fmpy_point() -> None:
+            fmu.setReal(vin, values)
+            fmu.doStep(k[0] * h, h)
+            fmu.getReal(vout)
+            k[0] += 1
+
+        def bare_point() -> None:
+            fmu.fmi2SetReal(fmu.component, c_vin, len(vin), c_in)
+            fmu.fmi2DoStep(fmu.component, k[0] * h, h, 1)
+            fmu.fmi2GetReal(fmu.component, c_vout, len(vout), c_out)
+            k[0] += 1
+
+    def close() -> None:
+        fmu.terminate()
+        fmu.freeInstance()
+
+    return (fmpy_point, bare_point), close
+
+
+def _mean_us(point, calls: int) -> float:  # noqa: ANN001
+    start = time.perf_counter()
+    for _ in range(calls):
+        point()
+    return (time.perf_counter() - start) / calls * 1e6
+
+
+def compare(fmus: dict[str, Path], folder: Path, u: float, h: float, calls: int) -> dict[str, list[float]]:
+    """{"2": [fmpy, ctypes], "3": [...]} best-of-ROUNDS microseconds, the kinds alternating."""
+    opened = {v: points(path, folder / v, u, h) for v, path in fmus.items()}
+    best = {v: [float("inf")] * 2 for v in fmus}
+    for way in range(2):
+        for v, (ways, _) in opened.items():
+            for _ in range(WARM_UP):
+                ways[way]()
+        for _ in range(ROUNDS):
+            for v, (ways, _) in opened.items():
+                best[v][way] = min(best[v][way], _mean_us(ways[way], calls))
+    for _, close in opened.values():
+        close()
+    return best
+
+
+def main(argv: list[str] | None = None) -> int:
+    from fmu_src.standalone_build import build_standalone_fmus
+    from wheelrail.model.scenario_files import builtin
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--calls", type=int, default=3000, help="communication points timed per round (default 3000)")
+    parser.add_argument("--json", type=Path, help="also write the results here")
+    args = parser.parse_args(argv)
+    results: dict = {}
+    print(f"FMI per step (set inputs + doStep + get outputs), best of {ROUNDS} x {args.calls} [us]:")
+    print(f"{'scenario':22} {'FMU':8} {'calls':6} {'FMI 2.0':>8} {'FMI 3.0':>8} {'3.0/2.0':>8}")
+    with tempfile.TemporaryDirectory(prefix="bench_fmi3_") as tmp:
+        for name in SCENARIOS:
+            s = builtin(name)
+            built = {v: build_standalone_fmus(s, Path(tmp, name, f"fmi{v}"), v) for v in ("2", "3")}
+            inputs = {"Track": s.P0 / s.n_contacts, "Vehicle": 1e-4}  # a wheel load [N]; a rail displacement [m]
+            costs = results.setdefault(name, {})
+            for i, fmu in enumerate(("Track", "Vehicle")):
+                costs[fmu] = compare({v: built[v][i] for v in built}, Path(tmp, name, fmu), inputs[fmu], s.run.step,
+                                     args.calls)
+            costs["pair"] = {v: [a + b for a, b in zip(costs["Track"][v], costs["Vehicle"][v])] for v in ("2", "3")}
+            for fmu in ("Track", "Vehicle", "pair"):
+                for j, calls in enumerate(("fmpy", "ctypes")):
+                    two, three = costs[fmu]["2"][j], costs[fmu]["3"][j]
+                    print(f"{name:22} {fmu:8} {calls:6} {two:8.2f} {three:8.2f} {three / two:8.2f}", flush=True)
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
