@@ -261,3 +261,23 @@ def test_reset_returns_to_the_start(built) -> None:
     d.fmu.enterInitializationMode(startTime=0.0)
     d.fmu.exitInitializationMode()
     assert np.array_equal(_run(d, "Vehicle", 1, steps=40), first)
+
+
+def _cli(*args: str):  # noqa: ANN202
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "wheelrail.cli", *args], capture_output=True, text=True, timeout=600)
+
+
+def test_build_command_writes_fmi3_from_the_flag_or_the_scenario_key(tmp_path: Path) -> None:
+    """`--fmi 3`, and without it the scenario's key `fmi`; `--fmi` without --standalone is refused."""
+    scenario = tmp_path / "s.toml"
+    scenario.write_text('scenario = "paper-fig5"\nfmus = "standalone"\nfmi = 3\n')
+    for args, folder in ((("paper-fig5", "--fmi", "3"), "flag"), ((str(scenario),), "key")):
+        proc = _cli("build", "--standalone", *args, "--out", str(tmp_path / folder))
+        assert proc.returncode == 0, proc.stderr
+        for kind in KINDS:
+            assert read_model_description(str(tmp_path / folder / f"{kind}.fmu")).fmiVersion == "3.0"
+    proc = _cli("build", "--fmi", "3", "--out", str(tmp_path / "python"))
+    assert proc.returncode == 2 and "--fmi applies to --standalone" in proc.stderr
