@@ -19,19 +19,18 @@ from __future__ import annotations
 
 import re
 import xml.etree.ElementTree as ET
-from typing import Sequence
+from typing import Callable, Sequence
 
 from wheelrail import __version__
 from wheelrail.model.build_record import TOOL, BuildRecord
-from wheelrail.model.fmu_variables import CALCULATED, OUTPUT, PARAMETER, track_variables
+from wheelrail.model.fmu_variables import CALCULATED, OUTPUT, track_variables
 from wheelrail.model.scenario import Scenario
 
 from .model_structure import UNITS
 
+_TWO = {v.name for v in track_variables(2)}
 #: The per-contact families: those the FMI 2.0 Track.fmu of two contacts names X[1], X[2].
-PER_CONTACT = frozenset(
-    name[:-3] for name in (v.name for v in track_variables(2))
-    if name.endswith("[2]") and f"{name[:-3]}[1]" in {v.name for v in track_variables(2)})
+PER_CONTACT = frozenset(name[:-3] for name in _TWO if name.endswith("[2]") and f"{name[:-3]}[1]" in _TWO)
 #: The value references of the two variables outside the FMI 2.0 table.
 TIME_VR, N_CONTACTS_VR = 0, 1
 #: Display units (name, factor: value in the unit = factor * value in the display unit).
@@ -88,15 +87,14 @@ def _array_description(text: str) -> str:
     return re.sub(r"\bwheel 1\b", "wheel i", text) + " (element i: contact i)"
 
 
-def _variable(parent: ET.Element, vr: int, name: str, rows: list[int], table: Sequence, kind_of) -> None:  # noqa: ANN001
+def _variable(parent: ET.Element, vr: int, name: str, rows: list[int], table: Sequence,
+              variability: Callable[[object], str]) -> None:
+    """The FMI 3.0 variable of ``table``'s ``rows`` (one, or an array's elements)."""
     first = table[rows[0]]
     var = first.var
-    variability = (("tunable" if kind_of(first) else "fixed") if var.causality == PARAMETER
-                   else "fixed" if var.causality == CALCULATED
-                   else "continuous" if first.fmi_type == "Real" else "discrete")
     attrs = {"name": name, "valueReference": str(vr),
              "description": _array_description(var.description) if is_array(name) else var.description,
-             "causality": var.causality, "variability": variability}
+             "causality": var.causality, "variability": variability(first)}
     if var.causality == CALCULATED and var.default is not None:
         attrs["initial"] = "approx"
     node = ET.SubElement(parent, FMI3_TYPE[first.fmi_type], attrs)
@@ -104,16 +102,12 @@ def _variable(parent: ET.Element, vr: int, name: str, rows: list[int], table: Se
         node.set("unit", var.unit)
         if var.unit in DISPLAY_UNITS:
             node.set("displayUnit", DISPLAY_UNITS[var.unit][0])
-    if var.causality == OUTPUT:
-        pass
-    elif var.is_string:
+    if var.is_string:
         ET.SubElement(node, "Start", value=first.start)
-    elif var.causality != CALCULATED or var.default is not None:
-        start_rows = [table[i] for i in rows]
-        if var.causality == CALCULATED:
-            node.set("start", " ".join(repr(float(r.var.default)) for r in start_rows))
-        else:
-            node.set("start", " ".join(_start_text(r) for r in start_rows))
+    elif var.causality == CALCULATED and var.default is not None:  # known at build time (a vehicle's a[i])
+        node.set("start", " ".join(repr(float(table[i].var.default)) for i in rows))
+    elif var.causality not in (OUTPUT, CALCULATED):
+        node.set("start", " ".join(_start_text(table[i]) for i in rows))
     if is_array(name):
         ET.SubElement(node, "Dimension", valueReference=str(N_CONTACTS_VR))
 
@@ -136,9 +130,9 @@ def _units(root: ET.Element, table: Sequence) -> None:
 
 
 def model_description(fmu: str, table: Sequence, scenario: Scenario, description: str, record: BuildRecord,
-                      tunable) -> bytes:  # noqa: ANN001
+                      variability: Callable[[object], str]) -> bytes:
     """modelDescription.xml (FMI 3.0) of the FMU of ``table`` (an empty instantiationToken:
-    the builder sets it from the content); ``tunable(row)``: whether a parameter row is."""
+    the builder sets it from the content); ``variability(row)``: a row's FMI variability."""
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "3.0", "modelName": fmu, "instantiationToken": "", "description": description,
         "generationTool": f"wheelrail {__version__} (standalone C)", "variableNamingConvention": "structured"})
@@ -165,7 +159,7 @@ def model_description(fmu: str, table: Sequence, scenario: Scenario, description
     found = groups(table)
     vr_of = {}
     for vr, (name, rows) in enumerate(found, start=2):
-        _variable(variables, vr, name, rows, table, tunable)
+        _variable(variables, vr, name, rows, table, variability)
         for i in rows:
             vr_of[table[i].var.name] = vr
     _structure(root, found, table, vr_of)

@@ -125,7 +125,7 @@ class Harness:
         t = {"right": self.lib.md.guid.encode(), "wrong": b"{00000000-0000-0000-0000-000000000000}", "null": None}
         c = self.call("fmi3InstantiateCoSimulation", b"fuzz", t[token], b"", False, True, event_mode, False, None, 0,
                       None, self.lib.logger, None)
-        assert bool(c) == (token == "right" and not event_mode), f"instantiate {token} {event_mode}: {self.lib.messages}"
+        assert bool(c) == (token == "right" and not event_mode), (token, event_mode, self.lib.messages)
         slot.__init__()
         slot.c = c or None
 

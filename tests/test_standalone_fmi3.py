@@ -60,8 +60,8 @@ class Fmu2:
     def __init__(self, fmu: Path, params: dict | None = None) -> None:
         md = read_model_description(str(fmu))
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=_extract(fmu), modelIdentifier=md.coSimulation.modelIdentifier,
-                             instanceName="fmi2")
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=_extract(fmu),
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName="fmi2")
         self.fmu.instantiate(loggingOn=False)
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()

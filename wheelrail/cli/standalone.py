@@ -1,7 +1,7 @@
 """``wheelrail build --standalone SCENARIO [--fmi 2|3] [--out DIR]``: the standalone (C) Track.fmu,
 Vehicle.fmu and WheelRail.fmu of a scenario, FMI 2.0 or 3.0 (default: the scenario's ``fmi``)
-(Track.fmu alone for one with another tool's `vehicle_fmu`; :mod:`fmu_src.standalone_build`, :mod:`fmu_src.standalone_coupled`;
-docs/fmus.md, "Standalone FMUs (C)")."""
+(Track.fmu alone for one with another tool's `vehicle_fmu`; :mod:`fmu_src.standalone_build`,
+:mod:`fmu_src.standalone_coupled`; docs/fmus.md, "Standalone FMUs (C)")."""
 from __future__ import annotations
 
 import argparse
