@@ -281,3 +281,14 @@ def test_build_command_writes_fmi3_from_the_flag_or_the_scenario_key(tmp_path: P
             assert read_model_description(str(tmp_path / folder / f"{kind}.fmu")).fmiVersion == "3.0"
     proc = _cli("build", "--fmi", "3", "--out", str(tmp_path / "python"))
     assert proc.returncode == 2 and "--fmi applies to --standalone" in proc.stderr
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_fmpy_simulate_fmu_runs_them_with_arrays(kind: str, built) -> None:
+    """fmpy's own master (simulate_fmu) records the arrays as such: one column per array."""
+    from fmpy import simulate_fmu
+
+    result = simulate_fmu(str(built["bogie-fig8c-dynamic", kind, "3"]), stop_time=40 * H, output_interval=H)
+    assert len(result) == 41
+    column = "w0" if kind == "Track" else "P"
+    assert result[column].shape == (41, 2) and np.all(np.isfinite(result[column]))
