@@ -14,81 +14,37 @@ outputs, doStep) go to FMU2Slave's ``fmi2*`` methods with preallocated ctypes ar
 """
 from __future__ import annotations
 
-import logging
-import shutil
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
     defaultCallbacks,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
-    fmi2Discard,
     fmi2Real,
     fmi2True,
     fmi2ValueReference,
 )
 
-from ..errors import FMUError, StepRefused
+from ..errors import FMUError
+from .fmi_instance import ExtractedFMU, FMIInstance
 
-log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class ExtractedFMU:
-    """An FMU file extracted once: ``folder`` (private, removed by :meth:`remove` or by the
-    :class:`FMUSubsystem` that takes it) and ``md``, fmpy's ModelDescription read from it."""
-
-    path: Path
-    folder: Path
-    md: Any
-
-    @classmethod
-    def open(cls, path: str | Path) -> "ExtractedFMU":
-        folder = Path(extract(str(path)))
-        try:
-            return cls(Path(path), folder, read_model_description(str(folder)))
-        except BaseException:
-            shutil.rmtree(folder, ignore_errors=True)
-            raise
-
-    def remove(self) -> None:
-        shutil.rmtree(self.folder, ignore_errors=True)
+__all__ = ["ExtractedFMU", "FMUSubsystem"]
 
 
-class FMUSubsystem:
-    """One FMU instance behind the :class:`~wheelrail.cosim.subsystem.Subsystem` interface."""
+class FMUSubsystem(FMIInstance):
+    """One FMI 2.0 FMU instance behind the :class:`~wheelrail.cosim.subsystem.Subsystem` interface
+    (``fmu``: an :class:`ExtractedFMU`, which it then owns, or an FMU file)."""
 
-    def __init__(
-        self,
-        fmu: ExtractedFMU | str | Path,
-        input_names: Sequence[str],
-        parameters: Mapping[str, Any],
-        instance_name: str | None = None,
-        stop_time: float | None = None,
-    ) -> None:
-        """``fmu``: an :class:`ExtractedFMU`, which this instance then owns (its folder goes
-        with :meth:`terminate`), or an FMU file, extracted here."""
-        self._files = fmu if isinstance(fmu, ExtractedFMU) else ExtractedFMU.open(fmu)
-        self._instantiated = False
-        try:
-            self._open(parameters, input_names, instance_name, stop_time)
-        except BaseException:
-            self.terminate()
-            raise
+    PREFIX = "fmi2"
 
     def _open(self, parameters: Mapping[str, Any], input_names: Sequence[str], instance_name: str | None,
               stop_time: float | None) -> None:
         md = self._files.md
         self.path = self._files.path
-        self.name = instance_name or md.coSimulation.modelIdentifier
         self.input_names = tuple(input_names)
         self._vars = {v.name: v for v in md.modelVariables}
-        self._messages: list[str] = []
         self._callbacks = self._make_callbacks()
         self.fmu = FMU2Slave(
             guid=md.guid,
@@ -119,12 +75,8 @@ class FMUSubsystem:
 
     # -- helpers ---------------------------------------------------------------------
     def _make_callbacks(self) -> fmi2CallbackFunctions:
-        messages = self._messages
-
         def logger(component, instance, status, category, message):  # noqa: ANN001
-            text = message.decode("utf-8", "replace") if message else ""
-            messages.append(text)
-            (log.warning if status >= 1 else log.debug)("%s: %s", self.name, text)
+            self._record(status, message)
 
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(logger)
@@ -132,16 +84,6 @@ class FMUSubsystem:
         cb.freeMemory = defaultCallbacks.freeMemory
         self._logger_ref = logger
         return cb
-
-    def _last(self, default: str) -> str:
-        return self._messages[-1] if self._messages else default
-
-    def _call(self, fn, *args, **kwargs):  # noqa: ANN001
-        try:
-            return fn(*args, **kwargs)
-        except FMICallException as exc:
-            detail = self._messages[-1] if self._messages else str(exc)
-            raise FMUError(f"{self.name}: {detail}") from None
 
     def _vr(self, name: str) -> int:
         try:
@@ -198,9 +140,7 @@ class FMUSubsystem:
         try:
             self._do_step(self._c, t, h, fmi2True)
         except FMICallException as exc:
-            if exc.status == fmi2Discard:
-                raise StepRefused(f"{self.name}: doStep({t}, {h}) refused: {self._last('fmi2Discard')}") from None
-            raise FMUError(f"{self.name}: doStep({t}, {h}) failed: {self._last('')}") from None
+            raise self._step_failed(exc, t, h) from None
 
     def get_state(self) -> Any:
         return self._call(self.fmu.getFMUstate)
@@ -210,14 +150,3 @@ class FMUSubsystem:
 
     def free_state(self, state: Any) -> None:
         self._call(self.fmu.freeFMUstate, state)
-
-    def terminate(self) -> None:
-        """End the instance (if any), free it and remove the extracted folder; idempotent."""
-        if self._instantiated:
-            self._instantiated = False
-            try:
-                self.fmu.terminate()
-            except FMICallException:
-                pass
-            self.fmu.freeInstance()
-        self._files.remove()

@@ -1,0 +1,194 @@
+"""One FMI 3.0 co-simulation FMU instance driven through fmpy's FMU3Slave, behind the same
+Subsystem interface as the FMI 2.0 :class:`~wheelrail.host.fmpy_subsystem.FMUSubsystem`.
+
+The master speaks FMI 2.0 names (``P``, ``P[2]``, ``u_rail[1]``, ``w[1]``); here each is a
+scalar or an element of an FMI 3.0 array variable (:mod:`wheelrail.host.variables`).  A batch
+of names is one fmi3SetFloat64 or fmi3GetFloat64 call over the distinct variables it touches,
+on preallocated ctypes arrays (fmpy's list-converting wrappers cost microseconds per call); an
+array input is set whole, so the input names must cover each input array they touch.
+
+Statuses as for FMI 2.0 (:class:`~wheelrail.host.fmi_instance.FMIInstance`): a failed call
+raises FMUError with the FMU's logged message, fmi3Discard from doStep StepRefused; a doStep
+that asks to terminate the simulation is an FMUError too.  The instance runs in Step Mode
+(no event mode, no early return).
+"""
+from __future__ import annotations
+
+from ctypes import byref
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3ValueReference
+
+from ..errors import FMUError
+from .fmi_instance import FMIInstance
+from .variables import Element, NameProblem, element, whole_arrays
+
+#: fmpy's typed setters and getters by FMI 3.0 type (an Enumeration is an Int64).
+_SETTERS = {"Float64": "setFloat64", "Float32": "setFloat32", "Int8": "setInt8", "UInt8": "setUInt8",
+            "Int16": "setInt16", "UInt16": "setUInt16", "Int32": "setInt32", "UInt32": "setUInt32",
+            "Int64": "setInt64", "UInt64": "setUInt64", "Enumeration": "setInt64", "Boolean": "setBoolean",
+            "String": "setString"}
+
+
+@dataclass(frozen=True)
+class _Batch:
+    """One fmi3Get/SetFloat64 call for a list of names: the distinct value references, a buffer
+    of all their values, and where each name's value sits in it (``identity``: in order)."""
+
+    vr: Any
+    values: Any
+    positions: tuple[int, ...]
+    identity: bool
+
+    @classmethod
+    def of(cls, elements: Sequence[Element]) -> "_Batch":
+        offsets: dict[int, int] = {}
+        total = 0
+        for e in elements:
+            vr = e.variable.valueReference
+            if vr not in offsets:
+                offsets[vr] = total
+                total += e.size
+        positions = tuple(offsets[e.variable.valueReference] + (e.index or 0) for e in elements)
+        return cls((fmi3ValueReference * len(offsets))(*offsets), (fmi3Float64 * total)(), positions,
+                   positions == tuple(range(total)))
+
+
+class FMU3Subsystem(FMIInstance):
+    """One FMI 3.0 FMU instance behind the :class:`~wheelrail.cosim.subsystem.Subsystem` interface
+    (``fmu``: an :class:`~wheelrail.host.fmi_instance.ExtractedFMU`, which it then owns, or a file)."""
+
+    PREFIX = "fmi3"
+
+    def _open(self, parameters: Mapping[str, Any], input_names: Sequence[str], instance_name: str | None,
+              stop_time: float | None) -> None:
+        md = self._files.md
+        self.path = self._files.path
+        self.input_names = tuple(input_names)
+        self._vars = {v.name: v for v in md.modelVariables}
+        self.fmu = FMU3Slave(
+            guid=md.guid,  # the instantiation token
+            unzipDirectory=str(self._files.folder),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=self.name,
+        )
+
+        def logger(environment, status, category, message):  # noqa: ANN001
+            self._record(status, message)
+
+        try:
+            self.fmu.instantiate(loggingOn=True, logMessage=logger)
+        except Exception:  # fmpy raises a plain Exception for a NULL instance
+            self.fmu.freeLibrary()
+            raise FMUError(f"{self.name}: {self._last('fmi3InstantiateCoSimulation failed')}") from None
+        self._instantiated = True
+        self._call(self.fmu.enterInitializationMode, startTime=0.0, stopTime=stop_time)
+        self._set_parameters(parameters)
+        # fast paths: FMU3Slave's fmi3* methods on preallocated ctypes arrays; fmpy checks every status
+        self._c = self.fmu.component
+        self._set_float, self._get_float = self.fmu.fmi3SetFloat64, self.fmu.fmi3GetFloat64
+        self._do_step = self.fmu.fmi3DoStep
+        inputs = self._elements(self.input_names)
+        why = whole_arrays(dict(zip(self.input_names, inputs)))
+        if why is not None:
+            raise FMUError(f"{self.name}: an array input is set whole: {why}")
+        self._n_in = len(self.input_names)
+        self._in = _Batch.of(inputs)
+        self._out_cache: dict[tuple[str, ...], _Batch] = {}
+        self._flags = [fmi3Boolean() for _ in range(3)]  # eventHandlingNeeded, terminateSimulation, earlyReturn
+        self._last_time = fmi3Float64()
+        self._step_out = (*(byref(f) for f in self._flags), byref(self._last_time))
+
+    # -- helpers ---------------------------------------------------------------------
+    def _elements(self, names: Sequence[str]) -> list[Element]:
+        try:
+            elements = [element(self._vars, name) for name in names]
+        except NameProblem as exc:
+            raise FMUError(f"{self.name}: {exc}") from None
+        for name, e in zip(names, elements):
+            if e.variable.type != "Float64":
+                raise FMUError(f"{self.name}: `{name}` is {e.variable.type}; the coupling exchanges Float64")
+        return elements
+
+    def _set_parameters(self, parameters: Mapping[str, Any]) -> None:
+        """Start values: a scalar by its setter; elements of an array (``a[2]``) by setting the
+        whole array, its other elements as the FMU has them."""
+        arrays: dict[str, tuple[Any, dict[int, Any]]] = {}
+        for name, value in parameters.items():
+            try:
+                e = element(self._vars, name)
+            except NameProblem:
+                raise FMUError(f"{self.name}: the FMU has no parameter `{name}`") from None
+            setter = getattr(self.fmu, _SETTERS.get(e.variable.type, ""), None)
+            if setter is None:
+                raise FMUError(f"{self.name}: parameter `{name}` is {e.variable.type}, which cannot be set here")
+            if e.index is None:
+                self._call(setter, [e.variable.valueReference], [value])
+            else:
+                arrays.setdefault(e.variable.name, (e, {}))[1][e.index] = value
+        for e, values in arrays.values():
+            vr = [e.variable.valueReference]
+            getter = getattr(self.fmu, _SETTERS[e.variable.type].replace("set", "get", 1))
+            current = list(self._call(getter, vr, e.size))
+            for i, value in values.items():
+                current[i] = value
+            self._call(getattr(self.fmu, _SETTERS[e.variable.type]), vr, current)
+
+    # -- Subsystem -------------------------------------------------------------------
+    def set_inputs(self, values: Sequence[float]) -> None:
+        batch = self._in
+        try:
+            if len(values) != self._n_in:
+                raise ValueError
+            if batch.identity:
+                batch.values[:] = values
+            else:
+                for p, x in zip(batch.positions, values):
+                    batch.values[p] = x
+        except (TypeError, ValueError):
+            plural = "s" if self._n_in != 1 else ""
+            raise FMUError(
+                f"{self.name}: the inputs must be {self._n_in} number{plural}, got {list(values)!r}") from None
+        try:
+            self._set_float(self._c, batch.vr, len(batch.vr), batch.values, len(batch.values))
+        except FMICallException:
+            raise FMUError(f"{self.name}: {self._last('fmi3SetFloat64 failed')}") from None
+
+    def get_outputs(self, names: Sequence[str]) -> list[float]:
+        key = tuple(names)
+        batch = self._out_cache.get(key)
+        if batch is None:
+            batch = self._out_cache[key] = _Batch.of(self._elements(key))
+        try:
+            self._get_float(self._c, batch.vr, len(batch.vr), batch.values, len(batch.values))
+        except FMICallException:
+            raise FMUError(f"{self.name}: {self._last('fmi3GetFloat64 failed')}") from None
+        if batch.identity:
+            return list(batch.values)
+        values = batch.values
+        return [values[p] for p in batch.positions]
+
+    def start(self) -> None:
+        self._call(self.fmu.exitInitializationMode)
+
+    def do_step(self, t: float, h: float) -> None:
+        """One fmi3DoStep; fmi3Discard (the step not taken, the FMU still at ``t``) raises
+        StepRefused, any other failure, or a request to terminate, FMUError."""
+        try:
+            self._do_step(self._c, t, h, True, *self._step_out)
+        except FMICallException as exc:
+            raise self._step_failed(exc, t, h) from None
+        if self._flags[1]:
+            raise FMUError(f"{self.name}: doStep({t}, {h}): the FMU asks to terminate the simulation: "
+                           f"{self._last('')}")
+
+    def get_state(self) -> Any:
+        return self._call(self.fmu.getFMUState)
+
+    def set_state(self, state: Any) -> None:
+        self._call(self.fmu.setFMUState, state)
+
+    def free_state(self, state: Any) -> None:
+        self._call(self.fmu.freeFMUState, state)
