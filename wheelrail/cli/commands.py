@@ -17,7 +17,7 @@ COMMAND_START = time.perf_counter()
 
 def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: ANN001
     """Add ``build``, ``list`` and ``run``; the handler by command name."""
-    from ..model.choices import Backend, FmuKind
+    from ..model.choices import Backend, FmiVersion, FmuKind
     from ..model.fmu_variables import MAX_CHAIN_MASSES, MAX_CONTACTS
 
     b = sub.add_parser("build", help="build Track.fmu and Vehicle.fmu, or WheelRail.fmu (--coupled)")
@@ -51,6 +51,9 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
                    help="folder holding Track.fmu and Vehicle.fmu (checked against the scenario)")
     r.add_argument("--fmus", choices=[k.value for k in FmuKind], default=None,
                    help="the kind of FMU of the fmu backend (default: the scenario's `fmus`, python)")
+    r.add_argument("--fmi", choices=[v.value for v in FmiVersion], default=None,
+                   help="the standalone FMUs' FMI version, 2.0 or 3.0 (needs --fmus standalone; default: the "
+                        "scenario's `fmi`, 2)")
     r.add_argument("--no-plot", action="store_true", help="skip plot.png")
     return {"build": _cmd_build, "list": _cmd_list, "run": _cmd_run}
 
@@ -102,10 +105,12 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from ..cosim.master import step_count
+    from ..errors import ScenarioError
     from ..io.destinations import check_output_folder
     from ..io.progress import progress_bar
     from ..io.resolve import load_scenario
     from ..io.results import default_out_dir, write_run
+    from ..model.choices import FmiVersion, FmuKind
     from ..run import run_scenario
 
     started = COMMAND_START
@@ -113,9 +118,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     changes = {
         k: v
         for k, v in (("backend", args.backend), ("coupling", args.coupling), ("step", args.step), ("tend", args.tend),
-                     ("fmus", args.fmus))
+                     ("fmus", args.fmus), ("fmi", args.fmi))
         if v is not None
     }
+    if args.fmi == FmiVersion.FMI3.value and (args.fmus or scenario.run.fmus.value) != FmuKind.STANDALONE.value:
+        raise ScenarioError("--fmi 3 needs --fmus standalone (the Python FMUs are FMI 2.0)", key="fmi")
     if changes:
         scenario = scenario.replace(**changes)
     out = check_output_folder(Path(args.out) if args.out else default_out_dir(scenario))

@@ -3,7 +3,7 @@ copy it is read from (:class:`ExtractedFMU`), the FMU's logged messages, the sta
 that turn a failed call into :class:`~wheelrail.errors.FMUError` with the message the FMU
 logged, and the end of the instance.  :class:`~wheelrail.host.fmpy_subsystem.FMUSubsystem`
 (FMI 2.0) and :class:`~wheelrail.host.fmpy3_subsystem.FMU3Subsystem` (FMI 3.0) build on it;
-:func:`open_subsystem` picks the one for an FMU's ``fmiVersion``.
+:func:`wheelrail.host.subsystems.open_subsystem` picks the one for an FMU's ``fmiVersion``.
 """
 from __future__ import annotations
 
@@ -122,21 +122,3 @@ class FMIInstance:
                 pass
             self.fmu.freeInstance()
         self._files.remove()
-
-
-def open_subsystem(
-    fmu: ExtractedFMU | str | Path,
-    input_names: Sequence[str],
-    parameters: Mapping[str, Any],
-    instance_name: str | None = None,
-    stop_time: float | None = None,
-) -> FMIInstance:
-    """The subsystem for ``fmu`` by its modelDescription's fmiVersion: an FMI 2.0
-    :class:`~wheelrail.host.fmpy_subsystem.FMUSubsystem` or an FMI 3.0
-    :class:`~wheelrail.host.fmpy3_subsystem.FMU3Subsystem` (same arguments, same interface)."""
-    from .fmpy3_subsystem import FMU3Subsystem
-    from .fmpy_subsystem import FMUSubsystem
-
-    files = fmu if isinstance(fmu, ExtractedFMU) else ExtractedFMU.open(fmu)
-    cls = FMU3Subsystem if files.fmi3 else FMUSubsystem
-    return cls(files, input_names, parameters, instance_name, stop_time)

@@ -1,4 +1,5 @@
-"""A vehicle FMU exported by another tool, coupled with wheelrail's track by wheelrail's master.
+"""A vehicle FMU exported by another tool (FMI 2.0 or 3.0 co-simulation), coupled with wheelrail's
+track by wheelrail's master.
 
 :class:`ForeignVehicle` puts their FMU behind the coupling's Subsystem interface in
 wheelrail's names and conventions (P, u_rail, w[i]; N and m; compression and downward
@@ -24,8 +25,9 @@ from ..errors import InterfaceError, SimulationError
 from ..model.choices import CouplingMode
 from ..model.scenario import Scenario, build
 from ..model.vehicle_fmu import IGNORED_KEYS
-from .fmpy_subsystem import FMUSubsystem
+from .fmi_instance import FMIInstance
 from .interface import ForeignInterface, check_vehicle_fmu_coupling, check_vehicle_fmu_interface
+from .subsystems import open_subsystem
 
 log = logging.getLogger(__name__)
 
@@ -44,7 +46,7 @@ class ForeignVehicle:
     """Their vehicle FMU as a :class:`~wheelrail.cosim.subsystem.Subsystem` with wheelrail's
     variable names: inputs u_rail (u_rail[i]), outputs P (P[i]) and w[1..n]."""
 
-    def __init__(self, fmu: FMUSubsystem, interface: ForeignInterface, n_contacts: int) -> None:
+    def __init__(self, fmu: FMIInstance, interface: ForeignInterface, n_contacts: int) -> None:
         self.fmu, self.interface = fmu, interface
         self.name = fmu.name
         self.input_names = rail_names(n_contacts)
@@ -97,8 +99,7 @@ class Prepared:
         """A new instance of their FMU (in initialisation mode, start values set)."""
         s = self.scenario
         theirs = [self.interface.variables[n].theirs for n in rail_names(s.n_contacts)]
-        fmu = FMUSubsystem(s.vehicle.vehicle_fmu, theirs,
-                           s.vehicle.vehicle_fmu_parameters, "Vehicle", stop_time)
+        fmu = open_subsystem(s.vehicle.vehicle_fmu, theirs, s.vehicle.vehicle_fmu_parameters, "Vehicle", stop_time)
         return ForeignVehicle(fmu, self.interface, s.n_contacts)
 
 

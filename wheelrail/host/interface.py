@@ -25,6 +25,8 @@ from ..model.fmu_variables import (
     track_interface,
     vehicle_interface,
 )
+from .fmi_instance import is_fmi3
+from .variables import FLOAT_TYPES, Element, NameProblem, array_size, element, whole_arrays
 
 log = logging.getLogger(__name__)
 
@@ -38,24 +40,56 @@ def _check_interface(
 ) -> None:
     label = f"{role} FMU {md.modelName!r}"
     variables = {v.name: v for v in md.modelVariables}
+    why = _array_sizes(variables, required)
+    if why is not None:
+        raise InterfaceError(f"{label}: {why}")
     for name, (causality, unit) in required.items():
-        var = variables.get(name)
-        if var is None:
-            raise InterfaceError(f"{label} has no {causality} `{name}` [{unit}], which the coupling needs")
+        try:
+            var = element(variables, name).variable
+        except NameProblem:
+            raise InterfaceError(f"{label} has no {causality} `{name}` [{unit}], which the coupling needs") from None
         if var.causality != causality:
             raise InterfaceError(f"{label}: `{name}` must be an {causality}, is {var.causality}")
-        if var.type != "Real":
+        if var.type not in FLOAT_TYPES:
             raise InterfaceError(f"{label}: `{name}` must be Real, is {var.type}")
         if var.unit is None:
             raise InterfaceError(f"{label}: `{name}` has no unit; the coupling needs {unit!r}")
         if var.unit != unit:
             raise InterfaceError(f"{label}: `{name}` has unit {var.unit!r}; the coupling needs {unit!r}")
     for name in parameters:
-        var = variables.get(name)
+        try:
+            var = element(variables, name).variable
+        except NameProblem:
+            var = None
         if var is None or var.causality != "parameter":
             raise InterfaceError(f"{label} has no parameter `{name}`, which the scenario sets")
     if needs_state and not (md.coSimulation and md.coSimulation.canGetAndSetFMUstate):
         raise InterfaceError(f'{label} cannot get and set its state, which coupling = "iterate" needs')
+
+
+def _array_sizes(variables: Mapping[str, Any], names: Iterable[str]) -> str | None:
+    """Why an FMI 3.0 array variable does not hold exactly the elements the coupling names (``P``
+    of 3 elements where the scenario has 2 contacts, P[1] and P[2]), naming both sides."""
+    wanted: dict[str, int] = {}
+    for name in names:
+        base = name.split("[", 1)[0]
+        if array_size(variables.get(base)) is not None:
+            wanted[base] = wanted.get(base, 0) + 1
+    for base, count in wanted.items():
+        size = array_size(variables[base])
+        if size != count:
+            return (f"`{base}` is an array of {size} element(s), the scenario needs {count} "
+                    f"(`{base}` for one contact, `{base}[1]`..`{base}[n]` for n)")
+    return None
+
+
+def check_fmi_version(md: Any, path: str | Path, wanted: str) -> None:
+    """Refuse an FMU whose modelDescription's fmiVersion is not ``wanted`` ("2.0" | "3.0"),
+    naming both sides."""
+    have = "3.0" if is_fmi3(md) else str(md.fmiVersion)
+    if have != wanted:
+        flag = "--fmi 3" if wanted == "3.0" else "--fmi 2 (the default)"
+        raise InterfaceError(f"{Path(path).name} is an FMI {have} FMU, the run needs an FMI {wanted} FMU ({flag})")
 
 
 def check_track_interface(
@@ -125,9 +159,12 @@ def check_contact_positions(
 
 
 def vehicle_offsets(model_description: Any) -> tuple[float, ...]:
-    """The wheels' offsets a_i [m] a vehicle FMU declares (calculated parameters a[2..n];
-    one wheel at 0 without them)."""
-    found = {v.name: v for v in model_description.modelVariables if v.name.startswith("a[")}
+    """The wheels' offsets a_i [m] a vehicle FMU declares: calculated parameters a[2..n] (FMI
+    2.0), or an FMI 3.0 array ``a`` of all n (a_1 = 0); one wheel at 0 without them."""
+    variables = {v.name: v for v in model_description.modelVariables}
+    if array_size(variables.get("a")) is not None:
+        return tuple(float(x) for x in str(variables["a"].start).split())
+    found = {name: v for name, v in variables.items() if name.startswith("a[")}
     n = 1 + len(found)
     return (0.0, *(float(found[f"a[{i}]"].start) for i in range(2, n + 1)))
 
@@ -177,51 +214,74 @@ def unit_conversion(md: Any, label: str, var: Any, entry: str, si: str) -> tuple
     return float(b.factor), float(b.offset)
 
 
-def _depends(md: Any, output: str, input_name: str) -> bool:
-    """Whether ModelStructure/Outputs declares ``output`` to depend directly on ``input_name``
-    (no ``dependencies`` attribute: on every input, as FMI 2.0 says)."""
-    unknown = next((u for u in md.outputs if u.variable is not None and u.variable.name == output), None)
+def _depends(md: Any, output: Any, input_var: Any) -> bool:
+    """Whether ModelStructure's Outputs declare the variable ``output`` to depend directly on the
+    variable ``input_var`` (no ``dependencies`` attribute: on every input, as FMI says; an FMI
+    3.0 array depends on an array as a whole)."""
+    unknown = next((u for u in md.outputs if u.variable is output), None)
     if unknown is None:
         return False  # not listed: nothing declared
-    return unknown.dependencies is None or any(v.name == input_name for v in unknown.dependencies)
+    return unknown.dependencies is None or any(v is input_var for v in unknown.dependencies)
 
 
-_TYPES = {"Real": (int, float), "Integer": (int,), "Enumeration": (int,), "Boolean": (bool,), "String": (str,)}
+_INTEGERS = ("Integer", "Enumeration", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
+_TYPES = {"Real": (int, float), "Float64": (int, float), "Float32": (int, float), "Boolean": (bool,),
+          "String": (str,), **{t: (int,) for t in _INTEGERS}}
+
+
+def _mapped_variable(variables: Mapping[str, Any], label: str, name: str, causality: str, what: str) -> Element:
+    try:
+        e = element(variables, name)
+    except NameProblem as exc:
+        if str(exc) == f"no variable `{name}`":
+            raise InterfaceError(f"{label} has no {causality} `{name}` ({what}), which the coupling needs") from None
+        raise InterfaceError(f"{label}: {exc} ({what})") from None
+    var = e.variable
+    if var.causality != causality:
+        raise InterfaceError(f"{label}: `{name}` ({what}) must be an {causality}, is {var.causality}")
+    if var.type not in FLOAT_TYPES:
+        raise InterfaceError(f"{label}: `{name}` ({what}) must be Real, is {var.type}")
+    return e
 
 
 def check_vehicle_fmu_interface(md: Any, label: str, vmap: Any, parameters: Mapping[str, Any]) -> ForeignInterface:
-    """Check a vehicle FMU from another tool against its ``[vehicle_fmu_map]`` (a
-    :class:`~wheelrail.model.vehicle_fmu.VehicleFmuMap`) and its start values: each mapped
-    variable exists, is Real, has the right causality and a unit convertible to N (forces) or
-    m (rail inputs, outputs); each start value names a parameter of its type.  Returns how to
-    convert and what the FMU declares; a one-line InterfaceError naming the variable otherwise."""
+    """Check a vehicle FMU from another tool (FMI 2.0 or 3.0) against its ``[vehicle_fmu_map]``
+    (a :class:`~wheelrail.model.vehicle_fmu.VehicleFmuMap`) and its start values: each mapped
+    variable (a scalar, or an element of an FMI 3.0 array) exists, is Real, has the right
+    causality and a unit convertible to N (forces) or m (rail inputs, outputs); the forces and
+    rail inputs cover each array they touch (one element per contact); each start value names a
+    parameter of its type.  Returns how to convert and what the FMU declares; a one-line
+    InterfaceError naming the variable otherwise."""
     if md.coSimulation is None:
-        raise InterfaceError(f"{label} has no co-simulation interface (FMI 2.0 co-simulation is needed)")
+        raise InterfaceError(f"{label} has no co-simulation interface (FMI 2.0 or 3.0 co-simulation is needed)")
     variables = {v.name: v for v in md.modelVariables}
     found: dict[str, Conversion] = {}
+    elements: dict[str, Element] = {}
     forces, rail = force_names(vmap.n_contacts), rail_names(vmap.n_contacts)
     for ours, (mapped, entry) in vmap.variables().items():
         causality = "input" if ours in rail else "output"
         si = "N" if ours in forces else "m"
         what = f"[vehicle_fmu_map] {entry}"
-        var = variables.get(mapped.name)
-        if var is None:
-            raise InterfaceError(f"{label} has no {causality} `{mapped.name}` ({what}), which the coupling needs")
-        if var.causality != causality:
-            raise InterfaceError(f"{label}: `{mapped.name}` ({what}) must be an {causality}, is {var.causality}")
-        if var.type != "Real":
-            raise InterfaceError(f"{label}: `{mapped.name}` ({what}) must be Real, is {var.type}")
-        factor, offset = unit_conversion(md, label, var, what, si)
+        e = elements[ours] = _mapped_variable(variables, label, mapped.name, causality, what)
+        factor, offset = unit_conversion(md, label, e.variable, what, si)
         found[ours] = Conversion(mapped.name, mapped.sign * factor, mapped.sign * offset)
+    for group, key in ((forces, "P"), (rail, "u_rail")):
+        why = whole_arrays({found[n].theirs: elements[n] for n in group})
+        if why is not None:
+            raise InterfaceError(f"{label}: [vehicle_fmu_map] {key}: {why}, one per contact "
+                                 f"({vmap.n_contacts} contact(s))")
     for name, value in parameters.items():
-        var = variables.get(name)
+        try:
+            var = element(variables, name).variable
+        except NameProblem:
+            var = None
         if var is None or var.causality != "parameter":
             raise InterfaceError(f"{label} has no parameter `{name}`, which [vehicle_fmu_parameters] sets")
         if not isinstance(value, _TYPES.get(var.type, ())) or (var.type != "Boolean" and isinstance(value, bool)):
             raise InterfaceError(f"{label}: parameter `{name}` is {var.type}; [vehicle_fmu_parameters] gives {value!r}")
     missing = ""
     for P, u in zip(forces, rail):
-        if not _depends(md, found[P].theirs, found[u].theirs):
+        if not _depends(md, elements[P].variable, elements[u].variable):
             missing = missing or (f"`{found[P].theirs}` ({P}) does not depend directly on `{found[u].theirs}` "
                                   f"({u}) in its ModelStructure")
     return ForeignInterface(label, found, not missing, bool(md.coSimulation.canGetAndSetFMUstate), missing)

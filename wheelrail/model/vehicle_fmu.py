@@ -12,7 +12,8 @@ of a wheelrail vehicle (docs/vehicles.md, "Bring your own vehicle FMU")::
     input_semantics = "sample"           # how it takes its input over a step (below)
     explicit = false                     # accept a warned first-order explicit coupling
     # several contacts: P = ["F1", "F2"], u_rail = ["z1", "z2"] (or "P[1]" = ..., "u_rail[1]" = ...)
-    # and positions = [0.0, 2.5] (how far each wheel trails the first [m])
+    # and positions = [0.0, 2.5] (how far each wheel trails the first [m]); with FMI 3.0 arrays,
+    # P = "F" names the array F of one element per contact, "F[2]" its second element
     [vehicle_fmu_parameters]
     m_body = 6875.0                      # start values set before initialisation
 
@@ -110,8 +111,10 @@ def _mapped(entry: str, value: Any) -> Mapped:
     raise _error(f'`{entry}` must be a variable name or {{name = "...", sign = 1 | -1}}, got {value!r}')
 
 
-def _per_contact(table: Mapping[str, Any], base: str) -> tuple[Mapped, ...]:
-    """``base`` as one name, a list of names, or "base[i]" entries; the default name alone."""
+def _per_contact(table: Mapping[str, Any], base: str, n: int) -> tuple[Mapped, ...]:
+    """``base`` as one name, a list of names, or "base[i]" entries; the default name alone.
+    One name for ``n`` > 1 contacts (``positions`` holds n) names an array (FMI 3.0) of n
+    elements: its elements "name[1]".."name[n]"."""
     indexed = {int(m.group(2)): v for k, v in table.items() if (m := _INDEXED.fullmatch(k)) and m.group(1) == base}
     if base in table and indexed:
         raise _error(f"give either `{base}` or `{base}[i]` entries, not both")
@@ -124,7 +127,10 @@ def _per_contact(table: Mapping[str, Any], base: str) -> tuple[Mapped, ...]:
         if not value:
             raise _error(f"`{base}` must name at least one variable")
         return tuple(_mapped(f"{base}[{i}]", v) for i, v in enumerate(value, start=1))
-    return (_mapped(base, value),)
+    array = _mapped(base, value)
+    if n == 1:
+        return (array,)
+    return tuple(Mapped(f"{array.name}[{i}]", array.sign) for i in range(1, n + 1))
 
 
 def _positions(value: Any, n: int) -> tuple[float, ...]:
@@ -144,7 +150,9 @@ def parse_map(table: Mapping[str, Any]) -> VehicleFmuMap:
     for key in table:
         if key not in _MAP_KEYS and not _INDEXED.fullmatch(key):
             raise _error(f"unknown entry `{key}`; allowed: {', '.join(_MAP_KEYS)}, P[i], u_rail[i]")
-    P, u = _per_contact(table, "P"), _per_contact(table, "u_rail")
+    positions = table.get("positions")
+    n = len(positions) if isinstance(positions, list) and len(positions) > 1 else 1  # for an array name
+    P, u = _per_contact(table, "P", n), _per_contact(table, "u_rail", n)
     if len(P) != len(u):
         raise _error(f"{len(P)} contact force(s) `P` but {len(u)} rail input(s) `u_rail`: one of each per contact")
     if len(P) > MAX_CONTACTS:
