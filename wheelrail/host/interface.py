@@ -229,13 +229,16 @@ _TYPES = {"Real": (int, float), "Float64": (int, float), "Float32": (int, float)
           "String": (str,), **{t: (int,) for t in _INTEGERS}}
 
 
-def _mapped_variable(variables: Mapping[str, Any], label: str, name: str, causality: str, what: str) -> Element:
+def _mapped_variable(variables: Mapping[str, Any], label: str, name: str, causality: str, what: str,
+                     contacts: str = "") -> Element:
+    """The Element a map entry names (``what``: the entry, ``contacts``: how many there are, for
+    a message on an array's elements), checked for causality and type; InterfaceError otherwise."""
     try:
         e = element(variables, name)
     except NameProblem as exc:
         if str(exc) == f"no variable `{name}`":
             raise InterfaceError(f"{label} has no {causality} `{name}` ({what}), which the coupling needs") from None
-        raise InterfaceError(f"{label}: {exc} ({what})") from None
+        raise InterfaceError(f"{label}: {exc} ({what}{contacts})") from None
     var = e.variable
     if var.causality != causality:
         raise InterfaceError(f"{label}: `{name}` ({what}) must be an {causality}, is {var.causality}")
@@ -262,7 +265,8 @@ def check_vehicle_fmu_interface(md: Any, label: str, vmap: Any, parameters: Mapp
         causality = "input" if ours in rail else "output"
         si = "N" if ours in forces else "m"
         what = f"[vehicle_fmu_map] {entry}"
-        e = elements[ours] = _mapped_variable(variables, label, mapped.name, causality, what)
+        contacts = f"; {vmap.n_contacts} contact(s)" if ours in (*forces, *rail) and vmap.n_contacts > 1 else ""
+        e = elements[ours] = _mapped_variable(variables, label, mapped.name, causality, what, contacts)
         factor, offset = unit_conversion(md, label, e.variable, what, si)
         found[ours] = Conversion(mapped.name, mapped.sign * factor, mapped.sign * offset)
     for group, key in ((forces, "P"), (rail, "u_rail")):
