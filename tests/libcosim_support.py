@@ -8,6 +8,9 @@ Traps handled here:
 
 * libcosimpy does not check that ``CosimLocalSlave`` could load the FMU: a NULL slave makes
   ``add_local_slave`` segfault.  :func:`add_slave` checks and raises with libcosim's error.
+* libcosim loads FMI 2.0 only; handed an FMI 3.0 FMU it gives such a NULL slave.
+  :func:`add_slave` and :func:`ssp_execution` refuse one before libcosimpy sees it, in one line
+  (:func:`wheelrail.host.interface.check_fmi2_host`).
 * ``simulate_until`` returns True even when values went NaN: callers check finiteness.
 * ``time_series_real_samples(index, ref, 0, n)`` may stop one sample short of the last
   step; :func:`_series` reads on until it has every step.
@@ -54,6 +57,9 @@ def add_slave(execution: Any, fmu: str | Path, name: str) -> int:
     from libcosimpy._internal import get_last_error_message
     from libcosimpy.CosimSlave import CosimLocalSlave
 
+    from wheelrail.host.interface import check_fmi2_host
+
+    check_fmi2_host(fmu, Path(fmu).name)
     slave = CosimLocalSlave(str(fmu), name)
     if not slave.ptr():
         raise RuntimeError(f"libcosim cannot load {fmu}: {get_last_error_message()}")
@@ -146,7 +152,14 @@ def fixed_step_execution(step: float) -> Any:
 
 def ssp_execution(path: str | Path, step: float | None = None) -> Any:
     """An execution loaded by ``CosimExecution.from_ssp_file`` (the step from the SSP's
-    OSP annotation unless ``step`` is given)."""
+    OSP annotation unless ``step`` is given); an SSP holding an FMI 3.0 FMU is refused first."""
+    import zipfile
+
+    from wheelrail.host.interface import check_fmi2_host
+
+    with zipfile.ZipFile(path) as ssp:
+        for member in (m for m in ssp.namelist() if m.endswith(".fmu")):
+            check_fmi2_host(ssp.read(member), f"{Path(path).name}:{member}")
     _libcosim()
     from libcosimpy.CosimExecution import CosimExecution
 

@@ -142,6 +142,20 @@ def check_build(fmu: str | Path, wanted: BuildRecord, source: str | None = None)
                     source)
 
 
+#: Hosts here that load FMI 2.0 FMUs only: libcosim (libcosimpy 0.0.6) says "Unsupported FMI
+#: version" and returns a NULL slave, on which libcosimpy's next call segfaults (its issue #741).
+FMI2_ONLY_HOSTS = ("libcosim",)
+
+
+def check_fmi2_host(fmu: bytes | str | Path, what: str, host: str = "libcosim") -> None:
+    """Refuse, in one line, to hand an FMI 3.0 FMU (``fmu``: its path or bytes; ``what`` names it)
+    to ``host``, which loads FMI 2.0 only (:data:`FMI2_ONLY_HOSTS`): use the FMI 2.0 kind."""
+    version = model_description_root(fmu, what, InterfaceError).get("fmiVersion", "")
+    if not version.startswith("2."):
+        raise InterfaceError(f"{what} is an FMI {version} FMU; {host} runs FMI 2.0 FMUs only: use the FMI 2.0 "
+                             "kind (--fmi 2, the default)")
+
+
 def check_contact_positions(
     track_name: str, track_offsets: tuple[float, ...], vehicle_name: str, vehicle_offsets: tuple[float, ...],
 ) -> None:
