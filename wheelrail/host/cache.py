@@ -10,6 +10,11 @@ of its vehicle file).  Each build is published as a whole folder
 never replaced once there.  Parallel runs on an empty cache may each build; the first to
 publish wins, and every run then uses that one folder.  The FMUs' GUIDs follow their content,
 so two builds of the same sources and scenario are the same FMU anyway.
+
+The cache holds the Python FMUs, which are FMI 2.0 (their records say ``fmi="2.0"``); the
+standalone FMUs, FMI 2.0 or 3.0, are built per run (:mod:`wheelrail.host.standalone_files`), so
+an FMI 3.0 build never lands here, and a run checks every FMU's version against its own
+(:func:`~wheelrail.host.interface.check_fmi_version`).
 """
 from __future__ import annotations
 
