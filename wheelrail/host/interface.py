@@ -9,6 +9,11 @@ iteration needs it.  :func:`check_build` refuses a wheelrail FMU built for anoth
 values against its modelDescription (units convertible to N and m, ModelStructure feedthrough,
 state save) and :func:`check_vehicle_fmu_coupling` whether the coupling mode can drive it.  Each
 raises a one-line :class:`~wheelrail.errors.InterfaceError` naming the FMU file and the variable.
+
+FMI 3.0 FMUs are checked as FMI 2.0 ones, their names resolved onto array elements
+(:mod:`wheelrail.host.variables`): Float64 for Real, and each array of the size the scenario
+needs; :func:`check_fmi_version` refuses an FMU of the other FMI version than the run's, and
+:func:`check_fmi2_host` one that a host loading FMI 2.0 only (libcosim) would crash on.
 """
 from __future__ import annotations
 
