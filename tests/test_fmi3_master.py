@@ -60,6 +60,27 @@ def test_open_subsystem_picks_the_fmi3_class_and_maps_names_onto_elements(fmu3) 
         sub.terminate()
 
 
+def test_fmi3_discard_is_a_refused_step(fmu3) -> None:
+    """A step whose state would overflow: fmi3Discard, StepRefused with the FMU's message, the
+    FMU still at the step's start (a smaller input then steps)."""
+    from wheelrail.errors import StepRefused
+
+    sub = open_subsystem(fmu3, ["rail_height[1]", "rail_height[2]"], {}, "Vehicle")
+    try:
+        sub.set_inputs([0.0, 0.0])
+        sub.start()
+        before = sub.get_outputs(["wheel_height[1]"])
+        sub.set_inputs([1e200, 0.0])
+        with pytest.raises(StepRefused, match=r"Vehicle: doStep\(0.0, 0.0001\) refused: fmi3DoStep: the state would "
+                                              r"not be finite"):
+            sub.do_step(0.0, 1e-4)
+        assert sub.get_outputs(["wheel_height[1]"]) == before
+        sub.set_inputs([0.0, 0.0])
+        sub.do_step(0.0, 1e-4)
+    finally:
+        sub.terminate()
+
+
 def test_an_array_input_is_set_whole(fmu3) -> None:
     with pytest.raises(FMUError, match=r"an array input is set whole: the array `rail_height` has 2 element\(s\), "
                                        r"the coupling names 1 of them"):

@@ -174,3 +174,28 @@ def test_maps_that_do_not_fit_are_refused_in_one_line(fmu3, n_wheels, vmap, vari
     with pytest.raises(InterfaceError, match=message) as info:
         run_scenario(s, backend="direct")
     assert "\n" not in str(info.value)
+
+
+def test_wheelrail_run_reads_the_map_with_arrays_from_a_toml(fmu3, tmp_path) -> None:
+    """`wheelrail run` of a scenario file naming the two-wheel FMI 3.0 vehicle relative to itself,
+    its map naming the arrays: the run of the same scenario built in Python."""
+    import json
+
+    from wheelrail.cli import main
+
+    folder = tmp_path / "case"
+    folder.mkdir()
+    (folder / "Their3.fmu").write_bytes(fmu3(2).read_bytes())
+    (folder / "their3.toml").write_text(
+        'scenario = "two-wheel-fig8c"\nvehicle_file = ""\nx_obs = []\ntend = 0.02\nvehicle_fmu = "Their3.fmu"\n'
+        'vehicle_fmu_P0 = 98100.0\n[vehicle_fmu_map]\npositions = [0.0, 2.5]\n'
+        'P = {name = "wheel_force", sign = -1}\nu_rail = {name = "rail_height", sign = -1}\n'
+        'outputs = [{name = "wheel_height[2]", sign = -1}]\n')
+    out = tmp_path / "out"
+    assert main(["run", str(folder / "their3.toml"), "--backend", "direct", "--out", str(out), "--no-plot"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["vehicle_fmu"]["variables"]["P[2]"] == "wheel_force[2]"
+    s = fig8c(fmu3(2), 2, tend=0.02, vehicle_fmu_map={**vehicle_map(2), "outputs": [
+        {"name": "wheel_height[2]", "sign": -1}]})
+    direct = run_scenario(s, backend="direct").result
+    assert summary["P_max"] == pytest.approx(float(np.max(direct.P)), rel=1e-12)

@@ -18,7 +18,8 @@
  * set (wheel_force depends directly on rail_height, declared).  start_static (Boolean): false
  * from rest (heights 0), true static equilibrium on the rail height set before
  * fmi3ExitInitializationMode.  State save and serialisation copy the state; bad parameters,
- * non-finite inputs and calls out of order give fmi3Error with a logged message.
+ * non-finite inputs and calls out of order give fmi3Error with a logged message, a step whose
+ * state would not be finite fmi3Discard (the step not taken).
  */
 #include <math.h>
 #include <stdio.h>
@@ -312,12 +313,15 @@ FMI3_EXPORT fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, 
     if (s->phase != STEPPING) return fail(m, fmi3Error, "fmi3DoStep: not in Step Mode");
     if (!(isfinite(h) && h > 0.0)) return fail(m, fmi3Error, "fmi3DoStep: the step size must be > 0");
     int n = (int)ceil(h / MAX_SUBSTEP - 1e-9);
+    State before = *s;
     for (int w = 0; w < N_WHEELS; ++w) {
         double Fc = contact(s, w); /* held over the step: from the state at t and the input just set */
         for (int k = 0; k < n; ++k) rk4(s, s->z[w], s->v[w], Fc, h / n);
         for (int i = 0; i < 3; ++i)
-            if (!isfinite(s->z[w][i]) || !isfinite(s->v[w][i]))
-                return fail(m, fmi3Error, "fmi3DoStep: the state is not finite");
+            if (!isfinite(s->z[w][i]) || !isfinite(s->v[w][i])) { /* not taken: still at t */
+                *s = before;
+                return fail(m, fmi3Discard, "fmi3DoStep: the state would not be finite; the step is not taken");
+            }
     }
     s->time = t + h;
     *lastTime = s->time;

@@ -38,7 +38,9 @@ class _Batch:
     of all their values, and where each name's value sits in it (``identity``: in order)."""
 
     vr: Any
+    n_vr: int
     values: Any
+    n_values: int
     positions: tuple[int, ...]
     identity: bool
 
@@ -52,8 +54,8 @@ class _Batch:
                 offsets[vr] = total
                 total += e.size
         positions = tuple(offsets[e.variable.valueReference] + (e.index or 0) for e in elements)
-        return cls((fmi3ValueReference * len(offsets))(*offsets), (fmi3Float64 * total)(), positions,
-                   positions == tuple(range(total)))
+        return cls((fmi3ValueReference * len(offsets))(*offsets), len(offsets), (fmi3Float64 * total)(), total,
+                   positions, positions == tuple(range(total)))
 
 
 class FMU3Subsystem(FMIInstance):
@@ -97,9 +99,12 @@ class FMU3Subsystem(FMIInstance):
         self._n_in = len(self.input_names)
         self._in = _Batch.of(inputs)
         self._out_cache: dict[tuple[str, ...], _Batch] = {}
-        self._flags = [fmi3Boolean() for _ in range(3)]  # eventHandlingNeeded, terminateSimulation, earlyReturn
+        # noSetFMUStatePriorToCurrentPoint: true (a rollback restores the state at the step's
+        # start, never earlier), then eventHandlingNeeded, terminateSimulation, earlyReturn and
+        # lastSuccessfulTime, returned through pointers
+        self._flags = [fmi3Boolean() for _ in range(3)]
         self._last_time = fmi3Float64()
-        self._step_out = (*(byref(f) for f in self._flags), byref(self._last_time))
+        self._step_args = (fmi3Boolean(True), *(byref(f) for f in self._flags), byref(self._last_time))
 
     # -- helpers ---------------------------------------------------------------------
     def _elements(self, names: Sequence[str]) -> list[Element]:
@@ -140,10 +145,10 @@ class FMU3Subsystem(FMIInstance):
     def set_inputs(self, values: Sequence[float]) -> None:
         batch = self._in
         try:
-            if len(values) != self._n_in:
-                raise ValueError
             if batch.identity:
-                batch.values[:] = values
+                batch.values[:] = values  # ValueError unless exactly n_in values
+            elif len(values) != self._n_in:
+                raise ValueError
             else:
                 for p, x in zip(batch.positions, values):
                     batch.values[p] = x
@@ -152,7 +157,7 @@ class FMU3Subsystem(FMIInstance):
             raise FMUError(
                 f"{self.name}: the inputs must be {self._n_in} number{plural}, got {list(values)!r}") from None
         try:
-            self._set_float(self._c, batch.vr, len(batch.vr), batch.values, len(batch.values))
+            self._set_float(self._c, batch.vr, batch.n_vr, batch.values, batch.n_values)
         except FMICallException:
             raise FMUError(f"{self.name}: {self._last('fmi3SetFloat64 failed')}") from None
 
@@ -162,7 +167,7 @@ class FMU3Subsystem(FMIInstance):
         if batch is None:
             batch = self._out_cache[key] = _Batch.of(self._elements(key))
         try:
-            self._get_float(self._c, batch.vr, len(batch.vr), batch.values, len(batch.values))
+            self._get_float(self._c, batch.vr, batch.n_vr, batch.values, batch.n_values)
         except FMICallException:
             raise FMUError(f"{self.name}: {self._last('fmi3GetFloat64 failed')}") from None
         if batch.identity:
@@ -177,7 +182,7 @@ class FMU3Subsystem(FMIInstance):
         """One fmi3DoStep; fmi3Discard (the step not taken, the FMU still at ``t``) raises
         StepRefused, any other failure, or a request to terminate, FMUError."""
         try:
-            self._do_step(self._c, t, h, True, *self._step_out)
+            self._do_step(self._c, t, h, *self._step_args)
         except FMICallException as exc:
             raise self._step_failed(exc, t, h) from None
         if self._flags[1]:
