@@ -90,6 +90,9 @@ def model_description(n_wheels: int, variant: Variant = Variant()) -> str:
                 f'start="{n_wheels}" description="Number of chains (wheels), fixed by the build"/>')
     rows.append('  <Boolean name="start_static" valueReference="11" causality="parameter" variability="fixed" '
                 'start="false" description="false: from rest (heights 0); true: static equilibrium on the rail"/>')
+    offsets = " ".join(repr(2.5 * w) for w in range(n_wheels))
+    rows.append(f'  <Float64 name="a" valueReference="12" causality="parameter" variability="fixed" unit="m" '
+                f'start="{offsets}" description="How far each wheel trails the first (2.5 m apart)">{dim}</Float64>')
     zeros = " ".join(["0.0"] * n_wheels)
     rows.append(f'  <Float64 name="rail_height" valueReference="20" causality="input" variability="continuous" '
                 f'unit="m" start="{zeros}" description="Height of the rail surface under each wheel, up positive; '

@@ -81,6 +81,22 @@ def test_fmi3_discard_is_a_refused_step(fmu3) -> None:
         sub.terminate()
 
 
+def test_a_start_value_of_an_array_element(fmu3) -> None:
+    """`a[2]` sets element 2 of the array parameter `a`, the others kept; `a` as offsets."""
+    from fmpy import read_model_description
+
+    from wheelrail.host.interface import vehicle_offsets
+
+    assert vehicle_offsets(read_model_description(str(fmu3))) == (0.0, 2.5)
+    sub = open_subsystem(fmu3, ["rail_height[1]", "rail_height[2]"], {"a[2]": 3.0}, "Vehicle")
+    try:
+        assert sub.get_outputs(["a[1]", "a[2]"]) == [0.0, 3.0]
+    finally:
+        sub.terminate()
+    with pytest.raises(FMUError, match=r"Vehicle: the FMU has no parameter `a\[3\]`"):
+        open_subsystem(fmu3, ["rail_height[1]", "rail_height[2]"], {"a[3]": 3.0}, "Vehicle")
+
+
 def test_an_array_input_is_set_whole(fmu3) -> None:
     with pytest.raises(FMUError, match=r"an array input is set whole: the array `rail_height` has 2 element\(s\), "
                                        r"the coupling names 1 of them"):

@@ -38,13 +38,14 @@
 
 enum { M_WHEEL, M_BOGIE, M_BODY, K_PRIMARY, K_SECONDARY, C_PRIMARY, C_SECONDARY, C_HERTZ, G_ACC, N_PARAMS };
 /* value references (the modelDescription is written by tests/fmi3_vehicle_support.py) */
-enum { VR_TIME = 0, VR_PARAM0 = 1, VR_N_WHEELS = 10, VR_START_STATIC = 11, VR_RAIL = 20, VR_FORCE = 21,
+enum { VR_TIME = 0, VR_PARAM0 = 1, VR_N_WHEELS = 10, VR_START_STATIC = 11, VR_A = 12, VR_RAIL = 20, VR_FORCE = 21,
        VR_WHEEL = 22, VR_BOGIE = 23, VR_BODY = 24 };
 
 typedef enum { INSTANTIATED, INITIALISING, STEPPING, TERMINATED, FAILED } Phase;
 
 typedef struct { /* everything a state save copies */
     double p[N_PARAMS];
+    double a[N_WHEELS]; /* how far each wheel trails the first [m] (declared, not used: independent chains) */
     bool start_static;
     double rail[N_WHEELS];        /* input [m], up positive */
     double z[N_WHEELS][3], v[N_WHEELS][3]; /* heights [m] and velocities [m/s]: wheel, bogie, body */
@@ -67,6 +68,11 @@ static fmi3Status fail(Model *m, fmi3Status status, const char *message) {
     if (m->log) m->log(m->env, status, "logStatusError", message);
     if (status >= fmi3Error) m->s.phase = FAILED;
     return status;
+}
+
+static void defaults(State *s) {
+    memcpy(s->p, DEFAULTS, sizeof DEFAULTS);
+    for (int w = 0; w < N_WHEELS; ++w) s->a[w] = 2.5 * w; /* the start values in the modelDescription */
 }
 
 static double weight(const State *s) { return (s->p[M_WHEEL] + s->p[M_BOGIE] + s->p[M_BODY]) * s->p[G_ACC]; }
@@ -146,7 +152,7 @@ FMI3_EXPORT fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String
     }
     Model *m = calloc(1, sizeof(Model));
     if (!m) return NULL;
-    memcpy(m->s.p, DEFAULTS, sizeof DEFAULTS);
+    defaults(&m->s);
     snprintf(m->name, sizeof m->name, "%s", name ? name : "wheel_chains3");
     m->env = env;
     m->log = log;
@@ -186,13 +192,13 @@ FMI3_EXPORT fmi3Status fmi3Terminate(fmi3Instance c) {
 FMI3_EXPORT fmi3Status fmi3Reset(fmi3Instance c) {
     Model *m = c;
     memset(&m->s, 0, sizeof m->s);
-    memcpy(m->s.p, DEFAULTS, sizeof DEFAULTS);
+    defaults(&m->s);
     m->s.phase = INSTANTIATED;
     return fmi3OK;
 }
 
 /* -- values -------------------------------------------------------------------------------- */
-static size_t count(fmi3ValueReference vr) { return vr >= VR_RAIL ? N_WHEELS : 1; }
+static size_t count(fmi3ValueReference vr) { return vr >= VR_RAIL || vr == VR_A ? N_WHEELS : 1; }
 
 FMI3_EXPORT fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 value[],
                                       size_t nValues) {
@@ -207,6 +213,7 @@ FMI3_EXPORT fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference v
         if (k + count(vr[i]) > nValues) return fail(m, fmi3Error, "fmi3GetFloat64: nValues too small");
         if (vr[i] == VR_TIME) value[k++] = s->time;
         else if (vr[i] >= VR_PARAM0 && vr[i] < VR_PARAM0 + N_PARAMS) value[k++] = s->p[vr[i] - VR_PARAM0];
+        else if (vr[i] == VR_A) for (int w = 0; w < N_WHEELS; ++w) value[k++] = s->a[w];
         else if (vr[i] >= VR_RAIL && vr[i] <= VR_BODY) {
             for (int w = 0; w < N_WHEELS; ++w)
                 value[k++] = vr[i] == VR_RAIL ? s->rail[w] : vr[i] == VR_FORCE ? -contact(s, w) / 1000.0
@@ -227,6 +234,9 @@ FMI3_EXPORT fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference v
             if (!isfinite(value[k + j])) return fail(m, fmi3Error, "fmi3SetFloat64: the value is not finite");
         if (vr[i] == VR_RAIL) {
             memcpy(m->s.rail, value + k, sizeof m->s.rail);
+            k += N_WHEELS;
+        } else if (vr[i] == VR_A && (m->s.phase == INSTANTIATED || m->s.phase == INITIALISING)) {
+            memcpy(m->s.a, value + k, sizeof m->s.a);
             k += N_WHEELS;
         } else if (vr[i] >= VR_PARAM0 && vr[i] < VR_PARAM0 + N_PARAMS &&
                    (m->s.phase == INSTANTIATED || m->s.phase == INITIALISING)) {

@@ -32,7 +32,7 @@ def fmu_subsystems(
 ) -> tuple[FMIInstance, FMIInstance]:
     """Check the FMUs (build records and interfaces), then instantiate and parameterise both
     for ``scenario`` (in initialisation mode).  Each FMU is extracted once and its
-    modelDescription read once (:class:`~wheelrail.host.fmpy_subsystem.ExtractedFMU`)."""
+    modelDescription read once (:class:`~wheelrail.host.fmi_instance.ExtractedFMU`)."""
     track_path, vehicle_path = ensure_fmus(scenario, fmu_dir)
     return open_pair(scenario, track_path, vehicle_path, input_mode)
 
