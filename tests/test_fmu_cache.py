@@ -105,8 +105,9 @@ def test_a_discarded_step_is_step_refused(fmu_dir):
 def test_the_host_uses_only_fmpys_public_api():
     for path in (ROOT / "wheelrail" / "host").glob("*.py"):
         text = path.read_text()
-        for private in ("._functions", "CDLL", "calloc", "libc"):
+        for private in ("._functions", "CDLL", "calloc"):
             assert private not in text, f"{path.name} uses {private}"
+        assert not re.search(r"\blibc\b", text), f"{path.name} uses libc"  # libc itself, not libcosim
 
 
 @pytest.mark.slow
