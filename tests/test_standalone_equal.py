@@ -77,6 +77,49 @@ def _check(name: str, coupling: str, tend: float | None, fmu_dir: Path | None = 
     assert _rel(ours.w0, direct.w0) <= RTOL
 
 
+@pytest.fixture(scope="module")
+def pairs3(tmp_path_factory) -> dict[str, Path]:
+    """Each built-in's FMI 3.0 standalone pair, built once per build key (as :func:`pairs`)."""
+    root, built, out = tmp_path_factory.mktemp("standalone_pairs_fmi3"), {}, {}
+    for name in QUICK:
+        key = _build_key(name)
+        if key not in built:
+            built[key] = build_standalone_fmus(builtin(name), root / name, fmi_version="3")[0].parent
+        out[name] = built[key]
+    return out
+
+
+#: FMI 3.0 and FMI 2.0 run the same C core (fmu_src/standalone/wr_api.c) behind two API layers:
+#: the issue's bound is 1e-12 relative; what is measured is bit-identical results.
+RTOL_FMI3 = 1e-12
+
+
+@pytest.mark.parametrize("coupling", ["loop-solve", "iterate"])
+@pytest.mark.parametrize("name", QUICK)
+def test_fmi3_pair_equals_the_fmi2_pair(name: str, coupling: str, pairs, pairs3) -> None:
+    """On every built-in the standalone FMI 3.0 pair (per-contact arrays) gives the FMI 2.0
+    pair's P and w0, in both coupling modes, to ITERATE_TEND (the whole runs: ``-m slow``)."""
+    _check_fmi3(name, coupling, ITERATE_TEND, pairs[name], pairs3[name])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("coupling", ["loop-solve", "iterate"])
+@pytest.mark.parametrize("name", BUILTINS)
+def test_fmi3_pair_equals_the_fmi2_pair_over_the_whole_run(name: str, coupling: str) -> None:
+    _check_fmi3(name, coupling, None, None, None)
+
+
+def _check_fmi3(name: str, coupling: str, tend: float | None, dir2: Path | None, dir3: Path | None) -> None:
+    s = builtin(name).replace(coupling=coupling, fmus="standalone")
+    if tend is not None and tend < s.run.tend:
+        s = s.replace(tend=tend)
+    two = run_scenario(s, backend="fmu", fmu_dir=dir2).result
+    three = run_scenario(s.replace(fmi="3"), backend="fmu", fmu_dir=dir3).result
+    assert two.status == three.status == "ok" and three.t.size == two.t.size
+    assert _rel(three.P, two.P) <= RTOL_FMI3
+    assert _rel(three.w0, two.w0) <= RTOL_FMI3
+
+
 @pytest.mark.parametrize("name", QUICK)
 def test_standalone_pair_equals_the_direct_backend(name: str, pairs) -> None:
     _check(name, "loop-solve", QUICK_TEND, pairs[name])
