@@ -13,6 +13,10 @@ Both through fmpy's Python methods (what wheelrail's master calls; the column "f
 subtracted) and as bare ctypes calls on arrays made once ("ctypes": the FMU's own cost plus
 ctypes').  Mean over ``--calls`` points after a warm-up, best of 3 rounds, the two kinds
 alternating round by round; the pair's cost is the sum of its FMUs'.  Microseconds per step.
+The same points in C (bench/c/fmi_point_cost.c, compiled here with ``cc``: no Python, no
+ctypes), the row "C": what the FMUs themselves cost.  Then the same pairs through wheelrail's master (``run_scenario``, FMUSubsystem / FMU3Subsystem:
+what a ``wheelrail run --fmus standalone --fmi 2|3`` pays), the simulation's ``wall_s`` per step
+over ``--tend`` s, best of 3 runs, the versions alternating.
 Wall times on this shared 2-core machine move by +-10 %.
 """
 from __future__ import annotations
@@ -124,6 +128,62 @@ def compare(fmus: dict[str, Path], folder: Path, u: float, h: float, calls: int)
     return best
 
 
+C_TOOL = Path(__file__).parent / "c" / "fmi_point_cost.c"
+
+
+def _refs(md) -> tuple[str, int, str, int]:  # noqa: ANN001
+    """The value references of the inputs and of the Float64 (Real) outputs, comma-separated,
+    with their numbers of values (arrays count their elements)."""
+    n = int(next((v.start for v in md.modelVariables if v.name == "n_contacts"), 1))
+    rows = {"input": [], "output": []}
+    for v in md.modelVariables:
+        if v.causality in rows and v.type in ("Real", "Float64"):
+            rows[v.causality].append((v.valueReference, n if getattr(v, "dimensions", None) else 1))
+    ins, outs = rows["input"], rows["output"]
+    return (",".join(str(r) for r, _ in ins), sum(c for _, c in ins),
+            ",".join(str(r) for r, _ in outs), sum(c for _, c in outs))
+
+
+def c_points(fmus: dict[str, Path], folder: Path, h: float, calls: int) -> dict[str, float]:
+    """{"2": us, "3": us} per point of each version's FMU, measured in C."""
+    import subprocess
+
+    from fmpy import read_model_description
+
+    folder.mkdir(parents=True, exist_ok=True)
+    tool = folder / "fmi_point_cost"
+    subprocess.run(["cc", "-std=c99", "-O2", "-o", str(tool), str(C_TOOL), "-ldl"], check=True)
+    args = [str(tool), str(10 * calls), repr(h)]
+    for v, path in fmus.items():
+        unzipped = folder / f"c{v}"
+        with zipfile.ZipFile(path) as z:
+            z.extractall(unzipped)
+        md = read_model_description(str(unzipped))
+        ident = md.coSimulation.modelIdentifier
+        platform = "linux64" if v == "2" else "x86_64-linux"
+        ins, n_in, outs, n_out = _refs(md)
+        lib = str(unzipped / "binaries" / platform / f"{ident}.so")
+        if v == "2":
+            args += [lib, md.guid, (unzipped / "resources").as_uri(), ins, outs]
+        else:
+            args += [lib, md.instantiationToken, str(unzipped / "resources") + "/", ins, str(n_in), outs, str(n_out)]
+    two, three = subprocess.run(args, check=True, capture_output=True, text=True).stdout.split()
+    return {"2": float(two), "3": float(three)}
+
+
+def master_per_step(scenario, dirs: dict[str, Path], tend: float) -> dict[str, float]:  # noqa: ANN001
+    """{"2": us, "3": us}: wheelrail's master's wall_s per step with each pair, best of ROUNDS."""
+    from wheelrail import run_scenario
+
+    s = scenario.replace(fmus="standalone", tend=tend, x_obs=[])
+    best = {v: float("inf") for v in dirs}
+    for _ in range(ROUNDS):
+        for v, folder in dirs.items():
+            result = run_scenario(s.replace(fmi=v), backend="fmu", fmu_dir=folder).result
+            best[v] = min(best[v], 1e6 * result.wall_s / (result.t.size - 1))
+    return best
+
+
 def main(argv: list[str] | None = None) -> int:
     from fmu_src.standalone_build import build_standalone_fmus
     from wheelrail.model.scenario_files import builtin
@@ -131,6 +191,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--calls", type=int, default=3000, help="communication points timed per round (default 3000)")
     parser.add_argument("--json", type=Path, help="also write the results here")
+    parser.add_argument("--tend", type=float, default=0.3, help="[s] the master's runs (default 0.3)")
     args = parser.parse_args(argv)
     results: dict = {}
     print(f"FMI per step (set inputs + doStep + get outputs), best of {ROUNDS} x {args.calls} [us]:")
@@ -144,11 +205,18 @@ def main(argv: list[str] | None = None) -> int:
             for i, fmu in enumerate(("Track", "Vehicle")):
                 costs[fmu] = compare({v: built[v][i] for v in built}, Path(tmp, name, fmu), inputs[fmu], s.run.step,
                                      args.calls)
+            for i, fmu in enumerate(("Track", "Vehicle")):
+                c_cost = c_points({v: built[v][i] for v in built}, Path(tmp, name, f"{fmu}-c"), s.run.step, args.calls)
+                for v in ("2", "3"):
+                    costs[fmu][v].append(c_cost[v])
             costs["pair"] = {v: [a + b for a, b in zip(costs["Track"][v], costs["Vehicle"][v])] for v in ("2", "3")}
             for fmu in ("Track", "Vehicle", "pair"):
-                for j, calls in enumerate(("fmpy", "ctypes")):
+                for j, calls in enumerate(("fmpy", "ctypes", "C")):
                     two, three = costs[fmu]["2"][j], costs[fmu]["3"][j]
                     print(f"{name:22} {fmu:8} {calls:6} {two:8.2f} {three:8.2f} {three / two:8.2f}", flush=True)
+            costs["master"] = master_per_step(s, {v: built[v][0].parent for v in built}, args.tend)
+            two, three = costs["master"]["2"], costs["master"]["3"]
+            print(f"{name:22} {'run':8} {'master':6} {two:8.2f} {three:8.2f} {three / two:8.2f}", flush=True)
     if args.json:
         args.json.write_text(json.dumps(results, indent=1))
     return 0
