@@ -12,7 +12,8 @@ so any host can rebuild it.  The variables (names, units, causality) are the Pyt
 the track parameters, the track model) is fixed at its built value: Set* of another value
 is Error, naming the parameter and saying to rebuild.
 
-Supported: one or several contacts on either track, the chain and vehicle files, the three
+Supported: one or several contacts on the three tracks (the discrete one's ring travels as
+resources/ring.bin: :mod:`fmu_src.standalone_discrete`), the chain and vehicle files, the three
 contact laws, every irregularity (the corrugation, a measured profile and a random realisation,
 tabulated at build time, and wheel flats); :func:`check_supported` refuses a vehicle FMU of
 another tool (for it, Track.fmu alone: :func:`build_standalone_track`).
@@ -44,6 +45,7 @@ from wheelrail.model.fmu_variables import (
 )
 from wheelrail.model.scenario import Scenario
 
+from . import standalone_discrete as discrete
 from . import standalone_fmi3 as fmi3
 from .model_structure import complete_model_description
 
@@ -53,7 +55,8 @@ SOURCE_DIR = HERE / "standalone"
 FMI2_HEADER, FMI3_HEADER = HERE / "native" / "fmi2_types.h", HERE / "native" / "fmi3_types.h"
 COMMON_SOURCES = ("wr_fmu.h", "wr_instance.h", "wr_api.c", "wr_state.c")  # the FMI-independent core
 FMI2_SOURCES = ("wr_fmi2.c",)  # the FMI 2.0 layer over it
-MODEL_SOURCES = {"Track": ("wr_track.h", "wr_track.c", "wr_irregularity.c", "wr_profile.c"),
+MODEL_SOURCES = {"Track": ("wr_track.h", "wr_track.c", "wr_irregularity.c", "wr_profile.c", "wr_discrete.h",
+                           "wr_discrete.c"),
                  "Vehicle": ("wr_vehicle.h", "wr_vehicle.c", "wr_contact.c")}
 MODEL_SOURCES["WheelRail"] = (*MODEL_SOURCES["Track"], *MODEL_SOURCES["Vehicle"], "wr_coupled.c")
 #: The model each FMU steps (wr_fmu.h).
@@ -71,12 +74,12 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "input_mode": ("sample", "step-end"),
     "hold": ("linear", "end"),
     "initial": ("rest", "static"),
-    "track_model": ("quasi-static", "dynamic", "discrete"),  # discrete: refused by check_supported (not in C)
+    "track_model": ("quasi-static", "dynamic", "discrete"),
     "contact": ("permanent", "linear", "hertz"),
     "gravity": ("wheel", "each"),
     "profile_file": ("",),  # a build with a profile adds its file (track_choices)
     "psd": ("",),  # a build with a random irregularity adds its spectrum (track_choices)
-    "rail_beam": ("timoshenko", "euler-bernoulli"),  # the discrete track's (refused: check_supported)
+    "rail_beam": ("timoshenko", "euler-bernoulli"),  # the discrete track's
     "track_file": ("",),
 }
 #: Track parameters that a rebuild must change (the receptance fits, alpha(0; v) and the
@@ -104,8 +107,6 @@ def check_supported(scenario: Scenario) -> None:
 
     if scenario.vehicle.vehicle_fmu:
         refuse("vehicle_fmu", scenario.vehicle.vehicle_fmu)
-    if scenario.track.track_model == TrackModel.DISCRETE:  # not in C yet (issue 22)
-        refuse("track_model", scenario.track.track_model.value)
 
 
 @dataclass(frozen=True)
@@ -138,9 +139,9 @@ def _table(rows: Sequence[Var], values: Mapping[str, object], kind_of,  # noqa: 
 
 def track_choices(scenario: Scenario, values: Mapping[str, object]) -> dict[str, tuple[str, ...]]:
     """The accepted String values of the Track.fmu of ``scenario``: :data:`CHOICES`, and the
-    built profile file and spectrum (their tables are compiled in: fixed at build time)."""
+    built profile file, spectrum and track file (their tables are compiled in: fixed at build time)."""
     out = dict(CHOICES)
-    for name in ("profile_file", "psd"):
+    for name in ("profile_file", "psd", "track_file"):
         if values.get(name):
             out[name] = ("", str(values[name]))
     return out
@@ -149,7 +150,7 @@ def track_choices(scenario: Scenario, values: Mapping[str, object]) -> dict[str,
 def track_table(scenario: Scenario, input_mode: InputMode = InputMode.SAMPLE) -> list[CVar]:
     """Track.fmu's variables (the Python Track.fmu's), start values from ``scenario``."""
     def kind(name: str) -> str:
-        if name in TRACK_BUILD or name.startswith("a["):
+        if name in TRACK_BUILD or name.startswith("a[") or discrete.is_build_key(scenario, name):
             return _BUILD
         return _TUNABLE if name in TRACK_TUNABLE else _FREE
 
@@ -248,9 +249,11 @@ def track_data(scenario: Scenario) -> str:
     elif scenario.track.track_model == TrackModel.DYNAMIC:
         poles, weights, src, dst = response.poles, response.weights, response.src, response.dst
         A = np.zeros((n, n))
+    elif scenario.track.track_model == TrackModel.DISCRETE:
+        A = np.zeros((n, n))  # the ring's data: resources/ring.bin (discrete.discrete_data)
     else:
         A = np.array([[_alpha0(scenario)]]) if n == 1 else np.asarray(response.A)
-    out.append(_c_array("wr_track_A", A.ravel().tolist()))
+    out.append(_c_array("wr_track_A", A.ravel().tolist()) + discrete.discrete_data(scenario))
     out.append(f"const int wr_track_n_poles = {poles.size};\n")
     out.append(_c_array("wr_track_poles", [x for p in poles for x in (p.real, p.imag)]))
     out.append(_c_array("wr_track_weights", [x for w in weights for x in (w.real, w.imag)]))
@@ -358,6 +361,7 @@ def compile_sources(source_dir: str | Path, output: str | Path, extra_flags: Seq
 def _write_fmu(fmu: str, dest: Path, table: Sequence[CVar], data: str, scenario: Scenario, description: str,
                record: BuildRecord, fmi_version: FmiVersion | str = FmiVersion.FMI2) -> Path:
     v3 = FmiVersion(str(getattr(fmi_version, "value", fmi_version))) == FmiVersion.FMI3
+    discrete.check_fmi(scenario, fmi_version)
     header = FMI3_HEADER if v3 else FMI2_HEADER
     sources = {name: (SOURCE_DIR / name).read_bytes()
                for name in (*COMMON_SOURCES, *(fmi3.API_SOURCES if v3 else FMI2_SOURCES), *MODEL_SOURCES[fmu])}
@@ -388,12 +392,14 @@ def _write_fmu(fmu: str, dest: Path, table: Sequence[CVar], data: str, scenario:
         binary = compile_sources(src, Path(tmp, f"{fmu}.so"))
         entries = [(MODEL_DESCRIPTION, md), (f"binaries/{platform}/{fmu}.so", binary.read_bytes())]
         entries += [(f"sources/{name}", sources[name]) for name in sorted(sources)]
+        entries += [(f"resources/{name}", data) for name, data in (discrete.resources(scenario) if fmu != "Vehicle"
+                                                                     else {}).items()]
         entries.append(("sources/buildDescription.xml", fmi3.build_description(fmu, names)))
         dest.parent.mkdir(parents=True, exist_ok=True)
         with atomic_path(dest) as target, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as z:
             for name, content in entries:
                 info = zipfile.ZipInfo(name, ENTRY_DATE)
-                info.compress_type = zipfile.ZIP_DEFLATED
+                info.compress_type = zipfile.ZIP_STORED if name.startswith("resources/") else zipfile.ZIP_DEFLATED
                 info.external_attr = 0o644 << 16
                 z.writestr(info, content)
     return dest
@@ -407,8 +413,9 @@ def build_standalone_track(scenario: Scenario, dest: str | Path, fmi_version: Fm
     n = scenario.n_contacts
     wheels = "the wheel" if n == 1 else (f"{n} wheels a[i] m behind wheel 1 (fixed at build time), coupled "
                                          "through the rail")
-    description = (f"Standalone C Track.fmu (no Python at run time): the rail on a Pasternak-Winkler "
-                   f"foundation under the moving contact force(s) of {wheels}, {what}, v = {scenario.track.v:g} m/s "
+    rail, what = discrete.rail_words(scenario) or ("the rail on a Pasternak-Winkler foundation", what)
+    description = (f"Standalone C Track.fmu (no Python at run time): {rail} "
+                   f"under the moving contact force(s) of {wheels}, {what}, v = {scenario.track.v:g} m/s "
                    "fixed at build time, with the corrugation of Eq. 18 and the wheel flats under the wheels. "
                    "Input P [N]; outputs w0, z, u_rail = w0 + z [m] (several contacts: P[i], w0[i], z[i], "
                    "u_rail[i]). input_mode \"sample\" (standard FMI, direct feedthrough) or \"step-end\".")

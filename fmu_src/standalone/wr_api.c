@@ -127,9 +127,10 @@ Instance *wr_instantiate(const Instance *probe, const char *call) {
     in->backup = calloc(1, in->dyn_size);
     in->scratch = calloc((size_t)in->n_state + 1, sizeof(double));
     in->out = calloc((size_t)wr_n_vars + 1, sizeof(double));
-    in->work = wr_fmu_model->create(wr_vars, wr_n_vars);
+    in->work = wr_fmu_model->create(wr_vars, wr_n_vars, probe->resources, in->msg);
+    in->resources = NULL; /* the host's string: valid only during the call */
     if (!in->name || !in->out_index || !in->dyn || !in->backup || !in->scratch || !in->out || !in->work) {
-        wr_say(probe, WS_ERROR, "%s: out of memory", call);
+        wr_say(probe, WS_ERROR, "%s: %s", call, in->msg[0] ? in->msg : "out of memory");
         wr_free_instance(in);
         return NULL;
     }

@@ -73,7 +73,7 @@ static void destroy(void *work) {
 
 static double *zeros(size_t n) { return calloc(n ? n : 1, sizeof(double)); }
 
-static void *create(const WrVar *vars, int n_vars) {
+static void *create(const WrVar *vars, int n_vars, const char *resources, char *msg) {
     Work *w = calloc(1, sizeof *w);
     if (!w) return NULL;
     size_t n = (size_t)wr_track_n, nn = n * n;
@@ -81,8 +81,8 @@ static void *create(const WrVar *vars, int n_vars) {
     w->nt = wr_track_model.state_size();
     w->nv = wr_vehicle_model.state_size();
     w->n_dofs = (w->nv - 2 * wr_vehicle_n_wheels) / 3;
-    w->tw = wr_track_model.create(wr_track_vars, wr_track_n_vars);
-    w->vw = wr_vehicle_model.create(wr_vehicle_vars, wr_vehicle_n_vars);
+    w->tw = wr_track_model.create(wr_track_vars, wr_track_n_vars, resources, msg);
+    w->vw = w->tw ? wr_vehicle_model.create(wr_vehicle_vars, wr_vehicle_n_vars, resources, msg) : NULL;
     w->tv = zeros((size_t)wr_track_n_vars);
     w->vv = zeros((size_t)wr_vehicle_n_vars);
     w->keyA = zeros((size_t)wr_track_n_vars);
@@ -202,9 +202,14 @@ static int initial(const WrModelArgs *m, const double *u, double *s, char *msg) 
     return WR_OK;
 }
 
-/* A_t and R of step h, kept while h and the track's values stay. */
-static const double *step_compliance(Work *w, const WrModelArgs *ta, double h, char *msg) {
+/* A_t and R of step h from the track state ts, kept while h and the track's values stay (the
+ * discrete track's depend on the wheels' positions: made every step). */
+static const double *step_compliance(Work *w, const WrModelArgs *ta, const double *ts, double h, char *msg) {
     size_t size = sizeof(double) * (size_t)wr_track_n_vars;
+    if (wr_track_discrete()) {
+        wr_track_step_response(ta, ts, h, w->At, w->R);
+        return w->At;
+    }
     if (!w->has_At || w->hA != h || memcmp(w->keyA, w->tv, size) != 0) {
         track_response(w, ta, h, w->At, w->R, msg);
         w->hA = h;
@@ -218,7 +223,7 @@ static const double *step_compliance(Work *w, const WrModelArgs *ta, double h, c
 static int coupled_step(Work *w, const WrModelArgs *ta, const WrModelArgs *va, double *ts, double *vs, double t_end,
                         double h, double F_end, char *msg) {
     int n = w->n, nt = w->nt, code;
-    const double *At = step_compliance(w, ta, h, msg), *Sv;
+    const double *At = step_compliance(w, ta, ts, h, msg), *Sv;
     WrContact c = wr_vehicle_contact(va);
     memset(w->P, 0, sizeof(double) * (size_t)n);
     track_at(w, ta, ts, w->P, t_end, h, w->free_ts, msg);        /* the free track: P_end = 0 */

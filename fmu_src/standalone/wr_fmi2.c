@@ -25,7 +25,6 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2St
                                           const fmi2CallbackFunctions *cb, fmi2Boolean visible,
                                           fmi2Boolean logging) {
     Instance probe;
-    (void)resources;
     (void)visible;
     memset(&probe, 0, sizeof probe);
     probe.name = (char *)(name ? name : "?");
@@ -33,6 +32,7 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2St
     probe.logger = cb ? (WrFunction)cb->logger : NULL;
     probe.env = cb ? cb->componentEnvironment : NULL;
     probe.api = API;
+    probe.resources = resources;
     probe.logging = logging;
     if (type != fmi2CoSimulation) {
         wr_say(&probe, WS_ERROR, "fmi2Instantiate: this FMU is for co-simulation only");

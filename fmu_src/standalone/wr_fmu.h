@@ -41,9 +41,10 @@ typedef struct {
 
 typedef struct {
     int (*state_size)(void);   /* doubles in one model state */
-    /* the work data (caches), its parameters looked up in the table vars[n_vars] (the FMU's,
-     * or inside WheelRail.fmu the component's); NULL: out of memory */
-    void *(*create)(const WrVar *vars, int n_vars);
+    /* the work data (caches, read-only data), its parameters looked up in the table vars[n_vars]
+     * (the FMU's, or inside WheelRail.fmu the component's), its files in the FMI resource
+     * location `resources` (may be NULL); NULL: out of memory, or msg says why */
+    void *(*create)(const WrVar *vars, int n_vars, const char *resources, char *msg);
     void (*destroy)(void *work);
     /* 0, or WR_FAILED with msg naming the invalid parameter */
     int (*check)(const WrModelArgs *m, char *msg);

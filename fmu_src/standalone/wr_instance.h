@@ -37,6 +37,7 @@ struct Instance {
     WrFunction logger;
     void *env;
     const char *api; /* "fmi2" | "fmi3": the prefix of the FMI calls that messages name */
+    const char *resources; /* the FMI resource location (a file: URI or a path), during instantiation only */
     int logging;
     void *work;
     int n_state, n_in, n_out;

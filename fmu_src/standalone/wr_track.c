@@ -10,9 +10,12 @@
  * force ("linear") or P_end ("end"); w0_dst = sum Re(w x), w = mult r.  The fits (poles,
  * weights, source and receiver contacts) are computed by the Python builder and compiled in
  * (wr_data.c); what would change them (v, the track parameters, a[i]) is fixed at build time.
- * The irregularities under the wheels: wr_irregularity.c.
+ * The irregularities under the wheels: wr_irregularity.c.  The discretely supported track
+ * (track_model = "discrete"): the ring's modes of wr_discrete.c, read from the FMU's
+ * resources at instantiation, wheel 1 at bay_x0 past a sleeper at t = 0.
  *
- * State: [t, P_1..P_n, Re x_1, Im x_1, ..., Re x_m, Im x_m].
+ * State: [t, P_1..P_n, Re x_1, Im x_1, ..., Re x_m, Im x_m]; the discrete track:
+ * [t, P_1..P_n, the ring's state (wr_discrete.h)].
  */
 #include <complex.h>
 #include <math.h>
@@ -20,6 +23,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "wr_discrete.h"
 #include "wr_track.h"
 
 /* Generated (wr_data.c): the rail response of the build. */
@@ -40,26 +44,40 @@ typedef struct {
     double h[N_CACHED];
     double complex *E[N_CACHED], *G0[N_CACHED], *G1[N_CACHED];
     int n, next;
-    int iinit, ihold;
+    int iinit, ihold, ix0;
     WrIrregularity irr;
+    WrRing *ring; /* the discrete track's modes (NULL: a continuous track) */
+    double *P_start;
 } Work;
 
-static int state_size(void) { return 1 + wr_track_n + 2 * wr_track_n_poles; }
+int wr_track_discrete(void) { return wr_discrete_n_modes > 0; }
+
+static int state_size(void) {
+    return 1 + wr_track_n + (wr_track_discrete() ? wr_ring_state_size() : 2 * wr_track_n_poles);
+}
 
 static void destroy(void *work) {
     Work *w = work;
     if (!w) return;
     for (int k = 0; k < N_CACHED; k++) free(w->E[k]), free(w->G0[k]), free(w->G1[k]);
     wr_irregularity_free(&w->irr);
+    wr_ring_free(w->ring);
+    free(w->P_start);
     free(w);
 }
 
-static void *create(const WrVar *vars, int n_vars) {
+static void *create(const WrVar *vars, int n_vars, const char *resources, char *msg) {
     Work *w = calloc(1, sizeof *w);
     size_t n = (size_t)(wr_track_n_poles > 0 ? wr_track_n_poles : 1);
     int ok;
     if (!w) return NULL;
     ok = wr_irregularity_init(&w->irr, vars, n_vars);
+    w->P_start = calloc((size_t)wr_track_n, sizeof(double));
+    ok = ok && w->P_start;
+    if (ok && wr_track_discrete() && !(w->ring = wr_ring_load(resources, wr_track_n, wr_track_trailing, msg))) {
+        destroy(w);
+        return NULL;
+    }
     for (int k = 0; k < N_CACHED; k++) {
         w->E[k] = calloc(n, sizeof(double complex));
         w->G0[k] = calloc(n, sizeof(double complex));
@@ -72,11 +90,16 @@ static void *create(const WrVar *vars, int n_vars) {
     }
     w->iinit = wr_index_in(vars, n_vars, "initial");
     w->ihold = wr_index_in(vars, n_vars, "hold");
+    w->ix0 = wr_index_in(vars, n_vars, "bay_x0");
     return w;
 }
 
 static int check(const WrModelArgs *m, char *msg) {
     const Work *w = m->work;
+    if (w->ring && !isfinite(m->values[w->ix0])) {
+        snprintf(msg, WR_MSG, "`bay_x0` must be a finite position in m past a sleeper, got %g", m->values[w->ix0]);
+        return WR_FAILED;
+    }
     return wr_irregularity_check(m->values, &w->irr, msg);
 }
 
@@ -107,6 +130,7 @@ static int initial(const WrModelArgs *m, const double *u, double *s, char *msg) 
     (void)msg;
     s[0] = 0.0;
     for (int i = 0; i < wr_track_n; i++) s[1 + i] = u[i];
+    if (w->ring) wr_ring_initial(w->ring, m->values[w->ix0], preload, u, s + 1 + wr_track_n);
     for (int j = 0; j < wr_track_n_poles; j++)
         set_mode(s, j, preload ? -u[wr_track_src[j]] / pole(j) : 0.0);
     return WR_OK;
@@ -131,19 +155,21 @@ static void phi12(double complex z, double complex *p1, double complex *p2) {
     *p2 = (e - 1.0 - z) / (z * z);
 }
 
+void wr_foh(double complex p, double h, double complex *E, double complex *G0, double complex *G1) {
+    double complex z = p * h, p1, p2;
+    phi12(z, &p1, &p2);
+    *E = cexp(z);
+    *G0 = h * (p1 - p2);
+    *G1 = h * p2;
+}
+
 /* The cache slot of step h, computing (E, G0, G1) with x(t+h) = E x + G0 P_start + G1 P_end. */
 static int coefficients(Work *w, double h) {
     for (int k = 0; k < w->n; k++)
         if (w->h[k] == h) return k;
     int k = w->n < N_CACHED ? w->n++ : (w->next++ % N_CACHED);
     w->h[k] = h;
-    for (int j = 0; j < wr_track_n_poles; j++) {
-        double complex z = pole(j) * h, p1, p2;
-        phi12(z, &p1, &p2);
-        w->E[k][j] = cexp(z);
-        w->G0[k][j] = h * (p1 - p2);
-        w->G1[k][j] = h * p2;
-    }
+    for (int j = 0; j < wr_track_n_poles; j++) wr_foh(pole(j), h, &w->E[k][j], &w->G0[k][j], &w->G1[k][j]);
     return k;
 }
 
@@ -152,6 +178,11 @@ static int advance(const WrModelArgs *m, const double *s0, const double *u_end, 
     Work *w = m->work;
     int linear = (int)m->values[w->ihold] == 0; /* "linear" | "end" */
     (void)msg;
+    if (w->ring) {
+        for (int i = 0; i < wr_track_n; i++) w->P_start[i] = linear ? s0[1 + i] : u_end[i];
+        wr_ring_advance(w->ring, s0 + 1 + wr_track_n, m->values[w->irr.iv], w->P_start, u_end, h,
+                        s1 + 1 + wr_track_n);
+    }
     if (wr_track_n_poles > 0) {
         int k = coefficients(w, h);
         for (int j = 0; j < wr_track_n_poles; j++) {
@@ -176,6 +207,7 @@ static void outputs(const WrModelArgs *m, const double *s, double *out) {
             for (int j = 0; j < n; j++) acc += wr_track_A[i * n + j] * s[1 + j];
         w0[i] = acc;
     }
+    if (w->ring) wr_ring_deflections(w->ring, s + 1 + n, s + 1, w0);
     for (int j = 0; j < wr_track_n_poles; j++) { /* Re(w x) = Re w Re x - Im w Im x */
         const double *x = s + 1 + n + 2 * j;
         w0[wr_track_dst[j]] += wr_track_weights[2 * j] * x[0] - wr_track_weights[2 * j + 1] * x[1];
@@ -184,6 +216,17 @@ static void outputs(const WrModelArgs *m, const double *s, double *out) {
         z[i] = wr_irregularity_z(m->values, &w->irr, i, s[0]);
         u[i] = w0[i] + z[i];
     }
+}
+
+void wr_track_step_response(const WrModelArgs *m, const double *s0, double h, double *A, double *R) {
+    const Work *w = m->work;
+    int n = wr_track_n, size = state_size();
+    for (int j = 0; j < n; j++) { /* t slot 0, P = e_j */
+        double *Rj = R + (size_t)j * (size_t)size;
+        Rj[0] = 0.0;
+        for (int i = 0; i < n; i++) Rj[1 + i] = i == j ? 1.0 : 0.0;
+    }
+    wr_ring_step_response(w->ring, s0 + 1 + n, m->values[w->irr.iv], h, A, R + 1 + n, (size_t)size);
 }
 
 const WrModel wr_track_model = {state_size, create, destroy, check, initial, advance, outputs};

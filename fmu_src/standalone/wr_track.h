@@ -5,6 +5,8 @@
 #ifndef WR_TRACK_H
 #define WR_TRACK_H
 
+#include <complex.h>
+
 #include "wr_fmu.h"
 
 /* Generated (wr_data.c): the contacts of the build. */
@@ -26,6 +28,18 @@ void wr_irregularity_free(WrIrregularity *irr);
 int wr_irregularity_check(const double *values, const WrIrregularity *irr, char *msg);
 /* z [m] under contact i at time t: the rail's irregularity at x_i = v t - a_i plus the wheel's flat. */
 double wr_irregularity_z(const double *values, const WrIrregularity *irr, int i, double t);
+
+/* The first-order-hold step of a mode x' = p x + P (wr_track.c; pole_residue.foh_coefficients):
+ * x(t+h) = E x + G0 P(t) + G1 P(t+h), E = e^z, G0 = h (phi1 - phi2)(z), G1 = h phi2(z), z = p h. */
+void wr_foh(double complex p, double h, double complex *E, double complex *G0, double complex *G1);
+
+/* Whether the build's track is the discretely supported one (wr_discrete.c): its response
+ * over a step depends on the wheels' positions, so WheelRail.fmu asks for it every step. */
+int wr_track_discrete(void);
+/* The discrete track over a step h from state s0: A (n x n) = d w0_i / d P_end_j [m/N] and the
+ * states R_j (n of them, one track state each) with the end state = the one with P_end = 0
+ * plus sum_j P_j R_j. */
+void wr_track_step_response(const WrModelArgs *m, const double *s0, double h, double *A, double *R);
 
 /* The tabulated irregularities (wr_profile.c): whether the build has them, and z [m] at x [m]. */
 int wr_has_profile(void);

@@ -54,7 +54,8 @@ static void destroy(void *work) {
     free(w->fl); free(w->sv); free(w->S); free(w->A); free(w->B); free(w->d); free(w->scratch); free(w);
 }
 
-static void *create(const WrVar *vars, int n_vars) {
+static void *create(const WrVar *vars, int n_vars, const char *resources, char *msg) {
+    (void)resources; (void)msg;
     int n = wr_vehicle_n, nw = wr_vehicle_n_wheels, na = n + nw;
     size_t nn = (size_t)n * (size_t)n, big = (size_t)(3 * n) * (size_t)(3 * n);
     Work *w = calloc(1, sizeof *w);
