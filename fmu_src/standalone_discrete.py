@@ -11,7 +11,7 @@ so a missing, truncated, corrupt or foreign file is refused with a logged messag
 
 The ring's keys (the rail, pads, sleepers, ballast, the track file) are fixed at build time
 (:func:`is_build_key`); ``bay_x0``, wheel 1's start past a sleeper, stays settable.  FMI 3.0:
-not yet (its layer does not pass the resource location on: :func:`check_fmi`).
+not yet (its layer does not pass the resource location on: :func:`fmi_refusal`).
 """
 from __future__ import annotations
 
@@ -47,14 +47,14 @@ def rail_words(scenario: Scenario) -> tuple[str, str] | None:
             f"discrete (the ring's modes, read from resources/{RING_FILE}; wheel 1 at bay_x0 past a sleeper at t = 0)")
 
 
-def check_fmi(scenario: Scenario, fmi_version: FmiVersion | str) -> None:
-    """Refuse, naming the key, the discrete track in an FMI 3.0 standalone FMU (not yet)."""
-    from .standalone_build import StandaloneUnsupported
-
+def fmi_refusal(scenario: Scenario, fmi_version: FmiVersion | str) -> str | None:
+    """Why the standalone FMUs of FMI ``fmi_version`` cannot carry the scenario's track (the
+    discrete track in FMI 3.0: not yet), in one line naming the key; None if they can."""
     version = FmiVersion(str(getattr(fmi_version, "value", fmi_version)))
     if is_discrete(scenario) and version == FmiVersion.FMI3:
-        raise StandaloneUnsupported("scenario key `fmi` = 3 is not yet supported by the standalone FMUs with "
-                                    "track_model = 'discrete' (use fmi = 2)", key="fmi")
+        return ("scenario key `fmi` = 3 is not yet supported by the standalone FMUs with track_model = 'discrete' "
+                "(use fmi = 2)")
+    return None
 
 
 def _response(scenario: Scenario):  # noqa: ANN202

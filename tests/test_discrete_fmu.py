@@ -1,6 +1,7 @@
 """The discrete track through the FMUs (issue 22, point 2): the Python Track.fmu carries it with
-the same inputs P / P[i] and outputs u_rail / u_rail[i] and equals the direct backend; the
-standalone C FMUs refuse it (not in C yet) with one line naming the key."""
+the same inputs P / P[i] and outputs u_rail / u_rail[i] and equals the direct backend.  The
+standalone C FMUs carry it too (tests/test_standalone_discrete.py), FMI 2.0 only: FMI 3.0 is
+refused with one line naming the key."""
 from __future__ import annotations
 
 import numpy as np
@@ -36,11 +37,15 @@ def test_the_track_fmu_parameters_give_the_scenario_back():
     assert build({**s.to_dict(), **keys}).track == s.track
 
 
-def test_the_standalone_fmus_refuse_the_discrete_track():
-    from fmu_src.standalone_build import check_supported
+def test_the_fmi3_standalone_fmus_refuse_the_discrete_track():
+    from fmu_src.standalone_build import build_standalone_track, check_supported
+    from fmu_src.standalone_discrete import fmi_refusal
 
+    s = builtin("sleepers-wheel-v50")
+    check_supported(s)  # FMI 2.0: supported
+    assert fmi_refusal(s, "2") is None
     with pytest.raises(ScenarioError) as err:
-        check_supported(builtin("sleepers-wheel-v50"))
+        build_standalone_track(s, "unused.fmu", "3")
     msg = str(err.value)
-    assert "\n" not in msg and msg.startswith("scenario key `track_model` = 'discrete' is not yet supported")
-    assert err.value.key == "track_model"
+    assert "\n" not in msg and msg.startswith("scenario key `fmi` = 3 is not yet supported")
+    assert err.value.key == "fmi"

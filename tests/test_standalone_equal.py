@@ -33,7 +33,7 @@ QUICK_TEND, ITERATE_TEND = 0.22, 0.02
 #: Built-ins whose fits cost minutes on an empty cache: in the slow runs only.
 SLOW_BUILTINS = ("car-fig8c-dynamic",)
 BUILTINS = [name for name in builtin_names() if not builtin(name).vehicle.vehicle_fmu
-            and builtin(name).track.track_model != "discrete"]  # the discrete track: not in C yet
+            and builtin(name).track.track_model != "discrete"]  # the discrete track: test_standalone_discrete.py
 QUICK = [name for name in BUILTINS if name not in SLOW_BUILTINS]
 
 
