@@ -33,10 +33,18 @@
  * coefficients are kept (steps are usually constant). */
 #define N_SHAPES 2
 #define N_STEPS 4
+/* Bays whose Bloch phases are kept, per contact (a contact stays in a bay for many steps). */
+#define BAYS_PER_CONTACT 2
 /* Within this fraction of an element of a node the clamped compliance is 0 (cell._clamped). */
 #define NODE_SLACK 1e-9
 /* Longest resource path accepted. */
 #define MAX_PATH 4096
+
+typedef struct {
+    long long bay;
+    int used;
+    double complex *p; /* K: exp(i q_k m d) of bay m */
+} Phases;
 
 typedef struct {
     double x;
@@ -51,7 +59,8 @@ struct WrRing {
     double complex *lam, *inp, *out, *roots;
     double *bloch, *hinv, *res, *trailing;
     Shapes shapes[N_SHAPES];
-    int next_shape, n_steps, next_step;
+    Phases *phases;
+    int n_phases, next_shape, next_phase, n_steps, next_step;
     double step_h[N_STEPS];
     double complex *E[N_STEPS], *G0[N_STEPS], *G1[N_STEPS];
     double complex *f0, *f1; /* K */
@@ -64,6 +73,8 @@ void wr_ring_free(WrRing *r) {
     free(r->lam); free(r->inp); free(r->out); free(r->roots); free(r->bloch); free(r->hinv); free(r->res);
     free(r->trailing); free(r->f0); free(r->f1);
     for (int k = 0; k < N_SHAPES; k++) free(r->shapes[k].inp), free(r->shapes[k].out), free(r->shapes[k].R);
+    for (int k = 0; r->phases && k < r->n_phases; k++) free(r->phases[k].p);
+    free(r->phases);
     for (int k = 0; k < N_STEPS; k++) free(r->E[k]), free(r->G0[k]), free(r->G1[k]);
     free(r);
 }
@@ -237,6 +248,9 @@ WrRing *wr_ring_load(const char *resources, int n, const double *trailing, char 
         r->shapes[k].out = alloc((size_t)n * K, sizeof(double complex), &ok);
         r->shapes[k].R = alloc((size_t)n, sizeof(double), &ok);
     }
+    r->n_phases = BAYS_PER_CONTACT * n;
+    r->phases = alloc((size_t)r->n_phases, sizeof(Phases), &ok);
+    for (int k = 0; ok && k < r->n_phases; k++) r->phases[k].p = alloc(K, sizeof(double complex), &ok);
     for (int k = 0; k < N_STEPS; k++) {
         r->E[k] = alloc(K, sizeof(double complex), &ok);
         r->G0[k] = alloc(K, sizeof(double complex), &ok);
@@ -267,6 +281,24 @@ static double clamped(double EI, double g, double h, double a) {
     return d11 / (d00 * d11 - d01 * d01);
 }
 
+/* The Bloch phases of bay m, roots[(j_k m) mod n_bays] (moving.py's _phases), kept for the
+ * last few bays. */
+static const double complex *phases_of(WrRing *r, long long bay) {
+    long long nb = r->n_bays;
+    Phases *ph;
+    for (int k = 0; k < r->n_phases; k++)
+        if (r->phases[k].used && r->phases[k].bay == bay) return r->phases[k].p;
+    ph = &r->phases[r->next_phase];
+    r->next_phase = (r->next_phase + 1) % r->n_phases;
+    for (int k = 0; k < r->K; k++) {
+        long long q = ((long long)r->bloch[k] * bay) % nb;
+        ph->p[k] = r->roots[q < 0 ? q + nb : q];
+    }
+    ph->bay = bay;
+    ph->used = 1;
+    return ph->p;
+}
+
 /* The shapes with contact 1 at x (moving.py's _shapes), kept for the last N_SHAPES positions. */
 static const Shapes *shapes_at(WrRing *r, double x) {
     Shapes *sh;
@@ -278,7 +310,7 @@ static const Shapes *shapes_at(WrRing *r, double x) {
     for (int i = 0; i < r->n; i++) {
         double X = x - r->trailing[i], m = floor(X / r->d), s = X - m * r->d, xi, N[4], pw[4], NR[4], R = 0.0;
         int e = (int)(s / r->h);
-        long long bay = (long long)m, nb = r->n_bays;
+        const double complex *p = phases_of(r, (long long)m);
         if (e > r->n_el - 1) e = r->n_el - 1;
         xi = s - e * r->h;
         pw[0] = 1.0, pw[1] = xi, pw[2] = xi * xi, pw[3] = pow(xi, 3.0); /* Python's xi**3 */
@@ -292,15 +324,20 @@ static const Shapes *shapes_at(WrRing *r, double x) {
             R += NR[b] * N[b];
         }
         sh->R[i] = R + clamped(r->EI, r->shear, r->h, xi);
-        const double complex *in_e = r->inp + (size_t)e * 4 * K, *out_e = r->out + (size_t)e * 4 * K;
-        double complex *to_in = sh->inp + (size_t)i * K, *to_out = sh->out + (size_t)i * K;
-        for (size_t k = 0; k < K; k++) {
-            long long j = (long long)r->bloch[k], q = (j * bay) % nb;
-            double complex p = r->roots[q < 0 ? q + nb : q];
-            double complex vi = N[0] * in_e[k] + N[1] * in_e[K + k] + N[2] * in_e[2 * K + k] + N[3] * in_e[3 * K + k];
-            double complex vo = N[0] * out_e[k] + N[1] * out_e[K + k] + N[2] * out_e[2 * K + k] + N[3] * out_e[3 * K + k];
-            to_in[k] = conj(p) * vi;
-            to_out[k] = p * vo;
+        const double *in_e = (const double *)(r->inp + (size_t)e * 4 * K);
+        const double *out_e = (const double *)(r->out + (size_t)e * 4 * K), *pk = (const double *)p;
+        double *to_in = (double *)(sh->inp + (size_t)i * K), *to_out = (double *)(sh->out + (size_t)i * K);
+        size_t K2 = 2 * K;
+        for (size_t k = 0; k < K; k++) { /* real arithmetic, as C's complex product without its NaN checks */
+            size_t re = 2 * k, im = re + 1;
+            double ir = N[0] * in_e[re] + N[1] * in_e[K2 + re] + N[2] * in_e[2 * K2 + re] + N[3] * in_e[3 * K2 + re];
+            double ii = N[0] * in_e[im] + N[1] * in_e[K2 + im] + N[2] * in_e[2 * K2 + im] + N[3] * in_e[3 * K2 + im];
+            double orr = N[0] * out_e[re] + N[1] * out_e[K2 + re] + N[2] * out_e[2 * K2 + re] + N[3] * out_e[3 * K2 + re];
+            double oi = N[0] * out_e[im] + N[1] * out_e[K2 + im] + N[2] * out_e[2 * K2 + im] + N[3] * out_e[3 * K2 + im];
+            to_in[re] = pk[re] * ir + pk[im] * ii; /* conj(p) (ir + i ii) */
+            to_in[im] = pk[re] * ii - pk[im] * ir;
+            to_out[re] = pk[re] * orr - pk[im] * oi; /* p (orr + i oi) */
+            to_out[im] = pk[re] * oi + pk[im] * orr;
         }
     }
     sh->x = x;
@@ -327,13 +364,14 @@ static int steps_of(WrRing *r, double h) {
     return k;
 }
 
-static double complex mode(const double *rs, size_t k) {
-    double complex z;
-    memcpy(&z, rs + 1 + 2 * k, sizeof z);
-    return z;
-}
-
 static void set_mode(double *rs, size_t k, double complex z) { memcpy(rs + 1 + 2 * k, &z, sizeof z); }
+
+/* Re sum_k out_k y_k over K complex numbers stored as (re, im) pairs. */
+static double dot_re(const double *out, const double *y, size_t K) {
+    double acc = 0.0;
+    for (size_t k = 0; k < K; k++) acc += out[2 * k] * y[2 * k] - out[2 * k + 1] * y[2 * k + 1];
+    return acc;
+}
 
 /* -- the model ---------------------------------------------------------------------------- */
 void wr_ring_initial(WrRing *r, double x0, int preload, const double *P, double *rs) {
@@ -352,22 +390,25 @@ void wr_ring_advance(WrRing *r, const double *rs0, double v, const double *P_sta
     size_t K = (size_t)r->K;
     int s = steps_of(r, h);
     double x = rs0[0], x1 = x + v * h;
+    const double *E = (const double *)r->E[s], *G0 = (const double *)r->G0[s], *G1 = (const double *)r->G1[s];
+    const double *f0 = (const double *)r->f0, *f1 = (const double *)r->f1, *y = rs0 + 1;
+    double *to = rs1 + 1;
     force(r, shapes_at(r, x), P_start, r->f0);
     force(r, shapes_at(r, x1), P_end, r->f1);
-    for (size_t k = 0; k < K; k++)
-        set_mode(rs1, k, r->E[s][k] * mode(rs0, k) + r->G0[s][k] * r->f0[k] + r->G1[s][k] * r->f1[k]);
+    for (size_t k = 0; k < K; k++) { /* E y + G0 f0 + G1 f1 in real arithmetic (C's complex product) */
+        size_t re = 2 * k, im = re + 1;
+        double a = E[re] * y[re] - E[im] * y[im], b = E[re] * y[im] + E[im] * y[re];
+        a += G0[re] * f0[re] - G0[im] * f0[im], b += G0[re] * f0[im] + G0[im] * f0[re];
+        to[re] = a + (G1[re] * f1[re] - G1[im] * f1[im]);
+        to[im] = b + (G1[re] * f1[im] + G1[im] * f1[re]);
+    }
     rs1[0] = x1;
 }
 
 void wr_ring_deflections(WrRing *r, const double *rs, const double *P, double *w0) {
     size_t K = (size_t)r->K;
     const Shapes *sh = shapes_at(r, rs[0]);
-    for (int i = 0; i < r->n; i++) {
-        const double complex *out = sh->out + (size_t)i * K;
-        double acc = 0.0;
-        for (size_t k = 0; k < K; k++) acc += creal(out[k]) * rs[1 + 2 * k] - cimag(out[k]) * rs[2 + 2 * k];
-        w0[i] = acc + sh->R[i] * P[i];
-    }
+    for (int i = 0; i < r->n; i++) w0[i] = dot_re((const double *)(sh->out + (size_t)i * K), rs + 1, K) + sh->R[i] * P[i];
 }
 
 void wr_ring_step_response(WrRing *r, const double *rs0, double v, double h, double *A, double *R,
@@ -375,15 +416,17 @@ void wr_ring_step_response(WrRing *r, const double *rs0, double v, double h, dou
     size_t K = (size_t)r->K;
     int s = steps_of(r, h), n = r->n;
     const Shapes *sh = shapes_at(r, rs0[0] + v * h);
+    const double *G1 = (const double *)r->G1[s];
     for (int j = 0; j < n; j++) {
-        double *Rj = R + (size_t)j * stride;
+        double *Rj = R + (size_t)j * stride, *y = Rj + 1;
+        const double *in = (const double *)(sh->inp + (size_t)j * K);
         Rj[0] = 0.0;
-        for (size_t k = 0; k < K; k++) set_mode(Rj, k, r->G1[s][k] * sh->inp[(size_t)j * K + k]);
-        for (int i = 0; i < n; i++) {
-            const double complex *out = sh->out + (size_t)i * K;
-            double acc = 0.0;
-            for (size_t k = 0; k < K; k++) acc += creal(out[k]) * Rj[1 + 2 * k] - cimag(out[k]) * Rj[2 + 2 * k];
-            A[i * n + j] = acc + (i == j ? sh->R[i] : 0.0);
+        for (size_t k = 0; k < K; k++) { /* G1 in_j */
+            size_t re = 2 * k, im = re + 1;
+            y[re] = G1[re] * in[re] - G1[im] * in[im];
+            y[im] = G1[re] * in[im] + G1[im] * in[re];
         }
+        for (int i = 0; i < n; i++) A[i * n + j] = dot_re((const double *)(sh->out + (size_t)i * K), y, K)
+                                                   + (i == j ? sh->R[i] : 0.0);
     }
 }
