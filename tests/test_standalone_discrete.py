@@ -183,3 +183,20 @@ def test_lifecycle_under_address_and_undefined_sanitizers(pairs, tmp_path: Path)
         assert word not in proc.stderr
     rows = np.loadtxt(out, ndmin=2)
     assert rows.shape[0] == n_steps + 1 and np.all(np.isfinite(rows)) and np.all(rows[1:, 2] > 0.0)
+
+
+def test_a_resource_location_with_escapes(pairs, tmp_path: Path) -> None:
+    """fmpy's file: URI of a folder named with a space and a percent sign (percent-encoded)."""
+    track = pairs[EB] / "Track.fmu"
+    md = read_model_description(str(track))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    messages: list[str] = []
+    fmu = _slave(_extract(track, tmp_path / "a folder %41"), md.guid, messages)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.setReal([vr["P"]], [1e5])
+    fmu.exitInitializationMode()
+    fmu.doStep(0.0, 2e-5)
+    assert fmu.getReal([vr["w0"]])[0] > 0.0
+    fmu.terminate()
+    fmu.freeInstance()

@@ -118,6 +118,10 @@ static int ring_path(const char *resources, char *path, char *msg) {
         snprintf(msg, WR_MSG, "resource location too long (%g characters)", (double)strlen(resources));
         return 0;
     }
+    if (uri && n >= 3 && path[0] == '/' && path[2] == ':') { /* file:///C:/...: the drive's path */
+        memmove(path, path + 1, n - 1);
+        n--;
+    }
     if (n == 0 || path[n - 1] != '/') path[n++] = '/';
     strcpy(path + n, WR_RING_FILE);
     return 1;
