@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Error
+from fmpy.validation import validate_fmu
 
 from fmu_src.standalone_build import build_standalone_fmus, compile_sources
 from fmu_src.standalone_coupled import build_standalone_wheelrail
@@ -83,6 +84,9 @@ def test_whole_run_equals_the_direct_backend(name: str, coupling: str, pairs) ->
 def test_wheelrail_fmu_equals_the_direct_backend(name: str, tmp_path: Path) -> None:
     s = builtin(name).replace(tend=QUICK_TEND)
     fmu = build_standalone_wheelrail(s, tmp_path / "WheelRail.fmu")
+    assert validate_fmu(str(fmu)) == []
+    with zipfile.ZipFile(fmu) as z:
+        assert f"resources/{RING_FILE}" in z.namelist()
     n = s.n_contacts
     names = ["P", "w0"] if n == 1 else [f"{q}[{i}]" for q in ("P", "w0") for i in range(1, n + 1)]
     r = simulate_fmu(str(fmu), stop_time=s.run.tend, output_interval=s.run.step, output=names)
@@ -144,8 +148,6 @@ def test_ring_parameters_are_fixed_bay_x0_is_not(pairs, tmp_path: Path) -> None:
 
 
 def test_valid_and_a_stored_ring(pairs) -> None:
-    from fmpy.validation import validate_fmu
-
     for name in (EB, TWO):
         track = pairs[name] / "Track.fmu"
         assert validate_fmu(str(track)) == []
