@@ -158,22 +158,25 @@ def test_valid_and_a_stored_ring(pairs) -> None:
             assert not any(n.startswith("resources/") for n in z.namelist())
 
 
-def test_lifecycle_under_address_and_undefined_sanitizers(pairs, tmp_path: Path) -> None:
+@pytest.mark.parametrize("model", ["Track", "WheelRail"])
+def test_lifecycle_under_address_and_undefined_sanitizers(model: str, pairs, tmp_path: Path) -> None:
     """tests/c_host/host.c's life cycle with the FMU-state functions (HOST_STATES) on a sanitized
-    build of the Euler-Bernoulli ring's Track.fmu (its ring read, stepped, saved, restored, freed)."""
+    build of the Euler-Bernoulli ring's Track.fmu (P = 100 kN) and WheelRail.fmu (F_ext = 0): the
+    ring read, stepped (WheelRail.fmu: its step response), saved, restored, freed."""
     flags = ("-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-fno-sanitize-recover=undefined")
     exe = compile_host(tmp_path, sanitize=True)
-    track = pairs[EB] / "Track.fmu"
-    md = read_model_description(str(track))
+    fmu = pairs[EB] / "Track.fmu" if model == "Track" else build_standalone_wheelrail(
+        builtin(EB).replace(tend=QUICK_TEND), tmp_path / "WheelRail.fmu")
+    md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    folder = _extract(track, tmp_path / "fmu")
-    binary = folder / "binaries" / "linux64" / "Track.so"
+    folder = _extract(fmu, tmp_path / "fmu")
+    binary = folder / "binaries" / "linux64" / f"{model}.so"
     binary.unlink()
     compile_sources(folder / "sources", binary, flags)
-    n_steps, inputs, out = 40, tmp_path / "P.txt", tmp_path / "out.txt"
-    np.savetxt(inputs, np.full(n_steps, 1e5))
-    args = [str(exe), str(binary), "Track", md.guid, (folder / "resources").as_uri(), "2e-05", str(n_steps),
-            str(vr["P"]), str(inputs), str(out), f"{vr['w0']},{vr['u_rail']}"]
+    n_steps, inputs, out = 40, tmp_path / "in.txt", tmp_path / "out.txt"
+    np.savetxt(inputs, np.full(n_steps, 1e5 if model == "Track" else 0.0))
+    args = [str(exe), str(binary), model, md.guid, (folder / "resources").as_uri(), "2e-05", str(n_steps),
+            str(vr["P" if model == "Track" else "F_ext"]), str(inputs), str(out), f"{vr['w0']},{vr['u_rail']}"]
     env = _no_python_env() | {"HOST_STATES": "1", "ASAN_OPTIONS": "detect_leaks=1:halt_on_error=1",
                               "UBSAN_OPTIONS": "print_stacktrace=1"}
     proc = subprocess.run(args, capture_output=True, text=True, env=env, timeout=300, check=False)
