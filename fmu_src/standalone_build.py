@@ -365,8 +365,6 @@ def compile_sources(source_dir: str | Path, output: str | Path, extra_flags: Seq
 def _write_fmu(fmu: str, dest: Path, table: Sequence[CVar], data: str, scenario: Scenario, description: str,
                record: BuildRecord, fmi_version: FmiVersion | str = FmiVersion.FMI2) -> Path:
     v3 = FmiVersion(str(getattr(fmi_version, "value", fmi_version))) == FmiVersion.FMI3
-    if discrete.fmi_refusal(scenario, fmi_version):
-        raise StandaloneUnsupported(discrete.fmi_refusal(scenario, fmi_version), key="fmi")
     header = FMI3_HEADER if v3 else FMI2_HEADER
     sources = {name: (SOURCE_DIR / name).read_bytes()
                for name in (*COMMON_SOURCES, *(fmi3.API_SOURCES if v3 else FMI2_SOURCES), *MODEL_SOURCES[fmu])}

@@ -10,8 +10,9 @@ instantiation; the build's sizes and the file's checksum are compiled in (:func:
 so a missing, truncated, corrupt or foreign file is refused with a logged message.
 
 The ring's keys (the rail, pads, sleepers, ballast, the track file) are fixed at build time
-(:func:`is_build_key`); ``bay_x0``, wheel 1's start past a sleeper, stays settable.  FMI 3.0:
-not yet (its layer does not pass the resource location on: :func:`fmi_refusal`).
+(:func:`is_build_key`); ``bay_x0``, wheel 1's start past a sleeper, stays settable.  FMI 2.0
+and 3.0 alike: the FMU finds the file through the resource location its host passes at
+instantiation (FMI 2.0 a file: URI, FMI 3.0 a folder's path).
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ import struct
 
 import numpy as np
 
-from wheelrail.model.choices import FmiVersion, TrackModel
+from wheelrail.model.choices import TrackModel
 from wheelrail.model.scenario import Scenario
 from wheelrail.model.scenario_sections import DISCRETE_KEYS
 
@@ -45,16 +46,6 @@ def rail_words(scenario: Scenario) -> tuple[str, str] | None:
         return None
     return ("a rail on pads, sleepers and ballast every sleeper_spacing",
             f"discrete (the ring's modes, read from resources/{RING_FILE}; wheel 1 at bay_x0 past a sleeper at t = 0)")
-
-
-def fmi_refusal(scenario: Scenario, fmi_version: FmiVersion | str) -> str | None:
-    """Why the standalone FMUs of FMI ``fmi_version`` cannot carry the scenario's track (the
-    discrete track in FMI 3.0: not yet), in one line naming the key; None if they can."""
-    version = FmiVersion(str(getattr(fmi_version, "value", fmi_version)))
-    if is_discrete(scenario) and version == FmiVersion.FMI3:
-        return ("scenario key `fmi` = 3 is not yet supported by the standalone FMUs with track_model = 'discrete' "
-                "(use fmi = 2)")
-    return None
 
 
 def _response(scenario: Scenario):  # noqa: ANN202

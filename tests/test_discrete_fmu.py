@@ -1,14 +1,12 @@
 """The discrete track through the FMUs (issue 22, point 2): the Python Track.fmu carries it with
 the same inputs P / P[i] and outputs u_rail / u_rail[i] and equals the direct backend.  The
-standalone C FMUs carry it too (tests/test_standalone_discrete.py), FMI 2.0 only: FMI 3.0 is
-refused with one line naming the key."""
+standalone C FMUs carry it too, FMI 2.0 and 3.0 (tests/test_standalone_discrete.py)."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from wheelrail import builtin, run_scenario
-from wheelrail.errors import ScenarioError
 
 RTOL = 1e-9
 
@@ -35,17 +33,3 @@ def test_the_track_fmu_parameters_give_the_scenario_back():
     keys = track_keys(track_parameters(s, input_mode_for(s)))
     assert keys["track_file"] == "ballasted-uic60.toml" and keys["bay_x0"] == 0.3
     assert build({**s.to_dict(), **keys}).track == s.track
-
-
-def test_the_fmi3_standalone_fmus_refuse_the_discrete_track():
-    from fmu_src.standalone_build import build_standalone_track, check_supported
-    from fmu_src.standalone_discrete import fmi_refusal
-
-    s = builtin("sleepers-wheel-v50")
-    check_supported(s)  # FMI 2.0: supported
-    assert fmi_refusal(s, "2") is None
-    with pytest.raises(ScenarioError) as err:
-        build_standalone_track(s, "unused.fmu", "3")
-    msg = str(err.value)
-    assert "\n" not in msg and msg.startswith("scenario key `fmi` = 3 is not yet supported")
-    assert err.value.key == "fmi"

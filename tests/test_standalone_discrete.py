@@ -205,3 +205,55 @@ def test_a_resource_location_with_escapes(pairs, tmp_path: Path) -> None:
     assert fmu.getReal([vr["w0"]])[0] > 0.0
     fmu.terminate()
     fmu.freeInstance()
+
+
+# -- FMI 3.0: the same C core, the ring found through fmi3InstantiateCoSimulation's resourcePath ----
+#: The FMI 3.0 layer passes the same numbers to the same core: the runs are the FMI 2.0 pair's
+#: (measured bit-identical); 1e-12 leaves room for nothing but a different summation order.
+RTOL_FMI3 = 1e-12
+
+
+@pytest.fixture(scope="module")
+def pairs3(tmp_path_factory) -> dict[str, Path]:
+    """The FMI 3.0 standalone pair's folder of the Euler-Bernoulli ring, one and two wheels."""
+    root = tmp_path_factory.mktemp("discrete_pairs3")
+    return {name: build_standalone_fmus(builtin(name), root / name, fmi_version="3")[0].parent for name in (EB, TWO)}
+
+
+@pytest.mark.parametrize("coupling", ["loop-solve", "iterate"])
+@pytest.mark.parametrize("name", [EB, TWO])
+def test_fmi3_pair_equals_the_fmi2_pair(name: str, coupling: str, pairs, pairs3) -> None:
+    s = builtin(name).replace(coupling=coupling, tend=ITERATE_TEND, fmus="standalone")
+    two = run_scenario(s, backend="fmu", fmu_dir=pairs[name]).result
+    three = run_scenario(s.replace(fmi="3"), backend="fmu", fmu_dir=pairs3[name]).result
+    assert three.status == "ok" and three.t.size == two.t.size
+    for field in ("P", "w0", "u_rail", "w"):
+        assert _rel(getattr(three, field), getattr(two, field)) <= RTOL_FMI3, field
+
+
+def test_fmi3_track_is_valid_and_carries_its_ring(pairs3) -> None:
+    track = pairs3[TWO] / "Track.fmu"
+    assert validate_fmu(str(track)) == []
+    md = read_model_description(str(track))
+    assert md.fmiVersion == "3.0"
+    with zipfile.ZipFile(track) as z:
+        assert z.getinfo(f"resources/{RING_FILE}").compress_type == zipfile.ZIP_STORED
+
+
+def test_fmi3_track_without_its_ring_is_refused_with_the_message(pairs3, tmp_path: Path) -> None:
+    """fmi3InstantiateCoSimulation returns NULL after logging why; the master says it, naming the FMU."""
+    from wheelrail.errors import FMUError
+
+    folder = tmp_path / "pair"
+    folder.mkdir()
+    for item in pairs3[EB].iterdir():
+        if item.name != "Track.fmu":
+            (folder / item.name).write_bytes(item.read_bytes())
+    with zipfile.ZipFile(pairs3[EB] / "Track.fmu") as src, zipfile.ZipFile(folder / "Track.fmu", "w") as dst:
+        for info in src.infolist():
+            if info.filename != f"resources/{RING_FILE}":
+                dst.writestr(info, src.read(info))
+    s = builtin(EB).replace(tend=ITERATE_TEND, fmus="standalone", fmi="3")
+    with pytest.raises(FMUError, match="cannot open") as err:
+        run_scenario(s, backend="fmu", fmu_dir=folder)
+    assert "fmi3InstantiateCoSimulation" in str(err.value) and "\n" not in str(err.value)

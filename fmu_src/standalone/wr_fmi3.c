@@ -79,13 +79,14 @@ FMI3_Export fmi3Instance fmi3InstantiateCoSimulation(
     size_t n_required, fmi3InstanceEnvironment env, fmi3LogMessageCallback log, fmi3IntermediateUpdateCallback iu) {
     Instance probe, *in;
     const char *call = "fmi3InstantiateCoSimulation";
-    (void)resources; (void)visible; (void)early_return_allowed; (void)required; (void)iu;
+    (void)visible; (void)early_return_allowed; (void)required; (void)iu;
     memset(&probe, 0, sizeof probe);
     probe.name = (char *)(name ? name : "?");
     probe.emit = emit;
     probe.logger = (WrFunction)log;
     probe.env = env;
     probe.api = API;
+    probe.resources = resources; /* FMI 3.0: a folder's path (the discrete track's ring.bin) */
     probe.logging = logging;
     if (!token || strcmp(token, wr_guid) != 0) {
         wr_say(&probe, WS_ERROR, "%s: instantiationToken %s does not match this FMU's %s", call,
