@@ -14,9 +14,10 @@ subtracted) and as bare ctypes calls on arrays made once ("ctypes": the FMU's ow
 ctypes').  Mean over ``--calls`` points after a warm-up, best of 3 rounds, the two kinds
 alternating round by round; the pair's cost is the sum of its FMUs'.  Microseconds per step.
 The same points in C (bench/c/fmi_point_cost.c, compiled here with ``cc``: no Python, no
-ctypes), the row "C": what the FMUs themselves cost.  Then the same pairs through wheelrail's master (``run_scenario``, FMUSubsystem / FMU3Subsystem:
-what a ``wheelrail run --fmus standalone --fmi 2|3`` pays), the simulation's ``wall_s`` per step
-over ``--tend`` s, best of 3 runs, the versions alternating.
+ctypes), the row "C": what the FMUs themselves cost.  Then the same pairs through wheelrail's
+master (``run_scenario``, FMUSubsystem / FMU3Subsystem: what a ``wheelrail run --fmus standalone
+--fmi 2|3`` pays), the simulation's ``wall_s`` per step over ``--tend`` s, best of 3 runs, the
+versions alternating.
 Wall times on this shared 2-core machine move by +-10 %.
 """
 from __future__ import annotations
