@@ -252,3 +252,16 @@ def test_ssp_that_does_not_fit_is_refused_naming_why(edit, message: str, hand_ss
 def test_missing_ssp_file_is_a_usage_error(tmp_path: Path) -> None:
     assert main(["run", str(tmp_path / "none.ssp")]) == 2
 
+
+
+def test_cli_export_ssp_refuses_fmi3_arrays_in_one_line(tmp_path: Path, capsys) -> None:
+    """The FMI 3.0 standalone FMUs carry the per-contact quantities as arrays (P, u_rail ...),
+    which SSP 1.0 connectors cannot express: exit 2, one line naming the FMU, the variable and
+    the way out; nothing written."""
+    out = tmp_path / "x.ssp"
+    code = main(["export-ssp", "paper-fig8b-dynamic", "--fmus", "standalone", "--fmi", "3", "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and not out.exists()
+    assert "\n" not in err and "Traceback" not in err
+    assert re.search(r"(Track|Vehicle)\.fmu's (input|output) `\w+` is an array", err), err
+    assert "SSP 1.0" in err and "--fmi 2" in err
