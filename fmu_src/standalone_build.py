@@ -21,7 +21,6 @@ another tool (for it, Track.fmu alone: :func:`build_standalone_track`).
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import shutil
 import subprocess
@@ -29,7 +28,7 @@ import tempfile
 import uuid
 import xml.etree.ElementTree as ET
 import zipfile
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -41,13 +40,14 @@ from wheelrail.model.build_record import MODEL_DESCRIPTION, BuildRecord
 from wheelrail.model.choices import FmiVersion, FmuKind, IrregularityKind, TrackModel
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
 from wheelrail.model.fmu_variables import (
-    CALCULATED, INPUT, OUTPUT, PARAMETER, Var, linear_vehicle_variables, track_variables, vehicle_variables,
+    CALCULATED, OUTPUT, PARAMETER, Var, linear_vehicle_variables, track_variables, vehicle_variables,
 )
 from wheelrail.model.scenario import Scenario
 
 from . import standalone_discrete as discrete
 from . import standalone_fmi3 as fmi3
 from .model_structure import complete_model_description
+from .standalone_c_text import CVar, c_array, c_ints, c_number, c_table
 
 HERE = Path(__file__).resolve().parent
 SOURCE_DIR = HERE / "standalone"
@@ -109,21 +109,6 @@ def check_supported(scenario: Scenario) -> None:
         refuse("vehicle_fmu", scenario.vehicle.vehicle_fmu)
 
 
-@dataclass(frozen=True)
-class CVar:
-    """One row of the C variable table."""
-
-    var: Var
-    kind: str
-    start: float | int | str
-    choices: tuple[str, ...] = ()  # a String's accepted values
-
-    @property
-    def fmi_type(self) -> str:
-        v = self.var
-        return "String" if v.is_string else "Boolean" if v.is_boolean else "Integer" if v.is_integer else "Real"
-
-
 def _table(rows: Sequence[Var], values: Mapping[str, object], kind_of,  # noqa: ANN001
            choices: Mapping[str, tuple[str, ...]] = CHOICES) -> list[CVar]:
     table = []
@@ -177,56 +162,19 @@ def vehicle_data(scenario: Scenario) -> str:
     out = [f"const int wr_vehicle_n = {n};\n", f"const int wr_vehicle_chain = {int(spec is None)};\n"]
     body = f"const int wr_vehicle_body = {scenario.body_dof()};\n"  # the DOF WheelRail.fmu's F_ext loads
     if spec is None:
-        out += ["const int wr_vehicle_n_wheels = 1;\n", _c_ints("wr_vehicle_wheels", [0])]
-        out += [_c_array(name, []) for name in ("wr_vehicle_M", "wr_vehicle_K", "wr_vehicle_C", "wr_vehicle_G")]
+        out += ["const int wr_vehicle_n_wheels = 1;\n", c_ints("wr_vehicle_wheels", [0])]
+        out += [c_array(name, []) for name in ("wr_vehicle_M", "wr_vehicle_K", "wr_vehicle_C", "wr_vehicle_G")]
         out.append("const double wr_vehicle_g = 0.0;\n")
         return "".join(out) + body
     vehicle = spec.linear_vehicle()
-    out += [f"const int wr_vehicle_n_wheels = {spec.n_contacts};\n", _c_ints("wr_vehicle_wheels", spec.wheels)]
+    out += [f"const int wr_vehicle_n_wheels = {spec.n_contacts};\n", c_ints("wr_vehicle_wheels", spec.wheels)]
     for name, A in (("M", vehicle.M), ("K", vehicle.K), ("C", vehicle.C), ("G", vehicle.G)):
-        out.append(_c_array(f"wr_vehicle_{name}", A.ravel().tolist()))
-    out.append(f"const double wr_vehicle_g = {_c_number(spec.g if spec.gravity is not None else 0.0)};\n")
+        out.append(c_array(f"wr_vehicle_{name}", A.ravel().tolist()))
+    out.append(f"const double wr_vehicle_g = {c_number(spec.g if spec.gravity is not None else 0.0)};\n")
     return "".join(out) + body
 
 
 # -- C data --------------------------------------------------------------------------------
-def _c_number(x: float) -> str:
-    text = repr(float(x))
-    if text in ("inf", "-inf", "nan"):
-        raise ValueError(f"cannot write {text} into the C data")
-    return text if any(c in text for c in ".e") else text + ".0"
-
-
-def _c_array(name: str, values: Sequence[float]) -> str:
-    body = ", ".join(_c_number(v) for v in values) or "0.0"  # C has no empty arrays
-    return f"const double {name}[] = {{{body}}};\n"
-
-
-def _c_ints(name: str, values: Sequence[int]) -> str:
-    body = ", ".join(str(int(v)) for v in values) or "0"
-    return f"const int {name}[] = {{{body}}};\n"
-
-
-def _c_table(table: Sequence[CVar], symbol: str = "wr_vars") -> str:
-    """The C variable table ``symbol`` and its length (wr_vars: wr_n_vars; wr_track_vars: wr_track_n_vars)."""
-    lines, choices = [], []
-    for i, row in enumerate(table):
-        var = row.var
-        if var.is_string:
-            names = ", ".join(json.dumps(c) for c in row.choices)
-            choices.append(f"static const char *const {symbol}_choices_{i}[] = {{{names}, NULL}};")
-            start, ref = str(row.choices.index(row.start)) + ".0", f"{symbol}_choices_{i}"
-        else:
-            start, ref = ("0.0" if row.start is None else _c_number(float(row.start))), "NULL"
-        ctype = {"Real": "WR_REAL", "Integer": "WR_INTEGER", "Boolean": "WR_BOOLEAN",
-                 "String": "WR_STRING"}[row.fmi_type]
-        causality = {PARAMETER: "WR_PARAMETER", INPUT: "WR_INPUT", OUTPUT: "WR_OUTPUT",
-                     CALCULATED: "WR_CALCULATED"}[var.causality]
-        lines.append(f"    {{{json.dumps(var.name)}, {ctype}, {causality}, {row.kind}, {start}, {ref}}},")
-    count = symbol.replace("vars", "n_vars")
-    return "\n".join([*choices, f"const WrVar {symbol}[] = {{", *lines, "};", f"const int {count} = {len(table)};", ""])
-
-
 def track_data(scenario: Scenario) -> str:
     """The C of the track's response: the contacts' offsets; the quasi-static compliance A
     (alpha(0; v) for one contact, the offset receptance matrix for several); or the dynamic
@@ -238,7 +186,7 @@ def track_data(scenario: Scenario) -> str:
 
     setup = track_setup(scenario)
     response, n = setup.response, setup.n_contacts
-    out = [f"const int wr_track_n = {n};\n", _c_array("wr_track_trailing", setup.trailing)]
+    out = [f"const int wr_track_n = {n};\n", c_array("wr_track_trailing", setup.trailing)]
     poles = weights = np.zeros(0, complex)
     src = dst = np.zeros(0, int)
     if scenario.track.track_model == TrackModel.DYNAMIC and n == 1:
@@ -253,12 +201,12 @@ def track_data(scenario: Scenario) -> str:
         A = np.zeros((n, n))  # the ring's data: resources/ring.bin (discrete.discrete_data)
     else:
         A = np.array([[_alpha0(scenario)]]) if n == 1 else np.asarray(response.A)
-    out.append(_c_array("wr_track_A", A.ravel().tolist()) + discrete.discrete_data(scenario))
+    out.append(c_array("wr_track_A", A.ravel().tolist()) + discrete.discrete_data(scenario))
     out.append(f"const int wr_track_n_poles = {poles.size};\n")
-    out.append(_c_array("wr_track_poles", [x for p in poles for x in (p.real, p.imag)]))
-    out.append(_c_array("wr_track_weights", [x for w in weights for x in (w.real, w.imag)]))
-    out.append(_c_ints("wr_track_src", src.tolist()))
-    out.append(_c_ints("wr_track_dst", dst.tolist()))
+    out.append(c_array("wr_track_poles", [x for p in poles for x in (p.real, p.imag)]))
+    out.append(c_array("wr_track_weights", [x for w in weights for x in (w.real, w.imag)]))
+    out.append(c_ints("wr_track_src", src.tolist()))
+    out.append(c_ints("wr_track_dst", dst.tolist()))
     return "".join(out) + irregularity_data(scenario)
 
 
@@ -282,12 +230,12 @@ def irregularity_data(scenario: Scenario) -> str:
         coeffs = random_irregularity._COEFFS
         z, dz = grid._z.tolist(), grid._dz.tolist()
         start, end, step = grid.x_start, grid.x_end, grid.step
-    out = [f"const int wr_profile_n = {len(xs)};\n", _c_array("wr_profile_x", xs), _c_array("wr_profile_z", zs),
-           f"const int wr_random_n = {len(freq)};\n", _c_array("wr_random_freq", freq),
-           _c_array("wr_random_turns", turns), _c_array("wr_random_amp", amp),
-           f"const int wr_random_n_coeffs = {len(coeffs)};\n", _c_array("wr_random_coeffs", coeffs),
-           f"const int wr_grid_n = {len(z)};\n", _c_array("wr_grid_z", z), _c_array("wr_grid_dz", dz)]
-    out += [f"const double wr_grid_{name} = {_c_number(x)};\n" for name, x in
+    out = [f"const int wr_profile_n = {len(xs)};\n", c_array("wr_profile_x", xs), c_array("wr_profile_z", zs),
+           f"const int wr_random_n = {len(freq)};\n", c_array("wr_random_freq", freq),
+           c_array("wr_random_turns", turns), c_array("wr_random_amp", amp),
+           f"const int wr_random_n_coeffs = {len(coeffs)};\n", c_array("wr_random_coeffs", coeffs),
+           f"const int wr_grid_n = {len(z)};\n", c_array("wr_grid_z", z), c_array("wr_grid_dz", dz)]
+    out += [f"const double wr_grid_{name} = {c_number(x)};\n" for name, x in
             (("start", start), ("end", end), ("step", step))]
     return "".join(out)
 
@@ -370,7 +318,7 @@ def _write_fmu(fmu: str, dest: Path, table: Sequence[CVar], data: str, scenario:
                for name in (*COMMON_SOURCES, *(fmi3.API_SOURCES if v3 else FMI2_SOURCES), *MODEL_SOURCES[fmu])}
     sources[header.name] = header.read_bytes()
     sources[DATA_FILE] = ("/* Generated by fmu_src/standalone_build.py: the variable table and the model's data. */\n"
-                          '#include "wr_fmu.h"\n\n' + _c_table(table) + data
+                          '#include "wr_fmu.h"\n\n' + c_table(table) + data
                           + (fmi3.c_data(table, scenario) if v3 else "")
                           + f"const WrModel *const wr_fmu_model = &{MODEL_SYMBOL[fmu]};\n").encode()
     names = sorted([*sources, GUID_FILE])

@@ -23,9 +23,9 @@ from wheelrail.model.scenario import Scenario
 from wheelrail.model.scenario_keys import COUPLING, section_keys
 
 from .standalone_build import (
-    _BUILD, _FREE, CVar, _c_ints, _c_table, _write_fmu, check_supported, track_data, track_table,
-    vehicle_data, vehicle_table,
+    _BUILD, _FREE, _write_fmu, check_supported, track_data, track_table, vehicle_data, vehicle_table,
 )
+from .standalone_c_text import CVar, c_ints, c_table
 
 #: Keys of wheelrail's coupling iteration: accepted, without effect on the exact C solve.
 ITERATION_KEYS = tuple(section_keys(COUPLING).values())  # the coupling section's keys
@@ -89,9 +89,9 @@ def coupled_data(scenario: Scenario) -> str:
     """The C data of WheelRail.fmu: both components' data and tables, and their sources."""
     track, vehicle = component_tables(scenario)
     _, track_from, vehicle_from = coupled_table(scenario)
-    return "".join([track_data(scenario), vehicle_data(scenario), _c_table(track, "wr_track_vars"),
-                    _c_table(vehicle, "wr_vehicle_vars"), _c_ints("wr_track_from", track_from),
-                    _c_ints("wr_vehicle_from", vehicle_from)])
+    return "".join([track_data(scenario), vehicle_data(scenario), c_table(track, "wr_track_vars"),
+                    c_table(vehicle, "wr_vehicle_vars"), c_ints("wr_track_from", track_from),
+                    c_ints("wr_vehicle_from", vehicle_from)])
 
 
 def build_standalone_wheelrail(scenario: Scenario, dest: str | Path, fmi_version: FmiVersion | str = "2") -> Path:
