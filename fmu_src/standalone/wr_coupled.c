@@ -51,6 +51,7 @@ enum { EXTRA = 7 }; /* anchor_t, anchor_dt, k and the four statistics */
 typedef struct {
     void *tw, *vw;                 /* the components' work data */
     double *tv, *vv;               /* the components' values */
+    int *from, n_tfrom, n_vfrom;   /* (row, WheelRail.fmu's index) pairs of the fed rows: track's, then vehicle's */
     int n, nt, nv, n_dofs, istep, iinit;
     int has_At;
     double hA, *keyA;              /* the step and track values A_t was made for */
@@ -67,7 +68,7 @@ static void destroy(void *work) {
     if (w->tw) wr_track_model.destroy(w->tw);
     if (w->vw) wr_vehicle_model.destroy(w->vw);
     free(w->tv); free(w->vv); free(w->keyA); free(w->At); free(w->R); free(w->S); free(w->d); free(w->P); free(w->u);
-    free(w->zero); free(w->ts); free(w->free_ts); free(w->vs); free(w->tout); free(w->vout); free(w->scratch);
+    free(w->from); free(w->zero); free(w->ts); free(w->free_ts); free(w->vs); free(w->tout); free(w->vout); free(w->scratch);
     free(w);
 }
 
@@ -91,13 +92,18 @@ static void *create(const WrVar *vars, int n_vars, const char *resources, char *
     w->vs = zeros((size_t)w->nv);
     w->tout = zeros(3 * n), w->vout = zeros(n + (size_t)w->n_dofs);
     w->scratch = zeros(wr_contacts_scratch(w->n));
-    if (!w->tw || !w->vw || !w->tv || !w->vv || !w->keyA || !w->At || !w->R || !w->S || !w->d || !w->P || !w->u
+    w->from = calloc(2 * (size_t)(wr_track_n_vars + wr_vehicle_n_vars) + 1, sizeof(int));
+    if (!w->tw || !w->vw || !w->tv || !w->vv || !w->from || !w->keyA || !w->At || !w->R || !w->S || !w->d || !w->P || !w->u
         || !w->zero || !w->ts || !w->free_ts || !w->vs || !w->tout || !w->vout || !w->scratch) {
         destroy(w);
         return NULL;
     }
     for (int i = 0; i < wr_track_n_vars; i++) w->tv[i] = wr_track_vars[i].start;
     for (int i = 0; i < wr_vehicle_n_vars; i++) w->vv[i] = wr_vehicle_vars[i].start;
+    for (int i = 0; i < wr_track_n_vars; i++)
+        if (wr_track_from[i] >= 0) w->from[2 * w->n_tfrom] = i, w->from[2 * w->n_tfrom++ + 1] = wr_track_from[i];
+    for (int i = 0, *v = w->from + 2 * w->n_tfrom; i < wr_vehicle_n_vars; i++)
+        if (wr_vehicle_from[i] >= 0) v[2 * w->n_vfrom] = i, v[2 * w->n_vfrom++ + 1] = wr_vehicle_from[i];
     w->istep = wr_index_in(vars, n_vars, "step");
     w->iinit = wr_index_in(wr_vehicle_vars, wr_vehicle_n_vars, "initial");
     return w;
@@ -106,10 +112,9 @@ static void *create(const WrVar *vars, int n_vars, const char *resources, char *
 /* The components' values from WheelRail.fmu's; their arguments. */
 static void components(const WrModelArgs *m, WrModelArgs *ta, WrModelArgs *va) {
     Work *w = m->work;
-    for (int i = 0; i < wr_track_n_vars; i++)
-        if (wr_track_from[i] >= 0) w->tv[i] = m->values[wr_track_from[i]];
-    for (int i = 0; i < wr_vehicle_n_vars; i++)
-        if (wr_vehicle_from[i] >= 0) w->vv[i] = m->values[wr_vehicle_from[i]];
+    const int *t = w->from, *v = w->from + 2 * w->n_tfrom;
+    for (int k = 0; k < w->n_tfrom; k++) w->tv[t[2 * k]] = m->values[t[2 * k + 1]];
+    for (int k = 0; k < w->n_vfrom; k++) w->vv[v[2 * k]] = m->values[v[2 * k + 1]];
     ta->values = w->tv, ta->work = w->tw;
     va->values = w->vv, va->work = w->vw;
 }
@@ -241,10 +246,12 @@ static int coupled_step(Work *w, const WrModelArgs *ta, const WrModelArgs *va, d
         for (int j = 0; j < n; j++) acc += At[i * n + j] * w->P[j];
         w->u[i] = acc + w->tout[n + i];
     }
-    for (int k = 0; k < nt; k++) { /* the track's state: free + sum_j P_j R_j */
-        double acc = w->free_ts[k];
-        for (int j = 0; j < n; j++) acc += w->P[j] * w->R[(size_t)j * (size_t)nt + (size_t)k];
-        ts[k] = acc;
+    /* the track's state: free + sum_j P_j R_j, summed in j's order for each k (as one pass per
+     * k would), one contiguous pass per j */
+    memcpy(ts, w->free_ts, sizeof(double) * (size_t)nt);
+    for (int j = 0; j < n; j++) {
+        const double Pj = w->P[j], *Rj = w->R + (size_t)j * (size_t)nt;
+        for (int k = 0; k < nt; k++) ts[k] += Pj * Rj[k];
     }
     wr_vehicle_correct(va, w->vs, w->u, w->P);
     memcpy(vs, w->vs, sizeof(double) * (size_t)w->nv);

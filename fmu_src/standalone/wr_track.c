@@ -113,11 +113,6 @@ static double complex cmplx(double re, double im) {
 
 static double complex pole(int j) { return cmplx(wr_track_poles[2 * j], wr_track_poles[2 * j + 1]); }
 
-static double complex mode(const double *s, int j) {
-    const double *x = s + 1 + wr_track_n + 2 * j;
-    return cmplx(x[0], x[1]);
-}
-
 static void set_mode(double *s, int j, double complex x) {
     double *to = s + 1 + wr_track_n + 2 * j;
     to[0] = creal(x);
@@ -185,10 +180,19 @@ static int advance(const WrModelArgs *m, const double *s0, const double *u_end, 
     }
     if (wr_track_n_poles > 0) {
         int k = coefficients(w, h);
+        /* x1 = E x0 + G0 P_start + G1 P_end in real arithmetic: the products C's complex ones
+         * make (re re - im im, re im + im re; a complex times a real, each part), in the same
+         * order, without their NaN branches; E, G0, G1 read as (re, im) pairs */
+        const double *E = (const double *)w->E[k], *G0 = (const double *)w->G0[k], *G1 = (const double *)w->G1[k];
+        const double *x0 = s0 + 1 + wr_track_n;
+        double *x1 = s1 + 1 + wr_track_n;
         for (int j = 0; j < wr_track_n_poles; j++) {
             int src = wr_track_src[j];
             double P_end = u_end[src], P_start = linear ? s0[1 + src] : P_end;
-            set_mode(s1, j, w->E[k][j] * mode(s0, j) + w->G0[k][j] * P_start + w->G1[k][j] * P_end);
+            double re = x0[2 * j], im = x0[2 * j + 1];
+            double Ere = E[2 * j] * re - E[2 * j + 1] * im, Eim = E[2 * j] * im + E[2 * j + 1] * re;
+            x1[2 * j] = Ere + G0[2 * j] * P_start + G1[2 * j] * P_end;
+            x1[2 * j + 1] = Eim + G0[2 * j + 1] * P_start + G1[2 * j + 1] * P_end;
         }
     }
     s1[0] = t_end;
@@ -208,9 +212,19 @@ static void outputs(const WrModelArgs *m, const double *s, double *out) {
         w0[i] = acc;
     }
     if (w->ring) wr_ring_deflections(w->ring, s + 1 + n, s + 1, w0);
-    for (int j = 0; j < wr_track_n_poles; j++) { /* Re(w x) = Re w Re x - Im w Im x */
-        const double *x = s + 1 + n + 2 * j;
-        w0[wr_track_dst[j]] += wr_track_weights[2 * j] * x[0] - wr_track_weights[2 * j + 1] * x[1];
+    if (wr_track_n_poles > 0) { /* w0_dst += Re(w x) = Re w Re x - Im w Im x, in the modes' order */
+        const double *x = s + 1 + n;
+        int dst = wr_track_dst[0];
+        double acc = w0[dst]; /* a run of modes with one receiver sums in a register, not through memory */
+        for (int j = 0; j < wr_track_n_poles; j++) {
+            if (wr_track_dst[j] != dst) {
+                w0[dst] = acc;
+                dst = wr_track_dst[j];
+                acc = w0[dst];
+            }
+            acc += wr_track_weights[2 * j] * x[2 * j] - wr_track_weights[2 * j + 1] * x[2 * j + 1];
+        }
+        w0[dst] = acc;
     }
     for (int i = 0; i < n; i++) {
         z[i] = wr_irregularity_z(m->values, &w->irr, i, s[0]);

@@ -343,7 +343,18 @@ int wr_vehicle_predict(const WrModelArgs *a, const double *s0, double h, double 
     Work *w = a->work;
     int n3 = 3 * w->n;
     if (factor(a, w, h, msg) != WR_OK) return WR_FAILED;
-    for (int i = 0; i < n3; i++) {
+    int i = 0;
+    for (; i + 1 < n3; i += 2) { /* two rows at once: two independent sums, each in j's order */
+        const double *T0 = w->T + (size_t)i * (size_t)n3, *T1 = T0 + n3;
+        double acc0 = 0.0, acc1 = 0.0;
+        for (int j = 0; j < n3; j++) {
+            acc0 += T0[j] * s0[j];
+            acc1 += T1[j] * s0[j];
+        }
+        s1[i] = w->t0[i] + acc0;
+        s1[i + 1] = w->t0[i + 1] + acc1;
+    }
+    for (; i < n3; i++) {
         double acc = 0.0;
         for (int j = 0; j < n3; j++) acc += w->T[i * n3 + j] * s0[j];
         s1[i] = w->t0[i] + acc;
