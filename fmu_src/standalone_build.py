@@ -21,9 +21,6 @@ another tool (for it, Track.fmu alone: :func:`build_standalone_track`).
 from __future__ import annotations
 
 import hashlib
-import os
-import shutil
-import subprocess
 import tempfile
 import uuid
 import xml.etree.ElementTree as ET
@@ -48,6 +45,7 @@ from . import standalone_discrete as discrete
 from . import standalone_fmi3 as fmi3
 from .model_structure import complete_model_description
 from .standalone_c_text import CVar, c_array, c_ints, c_number, c_table
+from .standalone_compile import compile_sources
 
 HERE = Path(__file__).resolve().parent
 SOURCE_DIR = HERE / "standalone"
@@ -64,8 +62,6 @@ MODEL_SYMBOL = {"Track": "wr_track_model", "Vehicle": "wr_vehicle_model", "Wheel
 #: Generated per build; the GUID file is left out of the content GUID (it holds it).
 DATA_FILE, GUID_FILE = "wr_data.c", "wr_guid.c"
 PLATFORM = "linux64"
-#: The compiler flags of a build here (C99, every warning an error, position-independent).
-CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC", "-shared", "-fvisibility=hidden")
 #: The date of every zip entry (fixed: the same content, the same FMU file).
 ENTRY_DATE = (2020, 1, 1, 0, 0, 0)
 
@@ -294,20 +290,6 @@ def _guid(md: bytes, sources: Mapping[str, bytes]) -> str:
     for name in sorted(sources):
         h.update(b"\0" + name.encode() + b"\0" + sources[name])
     return str(uuid.UUID(bytes=h.digest()[:16], version=5))
-
-
-def compile_sources(source_dir: str | Path, output: str | Path, extra_flags: Sequence[str] = ()) -> Path:
-    """``cc`` over every .c of ``source_dir`` (the FMU's own sources/) into ``output``."""
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-    if not cc:
-        raise RuntimeError("no C compiler (cc or gcc) to build a standalone FMU")
-    source_dir = Path(source_dir)
-    files = sorted(p.name for p in source_dir.glob("*.c"))  # relative: no build folder in the binary
-    command = [cc, *CFLAGS, *extra_flags, "-I", ".", "-o", str(Path(output).resolve()), *files, "-lm"]
-    proc = subprocess.run(command, capture_output=True, text=True, cwd=source_dir)
-    if proc.returncode != 0:
-        raise RuntimeError(f"compiling {source_dir} failed:\n{proc.stderr}")
-    return Path(output)
 
 
 def _write_fmu(fmu: str, dest: Path, table: Sequence[CVar], data: str, scenario: Scenario, description: str,

@@ -229,7 +229,10 @@ def test_a_sweep_whose_cases_all_fail_exits_1(tmp_path: Path, capsys) -> None:
     assert "every case run failed (2)" in err
 
 
-def test_an_unreachable_scheduler_leaves_no_folder(tmp_path: Path, capsys) -> None:
+def test_an_unreachable_scheduler_leaves_no_folder(tmp_path: Path, capsys, monkeypatch) -> None:
+    from wheelrail.sweep import executor
+
+    monkeypatch.setattr(executor, "SCHEDULER_TIMEOUT_S", 2.0)  # the same refusal, without 30 s of waiting
     sweep = tmp_path / "sw.toml"
     sweep.write_text('backend = "direct"\ntend = 0.01\n[grid]\nv = [50.0]\n')
     out = tmp_path / "o"

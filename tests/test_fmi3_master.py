@@ -172,10 +172,10 @@ def test_fmi2_vehicle_with_the_standalone_fmi3_track(tmp_path) -> None:
 
 
 # -- the standalone FMI 3.0 pair ----------------------------------------------------------------
-@pytest.mark.parametrize("name", ["paper-fig8c", "bogie-fig8c-dynamic"])
-@pytest.mark.parametrize("coupling", ["loop-solve", "iterate"])
-def test_the_standalone_fmi3_pair_equals_the_fmi2_pair(name, coupling) -> None:
-    s = builtin(name).replace(fmus="standalone", coupling=coupling, tend=0.02, x_obs=[])
+def test_the_standalone_fmi3_pair_equals_the_fmi2_pair() -> None:
+    """The scenario key `fmi` builds and runs the FMI 3.0 pair (every built-in, both couplings,
+    on pairs built beforehand: tests/test_standalone_equal.py::test_fmi3_pair_equals_the_fmi2_pair)."""
+    s = builtin("bogie-fig8c-dynamic").replace(fmus="standalone", coupling="iterate", tend=0.02, x_obs=[])
     two = run_scenario(s).result
     three = run_scenario(s.replace(fmi="3")).result
     for field in ("P", "w0"):

@@ -17,7 +17,8 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2Discard, fmi2Error
 
-from fmu_src.standalone_build import CFLAGS, CHOICES, build_standalone_fmus, compile_sources
+from fmu_src.standalone_build import CHOICES, build_standalone_fmus
+from fmu_src.standalone_compile import CFLAGS, compile_sources
 from wheelrail import run_scenario
 from wheelrail.cosim.component import InputMode
 from wheelrail.cosim.interface import per_contact

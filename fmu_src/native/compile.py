@@ -64,8 +64,9 @@ class NativeUnavailable(RuntimeError):
     """Why the native library cannot be built here."""
 
 
-def _compiler() -> list[str]:
-    """The C compiler command: sysconfig's CC if it exists, else cc or gcc on PATH."""
+def compiler_command() -> list[str]:
+    """The C compiler command: $CC or sysconfig's CC if it exists, else cc or gcc on PATH (the
+    one choice of every C build here: this binary and the standalone FMUs)."""
     candidates = []
     cc = os.environ.get("CC") or sysconfig.get_config_var("CC")
     if cc:
@@ -98,7 +99,7 @@ def _c_string(text: str) -> str:
 def _command(output: Path) -> list[str]:
     include, libdir, lib = _python_build()
     return [
-        *_compiler(), *_CFLAGS, f"-I{include}", f"-I{HERE}",
+        *compiler_command(), *_CFLAGS, f"-I{include}", f"-I{HERE}",
         # a C host gets this interpreter's environment (its venv's packages) if it still exists
         f"-DFMI2_PYTHON_EXECUTABLE={_c_string(sys.executable)}",
         f"-DFMI2_GUID_FILE={_c_string(GUID_FILE)}", f"-DFMI2_HELPERS_FILE={_c_string(HELPERS_FILE)}",

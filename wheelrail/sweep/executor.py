@@ -27,6 +27,7 @@ MIN_IN_FLIGHT = 8  # before any worker has joined an external cluster
 #: Batch tasks kept in flight per worker thread (a batch is many cases: one running, one queued).
 BATCHES_PER_THREAD = 2
 CLUSTER_CHECK_S = 5.0  # how often the in-flight target follows the cluster's size [s]
+SCHEDULER_TIMEOUT_S = 30.0  # how long to wait for an external scheduler to answer [s]
 
 CaseFunction = Callable[[Mapping[str, Any], "str | None"], dict]
 BatchFunction = Callable[[list, "str | None", str], list]
@@ -151,7 +152,7 @@ def connect(options: ClusterOptions, n_cases: int) -> Iterator[Any]:
     from distributed import Client
 
     if options.scheduler:
-        with Client(options.scheduler, timeout="30s") as client:
+        with Client(options.scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s") as client:
             log.info("connected to %s (%d threads)", options.scheduler, sum(client.nthreads().values()))
             yield client
         return
