@@ -1,8 +1,10 @@
 """An FMI 3.0 vehicle FMU that is not wheelrail's, for tests/test_fmi3_*.py.
 
 * :func:`compile_wheel_chains` compiles tests/c_vehicle3/wheel_chains3.c (plain C, FMI 3.0 from
-  its own header) with the system C compiler, for ``n_wheels`` independent chains;
-  :func:`wheel_chains_fmu` zips it with a modelDescription.xml written here.
+  its own header) with the system C compiler, for ``n_wheels`` independent chains (with
+  ``intermediate_update``: -DINTERMEDIATE_UPDATE, the rail heights asked for at each sub-step's
+  midpoint through fmi3IntermediateUpdateCallback); :func:`wheel_chains_fmu` zips it with a
+  modelDescription.xml written here (:class:`Variant` says what it declares).
 * :func:`vehicle_map` is the scenario's ``[vehicle_fmu_map]`` that reads it: other names than
   wheelrail's, heights up positive, the force on the rail up positive and in kN, and every
   per-wheel variable an array (the rail heights in, the forces out).
@@ -44,11 +46,13 @@ HEIGHTS = ("wheel_height", "bogie_height", "body_height")
 @dataclass(frozen=True)
 class Variant:
     """What the modelDescription declares: the force unit, whether wheel_force depends directly
-    on rail_height, whether the state can be saved."""
+    on rail_height, whether the state can be saved, and whether it provides intermediate update
+    of rail_height (and the two counters of a -DINTERMEDIATE_UPDATE build): only for that build."""
 
     force_unit: str = "kN"
     feedthrough: bool = True
     state: bool = True
+    intermediate_update: bool = False
 
 
 def vehicle_map(n_wheels: int = 1, positions: tuple[float, ...] = (0.0, 2.5), elements: bool = False) -> dict:
@@ -67,15 +71,17 @@ def vehicle_map(n_wheels: int = 1, positions: tuple[float, ...] = (0.0, 2.5), el
     return vmap
 
 
-def compile_wheel_chains(folder: Path, n_wheels: int = 1) -> Path:
+def compile_wheel_chains(folder: Path, n_wheels: int = 1, intermediate_update: bool = False) -> Path:
     """The C vehicle of ``n_wheels`` chains as a shared library in ``folder`` (skips the test
-    without a C compiler)."""
+    without a C compiler); ``intermediate_update``: built with -DINTERMEDIATE_UPDATE."""
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.skip("no C compiler (cc or gcc)")
     lib = folder / f"{MODEL_IDENTIFIER}.so"
+    options = ["-DINTERMEDIATE_UPDATE"] if intermediate_update else []
     subprocess.run([cc, "-std=c11", "-O2", "-Wall", "-Wextra", "-Werror", "-fPIC", "-shared",
-                    f"-DN_WHEELS={n_wheels}", "-I", str(C_DIR), "-o", str(lib), str(C_DIR / "wheel_chains3.c"), "-lm"],
+                    f"-DN_WHEELS={n_wheels}", *options, "-I", str(C_DIR), "-o", str(lib),
+                    str(C_DIR / "wheel_chains3.c"), "-lm"],
                    check=True, capture_output=True, text=True)
     return lib
 
@@ -94,9 +100,19 @@ def model_description(n_wheels: int, variant: Variant = Variant()) -> str:
     rows.append(f'  <Float64 name="a" valueReference="12" causality="parameter" variability="fixed" unit="m" '
                 f'start="{offsets}" description="How far each wheel trails the first (2.5 m apart)">{dim}</Float64>')
     zeros = " ".join(["0.0"] * n_wheels)
+    if variant.intermediate_update:
+        counters = (("requests", 13, "intermediate updates requested a set of rail_height"),
+                    ("sets", 14, "fmi3SetFloat64 calls answered a request"))
+        rows += [f'  <Float64 name="intermediate_{what}" valueReference="{vr}" causality="local" '
+                 f'variability="discrete" description="How many {about} (over the instance\'s life)"/>'
+                 for what, vr, about in counters]
+        how, update = "asked for at each sub-step's midpoint in intermediate updates (held without them)", \
+            ' intermediateUpdate="true"'
+    else:
+        how, update = "held over a step", ""
     rows.append(f'  <Float64 name="rail_height" valueReference="20" causality="input" variability="continuous" '
                 f'unit="m" start="{zeros}" description="Height of the rail surface under each wheel, up positive; '
-                f'held over a step">{dim}</Float64>')
+                f'{how}"{update}>{dim}</Float64>')
     rows.append(f'  <Float64 name="wheel_force" valueReference="21" causality="output" variability="continuous" '
                 f'unit="{variant.force_unit}" description="Force of each wheel on the rail, up positive '
                 f'(compression gives wheel_force &lt; 0)">{dim}</Float64>')
@@ -111,13 +127,21 @@ def model_description(n_wheels: int, variant: Variant = Variant()) -> str:
     unit_xml = "\n".join(f'  <Unit name="{u}"><BaseUnit {_UNITS[u]}/></Unit>' if _UNITS.get(u) else
                          f'  <Unit name="{u}"/>' for u in units)
     state = "true" if variant.state else "false"
-    about = (f"{n_wheels} independent three-mass chains on Hertz contacts; heights up positive; inputs held over a "
-             "step, contact forces from the state at the step start and those inputs")
+    if variant.intermediate_update:
+        about = (f"{n_wheels} independent three-mass chains on Hertz contacts; heights up positive; the rail heights "
+                 "at each sub-step's midpoint from fmi3IntermediateUpdateCallback (held without one), the contact "
+                 "forces at every RK4 stage")
+        iu = 'providesIntermediateUpdate="true" recommendedIntermediateInputSmoothness="0"'
+    else:
+        about = (f"{n_wheels} independent three-mass chains on Hertz contacts; heights up positive; inputs held over a "
+                 "step, contact forces from the state at the step start and those inputs")
+        iu = 'providesIntermediateUpdate="false"'
+
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="3.0" modelName="wheel_chains3" instantiationToken="{TOKEN}"
   generationTool="hand-written C" description="{about}" variableNamingConvention="structured">
 <CoSimulation modelIdentifier="{MODEL_IDENTIFIER}" canHandleVariableCommunicationStepSize="true"
-  canGetAndSetFMUState="{state}" canSerializeFMUState="{state}" providesIntermediateUpdate="false"
+  canGetAndSetFMUState="{state}" canSerializeFMUState="{state}" {iu}
   canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false"/>
 <UnitDefinitions>
 {unit_xml}

@@ -20,6 +20,20 @@
  * fmi3ExitInitializationMode.  State save and serialisation copy the state; bad parameters,
  * non-finite inputs and calls out of order give fmi3Error with a logged message, a step whose
  * state would not be finite fmi3Discard (the step not taken).
+ *
+ * Built with -DINTERMEDIATE_UPDATE (its modelDescription then declares providesIntermediateUpdate
+ * and rail_height intermediateUpdate="true"), each contact force is evaluated at every RK4 stage
+ * from the state there, and the rail heights over each sub-step [t_k, t_k + dt] are their values at
+ * the sub-step's midpoint, asked for through the importer's fmi3IntermediateUpdateCallback
+ * (intermediateVariableSetRequested at t_k + dt/2; midpoint sampling, second order in dt for an
+ * input the importer knows over the step); after each sub-step it calls the callback again,
+ * intermediateStepFinished, without a set request.  Without a callback (or with rail_height not
+ * among the required intermediate variables) the input set before fmi3DoStep is held over the
+ * step, the contact still evaluated at every stage.  Setting rail_height during an intermediate
+ * update that did not request it, or any other variable there, is fmi3Error; so is any get (no
+ * intermediate outputs).  The local variables intermediate_requests and intermediate_sets count,
+ * over the instance's life, the callbacks that requested a set and the fmi3SetFloat64 calls that
+ * answered one.
  */
 #include <math.h>
 #include <stdio.h>
@@ -40,6 +54,9 @@ enum { M_WHEEL, M_BOGIE, M_BODY, K_PRIMARY, K_SECONDARY, C_PRIMARY, C_SECONDARY,
 /* value references (the modelDescription is written by tests/fmi3_vehicle_support.py) */
 enum { VR_TIME = 0, VR_PARAM0 = 1, VR_N_WHEELS = 10, VR_START_STATIC = 11, VR_A = 12, VR_RAIL = 20, VR_FORCE = 21,
        VR_WHEEL = 22, VR_BOGIE = 23, VR_BODY = 24 };
+#ifdef INTERMEDIATE_UPDATE
+enum { VR_REQUESTS = 13, VR_SETS = 14 }; /* the counters (local Float64) */
+#endif
 
 typedef enum { INSTANTIATED, INITIALISING, STEPPING, TERMINATED, FAILED } Phase;
 
@@ -58,6 +75,11 @@ typedef struct {
     char name[128];
     fmi3InstanceEnvironment env;
     fmi3LogMessageCallback log;
+#ifdef INTERMEDIATE_UPDATE
+    fmi3IntermediateUpdateCallback update; /* NULL: the input held over the step */
+    bool in_update, set_requested;         /* inside the callback; and whether it asked for a set */
+    double requests, sets;                 /* counters over the instance's life (not in the state) */
+#endif
 } Model;
 
 static const double DEFAULTS[N_PARAMS] = {1125.0, 2000.0, 6875.0, 6.3e6, 390e3, 23e3, 20e3, 98.92e9, 9.81};
@@ -98,8 +120,11 @@ static void accelerations(const State *s, const double z[3], const double v[3], 
     a[2] = f2 / p[M_BODY];
 }
 
-static void rk4(const State *s, double z0[3], double v0[3], double Fc, double dt) {
+/* one RK4 step of chain w's masses z0, v0 over dt: the contact force Fc held, or,
+ * INTERMEDIATE_UPDATE, evaluated at every stage on the rail height s->rail[w] */
+static void rk4(const State *s, int w, double z0[3], double v0[3], double Fc, double dt) {
     double z[3], v[3], kz[4][3], kv[4][3];
+    (void)w;
     const double c[4] = {0.0, 0.5, 0.5, 1.0};
     for (int st = 0; st < 4; ++st) {
         for (int i = 0; i < 3; ++i) {
@@ -107,6 +132,10 @@ static void rk4(const State *s, double z0[3], double v0[3], double Fc, double dt
             v[i] = v0[i] + (st ? c[st] * dt * kv[st - 1][i] : 0.0);
             kz[st][i] = v[i];
         }
+#ifdef INTERMEDIATE_UPDATE
+        double xi = s->rail[w] - z[0];
+        Fc = xi > 0.0 ? s->p[C_HERTZ] * xi * sqrt(xi) : 0.0;
+#endif
         accelerations(s, z, v, Fc, kv[st]);
     }
     for (int i = 0; i < 3; ++i) {
@@ -142,6 +171,10 @@ FMI3_EXPORT fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String
                                                      size_t nRequired, fmi3InstanceEnvironment env,
                                                      fmi3LogMessageCallback log, fmi3IntermediateUpdateCallback upd) {
     (void)resources; (void)visible; (void)logging; (void)required; (void)nRequired; (void)upd;
+#ifdef INTERMEDIATE_UPDATE
+    bool rail_required = false; /* the importer may set only the variables it required */
+    for (size_t i = 0; i < nRequired; ++i) rail_required = rail_required || required[i] == VR_RAIL;
+#endif
     if (!token || strcmp(token, TOKEN) != 0) {
         if (log) log(env, fmi3Error, "logStatusError", "fmi3InstantiateCoSimulation: wrong instantiation token");
         return NULL;
@@ -156,6 +189,9 @@ FMI3_EXPORT fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String
     snprintf(m->name, sizeof m->name, "%s", name ? name : "wheel_chains3");
     m->env = env;
     m->log = log;
+#ifdef INTERMEDIATE_UPDATE
+    m->update = rail_required ? upd : NULL;
+#endif
     m->s.phase = INSTANTIATED;
     return m;
 }
@@ -204,6 +240,9 @@ FMI3_EXPORT fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference v
                                       size_t nValues) {
     Model *m = c;
     State *s = &m->s;
+#ifdef INTERMEDIATE_UPDATE
+    if (m->in_update) return fail(m, fmi3Error, "fmi3GetFloat64: no intermediate outputs (intermediateVariableGetAllowed)");
+#endif
     if (s->phase == INITIALISING) {
         if (invalid_parameter(s)) return fail(m, fmi3Error, invalid_parameter(s));
         start_state(s); /* outputs during initialisation follow the inputs and parameters set */
@@ -214,6 +253,9 @@ FMI3_EXPORT fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference v
         if (vr[i] == VR_TIME) value[k++] = s->time;
         else if (vr[i] >= VR_PARAM0 && vr[i] < VR_PARAM0 + N_PARAMS) value[k++] = s->p[vr[i] - VR_PARAM0];
         else if (vr[i] == VR_A) for (int w = 0; w < N_WHEELS; ++w) value[k++] = s->a[w];
+#ifdef INTERMEDIATE_UPDATE
+        else if (vr[i] == VR_REQUESTS || vr[i] == VR_SETS) value[k++] = vr[i] == VR_REQUESTS ? m->requests : m->sets;
+#endif
         else if (vr[i] >= VR_RAIL && vr[i] <= VR_BODY) {
             for (int w = 0; w < N_WHEELS; ++w)
                 value[k++] = vr[i] == VR_RAIL ? s->rail[w] : vr[i] == VR_FORCE ? -contact(s, w) / 1000.0
@@ -228,6 +270,15 @@ FMI3_EXPORT fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference v
                                       const fmi3Float64 value[], size_t nValues) {
     Model *m = c;
     size_t k = 0;
+#ifdef INTERMEDIATE_UPDATE
+    if (m->in_update) {
+        if (!m->set_requested) return fail(m, fmi3Error, "fmi3SetFloat64: rail_height set in an intermediate update "
+                                                         "that did not request it");
+        for (size_t i = 0; i < nvr; ++i)
+            if (vr[i] != VR_RAIL)
+                return fail(m, fmi3Error, "fmi3SetFloat64: only rail_height can be set in an intermediate update");
+    }
+#endif
     for (size_t i = 0; i < nvr; ++i) {
         if (k + count(vr[i]) > nValues) return fail(m, fmi3Error, "fmi3SetFloat64: nValues too small");
         for (size_t j = 0; j < count(vr[i]); ++j)
@@ -244,6 +295,9 @@ FMI3_EXPORT fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference v
         } else return fail(m, fmi3Error, "fmi3SetFloat64: not an input, or a parameter after initialisation");
     }
     if (k != nValues) return fail(m, fmi3Error, "fmi3SetFloat64: nValues does not match the variables");
+#ifdef INTERMEDIATE_UPDATE
+    if (m->in_update) m->sets += 1;
+#endif
     return fmi3OK;
 }
 
@@ -312,6 +366,36 @@ NO_VARIABLES(Int64, fmi3Int64)
 NO_VARIABLES(String, fmi3String)
 
 /* -- stepping ------------------------------------------------------------------------------ */
+#ifdef INTERMEDIATE_UPDATE
+/* The importer's callback at time t (set: it may set rail_height there); 0 if it failed the FMU
+ * (an fmi3SetFloat64 refused inside it). */
+static int intermediate_update(Model *m, double t, bool set, bool finished) {
+    fmi3Boolean early = false;
+    fmi3Float64 early_time = t;
+    m->in_update = true;
+    m->set_requested = set;
+    if (set) m->requests += 1;
+    m->update(m->env, t, set, false, finished, false, &early, &early_time);
+    m->in_update = m->set_requested = false;
+    return m->s.phase != FAILED;
+}
+
+/* All chains over [t, t + h] in n sub-steps: the rail heights at each sub-step's midpoint from the
+ * callback (held without one), the contact at every RK4 stage. */
+static fmi3Status sub_steps(Model *m, double t, double h, int n) {
+    State *s = &m->s;
+    double dt = h / n;
+    for (int k = 0; k < n; ++k) {
+        double t0 = t + k * dt;
+        if (m->update && !intermediate_update(m, t0 + 0.5 * dt, true, false))
+            return fmi3Error; /* its message logged by the refused set */
+        for (int w = 0; w < N_WHEELS; ++w) rk4(s, w, s->z[w], s->v[w], 0.0, dt);
+        if (m->update && !intermediate_update(m, k + 1 == n ? t + h : t0 + dt, false, true)) return fmi3Error;
+    }
+    return fmi3OK;
+}
+#endif
+
 FMI3_EXPORT fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean noSetPrior,
                                   fmi3Boolean *eventNeeded, fmi3Boolean *terminate, fmi3Boolean *early,
                                   fmi3Float64 *lastTime) {
@@ -324,9 +408,14 @@ FMI3_EXPORT fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, 
     if (!(isfinite(h) && h > 0.0)) return fail(m, fmi3Error, "fmi3DoStep: the step size must be > 0");
     int n = (int)ceil(h / MAX_SUBSTEP - 1e-9);
     State before = *s;
+#ifdef INTERMEDIATE_UPDATE
+    if (sub_steps(m, t, h, n) != fmi3OK) return fmi3Error;
+#endif
     for (int w = 0; w < N_WHEELS; ++w) {
+#ifndef INTERMEDIATE_UPDATE
         double Fc = contact(s, w); /* held over the step: from the state at t and the input just set */
-        for (int k = 0; k < n; ++k) rk4(s, s->z[w], s->v[w], Fc, h / n);
+        for (int k = 0; k < n; ++k) rk4(s, w, s->z[w], s->v[w], Fc, h / n);
+#endif
         for (int i = 0; i < 3; ++i)
             if (!isfinite(s->z[w][i]) || !isfinite(s->v[w][i])) { /* not taken: still at t */
                 *s = before;
