@@ -11,6 +11,12 @@ Statuses as for FMI 2.0 (:class:`~wheelrail.host.fmi_instance.FMIInstance`): a f
 raises FMUError with the FMU's logged message, fmi3Discard from doStep StepRefused; a doStep
 that asks to terminate the simulation is an FMUError too.  The instance runs in Step Mode
 (no event mode, no early return).
+
+An FMU that provides intermediate update, its inputs intermediateUpdate variables
+(:func:`~wheelrail.host.input_derivatives.interpolates_inputs`), gets fmi3IntermediateUpdateCallback
+at instantiation, with its inputs as the required intermediate variables: then
+:meth:`FMU3Subsystem.set_input_derivatives` gives it the inputs' rate over the next step, FMI 3.0's
+counterpart of fmi2SetRealInputDerivatives (:mod:`wheelrail.host.intermediate_update`).
 """
 from __future__ import annotations
 
@@ -23,6 +29,8 @@ from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3ValueReference
 
 from ..errors import FMUError
 from .fmi_instance import FMIInstance
+from .input_derivatives import interpolates_inputs
+from .intermediate_update import IntermediateInputs
 from .variables import Element, NameProblem, element, whole_arrays
 
 #: fmpy's typed setters and getters by FMI 3.0 type (an Enumeration is an Int64).
@@ -80,8 +88,10 @@ class FMU3Subsystem(FMIInstance):
         def logger(environment, status, category, message):  # noqa: ANN001
             self._record(status, message)
 
+        required = self._intermediate_update(md)
         try:
-            self.fmu.instantiate(loggingOn=True, logMessage=logger)
+            self.fmu.instantiate(loggingOn=True, logMessage=logger, requiredIntermediateVariables=required,
+                                 intermediateUpdate=None if self.intermediate is None else self.intermediate.callback)
         except Exception:  # fmpy raises a plain Exception for a NULL instance
             self.fmu.freeLibrary()
             raise FMUError(f"{self.name}: {self._last('fmi3InstantiateCoSimulation failed')}") from None
@@ -97,7 +107,9 @@ class FMU3Subsystem(FMIInstance):
         if why is not None:
             raise FMUError(f"{self.name}: an array input is set whole: {why}")
         self._n_in = len(self.input_names)
-        self._in = _Batch.of(inputs)
+        self._in = batch = _Batch.of(inputs)
+        if self.intermediate is not None:
+            self.intermediate.bind(batch.values, batch.n_values, self._set_inputs_to)
         self._out_cache: dict[tuple[str, ...], _Batch] = {}
         # noSetFMUStatePriorToCurrentPoint: true (a rollback restores the state at the step's
         # start, never earlier), then eventHandlingNeeded, terminateSimulation, earlyReturn and
@@ -107,6 +119,20 @@ class FMU3Subsystem(FMIInstance):
         self._step_args = (fmi3Boolean(True), *(byref(f) for f in self._flags), byref(self._last_time))
 
     # -- helpers ---------------------------------------------------------------------
+    def _intermediate_update(self, md: Any) -> list[int] | None:
+        """Sets :attr:`intermediate`, the answers to its intermediate updates (None: the FMU takes
+        no input rates); the value references of its inputs, its required intermediate variables."""
+        takes = interpolates_inputs(md, self._files.folder, self.input_names)
+        self.intermediate = IntermediateInputs() if takes else None
+        if not takes:
+            return None
+        return sorted({element(self._vars, name).variable.valueReference for name in self.input_names})
+
+    def _set_inputs_to(self, values: Any) -> None:
+        """Set a buffer of the input batch's layout (fmpy raises FMICallException on failure)."""
+        batch = self._in
+        self._set_float(self._c, batch.vr, batch.n_vr, values, batch.n_values)
+
     def _elements(self, names: Sequence[str]) -> list[Element]:
         try:
             elements = [element(self._vars, name) for name in names]
@@ -141,25 +167,50 @@ class FMU3Subsystem(FMIInstance):
                 current[i] = value
             self._call(getattr(self.fmu, _SETTERS[e.variable.type]), vr, current)
 
-    # -- Subsystem -------------------------------------------------------------------
-    def set_inputs(self, values: Sequence[float]) -> None:
+    def _fill(self, buffer: Any, values: Sequence[float], what: str) -> None:
+        """``values`` (one per input name) into ``buffer``, in the input batch's layout."""
         batch = self._in
         try:
             if batch.identity:
-                batch.values[:] = values  # ValueError unless exactly n_in values
+                buffer[:] = values  # ValueError unless exactly n_in values
             elif len(values) != self._n_in:
                 raise ValueError
             else:
                 for p, x in zip(batch.positions, values):
-                    batch.values[p] = x
+                    buffer[p] = x
         except (TypeError, ValueError):
             plural = "s" if self._n_in != 1 else ""
             raise FMUError(
-                f"{self.name}: the inputs must be {self._n_in} number{plural}, got {list(values)!r}") from None
+                f"{self.name}: the {what} must be {self._n_in} number{plural}, got {list(values)!r}") from None
+
+    def _intermediate_failed(self, failure: tuple[float, BaseException], t: float, h: float) -> BaseException:
+        """The error of a doStep whose intermediate update failed at t' (an interrupt as it was)."""
+        at, exc = failure
+        if not isinstance(exc, Exception):
+            return exc
+        detail = self._last("fmi3SetFloat64 failed") if isinstance(exc, FMICallException) else \
+            f"{type(exc).__name__}: {exc}"
+        return FMUError(f"{self.name}: doStep({t}, {h}): setting its inputs at t = {at!r} s in "
+                        f"fmi3IntermediateUpdateCallback failed: {' '.join(detail.split())}")
+
+    # -- Subsystem -------------------------------------------------------------------
+    def set_inputs(self, values: Sequence[float]) -> None:
+        batch = self._in
+        self._fill(batch.values, values, "inputs")
         try:
             self._set_float(self._c, batch.vr, batch.n_vr, batch.values, batch.n_values)
         except FMICallException:
             raise FMUError(f"{self.name}: {self._last('fmi3SetFloat64 failed')}") from None
+
+    def set_input_derivatives(self, values: Sequence[float]) -> None:
+        """The first time derivatives of the inputs (``input_names``, their units per second)
+        over the next step: its set requests in intermediate updates then get u(t) + (t' - t)
+        rate, u(t) the inputs set before the step (:mod:`wheelrail.host.intermediate_update`)."""
+        if self.intermediate is None:
+            raise FMUError(f"{self.name}: the FMU takes no input rates (FMI 3.0: providesIntermediateUpdate, "
+                           "its inputs intermediateUpdate)")
+        self._fill(self.intermediate.rate, values, "input rates")
+        self.intermediate.arm()
 
     def get_outputs(self, names: Sequence[str]) -> list[float]:
         key = tuple(names)
@@ -180,11 +231,20 @@ class FMU3Subsystem(FMIInstance):
 
     def do_step(self, t: float, h: float) -> None:
         """One fmi3DoStep; fmi3Discard (the step not taken, the FMU still at ``t``) raises
-        StepRefused, any other failure, or a request to terminate, FMUError."""
+        StepRefused, any other failure, or a request to terminate, FMUError; so does a failed
+        set in one of its intermediate updates (after doStep returns)."""
+        iu = self.intermediate
+        if iu is not None:
+            iu.begin(t)
         try:
             self._do_step(self._c, t, h, *self._step_args)
         except FMICallException as exc:
-            raise self._step_failed(exc, t, h) from None
+            failure = None if iu is None else iu.end()
+            raise (self._step_failed(exc, t, h) if failure is None else self._intermediate_failed(failure, t, h)) \
+                from None
+        failure = None if iu is None else iu.end()
+        if failure is not None:
+            raise self._intermediate_failed(failure, t, h)
         if self._flags[1]:
             raise FMUError(f"{self.name}: doStep({t}, {h}): the FMU asks to terminate the simulation: "
                            f"{self._last('')}")

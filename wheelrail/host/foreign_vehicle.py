@@ -7,8 +7,9 @@ positive), converting signs and declared units on every exchange.  :func:`prepar
 FMU against its map and the coupling before anything runs (:mod:`wheelrail.host.interface`),
 and fixes the static load P0: the ``vehicle_fmu_P0`` key, or the FMU's contact force after
 initialisation on a rigid rail (u_rail = 0), measured on an instance of its own.  An FMU that
-declares canInterpolateInputs gets its inputs' rate over each step
-(:mod:`wheelrail.host.input_derivatives`); one that holds them is warned as first order.
+can take its inputs' rate over each step (FMI 2.0 canInterpolateInputs, FMI 3.0 intermediate
+update: :mod:`wheelrail.host.input_derivatives`) gets it; one that holds them is warned as first
+order.
 """
 from __future__ import annotations
 
@@ -28,7 +29,16 @@ from ..model.choices import CouplingMode
 from ..model.scenario import Scenario, build
 from ..model.vehicle_fmu import IGNORED_KEYS, InputSemantics
 from .fmi_instance import FMIInstance
-from .input_derivatives import HELD, INTERPOLATED, InputRate, StepEndRate, input_rate, input_treatment
+from .fmi_instance import is_fmi3
+from .input_derivatives import (
+    HELD,
+    INTERPOLATED,
+    InputRate,
+    StepEndRate,
+    input_rate,
+    input_treatment,
+    interpolates_inputs,
+)
 from .interface import ForeignInterface, check_vehicle_fmu_coupling, check_vehicle_fmu_interface
 from .subsystems import open_subsystem
 
@@ -48,8 +58,9 @@ P0_FROM_FMU = "the FMU's contact force after initialisation on a rigid rail (u_r
 class ForeignVehicle:
     """Their vehicle FMU as a :class:`~wheelrail.cosim.subsystem.Subsystem` with wheelrail's
     variable names: inputs u_rail (u_rail[i]), outputs P (P[i]) and w[1..n].  With a ``rate``
-    each step starts with fmi2SetRealInputDerivatives of the inputs' rate over it
-    (:mod:`wheelrail.host.input_derivatives`)."""
+    each step starts by giving the FMU the inputs' rate over it (``set_input_derivatives``:
+    fmi2SetRealInputDerivatives, or FMI 3.0's intermediate update;
+    :mod:`wheelrail.host.input_derivatives`)."""
 
     def __init__(self, fmu: FMIInstance, interface: ForeignInterface, n_contacts: int,
                  rate: InputRate | StepEndRate | None = None) -> None:
@@ -181,8 +192,8 @@ def prepare(scenario: Scenario) -> Prepared:
     vmap = scenario.vehicle.fmu_spec
     md = read_model_description(str(path))
     fi = check_vehicle_fmu_interface(md, path.name, vmap, scenario.vehicle.vehicle_fmu_parameters)
-    can_interpolate = bool(getattr(md.coSimulation, "canInterpolateInputs", False))  # FMI 2.0 only
-    inputs = input_treatment(can_interpolate, vmap.input_semantics is InputSemantics.SAMPLE)
+    theirs = [fi.variables[n].theirs for n in rail_names(vmap.n_contacts)]
+    inputs = input_treatment(interpolates_inputs(md, path, theirs), vmap.input_semantics is InputSemantics.SAMPLE)
     # with its input's rate, the master gives an interpolating FMU the linear input to the step-end
     # value, what the step iteration needs (wheelrail.host.input_derivatives): checked as such
     as_checked = replace(vmap, input_semantics=InputSemantics.STEP_END) if inputs == INTERPOLATED and \
@@ -209,7 +220,8 @@ def prepare(scenario: Scenario) -> Prepared:
         log.warning("%s: %s: explicit first-order coupling; stable only for a weak loop (check by halving `step`)",
                     path.name, fi.no_feedthrough)
     if inputs == HELD and not explicit:  # the explicit coupling is warned as first order already
-        log.warning("%s holds its rail input over each step (no canInterpolateInputs): the coupling is first order "
-                    "in `step`; estimate its error with --estimate-coupling-error (a second run at half the step)",
-                    path.name)
+        offers = "intermediate update of its rail inputs" if is_fmi3(md) else "canInterpolateInputs"
+        log.warning("%s holds its rail input over each step (no %s): the coupling is first order in `step`; "
+                    "estimate its error with --estimate-coupling-error (a second run at half the step)",
+                    path.name, offers)
     return Prepared(scenario, fi, explicit, notes, inputs)

@@ -1,9 +1,16 @@
 """The rate of a vehicle FMU's rail inputs over a step, for FMUs that can interpolate their inputs.
 
-A vehicle FMU that holds its input u_rail over each step (standard FMI 2.0 semantics) makes the
+A vehicle FMU that holds its input u_rail over each step (standard FMI semantics) makes the
 coupling first order in the step: over [t, t + h] it sees u(t), off by u'(t) (t' - t).  One that
-declares ``canInterpolateInputs="true"`` takes the input's first derivative as well
-(``fmi2SetRealInputDerivatives``, order 1) and uses u(t) + (t' - t) du/dt over the step.
+can take more (:func:`interpolates_inputs`) gets the input's rate too and sees
+u(t) + (t' - t) du/dt over the step:
+
+* FMI 2.0: it declares ``canInterpolateInputs="true"``; the rate is set before the step by
+  ``fmi2SetRealInputDerivatives`` (order 1) and the FMU evaluates the line itself;
+* FMI 3.0 (which has no input derivatives): it declares ``providesIntermediateUpdate="true"`` and
+  its rail inputs ``intermediateUpdate="true"``; inside fmi3DoStep it calls the importer's
+  fmi3IntermediateUpdateCallback and, where it requests a set at t', the master sets the line's
+  value u(t) + (t' - t) du/dt by fmi3SetFloat64 (:mod:`wheelrail.host.intermediate_update`).
 
 Where the master knows the rate, mode by mode (:mod:`wheelrail.cosim.coupling.schemes`):
 
@@ -28,7 +35,13 @@ instance; their memory is part of the vehicle's state (saved and restored with t
 from __future__ import annotations
 
 import math
-from typing import Sequence
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+from typing import Any, Sequence
+
+from .fmi_instance import is_fmi3
+from .variables import NameProblem, element
 
 #: What the run's summary says about how the vehicle FMU takes its rail input over a step.
 HELD, INTERPOLATED, STEP_END = "held", "interpolated", "step-end"
@@ -41,10 +54,43 @@ COUPLING_ORDER = {HELD: 1, INTERPOLATED: 2, STEP_END: 1}
 
 def input_treatment(can_interpolate: bool, sample: bool) -> str:
     """How the FMU takes its input over a step: :data:`HELD`, :data:`INTERPOLATED` (standard
-    semantics and canInterpolateInputs) or :data:`STEP_END` (input_semantics = "step-end")."""
+    semantics and :func:`interpolates_inputs`) or :data:`STEP_END` (input_semantics = "step-end")."""
     if not sample:
         return STEP_END
     return INTERPOLATED if can_interpolate else HELD
+
+
+def intermediate_inputs(fmu: str | Path) -> frozenset[str]:
+    """The input variables that an FMI 3.0 FMU (file or extracted folder) declares
+    ``intermediateUpdate="true"``: read from its modelDescription.xml (fmpy 0.3.32 does not keep
+    that attribute)."""
+    path = Path(fmu)
+    if path.is_dir():
+        text = (path / "modelDescription.xml").read_bytes()
+    else:
+        with zipfile.ZipFile(path) as z:
+            text = z.read("modelDescription.xml")
+    variables = ET.fromstring(text).find("ModelVariables")
+    return frozenset(v.get("name", "") for v in (variables if variables is not None else ())
+                     if v.get("causality") == "input" and v.get("intermediateUpdate") in ("true", "1"))
+
+
+def interpolates_inputs(md: Any, fmu: str | Path, input_names: Sequence[str]) -> bool:
+    """Whether the FMU (fmpy's ModelDescription ``md`` of the file or folder ``fmu``) takes its
+    inputs ``input_names`` (its names; FMI 3.0: scalars or array elements) with their rate over a
+    step: FMI 2.0 ``canInterpolateInputs``; FMI 3.0 ``providesIntermediateUpdate`` with each of
+    those inputs an intermediateUpdate variable."""
+    cs = md.coSimulation
+    if not is_fmi3(md):
+        return bool(getattr(cs, "canInterpolateInputs", False))
+    if not getattr(cs, "providesIntermediateUpdate", False):
+        return False
+    variables = {v.name: v for v in md.modelVariables}
+    try:
+        names = {element(variables, name).variable.name for name in input_names}
+    except NameProblem:
+        return False
+    return bool(names) and names <= intermediate_inputs(fmu)
 
 
 class InputRate:
