@@ -28,8 +28,7 @@ from ..errors import InterfaceError, SimulationError
 from ..model.choices import CouplingMode
 from ..model.scenario import Scenario, build
 from ..model.vehicle_fmu import IGNORED_KEYS, InputSemantics
-from .fmi_instance import FMIInstance
-from .fmi_instance import is_fmi3
+from .fmi_instance import FMIInstance, is_fmi3
 from .input_derivatives import (
     HELD,
     INTERPOLATED,
