@@ -47,12 +47,14 @@ HEIGHTS = ("wheel_height", "bogie_height", "body_height")
 class Variant:
     """What the modelDescription declares: the force unit, whether wheel_force depends directly
     on rail_height, whether the state can be saved, and whether it provides intermediate update
-    of rail_height (and the two counters of a -DINTERMEDIATE_UPDATE build): only for that build."""
+    of rail_height (and the two counters of a -DINTERMEDIATE_UPDATE build): only for that build;
+    ``scalars`` (one wheel only): the per-wheel variables declared as scalars, not arrays of one."""
 
     force_unit: str = "kN"
     feedthrough: bool = True
     state: bool = True
     intermediate_update: bool = False
+    scalars: bool = False
 
 
 def vehicle_map(n_wheels: int = 1, positions: tuple[float, ...] = (0.0, 2.5), elements: bool = False) -> dict:
@@ -88,7 +90,9 @@ def compile_wheel_chains(folder: Path, n_wheels: int = 1, intermediate_update: b
 
 def model_description(n_wheels: int, variant: Variant = Variant()) -> str:
     """The C vehicle's modelDescription.xml (FMI 3.0) for ``n_wheels`` chains and ``variant``."""
-    dim = '<Dimension valueReference="10"/>'
+    if variant.scalars and n_wheels != 1:
+        raise ValueError("scalars: one wheel only")
+    dim = "" if variant.scalars else '<Dimension valueReference="10"/>'
     rows = ['  <Float64 name="time" valueReference="0" causality="independent" variability="continuous" unit="s"/>']
     rows += [f'  <Float64 name="{n}" valueReference="{vr}" causality="parameter" variability="fixed" unit="{u}" '
              f'start="{s!r}" description="{d}"/>' for n, vr, u, s, d in _PARAMETERS]

@@ -4,6 +4,7 @@ runs the archive with the C vehicle FMU of tests/c_vehicle against Track.fmu."""
 from __future__ import annotations
 
 import json
+import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
@@ -91,3 +92,51 @@ def test_a_transformation_that_is_not_the_units_sign_flip_is_refused(c_fmu, fmu_
     with pytest.raises(ScenarioError, match=r"`F_rail` to Track.P: the transformation \(factor -1, offset 0\) is "
                                             r"not a sign flip of its unit 'kN'"):
         load_ssp(folder)
+
+
+# -- an FMI 3.0 vehicle (issue 23, "SSP") -----------------------------------------------------------
+def _fmi3_vehicle(folder: Path, scalars: bool) -> Path:
+    from fmi3_vehicle_support import Variant, compile_wheel_chains, wheel_chains_fmu
+
+    return wheel_chains_fmu(compile_wheel_chains(folder), folder / "Their3.fmu", 1, Variant(scalars=scalars))
+
+
+def _fmi3_scenario(fmu: Path, scalars: bool):
+    index = "" if scalars else "[1]"
+    vmap = {"P": {"name": f"wheel_force{index}", "sign": -1}, "u_rail": {"name": f"rail_height{index}", "sign": -1},
+            "outputs": [{"name": f"{n}_height{index}", "sign": -1} for n in ("wheel", "bogie", "body")]}
+    return builtin("paper-fig8c").replace(vehicle_fmu=str(fmu), vehicle_fmu_map=vmap, vehicle_fmu_P0=P0, tend=0.02)
+
+
+def test_an_fmi3_vehicle_with_scalar_connectors_is_exported_and_read_back(fmu_dir, tmp_path) -> None:
+    """SSP 1.0 connects scalars: an FMI 3.0 vehicle whose interface is scalar Float64 goes into the
+    archive unchanged, its connectors typed ssc:Real with the FMU's units, and comes back as the
+    same scenario, whose run it gives bit for bit."""
+    fmu = _fmi3_vehicle(tmp_path, scalars=True)
+    s = _fmi3_scenario(fmu, scalars=True)
+    path = export_ssp(s, tmp_path / "their3.ssp", fmu_dir)
+    with zipfile.ZipFile(path) as z:
+        assert z.read("resources/Vehicle.fmu") == fmu.read_bytes()
+        ssd = z.read("SystemStructure.ssd").decode()
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon"}
+    vehicle = ET.fromstring(ssd).find(".//ssd:Component[@name='Vehicle']", ns)
+    kinds = {c.get("name"): (c.get("kind"), c[0].tag.split("}")[1], c[0].get("unit"))
+             for c in vehicle.findall("ssd:Connectors/ssd:Connector", ns)}
+    assert kinds["wheel_force"] == ("output", "Real", "kN") and kinds["rail_height"] == ("input", "Real", "m")
+    assert 'startConnector="wheel_force" endElement="Track" endConnector="P"' in ssd
+    loaded = load_ssp(path)
+    assert loaded.replace(vehicle_fmu=s.vehicle.vehicle_fmu) == s
+    np.testing.assert_array_equal(run_scenario(loaded, backend="direct").result.P,
+                                  run_scenario(s, backend="direct").result.P)
+
+
+def test_an_fmi3_vehicle_with_array_connectors_is_refused_in_one_line(fmu_dir, tmp_path) -> None:
+    from wheelrail.errors import InterfaceError
+
+    s = _fmi3_scenario(_fmi3_vehicle(tmp_path, scalars=False), scalars=False)
+    with pytest.raises(InterfaceError) as err:
+        export_ssp(s, tmp_path / "their3.ssp", fmu_dir)
+    msg = str(err.value)
+    assert "\n" not in msg and "is an array" in msg and "SSP 1.0" in msg
+    assert not (tmp_path / "their3.ssp").exists()
