@@ -133,14 +133,18 @@ def test_a_bad_ring_file_is_an_error_with_a_message(damage: str, words: str, pai
     assert any(words in m and "fmi2Instantiate" in m for m in messages), messages
 
 
-def test_ring_parameters_are_fixed_bay_x0_is_not(pairs, tmp_path: Path) -> None:
-    track = pairs[EB] / "Track.fmu"
+def _initialising(track: Path, folder: Path, messages: list[str]) -> tuple[FMU2Slave, dict[str, int]]:
+    """``track`` extracted into ``folder``, instantiated and in initialisation mode; its value references."""
     md = read_model_description(str(track))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    messages: list[str] = []
-    fmu = _slave(_extract(track, tmp_path / "fmu"), md.guid, messages)
+    fmu = _slave(_extract(track, folder), md.guid, messages)
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
+    return fmu, {v.name: v.valueReference for v in md.modelVariables}
+
+
+def test_ring_parameters_are_fixed_bay_x0_is_not(pairs, tmp_path: Path) -> None:
+    messages: list[str] = []
+    fmu, vr = _initialising(pairs[EB] / "Track.fmu", tmp_path / "fmu", messages)
     fmu.setReal([vr["bay_x0"]], [0.17])  # where wheel 1 starts: the ring does not change
     _refused(lambda: fmu.setReal([vr["pad_k"]], [1.5e8]), fmi2Error)
     assert "`pad_k`" in messages[-1] and "rebuild" in messages[-1]
@@ -192,13 +196,8 @@ def test_lifecycle_under_address_and_undefined_sanitizers(model: str, pairs, tmp
 
 def test_a_resource_location_with_escapes(pairs, tmp_path: Path) -> None:
     """fmpy's file: URI of a folder named with a space and a percent sign (percent-encoded)."""
-    track = pairs[EB] / "Track.fmu"
-    md = read_model_description(str(track))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
     messages: list[str] = []
-    fmu = _slave(_extract(track, tmp_path / "a folder %41"), md.guid, messages)
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
+    fmu, vr = _initialising(pairs[EB] / "Track.fmu", tmp_path / "a folder %41", messages)
     fmu.setReal([vr["P"]], [1e5])
     fmu.exitInitializationMode()
     fmu.doStep(0.0, 2e-5)
