@@ -111,14 +111,27 @@ def test_a_killed_build_leaves_no_partial_fmu(after: float, tmp_path: Path) -> N
     assert all(_valid_fmu(f) for f in out.glob("*.fmu"))
 
 
-@pytest.mark.parametrize("delay", [0.8, 2.0, 4.0])
-def test_ctrl_c_at_any_moment_of_a_sweep_is_an_interrupt(delay: float, tmp_path: Path) -> None:
+#: When the Ctrl-C comes: (what the verbose log must have said first, then seconds more).  The
+#: log lines mark the phases whatever the machine's load (a fixed delay from the process's
+#: start can fall into the interpreter's own start on a loaded machine).
+SWEEP_MOMENTS = {
+    "cluster-starting": (b"cases, 0 already done", 0.0),  # SIGINT blocked in the workers' start
+    "cases-running": (b"local cluster:", 0.3),
+    "cases-finishing": (b"local cluster:", 2.5),
+}
+
+
+@pytest.mark.parametrize("moment", list(SWEEP_MOMENTS))
+def test_ctrl_c_at_any_moment_of_a_sweep_is_an_interrupt(moment: str, tmp_path: Path) -> None:
     """While the cluster starts (SIGINT blocked in the workers' start, held pending in the
     client), while cases run, or as they finish: always exit 130, never a lost interrupt."""
     sweep = tmp_path / "sweep.toml"
     sweep.write_text('scenario = "paper-fig8c"\nbackend = "direct"\ntend = 4.0\n'
                      '[grid]\nv = [40.0, 60.0, 80.0, 100.0]\n')
-    p = Process(["sweep", str(sweep), "--out", str(tmp_path / "o"), "--workers", "2", "--no-progress"], tmp_path)
+    p = Process(["-v", "sweep", str(sweep), "--out", str(tmp_path / "o"), "--workers", "2", "--no-progress"],
+                tmp_path)
+    marker, delay = SWEEP_MOMENTS[moment]
+    p.wait_for(marker, timeout=240)
     time.sleep(delay)
     assert p.proc.poll() is None, p.err.decode()
     p.proc.send_signal(signal.SIGINT)
