@@ -79,8 +79,12 @@ def _clamped_self(t: FETrack, L: float, a: float) -> float:
     (lengths a and L - a) as exact elements, their common node solved."""
     if a <= 1e-9 * L or a >= (1 - 1e-9) * L:
         return 0.0
-    Kab = _stiffness(t, a)[2:, 2:] + _stiffness(t, L - a)[:2, :2]
-    return float(Kab[1, 1] / (Kab[0, 0] * Kab[1, 1] - Kab[0, 1] * Kab[1, 0]))
+    ww = th = wt = 0.0  # the common node's 2x2 stiffness (w, theta): _stiffness's entries, summed
+    for length, sign in ((a, -1.0), (L - a, 1.0)):  # the part ending at the node, the one starting there
+        phi = 12.0 * t.EI * t.shear_flex / length**2
+        k = t.EI / ((1.0 + phi) * length**3)
+        ww, wt, th = ww + 12.0 * k, wt + sign * 6.0 * k * length, th + (4.0 + phi) * k * length**2
+    return th / (ww * th - wt * wt)
 
 
 def _banded(A: sp.spmatrix) -> tuple[np.ndarray, bool]:
@@ -180,9 +184,10 @@ class FEWheelTrack:
             loads = self._loads(xs + v * (k + 1) * h)
             pred = u + h * vel + 0.25 * h * h * acc
             a_free = cho_solve_banded(self.chol, -(self.C @ (vel + 0.5 * h * acc)) - self.K @ pred)
-            a_unit = np.stack([self._columns(i, idx) @ N for i, (idx, N, _) in enumerate(loads)], 1)
+            cols = [self._columns(i, idx) for i, (idx, _, _) in enumerate(loads)]  # wheel j's unit load: cols[j] @ N_j
             w0 = np.array([N @ (pred[idx] + 0.25 * h * h * a_free[idx]) for idx, N, _ in loads])
-            cw = 0.25 * h * h * np.array([N @ a_unit[idx] for idx, N, _ in loads])  # (i, j): at i, load j
+            cw = 0.25 * h * h * np.array([[Ni @ cols[j][idx] @ loads[j][1] for j in range(nw)]
+                                          for idx, Ni, _ in loads])  # (i, j): at wheel i, load at j
             cw += np.diag([g for _, _, g in loads])
             u0 = uw + h * vw + h * h / (4.0 * m) * (2.0 * F - P)
             P1 = P.copy()
@@ -190,11 +195,13 @@ class FEWheelTrack:
                 xi = u0 + cu * P1 - w0 - cw @ P1
                 res = C_H * np.maximum(xi, 0.0) ** 1.5 - P1
                 jac = 1.5 * C_H * np.sqrt(np.maximum(xi, 0.0))[:, None] * (cu * eye - cw) - eye
-                step = np.linalg.solve(jac, res)
+                step = res / jac[0, 0] if nw == 1 else np.linalg.solve(jac, res)
                 P1 -= step
                 if np.max(np.abs(step)) < 1e-9 * F:
                     break
-            acc_new = a_free + a_unit @ P1
+            acc_new = a_free
+            for j in range(nw):
+                acc_new += cols[j] @ (loads[j][1] * P1[j])
             u = pred + 0.25 * h * h * acc_new
             vel = vel + 0.5 * h * (acc + acc_new)
             acc = acc_new
