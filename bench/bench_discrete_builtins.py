@@ -78,9 +78,9 @@ def main(argv: list[str] | None = None) -> int:
         with threadpool_limits(1):
             s, model = run_builtin(name)
             t1 = time.perf_counter()
-            fe = run_fe(s, args.fe_step)
+            fe = (run_fe(s, args.fe_step), args.fe_step)
             t2 = time.perf_counter()
-            half = None if args.no_step_check else run_fe(s, 0.5 * args.fe_step)
+            half = None if args.no_step_check else (run_fe(s, 0.5 * args.fe_step), 0.5 * args.fe_step)
         print(f"{name}: model {t1 - t0:.1f} s, FE {t2 - t1:.1f} s"
               + ("" if half is None else f", FE at H/2 {time.perf_counter() - t2:.1f} s"), flush=True)
         rows += checks(s, model, fe, half)

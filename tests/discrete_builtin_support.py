@@ -75,7 +75,8 @@ def fe_track(s) -> FETrack:  # noqa: ANN001
 
 
 def run_fe(s, h_fe: float = FE_STEP) -> np.ndarray:  # noqa: ANN001
-    """The FE track's P [N] (n_wheels, n_steps) at the built-in's steps t = h..tend."""
+    """The FE track's P [N] (n_wheels, n_steps) at its steps t = h_fe..tend; h_fe must divide
+    the built-in's step (the extremes are compared at the built-in's steps)."""
     m, F, C_H = _wheels(s)
     d, v, h = s.track.sleeper_spacing, s.track.v, s.run.step
     ratio = round(h / h_fe)
@@ -86,28 +87,32 @@ def run_fe(s, h_fe: float = FE_STEP) -> np.ndarray:  # noqa: ANN001
     travel = v * s.run.tend
     front = round((FE_BAYS * d + trailing[-1] - travel) / 2.0 / d) * d + s.track.bay_x0  # the path centred
     fe = FEWheelTrack(fe_track(s), h_fe)
-    P = fe.run_wheels(front - trailing, v, m, F, C_H, n_model * ratio)
-    return P[:, ratio - 1::ratio]
+    return fe.run_wheels(front - trailing, v, m, F, C_H, n_model * ratio)
 
 
-def steady(P: np.ndarray, v: float, d: float, h: float) -> dict[str, float]:
-    """Over the last STEADY_BAYS bays of one wheel's P [N]: mean, max, min, peak-to-peak, and the
-    amplitudes of the harmonics at n v/d, n = 1..3 [N]."""
+def steady(P: np.ndarray, v: float, d: float, h: float, every: int = 1) -> dict[str, float]:
+    """Over the last STEADY_BAYS bays of one wheel's P [N] at t = h, 2h, ..: mean and the
+    amplitudes of the harmonics at n v/d, n = 1..3 [N] from every sample (sub-sampling would
+    alias P's element-passing harmonics at k v/(d/n_el) onto them: 0.8 N on the mean from 5e-6 s
+    to 2e-5 s), max, min and peak-to-peak at every `every`-th step (the built-in's steps)."""
     per = d / (v * h)
     if abs(per - round(per)) > 1e-9:
         raise ValueError(f"`h` must divide a bay's passing time {d / v} s, got {h}")
     last = P[-STEADY_BAYS * round(per):]
     spectrum = np.abs(np.fft.rfft(last)) * 2.0 / last.size
-    out = {"mean": float(last.mean()), "max": float(last.max()), "min": float(last.min()), "p2p": float(np.ptp(last))}
+    grid = last[every - 1::every]  # the window ends at tend, a step of the built-in's
+    out = {"mean": float(last.mean()), "max": float(grid.max()), "min": float(grid.min()), "p2p": float(np.ptp(grid))}
     out.update({f"harmonic {n}": float(spectrum[STEADY_BAYS * n]) for n in (1, 2, 3)})
     return out
 
 
-def transient(P: np.ndarray, h: float) -> dict[str, float]:
-    """P's extremes [N] over the first T_TRANSIENT and their times [s] (P at t = h, 2h, ...)."""
-    first = P[:round(T_TRANSIENT / h)]
+def transient(P: np.ndarray, h: float, every: int = 1) -> dict[str, float]:
+    """P's extremes [N] over the first T_TRANSIENT and their times [s], at every `every`-th
+    sample of P at t = h, 2h, ..."""
+    first = P[every - 1:round(T_TRANSIENT / h):every]
     i, j = int(np.argmax(first)), int(np.argmin(first))
-    return {"max": float(first[i]), "t_max": (i + 1) * h, "min": float(first[j]), "t_min": (j + 1) * h}
+    return {"max": float(first[i]), "t_max": (i + 1) * every * h, "min": float(first[j]),
+            "t_min": (j + 1) * every * h}
 
 
 @dataclass(frozen=True)
@@ -147,18 +152,24 @@ def _measures(s, wheel: int, a: dict, b: dict, kind: str) -> list[tuple[str, flo
     return rows
 
 
-def checks(s, model: np.ndarray, fe: np.ndarray, fe_other: np.ndarray | None = None) -> list[Check]:  # noqa: ANN001
-    """Every target of the built-in s for each wheel: model and FE P (n_wheels, n_steps) at its
-    steps; fe_other, the FE at another step, gives each measure's FE-step column (fe_other
-    measured against fe as the model is)."""
+def checks(s, model: np.ndarray, fe: tuple[np.ndarray, float],  # noqa: ANN001
+           fe_other: tuple[np.ndarray, float] | None = None) -> list[Check]:
+    """Every target of the built-in s for each wheel: the model's P (n_wheels, n_steps) at its
+    steps, the FE's (P, its step); fe_other, the FE at another step, gives each measure's FE-step
+    column (fe_other measured against fe as the model is)."""
     v, d, h = s.track.v, s.track.sleeper_spacing, s.run.step
     kinds = ["steady"] + (["transient"] if s.name in TRANSIENT_NAMES else [])
+
+    def pick(kind: str, P: np.ndarray, h_run: float) -> dict[str, float]:
+        every = round(h / h_run)
+        return steady(P, v, d, h_run, every) if kind == "steady" else transient(P, h_run, every)
+
     out = []
     for wheel in range(model.shape[0]):
         for kind in kinds:
-            pick = (lambda P: steady(P, v, d, h)) if kind == "steady" else (lambda P: transient(P, h))
-            a, b = pick(model[wheel]), pick(fe[wheel])
-            other = None if fe_other is None else _measures(s, wheel, pick(fe_other[wheel]), b, kind)
+            a, b = pick(kind, model[wheel], h), pick(kind, fe[0][wheel], fe[1])
+            other = None if fe_other is None else _measures(s, wheel, pick(kind, fe_other[0][wheel], fe_other[1]),
+                                                            b, kind)
             for k, (q, va, vb, meas, target, unit) in enumerate(_measures(s, wheel, a, b, kind)):
                 # the other FE run measured against the FE (the mean: against each other, not 100 kN)
                 step = None if other is None else other[k][3] if k else (other[k][1] - vb) / s.P0
