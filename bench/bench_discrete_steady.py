@@ -13,14 +13,17 @@ from __future__ import annotations
 
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from tests.reference.discrete_fe_newmark import FETrack, FEWheelTrack
-from tests.test_discrete_moving import C_H, M_WHEEL, P0, _wheel_run
-from track_model.discrete.modal import ring_modes
-from track_model.discrete.moving import DiscreteMovingResponse
-from track_model.discrete.params import DiscreteTrackParams
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the repository: tests.reference
+
+from tests.reference.discrete_fe_newmark import FETrack, FEWheelTrack  # noqa: E402
+from tests.test_discrete_moving import C_H, M_WHEEL, P0, _wheel_run  # noqa: E402
+from track_model.discrete.modal import ring_modes  # noqa: E402
+from track_model.discrete.moving import DiscreteMovingResponse  # noqa: E402
+from track_model.discrete.params import DiscreteTrackParams  # noqa: E402
 
 H, H_REF, T, BAYS, T_TRANSIENT = 2e-5, 1e-5, 0.2, 6, 0.06
 
