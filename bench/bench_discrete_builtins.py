@@ -28,7 +28,8 @@ from pathlib import Path
 
 from threadpoolctl import threadpool_limits
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+ROOT = Path(__file__).resolve().parent.parent
+sys.path[:0] = [str(ROOT), str(ROOT / "tests")]  # this checkout's packages (not an installed copy), the helpers
 
 from discrete_builtin_support import FE_STEP, NAMES, Check, checks, run_builtin, run_fe  # noqa: E402
 
