@@ -1,5 +1,5 @@
 """The discrete track behind the scenario: its keys, the track file, the direct backend
-(one and several wheels, every vehicle kind, contact law and irregularity), the bay columns
+(one and several wheels, every vehicle kind (another tool's FMU too), contact law and irregularity), the bay columns
 and the gauges (issue 22, integration)."""
 from __future__ import annotations
 
@@ -142,3 +142,50 @@ def test_the_batch_backend_refuses_the_discrete_track():
     with pytest.raises(ScenarioError, match=r"^scenario key `track_model`: the batch backend") as err:
         run_scenario(build({**WHEEL, "tend": 0.001}), backend="batch")
     assert err.value.key == "track_model"
+
+
+def test_another_tools_vehicle_fmu_on_the_discrete_track_converges_to_wheelrails_chain(tmp_path):
+    """The C vehicle FMU of tests/c_vehicle (the paper's chain, its own first-order held-input
+    scheme, kN and up-positive heights) on the discrete track, against wheelrail's own chain
+    (second order) on the same track: the difference halves with the step (first order, the
+    FMU's), so the FMU is coupled to the ring as the chain is."""
+    from vehicle_fmu_support import C_VEHICLE_MAP, chain_vehicle_fmu, compile_chain_vehicle
+    from wheelrail.run.scenario import run_scenario
+
+    fmu = chain_vehicle_fmu(compile_chain_vehicle(tmp_path), tmp_path / "Their.fmu")
+    from wheelrail.model.scenario_files import builtin
+
+    chain = builtin("paper-fig8c").replace(**EB, v=50.0, tend=0.02, x_obs=[], backend="direct")
+    differences = []
+    for h in (4e-5, 2e-5, 1e-5):
+        ours = run_scenario(chain.replace(step=h)).result
+        s = chain.replace(step=h, vehicle_fmu=str(fmu), vehicle_fmu_map=C_VEHICLE_MAP, vehicle_fmu_P0=98100.0)
+        theirs = run_scenario(s).result
+        assert theirs.t.size == ours.t.size and np.all(theirs.P[0, 1:] > 0)
+        differences.append(float(np.max(np.abs(theirs.P - ours.P))) / 98100.0)
+    orders = [math.log2(a / b) for a, b in zip(differences, differences[1:])]
+    print(f"\nC vehicle FMU vs wheelrail's chain on the discrete EB track, max |dP|/P0 at 40, 20, 10 us: "
+          f"{differences}, orders {orders}")
+    assert all(0.8 < p < 1.25 for p in orders), (differences, orders)  # first order: ratio 2 +- 20 %
+
+
+def test_a_measured_profile_on_the_discrete_track_gives_the_corrugations_run(tmp_path):
+    """A profile CSV sampled every mm from Eq. 18's corrugation (written here from the formula)
+    gives the corrugation's run on the discrete track: their z differ by the linear
+    interpolation's (dx^2/8) z'' <= 1e-9 m, which a Hertz contact of ~1.5e9 N/m turns into ~1 N;
+    bound 1e-4 P0."""
+    from wheelrail.run.scenario import run_scenario
+
+    e, wavelength, x_end = 1e-4, 0.5, 1.0
+    x = np.linspace(0.0, x_end, 1001)
+    z = -0.5 * e * (1.0 - np.cos(2.0 * np.pi * x / wavelength))
+    profile = tmp_path / "corrugation.csv"
+    profile.write_text("x, z\n" + "\n".join(f"{float(a)!r}, {float(b)!r}" for a, b in zip(x, z)))
+    base = build({**WHEEL, "tend": 0.02})
+    corrugated = run_scenario(base.replace(irregularity="corrugation", e=e, x_z1=0.0, x_z2=x_end,
+                                           wavelength=wavelength)).result
+    profiled = run_scenario(base.replace(irregularity="profile", profile_file=str(profile))).result
+    smooth = run_scenario(base).result
+    felt, apart = (float(np.max(np.abs(a.P - b.P))) / P0 for a, b in ((corrugated, smooth), (profiled, corrugated)))
+    print(f"\ncorrugation vs smooth {felt:.3e} P0, profile vs corrugation {apart:.3e} P0")
+    assert felt > 1e-2 and apart < 1e-4
