@@ -76,3 +76,15 @@ def test_second_order_in_the_step():
     errors = [np.max(np.abs(at_marks(h) - ref)) for h in (8e-5, 4e-5, 2e-5)]
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all(orders > 1.8), (errors, orders)
+
+
+def test_the_flat_loses_contact_and_hits_back():
+    """sleepers-wheel-flat (the EB rail: its ring sets up in ~1 s) over the flat's first pass
+    (it meets the rail at x = 3 m, t = 0.06 s): the Hertz contact opens (P = 0 exactly, the
+    unilateral law) and the wheel lands with an impact of more than twice its load."""
+    s = builtin("sleepers-wheel-flat").replace(tend=0.07, backend="direct", rail_beam="euler-bernoulli")
+    P = run_scenario(s).result.P[0]
+    lost = P == 0.0
+    assert lost.any() and not lost[: int(0.055 / s.run.step)].any()  # only once the flat arrives
+    assert P.max() > 2.0 * P_APPLIED
+    assert P[-1] > 0.0  # back on the rail
