@@ -256,3 +256,28 @@ def test_fmi3_track_without_its_ring_is_refused_with_the_message(pairs3, tmp_pat
     with pytest.raises(FMUError, match="cannot open") as err:
         run_scenario(s, backend="fmu", fmu_dir=folder)
     assert "fmi3InstantiateCoSimulation" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_fmi3_track_lifecycle_under_address_and_undefined_sanitizers(pairs3, tmp_path: Path) -> None:
+    """tests/c_host/host3.c's life cycle with the FMU-state functions (HOST_STATES) on a
+    sanitized build of the FMI 3.0 Track.fmu of two wheels on the Euler-Bernoulli ring, its
+    ring read from the resourcePath the host passes: zero reports, no leak."""
+    from test_standalone_fmi3_host import SANITIZE, _host, run_host
+
+    exe = _host(tmp_path, SANITIZE)
+    track = pairs3[TWO] / "Track.fmu"
+    folder = _extract(track, tmp_path / "fmu")
+    binary = folder / "binaries" / "x86_64-linux" / "Track.so"
+    binary.unlink()
+    compile_sources(folder / "sources", binary, SANITIZE)
+    env = _no_python_env() | {"HOST_RESOURCES": str(folder / "resources") + "/",
+                              "ASAN_OPTIONS": "detect_leaks=1:halt_on_error=1", "UBSAN_OPTIONS": "print_stacktrace=1"}
+    proc, rows = run_host(exe, track, folder, "Track", 2, env)
+    if "LeakSanitizer does not work under ptrace" in proc.stderr:
+        env["ASAN_OPTIONS"] = "detect_leaks=0:halt_on_error=1"
+        proc, rows = run_host(exe, track, folder, "Track", 2, env)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    for word in ("ERROR: AddressSanitizer", "runtime error", "LeakSanitizer"):
+        assert word not in proc.stderr
+    assert "freed failures=0" in proc.stdout
+    assert rows is not None and np.all(np.isfinite(rows)) and np.all(rows[1:, 2:] > 0.0)

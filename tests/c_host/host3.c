@@ -18,6 +18,8 @@
  * again (bit for bit), the same from fmi3DeserializeFMUState; a freed state given to
  * fmi3SetFMUState (fmi3Error, not read: the sanitizer test); fmi3Reset and the first steps again
  * (bit for bit); n_contacts (VR 1) set to another value in configuration mode (fmi3Error).
+ * HOST_RESOURCES, if set, is the resourcePath given to fmi3InstantiateCoSimulation (the FMU's
+ * extracted resources/ folder, with its trailing separator; "" otherwise).
  * Exit code 0 when every call returned what it should ("freed failures=0" on stdout).
  * The FMI 3.0 types are declared here, so that the host needs no header from elsewhere.
  */
@@ -190,7 +192,9 @@ static void exercise_states(Plan *p, fmi3Instance c, fmi3FMUState state, int hal
 }
 
 static int lifecycle(Plan *p) {
-    fmi3Instance c = p->api.instantiate("c_host3", p->token, "", false, true, false, false, NULL, 0, NULL, logger, NULL);
+    const char *resources = getenv("HOST_RESOURCES");
+    fmi3Instance c = p->api.instantiate("c_host3", p->token, resources ? resources : "", false, true, false, false,
+                                        NULL, 0, NULL, logger, NULL);
     if (!c) {
         fprintf(stderr, "host3: fmi3InstantiateCoSimulation returned NULL\n");
         return -1;
