@@ -165,9 +165,10 @@ def c_points(fmus: dict[str, Path], folder: Path, h: float, calls: int) -> dict[
         ins, n_in, outs, n_out = _refs(md)
         lib = str(unzipped / "binaries" / platform / f"{ident}.so")
         if v == "2":
-            args += [lib, md.guid, (unzipped / "resources").as_uri(), ins, outs]
+            args += ["2", lib, md.guid, (unzipped / "resources").as_uri(), ins, outs, "-"]
         else:
-            args += [lib, md.instantiationToken, str(unzipped / "resources") + "/", ins, str(n_in), outs, str(n_out)]
+            args += ["3", lib, md.instantiationToken, str(unzipped / "resources") + "/", ins, str(n_in), outs,
+                     str(n_out)]
     two, three = subprocess.run(args, check=True, capture_output=True, text=True).stdout.split()
     return {"2": float(two), "3": float(three)}
 

@@ -9,6 +9,9 @@ cache, the standalone pair into a temporary folder; building is not timed), then
   the time of one communication point as a master makes it -- fmi2SetReal of the input(s),
   fmi2DoStep, fmi2GetReal of the Real outputs -- over ``--calls`` points, best of 3, in
   microseconds; the pair's cost is the sum of its two FMUs';
+* the same points timed in C (bench/c/fmi_point_cost.c, compiled here with ``cc``: no Python
+  host, no ctypes; the Python FMU runs its embedded interpreter), both kinds alternating, the
+  row "C": what the FMUs themselves cost per point;
 * **the run**: the scenario through wheelrail's master with each pair (and the direct backend),
   the stepping's wall time (``wall_s``), best of ``--repeat``.
 
@@ -92,6 +95,48 @@ def call_us(path: Path, folder: Path, params: dict, u: float, h: float, calls: i
     return out[0], out[1]
 
 
+C_TOOL = Path(__file__).parent / "c" / "fmi_point_cost.c"
+_CODES = {"Real": "r", "Integer": "i", "Boolean": "b", "String": "s"}
+
+
+def _spec(path: Path, folder: Path, params: dict) -> list[str]:
+    """fmi_point_cost's FMI 2.0 SPEC of the FMU ``path`` (extracted into ``folder``) with ``params``."""
+    from fmpy import read_model_description
+
+    with zipfile.ZipFile(path) as z:
+        z.extractall(folder)
+    md = read_model_description(str(path))
+    by_name = {v.name: v for v in md.modelVariables}
+    ins = [v.valueReference for v in md.modelVariables if v.causality == "input"]
+    outs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+    values = []
+    for name, value in params.items():
+        var = by_name[name]
+        text = str(int(value)) if var.type in ("Integer", "Boolean") else repr(float(value)) if var.type == "Real" \
+            else str(value)
+        values.append(f"{_CODES[var.type]}:{var.valueReference}={text}")
+    ident = md.coSimulation.modelIdentifier
+    return ["2", str(folder / "binaries" / "linux64" / f"{ident}.so"), md.guid, (folder / "resources").as_uri(),
+            ",".join(map(str, ins)), ",".join(map(str, outs)), ";".join(values) or "-"]
+
+
+def c_point_us(paths: dict[str, Path], folder: Path, params: dict, h: float, calls: int) -> dict[str, float]:
+    """{kind: us} of one communication point of each kind's FMU timed in C, side by side
+    (bench/c/fmi_point_cost.c, compiled here: no Python host, no ctypes; the Python FMU runs its
+    embedded interpreter)."""
+    import subprocess
+
+    folder.mkdir(parents=True, exist_ok=True)
+    tool = folder / "fmi_point_cost"
+    subprocess.run(["cc", "-std=c99", "-O2", "-o", str(tool), str(C_TOOL), "-ldl"], check=True)
+    kinds = list(paths)
+    args = [str(tool), str(10 * calls), repr(h)]
+    for kind in kinds:
+        args += _spec(paths[kind], folder / kind, params)
+    first, second = subprocess.run(args, check=True, capture_output=True, text=True).stdout.split()
+    return {kinds[0]: float(first), kinds[1]: float(second)}
+
+
 def main(argv: list[str] | None = None) -> int:
     from fmu_src.standalone_build import build_standalone_fmus
     from wheelrail import run_scenario
@@ -121,7 +166,12 @@ def main(argv: list[str] | None = None) -> int:
                 else:
                     costs.setdefault(kind, {})[name] = list(call_us(pair[i], Path(tmp, kind, name), params[name],
                                                                     inputs[name], s.run.step, args.calls))
-            for j, calls in enumerate(("fmpy", "ctypes")):
+            if name != "pair":
+                c_cost = c_point_us({k: p[i] for k, p in pairs.items()}, Path(tmp, "c", name), params[name],
+                                    s.run.step, args.calls)
+                for kind in pairs:
+                    costs[kind][name].append(c_cost[kind])
+            for j, calls in enumerate(("fmpy", "ctypes", "C")):
                 py, sa = costs["python"][name][j], costs["standalone"][name][j]
                 print(f"{name:8} {calls:6} {py:8.2f} {sa:11.2f} {py / sa:6.1f}", flush=True)
         walls: dict[str, float] = {}

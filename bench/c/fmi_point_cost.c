@@ -1,14 +1,20 @@
 /*
- * The FMI cost of one communication point of a standalone Track.fmu or Vehicle.fmu, FMI 2.0
- * against FMI 3.0, in C (no Python, no ctypes): set the inputs, doStep, get the outputs, timed
- * over many points, the two versions alternating.  Built and run by bench/bench_fmi3.py:
+ * The FMI cost of one communication point of two FMUs, side by side in C (no Python host, no
+ * ctypes): set the inputs, doStep, get the outputs, timed over many points, the two FMUs
+ * alternating round by round.  Built and run by bench/bench_fmi3.py (a standalone FMU in FMI 2.0
+ * against the same in FMI 3.0) and bench/bench_standalone.py (a Python FMU against a standalone
+ * one):
  *
- *   fmi_point_cost POINTS H  LIB2 GUID2 RES2 IN2 OUT2  LIB3 TOKEN3 RES3 IN3 NIN3 OUT3 NOUT3
+ *   fmi_point_cost POINTS H SPEC SPEC
+ *   SPEC (FMI 2.0):  2 LIB GUID RESOURCES IN OUT PARAMETERS
+ *   SPEC (FMI 3.0):  3 LIB TOKEN RESOURCES IN NIN OUT NOUT
  *
- * IN / OUT: comma-separated value references (FMI 2.0: one per contact; FMI 3.0: one per array,
- * NIN3 / NOUT3 values in all).  Prints "fmi2_us fmi3_us" (best of three rounds).
+ * IN / OUT: comma-separated value references of the Real / Float64 inputs and outputs (FMI 2.0:
+ * one per contact; FMI 3.0: one per array, NIN / NOUT values in all).  PARAMETERS: "-", or
+ * semicolon-separated r:VR=VALUE (Real), i:VR=VALUE (Integer), b:VR=0|1 (Boolean) and s:VR=TEXT
+ * (String) start values set in initialisation mode.  Prints "us_first us_second" (best of three rounds).
  */
-#define _POSIX_C_SOURCE 199309L
+#define _POSIX_C_SOURCE 200809L
 #include <dlfcn.h>
 #include <stdbool.h>
 #include <stddef.h>
@@ -100,39 +106,98 @@ static double run3(Fmu3 *f, long points, double h, long *k) {
     return (now() - start) / (double)points;
 }
 
+/* The start values of PARAMETERS (see the top) on an FMI 2.0 instance in initialisation mode. */
+static int parameters2(void *lib, void *c, const char *text) {
+    int (*set_real)(void *, const unsigned *, size_t, const double *) = need(lib, "fmi2SetReal");
+    int (*set_string)(void *, const unsigned *, size_t, const char *const *) = need(lib, "fmi2SetString");
+    int (*set_int)(void *, const unsigned *, size_t, const int *) = need(lib, "fmi2SetInteger");
+    int (*set_bool)(void *, const unsigned *, size_t, const int *) = need(lib, "fmi2SetBoolean");
+    char *copy = strdup(text), *save = NULL;
+    int failed = 0;
+    for (char *item = strtok_r(copy, ";", &save); item && strcmp(item, "-") != 0; item = strtok_r(NULL, ";", &save)) {
+        char *eq = strchr(item, '=');
+        if (!eq || item[1] != ':') {
+            fprintf(stderr, "fmi_point_cost: bad parameter %s\n", item);
+            failed = 1;
+            break;
+        }
+        unsigned vr = (unsigned)strtoul(item + 2, NULL, 10);
+        const char *value = eq + 1;
+        double x = atof(value);
+        int i = atoi(value);
+        failed = item[0] == 'r' ? set_real(c, &vr, 1, &x) : item[0] == 'i' ? set_int(c, &vr, 1, &i)
+                 : item[0] == 'b' ? set_bool(c, &vr, 1, &i) : set_string(c, &vr, 1, &value);
+        if (failed) break;
+    }
+    free(copy);
+    return failed;
+}
+
+typedef struct {
+    int version;
+    Fmu2 f2;
+    Fmu3 f3;
+    long k;
+    double best;
+} Timed;
+
+/* One FMU from argv[0..] (its SPEC), instantiated and initialised; the number of arguments it took. */
+static int open_spec(char **argv, Timed *t) {
+    static Callbacks2 callbacks = {logger2, calloc, free, NULL, NULL};
+    void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+    t->version = atoi(argv[0]), t->k = 0, t->best = 1e9;
+    if (t->version == 2) {
+        Fmu2 f = {need(lib, "fmi2SetReal"), need(lib, "fmi2GetReal"), need(lib, "fmi2DoStep"), NULL, {0}, {0}, 0, 0};
+        void *(*inst)(const char *, int, const char *, const char *, const Callbacks2 *, int, int) =
+            need(lib, "fmi2Instantiate");
+        int (*setup)(void *, int, double, double, int, double) = need(lib, "fmi2SetupExperiment");
+        int (*enter)(void *) = need(lib, "fmi2EnterInitializationMode"), (*leave)(void *) = need(lib, "fmi2ExitInitializationMode");
+        f.c = inst("cost2", 1, argv[2], argv[3], &callbacks, 0, 0);
+        if (!f.c || setup(f.c, 0, 0.0, 0.0, 0, 0.0) || enter(f.c) || parameters2(lib, f.c, argv[6]) || leave(f.c)) exit(3);
+        f.n_in = refs(argv[4], f.in), f.n_out = refs(argv[5], f.out);
+        t->f2 = f;
+        return 7;
+    }
+    Fmu3 f = {need(lib, "fmi3SetFloat64"), need(lib, "fmi3GetFloat64"), need(lib, "fmi3DoStep"), NULL, {0}, {0}, 0, 0, 0, 0};
+    void *(*inst)(const char *, const char *, const char *, bool, bool, bool, bool, const unsigned *, size_t, void *,
+                  void (*)(void *, int, const char *, const char *), void *) = need(lib, "fmi3InstantiateCoSimulation");
+    int (*enter)(void *, bool, double, double, bool, double) = need(lib, "fmi3EnterInitializationMode");
+    int (*leave)(void *) = need(lib, "fmi3ExitInitializationMode");
+    f.c = inst("cost3", argv[2], argv[3], false, false, false, false, NULL, 0, NULL, logger3, NULL);
+    if (!f.c || enter(f.c, false, 0.0, 0.0, false, 0.0) || leave(f.c)) exit(3);
+    f.n_in = refs(argv[4], f.in), f.values_in = (size_t)atol(argv[5]);
+    f.n_out = refs(argv[6], f.out), f.values_out = (size_t)atol(argv[7]);
+    t->f3 = f;
+    return 8;
+}
+
+static double run(Timed *t, long points, double h) {
+    return t->version == 2 ? run2(&t->f2, points, h, &t->k) : run3(&t->f3, points, h, &t->k);
+}
+
 int main(int argc, char **argv) {
-    if (argc != 15) {
+    Timed fmus[2];
+    int at = 3;
+    if (argc < 4) {
         fprintf(stderr, "usage: see the comment at the top of fmi_point_cost.c\n");
         return 2;
     }
-    long points = atol(argv[1]), k2 = 0, k3 = 0;
-    double h = atof(argv[2]), best2 = 1e9, best3 = 1e9;
-    static Callbacks2 callbacks = {logger2, calloc, free, NULL, NULL};
-    void *lib2 = dlopen(argv[3], RTLD_NOW | RTLD_LOCAL), *lib3 = dlopen(argv[8], RTLD_NOW | RTLD_LOCAL);
-    Fmu2 f2 = {need(lib2, "fmi2SetReal"), need(lib2, "fmi2GetReal"), need(lib2, "fmi2DoStep"), NULL, {0}, {0}, 0, 0};
-    Fmu3 f3 = {need(lib3, "fmi3SetFloat64"), need(lib3, "fmi3GetFloat64"), need(lib3, "fmi3DoStep"), NULL,
-               {0}, {0}, 0, 0, 0, 0};
-    void *(*inst2)(const char *, int, const char *, const char *, const Callbacks2 *, int, int) =
-        need(lib2, "fmi2Instantiate");
-    int (*setup2)(void *, int, double, double, int, double) = need(lib2, "fmi2SetupExperiment");
-    int (*enter2)(void *) = need(lib2, "fmi2EnterInitializationMode"), (*exit2)(void *) = need(lib2, "fmi2ExitInitializationMode");
-    void *(*inst3)(const char *, const char *, const char *, bool, bool, bool, bool, const unsigned *, size_t, void *,
-                   void (*)(void *, int, const char *, const char *), void *) = need(lib3, "fmi3InstantiateCoSimulation");
-    int (*enter3)(void *, bool, double, double, bool, double) = need(lib3, "fmi3EnterInitializationMode");
-    int (*exit3)(void *) = need(lib3, "fmi3ExitInitializationMode");
-    f2.c = inst2("cost2", 1, argv[4], argv[5], &callbacks, 0, 0);
-    f3.c = inst3("cost3", argv[9], argv[10], false, false, false, false, NULL, 0, NULL, logger3, NULL);
-    if (!f2.c || !f3.c || setup2(f2.c, 0, 0.0, 0.0, 0, 0.0) || enter2(f2.c) || exit2(f2.c) ||
-        enter3(f3.c, false, 0.0, 0.0, false, 0.0) || exit3(f3.c))
-        return 3;
-    f2.n_in = refs(argv[6], f2.in), f2.n_out = refs(argv[7], f2.out);
-    f3.n_in = refs(argv[11], f3.in), f3.values_in = (size_t)atol(argv[12]);
-    f3.n_out = refs(argv[13], f3.out), f3.values_out = (size_t)atol(argv[14]);
-    run2(&f2, points / 10, h, &k2), run3(&f3, points / 10, h, &k3); /* warm-up */
-    for (int round = 0; round < 3; round++) {
-        double t2 = run2(&f2, points, h, &k2), t3 = run3(&f3, points, h, &k3);
-        best2 = t2 < best2 ? t2 : best2, best3 = t3 < best3 ? t3 : best3;
+    long points = atol(argv[1]);
+    double h = atof(argv[2]);
+    for (int i = 0; i < 2; i++) {
+        if (at >= argc || (strcmp(argv[at], "2") != 0 && strcmp(argv[at], "3") != 0) ||
+            at + (argv[at][0] == '2' ? 7 : 8) > argc) {
+            fprintf(stderr, "usage: see the comment at the top of fmi_point_cost.c\n");
+            return 2;
+        }
+        at += open_spec(argv + at, &fmus[i]);
     }
-    printf("%.4f %.4f\n", 1e6 * best2, 1e6 * best3);
+    for (int i = 0; i < 2; i++) run(&fmus[i], points / 10, h); /* warm-up */
+    for (int round = 0; round < 3; round++)
+        for (int i = 0; i < 2; i++) {
+            double t = run(&fmus[i], points, h);
+            fmus[i].best = t < fmus[i].best ? t : fmus[i].best;
+        }
+    printf("%.4f %.4f\n", 1e6 * fmus[0].best, 1e6 * fmus[1].best);
     return 0;
 }
