@@ -59,7 +59,8 @@ def is_fmi3(md: Any) -> bool:
 class FMIInstance:
     """One FMU instance's shared part: owns the extracted copy and the FMU's messages.
 
-    A subclass sets ``self.fmu`` (fmpy's slave) and ``self._instantiated`` in ``_open`` and
+    Here: ``name``, ``path``, ``input_names`` and ``_vars`` (the variables by name); a subclass
+    sets ``self.fmu`` (fmpy's slave) and ``self._instantiated`` in ``_open`` and
     implements the Subsystem calls."""
 
     PREFIX = "fmi"  # the FMI functions' prefix in messages: fmi2 | fmi3
@@ -78,6 +79,9 @@ class FMIInstance:
         self._instantiated = False
         self._messages: list[str] = []
         self.name = instance_name or self._files.md.coSimulation.modelIdentifier
+        self.path = self._files.path
+        self.input_names = tuple(input_names)
+        self._vars = {v.name: v for v in self._files.md.modelVariables}
         try:
             self._open(parameters, input_names, instance_name, stop_time)
         except BaseException:

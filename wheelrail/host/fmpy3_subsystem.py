@@ -75,9 +75,6 @@ class FMU3Subsystem(FMIInstance):
     def _open(self, parameters: Mapping[str, Any], input_names: Sequence[str], instance_name: str | None,
               stop_time: float | None) -> None:
         md = self._files.md
-        self.path = self._files.path
-        self.input_names = tuple(input_names)
-        self._vars = {v.name: v for v in md.modelVariables}
         self.fmu = FMU3Slave(
             guid=md.guid,  # the instantiation token
             unzipDirectory=str(self._files.folder),

@@ -43,9 +43,6 @@ class FMUSubsystem(FMIInstance):
     def _open(self, parameters: Mapping[str, Any], input_names: Sequence[str], instance_name: str | None,
               stop_time: float | None) -> None:
         md = self._files.md
-        self.path = self._files.path
-        self.input_names = tuple(input_names)
-        self._vars = {v.name: v for v in md.modelVariables}
         self._callbacks = self._make_callbacks()
         self.fmu = FMU2Slave(
             guid=md.guid,
