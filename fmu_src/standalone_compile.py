@@ -1,4 +1,7 @@
-"""Compiling a standalone FMU's C sources: ``cc`` per translation unit, objects kept by content.
+"""Compiling C sources: ``cc`` per translation unit, objects kept by content.
+
+The standalone FMUs' sources (:func:`compile_sources`), and the package's own compiled kernels
+(:func:`cached_library`: the rail gauges' recurrence, wheelrail.io.ring_recurrence).
 
 A standalone FMU's sources are the same C files for every scenario but one, ``wr_data.c`` (the
 build's generated data).  Each .c is compiled on its own (as a one-shot ``cc *.c`` compiles each
@@ -66,3 +69,23 @@ def compile_sources(source_dir: str | Path, output: str | Path, extra_flags: Seq
     if proc.returncode != 0:
         raise RuntimeError(f"linking {source_dir} failed:\n{proc.stderr}")
     return Path(output)
+
+
+#: Where :func:`cached_library` keeps the libraries, below the cache root.
+LIBRARIES = "libraries"
+
+
+def cached_library(source_dir: str | Path, name: str, extra_flags: Sequence[str] = ()) -> Path:
+    """The shared library of every .c of ``source_dir`` compiled as :func:`compile_sources` does:
+    ``<cache root>/libraries/<name>-<key>.so``, the key the SHA-256 of the compiler, the flags
+    and the sources (so an edited source is a new library), compiled and published atomically
+    when missing.  Raises NativeUnavailable without a compiler, RuntimeError if it fails."""
+    cc, source_dir = tuple(compiler_command()), Path(source_dir)
+    files = sorted([*source_dir.glob("*.c"), *source_dir.glob("*.h")])
+    key = hashlib.sha256(b"\0".join([_identity(cc), "\0".join((*CFLAGS, *extra_flags)).encode(),
+                                     *(p.name.encode() + b"\0" + p.read_bytes() for p in files)])).hexdigest()
+    target = cache_root() / LIBRARIES / f"{name}-{key[:20]}.so"
+    if not target.is_file():
+        with atomic_path(target) as tmp:
+            compile_sources(source_dir, tmp, extra_flags)
+    return target

@@ -102,9 +102,15 @@ def _static_kernel(params: TrackParams):
     return kernel
 
 
+#: How the modes are stepped through a history: ``(ring, t, P, s0, progress)`` -> the dynamic
+#: remainder's outputs (n_t, 2 n_obs) (:meth:`ModalRing.outputs`).
+Recurrence = Callable[["ModalRing", np.ndarray, np.ndarray, np.ndarray, "Callable[[int], None] | None"], np.ndarray]
+
+
 def observe(
     params: TrackParams, v: float, trailing, t, P, x_obs, *, preload: bool = True,
     grid: RingGrid = RingGrid(), progress: Callable[[int], None] | None = None,
+    recurrence: Recurrence | None = None,
 ) -> ObservationResult:
     """w(x_obs, t_n) [m] and M(x_obs, t_n) [N.m] from contact forces P[n, j] [N] at times t[n]
     [s], contacts at x_j(t) = v t - a_j (``trailing`` = a_j [m]), forces linear between samples.
@@ -113,7 +119,9 @@ def observe(
     False from a rail at rest with P[0] applied suddenly at t[0].  Cost per step O(N (n_c +
     n_obs)), N = k_max L/2pi modes (~5000 by default); ``progress(n)`` is called after every
     block of n steps.  Raises ``ValueError`` if a contact comes farther than L/4 from an
-    observation point (its ring image would be closer than 3L/4).
+    observation point (its ring image would be closer than 3L/4).  ``recurrence`` steps the
+    modes (:data:`Recurrence`); the default is :meth:`ModalRing.outputs`, numpy's loop, and
+    wheelrail.io.ring_recurrence has the same loop compiled.
 
     The modes are stepped in the convected variable u = e^{i k v t} y, whose step has no
     phase (u(t+h) = e^{(mu + i k v) h} u(t) + h [(phi1 - phi2)(z) C(P(t)) + phi2(z) C(P(t+h))],
@@ -129,7 +137,8 @@ def observe(
     if span > L / 4:
         raise ValueError(f"`length` of the ring grid must be >= 4 x {span:.4g} m (the farthest "
                          f"contact-observation distance), got {L!r} m")
-    out = _ModalRing(params, v, a, x, grid).outputs(t, P, preload, progress)
+    ring = ModalRing(params, v, a, x, grid)
+    out = (recurrence or ModalRing.outputs)(ring, t, P, ring.initial(P[0], preload), progress)
     n_obs = x.size
     w_s, M_s = _static_kernel(params)(x[None, :, None] - (v * t[:, None, None] - a[None, None, :]))
     w = out[:, :n_obs] + np.einsum("toj,tj->to", w_s, P)
@@ -171,9 +180,13 @@ class _ModalSteps:
         return hit
 
 
-class _ModalRing:
+class ModalRing:
     """The ring's wavenumber modes (module docstring) for contacts trailing by ``a`` [m] and
-    gauges at ``x`` [m]: :meth:`outputs` steps them through a force history."""
+    gauges at ``x`` [m]: :meth:`initial` is the state (s+, s-) at the first sample, :meth:`outputs`
+    steps it through a force history.  What a step needs: ``steps(h)`` (the decay, the hold
+    weights, the phase rotation), ``Ea`` (N, n_c) (C(P) = Ea @ P), ``lam`` = -i k v, and the
+    output rows ``W``, ``W_kappa`` (2 n_obs, N) complex: the outputs at t_n are
+    Re(sum_k W_rk e^{lam_k t_n} (s+ - s-)_k) - Re(sum_k W_kappa_rk e^{lam_k t_n} C_k(P_n))."""
 
     def __init__(self, params: TrackParams, v: float, a: np.ndarray, x: np.ndarray, grid: RingGrid) -> None:
         rho, EI, gamma = params.rho, params.EI, params.c / (2.0 * params.rho)
@@ -191,16 +204,24 @@ class _ModalRing:
         wts = np.full(k.size, 2.0 / grid.length)
         wts[0] = 1.0 / grid.length
         Wx = wts * np.exp(1j * np.outer(x, k))  # (n_obs, N)
-        WM = np.concatenate((Wx, EI * Wx * k**2))  # w rows, then M rows
+        self.W = np.concatenate((Wx, EI * Wx * k**2))  # w rows, then M rows
+        self.W_kappa = self.W / kappa
         # Re(sum_k D_k W_k) as one real product: D viewed as (re, im) pairs against (Re W, -Im W)
-        self.W_ri, self.W_kappa_ri = _real_rows(WM), _real_rows(WM / kappa)
+        self.W_ri, self.W_kappa_ri = _real_rows(self.W), _real_rows(self.W_kappa)
         self.steps = _ModalSteps(mu - self.lam, self.to_q, self.lam)
 
-    def outputs(self, t: np.ndarray, P: np.ndarray, preload: bool,
+    def initial(self, P0: np.ndarray, preload: bool) -> np.ndarray:
+        """(s+, s-) (2, N) at the first sample: the steady state under P0 moving forever
+        (``preload``), else a rail at rest."""
+        if not preload:
+            return np.zeros((2, self.lam.size), dtype=complex)
+        return (self.Ea @ P0 / (self.lam - self.mu)) * self.to_q
+
+    def outputs(self, t: np.ndarray, P: np.ndarray, s0: np.ndarray,
                 progress: Callable[[int], None] | None) -> np.ndarray:
-        """The dynamic remainder's (w rows, M rows) at every t[n]: (n_t, 2 n_obs)."""
-        n_k, lam = self.lam.size, self.lam
-        s = (self.Ea @ P[0] / (lam - self.mu)) * self.to_q if preload else np.zeros((2, n_k), dtype=complex)
+        """The dynamic remainder's (w rows, M rows) at every t[n]: (n_t, 2 n_obs), from the state
+        ``s0`` at t[0] (numpy: a block's forces and outputs are each one real matrix product)."""
+        lam, s = self.lam, s0.copy()
         out = np.empty((t.size, self.W_ri.shape[1]))
         phase = np.exp(lam * t[0])
         C_prev = None

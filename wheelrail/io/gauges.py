@@ -6,6 +6,9 @@ track, through the steady deflection and moment lines alpha(0; v, xi) on the qua
 response is replayed from the force history (the same steps, :func:`discrete_gauges`), which
 also gives the force through the pad of the sleeper nearest each gauge.
 
+The dynamic track's modes are stepped by the compiled loop (:mod:`wheelrail.io.ring_recurrence`),
+numpy's where no C compiler is at hand.
+
 Track.fmu does not output them: the fixed-frame response takes ~5000 wavenumber modes per
 load (the moving-frame realisation the FMU steps covers the contacts only), about 100 times a
 step's cost, while after the run it is one vectorised pass over the history.
@@ -25,6 +28,7 @@ from ..cosim.master import SimulationResult
 from ..model.assemble import discrete_response
 from ..model.choices import Hold, InitialState, TrackModel
 from ..model.scenario import Scenario
+from .ring_recurrence import compiled_recurrence
 
 #: Ring circumference [m] at least this many times the farthest contact-gauge distance
 #: (the ring's images of the response stay 3/4 of it away; track_model.observation).
@@ -64,7 +68,8 @@ def gauges(scenario: Scenario, result: SimulationResult,
     grid = RingGrid(length=max(RingGrid().length, RING_MARGIN * span * 1.01))
     with threadpool_limits(limits=1, user_api="blas"):  # thin products: BLAS threads only wait on each other
         obs = observe(scenario.track.params, scenario.track.speed, scenario.trailing, result.t, P, scenario.run.x_obs,
-                      preload=scenario.run.initial == InitialState.STATIC, grid=grid, progress=progress)
+                      preload=scenario.run.initial == InitialState.STATIC, grid=grid, progress=progress,
+                      recurrence=compiled_recurrence())
     return GaugeSeries(tuple(scenario.run.x_obs), obs.w.T.copy(), obs.M.T.copy())
 
 
