@@ -42,11 +42,22 @@ static long rows_of(Instance *in, const char *call, const fmi3ValueReference vr[
     return (long)total;
 }
 
-/* The layer's buffers (in->layer): rows and values of one call, grown to its nValues. */
+/* The references of the last get, or set, and their rows, validated: a master asks for the
+ * same references every step, so a repeated call skips rows_of and the gathering. */
+typedef struct {
+    int valid, want, identity; /* identity: no `time` among them (the elements are the rows' values) */
+    size_t n, n_values, m;     /* references, elements, rows */
+    size_t cap_vr, cap_rows;
+    fmi3ValueReference *vr;
+    unsigned *rows;
+} Memo;
+
+/* The layer's buffers (in->layer): values of one call, grown to its nValues; the memos. */
 typedef struct {
     size_t cap;
     unsigned *rows;
     double *values;
+    Memo get, set;
 } Buffers;
 
 static Buffers *buffers(Instance *in, size_t n) {
@@ -65,9 +76,60 @@ static Buffers *buffers(Instance *in, size_t n) {
     return b;
 }
 
+static inline int same_references(const Memo *mm, const fmi3ValueReference vr[], size_t n, size_t n_values, int want) {
+    if (!mm->valid || mm->want != want || mm->n != n || mm->n_values != n_values) return 0;
+    for (size_t k = 0; k < n; k++)
+        if (mm->vr[k] != vr[k]) return 0;
+    return 1;
+}
+
+/* The memo of vr[0..n-1] (type `want`, nValues elements): the last one if the same references
+ * (*hit = 1), else checked by rows_of and made now; NULL (logged) if they are wrong or memory
+ * runs out. */
+static inline const Memo *memo_of(Instance *in, Memo *mm, const char *call, const fmi3ValueReference vr[], size_t n,
+                           size_t n_values, int want, int *hit) {
+    *hit = same_references(mm, vr, n, n_values, want);
+    if (*hit) return mm;
+    mm->valid = 0;
+    if (rows_of(in, call, vr, n, n_values, want) < 0) return NULL;
+    if (n > mm->cap_vr) {
+        fmi3ValueReference *grown = realloc(mm->vr, n * sizeof *grown);
+        if (!grown) {
+            wr_say(in, WS_ERROR, "%s: out of memory for %g references", call, (double)n);
+            return NULL;
+        }
+        mm->vr = grown;
+        mm->cap_vr = n;
+    }
+    if (n_values > mm->cap_rows) {
+        unsigned *grown = realloc(mm->rows, n_values * sizeof *grown);
+        if (!grown) {
+            wr_say(in, WS_ERROR, "%s: out of memory for %g values", call, (double)n_values);
+            return NULL;
+        }
+        mm->rows = grown;
+        mm->cap_rows = n_values;
+    }
+    mm->m = 0;
+    mm->identity = 1;
+    for (size_t k = 0; k < n; k++) {
+        const Wr3Var *v = &wr3_vars[vr[k]];
+        if (v->kind == WR3_ROWS)
+            for (int i = 0; i < v->count; i++) mm->rows[mm->m++] = (unsigned)(v->first + i);
+        else
+            mm->identity = 0;
+    }
+    if (n > 0) memcpy(mm->vr, vr, n * sizeof *vr);
+    mm->n = n;
+    mm->n_values = n_values;
+    mm->want = want;
+    mm->valid = 1;
+    return mm;
+}
+
 static void free_layer(Instance *in) {
     Buffers *b = in ? in->layer : NULL;
-    if (b) free(b->rows), free(b->values);
+    if (b) free(b->rows), free(b->values), free(b->get.vr), free(b->get.rows), free(b->set.vr), free(b->set.rows);
 }
 
 /* -- instantiation ---------------------------------------------------------------------- */
@@ -158,22 +220,18 @@ FMI3_Export fmi3Status fmi3Reset(fmi3Instance c) {
 
 /* -- getters ---------------------------------------------------------------------------- */
 /* The values of vr[0..n-1] (type `want`, nValues elements) as doubles into x[0..nValues-1]:
- * the rows of every reference in one call of the core (the outputs computed once). */
+ * the rows of every reference in one call of the core (the outputs computed once; it checks
+ * the phase), straight into x unless `time` is among them. */
 static fmi3Status get_numbers(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n, double *x,
                               size_t n_values, int want) {
-    size_t m = 0, at = 0;
-    double probe;
+    const Memo *mm;
     Buffers *b;
-    if (!in) return fmi3Error;
-    if (wr_get_values(in, call, NULL, 0, &probe, want) != WS_OK) return fmi3Error; /* the phase */
-    if (rows_of(in, call, vr, n, n_values, want) < 0 || !(b = buffers(in, n_values))) return fmi3Error;
-    for (size_t k = 0; k < n; k++) {
-        const Wr3Var *v = &wr3_vars[vr[k]];
-        if (v->kind == WR3_ROWS)
-            for (int i = 0; i < v->count; i++) b->rows[m++] = (unsigned)(v->first + i);
-    }
-    if (wr_get_values(in, call, b->rows, m, b->values, want) != WS_OK) return fmi3Error;
-    m = 0;
+    size_t m = 0, at = 0;
+    int hit;
+    if (!in || !(mm = memo_of(in, &((Buffers *)in->layer)->get, call, vr, n, n_values, want, &hit))) return fmi3Error;
+    if (mm->identity) return wr_get_values(in, call, mm->rows, mm->m, x, want) == WS_OK ? fmi3OK : fmi3Error;
+    if (!(b = buffers(in, n_values)) || wr_get_values(in, call, mm->rows, mm->m, b->values, want) != WS_OK)
+        return fmi3Error;
     for (size_t k = 0; k < n; k++) {
         const Wr3Var *v = &wr3_vars[vr[k]];
         if (v->kind == WR3_TIME) {
@@ -243,43 +301,36 @@ FMI3_Export fmi3Status fmi3GetUInt64(fmi3Instance c, const fmi3ValueReference vr
 }
 
 /* -- setters ---------------------------------------------------------------------------- */
-/* Check the references and nValues; gather their rows into the layer's buffer in one go if
- * they fit (all known, of the type, settable now: otherwise nothing is set).  0: refused. */
-static int set_allowed(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n, size_t n_values,
-                       int want) {
-    Buffers *b;
-    if (!in || rows_of(in, call, vr, n, n_values, want) < 0) return 0;
-    for (size_t k = 0; k < n; k++) {
-        const Wr3Var *v = &wr3_vars[vr[k]];
-        if (v->kind == WR3_TIME) {
-            wr_say(in, WS_ERROR, "%s: `time` is the independent variable and cannot be set; nothing set", call);
-            return 0;
-        }
-        if (in->head->phase == PH_CONFIG) {
-            wr_say(in, WS_ERROR, "%s: only the structural parameter n_contacts can be set in Configuration Mode; "
-                   "nothing set", call);
-            return 0;
-        }
-        if (!(b = buffers(in, (size_t)v->count))) return 0;
-        for (int i = 0; i < v->count; i++) b->rows[i] = (unsigned)(v->first + i);
-        if (!wr_set_allowed(in, call, b->rows, (size_t)v->count, want)) return 0;
+/* Check the references and nValues (all known, of the type, settable now: otherwise nothing
+ * is set); their memo (the rows, one per element), or NULL: refused.  The rows of a memo were
+ * checked against the core's table when it was made; a repeated call checks the phase only. */
+static const Memo *set_allowed(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n,
+                               size_t n_values, int want) {
+    const Memo *mm;
+    int hit;
+    if (!in || !(mm = memo_of(in, &((Buffers *)in->layer)->set, call, vr, n, n_values, want, &hit))) return NULL;
+    if (!mm->identity) {
+        wr_say(in, WS_ERROR, "%s: `time` is the independent variable and cannot be set; nothing set", call);
+        return NULL;
     }
-    return 1;
+    if (n > 0 && in->head->phase == PH_CONFIG) {
+        wr_say(in, WS_ERROR, "%s: only the structural parameter n_contacts can be set in Configuration Mode; "
+               "nothing set", call);
+        return NULL;
+    }
+    return wr_set_allowed(in, call, mm->rows, hit ? 0 : mm->m, want) ? mm : NULL;
 }
 
 static fmi3Status set_numbers(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n,
                               const double *x, const fmi3Int32 *ints, const fmi3Boolean *bools, size_t n_values,
                               int want) {
     WrStatus worst = WS_OK;
-    size_t at = 0;
-    if (!set_allowed(in, call, vr, n, n_values, want)) return fmi3Error;
-    for (size_t k = 0; k < n; k++) {
-        const Wr3Var *v = &wr3_vars[vr[k]];
-        for (int i = 0; i < v->count; i++, at++) {
-            double value = x ? x[at] : ints ? (double)ints[at] : (bools[at] ? 1.0 : 0.0);
-            WrStatus s = wr_set_value(in, call, (unsigned)(v->first + i), value, want);
-            if (s > worst) worst = s;
-        }
+    const Memo *mm = set_allowed(in, call, vr, n, n_values, want);
+    if (!mm) return fmi3Error;
+    for (size_t i = 0; i < mm->m; i++) {
+        double value = x ? x[i] : ints ? (double)ints[i] : (bools[i] ? 1.0 : 0.0);
+        WrStatus s = wr_set_value(in, call, mm->rows[i], value, want);
+        if (s > worst) worst = s;
     }
     return (fmi3Status)worst;
 }
@@ -302,9 +353,10 @@ FMI3_Export fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference v
 FMI3_Export fmi3Status fmi3SetString(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3String v[],
                                      size_t n_values) {
     WrStatus worst = WS_OK;
-    if (!set_allowed(c, "fmi3SetString", vr, n, n_values, WR_STRING)) return fmi3Error;
-    for (size_t k = 0; k < n; k++) {
-        WrStatus s = wr_set_string(c, "fmi3SetString", (unsigned)wr3_vars[vr[k]].first, v[k]);
+    const Memo *mm = set_allowed(c, "fmi3SetString", vr, n, n_values, WR_STRING);
+    if (!mm) return fmi3Error;
+    for (size_t k = 0; k < n; k++) { /* String variables are scalars: one row each */
+        WrStatus s = wr_set_string(c, "fmi3SetString", mm->rows[k], v[k]);
         if (s > worst) worst = s;
     }
     return (fmi3Status)worst;
