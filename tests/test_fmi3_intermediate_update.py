@@ -28,6 +28,8 @@ from-rest transient (0.05 s), the observed order log2(e(h) / e(h/2)) at h = 2e-5
 """
 from __future__ import annotations
 
+import ctypes
+
 import json
 import logging
 import math
@@ -152,8 +154,8 @@ def test_the_callback_sets_the_line_at_each_requested_time_only(fmus) -> None:
         seen: list[list[float]] = []
         original = sub._set_float
 
-        def recording(c, vr, nvr, values, n):  # noqa: ANN001
-            seen.append(list(values[:n]))
+        def recording(c, vr, nvr, values, n):  # noqa: ANN001  (the bare call: values is an address)
+            seen.append(list((ctypes.c_double * n).from_address(values)))
             return original(c, vr, nvr, values, n)
 
         sub._set_float = recording

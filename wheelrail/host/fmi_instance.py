@@ -1,7 +1,8 @@
 """What every FMU instance of the FMU backend shares, whatever its FMI version: the extracted
 copy it is read from (:class:`ExtractedFMU`), the FMU's logged messages, the status checks
 that turn a failed call into :class:`~wheelrail.errors.FMUError` with the message the FMU
-logged, and the end of the instance.  :class:`~wheelrail.host.fmpy_subsystem.FMUSubsystem`
+logged, the hot calls' bare prototypes (:func:`bare_call`), and the end of the instance.
+:class:`~wheelrail.host.fmpy_subsystem.FMUSubsystem`
 (FMI 2.0) and :class:`~wheelrail.host.fmpy3_subsystem.FMU3Subsystem` (FMI 3.0) build on it;
 :func:`wheelrail.host.subsystems.open_subsystem` picks the one for an FMU's ``fmiVersion``.
 """
@@ -9,9 +10,10 @@ from __future__ import annotations
 
 import logging
 import shutil
+from ctypes import CFUNCTYPE, c_int, c_void_p, cast
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
@@ -22,6 +24,17 @@ log = logging.getLogger(__name__)
 
 #: fmi2Discard and fmi3Discard: a step the FMU did not take, its state unchanged.
 DISCARD = 2
+#: fmi2Warning and fmi3Warning: a status above it is a failed call (as fmpy checks them).
+WARNING = 1
+
+
+def bare_call(fmu: Any, name: str, *argtypes: Any) -> Callable[..., int]:
+    """The FMU's exported function ``name`` (from fmpy's loaded library ``fmu.dll``) as a bare
+    ctypes prototype returning the status: ``argtypes`` take c_void_p for the instance and every
+    pointer, passed as the integer addresses of arrays made once.  A hot call (set the inputs,
+    doStep, get the outputs) then converts no ctypes object and skips fmpy's per-call Python
+    wrapper: 0.6 of the time per call (bench/bench_fmi3.py).  The caller checks the status."""
+    return CFUNCTYPE(c_int, *argtypes)(cast(getattr(fmu.dll, name), c_void_p).value)
 
 
 @dataclass(frozen=True)
@@ -109,10 +122,15 @@ class FMIInstance:
             detail = self._messages[-1] if self._messages else str(exc)
             raise FMUError(f"{self.name}: {detail}") from None
 
-    def _step_failed(self, exc: FMICallException, t: float, h: float) -> FMUError:
-        """The error of a failed doStep: StepRefused for a Discard (the step not taken, the FMU
-        still at ``t``), FMUError otherwise, each with the FMU's message."""
-        if exc.status == DISCARD:
+    def _failed(self, status: int, call: str) -> None:
+        """Raise FMUError with the FMU's message if a bare call's ``status`` is a failure."""
+        if status > WARNING:
+            raise FMUError(f"{self.name}: {self._last(f'{self.PREFIX}{call} failed')}")
+
+    def _step_failed(self, status: int, t: float, h: float) -> FMUError:
+        """The error of a failed doStep (its ``status``): StepRefused for a Discard (the step not
+        taken, the FMU still at ``t``), FMUError otherwise, each with the FMU's message."""
+        if status == DISCARD:
             return StepRefused(f"{self.name}: doStep({t}, {h}) refused: {self._last(self.PREFIX + 'Discard')}")
         return FMUError(f"{self.name}: doStep({t}, {h}) failed: {self._last('')}")
 

@@ -4,8 +4,9 @@ Subsystem interface as the FMI 2.0 :class:`~wheelrail.host.fmpy_subsystem.FMUSub
 The master speaks FMI 2.0 names (``P``, ``P[2]``, ``u_rail[1]``, ``w[1]``); here each is a
 scalar or an element of an FMI 3.0 array variable (:mod:`wheelrail.host.variables`).  A batch
 of names is one fmi3SetFloat64 or fmi3GetFloat64 call over the distinct variables it touches,
-on preallocated ctypes arrays (fmpy's list-converting wrappers cost microseconds per call); an
-array input is set whole, so the input names must cover each input array they touch.
+on preallocated ctypes arrays, as a bare prototype (:func:`~wheelrail.host.fmi_instance.bare_call`,
+as doStep: fmpy's list-converting wrappers cost microseconds per call); an array input is set
+whole, so the input names must cover each input array they touch.
 
 Statuses as for FMI 2.0 (:class:`~wheelrail.host.fmi_instance.FMIInstance`): a failed call
 raises FMUError with the FMU's logged message, fmi3Discard from doStep StepRefused; a doStep
@@ -20,7 +21,7 @@ counterpart of fmi2SetRealInputDerivatives (:mod:`wheelrail.host.intermediate_up
 """
 from __future__ import annotations
 
-from ctypes import byref
+from ctypes import addressof, c_bool, c_double, c_size_t, c_void_p
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
@@ -28,7 +29,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3ValueReference
 
 from ..errors import FMUError
-from .fmi_instance import FMIInstance
+from .fmi_instance import WARNING, FMIInstance, bare_call
 from .input_derivatives import interpolates_inputs
 from .intermediate_update import IntermediateInputs
 from .variables import Element, NameProblem, element, whole_arrays
@@ -51,6 +52,8 @@ class _Batch:
     n_values: int
     positions: tuple[int, ...]
     identity: bool
+    vr_at: int  # the arrays' addresses, for the bare calls
+    values_at: int
 
     @classmethod
     def of(cls, elements: Sequence[Element]) -> "_Batch":
@@ -62,8 +65,9 @@ class _Batch:
                 offsets[vr] = total
                 total += e.size
         positions = tuple(offsets[e.variable.valueReference] + (e.index or 0) for e in elements)
-        return cls((fmi3ValueReference * len(offsets))(*offsets), len(offsets), (fmi3Float64 * total)(), total,
-                   positions, positions == tuple(range(total)))
+        vr, values = (fmi3ValueReference * len(offsets))(*offsets), (fmi3Float64 * total)()
+        return cls(vr, len(offsets), values, total, positions, positions == tuple(range(total)), addressof(vr),
+                   addressof(values))
 
 
 class FMU3Subsystem(FMIInstance):
@@ -95,10 +99,12 @@ class FMU3Subsystem(FMIInstance):
         self._instantiated = True
         self._call(self.fmu.enterInitializationMode, startTime=0.0, stopTime=stop_time)
         self._set_parameters(parameters)
-        # fast paths: FMU3Slave's fmi3* methods on preallocated ctypes arrays; fmpy checks every status
+        # the hot calls: bare prototypes on arrays made once (fmi_instance.bare_call), statuses checked here
         self._c = self.fmu.component
-        self._set_float, self._get_float = self.fmu.fmi3SetFloat64, self.fmu.fmi3GetFloat64
-        self._do_step = self.fmu.fmi3DoStep
+        array = (c_void_p, c_void_p, c_size_t, c_void_p, c_size_t)
+        self._set_float, self._get_float = bare_call(self.fmu, "fmi3SetFloat64", *array), \
+            bare_call(self.fmu, "fmi3GetFloat64", *array)
+        self._do_step = bare_call(self.fmu, "fmi3DoStep", c_void_p, c_double, c_double, c_bool, *[c_void_p] * 4)
         inputs = self._elements(self.input_names)
         why = whole_arrays(dict(zip(self.input_names, inputs)))
         if why is not None:
@@ -113,7 +119,7 @@ class FMU3Subsystem(FMIInstance):
         # lastSuccessfulTime, returned through pointers
         self._flags = [fmi3Boolean() for _ in range(3)]
         self._last_time = fmi3Float64()
-        self._step_args = (fmi3Boolean(True), *(byref(f) for f in self._flags), byref(self._last_time))
+        self._step_args = (True, *(addressof(f) for f in self._flags), addressof(self._last_time))
 
     # -- helpers ---------------------------------------------------------------------
     def _intermediate_update(self, md: Any) -> list[int] | None:
@@ -126,9 +132,11 @@ class FMU3Subsystem(FMIInstance):
         return sorted({element(self._vars, name).variable.valueReference for name in self.input_names})
 
     def _set_inputs_to(self, values: Any) -> None:
-        """Set a buffer of the input batch's layout (fmpy raises FMICallException on failure)."""
+        """Set a buffer of the input batch's layout; FMICallException on failure."""
         batch = self._in
-        self._set_float(self._c, batch.vr, batch.n_vr, values, batch.n_values)
+        status = self._set_float(self._c, batch.vr_at, batch.n_vr, addressof(values), batch.n_values)
+        if status > WARNING:
+            raise FMICallException(function="fmi3SetFloat64", status=status)
 
     def _elements(self, names: Sequence[str]) -> list[Element]:
         try:
@@ -194,10 +202,7 @@ class FMU3Subsystem(FMIInstance):
     def set_inputs(self, values: Sequence[float]) -> None:
         batch = self._in
         self._fill(batch.values, values, "inputs")
-        try:
-            self._set_float(self._c, batch.vr, batch.n_vr, batch.values, batch.n_values)
-        except FMICallException:
-            raise FMUError(f"{self.name}: {self._last('fmi3SetFloat64 failed')}") from None
+        self._failed(self._set_float(self._c, batch.vr_at, batch.n_vr, batch.values_at, batch.n_values), "SetFloat64")
 
     def set_input_derivatives(self, values: Sequence[float]) -> None:
         """The first time derivatives of the inputs (``input_names``, their units per second)
@@ -214,10 +219,7 @@ class FMU3Subsystem(FMIInstance):
         batch = self._out_cache.get(key)
         if batch is None:
             batch = self._out_cache[key] = _Batch.of(self._elements(key))
-        try:
-            self._get_float(self._c, batch.vr, batch.n_vr, batch.values, batch.n_values)
-        except FMICallException:
-            raise FMUError(f"{self.name}: {self._last('fmi3GetFloat64 failed')}") from None
+        self._failed(self._get_float(self._c, batch.vr_at, batch.n_vr, batch.values_at, batch.n_values), "GetFloat64")
         if batch.identity:
             return list(batch.values)
         values = batch.values
@@ -233,13 +235,10 @@ class FMU3Subsystem(FMIInstance):
         iu = self.intermediate
         if iu is not None:
             iu.begin(t)
-        try:
-            self._do_step(self._c, t, h, *self._step_args)
-        except FMICallException as exc:
-            failure = None if iu is None else iu.end()
-            raise (self._step_failed(exc, t, h) if failure is None else self._intermediate_failed(failure, t, h)) \
-                from None
+        status = self._do_step(self._c, t, h, *self._step_args)
         failure = None if iu is None else iu.end()
+        if status > WARNING:
+            raise self._step_failed(status, t, h) if failure is None else self._intermediate_failed(failure, t, h)
         if failure is not None:
             raise self._intermediate_failed(failure, t, h)
         if self._flags[1]:

@@ -5,15 +5,17 @@ private folder, its modelDescription parsed from there, once, by fmpy's
 ``read_model_description``; the checks before a run and the instance use that one copy, so
 a file replaced meanwhile (another process's build) cannot mix two FMUs.
 
-Every FMI call's status is checked, through fmpy's public API only: a failed call raises
-:class:`~wheelrail.errors.FMUError` with the message the FMU logged; an fmi2Discard from
-doStep (a step the FMU did not take, its state unchanged) raises
-:class:`~wheelrail.errors.StepRefused`.  The hot calls (setReal of the inputs, getReal of
-outputs, doStep) go to FMU2Slave's ``fmi2*`` methods with preallocated ctypes arrays
-(its list-converting wrappers cost ~7 us per call).
+Every FMI call's status is checked: a failed call raises :class:`~wheelrail.errors.FMUError`
+with the message the FMU logged; an fmi2Discard from doStep (a step the FMU did not take, its
+state unchanged) raises :class:`~wheelrail.errors.StepRefused`.  The FMU is loaded and driven
+through fmpy's public API (FMU2Slave), but for the hot calls (setReal of the inputs, getReal of
+outputs, doStep): those go to the library's functions as bare prototypes on arrays made once
+(:func:`~wheelrail.host.fmi_instance.bare_call`; FMU2Slave's list-converting wrappers cost ~7 us
+per call, its ``fmi2*`` methods ~0.6 us more than the bare call).
 """
 from __future__ import annotations
 
+from ctypes import addressof, c_double, c_int, c_size_t, c_void_p
 from typing import Any, Mapping, Sequence
 
 from fmpy.fmi1 import FMICallException
@@ -29,7 +31,7 @@ from fmpy.fmi2 import (
 )
 
 from ..errors import FMUError
-from .fmi_instance import ExtractedFMU, FMIInstance
+from .fmi_instance import WARNING, ExtractedFMU, FMIInstance, bare_call
 
 __all__ = ["ExtractedFMU", "FMUSubsystem"]
 
@@ -60,17 +62,19 @@ class FMUSubsystem(FMIInstance):
         self._call(self.fmu.enterInitializationMode)
         for name, value in parameters.items():
             self._set_parameter(name, value)
-        # fast paths: FMU2Slave's fmi2* methods (its list-converting wrappers cost ~7 us per
-        # call) on preallocated ctypes arrays; fmpy checks every status
+        # the hot calls: bare prototypes on arrays made once (module docstring), statuses checked here
         self._c = self.fmu.component
-        self._set_real, self._get_real = self.fmu.fmi2SetReal, self.fmu.fmi2GetReal
-        self._do_step = self.fmu.fmi2DoStep
+        array = (c_void_p, c_void_p, c_size_t, c_void_p)
+        self._set_real, self._get_real = bare_call(self.fmu, "fmi2SetReal", *array), \
+            bare_call(self.fmu, "fmi2GetReal", *array)
+        self._do_step = bare_call(self.fmu, "fmi2DoStep", c_void_p, c_double, c_double, c_int)
         n_in = len(self.input_names)
         self._n_in = n_in
         self._in_vr = (fmi2ValueReference * n_in)(*(self._vr(name) for name in self.input_names))
         self._in_val = (fmi2Real * n_in)()
+        self._in_at = (addressof(self._in_vr), addressof(self._in_val))
         self._der_order, self._der_val = (fmi2Integer * n_in)(*([1] * n_in)), (fmi2Real * n_in)()  # input rates
-        self._out_cache: dict[tuple[str, ...], tuple[Any, Any]] = {}
+        self._out_cache: dict[tuple[str, ...], tuple[Any, ...]] = {}
 
     # -- helpers ---------------------------------------------------------------------
     def _make_callbacks(self) -> fmi2CallbackFunctions:
@@ -111,10 +115,7 @@ class FMUSubsystem(FMIInstance):
             plural = "s" if self._n_in != 1 else ""
             raise FMUError(
                 f"{self.name}: the inputs must be {self._n_in} number{plural}, got {list(values)!r}") from None
-        try:
-            self._set_real(self._c, self._in_vr, self._n_in, self._in_val)
-        except FMICallException:
-            raise FMUError(f"{self.name}: {self._last('setReal failed')}") from None
+        self._failed(self._set_real(self._c, self._in_at[0], self._n_in, self._in_at[1]), "SetReal")
 
     def set_input_derivatives(self, values: Sequence[float]) -> None:
         """The first time derivatives of the inputs (``input_names``, their units per second)
@@ -130,14 +131,10 @@ class FMUSubsystem(FMIInstance):
         key = tuple(names)
         cached = self._out_cache.get(key)
         if cached is None:
-            vr = (fmi2ValueReference * len(key))(*(self._vr(n) for n in key))
-            cached = (vr, (fmi2Real * len(key))())
-            self._out_cache[key] = cached
-        vr, val = cached
-        try:
-            self._get_real(self._c, vr, len(key), val)
-        except FMICallException:
-            raise FMUError(f"{self.name}: {self._last('getReal failed')}") from None
+            vr, val = (fmi2ValueReference * len(key))(*(self._vr(n) for n in key)), (fmi2Real * len(key))()
+            cached = self._out_cache[key] = (addressof(vr), len(key), addressof(val), val, vr)
+        vr_at, n, val_at, val, _ = cached
+        self._failed(self._get_real(self._c, vr_at, n, val_at), "GetReal")
         return list(val)
 
     def start(self) -> None:
@@ -146,10 +143,9 @@ class FMUSubsystem(FMIInstance):
     def do_step(self, t: float, h: float) -> None:
         """One doStep; fmi2Discard (the step not taken, the FMU still at ``t``) raises
         StepRefused, any other failure FMUError."""
-        try:
-            self._do_step(self._c, t, h, fmi2True)
-        except FMICallException as exc:
-            raise self._step_failed(exc, t, h) from None
+        status = self._do_step(self._c, t, h, fmi2True)
+        if status > WARNING:
+            raise self._step_failed(status, t, h)
 
     def get_state(self) -> Any:
         return self._call(self.fmu.getFMUstate)
