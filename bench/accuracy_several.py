@@ -22,7 +22,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from reference.finite_beam_multi import MovingVehicle, corrugation, reference_run, richardson  # noqa: E402
 
-from wheelrail.model.scenario_files import builtin  # noqa: E402
+from wheelrail.io.scenario_files import builtin  # noqa: E402
 from wheelrail.run import run_scenario  # noqa: E402
 
 NAMES = ("two-wheel-fig8c-dynamic", "bogie-fig8c-dynamic", "car-fig8c-dynamic")

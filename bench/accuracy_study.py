@@ -17,7 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from reference.monolithic import paper_case, reference_run  # noqa: E402
 
 from wheelrail.run import run_scenario  # noqa: E402
-from wheelrail.model.scenario_files import builtin  # noqa: E402
+from wheelrail.io.scenario_files import builtin  # noqa: E402
 
 
 def error(name: str, h: float) -> float:

@@ -58,7 +58,7 @@ def spread(cases: list, n: int) -> list:
 
 def warm_fits(cases: list) -> None:
     from wheelrail.model.assemble import track_setup
-    from wheelrail.model.scenario_files import from_dict
+    from wheelrail.io.scenario_files import from_dict
 
     for v in sorted({c.scenario["v"] for c in cases}):
         track_setup(from_dict({**cases[0].scenario, "v": v}))
@@ -109,7 +109,7 @@ def scaling(cases: list, sizes: list[int]) -> list[tuple[int, float, float, floa
     import random
 
     from wheelrail.run import run_batch
-    from wheelrail.model.scenario_files import from_dict
+    from wheelrail.io.scenario_files import from_dict
 
     order = cases[:]
     random.Random(14).shuffle(order)

@@ -13,7 +13,7 @@ import tempfile
 
 from fmu_src.build import build_fmus
 from wheelrail.run import run_scenario
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 
 def best_wall(scenario, backend: str, fmu_dir, repeat: int) -> tuple[float, float, int]:

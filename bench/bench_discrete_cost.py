@@ -48,7 +48,7 @@ CONTINUOUS = "paper-fig8c-dynamic"
 def coupled_per_step(name: str, backend: str, tend: float, repeat: int) -> float:
     """Best simulation wall time per step [s] of built-in ``name`` run to ``tend`` [s]."""
     from wheelrail import run_scenario
-    from wheelrail.model.scenario_files import builtin
+    from wheelrail.io.scenario_files import builtin
 
     s = builtin(name).replace(tend=tend)
     best = float("inf")

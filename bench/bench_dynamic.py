@@ -16,7 +16,7 @@ import tracemalloc
 
 from fmu_src.build import build_fmus
 from wheelrail.run import run_scenario
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 
 def best(scenario, backend, fmu_dir, repeat):

@@ -24,7 +24,7 @@ import numpy as np
 from track_model import multi_contact, realisation
 from wheelrail.run import run_scenario
 from wheelrail.model.fit_cache import FIT_CACHE_ENV, cached_fit
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 SCENARIOS = ("bogie-fig8c-dynamic", "car-fig8c-dynamic")
 

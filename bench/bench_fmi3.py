@@ -188,7 +188,7 @@ def master_per_step(scenario, dirs: dict[str, Path], tend: float) -> dict[str, f
 
 def main(argv: list[str] | None = None) -> int:
     from fmu_src.standalone_build import build_standalone_fmus
-    from wheelrail.model.scenario_files import builtin
+    from wheelrail.io.scenario_files import builtin
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--calls", type=int, default=3000, help="communication points timed per round (default 3000)")

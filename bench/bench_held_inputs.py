@@ -34,7 +34,7 @@ import fmi3_vehicle_support as fmi3  # noqa: E402
 from vehicle_fmu_support import C_VEHICLE_MAP, Variant, chain_vehicle_fmu, compile_chain_vehicle  # noqa: E402
 
 from wheelrail.host.input_derivatives import HELD, INTERPOLATED  # noqa: E402
-from wheelrail.model.scenario_files import builtin  # noqa: E402
+from wheelrail.io.scenario_files import builtin  # noqa: E402
 from wheelrail.run import run_scenario  # noqa: E402
 from wheelrail.run.coupling_error import estimate_coupling_error  # noqa: E402
 

@@ -24,12 +24,12 @@ import numpy as np
 
 from fmu_src.build import build_scenario_fmus
 from wheelrail.run import run_scenario
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 COLD_FIT = """
 import time
 from track_model.multi_contact import dynamic_multi_response
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 s = builtin({name!r})
 t = time.perf_counter()
 r = dynamic_multi_response(s.track.params, s.track.v, s.trailing)

@@ -143,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     from wheelrail.cosim.component import InputMode
     from wheelrail.host.cache import ensure_fmus
     from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
-    from wheelrail.model.scenario_files import builtin
+    from wheelrail.io.scenario_files import builtin
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="paper-fig7c", help="built-in (default paper-fig7c)")

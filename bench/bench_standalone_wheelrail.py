@@ -22,7 +22,7 @@ from pathlib import Path
 from fmpy import read_model_description
 
 from fmu_src.standalone_coupled import build_standalone_wheelrail
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 HOST = Path(__file__).parent / "c" / "time_host.c"
 SCENARIOS = ("paper-fig7c", "paper-fig8c-dynamic", "bogie-fig8c-dynamic")

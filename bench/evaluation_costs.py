@@ -21,7 +21,7 @@ import wheelrail.cosim.coupling.safeguards as safeguards
 import wheelrail.cosim.coupling.schemes as schemes
 import wheelrail.cosim.coupling.updates as updates
 from wheelrail.run import run_scenario
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 PARTS = ((schemes.CouplingScheme, "_exchange", "exchange (track + vehicle)"),
          (convergence.ConvergenceMeasure, "measure", "convergence measure"),

@@ -18,7 +18,7 @@ from track_model.wheel_flat import WheelFlat, impact_threshold_speed
 from wheelrail.atomic import atomic_write_bytes
 from wheelrail.run import run_scenario
 from wheelrail.io.results import contact_loss_intervals
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 SPEEDS = (5.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 80.0, 100.0, 120.0)
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from wheelrail.run import run_scenario
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 NAMES = ("paper-fig8c", "two-wheel-fig8c", "bogie-fig8c", "paper-fig8c-dynamic", "two-wheel-fig8c-dynamic",
          "bogie-fig8c-dynamic", "car-fig8c-dynamic")

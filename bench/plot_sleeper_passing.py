@@ -17,7 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from wheelrail.model.scenario_files import builtin  # noqa: E402
+from wheelrail.io.scenario_files import builtin  # noqa: E402
 from wheelrail.run import run_scenario  # noqa: E402
 
 NAMES = ("sleepers-wheel-v30", "sleepers-wheel-v50", "sleepers-wheel-v100", "sleepers-wheel-v50-eb")

@@ -60,7 +60,7 @@ def compare(old: dict, new: dict) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from wheelrail.model.scenario_files import builtin_names
+    from wheelrail.io.scenario_files import builtin_names
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--save", type=Path)

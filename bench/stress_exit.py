@@ -57,7 +57,7 @@ def cli_once(name: str, tend: float, out: Path) -> tuple[int, str]:
 
 
 def stress_cli(n: int, jobs: int, tend: float) -> dict:
-    from wheelrail.model.scenario_files import builtin_names
+    from wheelrail.io.scenario_files import builtin_names
 
     names = builtin_names()
     with tempfile.TemporaryDirectory(prefix="stress_cli_") as tmp:

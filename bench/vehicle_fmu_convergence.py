@@ -24,7 +24,7 @@ from reference.monolithic import paper_case, reference_run  # noqa: E402
 from vehicle_fmu_support import C_VEHICLE_MAP, chain_vehicle_fmu, compile_chain_vehicle  # noqa: E402
 
 from wheelrail.run import run_scenario  # noqa: E402
-from wheelrail.model.scenario_files import builtin  # noqa: E402
+from wheelrail.io.scenario_files import builtin  # noqa: E402
 
 
 def main() -> None:

@@ -38,12 +38,13 @@ from pythonfmu import FmuBuilder
 
 from wheelrail import __version__
 from wheelrail.atomic import atomic_path, remove_stale
+from wheelrail.files import shipped_or_given
 from wheelrail.model.build_record import CHAIN, FILE, MODEL_DESCRIPTION, BuildRecord
 from wheelrail.model.fmu_variables import (
     LINEAR_CONFIG, TRACK_CONFIG, VEHICLE_CONFIG, Var, linear_vehicle_variables, track_variables, vehicle_variables,
 )
 from wheelrail.model.scenario import Scenario
-from wheelrail.model.vehicle_file import VehicleSpec, resolve_vehicle_path
+from wheelrail.model.vehicle_file import VEHICLES_DIR, VehicleSpec
 
 from .model_structure import complete_model_description
 from .native.compile import guid_entry, native_binary
@@ -56,7 +57,7 @@ ROOT = HERE.parent
 #: layers below fmu_src (foundation, co-simulation core, model).  tests/test_layers.py checks
 #: that the slaves import nothing outside them.
 SHIPPED = ("track_model", "vehicle_model", "fmu_src", "wheelrail/__init__.py", "wheelrail/errors.py",
-           "wheelrail/choices.py", "wheelrail/atomic.py", "wheelrail/cosim", "wheelrail/model")
+           "wheelrail/choices.py", "wheelrail/atomic.py", "wheelrail/files.py", "wheelrail/cosim", "wheelrail/model")
 #: The module each slave imports first (see its docstring), shipped at the resources' top.
 BOOTSTRAP = "wheelrail_fmu_bootstrap.py"
 TRACK_SCRIPT = HERE / "wheelrail_track_slave.py"
@@ -152,7 +153,7 @@ def build_coupled_fmu(scenario: Scenario, out_dir: str | Path) -> Path:
         data["profile_file"] = str(Path(data["profile_file"]).resolve())
     extra: dict[str, Path] = {}
     if scenario.vehicle.vehicle_file:
-        extra[COUPLED_VEHICLE_FILE] = resolve_vehicle_path(scenario.vehicle.vehicle_file)
+        extra[COUPLED_VEHICLE_FILE] = shipped_or_given(scenario.vehicle.vehicle_file, VEHICLES_DIR)  # read already
     data["vehicle_file"] = ""
     config = {"scenario": data, "vehicle_file": COUPLED_VEHICLE_FILE if extra else None}
     vehicle = BuildRecord.vehicle_of(scenario)

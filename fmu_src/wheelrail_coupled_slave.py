@@ -3,7 +3,9 @@
 For hosts without a loop solver (libcosim, fmpy's simulate_fmu, ...): inside every
 communication step the FMU runs :class:`wheelrail.cosim.coupled.CoupledSystem`, the
 in-process backend of ``wheelrail run`` with the scenario's internal step.  The scenario it was built
-from (the parameter defaults) is read from the resources (:data:`COUPLED_CONFIG`).
+from (the parameter defaults) is read from the resources (:data:`COUPLED_CONFIG`); the files its
+keys name (the vehicle file shipped in the resources, the parameters ``profile_file`` and
+``track_file``) are read by the FMU itself (:func:`fmu_src.parameter_files.read_parameter_files`).
 """
 from __future__ import annotations
 
@@ -22,7 +24,8 @@ from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 from fmu_src.component_slave import ComponentSlave
-from wheelrail.model.coupled_variables import COUPLED_CONFIG, coupled_variables, scenario_from_values
+from fmu_src.parameter_files import read_parameter_files
+from wheelrail.model.coupled_variables import COUPLED_CONFIG, coupled_variables, keys_from_values
 from wheelrail.model.assemble import coupled_system
 from wheelrail.model.fmu_variables import Value
 from wheelrail.model.scenario import build
@@ -55,7 +58,7 @@ class WheelRail(ComponentSlave):
 
     def __init__(self, **kwargs) -> None:
         self._base = configured_scenario(kwargs.get("resources"))
-        scenario = build(self._base)
+        scenario = build(self._base, read_parameter_files(self._base))
         super().__init__(coupled_variables(scenario), **kwargs)
         self.description = DESCRIPTION + f" Built from scenario {scenario.name!r}: {scenario.description}"
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=scenario.run.tend,
@@ -69,4 +72,5 @@ class WheelRail(ComponentSlave):
         return None
 
     def make_component(self, p: Mapping[str, Value]):
-        return coupled_system(scenario_from_values(self._base, p))
+        keys = keys_from_values(self._base, p)
+        return coupled_system(build(keys, read_parameter_files(keys)))

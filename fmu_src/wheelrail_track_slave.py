@@ -4,7 +4,9 @@ Input P [N]; outputs w0, z, u_rail = w0 + z [m] -- or, built for n contacts, P[i
 z[i], u_rail[i] with the offsets a[2..n] as parameters.  The number of contacts is read from
 the resources (:data:`TRACK_CONFIG`, written by the builder).  The parameters are mapped to
 scenario keys (:func:`wheelrail.model.fmu_parameters.track_keys`) and the track is built as
-the in-process backend builds it (:func:`wheelrail.model.assemble.track_setup`).
+the in-process backend builds it (:func:`wheelrail.model.assemble.track_setup`).  The files the
+parameters ``profile_file`` and ``track_file`` name are read by the FMU itself when
+initialisation ends (:func:`fmu_src.parameter_files.read_parameter_files`).
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ from typing import Mapping
 from pythonfmu.enums import Fmi2Status
 
 from fmu_src.component_slave import ComponentSlave, input_semantics, scenario_default_experiment
+from fmu_src.parameter_files import read_parameter_files
 from wheelrail.choices import parse_choice
 from wheelrail.cosim.component import InputMode
 from wheelrail.cosim.direct import track_component
@@ -70,4 +73,5 @@ class Track(ComponentSlave):
         keys = track_keys(p)
         # the flats live on the wheels: this FMU knows its contacts (a[i]), the scenario it builds does not
         flats = wheel_flats(*(keys.pop(key) for key in FLAT_KEYS), keys["wheel_radius"])
-        return track_component(track_setup(build(keys), track_trailing(p), flats), mode)
+        scenario = build(keys, read_parameter_files(keys))
+        return track_component(track_setup(scenario, track_trailing(p), flats), mode)

@@ -217,6 +217,6 @@ def vehicle_toml_fmu(tmp_path_factory) -> Path:
 def coupled_fmu(tmp_path_factory) -> Path:
     """WheelRail.fmu (the coupled-system FMU) of paper-fig8c, built once per session."""
     from fmu_src.build import build_coupled_fmu
-    from wheelrail.model.scenario_files import builtin
+    from wheelrail.io.scenario_files import builtin
 
     return build_coupled_fmu(builtin("paper-fig8c"), tmp_path_factory.mktemp("fmu_coupled"))

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from wheelrail.cli import main
-from wheelrail.model.scenario_files import from_dict
+from wheelrail.io.scenario_files import from_dict
 from wheelrail.sweep.batch import plan_batches, run_batch_records
 from wheelrail.sweep.cases import METRIC_KEYS, run_case
 from wheelrail.sweep.run import SweepOptions, run_sweep

@@ -26,7 +26,7 @@ from native_support import host_environment as _clean_environment
 
 from wheelrail.cosim.component import InputMode
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 N_STEPS = 100
 STEP = 1e-4  # [s]

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from wheelrail.cli import main
-from wheelrail.model.scenario_files import builtin, builtin_names
+from wheelrail.io.scenario_files import builtin, builtin_names
 
 PAPER = [f"paper-fig{f}{c}" for f in (7, 8) for c in "abc"]
 

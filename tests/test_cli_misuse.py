@@ -69,7 +69,7 @@ def _non_numeric_ssp(tmp: Path) -> None:
     import re
 
     from wheelrail.io.ssp import export_ssp
-    from wheelrail.model.scenario_files import builtin
+    from wheelrail.io.scenario_files import builtin
 
     good = export_ssp(builtin("paper-fig8c"), tmp / "good.ssp")
     with zipfile.ZipFile(good) as src, zipfile.ZipFile(tmp / "bad.ssp", "w") as dst:

@@ -32,7 +32,7 @@ from wheelrail.model.assemble import run_plan
 from wheelrail.run import run_scenario
 from wheelrail.model.assemble import direct_subsystems
 from wheelrail.model.scenario import FIELD_NAMES, Scenario
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 from conftest import FMI2_ERROR, RESILIENT_WHEEL_TOML
 

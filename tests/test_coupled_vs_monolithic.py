@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from wheelrail.run import run_scenario
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 from reference.monolithic import paper_case, reference_run
 

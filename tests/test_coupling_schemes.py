@@ -8,7 +8,7 @@ from wheelrail.cosim.coupling.config import CouplingConfig
 from wheelrail.errors import ConvergenceError
 from wheelrail.cosim.master import RunPlan, simulate
 from wheelrail.run import run_scenario
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 
 class FakeTrack:

@@ -153,7 +153,7 @@ def test_another_tools_vehicle_fmu_on_the_discrete_track_converges_to_wheelrails
     from wheelrail.run.scenario import run_scenario
 
     fmu = chain_vehicle_fmu(compile_chain_vehicle(tmp_path), tmp_path / "Their.fmu")
-    from wheelrail.model.scenario_files import builtin
+    from wheelrail.io.scenario_files import builtin
 
     chain = builtin("paper-fig8c").replace(**EB, v=50.0, tend=0.02, x_obs=[], backend="direct")
     differences = []

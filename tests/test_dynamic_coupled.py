@@ -11,7 +11,7 @@ import pytest
 
 from wheelrail.errors import ConvergenceError
 from wheelrail.run import run_scenario
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 from wheelrail.report.finite_beam import fig5_reference
 

@@ -44,7 +44,7 @@ from wheelrail.errors import FMUError, InterfaceError
 from wheelrail.host.fmpy3_subsystem import FMU3Subsystem
 from wheelrail.host.input_derivatives import HELD, INTERPOLATED, interpolates_inputs
 from wheelrail.host.subsystems import open_subsystem
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 from wheelrail.run import run_scenario
 from wheelrail.run.coupling_error import estimate_coupling_error
 

@@ -22,7 +22,7 @@ from wheelrail.errors import FMUError, InterfaceError, ScenarioError
 from wheelrail.host.fmpy3_subsystem import FMU3Subsystem
 from wheelrail.host.interface import check_fmi_version, check_track_interface
 from wheelrail.host.subsystems import open_subsystem
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 from wheelrail.run import run_scenario
 
 P0 = 98100.0

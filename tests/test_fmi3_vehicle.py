@@ -27,7 +27,7 @@ from fmi3_vehicle_support import Variant, compile_wheel_chains, vehicle_map, whe
 from vehicle_fmu_support import C_VEHICLE_MAP, chain_vehicle_fmu, compile_chain_vehicle
 from wheelrail.errors import InterfaceError
 from wheelrail.host.foreign_vehicle import P0_FROM_FMU
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 from wheelrail.run import run_scenario
 
 from reference.monolithic import paper_case, reference_run

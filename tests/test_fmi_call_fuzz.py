@@ -103,7 +103,7 @@ def test_max_substeps_bounds_a_communication_step() -> None:
     from wheelrail.cosim.coupled import MAX_SUBSTEPS
     from wheelrail.errors import StepRefused
     from wheelrail.model.assemble import coupled_system
-    from wheelrail.model.scenario_files import builtin
+    from wheelrail.io.scenario_files import builtin
 
     system = coupled_system(builtin("paper-fig8c"))
     assert system.substeps(MAX_SUBSTEPS * system.h) == (MAX_SUBSTEPS, system.h)

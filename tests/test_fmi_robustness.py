@@ -27,7 +27,7 @@ import pytest
 from conftest import FMI2_ERROR, FMI2_OK, FmuInstance
 from wheelrail.cosim.component import InputMode
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 CYCLES = 100
 WARM_UP = 10

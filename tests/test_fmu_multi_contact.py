@@ -18,7 +18,7 @@ from wheelrail.errors import InterfaceError
 from wheelrail.host.interface import check_contact_positions, vehicle_offsets
 from wheelrail.run import run_scenario
 from wheelrail.io.ssp import export_ssp
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 #: An FMU run and a direct run solve the same equations with the same code in the same order:
 #: they agree to the last bit in practice; 1e-12 of the scale allows a different libm call.

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from wheelrail.run import run_scenario
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 CASES = ("paper-fig7a", "paper-fig7b", "paper-fig7c", "paper-fig8a", "paper-fig8b", "paper-fig8c")
 

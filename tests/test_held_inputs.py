@@ -31,7 +31,7 @@ from wheelrail.cli import main
 from wheelrail.cosim.master import SimulationResult
 from wheelrail.errors import InterfaceError
 from wheelrail.host.input_derivatives import HELD, INTERPOLATED, InputRate, StepEndRate
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 from wheelrail.run import run_scenario
 from wheelrail.run.coupling_error import DEFAULT_TARGET, estimate_coupling_error, richardson, suggested_step
 

@@ -23,7 +23,7 @@ from track_model.receptance import alpha0  # noqa: E402
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters  # noqa: E402
 from wheelrail.run import run_scenario  # noqa: E402
 from wheelrail.model.scenario import Scenario
-from wheelrail.model.scenario_files import builtin  # noqa: E402
+from wheelrail.io.scenario_files import builtin  # noqa: E402
 
 #: First part of paper-fig8b-dynamic: the rise to the first force peak (t ~ 0.024 s) and
 #: the start of the unloading; long enough to show the coupling error, short enough for CI.

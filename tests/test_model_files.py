@@ -8,7 +8,7 @@ import pytest
 
 from track_model.irregularity import ProfileIrregularity
 from wheelrail.errors import ScenarioError
-from wheelrail.model.files import read_text
+from wheelrail.files import read_text
 from wheelrail.model.profile_file import read_profile_csv
 
 

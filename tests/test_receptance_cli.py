@@ -9,7 +9,7 @@ from track_model.discrete.frequency import pinned_pinned_frequency, static_compl
 from track_model.discrete.params import DiscreteTrackParams, RailKind
 from track_model.receptance import alpha0
 from wheelrail.cli.main import main
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 EB = DiscreteTrackParams(rail=RailKind.EULER_BERNOULLI)
 

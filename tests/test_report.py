@@ -135,7 +135,7 @@ def test_numbers_are_finite_and_consistent(claims):
 
 def test_quasi_static_fig7c_matches_a_direct_run(claims):
     from wheelrail.run import run_scenario
-    from wheelrail.model.scenario_files import builtin
+    from wheelrail.io.scenario_files import builtin
 
     s = builtin("paper-fig7c").replace(step=QUICK_STEP)
     r = run_scenario(s, backend="direct").result

@@ -11,7 +11,7 @@ import pytest
 
 from wheelrail.cli import main
 from wheelrail.run import run_scenario
-from wheelrail.model.scenario_files import builtin, builtin_names
+from wheelrail.io.scenario_files import builtin, builtin_names
 from wheelrail.io.ssp import export_ssp, load_ssp
 from wheelrail.io.ssp.format import SSD_NAME
 

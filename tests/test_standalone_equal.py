@@ -23,7 +23,7 @@ from fmu_src.standalone_build import build_standalone_fmus, track_data, track_ta
 from wheelrail import run_scenario
 from wheelrail.cosim.component import InputMode
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
-from wheelrail.model.scenario_files import builtin, builtin_names
+from wheelrail.io.scenario_files import builtin, builtin_names
 
 #: The coupling converges to 1e-10; C sums in another order than numpy (seen: at most 8.0e-10
 #: on P, paper-fig7a-dynamic's rigid permanent contact on the dynamic track; 3.4e-10 the car).

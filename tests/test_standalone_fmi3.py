@@ -23,7 +23,7 @@ from fmu_src.standalone_coupled import build_standalone_wheelrail
 from wheelrail.cosim.interface import per_contact
 from wheelrail.model.build_record import BuildRecord, model_description_root
 from wheelrail.model.choices import FmiVersion
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 #: One wheel (the chain) and the bogie (a vehicle file, two wheels), both on the dynamic track.
 SCENARIOS = ("paper-fig8c-dynamic", "bogie-fig8c-dynamic")

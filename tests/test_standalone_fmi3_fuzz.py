@@ -13,7 +13,7 @@ from fmi_fuzz_support import DRIVER3, EXAMPLES, checked_statuses, run_driver
 from fmu_src.standalone_build import build_standalone_fmus
 from fmu_src.standalone_coupled import build_standalone_wheelrail
 from seeds import FMI_FUZZ_SEED as SEED
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 SCENARIOS = ("paper-fig7c-dynamic", "bogie-fig8c-dynamic")
 

@@ -20,7 +20,7 @@ from fmpy import read_model_description
 from fmu_src.standalone_build import build_standalone_fmus, compile_sources
 from fmu_src.standalone_coupled import build_standalone_wheelrail
 from test_standalone_fmi3 import H, KINDS, OUTPUTS, SCENARIOS, Fmu3, _inputs
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 HOST3 = Path(__file__).parent / "c_host" / "host3.c"
 N_STEPS = 200

@@ -24,7 +24,7 @@ from wheelrail.cosim.component import InputMode
 from wheelrail.cosim.interface import per_contact
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
 from wheelrail.model.scenario import Scenario
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 SCENARIO = "paper-fig7c-dynamic"  # the dynamic track, the corrugation, Hertz contact, 3 masses
 PAIR_HOST = Path(__file__).parent / "c_host" / "pair_host.c"

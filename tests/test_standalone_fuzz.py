@@ -16,7 +16,7 @@ from fmu_src.standalone_build import build_standalone_fmus, build_standalone_tra
 from fmu_src.standalone_coupled import build_standalone_wheelrail
 from seeds import FMI_FUZZ_SEED as SEED
 from test_standalone_fmus import irregular
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 
 SCENARIOS = ("paper-fig7c-dynamic", "bogie-fig8c-dynamic")

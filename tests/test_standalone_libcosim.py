@@ -20,7 +20,7 @@ from wheelrail import run_scenario
 from wheelrail.cosim.component import InputMode
 from wheelrail.io.ssp import export_ssp
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 pytest.importorskip("libcosimpy")
 

@@ -27,7 +27,7 @@ from wheelrail import run_scenario
 from wheelrail.model.assemble import coupled_system
 from wheelrail.model.coupled_variables import coupled_variables
 from wheelrail.model.scenario import Scenario
-from wheelrail.model.scenario_files import builtin, builtin_names
+from wheelrail.io.scenario_files import builtin, builtin_names
 
 #: The direct backend's coupling converges to 1e-10; the C solve is exact (seen: <= 2.3e-10).
 RTOL = 1e-9

@@ -26,7 +26,7 @@ except ModuleNotFoundError:  # Python < 3.11
 from wheelrail.cli import main
 from wheelrail.io.results import summary
 from wheelrail.run import run_scenario
-from wheelrail.model.scenario_files import from_dict, load_toml
+from wheelrail.io.scenario_files import from_dict, load_toml
 from wheelrail.sweep.run import METRIC_KEYS, SweepOptions, run_case, run_sweep
 from wheelrail.sweep.spec import case_id, expand, load_sweep, parse_sweep, scenario_toml
 from wheelrail.sweep.store import CsvStore, StoreFormat, columns_for, read_results

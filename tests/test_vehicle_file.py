@@ -15,7 +15,7 @@ from vehicle_model.load import ExtraLoad
 from vehicle_model.newmark import NewmarkStepper, initial_state
 from vehicle_model.params import ChainParams, ContactParams, Gravity, InitialState
 from wheelrail.run import run_scenario
-from wheelrail.model.scenario_files import builtin, load_toml
+from wheelrail.io.scenario_files import builtin, load_toml
 from wheelrail.model.vehicle_file import load_vehicle_toml, spec_from_dict
 
 from conftest import RESILIENT_WHEEL_TOML

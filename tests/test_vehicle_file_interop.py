@@ -21,7 +21,7 @@ from wheelrail.host.interface import read_build_record
 from wheelrail.run import run_scenario
 from wheelrail.io.ssp import export_ssp, load_ssp
 from wheelrail.model.build_record import BuildRecord
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 #: libcosim's explicit coupling needs a weak loop and a fine step (tests/test_ssp.py): the
 #: dynamic track, 5e-6 s; max |dP|/P0 and |dw0|/max|w0| then stay below 5 % (first order).

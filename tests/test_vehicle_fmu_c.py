@@ -31,7 +31,7 @@ from wheelrail.cli import main
 from wheelrail.errors import InterfaceError, ScenarioError, SimulationError
 from wheelrail.host.foreign_vehicle import P0_FROM_FMU, P0_FROM_KEY
 from wheelrail.run import run_scenario
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 from reference.monolithic import paper_case, reference_run
 

@@ -15,7 +15,7 @@ from wheelrail.host.cache import ensure_fmus
 from wheelrail.run import run_scenario
 from wheelrail.io.ssp import export_ssp, load_ssp
 from wheelrail.model.fmu_parameters import vehicle_parameters
-from wheelrail.model.scenario_files import builtin, load_toml
+from wheelrail.io.scenario_files import builtin, load_toml
 from wheelrail.model.vehicle_fmu import IGNORED_KEYS, VEHICLE_FMU_KEYS, Mapped, parse_map
 
 

@@ -33,7 +33,7 @@ from scipy.integrate import solve_ivp
 
 from wheelrail.errors import InterfaceError
 from wheelrail.run import run_scenario
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 from reference.monolithic import alpha0_quad
 

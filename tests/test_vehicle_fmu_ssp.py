@@ -16,7 +16,7 @@ from wheelrail.cli import main
 from wheelrail.errors import ScenarioError
 from wheelrail.run import run_scenario
 from wheelrail.io.ssp import export_ssp, load_ssp
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 P0 = 98100.0
 #: libcosim (one exchange per step) against wheelrail's loop solve on the dynamic track, 0.02 s at

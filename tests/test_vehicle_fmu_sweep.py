@@ -8,7 +8,7 @@ import pytest
 
 from vehicle_fmu_support import chain_vehicle_fmu, compile_chain_vehicle
 from wheelrail.errors import ScenarioError
-from wheelrail.model.scenario_files import from_dict, load_toml
+from wheelrail.io.scenario_files import from_dict, load_toml
 from wheelrail.sweep.run import SweepOptions, run_sweep
 from wheelrail.sweep.spec import expand, load_sweep, parse_sweep
 from wheelrail.sweep.stats import sweep_stats

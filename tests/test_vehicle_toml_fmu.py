@@ -16,7 +16,7 @@ from fmpy.validation import validate_fmu
 from wheelrail.errors import InterfaceError
 from wheelrail.host.interface import check_track_interface, check_vehicle_interface
 from wheelrail.run import run_scenario
-from wheelrail.model.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin
 
 from conftest import RESILIENT_WHEEL_TOML
 

@@ -21,7 +21,7 @@ __version__ = "0.2.0"
 #: Public name -> (module, attribute).
 _API = {
     "Scenario": ("wheelrail.model.scenario", "Scenario"),
-    "builtin": ("wheelrail.model.scenario_files", "builtin"),
+    "builtin": ("wheelrail.io.scenario_files", "builtin"),
     "load_scenario": ("wheelrail.io.resolve", "load_scenario"),
     "run_scenario": ("wheelrail.run.scenario", "run_scenario"),
     "build_fmus": ("fmu_src.build", "build_fmus"),

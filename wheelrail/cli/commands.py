@@ -70,7 +70,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
     from ..errors import ScenarioError
     from ..io.destinations import check_output_folder
     from ..io.resolve import load_scenario
-    from ..model.vehicle_file import load_vehicle_toml
+    from ..io.scenario_files import load_vehicle_toml, replaced
 
     if args.standalone is not None:
         from .standalone import build_standalone
@@ -86,7 +86,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
     if args.coupled is not None:
         scenario = load_scenario(args.coupled)
         if args.vehicle:
-            scenario = scenario.replace(vehicle_file=args.vehicle)
+            scenario = replaced(scenario, vehicle_file=args.vehicle)
         print(build_coupled_fmu(scenario, out))
         return EXIT_OK
     spec = load_vehicle_toml(args.vehicle) if args.vehicle else None
@@ -104,7 +104,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
-    from ..model.scenario_files import builtin, builtin_names
+    from ..io.scenario_files import builtin, builtin_names
 
     for name in builtin_names():
         print(f"{name:28s} {builtin(name).description}")

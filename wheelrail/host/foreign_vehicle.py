@@ -26,7 +26,7 @@ from ..cosim.interface import rail_names
 from ..cosim.master import SimulationResult
 from ..errors import InterfaceError, SimulationError
 from ..model.choices import CouplingMode
-from ..model.scenario import Scenario, build
+from ..model.scenario import Scenario
 from ..model.vehicle_fmu import IGNORED_KEYS, InputSemantics
 from .fmi_instance import FMIInstance, is_fmi3
 from .input_derivatives import (
@@ -201,9 +201,7 @@ def prepare(scenario: Scenario) -> Prepared:
     prepared = Prepared(scenario, fi, explicit, inputs=inputs)
     source = P0_FROM_KEY
     if not scenario.vehicle.vehicle_fmu_P0 > 0:
-        data = scenario.to_dict()
-        data["vehicle_fmu_P0"] = static_load(prepared)
-        scenario, source = build(data), P0_FROM_FMU
+        scenario, source = scenario.replace(vehicle_fmu_P0=static_load(prepared)), P0_FROM_FMU
     set_keys = _ignored(scenario)
     if set_keys:
         log.warning("%s replaces the vehicle: scenario keys %s are ignored", path.name, ", ".join(set_keys))

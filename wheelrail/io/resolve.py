@@ -5,7 +5,7 @@ from pathlib import Path
 
 from ..errors import ScenarioError
 from ..model.scenario import Scenario
-from ..model.scenario_files import builtin, builtin_names, load_toml
+from .scenario_files import builtin, builtin_names, load_toml
 
 
 def load_scenario(spec: str | Path) -> Scenario:

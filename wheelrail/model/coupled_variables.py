@@ -1,4 +1,4 @@
-"""WheelRail.fmu's variable table, from a scenario, and the scenario from its values.
+"""WheelRail.fmu's variable table, from a scenario, and the scenario keys from its values.
 
 Every model and coupling key of :class:`wheelrail.scenario.Scenario` is a parameter with
 the scenario's value as default (except name, description, tend, backend and
@@ -21,7 +21,7 @@ from .fmu_variables import (
     CONTINUOUS, DISCRETE, FIXED, INPUT, OUTPUT, PARAMETER, Value, Var, contact_variables, displacement_variables,
     track_variables, vehicle_variables,
 )
-from .scenario import Scenario, build
+from .scenario import Scenario
 from .vehicle_fmu import VEHICLE_FMU_KEYS
 
 #: Resource file of WheelRail.fmu: {"scenario": {...}, "vehicle_file": NAME or null}.
@@ -106,8 +106,8 @@ def coupled_variables(scenario: Scenario) -> tuple[Var, ...]:
     return tuple(rows)
 
 
-def scenario_from_values(base: Mapping[str, Any], values: Mapping[str, Value]) -> Scenario:
-    """The scenario ``base`` with the parameter ``values`` (ValueError naming the key)."""
+def keys_from_values(base: Mapping[str, Any], values: Mapping[str, Value]) -> dict[str, Any]:
+    """The scenario keys ``base`` with the parameter ``values`` (the array elements k[i] as lists)."""
     data = dict(base)
     arrays: dict[str, dict[int, Value]] = {}
     for name, value in values.items():
@@ -120,4 +120,4 @@ def scenario_from_values(base: Mapping[str, Any], values: Mapping[str, Value]) -
             data[key] = value
     for key, items in arrays.items():
         data[key] = [items[i] for i in sorted(items)]
-    return build(data)
+    return data

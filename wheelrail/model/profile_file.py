@@ -1,6 +1,8 @@
 """Measured rail profiles: a CSV of (x [m], z [m]) rows, z positive down (scenario key
 ``profile_file``).  A non-numeric first line is a header; ``#`` starts a comment line; ``;``
-may separate the columns."""
+may separate the columns.  The file is read by the I/O layer
+(:func:`wheelrail.io.scenario_files.read_profile_csv`) or by Track.fmu at run time; this module
+parses its text."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -8,15 +10,15 @@ from pathlib import Path
 from track_model.irregularity import ProfileIrregularity
 
 from ..errors import ScenarioError
-from .files import read_text
 
 KEY = "profile_file"
+#: What messages call the file (:func:`wheelrail.files.read_text`'s ``what``).
+WHAT = f"`{KEY}`"
 
 
-def read_profile_csv(path: str | Path) -> ProfileIrregularity:
-    """The profile in ``path``; ScenarioError naming the file, the line and the key."""
-    p = Path(path)
-    text = read_text(p, f"`{KEY}`", KEY)
+def parse_profile_csv(text: str, path: str | Path) -> ProfileIrregularity:
+    """The profile of CSV ``text`` read from ``path``; ScenarioError naming the file, the line and the key."""
+    name = Path(path).name
     rows: list[tuple[float, float]] = []
     for lineno, line in enumerate(text.splitlines(), start=1):
         cells = line.strip()
@@ -31,9 +33,9 @@ def read_profile_csv(path: str | Path) -> ProfileIrregularity:
             if not rows and lineno == 1:
                 continue  # header line
             raise ScenarioError(
-                f"`{KEY}` {p.name} line {lineno}: expected two numbers 'x, z' in m, got {cells!r}", key=KEY
+                f"`{KEY}` {name} line {lineno}: expected two numbers 'x, z' in m, got {cells!r}", key=KEY
             ) from None
     try:
         return ProfileIrregularity(tuple(r[0] for r in rows), tuple(r[1] for r in rows))
     except ValueError as exc:
-        raise ScenarioError(f"`{KEY}` {p.name}: {exc} (columns x, z)", key=KEY) from None
+        raise ScenarioError(f"`{KEY}` {name}: {exc} (columns x, z)", key=KEY) from None

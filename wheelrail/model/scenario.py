@@ -1,13 +1,15 @@
 """Scenarios: every model, irregularity, time and coupling setting, in six sections.
 
 A scenario is a TOML file (or a dict) of flat keys; the built-ins are TOML files in
-``wheelrail/model/scenarios`` (:mod:`wheelrail.model.scenario_files`).  :class:`Scenario`
+``wheelrail/model/scenarios`` (read by :mod:`wheelrail.io.scenario_files`).  :class:`Scenario`
 holds its name, its description and six sections (:mod:`wheelrail.model.scenario_sections`):
 ``track``, ``vehicle``, ``contact``, ``irregularity``, ``coupling`` and ``run``;
 :data:`~wheelrail.model.scenario_keys.KEYS` is the one table of which flat key lives where
 (``scenario.track.v``, ``scenario.vehicle.c`` for ``c_vehicle``; ``scenario.get(key)`` by
-flat key).  The flat mapping goes in through :func:`build` (which reads the files the keys
-name, :mod:`wheelrail.model.scenario_inputs`) and comes out of :meth:`Scenario.to_dict`.
+flat key).  The flat mapping goes in through :func:`build`, with what the files the keys name
+hold (:class:`~wheelrail.model.scenario_inputs.Inputs`, read by the I/O layer:
+:func:`wheelrail.io.scenario_files.read_inputs`; the model layer opens no file), and comes out
+of :meth:`Scenario.to_dict`.
 Choice fields hold Enum members (:mod:`wheelrail.model.choices`), which compare equal to
 their strings.  Unknown keys and bad values raise a one-line :class:`ScenarioError` naming
 the key and what is allowed; a scenario, once built, is trusted.
@@ -30,14 +32,14 @@ from track_model import receptance
 from ..errors import ScenarioError
 from .choices import FIELD_CHOICES, TrackModel
 from .irregularities import check_flats, check_random, normalise_flats
-from .scenario_inputs import Inputs, read_inputs
+from .scenario_inputs import Inputs, check_inputs
 from .scenario_keys import FIELD_NAMES, KEYS, section_keys
 from .scenario_sections import (
     SECTIONS, ContactSection, CouplingSection, IrregularitySection, RunSection, TrackSection, VehicleSection,
 )
 from .vehicle_fmu import VEHICLE_FMU_KEYS
 
-__all__ = ["Scenario", "build", "FIELD_NAMES", "FIELD_TYPES", "KEYS"]
+__all__ = ["Scenario", "build", "check_keys", "FIELD_NAMES", "FIELD_TYPES", "KEYS"]
 
 
 @dataclass(frozen=True)
@@ -159,9 +161,21 @@ class Scenario:
                 copy.deepcopy(value) if isinstance(value, dict) else value)
         return out
 
-    def replace(self, **changes: Any) -> "Scenario":
-        """This scenario with the flat keys ``changes`` (checked and its files read as by :func:`build`)."""
-        return build({**self.to_dict(), **changes})
+    def inputs(self) -> Inputs:
+        """What this scenario holds of the files its keys name (:meth:`replace` keeps it)."""
+        v, irr, track = self.vehicle, self.irregularity, self.track
+        read = {key: path for key, path, held in (
+            ("vehicle_file", v.vehicle_file, v.spec), ("profile_file", irr.profile_file, irr.profile),
+            ("vehicle_fmu", v.vehicle_fmu, v.vehicle_fmu), ("track_file", track.track_file, track.file_values),
+        ) if path and held}
+        return Inputs(v.spec, irr.profile, track.file_values, read)
+
+    def replace(self, inputs: Inputs | None = None, **changes: Any) -> "Scenario":
+        """This scenario with the flat keys ``changes``, checked as by :func:`build`.  The contents
+        of its files are kept; a changed file key needs its file read: ``inputs`` (what every file
+        of the new keys holds), or :func:`wheelrail.io.scenario_files.replaced`, which reads them;
+        else a ScenarioError names the key."""
+        return build({**self.to_dict(), **changes}, self.inputs() if inputs is None else inputs)
 
 
 def _replaced(section: Any, changes: Mapping[str, Any]) -> Any:
@@ -181,15 +195,21 @@ if {(s, f.name) for s, cls in SECTIONS.items() for f in fields(cls) if not f.met
     raise TypeError("wheelrail.model.scenario_keys.KEYS and the scenario sections' fields disagree")
 
 
-def build(data: Mapping[str, Any], inputs: Inputs | None = None) -> Scenario:
-    """A scenario from a flat mapping of its keys (unknown keys refused, naming them), the files
-    they name read by :func:`~wheelrail.model.scenario_inputs.read_inputs` (or ``inputs``, read
-    already).  A ``scenario = NAME`` parent is resolved by
-    :func:`wheelrail.model.scenario_files.from_dict`."""
+def check_keys(data: Mapping[str, Any]) -> None:
+    """Refuse a key of ``data`` that is no scenario key (ScenarioError naming it)."""
     for key in data:
         if key not in FIELD_NAMES:
             raise ScenarioError(f"unknown scenario key `{key}`; allowed keys: {', '.join(FIELD_NAMES)}", key=key)
-    inputs = read_inputs(data) if inputs is None else inputs
+
+
+def build(data: Mapping[str, Any], inputs: Inputs | None = None) -> Scenario:
+    """A scenario from a flat mapping of its keys (unknown keys refused, naming them) and what
+    the files they name hold, ``inputs`` (read by :func:`wheelrail.io.scenario_files.read_inputs`;
+    required when a file key is set: a ScenarioError names the key otherwise).  This function
+    opens no file.  A ``scenario = NAME`` parent is resolved by
+    :func:`wheelrail.io.scenario_files.from_dict`."""
+    check_keys(data)
+    inputs = check_inputs(data, Inputs() if inputs is None else inputs)
     loaded = {"vehicle": {"spec": inputs.spec}, "irregularity": {"profile": inputs.profile},
               "track": {"file_values": inputs.track}}
     sections = {}

@@ -1,27 +1,28 @@
-"""The files a scenario's keys name, read once, where a scenario is built from its keys.
+"""What the files a scenario's keys name hold, handed to :func:`wheelrail.model.scenario.build`.
 
-:func:`wheelrail.model.scenario.build` calls :func:`read_inputs` before it constructs the
-sections, which hold what was read and never open a file themselves:
+The model layer opens no file.  Whoever builds a scenario from keys that name files reads them
+first and hands in what they hold as :class:`Inputs`:
 
-* ``vehicle_file``: the vehicle TOML (:func:`~wheelrail.model.vehicle_file.load_vehicle_toml`),
-  held as ``scenario.vehicle.spec``;
-* ``profile_file`` with irregularity = "profile": the CSV's samples
-  (:func:`~wheelrail.model.profile_file.read_profile_csv`), held as ``scenario.irregularity.profile``;
-* ``track_file``: a track TOML of the discrete track's scenario keys (:func:`read_track_file`;
-  shipped ones in wheelrail/model/tracks, found by bare name), held as ``scenario.track.file_values``;
-  the scenario's own keys win over the file's;
-* ``vehicle_fmu``: it must name an existing .fmu file (what the FMU declares is checked by
+* ``vehicle_file``: the vehicle TOML's spec (parsed by
+  :func:`~wheelrail.model.vehicle_file.spec_from_file`), held as ``scenario.vehicle.spec``;
+* ``profile_file`` with irregularity = "profile": the CSV's samples (parsed by
+  :func:`~wheelrail.model.profile_file.parse_profile_csv`), held as ``scenario.irregularity.profile``;
+* ``track_file``: the discrete track's scenario keys of a track TOML (checked by
+  :func:`track_file_values`; shipped ones in wheelrail/model/tracks, found by bare name), held as
+  ``scenario.track.file_values``; the scenario's own keys win over the file's;
+* ``vehicle_fmu``: that it names an existing .fmu file (what the FMU declares is checked by
   :mod:`wheelrail.host.interface` before a run).
 
-It lives in the model layer, not in wheelrail.io, because the FMUs' slaves (fmu_src, below
-the I/O layer) build scenarios from keys that name files: Track.fmu's ``profile_file``
-parameter, the vehicle file shipped in WheelRail.fmu.  A value of the wrong type is left to
-the section's check (a ScenarioError naming the key); errors are the readers' one-line
-ScenarioErrors naming the key.
+The reading is :func:`wheelrail.io.scenario_files.read_inputs` (the host side: every scenario
+a user names goes through it); the FMU slaves read the files their parameters name at run time
+themselves (:func:`fmu_src.component_slave.read_parameter_files`; they sit below the I/O layer).
+:attr:`Inputs.read` says for which value of each file key the contents were read, so that a
+scenario built from other values refuses them (:func:`check_inputs`): a one-line ScenarioError
+naming the key.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -29,18 +30,22 @@ from track_model.irregularity import ProfileIrregularity
 
 from ..errors import ScenarioError
 from .choices import IrregularityKind
-from .files import read_toml
-from .profile_file import read_profile_csv
-from .vehicle_file import VehicleSpec, load_vehicle_toml
+from .vehicle_file import VehicleSpec
+
+#: Scenario keys that name files, in the order they are read.
+FILE_KEYS = ("vehicle_file", "profile_file", "vehicle_fmu", "track_file")
 
 
 @dataclass(frozen=True)
 class Inputs:
-    """What the file keys of a scenario name: the vehicle file's spec and the profile's samples."""
+    """What the file keys of a scenario name: the vehicle file's spec, the profile's samples,
+    the track file's keys; ``read`` maps each file key read to the value it had (its path as
+    the scenario names it; a vehicle FMU's only checked to exist)."""
 
     spec: VehicleSpec | None = None
     profile: ProfileIrregularity | None = None
     track: dict[str, Any] | None = None  # the keys of `track_file`
+    read: Mapping[str, str] = field(default_factory=dict)
 
 
 #: Shipped track files, found by bare file name when no such file exists.
@@ -50,39 +55,39 @@ TRACK_FILE_KEYS = ("rail_beam", "rail_E", "rail_G", "rail_kappa", "rail_A", "rai
                    "sleeper_spacing", "pad_k", "pad_c", "sleeper_mass", "ballast_k", "ballast_c")
 
 
-def read_track_file(path: str) -> dict[str, Any]:
-    """The scenario keys of track file ``path`` (a file, or the bare name of a shipped one):
-    :data:`TRACK_FILE_KEYS` only (plus ``name``, ``description``); one-line ScenarioError naming
-    the file and the key otherwise.  Values are checked by the track section."""
-    p = Path(path)
-    shipped = TRACKS_DIR / p.name
-    if not p.is_file() and p.parent == Path(".") and shipped.is_file():
-        p = shipped
-    if not p.is_file() and not p.is_dir():
-        names = ", ".join(sorted(q.name for q in TRACKS_DIR.glob("*.toml")))
-        raise ScenarioError(f"scenario key `track_file`: track file {path!r} does not exist (shipped: {names})",
-                            key="track_file")
-    data = read_toml(p, "track file", key="track_file")
+def track_file_values(data: Mapping[str, Any], path: str | Path) -> dict[str, Any]:
+    """The scenario keys of the table ``data`` of track file ``path``: :data:`TRACK_FILE_KEYS`
+    only (plus ``name``, ``description``); one-line ScenarioError naming the file and the key
+    otherwise.  Values are checked by the track section."""
     unknown = [k for k in data if k not in ("name", "description", *TRACK_FILE_KEYS)]
     if unknown:
-        raise ScenarioError(f"track file {p.name}: unknown key `{unknown[0]}`; allowed keys: name, description, "
-                            f"{', '.join(TRACK_FILE_KEYS)}", key="track_file")
+        raise ScenarioError(f"track file {Path(path).name}: unknown key `{unknown[0]}`; allowed keys: name, "
+                            f"description, {', '.join(TRACK_FILE_KEYS)}", key="track_file")
     return {k: v for k, v in data.items() if k in TRACK_FILE_KEYS}
 
 
 def _path(data: Mapping[str, Any], key: str) -> str:
     value = data.get(key, "")
-    return value if isinstance(value, str) else ""
+    return value if isinstance(value, str) else ""  # a wrong type: the section's check names the key
 
 
-def read_inputs(data: Mapping[str, Any]) -> Inputs:
-    """Read the files the flat scenario keys ``data`` name (module docstring)."""
-    vehicle_file, profile_file, vehicle_fmu, track_file = (
-        _path(data, key) for key in ("vehicle_file", "profile_file", "vehicle_fmu", "track_file"))
-    spec = load_vehicle_toml(vehicle_file) if vehicle_file else None
-    if vehicle_fmu and (not vehicle_fmu.endswith(".fmu") or not Path(vehicle_fmu).is_file()):
-        raise ScenarioError(f"scenario key `vehicle_fmu` must name an existing .fmu file, got {vehicle_fmu!r}",
-                            key="vehicle_fmu")
+def files_to_read(data: Mapping[str, Any]) -> dict[str, str]:
+    """The file keys of the flat scenario keys ``data`` whose files a scenario needs, with
+    their paths: every set file key, ``profile_file`` only with irregularity = "profile"."""
     profiled = data.get("irregularity") in (IrregularityKind.PROFILE, IrregularityKind.PROFILE.value)
-    profile = read_profile_csv(profile_file) if profiled and profile_file else None
-    return Inputs(spec, profile, read_track_file(track_file) if track_file else None)
+    return {key: path for key in FILE_KEYS if (path := _path(data, key)) and (key != "profile_file" or profiled)}
+
+
+def check_inputs(data: Mapping[str, Any], inputs: Inputs) -> Inputs:
+    """The ``inputs`` of the files ``data`` needs, those of keys it no longer sets dropped;
+    ScenarioError naming the first file key whose file ``inputs`` was not read for."""
+    needed = files_to_read(data)
+    for key, path in needed.items():
+        if inputs.read.get(key) != path:
+            raise ScenarioError(
+                f"scenario key `{key}`: the file {path!r} was not read (the model layer opens no file: build a "
+                "scenario that names files with wheelrail.io.scenario_files, or hand in its contents as inputs)",
+                key=key)
+    return Inputs(inputs.spec if "vehicle_file" in needed else None,
+                  inputs.profile if "profile_file" in needed else None,
+                  inputs.track if "track_file" in needed else None, {k: inputs.read[k] for k in needed})

@@ -28,7 +28,9 @@ any linear vehicle with one or several wheel degrees of freedom in contact
 Degrees of freedom are vertical displacements [m], positive down.  Index conventions:
 ``wheel`` in the file is 1-based, like the outputs w[1..n]; :attr:`VehicleSpec.wheel` is
 0-based, like :class:`vehicle_model.linear.LinearVehicle`.  Errors are one-line
-``ValueError`` messages naming the file and the key.
+``ValueError`` messages naming the file and the key.  This module parses the file's table;
+opening it (a path, or the bare name of a shipped vehicle) is the I/O layer's
+(:func:`wheelrail.io.scenario_files.load_vehicle_toml`).
 """
 from __future__ import annotations
 
@@ -46,7 +48,6 @@ from vehicle_model.params import ContactParams, Gravity, InitialState, check_num
 
 from ..choices import parse_choice
 from ..errors import ScenarioError
-from .files import read_toml
 
 #: Shipped vehicle files, found by bare file name when no such file exists.
 VEHICLES_DIR = Path(__file__).parent / "vehicles"
@@ -195,29 +196,11 @@ def spec_from_config(config: Mapping[str, Any]) -> VehicleSpec:
     )
 
 
-def shipped_vehicles() -> list[str]:
-    """File names of the vehicle files shipped with wheelrail."""
-    return sorted(q.name for q in VEHICLES_DIR.glob("*.toml"))
-
-
-def resolve_vehicle_path(path: str | Path) -> Path:
-    """``path`` if it is a file, else a shipped vehicle of that bare name (wheelrail/model/vehicles)."""
+def spec_from_file(data: Mapping[str, Any], path: str | Path) -> VehicleSpec:
+    """The spec of the vehicle file ``path`` whose table is ``data`` (read by the I/O layer,
+    :func:`wheelrail.io.scenario_files.load_vehicle_toml`, or by WheelRail.fmu from its
+    resources); ScenarioError "vehicle file NAME: ..." naming the key."""
     p = Path(path)
-    if p.is_file():
-        return p
-    shipped = VEHICLES_DIR / p.name
-    if p.parent == Path(".") and shipped.is_file():
-        return shipped
-    if p.is_dir():
-        raise ScenarioError(f"vehicle file {str(path)!r} is a folder, not a file", key="vehicle_file")
-    raise ScenarioError(f"vehicle file {str(path)!r} does not exist (shipped: {', '.join(shipped_vehicles())})",
-                        key="vehicle_file")
-
-
-def load_vehicle_toml(path: str | Path) -> VehicleSpec:
-    """Read and validate a vehicle file; ScenarioError "vehicle file NAME: ..." naming the key."""
-    p = resolve_vehicle_path(path)
-    data = read_toml(p, "vehicle file", key="vehicle_file")
     try:
         return spec_from_dict(data, default_name=p.stem)
     except ValueError as exc:

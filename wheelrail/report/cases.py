@@ -16,7 +16,7 @@ import numpy as np
 
 from ..model.choices import Backend, TrackModel
 from ..model.scenario import Scenario
-from ..model.scenario_files import builtin, from_dict
+from ..io.scenario_files import builtin, from_dict
 from ..sweep.cases import Case, run_case_series
 from ..sweep.executor import ClusterOptions, connect, run_cases as run_on_cluster
 

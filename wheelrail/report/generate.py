@@ -21,7 +21,7 @@ import numpy as np
 
 from ..atomic import atomic_write_bytes
 from ..model.scenario import Scenario
-from ..model.scenario_files import from_dict
+from ..io.scenario_files import from_dict
 from .finite_beam import fig5_normalised
 from .cases import (
     DAMPING_FIGURE, QUICK_FACTOR, QUICK_STEP, TRACK_MODELS, Series, paper_cases, paper_key, paper_scenario, require,

@@ -22,6 +22,7 @@ from .cases import (
     DAMPING_FIGURE, TRACK_MODELS, Case, Failure, Series, paper_scenario, report_case, run_cases, step_for_wavelength,
 )
 from .metrics import contact_loss, corrugation_effect, corrugation_window
+from ..io.scenario_files import replaced
 from ..model.scenario import Scenario
 
 log = logging.getLogger(__name__)
@@ -105,7 +106,7 @@ def study_cases(st: StudySettings) -> tuple[list[Case], list[dict]]:
                 base = base0.replace(step=step_for_wavelength(base0.track.v, lam, st.base_step, st.points_per_period))
                 if sign is not None:  # the scenario reads its profile when built
                     write_profile(Path(ch["profile_file"]), base, sign)
-                scen = base.replace(**ch)
+                scen = replaced(base, **ch)  # a profile_file: read
                 key = f"study/{dim}={value}/{track}/{damping}"
                 # the smooth rail has no short-wave content: its base-step run, interpolated
                 # onto a finer grid (corrugation_effect), serves every wavelength

@@ -42,7 +42,7 @@ def run_batch_records(scenarios: Sequence[Mapping[str, Any]], fmu_dir: str | Non
     is invalid or fails is an "error" record; OSError and MemoryError propagate (the task is
     retried)."""
     from ..run.batch import run_batch
-    from ..model.scenario_files import from_dict
+    from ..io.scenario_files import from_dict
 
     start = time.perf_counter()
     worker = f"{socket.gethostname()}:{os.getpid()}"

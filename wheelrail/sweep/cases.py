@@ -47,7 +47,7 @@ def error_record(exc: BaseException, case_s: float = float("nan")) -> dict[str, 
 def _run(scenario: Mapping[str, Any], fmu_dir: str | None, series: bool) -> dict[str, Any]:
     from ..run import run_scenario
     from ..io.results import summary
-    from ..model.scenario_files import from_dict
+    from ..io.scenario_files import from_dict
 
     start = time.perf_counter()
     worker = f"{socket.gethostname()}:{os.getpid()}"

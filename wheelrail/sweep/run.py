@@ -130,7 +130,7 @@ def _prebuild_fmus(cases: Sequence[Case], options: SweepOptions) -> None:
     a case."""
     from ..host.cache import ensure_fmus
     from ..model.build_record import BuildRecord
-    from ..model.scenario_files import from_dict
+    from ..io.scenario_files import from_dict
 
     seen: set[BuildRecord] = set()
     for case in cases:

@@ -45,7 +45,7 @@ from .cases import Case
 from ..errors import ScenarioError
 from ..io.resolve import load_scenario
 from ..model.choices import FIELD_CHOICES
-from ..model.files import read_toml
+from ..files import read_toml
 from ..model.scenario import FIELD_TYPES, Scenario
 from ..model.vehicle_fmu import flatten_entries, normalize_entry, set_entry, split_entry
 

@@ -22,7 +22,7 @@ from typing import Any, Mapping
 from ...errors import ScenarioError
 from ...model.fmu_parameters import TRACK, VEHICLE, track_keys, vehicle_keys
 from ...model.scenario import FIELD_NAMES, Scenario
-from ...model.scenario_files import from_dict
+from ..scenario_files import from_dict
 from .format import OSP, SSC, SSD, SSD_NAME, SSV, WHEELRAIL, FmuInfo, connections, read_fmu_info, track_contacts
 from .format import qname as _q
 from . import foreign

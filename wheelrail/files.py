@@ -1,8 +1,12 @@
-"""Reading the model's input files: every failure a one-line ScenarioError naming the file.
+"""Reading a user's input file: every failure a one-line ScenarioError naming the file.
 
-TOML (scenario, vehicle and sweep files) and CSV profiles are read as UTF-8 text (a BOM is
-dropped); binary content, a folder where a file belongs, or a missing file are reported as
-such, never as a bare decoding error.
+TOML (scenario, vehicle, track and sweep files) and CSV profiles are read as UTF-8 text (a BOM
+is dropped); binary content, a folder where a file belongs, or a missing file are reported as
+such, never as a bare decoding error.  The foundation's counterpart of :mod:`wheelrail.atomic`
+(writing): the I/O layer reads the files a scenario names with it
+(:mod:`wheelrail.io.scenario_files`), and so do the FMU slaves for the files their parameters
+name at run time (:mod:`fmu_src.component_slave`); the model layer opens no file, it parses
+what it is handed.
 """
 from __future__ import annotations
 
@@ -14,7 +18,7 @@ try:
 except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib  # type: ignore[no-redef]
 
-from ..errors import ScenarioError
+from .errors import ScenarioError
 
 
 def read_text(path: str | Path, what: str, key: str | None = None) -> str:
@@ -55,3 +59,18 @@ def resolve_relative(value: str, base_dir: Path | None) -> str:
     if not value or base_dir is None or Path(value).is_absolute():
         return value
     return str((base_dir / value).resolve())
+
+
+def shipped_or_given(path: str | Path, folder: Path) -> Path:
+    """``path``, or the file of that bare name in ``folder`` (the shipped vehicles or tracks)
+    when ``path`` is no file and has no folder part."""
+    p = Path(path)
+    shipped = folder / p.name
+    if not p.is_file() and p.parent == Path(".") and shipped.is_file():
+        return shipped
+    return p
+
+
+def shipped_names(folder: Path) -> str:
+    """The shipped TOML files of ``folder``, for messages ("a.toml, b.toml")."""
+    return ", ".join(sorted(q.name for q in folder.glob("*.toml")))
