@@ -34,7 +34,7 @@ import fmi3_vehicle_support as fmi3  # noqa: E402
 from vehicle_fmu_support import C_VEHICLE_MAP, Variant, chain_vehicle_fmu, compile_chain_vehicle  # noqa: E402
 
 from wheelrail.host.input_derivatives import HELD, INTERPOLATED  # noqa: E402
-from wheelrail.io.scenario_files import builtin  # noqa: E402
+from wheelrail.io.scenario_files import builtin, replaced  # noqa: E402
 from wheelrail.run import run_scenario  # noqa: E402
 from wheelrail.run.coupling_error import estimate_coupling_error  # noqa: E402
 
@@ -67,9 +67,9 @@ def main() -> None:
         print(f"{'inputs':>12}  {'coupling':>10}  {'h [s]':>8}  {'error':>10}  {'order':>6}  {'estimate':>10}  "
               f"{'step for 1e-3':>13}")
         for kind, coupling in ((HELD, "loop-solve"), (INTERPOLATED, "loop-solve"), (INTERPOLATED, "iterate")):
-            base = builtin("paper-fig8c").replace(vehicle_fmu=str(fmus[kind]), vehicle_fmu_map=vmap, x_obs=[],
-                                                  vehicle_file="", coupling=coupling, vehicle_fmu_P0=P0,
-                                                  tend=args.tend, backend=args.backend)
+            base = replaced(builtin("paper-fig8c"), vehicle_fmu=str(fmus[kind]), vehicle_fmu_map=vmap, x_obs=[],
+                            vehicle_file="", coupling=coupling, vehicle_fmu_P0=P0,
+                            tend=args.tend, backend=args.backend)
             previous = None
             for h in args.steps:
                 run = run_scenario(base.replace(step=h))

@@ -24,7 +24,7 @@ from reference.monolithic import paper_case, reference_run  # noqa: E402
 from vehicle_fmu_support import C_VEHICLE_MAP, chain_vehicle_fmu, compile_chain_vehicle  # noqa: E402
 
 from wheelrail.run import run_scenario  # noqa: E402
-from wheelrail.io.scenario_files import builtin  # noqa: E402
+from wheelrail.io.scenario_files import builtin, replaced  # noqa: E402
 
 
 def main() -> None:
@@ -34,8 +34,8 @@ def main() -> None:
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         fmu = chain_vehicle_fmu(compile_chain_vehicle(Path(tmp)), Path(tmp) / "Their.fmu")
-        base = builtin("paper-fig8c").replace(vehicle_fmu=str(fmu), vehicle_fmu_map=C_VEHICLE_MAP,
-                                              vehicle_fmu_P0=98100.0)
+        base = replaced(builtin("paper-fig8c"), vehicle_fmu=str(fmu), vehicle_fmu_map=C_VEHICLE_MAP,
+                        vehicle_fmu_P0=98100.0)
         print(f"{'h [s]':>8}  {'w0_bar error':>12}  {'w1..3 error':>12}  {'order':>6}  {'iter/step':>9}  "
               f"{'wall [s]':>8}")
         previous = None

@@ -207,7 +207,7 @@ RESILIENT_WHEEL_TOML = (
 def vehicle_toml_fmu(tmp_path_factory) -> Path:
     """Vehicle.fmu of the resilient-wheel example vehicle file, built once per session."""
     from fmu_src.build import build_vehicle_fmu
-    from wheelrail.model.vehicle_file import load_vehicle_toml
+    from wheelrail.io.scenario_files import load_vehicle_toml
 
     folder = tmp_path_factory.mktemp("fmu_vehicle_toml")
     return build_vehicle_fmu(load_vehicle_toml(RESILIENT_WHEEL_TOML), folder / "Vehicle.fmu")

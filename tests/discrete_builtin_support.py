@@ -19,7 +19,7 @@ import numpy as np
 from reference.discrete_fe_newmark import FETrack, FEWheelTrack
 from track_model.discrete.frequency import DEFAULT_N_EL
 from wheelrail import builtin, run_scenario
-from wheelrail.model.vehicle_file import load_vehicle_toml
+from wheelrail.io.scenario_files import load_vehicle_toml
 
 #: The built-ins the issue's targets name (the two-wheel one for each of its wheels).
 NAMES = ("sleepers-wheel-v30", "sleepers-wheel-v50", "sleepers-wheel-v100", "sleepers-wheel-v50-eb",

@@ -20,6 +20,7 @@ from wheelrail.io.results import summary
 from wheelrail.model.batch import batch_key, default_batch_size
 from wheelrail.run import run_batch, run_scenario, run_single
 from wheelrail.sweep.cases import METRIC_KEYS
+from wheelrail.io.scenario_files import replaced
 
 RTOL = 1e-10
 SERIES = ("t", "w0", "z", "u_rail", "P", "w", "iterations", "flagged")
@@ -56,7 +57,7 @@ def assert_equal_case(s, outcome):
 
 def mixed(base: str, tend: float, rows: list[dict]):
     s0 = wheelrail.builtin(base).replace(tend=tend, x_z1=1.0)
-    return [s0.replace(**row) for row in rows]
+    return [replaced(s0, **row) for row in rows]
 
 
 QUASI_STATIC = [

@@ -32,7 +32,7 @@ from wheelrail.model.assemble import run_plan
 from wheelrail.run import run_scenario
 from wheelrail.model.assemble import direct_subsystems
 from wheelrail.model.scenario import FIELD_NAMES, Scenario
-from wheelrail.io.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin, replaced
 
 from conftest import FMI2_ERROR, RESILIENT_WHEEL_TOML
 
@@ -328,7 +328,7 @@ def test_cli_builds_the_coupled_fmu_with_a_vehicle_file(tmp_path, open_fmu):
     inst = _instance(open_fmu, fmu)
     for k in range(10):
         inst.step(k * 8e-4, 8e-4)
-    direct = run_scenario(builtin("paper-fig8c").replace(vehicle_file=str(RESILIENT_WHEEL_TOML), tend=0.008),
+    direct = run_scenario(replaced(builtin("paper-fig8c"), vehicle_file=str(RESILIENT_WHEEL_TOML), tend=0.008),
                           backend="direct").result
     got = inst.get(["P", "w[1]", "w[4]"])
     assert got == [direct.P[0, -1], direct.w[0, -1], direct.w[3, -1]]

@@ -27,9 +27,11 @@ def test_python_fmus_equal_the_direct_backend(name):
 def test_the_track_fmu_parameters_give_the_scenario_back():
     from wheelrail.model.assemble import input_mode_for
     from wheelrail.model.fmu_parameters import track_keys, track_parameters
+    from fmu_src.parameter_files import read_parameter_files
     from wheelrail.model.scenario import build
 
     s = builtin("sleepers-wheel-v50-midspan").replace(pad_k=1.5e8)
     keys = track_keys(track_parameters(s, input_mode_for(s)))
     assert keys["track_file"] == "ballasted-uic60.toml" and keys["bay_x0"] == 0.3
-    assert build({**s.to_dict(), **keys}).track == s.track
+    data = {**s.to_dict(), **keys}  # as Track.fmu builds its scenario, reading its track file itself
+    assert build(data, read_parameter_files(data)).track == s.track

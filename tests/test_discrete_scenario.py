@@ -13,7 +13,7 @@ import pytest
 from track_model.discrete.frequency import static_compliance
 from track_model.discrete.params import DiscreteTrackParams, RailKind
 from wheelrail.errors import ScenarioError
-from wheelrail.model.scenario import build
+from wheelrail.io.scenario_files import from_keys, replaced
 
 sys.path.insert(0, str(Path(__file__).parent))
 from test_discrete_moving import C_H, P0, _wheel_run  # noqa: E402 -- the independent wheel harness
@@ -24,20 +24,20 @@ WHEEL = {**EB, "vehicle_file": "single_wheel_100kN.toml", "initial": "static", "
 
 
 def test_keys_build_the_physics_and_the_track_file_is_the_default():
-    s = build({"track_model": "discrete", "track_file": "ballasted-uic60.toml"})
+    s = from_keys({"track_model": "discrete", "track_file": "ballasted-uic60.toml"})
     assert s.track.discrete == DiscreteTrackParams()
-    s = build({"track_model": "discrete", "rail_beam": "euler-bernoulli", "pad_k": 3e8, "rail_density": 7800.0,
+    s = from_keys({"track_model": "discrete", "rail_beam": "euler-bernoulli", "pad_k": 3e8, "rail_density": 7800.0,
                "sleeper_spacing": 0.65, "bay_x0": 0.3})
     assert s.track.discrete == DiscreteTrackParams(rail=RailKind.EULER_BERNOULLI, k_p=3e8, rho=7800.0, d=0.65)
     assert s.alpha0 == pytest.approx(static_compliance(s.track.discrete, [0.3])[0], rel=1e-14)
 
 
 def test_the_scenario_keys_win_over_the_track_file_and_to_dict_leaves_its_values_out():
-    s = build({"track_model": "discrete", "track_file": "ballasted-uic60.toml", "pad_k": 1.5e8})
+    s = from_keys({"track_model": "discrete", "track_file": "ballasted-uic60.toml", "pad_k": 1.5e8})
     assert s.track.discrete.k_p == 1.5e8 and s.track.discrete.E == 2.1e11
     d = s.to_dict()
     assert d["pad_k"] == 1.5e8 and "rail_E" not in d and d["track_file"] == "ballasted-uic60.toml"
-    assert build(d) == s
+    assert from_keys(d) == s
     assert s.replace(bay_x0=0.1).track.discrete == s.track.discrete
 
 
@@ -45,9 +45,9 @@ def test_a_track_file_of_other_keys_is_refused(tmp_path):
     bad = tmp_path / "t.toml"
     bad.write_text('pad_k = 1e8\nK0 = 1e7\n')
     with pytest.raises(ScenarioError, match=r"track file t.toml: unknown key `K0`"):
-        build({"track_model": "discrete", "track_file": str(bad)})
+        from_keys({"track_model": "discrete", "track_file": str(bad)})
     with pytest.raises(ScenarioError, match=r"`track_file`: track file 'nope.toml' does not exist"):
-        build({"track_model": "discrete", "track_file": "nope.toml"})
+        from_keys({"track_model": "discrete", "track_file": "nope.toml"})
 
 
 @pytest.mark.parametrize("key, value, unit, rng", [
@@ -56,7 +56,7 @@ def test_a_track_file_of_other_keys_is_refused(tmp_path):
 ])
 def test_bad_values_name_the_key_unit_and_range(key, value, unit, rng):
     with pytest.raises(ScenarioError) as err:
-        build({"track_model": "discrete", key: value})
+        from_keys({"track_model": "discrete", key: value})
     msg = str(err.value)
     assert "\n" not in msg and msg.startswith(f"scenario key `{key}`") and unit in msg and rng in msg
     assert err.value.key == key
@@ -70,7 +70,7 @@ def test_bad_values_name_the_key_unit_and_range(key, value, unit, rng):
 ])
 def test_keys_of_the_other_track_models_are_refused(data, key):
     with pytest.raises(ScenarioError, match=rf"^scenario key `{key}` applies to") as err:
-        build(data)
+        from_keys(data)
     assert err.value.key == key
 
 
@@ -79,7 +79,7 @@ def test_direct_backend_one_wheel_equals_the_independent_harness():
     from wheelrail.model.assemble import discrete_response
     from wheelrail.run.scenario import run_scenario
 
-    s = build({**WHEEL, "tend": 0.002})
+    s = from_keys({**WHEEL, "tend": 0.002})
     assert s.P0 == P0 and s.contact.C_H == C_H
     r = run_scenario(s).result
     assert r.P[0, 0] == P0 and r.w0[0, 0] == pytest.approx(s.w_static, rel=1e-12)
@@ -96,7 +96,7 @@ def test_direct_backend_one_wheel_equals_the_independent_harness():
 def test_every_vehicle_law_and_irregularity_runs(extra):
     from wheelrail.run.scenario import run_scenario
 
-    s = build({**WHEEL, "tend": 0.001, **extra})
+    s = from_keys({**WHEEL, "tend": 0.001, **extra})
     r = run_scenario(s).result
     assert r.t.size == 51 and np.all(np.isfinite(r.P)) and np.all(np.isfinite(r.w0))
     if s.run.initial == "static":
@@ -108,7 +108,7 @@ def test_two_wheels_bay_columns_and_gauges_replay_the_run():
     from wheelrail.io.results import timeseries_csv
     from wheelrail.run.scenario import run_scenario
 
-    s = build({**WHEEL, "vehicle_file": "two_wheels_100kN.toml", "tend": 0.002, "bay_x0": 0.1,
+    s = from_keys({**WHEEL, "vehicle_file": "two_wheels_100kN.toml", "tend": 0.002, "bay_x0": 0.1,
                "x_obs": [0.1, 0.6]})
     r = run_scenario(s).result
     g = gauges(s, r)
@@ -140,7 +140,7 @@ def test_the_batch_backend_refuses_the_discrete_track():
     from wheelrail.run.scenario import run_scenario
 
     with pytest.raises(ScenarioError, match=r"^scenario key `track_model`: the batch backend") as err:
-        run_scenario(build({**WHEEL, "tend": 0.001}), backend="batch")
+        run_scenario(from_keys({**WHEEL, "tend": 0.001}), backend="batch")
     assert err.value.key == "track_model"
 
 
@@ -159,7 +159,7 @@ def test_another_tools_vehicle_fmu_on_the_discrete_track_converges_to_wheelrails
     differences = []
     for h in (4e-5, 2e-5, 1e-5):
         ours = run_scenario(chain.replace(step=h)).result
-        s = chain.replace(step=h, vehicle_fmu=str(fmu), vehicle_fmu_map=C_VEHICLE_MAP, vehicle_fmu_P0=98100.0)
+        s = replaced(chain, step=h, vehicle_fmu=str(fmu), vehicle_fmu_map=C_VEHICLE_MAP, vehicle_fmu_P0=98100.0)
         theirs = run_scenario(s).result
         assert theirs.t.size == ours.t.size and np.all(theirs.P[0, 1:] > 0)
         differences.append(float(np.max(np.abs(theirs.P - ours.P))) / 98100.0)
@@ -181,10 +181,10 @@ def test_a_measured_profile_on_the_discrete_track_gives_the_corrugations_run(tmp
     z = -0.5 * e * (1.0 - np.cos(2.0 * np.pi * x / wavelength))
     profile = tmp_path / "corrugation.csv"
     profile.write_text("x, z\n" + "\n".join(f"{float(a)!r}, {float(b)!r}" for a, b in zip(x, z)))
-    base = build({**WHEEL, "tend": 0.02})
+    base = from_keys({**WHEEL, "tend": 0.02})
     corrugated = run_scenario(base.replace(irregularity="corrugation", e=e, x_z1=0.0, x_z2=x_end,
                                            wavelength=wavelength)).result
-    profiled = run_scenario(base.replace(irregularity="profile", profile_file=str(profile))).result
+    profiled = run_scenario(replaced(base, irregularity="profile", profile_file=str(profile))).result
     smooth = run_scenario(base).result
     felt, apart = (float(np.max(np.abs(a.P - b.P))) / P0 for a, b in ((corrugated, smooth), (profiled, corrugated)))
     print(f"\ncorrugation vs smooth {felt:.3e} P0, profile vs corrugation {apart:.3e} P0")

@@ -44,7 +44,7 @@ from wheelrail.errors import FMUError, InterfaceError
 from wheelrail.host.fmpy3_subsystem import FMU3Subsystem
 from wheelrail.host.input_derivatives import HELD, INTERPOLATED, interpolates_inputs
 from wheelrail.host.subsystems import open_subsystem
-from wheelrail.io.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin, replaced
 from wheelrail.run import run_scenario
 from wheelrail.run.coupling_error import estimate_coupling_error
 
@@ -71,8 +71,8 @@ def fmus(tmp_path_factory) -> dict[str, Path]:
 
 
 def case(fmu: Path, **changes):
-    s = builtin("paper-fig8c").replace(x_obs=[], vehicle_fmu=str(fmu), vehicle_fmu_map=vehicle_map(),
-                                       vehicle_fmu_P0=P0, vehicle_file="", tend=TEND, backend="direct")
+    s = replaced(builtin("paper-fig8c"), x_obs=[], vehicle_fmu=str(fmu), vehicle_fmu_map=vehicle_map(),
+                 vehicle_fmu_P0=P0, vehicle_file="", tend=TEND, backend="direct")
     return s.replace(**changes) if changes else s
 
 

@@ -22,7 +22,7 @@ from wheelrail.errors import FMUError, InterfaceError, ScenarioError
 from wheelrail.host.fmpy3_subsystem import FMU3Subsystem
 from wheelrail.host.interface import check_fmi_version, check_track_interface
 from wheelrail.host.subsystems import open_subsystem
-from wheelrail.io.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin, replaced
 from wheelrail.run import run_scenario
 
 P0 = 98100.0
@@ -153,8 +153,8 @@ def test_fmi3_without_standalone_is_one_line_exit_2(capsys, tmp_path) -> None:
 def test_fmi3_vehicle_with_the_standalone_fmi2_track(fmu3) -> None:
     """The FMI 3.0 C vehicle (two wheels) with the standalone FMI 2.0 Track.fmu (built for the
     run): the run of the Python Track.fmu, to the C sums' round-off (issue 20: 1e-9)."""
-    s = builtin("two-wheel-fig8c").replace(vehicle_fmu=str(fmu3), vehicle_fmu_map=vehicle_map(2), vehicle_fmu_P0=P0,
-                                           vehicle_file="", x_obs=[], tend=0.02)
+    s = replaced(builtin("two-wheel-fig8c"), vehicle_fmu=str(fmu3), vehicle_fmu_map=vehicle_map(2), vehicle_fmu_P0=P0,
+                 vehicle_file="", x_obs=[], tend=0.02)
     python = run_scenario(s, backend="fmu").result
     standalone = run_scenario(s.replace(fmus="standalone"), backend="fmu").result
     np.testing.assert_allclose(standalone.P, python.P, rtol=0, atol=1e-9 * P0)
@@ -163,8 +163,8 @@ def test_fmi3_vehicle_with_the_standalone_fmi2_track(fmu3) -> None:
 
 def test_fmi2_vehicle_with_the_standalone_fmi3_track(tmp_path) -> None:
     fmi2 = chain_vehicle_fmu(compile_chain_vehicle(tmp_path), tmp_path / "Their2.fmu")
-    s = builtin("paper-fig8c").replace(vehicle_fmu=str(fmi2), vehicle_fmu_map=C_VEHICLE_MAP, vehicle_fmu_P0=P0,
-                                       tend=0.05)
+    s = replaced(builtin("paper-fig8c"), vehicle_fmu=str(fmi2), vehicle_fmu_map=C_VEHICLE_MAP, vehicle_fmu_P0=P0,
+                 tend=0.05)
     two = run_scenario(s.replace(fmus="standalone"), backend="fmu").result
     three = run_scenario(s.replace(fmus="standalone", fmi="3"), backend="fmu").result
     np.testing.assert_allclose(three.P, two.P, rtol=1e-12, atol=0)

@@ -27,7 +27,7 @@ from fmi3_vehicle_support import Variant, compile_wheel_chains, vehicle_map, whe
 from vehicle_fmu_support import C_VEHICLE_MAP, chain_vehicle_fmu, compile_chain_vehicle
 from wheelrail.errors import InterfaceError
 from wheelrail.host.foreign_vehicle import P0_FROM_FMU
-from wheelrail.io.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin, replaced
 from wheelrail.run import run_scenario
 
 from reference.monolithic import paper_case, reference_run
@@ -56,7 +56,7 @@ def fmu3(tmp_path_factory):
 def fig8c(fmu, n_wheels: int = 1, **changes):
     """paper-fig8c (two-wheel-fig8c for 2) with the FMI 3.0 vehicle (from rest: P0 from the key)."""
     base = builtin("paper-fig8c" if n_wheels == 1 else "two-wheel-fig8c").replace(x_obs=[])
-    s = base.replace(vehicle_fmu=str(fmu), vehicle_fmu_map=vehicle_map(n_wheels), vehicle_fmu_P0=P0, vehicle_file="")
+    s = replaced(base, vehicle_fmu=str(fmu), vehicle_fmu_map=vehicle_map(n_wheels), vehicle_fmu_P0=P0, vehicle_file="")
     return s.replace(**changes) if changes else s
 
 
@@ -82,7 +82,7 @@ def test_it_gives_the_run_of_the_fmi2_c_vehicle(fmu3, tmp_path) -> None:
     fmi2 = chain_vehicle_fmu(compile_chain_vehicle(tmp_path), tmp_path / "Their2.fmu")
     s = fig8c(fmu3(), tend=0.2)
     three = run_scenario(s, backend="direct").result
-    two = run_scenario(s.replace(vehicle_fmu=str(fmi2), vehicle_fmu_map=C_VEHICLE_MAP), backend="direct").result
+    two = run_scenario(replaced(s, vehicle_fmu=str(fmi2), vehicle_fmu_map=C_VEHICLE_MAP), backend="direct").result
     assert np.max(np.abs(three.P - two.P)) <= 1e-12 * P0
     assert np.max(np.abs(three.w0 - two.w0)) <= 1e-12 * np.max(np.abs(two.w0))
     np.testing.assert_allclose(three.w, two.w, rtol=0, atol=1e-12 * np.max(np.abs(two.w)))
@@ -135,8 +135,8 @@ def test_two_contacts_with_track_fmu(fmu3, tmp_path) -> None:
 
 
 def test_P0_from_the_fmu_through_a_boolean_start_value(fmu3) -> None:
-    s = builtin("paper-fig8c").replace(vehicle_fmu=str(fmu3()), vehicle_fmu_map=vehicle_map(),
-                                       vehicle_fmu_parameters={"start_static": True, "m_body": 5875.0}, tend=0.004)
+    s = replaced(builtin("paper-fig8c"), vehicle_fmu=str(fmu3()), vehicle_fmu_map=vehicle_map(),
+                 vehicle_fmu_parameters={"start_static": True, "m_body": 5875.0}, tend=0.004)
     out = run_scenario(s, backend="direct")
     assert out.scenario.P0 == pytest.approx((1125.0 + 2000.0 + 5875.0) * 9.81, rel=1e-12)
     assert out.notes["P0_source"] == P0_FROM_FMU
@@ -166,8 +166,8 @@ def test_iterate_is_refused_in_one_line(fmu3) -> None:
      r"`rail_height` .* must be an output"),
 ])
 def test_maps_that_do_not_fit_are_refused_in_one_line(fmu3, n_wheels, vmap, variant, message) -> None:
-    s = builtin("paper-fig8c").replace(vehicle_fmu=str(fmu3(n_wheels, variant)), vehicle_fmu_map=vmap,
-                                       vehicle_fmu_P0=P0, tend=0.002)
+    s = replaced(builtin("paper-fig8c"), vehicle_fmu=str(fmu3(n_wheels, variant)), vehicle_fmu_map=vmap,
+                 vehicle_fmu_P0=P0, tend=0.002)
     if message is None:  # the element-by-element map of the right size runs
         assert run_scenario(s, backend="direct").result.status == "ok"
         return

@@ -64,7 +64,7 @@ def fmus(fmu_build, coupled_fmu, tmp_path_factory) -> dict[str, Path]:
     if reason:  # pythonfmu's fallback binary: unknown references are fmi2Fatal there (docs/fmus.md)
         pytest.skip(f"wheelrail's native FMI binary cannot be built here: {reason}")
     from fmu_src.build import build_fmus
-    from wheelrail.model.vehicle_file import load_vehicle_toml
+    from wheelrail.io.scenario_files import load_vehicle_toml
 
     chain = fmu_build(3)
     track2, bogie = build_fmus(tmp_path_factory.mktemp("fuzz_bogie"), vehicle=load_vehicle_toml(BOGIE_TOML))

@@ -31,7 +31,7 @@ from wheelrail.cli import main
 from wheelrail.cosim.master import SimulationResult
 from wheelrail.errors import InterfaceError
 from wheelrail.host.input_derivatives import HELD, INTERPOLATED, InputRate, StepEndRate
-from wheelrail.io.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin, replaced
 from wheelrail.run import run_scenario
 from wheelrail.run.coupling_error import DEFAULT_TARGET, estimate_coupling_error, richardson, suggested_step
 
@@ -57,8 +57,8 @@ def fmus(tmp_path_factory) -> dict[str, Path]:
 
 
 def case(fmu: Path, **changes):
-    s = builtin("paper-fig8c").replace(vehicle_fmu=str(fmu), vehicle_fmu_map=C_VEHICLE_MAP, vehicle_fmu_P0=P0,
-                                       tend=TEND, backend="direct")
+    s = replaced(builtin("paper-fig8c"), vehicle_fmu=str(fmu), vehicle_fmu_map=C_VEHICLE_MAP, vehicle_fmu_P0=P0,
+                 tend=TEND, backend="direct")
     return s.replace(**changes) if changes else s
 
 

@@ -9,7 +9,7 @@ import pytest
 from track_model.irregularity import ProfileIrregularity
 from wheelrail.errors import ScenarioError
 from wheelrail.files import read_text
-from wheelrail.model.profile_file import read_profile_csv
+from wheelrail.io.scenario_files import read_profile_csv
 
 
 # ------------------------------------------------------------------ CSV profiles

@@ -31,7 +31,8 @@ from vehicle_model.linear import chain_vehicle
 from vehicle_model.newmark import NewmarkStepper, initial_state
 from vehicle_model.params import ChainParams, Gravity
 from wheelrail.io.results import contact_loss_intervals
-from wheelrail.model.vehicle_file import VEHICLES_DIR, load_vehicle_toml
+from wheelrail.io.scenario_files import load_vehicle_toml, replaced
+from wheelrail.model.vehicle_file import VEHICLES_DIR
 
 from reference.finite_beam_multi import reference_run, two_chains
 
@@ -42,7 +43,7 @@ SAME = 1e-8
 
 
 def _run(name: str, **changes):
-    return wheelrail.run_scenario(wheelrail.builtin(name).replace(**changes), backend="direct").result
+    return wheelrail.run_scenario(replaced(wheelrail.builtin(name), **changes), backend="direct").result
 
 
 def _vehicle_copy(tmp_path: Path, shipped: str, **changes) -> str:

@@ -23,7 +23,7 @@ from fmu_src.standalone_build import build_standalone_fmus, track_data, track_ta
 from wheelrail import run_scenario
 from wheelrail.cosim.component import InputMode
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
-from wheelrail.io.scenario_files import builtin, builtin_names
+from wheelrail.io.scenario_files import builtin, builtin_names, replaced
 
 #: The coupling converges to 1e-10; C sums in another order than numpy (seen: at most 8.0e-10
 #: on P, paper-fig7a-dynamic's rigid permanent contact on the dynamic track; 3.4e-10 the car).
@@ -166,7 +166,7 @@ def test_every_irregularity_kind(base: str, keys: dict, tmp_path: Path) -> None:
     if keys.get("irregularity") == "profile":
         (tmp_path / "profile.csv").write_text(PROFILE_CSV)
         keys = {**keys, "profile_file": str(tmp_path / "profile.csv")}
-    s = builtin(base).replace(tend=0.3, **keys)
+    s = replaced(builtin(base), tend=0.3, **keys)
     ours = run_scenario(s, backend="fmu", fmus="standalone").result
     direct = run_scenario(s, backend="direct").result
     assert ours.status == "ok" and np.array_equal(ours.z, direct.z)
@@ -176,7 +176,7 @@ def test_every_irregularity_kind(base: str, keys: dict, tmp_path: Path) -> None:
 
 
 def test_build_standalone_writes_track_alone_for_a_foreign_vehicle(vehicle_toml_fmu, tmp_path: Path) -> None:
-    s = builtin("paper-fig8c").replace(vehicle_fmu=str(vehicle_toml_fmu), vehicle_fmu_P0=98100.0)
+    s = replaced(builtin("paper-fig8c"), vehicle_fmu=str(vehicle_toml_fmu), vehicle_fmu_P0=98100.0)
     (track,) = build_standalone_fmus(s, tmp_path)
     assert track.name == "Track.fmu" and not (tmp_path / "Vehicle.fmu").exists()
     proc = _cli("build", "--standalone", "no-such-scenario", "--out", str(tmp_path / "none"))

@@ -24,7 +24,7 @@ from wheelrail.cosim.component import InputMode
 from wheelrail.cosim.interface import per_contact
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
 from wheelrail.model.scenario import Scenario
-from wheelrail.io.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin, replaced
 
 SCENARIO = "paper-fig7c-dynamic"  # the dynamic track, the corrugation, Hertz contact, 3 masses
 PAIR_HOST = Path(__file__).parent / "c_host" / "pair_host.c"
@@ -58,8 +58,8 @@ def irregular(folder: Path) -> Scenario:
     """The dynamic track under a measured profile (a file in ``folder``) plus a random
     realisation, and a wheel flat meeting the rail at 0.5 m: every tabulated irregularity."""
     (folder / "profile.csv").write_text("x, z\n0, 0\n0.4, 0\n0.8, -5e-5\n1.2, 0\n")
-    return builtin(SCENARIO).replace(irregularity="profile", profile_file=str(folder / "profile.csv"), psd="fra-5",
-                                     psd_ramp=0.5, flat_length=[0.1], flat_x0=[0.5])
+    return replaced(builtin(SCENARIO), irregularity="profile", profile_file=str(folder / "profile.csv"), psd="fra-5",
+                    psd_ramp=0.5, flat_length=[0.1], flat_x0=[0.5])
 
 
 @pytest.fixture(scope="module")

@@ -15,8 +15,9 @@ from vehicle_model.load import ExtraLoad
 from vehicle_model.newmark import NewmarkStepper, initial_state
 from vehicle_model.params import ChainParams, ContactParams, Gravity, InitialState
 from wheelrail.run import run_scenario
-from wheelrail.io.scenario_files import builtin, load_toml
-from wheelrail.model.vehicle_file import load_vehicle_toml, spec_from_dict
+from wheelrail.io.scenario_files import builtin, load_toml, replaced
+from wheelrail.io.scenario_files import load_vehicle_toml
+from wheelrail.model.vehicle_file import spec_from_dict
 
 from conftest import RESILIENT_WHEEL_TOML
 
@@ -159,11 +160,11 @@ def test_scenario_vehicle_file_relative_to_the_scenario(tmp_path):
     assert Path(s.vehicle.vehicle_file).is_absolute() and s.n_masses == 4 and s.body_dof() == 0
     assert s.P0 == pytest.approx(98.1e3, rel=1e-12)
     with pytest.raises(ValueError, match="vehicle file"):
-        builtin("paper-fig8c").replace(vehicle_file="missing.toml")
+        replaced(builtin("paper-fig8c"), vehicle_file="missing.toml")
 
 
 def test_direct_run_with_the_resilient_wheel():
-    s = builtin("paper-fig8c").replace(vehicle_file=str(RESILIENT_WHEEL_TOML), initial="static", tend=0.24)
+    s = replaced(builtin("paper-fig8c"), vehicle_file=str(RESILIENT_WHEEL_TOML), initial="static", tend=0.24)
     r = run_scenario(s, backend="direct").result
     assert r.w.shape == (4, r.t.size) and r.status == "ok"
     # static start: the tyre is pressed in by the full weight, P(0) = P0

@@ -21,7 +21,7 @@ from wheelrail.host.interface import read_build_record
 from wheelrail.run import run_scenario
 from wheelrail.io.ssp import export_ssp, load_ssp
 from wheelrail.model.build_record import BuildRecord
-from wheelrail.io.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin, replaced
 
 #: libcosim's explicit coupling needs a weak loop and a fine step (tests/test_ssp.py): the
 #: dynamic track, 5e-6 s; max |dP|/P0 and |dw0|/max|w0| then stay below 5 % (first order).
@@ -30,7 +30,7 @@ LIBCOSIM_TOLERANCE = 0.05
 
 
 def resilient(**changes):
-    return builtin("paper-fig8b-dynamic").replace(vehicle_file=str(RESILIENT_WHEEL_TOML), **changes)
+    return replaced(builtin("paper-fig8b-dynamic"), vehicle_file=str(RESILIENT_WHEEL_TOML), **changes)
 
 
 def _archived_vehicle(ssp: Path, tmp_path: Path) -> Path:
@@ -95,7 +95,7 @@ def test_a_sweep_over_a_vehicle_file_scenario_builds_its_fmus(tmp_path, monkeypa
     digest = BuildRecord.vehicle_of(resilient()).vehicle_digest
     assert any(p.name.endswith(f"-V{digest}") for p in (tmp_path / "cache" / "fmus").iterdir())
     for row in rows:
-        scenario = builtin("paper-fig8c").replace(vehicle_file=str(RESILIENT_WHEEL_TOML), tend=0.01, v=row["v"])
+        scenario = replaced(builtin("paper-fig8c"), vehicle_file=str(RESILIENT_WHEEL_TOML), tend=0.01, v=row["v"])
         direct = run_scenario(scenario, backend="direct").result
         assert row["P_max"] == pytest.approx(float(direct.P.max()), rel=1e-12)
 

@@ -31,7 +31,7 @@ from wheelrail.cli import main
 from wheelrail.errors import InterfaceError, ScenarioError, SimulationError
 from wheelrail.host.foreign_vehicle import P0_FROM_FMU, P0_FROM_KEY
 from wheelrail.run import run_scenario
-from wheelrail.io.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin, replaced
 
 from reference.monolithic import paper_case, reference_run
 
@@ -57,7 +57,7 @@ def c_fmu(library, tmp_path_factory) -> Path:
 
 def fig8c(fmu: Path, **changes):
     """paper-fig8c with the C vehicle FMU (from rest: P0 from the key)."""
-    s = builtin("paper-fig8c").replace(vehicle_fmu=str(fmu), vehicle_fmu_map=C_VEHICLE_MAP, vehicle_fmu_P0=P0)
+    s = replaced(builtin("paper-fig8c"), vehicle_fmu=str(fmu), vehicle_fmu_map=C_VEHICLE_MAP, vehicle_fmu_P0=P0)
     return s.replace(**changes) if changes else s
 
 
@@ -118,8 +118,8 @@ def test_wheelrail_run_couples_it_with_track_fmu(c_fmu, fmu_dir, tmp_path) -> No
 
 
 def test_P0_from_the_fmu_on_a_rigid_rail(c_fmu) -> None:
-    s = builtin("paper-fig8c").replace(vehicle_fmu=str(c_fmu), vehicle_fmu_map=C_VEHICLE_MAP,
-                                       vehicle_fmu_parameters={"start_static": 1, "m_body": 5875.0}, tend=0.004)
+    s = replaced(builtin("paper-fig8c"), vehicle_fmu=str(c_fmu), vehicle_fmu_map=C_VEHICLE_MAP,
+                 vehicle_fmu_parameters={"start_static": 1, "m_body": 5875.0}, tend=0.004)
     assert math.isnan(s.P0)
     out = run_scenario(s, backend="direct")
     assert out.scenario.P0 == pytest.approx((1125.0 + 2000.0 + 5875.0) * 9.81, rel=1e-12)
@@ -173,8 +173,8 @@ def test_iterating_steps_over_a_held_input_is_unstable(c_fmu) -> None:
 ])
 def test_fmus_that_do_not_fit_are_refused(library, tmp_path, variant, vmap, coupling, message) -> None:
     fmu = chain_vehicle_fmu(library, tmp_path / "Their.fmu", variant)
-    s = builtin("paper-fig8c").replace(vehicle_fmu=str(fmu), vehicle_fmu_map=vmap, vehicle_fmu_P0=P0,
-                                       coupling=coupling, tend=0.004)
+    s = replaced(builtin("paper-fig8c"), vehicle_fmu=str(fmu), vehicle_fmu_map=vmap, vehicle_fmu_P0=P0,
+                 coupling=coupling, tend=0.004)
     with pytest.raises(InterfaceError, match=message) as info:
         run_scenario(s, backend="direct")
     assert "\n" not in str(info.value)
@@ -216,14 +216,14 @@ def test_no_feedthrough_and_no_state_gets_a_warned_explicit_coupling(c_fmu, tmp_
     fmu = chain_vehicle_fmu(compile_chain_vehicle(tmp_path, feedthrough=False), tmp_path / "Their.fmu",
                             Variant(feedthrough=False, state=False))
     explicit = {**C_VEHICLE_MAP, "explicit": True}
-    base = builtin("paper-fig8c-dynamic").replace(vehicle_fmu=str(fmu), vehicle_fmu_map=explicit, vehicle_fmu_P0=P0,
-                                                  tend=0.05)
+    base = replaced(builtin("paper-fig8c-dynamic"), vehicle_fmu=str(fmu), vehicle_fmu_map=explicit, vehicle_fmu_P0=P0,
+                    tend=0.05)
     differences = []
     for h in (2e-5, 1e-5):
         run = run_scenario(base.replace(step=h), backend="direct")
         assert run.result.status == "warning" and "explicit first-order coupling" in run.result.message
         assert run.notes["coupling"].startswith("explicit")
-        loop = run_scenario(base.replace(step=h, vehicle_fmu=str(c_fmu), vehicle_fmu_map=C_VEHICLE_MAP),
+        loop = run_scenario(replaced(base, step=h, vehicle_fmu=str(c_fmu), vehicle_fmu_map=C_VEHICLE_MAP),
                             backend="direct").result
         differences.append(float(np.max(np.abs(run.result.P - loop.P))) / P0)
     assert differences[1] < 0.1 and differences[0] / differences[1] > 1.6, differences

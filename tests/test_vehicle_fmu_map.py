@@ -15,7 +15,7 @@ from wheelrail.host.cache import ensure_fmus
 from wheelrail.run import run_scenario
 from wheelrail.io.ssp import export_ssp, load_ssp
 from wheelrail.model.fmu_parameters import vehicle_parameters
-from wheelrail.io.scenario_files import builtin, load_toml
+from wheelrail.io.scenario_files import builtin, load_toml, replaced
 from wheelrail.model.vehicle_fmu import IGNORED_KEYS, VEHICLE_FMU_KEYS, Mapped, parse_map
 
 
@@ -25,8 +25,8 @@ def _as_vehicle_fmu(s, vehicle: Path, iterate: bool, **map_entries):
     params = vehicle_parameters(s, mode)
     outputs = [f"w[{i}]" for i in range(1, s.n_masses + 1)]
     vmap = {"outputs": outputs, "input_semantics": mode.value, **map_entries}
-    return s.replace(vehicle_fmu=str(vehicle), vehicle_fmu_map=vmap, vehicle_fmu_parameters=params,
-                     vehicle_fmu_P0=s.P0, vehicle_file="", coupling="iterate" if iterate else "loop-solve")
+    return replaced(s, vehicle_fmu=str(vehicle), vehicle_fmu_map=vmap, vehicle_fmu_parameters=params,
+                    vehicle_fmu_P0=s.P0, vehicle_file="", coupling="iterate" if iterate else "loop-solve")
 
 
 @pytest.mark.parametrize("iterate", [False, True], ids=["loop-solve", "iterate"])
@@ -54,8 +54,8 @@ def test_two_contacts(tmp_path, monkeypatch) -> None:
     monkeypatch.setenv("WHEELRAIL_CACHE", str(tmp_path / "cache"))
     loaded = load_ssp(export_ssp(theirs, tmp_path / "two.ssp", track.parent))
     assert loaded.vehicle.fmu_spec == theirs.vehicle.fmu_spec  # the same map, in list form
-    assert loaded.replace(vehicle_fmu=theirs.vehicle.vehicle_fmu,
-                          vehicle_fmu_map=theirs.vehicle.vehicle_fmu_map) == theirs
+    assert replaced(loaded, vehicle_fmu=theirs.vehicle.vehicle_fmu,
+                    vehicle_fmu_map=theirs.vehicle.vehicle_fmu_map) == theirs
 
 
 def test_map_forms() -> None:

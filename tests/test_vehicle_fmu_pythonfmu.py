@@ -33,7 +33,7 @@ from scipy.integrate import solve_ivp
 
 from wheelrail.errors import InterfaceError
 from wheelrail.run import run_scenario
-from wheelrail.io.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin, replaced
 
 from reference.monolithic import alpha0_quad
 
@@ -167,8 +167,8 @@ def progressive_fmu(tmp_path_factory) -> Path:
 
 
 def _scenario(fmu: Path, **changes):
-    s = builtin("paper-fig8c").replace(vehicle_fmu=str(fmu), vehicle_fmu_map=MAP, vehicle_fmu_P0=P0,
-                                       coupling="iterate")
+    s = replaced(builtin("paper-fig8c"), vehicle_fmu=str(fmu), vehicle_fmu_map=MAP, vehicle_fmu_P0=P0,
+                 coupling="iterate")
     return s.replace(**changes) if changes else s
 
 

@@ -16,7 +16,7 @@ from wheelrail.cli import main
 from wheelrail.errors import ScenarioError
 from wheelrail.run import run_scenario
 from wheelrail.io.ssp import export_ssp, load_ssp
-from wheelrail.io.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin, replaced
 
 P0 = 98100.0
 #: libcosim (one exchange per step) against wheelrail's loop solve on the dynamic track, 0.02 s at
@@ -32,8 +32,8 @@ def c_fmu(tmp_path_factory) -> Path:
 
 
 def _scenario(fmu: Path, name: str = "paper-fig8c", **changes):
-    return builtin(name).replace(vehicle_fmu=str(fmu), vehicle_fmu_map=C_VEHICLE_MAP, vehicle_fmu_P0=P0,
-                                 vehicle_fmu_parameters={"m_body": 6875.0}, **changes)
+    return replaced(builtin(name), vehicle_fmu=str(fmu), vehicle_fmu_map=C_VEHICLE_MAP, vehicle_fmu_P0=P0,
+                    vehicle_fmu_parameters={"m_body": 6875.0}, **changes)
 
 
 def test_export_ships_the_fmu_unchanged_and_load_reads_it_back(c_fmu, fmu_dir, tmp_path) -> None:
@@ -48,7 +48,7 @@ def test_export_ships_the_fmu_unchanged_and_load_reads_it_back(c_fmu, fmu_dir, t
     loaded = load_ssp(path)
     fmu = Path(loaded.vehicle.vehicle_fmu)
     assert fmu.name == "Their.fmu" and fmu.read_bytes() == c_fmu.read_bytes()
-    assert loaded.replace(vehicle_fmu=s.vehicle.vehicle_fmu) == s
+    assert replaced(loaded, vehicle_fmu=s.vehicle.vehicle_fmu) == s
     np.testing.assert_array_equal(run_scenario(loaded, backend="direct").result.P,
                                   run_scenario(s, backend="direct").result.P)
 
@@ -105,7 +105,7 @@ def _fmi3_scenario(fmu: Path, scalars: bool):
     index = "" if scalars else "[1]"
     vmap = {"P": {"name": f"wheel_force{index}", "sign": -1}, "u_rail": {"name": f"rail_height{index}", "sign": -1},
             "outputs": [{"name": f"{n}_height{index}", "sign": -1} for n in ("wheel", "bogie", "body")]}
-    return builtin("paper-fig8c").replace(vehicle_fmu=str(fmu), vehicle_fmu_map=vmap, vehicle_fmu_P0=P0, tend=0.02)
+    return replaced(builtin("paper-fig8c"), vehicle_fmu=str(fmu), vehicle_fmu_map=vmap, vehicle_fmu_P0=P0, tend=0.02)
 
 
 def test_an_fmi3_vehicle_with_scalar_connectors_is_exported_and_read_back(fmu_dir, tmp_path) -> None:
@@ -126,7 +126,7 @@ def test_an_fmi3_vehicle_with_scalar_connectors_is_exported_and_read_back(fmu_di
     assert kinds["wheel_force"] == ("output", "Real", "kN") and kinds["rail_height"] == ("input", "Real", "m")
     assert 'startConnector="wheel_force" endElement="Track" endConnector="P"' in ssd
     loaded = load_ssp(path)
-    assert loaded.replace(vehicle_fmu=s.vehicle.vehicle_fmu) == s
+    assert replaced(loaded, vehicle_fmu=s.vehicle.vehicle_fmu) == s
     np.testing.assert_array_equal(run_scenario(loaded, backend="direct").result.P,
                                   run_scenario(s, backend="direct").result.P)
 

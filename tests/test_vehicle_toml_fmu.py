@@ -16,7 +16,7 @@ from fmpy.validation import validate_fmu
 from wheelrail.errors import InterfaceError
 from wheelrail.host.interface import check_track_interface, check_vehicle_interface
 from wheelrail.run import run_scenario
-from wheelrail.io.scenario_files import builtin
+from wheelrail.io.scenario_files import builtin, replaced
 
 from conftest import RESILIENT_WHEEL_TOML
 
@@ -33,7 +33,7 @@ def toml_fmu_dir(tmp_path_factory, fmu_dir, vehicle_toml_fmu) -> Path:
 
 
 def scenario(**changes):
-    return builtin("paper-fig8c").replace(vehicle_file=str(RESILIENT_WHEEL_TOML), initial="static", **changes)
+    return replaced(builtin("paper-fig8c"), vehicle_file=str(RESILIENT_WHEEL_TOML), initial="static", **changes)
 
 
 def test_validate_fmu_reports_nothing(vehicle_toml_fmu):
@@ -75,9 +75,9 @@ def test_fmus_equal_direct_with_the_resilient_wheel(toml_fmu_dir, coupling):
 def test_the_cache_builds_the_vehicle_fmu_from_the_file(tmp_path, monkeypatch):
     monkeypatch.setenv("WHEELRAIL_CACHE", str(tmp_path))
     from wheelrail.host.cache import ensure_fmus
-    from wheelrail.model.scenario import build
+    from wheelrail.io.scenario_files import from_keys
 
-    scenario = build({"vehicle_file": str(RESILIENT_WHEEL_TOML)})
+    scenario = from_keys({"vehicle_file": str(RESILIENT_WHEEL_TOML)})
     track, vehicle = ensure_fmus(scenario)
     assert track.parent == vehicle.parent and "-V" in vehicle.parent.name
     assert [v.name for v in read_model_description(str(vehicle)).modelVariables][-1] == "w[4]"
