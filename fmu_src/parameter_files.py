@@ -6,7 +6,8 @@ in them; the model layer opens no file.  So a slave whose parameters name a file
 and hands what it holds to :func:`wheelrail.model.scenario.build` as
 :class:`~wheelrail.model.scenario_inputs.Inputs`: Track.fmu's ``profile_file`` (a CSV, when
 irregularity = "profile") and ``track_file`` (a track TOML, or the bare name of a track shipped
-in the FMU), and WheelRail.fmu's vehicle file, shipped in its resources.  The same readers
+in the FMU), and WheelRail.fmu's vehicle file, shipped in its resources (a bare name: a vehicle
+shipped in the FMU).  The same readers
 (:mod:`wheelrail.files`) and parsers (the model's) as the host side's; a vehicle FMU is no FMU
 parameter (WheelRail.fmu refuses one).
 """
@@ -17,7 +18,7 @@ from typing import Any, Mapping
 from wheelrail.files import read_text, read_toml, shipped_or_given
 from wheelrail.model import profile_file
 from wheelrail.model.scenario_inputs import TRACKS_DIR, Inputs, files_to_read, track_file_values
-from wheelrail.model.vehicle_file import spec_from_file
+from wheelrail.model.vehicle_file import VEHICLES_DIR, spec_from_file
 
 
 def read_parameter_files(keys: Mapping[str, Any]) -> Inputs:
@@ -25,7 +26,7 @@ def read_parameter_files(keys: Mapping[str, Any]) -> Inputs:
     files = files_to_read(keys)
     spec = profile = track = None
     if "vehicle_file" in files:
-        path = files["vehicle_file"]
+        path = shipped_or_given(files["vehicle_file"], VEHICLES_DIR)
         spec = spec_from_file(read_toml(path, "vehicle file", key="vehicle_file"), path)
     if "profile_file" in files:
         path = files["profile_file"]
