@@ -7,7 +7,8 @@ which carry the package's lower layers, stay light)::
     s = wheelrail.builtin("paper-fig8c").replace(v=80.0)
     run = wheelrail.run_scenario(s, backend="direct")
 
-``Scenario``, ``builtin``, ``load_scenario`` (built-in name, TOML or SSP file),
+``Scenario``, ``builtin``, ``replaced`` (``Scenario.replace`` that reads the files of changed
+file keys), ``load_scenario`` (built-in name, TOML or SSP file),
 ``run_scenario``, ``build_fmus``, ``export_ssp`` and ``load_ssp``.  The layers and where
 everything lives: docs/architecture.md.
 """
@@ -22,6 +23,7 @@ __version__ = "0.2.0"
 _API = {
     "Scenario": ("wheelrail.model.scenario", "Scenario"),
     "builtin": ("wheelrail.io.scenario_files", "builtin"),
+    "replaced": ("wheelrail.io.scenario_files", "replaced"),
     "load_scenario": ("wheelrail.io.resolve", "load_scenario"),
     "run_scenario": ("wheelrail.run.scenario", "run_scenario"),
     "build_fmus": ("fmu_src.build", "build_fmus"),

@@ -5,8 +5,10 @@ Each section is a frozen dataclass of the flat scenario keys it holds (:data:`KE
 ScenarioError naming the key the user wrote) and trusted from then on.  A section builds its
 physics object once (``track.params``, ``vehicle.chain``, ``contact.params``,
 ``coupling.config``, ``irregularity.model``).  No section opens a file: the vehicle file's
-contents (``vehicle.spec``) and the profile's samples (``irregularity.profile``) are read by
-:mod:`wheelrail.model.scenario_inputs` and handed in by :func:`wheelrail.model.scenario.build`.
+contents (``vehicle.spec``), the profile's samples (``irregularity.profile``) and the track
+file's keys (``track.file_values``) are read by the I/O layer
+(:func:`wheelrail.io.scenario_files.read_inputs`) and handed in by
+:func:`wheelrail.model.scenario.build` (:mod:`wheelrail.model.scenario_inputs`).
 Checks that need two sections (the speed against the step, the flats against the wheels, the
 static load) are :class:`~wheelrail.model.scenario.Scenario`'s.
 """
@@ -50,7 +52,7 @@ DISCRETE_KEYS: dict[str, str] = {
 DISCRETE_ONLY = ("track_file", *DISCRETE_KEYS.values(), "bay_x0")
 #: Keys of the continuous tracks only (refused with the discrete track when set).
 CONTINUOUS_ONLY = ("E", "I", "rho", "K0", "c", "G_P", "H_P", "coupling_tol")
-#: metadata of a field that holds a file's contents, read by wheelrail.model.scenario_inputs: no scenario key
+#: metadata of a field that holds a file's contents (wheelrail.model.scenario_inputs.Inputs): no scenario key
 LOADED = {"loaded": True}
 
 
@@ -197,7 +199,7 @@ class IrregularitySection(_Section):
                                     key="profile_file")
             if self.profile is None:
                 raise ValueError("IrregularitySection: `profile_file` is not read; build the scenario with "
-                                 "wheelrail.model.scenario.build")
+                                 "wheelrail.io.scenario_files.from_keys")
         self.corrugation  # noqa: B018 -- checked even when unused
 
     @cached_property
@@ -255,7 +257,7 @@ class VehicleSection(_Section):
         self.chain  # noqa: B018 -- checked even when a vehicle file replaces it
         if self.vehicle_file and self.spec is None:
             raise ValueError("VehicleSection: `vehicle_file` is not read; build the scenario with "
-                             "wheelrail.model.scenario.build")
+                             "wheelrail.io.scenario_files.from_keys")
         if not self.vehicle_fmu:
             for key in VEHICLE_FMU_KEYS[1:]:
                 if getattr(self, key):
