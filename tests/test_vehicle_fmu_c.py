@@ -58,7 +58,7 @@ def c_fmu(library, tmp_path_factory) -> Path:
 def fig8c(fmu: Path, **changes):
     """paper-fig8c with the C vehicle FMU (from rest: P0 from the key)."""
     s = replaced(builtin("paper-fig8c"), vehicle_fmu=str(fmu), vehicle_fmu_map=C_VEHICLE_MAP, vehicle_fmu_P0=P0)
-    return s.replace(**changes) if changes else s
+    return replaced(s, **changes) if changes else s  # a changed vehicle_fmu: checked by the I/O layer
 
 
 def test_the_c_fmu_is_a_valid_fmi2_fmu(c_fmu) -> None:

@@ -85,9 +85,9 @@ def check_inputs(data: Mapping[str, Any], inputs: Inputs) -> Inputs:
     for key, path in needed.items():
         if inputs.read.get(key) != path:
             raise ScenarioError(
-                f"scenario key `{key}`: the file {path!r} was not read (the model layer opens no file: build a "
-                "scenario that names files with wheelrail.io.scenario_files, or hand in its contents as inputs)",
-                key=key)
+                f"scenario key `{key}`: the file {path!r} was not read (the model layer opens no file: change a "
+                "file key with wheelrail.replaced, build from keys with wheelrail.io.scenario_files.from_keys, "
+                "or hand in what the file holds as inputs)", key=key)
     return Inputs(inputs.spec if "vehicle_file" in needed else None,
                   inputs.profile if "profile_file" in needed else None,
                   inputs.track if "track_file" in needed else None, {k: inputs.read[k] for k in needed})
