@@ -74,7 +74,7 @@ def test_the_compiled_loop_follows_the_steady_lines(compiled) -> None:
 
 def test_the_gauges_use_the_compiled_loop(compiled, monkeypatch) -> None:
     from wheelrail.io import gauges as gauges_module
-    from wheelrail.model.scenario_files import builtin
+    from wheelrail.io.scenario_files import builtin
 
     calls = []
 
