@@ -9,9 +9,11 @@ Track.fmu and Vehicle.fmu (the same C model core; building is not timed) and tim
 kind, one communication point as a master makes it: set the input(s), doStep, get every Float64
 (Real) output.  FMI 2.0: fmpy's FMU2Slave setReal / doStep / getReal, one value reference per
 contact; FMI 3.0: FMU3Slave setFloat64 / doStep / getFloat64, one value reference per array.
-Both through fmpy's Python methods (what wheelrail's master calls; the column "fmpy", nothing
-subtracted) and as bare ctypes calls on arrays made once ("ctypes": the FMU's own cost plus
-ctypes').  Mean over ``--calls`` points after a warm-up, best of 3 rounds, the two kinds
+Through fmpy's list-taking Python methods (the column "fmpy", nothing subtracted), through
+fmpy's ``fmi2*``/``fmi3*`` methods on arrays made once ("ctypes": the FMU's own cost plus
+ctypes' and fmpy's per-call wrapper), and as the bare prototypes wheelrail's host now makes
+them (``wheelrail.host.fmi_instance.bare_call``, pointers as addresses: "bare").
+Mean over ``--calls`` points after a warm-up, best of 3 rounds, the two kinds
 alternating round by round; the pair's cost is the sum of its FMUs'.  Microseconds per step.
 The same points in C (bench/c/fmi_point_cost.c, compiled here with ``cc``: no Python, no
 ctypes), the row "C": what the FMUs themselves cost.  Then the same pairs through wheelrail's
@@ -28,7 +30,7 @@ import sys
 import tempfile
 import time
 import zipfile
-from ctypes import byref, c_bool, c_double, c_uint
+from ctypes import addressof, byref, c_bool, c_double, c_int, c_size_t, c_uint, c_void_p
 from pathlib import Path
 
 SCENARIOS = ("paper-fig8c-dynamic", "bogie-fig8c-dynamic")
@@ -99,11 +101,38 @@ def points(path: Path, folder: Path, u: float, h: float):  # noqa: ANN201
             fmu.fmi2GetReal(fmu.component, c_vout, len(vout), c_out)
             k[0] += 1
 
+    from wheelrail.host.fmi_instance import bare_call
+
+    at_in, at_vals, at_out, at_outs = map(addressof, (c_vin, c_in, c_vout, c_out))
+    flag_at = (*(addressof(f) for f in flags), addressof(last))
+    if v3:
+        array = (c_void_p, c_void_p, c_size_t, c_void_p, c_size_t)
+        set3, get3 = bare_call(fmu, "fmi3SetFloat64", *array), bare_call(fmu, "fmi3GetFloat64", *array)
+        step3 = bare_call(fmu, "fmi3DoStep", c_void_p, c_double, c_double, c_bool, *[c_void_p] * 4)
+
+        def host_point() -> None:
+            c = fmu.component
+            if (set3(c, at_in, len(vin), at_vals, n_in) > 1 or step3(c, k[0] * h, h, True, *flag_at) > 1
+                    or get3(c, at_out, len(vout), at_outs, n_out) > 1):
+                raise RuntimeError("a bare FMI 3.0 call failed")
+            k[0] += 1
+    else:
+        array = (c_void_p, c_void_p, c_size_t, c_void_p)
+        set2, get2 = bare_call(fmu, "fmi2SetReal", *array), bare_call(fmu, "fmi2GetReal", *array)
+        step2 = bare_call(fmu, "fmi2DoStep", c_void_p, c_double, c_double, c_int)
+
+        def host_point() -> None:
+            c = fmu.component
+            if (set2(c, at_in, len(vin), at_vals) > 1 or step2(c, k[0] * h, h, 1) > 1
+                    or get2(c, at_out, len(vout), at_outs) > 1):
+                raise RuntimeError("a bare FMI 2.0 call failed")
+            k[0] += 1
+
     def close() -> None:
         fmu.terminate()
         fmu.freeInstance()
 
-    return (fmpy_point, bare_point), close
+    return (fmpy_point, bare_point, host_point), close
 
 
 def _mean_us(point, calls: int) -> float:  # noqa: ANN001
@@ -114,10 +143,10 @@ def _mean_us(point, calls: int) -> float:  # noqa: ANN001
 
 
 def compare(fmus: dict[str, Path], folder: Path, u: float, h: float, calls: int) -> dict[str, list[float]]:
-    """{"2": [fmpy, ctypes], "3": [...]} best-of-ROUNDS microseconds, the kinds alternating."""
+    """{"2": [fmpy, ctypes, bare], "3": [...]} best-of-ROUNDS microseconds, the kinds alternating."""
     opened = {v: points(path, folder / v, u, h) for v, path in fmus.items()}
-    best = {v: [float("inf")] * 2 for v in fmus}
-    for way in range(2):
+    best = {v: [float("inf")] * 3 for v in fmus}
+    for way in range(3):
         for v, (ways, _) in opened.items():
             for _ in range(WARM_UP):
                 ways[way]()
@@ -213,7 +242,7 @@ def main(argv: list[str] | None = None) -> int:
                     costs[fmu][v].append(c_cost[v])
             costs["pair"] = {v: [a + b for a, b in zip(costs["Track"][v], costs["Vehicle"][v])] for v in ("2", "3")}
             for fmu in ("Track", "Vehicle", "pair"):
-                for j, calls in enumerate(("fmpy", "ctypes", "C")):
+                for j, calls in enumerate(("fmpy", "ctypes", "bare", "C")):
                     two, three = costs[fmu]["2"][j], costs[fmu]["3"][j]
                     print(f"{name:22} {fmu:8} {calls:6} {two:8.2f} {three:8.2f} {three / two:8.2f}", flush=True)
             costs["master"] = master_per_step(s, {v: built[v][0].parent for v in built}, args.tend)

@@ -8,7 +8,9 @@ cache, the standalone pair into a temporary folder; building is not timed), then
 * **FMI per step**: per FMU and kind, one instance through fmpy with the scenario's parameters,
   the time of one communication point as a master makes it -- fmi2SetReal of the input(s),
   fmi2DoStep, fmi2GetReal of the Real outputs -- over ``--calls`` points, best of 3, in
-  microseconds; the pair's cost is the sum of its two FMUs';
+  microseconds, three ways: fmpy's list-taking methods ("fmpy"), its ``fmi2*`` methods on
+  arrays made once ("ctypes"), the bare prototypes wheelrail's host makes ("bare",
+  ``wheelrail.host.fmi_instance.bare_call``); the pair's cost is the sum of its two FMUs';
 * the same points timed in C (bench/c/fmi_point_cost.c, compiled here with ``cc``: no Python
   host, no ctypes; the Python FMU runs its embedded interpreter), both kinds alternating, the
   row "C": what the FMUs themselves cost per point;
@@ -53,11 +55,13 @@ def _fmu(path: Path, folder: Path, params: dict):  # noqa: ANN202
     return fmu, md
 
 
-def call_us(path: Path, folder: Path, params: dict, u: float, h: float, calls: int) -> tuple[float, float]:
+def call_us(path: Path, folder: Path, params: dict, u: float, h: float, calls: int) -> tuple[float, ...]:
     """Best of 3 mean times [us] of set input(s) + doStep + get outputs: through fmpy's
-    FMU2Slave methods (as wheelrail's master calls them), and as bare ctypes calls on arrays
-    made once (the FMU's own cost plus ctypes')."""
-    from ctypes import c_double, c_uint
+    FMU2Slave list-taking methods, its fmi2* methods on arrays made once (the FMU's own cost plus
+    ctypes' and fmpy's wrapper), and the bare prototypes of wheelrail's host."""
+    from ctypes import addressof, c_double, c_int, c_size_t, c_uint, c_void_p
+
+    from wheelrail.host.fmi_instance import bare_call
 
     fmu, md = _fmu(path, folder, params)
     inputs = [v.valueReference for v in md.modelVariables if v.causality == "input"]
@@ -77,8 +81,19 @@ def call_us(path: Path, folder: Path, params: dict, u: float, h: float, calls: i
         fmu.fmi2DoStep(fmu.component, k * h, h, 1)
         fmu.fmi2GetReal(fmu.component, vr_out, len(outputs), val_out)
 
+    array = (c_void_p, c_void_p, c_size_t, c_void_p)
+    set2, get2 = bare_call(fmu, "fmi2SetReal", *array), bare_call(fmu, "fmi2GetReal", *array)
+    step2 = bare_call(fmu, "fmi2DoStep", c_void_p, c_double, c_double, c_int)
+    at = tuple(map(addressof, (vr_in, val_in, vr_out, val_out)))
+
+    def host_point() -> None:
+        c = fmu.component
+        if (set2(c, at[0], len(inputs), at[1]) > 1 or step2(c, k * h, h, 1) > 1
+                or get2(c, at[2], len(outputs), at[3]) > 1):
+            raise RuntimeError("a bare FMI call failed")
+
     out = []
-    for point in (fmpy_point, bare_point):
+    for point in (fmpy_point, bare_point, host_point):
         for _ in range(WARM_UP):
             point()
             k += 1
@@ -92,7 +107,7 @@ def call_us(path: Path, folder: Path, params: dict, u: float, h: float, calls: i
         out.append(best * 1e6)
     fmu.terminate()
     fmu.freeInstance()
-    return out[0], out[1]
+    return tuple(out)
 
 
 C_TOOL = Path(__file__).parent / "c" / "fmi_point_cost.c"
@@ -171,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
                                     s.run.step, args.calls)
                 for kind in pairs:
                     costs[kind][name].append(c_cost[kind])
-            for j, calls in enumerate(("fmpy", "ctypes", "C")):
+            for j, calls in enumerate(("fmpy", "ctypes", "bare", "C")):
                 py, sa = costs["python"][name][j], costs["standalone"][name][j]
                 print(f"{name:8} {calls:6} {py:8.2f} {sa:11.2f} {py / sa:6.1f}", flush=True)
         walls: dict[str, float] = {}
