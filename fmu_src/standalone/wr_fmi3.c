@@ -76,6 +76,19 @@ static Buffers *buffers(Instance *in, size_t n) {
     return b;
 }
 
+/* *p grown to hold n items of `size` bytes (*cap items now); 0 (logged) if memory runs out. */
+static int grow(Instance *in, const char *call, void **p, size_t *cap, size_t n, size_t size) {
+    void *grown;
+    if (n <= *cap) return 1;
+    if (!(grown = realloc(*p, n * size))) {
+        wr_say(in, WS_ERROR, "%s: out of memory for %g values", call, (double)n);
+        return 0;
+    }
+    *p = grown;
+    *cap = n;
+    return 1;
+}
+
 static inline int same_references(const Memo *mm, const fmi3ValueReference vr[], size_t n, size_t n_values, int want) {
     if (!mm->valid || mm->want != want || mm->n != n || mm->n_values != n_values) return 0;
     for (size_t k = 0; k < n; k++)
@@ -86,30 +99,18 @@ static inline int same_references(const Memo *mm, const fmi3ValueReference vr[],
 /* The memo of vr[0..n-1] (type `want`, nValues elements): the last one if the same references
  * (*hit = 1), else checked by rows_of and made now; NULL (logged) if they are wrong or memory
  * runs out. */
-static inline const Memo *memo_of(Instance *in, Memo *mm, const char *call, const fmi3ValueReference vr[], size_t n,
-                           size_t n_values, int want, int *hit) {
+static inline const Memo *memo_of(Instance *in, Memo *mm, const char *call, const fmi3ValueReference vr[],
+                                  size_t n, size_t n_values, int want, int *hit) {
     *hit = same_references(mm, vr, n, n_values, want);
     if (*hit) return mm;
     mm->valid = 0;
     if (rows_of(in, call, vr, n, n_values, want) < 0) return NULL;
-    if (n > mm->cap_vr) {
-        fmi3ValueReference *grown = realloc(mm->vr, n * sizeof *grown);
-        if (!grown) {
-            wr_say(in, WS_ERROR, "%s: out of memory for %g references", call, (double)n);
-            return NULL;
-        }
-        mm->vr = grown;
-        mm->cap_vr = n;
-    }
-    if (n_values > mm->cap_rows) {
-        unsigned *grown = realloc(mm->rows, n_values * sizeof *grown);
-        if (!grown) {
-            wr_say(in, WS_ERROR, "%s: out of memory for %g values", call, (double)n_values);
-            return NULL;
-        }
-        mm->rows = grown;
-        mm->cap_rows = n_values;
-    }
+    void *vr_store = mm->vr, *rows_store = mm->rows;
+    int ok = grow(in, call, &vr_store, &mm->cap_vr, n, sizeof *mm->vr) &&
+             grow(in, call, &rows_store, &mm->cap_rows, n_values, sizeof *mm->rows);
+    mm->vr = vr_store;
+    mm->rows = rows_store;
+    if (!ok) return NULL;
     mm->m = 0;
     mm->identity = 1;
     for (size_t k = 0; k < n; k++) {
