@@ -56,6 +56,7 @@ typedef struct {
     int has_At;
     double hA, *keyA;              /* the step and track values A_t was made for */
     double *At, *R, *S, *d, *P, *u, *zero, *ts, *free_ts, *vs, *tout, *vout, *scratch;
+    int *nz, *n_nz;                /* per j: the indices k with R_j[k] != 0 (n_nz[j] of them) */
 } Work;
 
 static int state_size(void) {
@@ -68,7 +69,7 @@ static void destroy(void *work) {
     if (w->tw) wr_track_model.destroy(w->tw);
     if (w->vw) wr_vehicle_model.destroy(w->vw);
     free(w->tv); free(w->vv); free(w->keyA); free(w->At); free(w->R); free(w->S); free(w->d); free(w->P); free(w->u);
-    free(w->from); free(w->zero); free(w->ts); free(w->free_ts); free(w->vs); free(w->tout); free(w->vout); free(w->scratch);
+    free(w->from); free(w->nz); free(w->n_nz); free(w->zero); free(w->ts); free(w->free_ts); free(w->vs); free(w->tout); free(w->vout); free(w->scratch);
     free(w);
 }
 
@@ -93,7 +94,8 @@ static void *create(const WrVar *vars, int n_vars, const char *resources, char *
     w->tout = zeros(3 * n), w->vout = zeros(n + (size_t)w->n_dofs);
     w->scratch = zeros(wr_contacts_scratch(w->n));
     w->from = calloc(2 * (size_t)(wr_track_n_vars + wr_vehicle_n_vars) + 1, sizeof(int));
-    if (!w->tw || !w->vw || !w->tv || !w->vv || !w->from || !w->keyA || !w->At || !w->R || !w->S || !w->d || !w->P || !w->u
+    w->nz = calloc(n * (size_t)w->nt, sizeof(int)), w->n_nz = calloc(n, sizeof(int));
+    if (!w->tw || !w->vw || !w->tv || !w->vv || !w->from || !w->nz || !w->n_nz || !w->keyA || !w->At || !w->R || !w->S || !w->d || !w->P || !w->u
         || !w->zero || !w->ts || !w->free_ts || !w->vs || !w->tout || !w->vout || !w->scratch) {
         destroy(w);
         return NULL;
@@ -207,16 +209,32 @@ static int initial(const WrModelArgs *m, const double *u, double *s, char *msg) 
     return WR_OK;
 }
 
+/* The nonzero entries of each R_j, for the state's update (a mode that P_j does not drive has
+ * R_j = 0 there: the continuous track's R_j are mostly zero); with every entry (dense: the
+ * discrete track's, made every step) when !sparse. */
+static void nonzeros(Work *w, int sparse) {
+    for (int j = 0; j < w->n; j++) {
+        const double *Rj = w->R + (size_t)j * (size_t)w->nt;
+        int *nz = w->nz + (size_t)j * (size_t)w->nt, c = 0;
+        for (int k = 0; k < w->nt; k++)
+            if (!sparse || Rj[k] != 0.0) nz[c++] = k;
+        w->n_nz[j] = c;
+    }
+}
+
 /* A_t and R of step h from the track state ts, kept while h and the track's values stay (the
  * discrete track's depend on the wheels' positions: made every step). */
 static const double *step_compliance(Work *w, const WrModelArgs *ta, const double *ts, double h, char *msg) {
     size_t size = sizeof(double) * (size_t)wr_track_n_vars;
     if (wr_track_discrete()) {
         wr_track_step_response(ta, ts, h, w->At, w->R);
+        if (!w->has_At) nonzeros(w, 0);
+        w->has_At = 1;
         return w->At;
     }
     if (!w->has_At || w->hA != h || memcmp(w->keyA, w->tv, size) != 0) {
         track_response(w, ta, h, w->At, w->R, msg);
+        nonzeros(w, 1);
         w->hA = h;
         memcpy(w->keyA, w->tv, size);
         w->has_At = 1;
@@ -247,11 +265,12 @@ static int coupled_step(Work *w, const WrModelArgs *ta, const WrModelArgs *va, d
         w->u[i] = acc + w->tout[n + i];
     }
     /* the track's state: free + sum_j P_j R_j, summed in j's order for each k (as one pass per
-     * k would), one contiguous pass per j */
+     * k would), one pass per j over R_j's nonzero entries (a zero one adds P_j 0 = 0) */
     memcpy(ts, w->free_ts, sizeof(double) * (size_t)nt);
     for (int j = 0; j < n; j++) {
         const double Pj = w->P[j], *Rj = w->R + (size_t)j * (size_t)nt;
-        for (int k = 0; k < nt; k++) ts[k] += Pj * Rj[k];
+        const int *nz = w->nz + (size_t)j * (size_t)nt;
+        for (int c = 0; c < w->n_nz[j]; c++) ts[nz[c]] += Pj * Rj[nz[c]];
     }
     wr_vehicle_correct(va, w->vs, w->u, w->P);
     memcpy(vs, w->vs, sizeof(double) * (size_t)w->nv);
