@@ -363,10 +363,17 @@ WrStatus wr_set_string(Instance *in, const char *call, unsigned row, const char 
 }
 
 /* -- stepping --------------------------------------------------------------------------- */
-static WrStatus step_refused(Instance *in, WrStatus status, double t, const char *why) {
-    memcpy(in->dyn, in->backup, in->dyn_size);
+/* A refused step: the FMU as before it (restore: from in->backup; else nothing was changed). */
+static WrStatus step_refused(Instance *in, int restore, WrStatus status, double t, const char *why) {
+    if (restore) memcpy(in->dyn, in->backup, in->dyn_size);
     wr_say(in, status, "doStep(%.17g) refused: %s; the FMU stays at t", t, why);
     return status == WS_ERROR ? wr_failed(in) : status;
+}
+
+static int outputs_finite(const Instance *in) {
+    for (int j = 0; j < in->n_out; j++)
+        if (!isfinite(in->out[j])) return 0;
+    return 1;
 }
 
 WrStatus wr_do_step(Instance *in, const char *call, double t, double h) {
@@ -390,27 +397,29 @@ WrStatus wr_do_step(Instance *in, const char *call, double t, double h) {
             "backwards or skip ahead; restore an FMU state to go back)", t, hd->time);
         return wr_failed(in);
     }
-    memcpy(in->backup, in->dyn, in->dyn_size);
     m = args(in);
-    if (hd->mode == MODE_STEP_END) {
+    if (hd->mode == MODE_STEP_END) { /* the step into scratch, kept once its outputs are finite */
         code = wr_fmu_model->advance(&m, in->accepted, u, t + h, h, in->scratch, in->msg);
-        if (code != WR_OK) return step_refused(in, code == WR_REFUSED ? WS_DISCARD : WS_ERROR, t, in->msg);
+        if (code != WR_OK) return step_refused(in, 0, code == WR_REFUSED ? WS_DISCARD : WS_ERROR, t, in->msg);
+        wr_fmu_model->outputs(&m, in->scratch, in->out);
+        if (!outputs_finite(in)) return step_refused(in, 0, WS_DISCARD, t, "the outputs would not be finite");
         memcpy(in->accepted, in->scratch, sizeof(double) * (size_t)in->n_state);
-    } else {
-        s = current(in, &code);
-        if (!s) return step_refused(in, code == WR_REFUSED ? WS_DISCARD : WS_ERROR, t, in->msg);
-        memcpy(in->accepted, s, sizeof(double) * (size_t)in->n_state);
-        hd->has_accepted = 1;
-        hd->has_pending = 0;
-        hd->has_step = 1;
-        hd->step_t_end = t + h;
-        hd->step_h = h;
+        hd->time = t + h;
+        return WS_OK;
     }
+    memcpy(in->backup, in->dyn, in->dyn_size);
     s = current(in, &code);
-    if (!s) return step_refused(in, code == WR_REFUSED ? WS_DISCARD : WS_ERROR, t, in->msg);
+    if (!s) return step_refused(in, 1, code == WR_REFUSED ? WS_DISCARD : WS_ERROR, t, in->msg);
+    memcpy(in->accepted, s, sizeof(double) * (size_t)in->n_state);
+    hd->has_accepted = 1;
+    hd->has_pending = 0;
+    hd->has_step = 1;
+    hd->step_t_end = t + h;
+    hd->step_h = h;
+    s = current(in, &code);
+    if (!s) return step_refused(in, 1, code == WR_REFUSED ? WS_DISCARD : WS_ERROR, t, in->msg);
     wr_fmu_model->outputs(&m, s, in->out);
-    for (int j = 0; j < in->n_out; j++)
-        if (!isfinite(in->out[j])) return step_refused(in, WS_DISCARD, t, "the outputs would not be finite");
+    if (!outputs_finite(in)) return step_refused(in, 1, WS_DISCARD, t, "the outputs would not be finite");
     hd->time = t + h;
     return WS_OK;
 }
