@@ -21,7 +21,10 @@
  * variables, fed from WheelRail.fmu's by wr_*_from).
  *
  * State: [track state, vehicle state, anchor_t, anchor_dt, k, iterations_last,
- *         iterations_total, steps, unconverged_steps].
+ *         iterations_total, steps, unconverged_steps, w0_1..w0_n].  w0 is the rail's deflection
+ * the loop was solved with, w0_free + A_t P (at the start: the track's outputs), the output w0
+ * (the track's outputs would sum the modes of the state once more; they differ from it by the
+ * rounding of the sums only).
  */
 #include <math.h>
 #include <stdio.h>
@@ -60,7 +63,7 @@ typedef struct {
 } Work;
 
 static int state_size(void) {
-    return wr_track_model.state_size() + wr_vehicle_model.state_size() + EXTRA;
+    return wr_track_model.state_size() + wr_vehicle_model.state_size() + EXTRA + wr_track_n;
 }
 
 static void destroy(void *work) {
@@ -203,6 +206,7 @@ static int initial(const WrModelArgs *m, const double *u, double *s, char *msg) 
         }
     } /* a permanent wheel at rest starts on the rail with P = 0 */
     track_at(w, &ta, NULL, w->P, 0.0, 0.0, ts, msg);
+    memcpy(extra + EXTRA, w->tout, sizeof(double) * (size_t)n);
     if ((code = wr_vehicle_start(&va, w->tout + 2 * n, F0, vs, msg)) != WR_OK) return code;
     extra[0] = 0.0, extra[1] = m->values[w->istep], extra[2] = 0.0;
     extra[3] = 1.0, extra[4] = extra[5] = extra[6] = 0.0; /* one solve of the loop at the start */
@@ -242,9 +246,10 @@ static const double *step_compliance(Work *w, const WrModelArgs *ta, const doubl
     return w->At;
 }
 
-/* One internal step of ts, vs (in place) to t_end = t + h under F_end on the body. */
-static int coupled_step(Work *w, const WrModelArgs *ta, const WrModelArgs *va, double *ts, double *vs, double t_end,
-                        double h, double F_end, char *msg) {
+/* One internal step of ts, vs (in place) to t_end = t + h under F_end on the body; w0 the rail's
+ * deflections under the wheels at its end. */
+static int coupled_step(Work *w, const WrModelArgs *ta, const WrModelArgs *va, double *ts, double *vs, double *w0,
+                        double t_end, double h, double F_end, char *msg) {
     int n = w->n, nt = w->nt, code;
     const double *At = step_compliance(w, ta, ts, h, msg), *Sv;
     WrContact c = wr_vehicle_contact(va);
@@ -262,6 +267,7 @@ static int coupled_step(Work *w, const WrModelArgs *ta, const WrModelArgs *va, d
     for (int i = 0; i < n; i++) { /* the rail under each wheel: w0_free + A_t P + z */
         double acc = w->tout[i];
         for (int j = 0; j < n; j++) acc += At[i * n + j] * w->P[j];
+        w0[i] = acc;
         w->u[i] = acc + w->tout[n + i];
     }
     /* the track's state: free + sum_j P_j R_j, summed in j's order for each k (as one pass per
@@ -304,7 +310,7 @@ static int advance(const WrModelArgs *m, const double *s0, const double *u_end, 
     }
     for (long j = 0; j < steps; j++) {
         double t = extra[0] + (extra[2] + (double)j) * dt;
-        int code = coupled_step(w, &ta, &va, s1, s1 + w->nt, t + dt, dt, u_end[0], msg);
+        int code = coupled_step(w, &ta, &va, s1, s1 + w->nt, extra + EXTRA, t + dt, dt, u_end[0], msg);
         if (code != WR_OK) return code;
     }
     extra[2] += (double)steps;
@@ -318,7 +324,8 @@ static void outputs(const WrModelArgs *m, const double *s, double *out) {
     WrModelArgs ta, va;
     int n = w->n;
     components(m, &ta, &va);
-    wr_track_model.outputs(&ta, s, w->tout);
+    memcpy(w->tout, s + w->nt + w->nv + EXTRA, sizeof(double) * (size_t)n); /* w0 */
+    wr_track_rail_outputs(&ta, s, w->tout);
     wr_vehicle_model.outputs(&va, s + w->nt, w->vout);
     memcpy(out, w->vout, sizeof(double) * (size_t)n);
     memcpy(out + n, w->tout, sizeof(double) * (size_t)(3 * n));

@@ -204,7 +204,7 @@ static int advance(const WrModelArgs *m, const double *s0, const double *u_end, 
 static void outputs(const WrModelArgs *m, const double *s, double *out) {
     const Work *w = m->work;
     int n = wr_track_n;
-    double *w0 = out, *z = out + n, *u = out + 2 * n;
+    double *w0 = out;
     for (int i = 0; i < n; i++) {
         double acc = 0.0;
         if (wr_track_n_poles == 0)
@@ -226,6 +226,13 @@ static void outputs(const WrModelArgs *m, const double *s, double *out) {
         }
         w0[dst] = acc;
     }
+    wr_track_rail_outputs(m, s, out);
+}
+
+void wr_track_rail_outputs(const WrModelArgs *m, const double *s, double *out) {
+    const Work *w = m->work;
+    int n = wr_track_n;
+    double *w0 = out, *z = out + n, *u = out + 2 * n;
     for (int i = 0; i < n; i++) {
         z[i] = wr_irregularity_z(m->values, &w->irr, i, s[0]);
         u[i] = w0[i] + z[i];
