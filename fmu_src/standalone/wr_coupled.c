@@ -59,7 +59,7 @@ typedef struct {
     int has_At;
     double hA, *keyA;              /* the step and track values A_t was made for */
     double *At, *R, *S, *d, *P, *u, *zero, *ts, *free_ts, *vs, *tout, *vout, *scratch;
-    int *nz, *n_nz;                /* per j: the indices k with R_j[k] != 0 (n_nz[j] of them) */
+    int *nz, *n_nz;                /* per j: the ranges [a, b) of k with R_j[k] != 0, n_nz[j] (a, b) pairs */
 } Work;
 
 static int state_size(void) {
@@ -97,7 +97,7 @@ static void *create(const WrVar *vars, int n_vars, const char *resources, char *
     w->tout = zeros(3 * n), w->vout = zeros(n + (size_t)w->n_dofs);
     w->scratch = zeros(wr_contacts_scratch(w->n));
     w->from = calloc(2 * (size_t)(wr_track_n_vars + wr_vehicle_n_vars) + 1, sizeof(int));
-    w->nz = calloc(n * (size_t)w->nt, sizeof(int)), w->n_nz = calloc(n, sizeof(int));
+    w->nz = calloc(n * (size_t)(w->nt + 1), sizeof(int)), w->n_nz = calloc(n, sizeof(int));
     if (!w->tw || !w->vw || !w->tv || !w->vv || !w->from || !w->nz || !w->n_nz || !w->keyA || !w->At || !w->R || !w->S || !w->d || !w->P || !w->u
         || !w->zero || !w->ts || !w->free_ts || !w->vs || !w->tout || !w->vout || !w->scratch) {
         destroy(w);
@@ -213,15 +213,18 @@ static int initial(const WrModelArgs *m, const double *u, double *s, char *msg) 
     return WR_OK;
 }
 
-/* The nonzero entries of each R_j, for the state's update (a mode that P_j does not drive has
- * R_j = 0 there: the continuous track's R_j are mostly zero); with every entry (dense: the
- * discrete track's, made every step) when !sparse. */
+/* The runs of nonzero entries of each R_j, for the state's update (a mode that P_j does not
+ * drive has R_j = 0 there: the continuous track's R_j are mostly zero, their nonzeros in a few
+ * runs of modes); every entry in one (dense: the discrete track's, made every step) when !sparse. */
 static void nonzeros(Work *w, int sparse) {
     for (int j = 0; j < w->n; j++) {
         const double *Rj = w->R + (size_t)j * (size_t)w->nt;
-        int *nz = w->nz + (size_t)j * (size_t)w->nt, c = 0;
-        for (int k = 0; k < w->nt; k++)
-            if (!sparse || Rj[k] != 0.0) nz[c++] = k;
+        int *nz = w->nz + (size_t)j * (size_t)(w->nt + 1), c = 0; /* at most (nt + 1) / 2 runs */
+        for (int k = 0; k < w->nt; k++) {
+            int on = !sparse || Rj[k] != 0.0;
+            if (on && (c == 0 || nz[2 * c - 1] != k)) nz[2 * c] = k, nz[2 * c++ + 1] = k + 1; /* a new run */
+            else if (on) nz[2 * c - 1] = k + 1;
+        }
         w->n_nz[j] = c;
     }
 }
@@ -275,8 +278,9 @@ static int coupled_step(Work *w, const WrModelArgs *ta, const WrModelArgs *va, d
     memcpy(ts, w->free_ts, sizeof(double) * (size_t)nt);
     for (int j = 0; j < n; j++) {
         const double Pj = w->P[j], *Rj = w->R + (size_t)j * (size_t)nt;
-        const int *nz = w->nz + (size_t)j * (size_t)nt;
-        for (int c = 0; c < w->n_nz[j]; c++) ts[nz[c]] += Pj * Rj[nz[c]];
+        const int *nz = w->nz + (size_t)j * (size_t)(nt + 1);
+        for (int c = 0; c < w->n_nz[j]; c++)
+            for (int k = nz[2 * c]; k < nz[2 * c + 1]; k++) ts[k] += Pj * Rj[k];
     }
     wr_vehicle_correct(va, w->vs, w->u, w->P);
     memcpy(vs, w->vs, sizeof(double) * (size_t)w->nv);

@@ -48,6 +48,10 @@ typedef struct {
     WrIrregularity irr;
     WrRing *ring; /* the discrete track's modes (NULL: a continuous track) */
     double *P_start;
+    /* the modes in runs of one source contact (n_src of them: modes src_run[r] to
+     * src_run[r + 1] - 1), and of one receiver (n_dst, dst_run): a run's force, or its sum, is
+     * one value */
+    int *src_run, *dst_run, n_src, n_dst;
 } Work;
 
 int wr_track_discrete(void) { return wr_discrete_n_modes > 0; }
@@ -63,7 +67,18 @@ static void destroy(void *work) {
     wr_irregularity_free(&w->irr);
     wr_ring_free(w->ring);
     free(w->P_start);
+    free(w->src_run);
+    free(w->dst_run);
     free(w);
+}
+
+/* The runs of equal values of contact[0..m): their starts, then m; how many. */
+static int runs(const int *contact, int m, int *start) {
+    int n = 0;
+    for (int j = 0; j < m; j++)
+        if (j == 0 || contact[j] != contact[j - 1]) start[n++] = j;
+    start[n] = m;
+    return n;
 }
 
 static void *create(const WrVar *vars, int n_vars, const char *resources, char *msg) {
@@ -73,7 +88,13 @@ static void *create(const WrVar *vars, int n_vars, const char *resources, char *
     if (!w) return NULL;
     ok = wr_irregularity_init(&w->irr, vars, n_vars);
     w->P_start = calloc((size_t)wr_track_n, sizeof(double));
-    ok = ok && w->P_start;
+    w->src_run = calloc(n + 1, sizeof(int));
+    w->dst_run = calloc(n + 1, sizeof(int));
+    ok = ok && w->P_start && w->src_run && w->dst_run;
+    if (ok) {
+        w->n_src = runs(wr_track_src, wr_track_n_poles, w->src_run);
+        w->n_dst = runs(wr_track_dst, wr_track_n_poles, w->dst_run);
+    }
     if (ok && wr_track_discrete() && !(w->ring = wr_ring_load(resources, wr_track_n, wr_track_trailing, msg))) {
         destroy(w);
         return NULL;
@@ -186,13 +207,15 @@ static int advance(const WrModelArgs *m, const double *s0, const double *u_end, 
         const double *E = (const double *)w->E[k], *G0 = (const double *)w->G0[k], *G1 = (const double *)w->G1[k];
         const double *x0 = s0 + 1 + wr_track_n;
         double *x1 = s1 + 1 + wr_track_n;
-        for (int j = 0; j < wr_track_n_poles; j++) {
-            int src = wr_track_src[j];
+        for (int r = 0; r < w->n_src; r++) {
+            int src = wr_track_src[w->src_run[r]];
             double P_end = u_end[src], P_start = linear ? s0[1 + src] : P_end;
-            double re = x0[2 * j], im = x0[2 * j + 1];
-            double Ere = E[2 * j] * re - E[2 * j + 1] * im, Eim = E[2 * j] * im + E[2 * j + 1] * re;
-            x1[2 * j] = Ere + G0[2 * j] * P_start + G1[2 * j] * P_end;
-            x1[2 * j + 1] = Eim + G0[2 * j + 1] * P_start + G1[2 * j + 1] * P_end;
+            for (int j = w->src_run[r]; j < w->src_run[r + 1]; j++) {
+                double re = x0[2 * j], im = x0[2 * j + 1];
+                double Ere = E[2 * j] * re - E[2 * j + 1] * im, Eim = E[2 * j] * im + E[2 * j + 1] * re;
+                x1[2 * j] = Ere + G0[2 * j] * P_start + G1[2 * j] * P_end;
+                x1[2 * j + 1] = Eim + G0[2 * j + 1] * P_start + G1[2 * j + 1] * P_end;
+            }
         }
     }
     s1[0] = t_end;
@@ -212,18 +235,13 @@ static void outputs(const WrModelArgs *m, const double *s, double *out) {
         w0[i] = acc;
     }
     if (w->ring) wr_ring_deflections(w->ring, s + 1 + n, s + 1, w0);
-    if (wr_track_n_poles > 0) { /* w0_dst += Re(w x) = Re w Re x - Im w Im x, in the modes' order */
-        const double *x = s + 1 + n;
-        int dst = wr_track_dst[0];
-        double acc = w0[dst]; /* a run of modes with one receiver sums in a register, not through memory */
-        for (int j = 0; j < wr_track_n_poles; j++) {
-            if (wr_track_dst[j] != dst) {
-                w0[dst] = acc;
-                dst = wr_track_dst[j];
-                acc = w0[dst];
-            }
-            acc += wr_track_weights[2 * j] * x[2 * j] - wr_track_weights[2 * j + 1] * x[2 * j + 1];
-        }
+    /* w0_dst += Re(w x) = Re w Re x - Im w Im x, in the modes' order; a run of modes with one
+     * receiver sums in a register, not through memory */
+    for (int r = 0; r < w->n_dst; r++) {
+        const double *x = s + 1 + n, *wt = wr_track_weights;
+        int dst = wr_track_dst[w->dst_run[r]];
+        double acc = w0[dst];
+        for (int j = w->dst_run[r]; j < w->dst_run[r + 1]; j++) acc += wt[2 * j] * x[2 * j] - wt[2 * j + 1] * x[2 * j + 1];
         w0[dst] = acc;
     }
     wr_track_rail_outputs(m, s, out);
