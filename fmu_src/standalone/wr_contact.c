@@ -8,7 +8,6 @@
  */
 #include <math.h>
 #include <stdlib.h>
-#include <string.h>
 
 #include "wr_vehicle.h"
 
@@ -95,26 +94,29 @@ static void row(const WrContact *c, double P, double xi, double s_ii, double *R,
     }
 }
 
-/* R (and, if J, dR/dP) of every wheel at forces P; the max |R|. */
+/* fmax(a, b) for an a that is not NaN (a NaN b is passed over, as fmax does), inline: libm's
+ * fmax is a call. */
+static double larger(double a, double b) { return b > a ? b : a; }
+
+/* R and dR/dP of every wheel at forces P; the max |R|. */
 static double residual(const WrContact *c, int n, const double *S, const double *d, const double *P, double *R,
                        double *J) {
     double norm = 0.0;
     for (int i = 0; i < n; i++) {
+        const double *Si = S + i * n;
         double acc = 0.0, dP, dxi;
-        for (int j = 0; j < n; j++) acc += S[i * n + j] * P[j];
-        row(c, P[i], d[i] - acc, S[i * n + i], &R[i], &dP, &dxi);
-        if (J) {
-            for (int j = 0; j < n; j++) J[i * n + j] = -dxi * S[i * n + j];
-            J[i * n + i] += dP;
-        }
-        norm = fmax(norm, fabs(R[i]));
+        for (int j = 0; j < n; j++) acc += Si[j] * P[j];
+        row(c, P[i], d[i] - acc, Si[i], &R[i], &dP, &dxi);
+        for (int j = 0; j < n; j++) J[i * n + j] = -dxi * Si[j];
+        J[i * n + i] += dP;
+        norm = larger(norm, fabs(R[i]));
     }
     return norm;
 }
 
 static double max_abs(const double *x, int n) {
     double m = 0.0;
-    for (int i = 0; i < n; i++) m = fmax(m, fabs(x[i]));
+    for (int i = 0; i < n; i++) m = larger(m, fabs(x[i]));
     return m;
 }
 
@@ -132,26 +134,30 @@ int wr_implicit_contacts(const WrContact *c, int n, const double *S, const doubl
     double scale = 0.0;
     for (int i = 0; i < n; i++) {
         P[i] = wr_implicit_contact(c, d[i], S[i * n + i]);
-        scale = fmax(scale, fabs(d[i] / S[i * n + i])); /* the force that would close the largest gap */
+        scale = larger(scale, fabs(d[i] / S[i * n + i])); /* the force that would close the largest gap */
     }
-    double norm = residual(c, n, S, d, P, R, NULL);
-    if (norm <= RESIDUAL_RTOL * fmax(fmax(scale, max_abs(P, n)), 1e-300)) return 1; /* S nearly diagonal */
-    norm = residual(c, n, S, d, P, R, J);
+    /* R and J of the uncoupled forces (J unused when they solve it: S nearly diagonal) */
+    double norm = residual(c, n, S, d, P, R, J);
     for (int it = 0; it < MAX_NEWTON_N; it++) {
-        if (norm <= RESIDUAL_RTOL * fmax(fmax(scale, max_abs(P, n)), 1e-300)) break;
-        memcpy(step, R, sizeof(double) * (size_t)n);
+        if (norm <= RESIDUAL_RTOL * larger(larger(scale, max_abs(P, n)), 1e-300)) break;
+        for (int i = 0; i < n; i++) step[i] = R[i];
         if (!wr_solve(J, step, n, 1)) return 0;
-        double lam = 1.0, norm_trial;
+        double lam = 1.0, norm_trial, *swap;
+        int same = 1;
         for (;;) {
-            for (int i = 0; i < n; i++) trial[i] = fmax(P[i] - lam * step[i], 0.0); /* never < 0 off the rail */
+            for (int i = 0; i < n; i++) { /* never < 0 off the rail (a NaN gives 0, as fmax) */
+                double x = P[i] - lam * step[i];
+                trial[i] = x > 0.0 ? x : 0.0;
+            }
             norm_trial = residual(c, n, S, d, trial, Rt, Jt);
             if (norm_trial < norm || lam < MIN_LAMBDA) break;
             lam *= 0.5;
         }
-        if (memcmp(trial, P, sizeof(double) * (size_t)n) == 0) break;
-        memcpy(P, trial, sizeof(double) * (size_t)n);
-        memcpy(R, Rt, sizeof(double) * (size_t)n);
-        memcpy(J, Jt, sizeof(double) * (size_t)(n * n));
+        for (int i = 0; i < n; i++) same &= trial[i] == P[i]; /* as comparing bits: no P or trial is -0 */
+        if (same) break;
+        for (int i = 0; i < n; i++) P[i] = trial[i];
+        swap = R, R = Rt, Rt = swap; /* the trial's R and J are now the current ones */
+        swap = J, J = Jt, Jt = swap;
         norm = norm_trial;
     }
     return 1;
