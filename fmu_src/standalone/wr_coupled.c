@@ -58,7 +58,7 @@ typedef struct {
     int n, nt, nv, n_dofs, istep, iinit;
     int has_At;
     double hA, *keyA;              /* the step and track values A_t was made for */
-    double *At, *R, *S, *d, *P, *u, *zero, *ts, *free_ts, *vs, *tout, *vout, *scratch;
+    double *At, *R, *S, *d, *P, *u, *zero, *ts, *alt, *tout, *vout, *scratch; /* alt: a state between internal steps */
     int *nz, *n_nz;                /* per j: the ranges [a, b) of k with R_j[k] != 0, n_nz[j] (a, b) pairs */
 } Work;
 
@@ -72,7 +72,7 @@ static void destroy(void *work) {
     if (w->tw) wr_track_model.destroy(w->tw);
     if (w->vw) wr_vehicle_model.destroy(w->vw);
     free(w->tv); free(w->vv); free(w->keyA); free(w->At); free(w->R); free(w->S); free(w->d); free(w->P); free(w->u);
-    free(w->from); free(w->nz); free(w->n_nz); free(w->zero); free(w->ts); free(w->free_ts); free(w->vs); free(w->tout); free(w->vout); free(w->scratch);
+    free(w->from); free(w->nz); free(w->n_nz); free(w->zero); free(w->ts); free(w->alt); free(w->tout); free(w->vout); free(w->scratch);
     free(w);
 }
 
@@ -92,14 +92,13 @@ static void *create(const WrVar *vars, int n_vars, const char *resources, char *
     w->vv = zeros((size_t)wr_vehicle_n_vars);
     w->keyA = zeros((size_t)wr_track_n_vars);
     w->At = zeros(nn), w->R = zeros(n * (size_t)w->nt), w->S = zeros(nn), w->d = zeros(n), w->P = zeros(n), w->u = zeros(n);
-    w->zero = zeros((size_t)w->nt), w->ts = zeros((size_t)w->nt), w->free_ts = zeros((size_t)w->nt);
-    w->vs = zeros((size_t)w->nv);
+    w->zero = zeros((size_t)w->nt), w->ts = zeros((size_t)w->nt), w->alt = zeros((size_t)state_size());
     w->tout = zeros(3 * n), w->vout = zeros(n + (size_t)w->n_dofs);
     w->scratch = zeros(wr_contacts_scratch(w->n));
     w->from = calloc(2 * (size_t)(wr_track_n_vars + wr_vehicle_n_vars) + 1, sizeof(int));
     w->nz = calloc(n * (size_t)(w->nt + 1), sizeof(int)), w->n_nz = calloc(n, sizeof(int));
     if (!w->tw || !w->vw || !w->tv || !w->vv || !w->from || !w->nz || !w->n_nz || !w->keyA || !w->At || !w->R || !w->S || !w->d || !w->P || !w->u
-        || !w->zero || !w->ts || !w->free_ts || !w->vs || !w->tout || !w->vout || !w->scratch) {
+        || !w->zero || !w->ts || !w->alt || !w->tout || !w->vout || !w->scratch) {
         destroy(w);
         return NULL;
     }
@@ -249,18 +248,18 @@ static const double *step_compliance(Work *w, const WrModelArgs *ta, const doubl
     return w->At;
 }
 
-/* One internal step of ts, vs (in place) to t_end = t + h under F_end on the body; w0 the rail's
- * deflections under the wheels at its end. */
-static int coupled_step(Work *w, const WrModelArgs *ta, const WrModelArgs *va, double *ts, double *vs, double *w0,
-                        double t_end, double h, double F_end, char *msg) {
+/* One internal step of the track and vehicle states ts0, vs0 into ts, vs (other arrays) to
+ * t_end = t + h under F_end on the body; w0 the rail's deflections under the wheels at its end. */
+static int coupled_step(Work *w, const WrModelArgs *ta, const WrModelArgs *va, const double *ts0, const double *vs0,
+                        double *ts, double *vs, double *w0, double t_end, double h, double F_end, char *msg) {
     int n = w->n, nt = w->nt, code;
-    const double *At = step_compliance(w, ta, ts, h, msg), *Sv;
+    const double *At = step_compliance(w, ta, ts0, h, msg), *Sv;
     WrContact c = wr_vehicle_contact(va);
     memset(w->P, 0, sizeof(double) * (size_t)n);
-    track_at(w, ta, ts, w->P, t_end, h, w->free_ts, msg);        /* the free track: P_end = 0 */
-    if ((code = wr_vehicle_predict(va, vs, h, F_end, w->vs, &Sv, msg)) != WR_OK) return code;
+    track_at(w, ta, ts0, w->P, t_end, h, ts, msg);                /* the free track: P_end = 0 */
+    if ((code = wr_vehicle_predict(va, vs0, h, F_end, vs, &Sv, msg)) != WR_OK) return code;
     for (int i = 0; i < n; i++) {
-        w->d[i] = w->vs[wr_vehicle_wheels[i]] - w->tout[i] - w->tout[n + i];
+        w->d[i] = vs[wr_vehicle_wheels[i]] - w->tout[i] - w->tout[n + i];
         for (int j = 0; j < n; j++) w->S[i * n + j] = Sv[i * n + j] + At[i * n + j];
     }
     if (!contact_forces(w, &c, w->S, w->d, w->P)) {
@@ -275,15 +274,13 @@ static int coupled_step(Work *w, const WrModelArgs *ta, const WrModelArgs *va, d
     }
     /* the track's state: free + sum_j P_j R_j, summed in j's order for each k (as one pass per
      * k would), one pass per j over R_j's nonzero entries (a zero one adds P_j 0 = 0) */
-    memcpy(ts, w->free_ts, sizeof(double) * (size_t)nt);
     for (int j = 0; j < n; j++) {
         const double Pj = w->P[j], *Rj = w->R + (size_t)j * (size_t)nt;
         const int *nz = w->nz + (size_t)j * (size_t)(nt + 1);
         for (int c = 0; c < w->n_nz[j]; c++)
             for (int k = nz[2 * c]; k < nz[2 * c + 1]; k++) ts[k] += Pj * Rj[k];
     }
-    wr_vehicle_correct(va, w->vs, w->u, w->P);
-    memcpy(vs, w->vs, sizeof(double) * (size_t)w->nv);
+    wr_vehicle_correct(va, vs, w->u, w->P);
     return WR_OK;
 }
 
@@ -295,7 +292,7 @@ static int advance(const WrModelArgs *m, const double *s0, const double *u_end, 
     long steps;
     (void)t_end;
     components(m, &ta, &va);
-    memcpy(s1, s0, sizeof(double) * (size_t)state_size());
+    memcpy(extra, s0 + w->nt + w->nv, sizeof(double) * (size_t)(EXTRA + w->n));
     if (H / h > MAX_SUBSTEPS * (1.0 + MULTIPLE_RTOL)) {
         snprintf(msg, WR_MSG, "the communication step %.17g s would take more than %g internal steps of %.17g s; "
                  "take shorter communication steps", H, MAX_SUBSTEPS, h);
@@ -312,9 +309,11 @@ static int advance(const WrModelArgs *m, const double *s0, const double *u_end, 
         extra[0] = extra[0] + extra[2] * extra[1];
         extra[1] = dt, extra[2] = 0.0;
     }
-    for (long j = 0; j < steps; j++) {
-        double t = extra[0] + (extra[2] + (double)j) * dt;
-        int code = coupled_step(w, &ta, &va, s1, s1 + w->nt, extra + EXTRA, t + dt, dt, u_end[0], msg);
+    for (long j = 0; j < steps; j++) { /* s0 to s1, or (several steps) through alt, the last into s1 */
+        double t = extra[0] + (extra[2] + (double)j) * dt, *to = (steps - 1 - j) % 2 == 0 ? s1 : w->alt;
+        const double *from = j == 0 ? s0 : to == s1 ? w->alt : s1;
+        int code = coupled_step(w, &ta, &va, from, from + w->nt, to, to + w->nt, extra + EXTRA, t + dt, dt, u_end[0],
+                                msg);
         if (code != WR_OK) return code;
     }
     extra[2] += (double)steps;
