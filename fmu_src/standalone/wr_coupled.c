@@ -21,10 +21,7 @@
  * variables, fed from WheelRail.fmu's by wr_*_from).
  *
  * State: [track state, vehicle state, anchor_t, anchor_dt, k, iterations_last,
- *         iterations_total, steps, unconverged_steps, w0_1..w0_n].  w0 is the rail's deflection
- * the loop was solved with, w0_free + A_t P (at the start: the track's outputs), the output w0
- * (the track's outputs would sum the modes of the state once more; they differ from it by the
- * rounding of the sums only).
+ *         iterations_total, steps, unconverged_steps].
  */
 #include <math.h>
 #include <stdio.h>
@@ -63,7 +60,7 @@ typedef struct {
 } Work;
 
 static int state_size(void) {
-    return wr_track_model.state_size() + wr_vehicle_model.state_size() + EXTRA + wr_track_n;
+    return wr_track_model.state_size() + wr_vehicle_model.state_size() + EXTRA;
 }
 
 static void destroy(void *work) {
@@ -205,7 +202,6 @@ static int initial(const WrModelArgs *m, const double *u, double *s, char *msg) 
         }
     } /* a permanent wheel at rest starts on the rail with P = 0 */
     track_at(w, &ta, NULL, w->P, 0.0, 0.0, ts, msg);
-    memcpy(extra + EXTRA, w->tout, sizeof(double) * (size_t)n);
     if ((code = wr_vehicle_start(&va, w->tout + 2 * n, F0, vs, msg)) != WR_OK) return code;
     extra[0] = 0.0, extra[1] = m->values[w->istep], extra[2] = 0.0;
     extra[3] = 1.0, extra[4] = extra[5] = extra[6] = 0.0; /* one solve of the loop at the start */
@@ -249,9 +245,9 @@ static const double *step_compliance(Work *w, const WrModelArgs *ta, const doubl
 }
 
 /* One internal step of the track and vehicle states ts0, vs0 into ts, vs (other arrays) to
- * t_end = t + h under F_end on the body; w0 the rail's deflections under the wheels at its end. */
+ * t_end = t + h under F_end on the body. */
 static int coupled_step(Work *w, const WrModelArgs *ta, const WrModelArgs *va, const double *ts0, const double *vs0,
-                        double *ts, double *vs, double *w0, double t_end, double h, double F_end, char *msg) {
+                        double *ts, double *vs, double t_end, double h, double F_end, char *msg) {
     int n = w->n, nt = w->nt, code;
     const double *At = step_compliance(w, ta, ts0, h, msg), *Sv;
     WrContact c = wr_vehicle_contact(va);
@@ -269,7 +265,6 @@ static int coupled_step(Work *w, const WrModelArgs *ta, const WrModelArgs *va, c
     for (int i = 0; i < n; i++) { /* the rail under each wheel: w0_free + A_t P + z */
         double acc = w->tout[i];
         for (int j = 0; j < n; j++) acc += At[i * n + j] * w->P[j];
-        w0[i] = acc;
         w->u[i] = acc + w->tout[n + i];
     }
     /* the track's state: free + sum_j P_j R_j, summed in j's order for each k (as one pass per
@@ -292,7 +287,7 @@ static int advance(const WrModelArgs *m, const double *s0, const double *u_end, 
     long steps;
     (void)t_end;
     components(m, &ta, &va);
-    memcpy(extra, s0 + w->nt + w->nv, sizeof(double) * (size_t)(EXTRA + w->n));
+    memcpy(extra, s0 + w->nt + w->nv, sizeof(double) * EXTRA);
     if (H / h > MAX_SUBSTEPS * (1.0 + MULTIPLE_RTOL)) {
         snprintf(msg, WR_MSG, "the communication step %.17g s would take more than %g internal steps of %.17g s; "
                  "take shorter communication steps", H, MAX_SUBSTEPS, h);
@@ -312,8 +307,7 @@ static int advance(const WrModelArgs *m, const double *s0, const double *u_end, 
     for (long j = 0; j < steps; j++) { /* s0 to s1, or (several steps) through alt, the last into s1 */
         double t = extra[0] + (extra[2] + (double)j) * dt, *to = (steps - 1 - j) % 2 == 0 ? s1 : w->alt;
         const double *from = j == 0 ? s0 : to == s1 ? w->alt : s1;
-        int code = coupled_step(w, &ta, &va, from, from + w->nt, to, to + w->nt, extra + EXTRA, t + dt, dt, u_end[0],
-                                msg);
+        int code = coupled_step(w, &ta, &va, from, from + w->nt, to, to + w->nt, t + dt, dt, u_end[0], msg);
         if (code != WR_OK) return code;
     }
     extra[2] += (double)steps;
@@ -327,8 +321,7 @@ static void outputs(const WrModelArgs *m, const double *s, double *out) {
     WrModelArgs ta, va;
     int n = w->n;
     components(m, &ta, &va);
-    memcpy(w->tout, s + w->nt + w->nv + EXTRA, sizeof(double) * (size_t)n); /* w0 */
-    wr_track_rail_outputs(&ta, s, w->tout);
+    wr_track_model.outputs(&ta, s, w->tout);
     wr_vehicle_model.outputs(&va, s + w->nt, w->vout);
     memcpy(out, w->vout, sizeof(double) * (size_t)n);
     memcpy(out + n, w->tout, sizeof(double) * (size_t)(3 * n));

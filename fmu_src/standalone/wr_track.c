@@ -14,8 +14,10 @@
  * (track_model = "discrete"): the ring's modes of wr_discrete.c, read from the FMU's
  * resources at instantiation, wheel 1 at bay_x0 past a sleeper at t = 0.
  *
- * State: [t, P_1..P_n, Re x_1, Im x_1, ..., Re x_m, Im x_m]; the discrete track:
- * [t, P_1..P_n, the ring's state (wr_discrete.h)].
+ * State: [t, P_1..P_n, Re x_1, Im x_1, ..., Re x_m, Im x_m, W_1..W_n] (W_i = sum Re(w x) over
+ * the modes received by contact i, in their order: summed as each step makes the modes, so the
+ * outputs read w0 and a step's loop does the sums alongside its products); the quasi-static
+ * track: [t, P_1..P_n]; the discrete track: [t, P_1..P_n, the ring's state (wr_discrete.h)].
  */
 #include <complex.h>
 #include <math.h>
@@ -48,16 +50,16 @@ typedef struct {
     WrIrregularity irr;
     WrRing *ring; /* the discrete track's modes (NULL: a continuous track) */
     double *P_start;
-    /* the modes in runs of one source contact (n_src of them: modes src_run[r] to
-     * src_run[r + 1] - 1), and of one receiver (n_dst, dst_run): a run's force, or its sum, is
-     * one value */
-    int *src_run, *dst_run, n_src, n_dst;
+    /* the modes in runs of one source and one receiver contact (n_run of them: modes run[r] to
+     * run[r + 1] - 1): a run's force, and its sum, is one value */
+    int *run, n_run;
 } Work;
 
 int wr_track_discrete(void) { return wr_discrete_n_modes > 0; }
 
 static int state_size(void) {
-    return 1 + wr_track_n + (wr_track_discrete() ? wr_ring_state_size() : 2 * wr_track_n_poles);
+    if (wr_track_discrete()) return 1 + wr_track_n + wr_ring_state_size();
+    return 1 + wr_track_n + (wr_track_n_poles > 0 ? 2 * wr_track_n_poles + wr_track_n : 0);
 }
 
 static void destroy(void *work) {
@@ -67,16 +69,15 @@ static void destroy(void *work) {
     wr_irregularity_free(&w->irr);
     wr_ring_free(w->ring);
     free(w->P_start);
-    free(w->src_run);
-    free(w->dst_run);
+    free(w->run);
     free(w);
 }
 
-/* The runs of equal values of contact[0..m): their starts, then m; how many. */
-static int runs(const int *contact, int m, int *start) {
+/* The runs of modes with one source and one receiver contact: their starts, then m; how many. */
+static int runs(int m, int *start) {
     int n = 0;
     for (int j = 0; j < m; j++)
-        if (j == 0 || contact[j] != contact[j - 1]) start[n++] = j;
+        if (j == 0 || wr_track_src[j] != wr_track_src[j - 1] || wr_track_dst[j] != wr_track_dst[j - 1]) start[n++] = j;
     start[n] = m;
     return n;
 }
@@ -88,13 +89,9 @@ static void *create(const WrVar *vars, int n_vars, const char *resources, char *
     if (!w) return NULL;
     ok = wr_irregularity_init(&w->irr, vars, n_vars);
     w->P_start = calloc((size_t)wr_track_n, sizeof(double));
-    w->src_run = calloc(n + 1, sizeof(int));
-    w->dst_run = calloc(n + 1, sizeof(int));
-    ok = ok && w->P_start && w->src_run && w->dst_run;
-    if (ok) {
-        w->n_src = runs(wr_track_src, wr_track_n_poles, w->src_run);
-        w->n_dst = runs(wr_track_dst, wr_track_n_poles, w->dst_run);
-    }
+    w->run = calloc(n + 1, sizeof(int));
+    ok = ok && w->P_start && w->run;
+    if (ok) w->n_run = runs(wr_track_n_poles, w->run);
     if (ok && wr_track_discrete() && !(w->ring = wr_ring_load(resources, wr_track_n, wr_track_trailing, msg))) {
         destroy(w);
         return NULL;
@@ -140,15 +137,30 @@ static void set_mode(double *s, int j, double complex x) {
     to[1] = cimag(x);
 }
 
+/* Mode j's part of w0 at its receiver: Re(w x) = Re w Re x - Im w Im x. */
+static double part(int j, double re, double im) {
+    return wr_track_weights[2 * j] * re - wr_track_weights[2 * j + 1] * im;
+}
+
 static int initial(const WrModelArgs *m, const double *u, double *s, char *msg) {
     const Work *w = m->work;
     int preload = (int)m->values[w->iinit] == 1; /* "static": the steady state under P */
+    const double *x = s + 1 + wr_track_n;
+    double *W = s + 1 + wr_track_n + 2 * wr_track_n_poles;
     (void)msg;
     s[0] = 0.0;
     for (int i = 0; i < wr_track_n; i++) s[1 + i] = u[i];
     if (w->ring) wr_ring_initial(w->ring, m->values[w->ix0], preload, u, s + 1 + wr_track_n);
+    if (wr_track_n_poles == 0) return WR_OK;
     for (int j = 0; j < wr_track_n_poles; j++)
         set_mode(s, j, preload ? -u[wr_track_src[j]] / pole(j) : 0.0);
+    for (int i = 0; i < wr_track_n; i++) W[i] = 0.0;
+    for (int r = 0; r < w->n_run; r++) { /* as advance sums them */
+        int dst = wr_track_dst[w->run[r]];
+        double acc = W[dst];
+        for (int j = w->run[r]; j < w->run[r + 1]; j++) acc += part(j, x[2 * j], x[2 * j + 1]);
+        W[dst] = acc;
+    }
     return WR_OK;
 }
 
@@ -206,16 +218,21 @@ static int advance(const WrModelArgs *m, const double *s0, const double *u_end, 
          * order, without their NaN branches; E, G0, G1 read as (re, im) pairs */
         const double *E = (const double *)w->E[k], *G0 = (const double *)w->G0[k], *G1 = (const double *)w->G1[k];
         const double *x0 = s0 + 1 + wr_track_n;
-        double *x1 = s1 + 1 + wr_track_n;
-        for (int r = 0; r < w->n_src; r++) {
-            int src = wr_track_src[w->src_run[r]];
-            double P_end = u_end[src], P_start = linear ? s0[1 + src] : P_end;
-            for (int j = w->src_run[r]; j < w->src_run[r + 1]; j++) {
+        double *x1 = s1 + 1 + wr_track_n, *W = x1 + 2 * wr_track_n_poles;
+        for (int i = 0; i < wr_track_n; i++) W[i] = 0.0;
+        for (int r = 0; r < w->n_run; r++) { /* W_dst += each new mode's part, in the modes' order */
+            int src = wr_track_src[w->run[r]], dst = wr_track_dst[w->run[r]];
+            double P_end = u_end[src], P_start = linear ? s0[1 + src] : P_end, acc = W[dst];
+            for (int j = w->run[r]; j < w->run[r + 1]; j++) {
                 double re = x0[2 * j], im = x0[2 * j + 1];
                 double Ere = E[2 * j] * re - E[2 * j + 1] * im, Eim = E[2 * j] * im + E[2 * j + 1] * re;
-                x1[2 * j] = Ere + G0[2 * j] * P_start + G1[2 * j] * P_end;
-                x1[2 * j + 1] = Eim + G0[2 * j + 1] * P_start + G1[2 * j + 1] * P_end;
+                double re1 = Ere + G0[2 * j] * P_start + G1[2 * j] * P_end;
+                double im1 = Eim + G0[2 * j + 1] * P_start + G1[2 * j + 1] * P_end;
+                x1[2 * j] = re1;
+                x1[2 * j + 1] = im1;
+                acc += part(j, re1, im1);
             }
+            W[dst] = acc;
         }
     }
     s1[0] = t_end;
@@ -227,7 +244,7 @@ static int advance(const WrModelArgs *m, const double *s0, const double *u_end, 
 static void outputs(const WrModelArgs *m, const double *s, double *out) {
     const Work *w = m->work;
     int n = wr_track_n;
-    double *w0 = out;
+    double *w0 = out, *z = out + n, *u = out + 2 * n;
     for (int i = 0; i < n; i++) {
         double acc = 0.0;
         if (wr_track_n_poles == 0)
@@ -235,22 +252,7 @@ static void outputs(const WrModelArgs *m, const double *s, double *out) {
         w0[i] = acc;
     }
     if (w->ring) wr_ring_deflections(w->ring, s + 1 + n, s + 1, w0);
-    /* w0_dst += Re(w x) = Re w Re x - Im w Im x, in the modes' order; a run of modes with one
-     * receiver sums in a register, not through memory */
-    for (int r = 0; r < w->n_dst; r++) {
-        const double *x = s + 1 + n, *wt = wr_track_weights;
-        int dst = wr_track_dst[w->dst_run[r]];
-        double acc = w0[dst];
-        for (int j = w->dst_run[r]; j < w->dst_run[r + 1]; j++) acc += wt[2 * j] * x[2 * j] - wt[2 * j + 1] * x[2 * j + 1];
-        w0[dst] = acc;
-    }
-    wr_track_rail_outputs(m, s, out);
-}
-
-void wr_track_rail_outputs(const WrModelArgs *m, const double *s, double *out) {
-    const Work *w = m->work;
-    int n = wr_track_n;
-    double *w0 = out, *z = out + n, *u = out + 2 * n;
+    if (wr_track_n_poles > 0) memcpy(w0, s + 1 + n + 2 * wr_track_n_poles, sizeof(double) * (size_t)n); /* W */
     for (int i = 0; i < n; i++) {
         z[i] = wr_irregularity_z(m->values, &w->irr, i, s[0]);
         u[i] = w0[i] + z[i];

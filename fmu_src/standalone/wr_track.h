@@ -33,10 +33,6 @@ double wr_irregularity_z(const double *values, const WrIrregularity *irr, int i,
  * x(t+h) = E x + G0 P(t) + G1 P(t+h), E = e^z, G0 = h (phi1 - phi2)(z), G1 = h phi2(z), z = p h. */
 void wr_foh(double complex p, double h, double complex *E, double complex *G0, double complex *G1);
 
-/* The outputs z and u_rail (out[n..3n)) at the time of the track state s, with the rail's
- * deflections w0 given in out[0..n) (the outputs of wr_track_model are w0 from s, then these). */
-void wr_track_rail_outputs(const WrModelArgs *m, const double *s, double *out);
-
 /* Whether the build's track is the discretely supported one (wr_discrete.c): its response
  * over a step depends on the wheels' positions, so WheelRail.fmu asks for it every step. */
 int wr_track_discrete(void);
