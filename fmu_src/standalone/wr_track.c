@@ -44,7 +44,10 @@ extern const int wr_track_dst[];             /* the contact whose deflection it 
 
 typedef struct {
     double h[N_CACHED];
-    double complex *E[N_CACHED], *G0[N_CACHED], *G1[N_CACHED];
+    /* per step, mode j's E as Ea = (Re E, Re E) and Eb = (-Im E, Im E), G0 and G1 as (re, im), at
+     * [2j], [2j + 1]: a mode's two parts are the same operations on (Re x, Im x) and (Im x, Re x) */
+    double *Ea[N_CACHED], *Eb[N_CACHED], *G0[N_CACHED], *G1[N_CACHED];
+    double *wv; /* (Re w, -Im w) of each mode: Re(w x) = Re w Re x + (-Im w) Im x */
     int n, next;
     int iinit, ihold, ix0;
     WrIrregularity irr;
@@ -65,7 +68,8 @@ static int state_size(void) {
 static void destroy(void *work) {
     Work *w = work;
     if (!w) return;
-    for (int k = 0; k < N_CACHED; k++) free(w->E[k]), free(w->G0[k]), free(w->G1[k]);
+    for (int k = 0; k < N_CACHED; k++) free(w->Ea[k]), free(w->Eb[k]), free(w->G0[k]), free(w->G1[k]);
+    free(w->wv);
     wr_irregularity_free(&w->irr);
     wr_ring_free(w->ring);
     free(w->P_start);
@@ -97,11 +101,15 @@ static void *create(const WrVar *vars, int n_vars, const char *resources, char *
         return NULL;
     }
     for (int k = 0; k < N_CACHED; k++) {
-        w->E[k] = calloc(n, sizeof(double complex));
-        w->G0[k] = calloc(n, sizeof(double complex));
-        w->G1[k] = calloc(n, sizeof(double complex));
-        ok = ok && w->E[k] && w->G0[k] && w->G1[k];
+        w->Ea[k] = calloc(2 * n, sizeof(double));
+        w->Eb[k] = calloc(2 * n, sizeof(double));
+        w->G0[k] = calloc(2 * n, sizeof(double));
+        w->G1[k] = calloc(2 * n, sizeof(double));
+        ok = ok && w->Ea[k] && w->Eb[k] && w->G0[k] && w->G1[k];
     }
+    ok = ok && (w->wv = calloc(2 * n, sizeof(double)));
+    for (int j = 0; ok && j < wr_track_n_poles; j++)
+        w->wv[2 * j] = wr_track_weights[2 * j], w->wv[2 * j + 1] = -wr_track_weights[2 * j + 1];
     if (!ok) {
         destroy(w);
         return NULL;
@@ -137,10 +145,9 @@ static void set_mode(double *s, int j, double complex x) {
     to[1] = cimag(x);
 }
 
-/* Mode j's part of w0 at its receiver: Re(w x) = Re w Re x - Im w Im x. */
-static double part(int j, double re, double im) {
-    return wr_track_weights[2 * j] * re - wr_track_weights[2 * j + 1] * im;
-}
+/* Mode j's part of w0 at its receiver: Re(w x) = Re w Re x - Im w Im x, as Re w Re x + (-Im w) Im x
+ * (the same bits). */
+static double part(const Work *w, int j, double re, double im) { return w->wv[2 * j] * re + w->wv[2 * j + 1] * im; }
 
 static int initial(const WrModelArgs *m, const double *u, double *s, char *msg) {
     const Work *w = m->work;
@@ -158,7 +165,7 @@ static int initial(const WrModelArgs *m, const double *u, double *s, char *msg) 
     for (int r = 0; r < w->n_run; r++) { /* as advance sums them */
         int dst = wr_track_dst[w->run[r]];
         double acc = W[dst];
-        for (int j = w->run[r]; j < w->run[r + 1]; j++) acc += part(j, x[2 * j], x[2 * j + 1]);
+        for (int j = w->run[r]; j < w->run[r + 1]; j++) acc += part(w, j, x[2 * j], x[2 * j + 1]);
         W[dst] = acc;
     }
     return WR_OK;
@@ -197,7 +204,14 @@ static int coefficients(Work *w, double h) {
         if (w->h[k] == h) return k;
     int k = w->n < N_CACHED ? w->n++ : (w->next++ % N_CACHED);
     w->h[k] = h;
-    for (int j = 0; j < wr_track_n_poles; j++) wr_foh(pole(j), h, &w->E[k][j], &w->G0[k][j], &w->G1[k][j]);
+    for (int j = 0; j < wr_track_n_poles; j++) {
+        double complex E, G0, G1;
+        wr_foh(pole(j), h, &E, &G0, &G1);
+        w->Ea[k][2 * j] = w->Ea[k][2 * j + 1] = creal(E);
+        w->Eb[k][2 * j] = -cimag(E), w->Eb[k][2 * j + 1] = cimag(E);
+        w->G0[k][2 * j] = creal(G0), w->G0[k][2 * j + 1] = cimag(G0);
+        w->G1[k][2 * j] = creal(G1), w->G1[k][2 * j + 1] = cimag(G1);
+    }
     return k;
 }
 
@@ -214,9 +228,9 @@ static int advance(const WrModelArgs *m, const double *s0, const double *u_end, 
     if (wr_track_n_poles > 0) {
         int k = coefficients(w, h);
         /* x1 = E x0 + G0 P_start + G1 P_end in real arithmetic: the products C's complex ones
-         * make (re re - im im, re im + im re; a complex times a real, each part), in the same
-         * order, without their NaN branches; E, G0, G1 read as (re, im) pairs */
-        const double *E = (const double *)w->E[k], *G0 = (const double *)w->G0[k], *G1 = (const double *)w->G1[k];
+         * make (re re - im im as re re + (-im) im, the same bits; re im + im re; a complex
+         * times a real, each part), in the same order, without their NaN branches */
+        const double *Ea = w->Ea[k], *Eb = w->Eb[k], *G0 = w->G0[k], *G1 = w->G1[k];
         const double *x0 = s0 + 1 + wr_track_n;
         double *x1 = s1 + 1 + wr_track_n, *W = x1 + 2 * wr_track_n_poles;
         for (int i = 0; i < wr_track_n; i++) W[i] = 0.0;
@@ -225,12 +239,11 @@ static int advance(const WrModelArgs *m, const double *s0, const double *u_end, 
             double P_end = u_end[src], P_start = linear ? s0[1 + src] : P_end, acc = W[dst];
             for (int j = w->run[r]; j < w->run[r + 1]; j++) {
                 double re = x0[2 * j], im = x0[2 * j + 1];
-                double Ere = E[2 * j] * re - E[2 * j + 1] * im, Eim = E[2 * j] * im + E[2 * j + 1] * re;
-                double re1 = Ere + G0[2 * j] * P_start + G1[2 * j] * P_end;
-                double im1 = Eim + G0[2 * j + 1] * P_start + G1[2 * j + 1] * P_end;
+                double re1 = Ea[2 * j] * re + Eb[2 * j] * im + G0[2 * j] * P_start + G1[2 * j] * P_end;
+                double im1 = Ea[2 * j + 1] * im + Eb[2 * j + 1] * re + G0[2 * j + 1] * P_start + G1[2 * j + 1] * P_end;
                 x1[2 * j] = re1;
                 x1[2 * j + 1] = im1;
-                acc += part(j, re1, im1);
+                acc += part(w, j, re1, im1);
             }
             W[dst] = acc;
         }
