@@ -215,6 +215,23 @@ static int coefficients(Work *w, double h) {
     return k;
 }
 
+/* Modes j0..j1-1 of one source and receiver a step on (x0 to x1, as advance says); acc plus their
+ * parts of w0 in their order.  G1 NULL: P_end = 0 (inlined with a constant G1, the compiler
+ * leaves its terms out). */
+static inline double run_step(const Work *w, int j0, int j1, const double *Ea, const double *Eb, const double *G0,
+                              const double *G1, double P_start, double P_end, const double *x0, double *x1, double acc) {
+    for (int j = j0; j < j1; j++) {
+        double re = x0[2 * j], im = x0[2 * j + 1];
+        double re1 = Ea[2 * j] * re + Eb[2 * j] * im + G0[2 * j] * P_start;
+        double im1 = Ea[2 * j + 1] * im + Eb[2 * j + 1] * re + G0[2 * j + 1] * P_start;
+        if (G1) re1 += G1[2 * j] * P_end, im1 += G1[2 * j + 1] * P_end;
+        x1[2 * j] = re1;
+        x1[2 * j + 1] = im1;
+        acc += part(w, j, re1, im1);
+    }
+    return acc;
+}
+
 static int advance(const WrModelArgs *m, const double *s0, const double *u_end, double t_end, double h,
                    double *s1, char *msg) {
     Work *w = m->work;
@@ -236,16 +253,11 @@ static int advance(const WrModelArgs *m, const double *s0, const double *u_end, 
         for (int i = 0; i < wr_track_n; i++) W[i] = 0.0;
         for (int r = 0; r < w->n_run; r++) { /* W_dst += each new mode's part, in the modes' order */
             int src = wr_track_src[w->run[r]], dst = wr_track_dst[w->run[r]];
-            double P_end = u_end[src], P_start = linear ? s0[1 + src] : P_end, acc = W[dst];
-            for (int j = w->run[r]; j < w->run[r + 1]; j++) {
-                double re = x0[2 * j], im = x0[2 * j + 1];
-                double re1 = Ea[2 * j] * re + Eb[2 * j] * im + G0[2 * j] * P_start + G1[2 * j] * P_end;
-                double im1 = Ea[2 * j + 1] * im + Eb[2 * j + 1] * re + G0[2 * j + 1] * P_start + G1[2 * j + 1] * P_end;
-                x1[2 * j] = re1;
-                x1[2 * j + 1] = im1;
-                acc += part(w, j, re1, im1);
-            }
-            W[dst] = acc;
+            double P_end = u_end[src], P_start = linear ? s0[1 + src] : P_end;
+            if (P_end != 0.0)
+                W[dst] = run_step(w, w->run[r], w->run[r + 1], Ea, Eb, G0, G1, P_start, P_end, x0, x1, W[dst]);
+            else /* G1 0 adds 0 (WheelRail.fmu's free track) */
+                W[dst] = run_step(w, w->run[r], w->run[r + 1], Ea, Eb, G0, NULL, P_start, 0.0, x0, x1, W[dst]);
         }
     }
     s1[0] = t_end;
