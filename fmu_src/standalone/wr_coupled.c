@@ -251,9 +251,9 @@ static int coupled_step(Work *w, const WrModelArgs *ta, const WrModelArgs *va, c
     int n = w->n, nt = w->nt, code;
     const double *At = step_compliance(w, ta, ts0, h, msg), *Sv;
     WrContact c = wr_vehicle_contact(va);
+    if ((code = wr_vehicle_predict(va, vs0, h, F_end, vs, &Sv, msg)) != WR_OK) return code;
     memset(w->P, 0, sizeof(double) * (size_t)n);
     track_at(w, ta, ts0, w->P, t_end, h, ts, msg);                /* the free track: P_end = 0 */
-    if ((code = wr_vehicle_predict(va, vs0, h, F_end, vs, &Sv, msg)) != WR_OK) return code;
     for (int i = 0; i < n; i++) {
         w->d[i] = vs[wr_vehicle_wheels[i]] - w->tout[i] - w->tout[n + i];
         for (int j = 0; j < n; j++) w->S[i * n + j] = Sv[i * n + j] + At[i * n + j];
