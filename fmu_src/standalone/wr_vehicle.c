@@ -368,9 +368,12 @@ int wr_vehicle_predict(const WrModelArgs *a, const double *s0, double h, double 
 void wr_vehicle_correct(const WrModelArgs *a, double *s1, const double *u_end, const double *P) {
     const Work *w = a->work;
     int n3 = 3 * w->n, nw = w->nw;
-    for (int i = 0; i < n3; i++) {
+    for (int i = 0; i < n3; i++) { /* two wheels at a time (a bogie: no loop), the same sum */
+        const double *sv = w->sv + (size_t)i * (size_t)nw;
         double acc = 0.0;
-        for (int k = 0; k < nw; k++) acc += w->sv[i * nw + k] * P[k];
+        int k = 0;
+        for (; k + 1 < nw; k += 2) acc = acc + sv[k] * P[k] + sv[k + 1] * P[k + 1];
+        if (k < nw) acc += sv[k] * P[k];
         s1[i] -= acc;
     }
     for (int k = 0; k < nw; k++) s1[n3 + k] = u_end[k], s1[n3 + nw + k] = P[k];
