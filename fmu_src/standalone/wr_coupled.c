@@ -69,7 +69,8 @@ static void destroy(void *work) {
     if (w->tw) wr_track_model.destroy(w->tw);
     if (w->vw) wr_vehicle_model.destroy(w->vw);
     free(w->tv); free(w->vv); free(w->keyA); free(w->At); free(w->R); free(w->S); free(w->d); free(w->P); free(w->u);
-    free(w->from); free(w->nz); free(w->n_nz); free(w->zero); free(w->ts); free(w->alt); free(w->tout); free(w->vout); free(w->scratch);
+    free(w->from); free(w->nz); free(w->n_nz); free(w->zero); free(w->ts); free(w->alt); free(w->tout); free(w->vout);
+    free(w->scratch);
     free(w);
 }
 
@@ -94,8 +95,8 @@ static void *create(const WrVar *vars, int n_vars, const char *resources, char *
     w->scratch = zeros(wr_contacts_scratch(w->n));
     w->from = calloc(2 * (size_t)(wr_track_n_vars + wr_vehicle_n_vars) + 1, sizeof(int));
     w->nz = calloc(n * (size_t)(w->nt + 1), sizeof(int)), w->n_nz = calloc(n, sizeof(int));
-    if (!w->tw || !w->vw || !w->tv || !w->vv || !w->from || !w->nz || !w->n_nz || !w->keyA || !w->At || !w->R || !w->S || !w->d || !w->P || !w->u
-        || !w->zero || !w->ts || !w->alt || !w->tout || !w->vout || !w->scratch) {
+    if (!w->tw || !w->vw || !w->tv || !w->vv || !w->from || !w->nz || !w->n_nz || !w->keyA || !w->At || !w->R || !w->S
+        || !w->d || !w->P || !w->u || !w->zero || !w->ts || !w->alt || !w->tout || !w->vout || !w->scratch) {
         destroy(w);
         return NULL;
     }

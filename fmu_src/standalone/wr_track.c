@@ -219,7 +219,8 @@ static int coefficients(Work *w, double h) {
  * parts of w0 in their order.  G1 NULL: P_end = 0 (inlined with a constant G1, the compiler
  * leaves its terms out). */
 static inline double run_step(const Work *w, int j0, int j1, const double *Ea, const double *Eb, const double *G0,
-                              const double *G1, double P_start, double P_end, const double *x0, double *x1, double acc) {
+                              const double *G1, double P_start, double P_end, const double *x0, double *x1,
+                              double acc) {
     for (int j = j0; j < j1; j++) {
         double re = x0[2 * j], im = x0[2 * j + 1];
         double re1 = Ea[2 * j] * re + Eb[2 * j] * im + G0[2 * j] * P_start;

@@ -368,7 +368,7 @@ int wr_vehicle_predict(const WrModelArgs *a, const double *s0, double h, double 
 void wr_vehicle_correct(const WrModelArgs *a, double *s1, const double *u_end, const double *P) {
     const Work *w = a->work;
     int n3 = 3 * w->n, nw = w->nw;
-    for (int i = 0; i < n3; i++) { /* two wheels at a time (a bogie: no loop), the same sum */
+    for (int i = 0; i < n3; i++) { /* two wheels a pass (a bogie's in one), the same sum */
         const double *sv = w->sv + (size_t)i * (size_t)nw;
         double acc = 0.0;
         int k = 0;
