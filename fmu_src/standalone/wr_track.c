@@ -14,8 +14,10 @@
  * (track_model = "discrete"): the ring's modes of wr_discrete.c, read from the FMU's
  * resources at instantiation, wheel 1 at bay_x0 past a sleeper at t = 0.
  *
- * State: [t, P_1..P_n, Re x_1, Im x_1, ..., Re x_m, Im x_m]; the discrete track:
- * [t, P_1..P_n, the ring's state (wr_discrete.h)].
+ * State: [t, P_1..P_n, Re x_1, Im x_1, ..., Re x_m, Im x_m, W_1..W_n] (W_i = sum Re(w x) over
+ * the modes received by contact i, in their order: summed as each step makes the modes, so the
+ * outputs read w0 and a step's loop does the sums alongside its products); the quasi-static
+ * track: [t, P_1..P_n]; the discrete track: [t, P_1..P_n, the ring's state (wr_discrete.h)].
  */
 #include <complex.h>
 #include <math.h>
@@ -42,28 +44,46 @@ extern const int wr_track_dst[];             /* the contact whose deflection it 
 
 typedef struct {
     double h[N_CACHED];
-    double complex *E[N_CACHED], *G0[N_CACHED], *G1[N_CACHED];
+    /* per step, mode j's E as Ea = (Re E, Re E) and Eb = (-Im E, Im E), G0 and G1 as (re, im), at
+     * [2j], [2j + 1]: a mode's two parts are the same operations on (Re x, Im x) and (Im x, Re x) */
+    double *Ea[N_CACHED], *Eb[N_CACHED], *G0[N_CACHED], *G1[N_CACHED];
+    double *wv; /* (Re w, -Im w) of each mode: Re(w x) = Re w Re x + (-Im w) Im x */
     int n, next;
     int iinit, ihold, ix0;
     WrIrregularity irr;
     WrRing *ring; /* the discrete track's modes (NULL: a continuous track) */
     double *P_start;
+    /* the modes in runs of one source and one receiver contact (n_run of them: modes run[r] to
+     * run[r + 1] - 1): a run's force, and its sum, is one value */
+    int *run, n_run;
 } Work;
 
 int wr_track_discrete(void) { return wr_discrete_n_modes > 0; }
 
 static int state_size(void) {
-    return 1 + wr_track_n + (wr_track_discrete() ? wr_ring_state_size() : 2 * wr_track_n_poles);
+    if (wr_track_discrete()) return 1 + wr_track_n + wr_ring_state_size();
+    return 1 + wr_track_n + (wr_track_n_poles > 0 ? 2 * wr_track_n_poles + wr_track_n : 0);
 }
 
 static void destroy(void *work) {
     Work *w = work;
     if (!w) return;
-    for (int k = 0; k < N_CACHED; k++) free(w->E[k]), free(w->G0[k]), free(w->G1[k]);
+    for (int k = 0; k < N_CACHED; k++) free(w->Ea[k]), free(w->Eb[k]), free(w->G0[k]), free(w->G1[k]);
+    free(w->wv);
     wr_irregularity_free(&w->irr);
     wr_ring_free(w->ring);
     free(w->P_start);
+    free(w->run);
     free(w);
+}
+
+/* The runs of modes with one source and one receiver contact: their starts, then m; how many. */
+static int runs(int m, int *start) {
+    int n = 0;
+    for (int j = 0; j < m; j++)
+        if (j == 0 || wr_track_src[j] != wr_track_src[j - 1] || wr_track_dst[j] != wr_track_dst[j - 1]) start[n++] = j;
+    start[n] = m;
+    return n;
 }
 
 static void *create(const WrVar *vars, int n_vars, const char *resources, char *msg) {
@@ -73,17 +93,23 @@ static void *create(const WrVar *vars, int n_vars, const char *resources, char *
     if (!w) return NULL;
     ok = wr_irregularity_init(&w->irr, vars, n_vars);
     w->P_start = calloc((size_t)wr_track_n, sizeof(double));
-    ok = ok && w->P_start;
+    w->run = calloc(n + 1, sizeof(int));
+    ok = ok && w->P_start && w->run;
+    if (ok) w->n_run = runs(wr_track_n_poles, w->run);
     if (ok && wr_track_discrete() && !(w->ring = wr_ring_load(resources, wr_track_n, wr_track_trailing, msg))) {
         destroy(w);
         return NULL;
     }
     for (int k = 0; k < N_CACHED; k++) {
-        w->E[k] = calloc(n, sizeof(double complex));
-        w->G0[k] = calloc(n, sizeof(double complex));
-        w->G1[k] = calloc(n, sizeof(double complex));
-        ok = ok && w->E[k] && w->G0[k] && w->G1[k];
+        w->Ea[k] = calloc(2 * n, sizeof(double));
+        w->Eb[k] = calloc(2 * n, sizeof(double));
+        w->G0[k] = calloc(2 * n, sizeof(double));
+        w->G1[k] = calloc(2 * n, sizeof(double));
+        ok = ok && w->Ea[k] && w->Eb[k] && w->G0[k] && w->G1[k];
     }
+    ok = ok && (w->wv = calloc(2 * n, sizeof(double)));
+    for (int j = 0; ok && j < wr_track_n_poles; j++)
+        w->wv[2 * j] = wr_track_weights[2 * j], w->wv[2 * j + 1] = -wr_track_weights[2 * j + 1];
     if (!ok) {
         destroy(w);
         return NULL;
@@ -119,15 +145,29 @@ static void set_mode(double *s, int j, double complex x) {
     to[1] = cimag(x);
 }
 
+/* Mode j's part of w0 at its receiver: Re(w x) = Re w Re x - Im w Im x, as Re w Re x + (-Im w) Im x
+ * (the same bits). */
+static double part(const Work *w, int j, double re, double im) { return w->wv[2 * j] * re + w->wv[2 * j + 1] * im; }
+
 static int initial(const WrModelArgs *m, const double *u, double *s, char *msg) {
     const Work *w = m->work;
     int preload = (int)m->values[w->iinit] == 1; /* "static": the steady state under P */
+    const double *x = s + 1 + wr_track_n;
+    double *W = s + 1 + wr_track_n + 2 * wr_track_n_poles;
     (void)msg;
     s[0] = 0.0;
     for (int i = 0; i < wr_track_n; i++) s[1 + i] = u[i];
     if (w->ring) wr_ring_initial(w->ring, m->values[w->ix0], preload, u, s + 1 + wr_track_n);
+    if (wr_track_n_poles == 0) return WR_OK;
     for (int j = 0; j < wr_track_n_poles; j++)
         set_mode(s, j, preload ? -u[wr_track_src[j]] / pole(j) : 0.0);
+    for (int i = 0; i < wr_track_n; i++) W[i] = 0.0;
+    for (int r = 0; r < w->n_run; r++) { /* as advance sums them */
+        int dst = wr_track_dst[w->run[r]];
+        double acc = W[dst];
+        for (int j = w->run[r]; j < w->run[r + 1]; j++) acc += part(w, j, x[2 * j], x[2 * j + 1]);
+        W[dst] = acc;
+    }
     return WR_OK;
 }
 
@@ -164,8 +204,33 @@ static int coefficients(Work *w, double h) {
         if (w->h[k] == h) return k;
     int k = w->n < N_CACHED ? w->n++ : (w->next++ % N_CACHED);
     w->h[k] = h;
-    for (int j = 0; j < wr_track_n_poles; j++) wr_foh(pole(j), h, &w->E[k][j], &w->G0[k][j], &w->G1[k][j]);
+    for (int j = 0; j < wr_track_n_poles; j++) {
+        double complex E, G0, G1;
+        wr_foh(pole(j), h, &E, &G0, &G1);
+        w->Ea[k][2 * j] = w->Ea[k][2 * j + 1] = creal(E);
+        w->Eb[k][2 * j] = -cimag(E), w->Eb[k][2 * j + 1] = cimag(E);
+        w->G0[k][2 * j] = creal(G0), w->G0[k][2 * j + 1] = cimag(G0);
+        w->G1[k][2 * j] = creal(G1), w->G1[k][2 * j + 1] = cimag(G1);
+    }
     return k;
+}
+
+/* Modes j0..j1-1 of one source and receiver a step on (x0 to x1, as advance says); acc plus their
+ * parts of w0 in their order.  G1 NULL: P_end = 0 (inlined with a constant G1, the compiler
+ * leaves its terms out). */
+static inline double run_step(const Work *w, int j0, int j1, const double *Ea, const double *Eb, const double *G0,
+                              const double *G1, double P_start, double P_end, const double *x0, double *x1,
+                              double acc) {
+    for (int j = j0; j < j1; j++) {
+        double re = x0[2 * j], im = x0[2 * j + 1];
+        double re1 = Ea[2 * j] * re + Eb[2 * j] * im + G0[2 * j] * P_start;
+        double im1 = Ea[2 * j + 1] * im + Eb[2 * j + 1] * re + G0[2 * j + 1] * P_start;
+        if (G1) re1 += G1[2 * j] * P_end, im1 += G1[2 * j + 1] * P_end;
+        x1[2 * j] = re1;
+        x1[2 * j + 1] = im1;
+        acc += part(w, j, re1, im1);
+    }
+    return acc;
 }
 
 static int advance(const WrModelArgs *m, const double *s0, const double *u_end, double t_end, double h,
@@ -181,18 +246,19 @@ static int advance(const WrModelArgs *m, const double *s0, const double *u_end, 
     if (wr_track_n_poles > 0) {
         int k = coefficients(w, h);
         /* x1 = E x0 + G0 P_start + G1 P_end in real arithmetic: the products C's complex ones
-         * make (re re - im im, re im + im re; a complex times a real, each part), in the same
-         * order, without their NaN branches; E, G0, G1 read as (re, im) pairs */
-        const double *E = (const double *)w->E[k], *G0 = (const double *)w->G0[k], *G1 = (const double *)w->G1[k];
+         * make (re re - im im as re re + (-im) im, the same bits; re im + im re; a complex
+         * times a real, each part), in the same order, without their NaN branches */
+        const double *Ea = w->Ea[k], *Eb = w->Eb[k], *G0 = w->G0[k], *G1 = w->G1[k];
         const double *x0 = s0 + 1 + wr_track_n;
-        double *x1 = s1 + 1 + wr_track_n;
-        for (int j = 0; j < wr_track_n_poles; j++) {
-            int src = wr_track_src[j];
+        double *x1 = s1 + 1 + wr_track_n, *W = x1 + 2 * wr_track_n_poles;
+        for (int i = 0; i < wr_track_n; i++) W[i] = 0.0;
+        for (int r = 0; r < w->n_run; r++) { /* W_dst += each new mode's part, in the modes' order */
+            int src = wr_track_src[w->run[r]], dst = wr_track_dst[w->run[r]];
             double P_end = u_end[src], P_start = linear ? s0[1 + src] : P_end;
-            double re = x0[2 * j], im = x0[2 * j + 1];
-            double Ere = E[2 * j] * re - E[2 * j + 1] * im, Eim = E[2 * j] * im + E[2 * j + 1] * re;
-            x1[2 * j] = Ere + G0[2 * j] * P_start + G1[2 * j] * P_end;
-            x1[2 * j + 1] = Eim + G0[2 * j + 1] * P_start + G1[2 * j + 1] * P_end;
+            if (P_end != 0.0)
+                W[dst] = run_step(w, w->run[r], w->run[r + 1], Ea, Eb, G0, G1, P_start, P_end, x0, x1, W[dst]);
+            else /* G1 0 adds 0 (WheelRail.fmu's free track) */
+                W[dst] = run_step(w, w->run[r], w->run[r + 1], Ea, Eb, G0, NULL, P_start, 0.0, x0, x1, W[dst]);
         }
     }
     s1[0] = t_end;
@@ -212,20 +278,7 @@ static void outputs(const WrModelArgs *m, const double *s, double *out) {
         w0[i] = acc;
     }
     if (w->ring) wr_ring_deflections(w->ring, s + 1 + n, s + 1, w0);
-    if (wr_track_n_poles > 0) { /* w0_dst += Re(w x) = Re w Re x - Im w Im x, in the modes' order */
-        const double *x = s + 1 + n;
-        int dst = wr_track_dst[0];
-        double acc = w0[dst]; /* a run of modes with one receiver sums in a register, not through memory */
-        for (int j = 0; j < wr_track_n_poles; j++) {
-            if (wr_track_dst[j] != dst) {
-                w0[dst] = acc;
-                dst = wr_track_dst[j];
-                acc = w0[dst];
-            }
-            acc += wr_track_weights[2 * j] * x[2 * j] - wr_track_weights[2 * j + 1] * x[2 * j + 1];
-        }
-        w0[dst] = acc;
-    }
+    if (wr_track_n_poles > 0) memcpy(w0, s + 1 + n + 2 * wr_track_n_poles, sizeof(double) * (size_t)n); /* W */
     for (int i = 0; i < n; i++) {
         z[i] = wr_irregularity_z(m->values, &w->irr, i, s[0]);
         u[i] = w0[i] + z[i];
