@@ -15,7 +15,7 @@ first and hands in what they hold as :class:`Inputs`:
 
 The reading is :func:`wheelrail.io.scenario_files.read_inputs` (the host side: every scenario
 a user names goes through it); the FMU slaves read the files their parameters name at run time
-themselves (:func:`fmu_src.component_slave.read_parameter_files`; they sit below the I/O layer).
+themselves (:func:`fmu_src.parameter_files.read_parameter_files`; they sit below the I/O layer).
 :attr:`Inputs.read` says for which value of each file key the contents were read, so that a
 scenario built from other values refuses them (:func:`check_inputs`): a one-line ScenarioError
 naming the key.
