@@ -99,10 +99,18 @@ static inline int same_references(const Memo *mm, const fmi3ValueReference vr[],
 /* The memo of vr[0..n-1] (type `want`, nValues elements): the last one if the same references
  * (*hit = 1), else checked by rows_of and made now; NULL (logged) if they are wrong or memory
  * runs out. */
+static const Memo *memo_make(Instance *in, Memo *mm, const char *call, const fmi3ValueReference vr[], size_t n,
+                             size_t n_values, int want);
+
 static inline const Memo *memo_of(Instance *in, Memo *mm, const char *call, const fmi3ValueReference vr[],
                                   size_t n, size_t n_values, int want, int *hit) {
     *hit = same_references(mm, vr, n, n_values, want);
-    if (*hit) return mm;
+    return *hit ? mm : memo_make(in, mm, call, vr, n, n_values, want);
+}
+
+/* memo_of's new memo (rows_of's checks, the rows gathered), or NULL (logged). */
+static const Memo *memo_make(Instance *in, Memo *mm, const char *call, const fmi3ValueReference vr[], size_t n,
+                             size_t n_values, int want) {
     mm->valid = 0;
     if (rows_of(in, call, vr, n, n_values, want) < 0) return NULL;
     void *vr_store = mm->vr, *rows_store = mm->rows;
@@ -244,8 +252,15 @@ static fmi3Status get_numbers(Instance *in, const char *call, const fmi3ValueRef
     return fmi3OK;
 }
 
+/* The master's every-step call: the references of the last get, no `time` among them, go
+ * straight to the core (the memo's rows were checked when it was made); anything else the
+ * long way. */
 FMI3_Export fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 v[],
                                       size_t n_values) {
+    Instance *in = c;
+    const Memo *mm = in ? &((Buffers *)in->layer)->get : NULL;
+    if (mm && mm->identity && same_references(mm, vr, n, n_values, WR_REAL))
+        return wr_get_values(in, "fmi3GetFloat64", mm->rows, mm->m, v, WR_REAL) == WS_OK ? fmi3OK : fmi3Error;
     return get_numbers(c, "fmi3GetFloat64", vr, n, v, n_values, WR_REAL);
 }
 
@@ -322,12 +337,10 @@ static const Memo *set_allowed(Instance *in, const char *call, const fmi3ValueRe
     return wr_set_allowed(in, call, mm->rows, hit ? 0 : mm->m, want) ? mm : NULL;
 }
 
-static fmi3Status set_numbers(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n,
-                              const double *x, const fmi3Int32 *ints, const fmi3Boolean *bools, size_t n_values,
-                              int want) {
+/* The memo's rows set to x, ints or bools (one per row, in order); the worst status. */
+static fmi3Status set_rows(Instance *in, const char *call, const Memo *mm, const double *x, const fmi3Int32 *ints,
+                           const fmi3Boolean *bools, int want) {
     WrStatus worst = WS_OK;
-    const Memo *mm = set_allowed(in, call, vr, n, n_values, want);
-    if (!mm) return fmi3Error;
     for (size_t i = 0; i < mm->m; i++) {
         double value = x ? x[i] : ints ? (double)ints[i] : (bools[i] ? 1.0 : 0.0);
         WrStatus s = wr_set_value(in, call, mm->rows[i], value, want);
@@ -336,9 +349,24 @@ static fmi3Status set_numbers(Instance *in, const char *call, const fmi3ValueRef
     return (fmi3Status)worst;
 }
 
+static fmi3Status set_numbers(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n,
+                              const double *x, const fmi3Int32 *ints, const fmi3Boolean *bools, size_t n_values,
+                              int want) {
+    const Memo *mm = set_allowed(in, call, vr, n, n_values, want);
+    return mm ? set_rows(in, call, mm, x, ints, bools, want) : fmi3Error;
+}
+
+/* The master's every-step call: the references of the last set (no `time` among them, not in
+ * Configuration Mode) need the phase checked only; anything else the long way (set_allowed). */
 FMI3_Export fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                       const fmi3Float64 v[], size_t n_values) {
-    return set_numbers(c, "fmi3SetFloat64", vr, n, v, NULL, NULL, n_values, WR_REAL);
+    Instance *in = c;
+    const char *call = "fmi3SetFloat64";
+    const Memo *mm = in ? &((Buffers *)in->layer)->set : NULL;
+    if (mm && mm->identity && in->head->phase != PH_CONFIG && same_references(mm, vr, n, n_values, WR_REAL))
+        return wr_set_allowed(in, call, mm->rows, 0, WR_REAL) ? set_rows(in, call, mm, v, NULL, NULL, WR_REAL)
+                                                              : fmi3Error;
+    return set_numbers(c, call, vr, n, v, NULL, NULL, n_values, WR_REAL);
 }
 
 FMI3_Export fmi3Status fmi3SetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Int32 v[],
