@@ -52,30 +52,6 @@ typedef struct {
     unsigned *rows;
 } Memo;
 
-/* The layer's buffers (in->layer): values of one call, grown to its nValues; the memos. */
-typedef struct {
-    size_t cap;
-    unsigned *rows;
-    double *values;
-    Memo get, set;
-} Buffers;
-
-static Buffers *buffers(Instance *in, size_t n) {
-    Buffers *b = in->layer;
-    if (n > b->cap) {
-        unsigned *rows = realloc(b->rows, n * sizeof *rows);
-        if (rows) b->rows = rows;
-        double *values = realloc(b->values, n * sizeof *values);
-        if (values) b->values = values;
-        if (!rows || !values) {
-            wr_say(in, WS_ERROR, "out of memory for %g values", (double)n);
-            return NULL;
-        }
-        b->cap = n;
-    }
-    return b;
-}
-
 /* *p grown to hold n items of `size` bytes (*cap items now); 0 (logged) if memory runs out. */
 static int grow(Instance *in, const char *call, void **p, size_t *cap, size_t n, size_t size) {
     void *grown;
@@ -89,23 +65,26 @@ static int grow(Instance *in, const char *call, void **p, size_t *cap, size_t n,
     return 1;
 }
 
+/* The layer's buffers (in->layer): the values of one call, grown to its nValues; the memos. */
+typedef struct {
+    size_t cap;
+    double *values;
+    Memo get, set;
+} Buffers;
+
+static Buffers *buffers(Instance *in, const char *call, size_t n) {
+    Buffers *b = in->layer;
+    void *store = b->values;
+    int ok = grow(in, call, &store, &b->cap, n, sizeof *b->values);
+    b->values = store;
+    return ok ? b : NULL;
+}
+
 static inline int same_references(const Memo *mm, const fmi3ValueReference vr[], size_t n, size_t n_values, int want) {
     if (!mm->valid || mm->want != want || mm->n != n || mm->n_values != n_values) return 0;
     for (size_t k = 0; k < n; k++)
         if (mm->vr[k] != vr[k]) return 0;
     return 1;
-}
-
-/* The memo of vr[0..n-1] (type `want`, nValues elements): the last one if the same references
- * (*hit = 1), else checked by rows_of and made now; NULL (logged) if they are wrong or memory
- * runs out. */
-static const Memo *memo_make(Instance *in, Memo *mm, const char *call, const fmi3ValueReference vr[], size_t n,
-                             size_t n_values, int want);
-
-static inline const Memo *memo_of(Instance *in, Memo *mm, const char *call, const fmi3ValueReference vr[],
-                                  size_t n, size_t n_values, int want, int *hit) {
-    *hit = same_references(mm, vr, n, n_values, want);
-    return *hit ? mm : memo_make(in, mm, call, vr, n, n_values, want);
 }
 
 /* memo_of's new memo (rows_of's checks, the rows gathered), or NULL (logged). */
@@ -136,9 +115,17 @@ static const Memo *memo_make(Instance *in, Memo *mm, const char *call, const fmi
     return mm;
 }
 
+/* The memo of vr[0..n-1] (type `want`, nValues elements): the last one if the same references
+ * (*hit = 1), else made now by memo_make; NULL (logged) if they are wrong or memory runs out. */
+static inline const Memo *memo_of(Instance *in, Memo *mm, const char *call, const fmi3ValueReference vr[],
+                                  size_t n, size_t n_values, int want, int *hit) {
+    *hit = same_references(mm, vr, n, n_values, want);
+    return *hit ? mm : memo_make(in, mm, call, vr, n, n_values, want);
+}
+
 static void free_layer(Instance *in) {
     Buffers *b = in ? in->layer : NULL;
-    if (b) free(b->rows), free(b->values), free(b->get.vr), free(b->get.rows), free(b->set.vr), free(b->set.rows);
+    if (b) free(b->values), free(b->get.vr), free(b->get.rows), free(b->set.vr), free(b->set.rows);
 }
 
 /* -- instantiation ---------------------------------------------------------------------- */
@@ -172,7 +159,7 @@ FMI3_Export fmi3Instance fmi3InstantiateCoSimulation(
     in = wr_instantiate(&probe, call);
     if (!in) return NULL;
     in->layer = calloc(1, sizeof(Buffers));
-    if (!in->layer || !buffers(in, (size_t)wr_n_vars + 1)) {
+    if (!in->layer || !buffers(in, call, (size_t)wr_n_vars + 1)) {
         wr_say(&probe, WS_ERROR, "%s: out of memory", call);
         free_layer(in);
         wr_free_instance(in);
@@ -239,7 +226,7 @@ static fmi3Status get_numbers(Instance *in, const char *call, const fmi3ValueRef
     int hit;
     if (!in || !(mm = memo_of(in, &((Buffers *)in->layer)->get, call, vr, n, n_values, want, &hit))) return fmi3Error;
     if (mm->identity) return wr_get_values(in, call, mm->rows, mm->m, x, want) == WS_OK ? fmi3OK : fmi3Error;
-    if (!(b = buffers(in, n_values)) || wr_get_values(in, call, mm->rows, mm->m, b->values, want) != WS_OK)
+    if (!(b = buffers(in, call, n_values)) || wr_get_values(in, call, mm->rows, mm->m, b->values, want) != WS_OK)
         return fmi3Error;
     for (size_t k = 0; k < n; k++) {
         const Wr3Var *v = &wr3_vars[vr[k]];
