@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from vehicle_fmu_support import unit_definitions
 
 C_DIR = Path(__file__).parent / "c_vehicle3"
 MODEL_IDENTIFIER = "wheel_chains3"
@@ -36,10 +37,6 @@ _PARAMETERS = (  # (name, value reference, unit, start, description)
     ("C_H", 8, "N/m1.5", 98.92e9, "Hertz constant"),
     ("g", 9, "m/s2", 9.81, "Gravitational acceleration; each chain's whole weight acts at its wheel"),
 )
-_UNITS = {  # name -> BaseUnit attributes (None: no base unit)
-    "kg": 'kg="1"', "N/m": 'kg="1" s="-2"', "N.s/m": 'kg="1" s="-1"', "N/m1.5": None, "m/s2": 'm="1" s="-2"',
-    "m": 'm="1"', "kN": 'kg="1" m="1" s="-2" factor="1000"', "N": 'kg="1" m="1" s="-2"', "s": 's="1"',
-}
 HEIGHTS = ("wheel_height", "bogie_height", "body_height")
 
 
@@ -128,8 +125,7 @@ def model_description(n_wheels: int, variant: Variant = Variant()) -> str:
                                                              for vr in (22, 23, 24)]
     structure += [f'<InitialUnknown valueReference="{vr}" dependencies=""/>' for vr in (21, 22, 23, 24)]
     units = sorted({u for _, _, u, _, _ in _PARAMETERS} | {variant.force_unit, "m", "s"})
-    unit_xml = "\n".join(f'  <Unit name="{u}"><BaseUnit {_UNITS[u]}/></Unit>' if _UNITS.get(u) else
-                         f'  <Unit name="{u}"/>' for u in units)
+    unit_xml = unit_definitions(units)
     state = "true" if variant.state else "false"
     if variant.intermediate_update:
         about = (f"{n_wheels} independent three-mass chains on Hertz contacts; heights up positive; the rail heights "

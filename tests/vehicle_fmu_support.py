@@ -49,6 +49,13 @@ _UNITS = {  # name -> BaseUnit attributes (None: no base unit)
 }
 
 
+def unit_definitions(units) -> str:  # noqa: ANN001
+    """The <Unit> elements of ``units`` (names in :data:`_UNITS`) for a modelDescription's
+    UnitDefinitions, the same in FMI 2.0 and 3.0."""
+    return "\n".join(f'  <Unit name="{u}"><BaseUnit {_UNITS[u]}/></Unit>' if _UNITS.get(u) else
+                     f'  <Unit name="{u}"/>' for u in units)
+
+
 @dataclass(frozen=True)
 class Variant:
     """What the modelDescription declares: the force unit, the rail input's unit, whether
@@ -104,8 +111,7 @@ def model_description(variant: Variant = Variant()) -> str:
                                                          for i in (1, 2, 3)]
     initial = [f'<Unknown index="{F_rail + i}"/>' for i in range(4)]
     units = sorted({u for _, _, u, _, _ in _PARAMETERS} | {variant.force_unit, variant.rail_unit, "m"})
-    unit_xml = "\n".join(f'  <Unit name="{u}"><BaseUnit {_UNITS[u]}/></Unit>' if _UNITS.get(u) else
-                         f'  <Unit name="{u}"/>' for u in units)
+    unit_xml = unit_definitions(units)
     state = "true" if variant.state else "false"
     interpolate = "true" if variant.interpolate else "false"
     about = ("Three-mass chain on a Hertz contact; heights up positive; input held over a step, contact force from "
