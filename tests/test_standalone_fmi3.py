@@ -18,11 +18,10 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
-from fmu_src.standalone_build import build_standalone_fmus
-from fmu_src.standalone_coupled import build_standalone_wheelrail
 from wheelrail.cosim.interface import per_contact
 from wheelrail.model.build_record import BuildRecord, model_description_root
 from wheelrail.model.choices import FmiVersion
+from standalone_support import standalone_trio
 from wheelrail.io.scenario_files import builtin
 
 #: One wheel (the chain) and the bogie (a vehicle file, two wheels), both on the dynamic track.
@@ -39,10 +38,9 @@ def built(tmp_path_factory) -> dict[tuple[str, str, str], Path]:
     out = {}
     for name in SCENARIOS:
         for version in ("2", FmiVersion.FMI3):  # a string and the enum member
-            folder = tmp_path_factory.mktemp(f"fmi{getattr(version, 'value', version)}")
             v = getattr(version, "value", version)
-            out[name, "Track", v], out[name, "Vehicle", v] = build_standalone_fmus(builtin(name), folder, version)
-            out[name, "WheelRail", v] = build_standalone_wheelrail(builtin(name), folder / "WheelRail.fmu", version)
+            for kind, path in standalone_trio(name, tmp_path_factory.mktemp(f"fmi{v}"), version).items():
+                out[name, kind, v] = path
     return out
 
 

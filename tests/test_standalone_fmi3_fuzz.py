@@ -10,10 +10,8 @@ from pathlib import Path
 import pytest
 
 from fmi_fuzz_support import DRIVER3, EXAMPLES, checked_statuses, run_driver
-from fmu_src.standalone_build import build_standalone_fmus
-from fmu_src.standalone_coupled import build_standalone_wheelrail
 from seeds import FMI_FUZZ_SEED as SEED
-from wheelrail.io.scenario_files import builtin
+from standalone_support import standalone_trio
 
 SCENARIOS = ("paper-fig7c-dynamic", "bogie-fig8c-dynamic")
 
@@ -22,9 +20,8 @@ SCENARIOS = ("paper-fig7c-dynamic", "bogie-fig8c-dynamic")
 def fmus(tmp_path_factory) -> dict[tuple[str, str], Path]:
     out = {}
     for name in SCENARIOS:
-        folder = tmp_path_factory.mktemp("fuzz_fmi3")
-        out[name, "Track"], out[name, "Vehicle"] = build_standalone_fmus(builtin(name), folder, "3")
-        out[name, "WheelRail"] = build_standalone_wheelrail(builtin(name), folder / "WheelRail.fmu", "3")
+        for kind, path in standalone_trio(name, tmp_path_factory.mktemp("fuzz_fmi3"), "3").items():
+            out[name, kind] = path
     return out
 
 

@@ -17,9 +17,9 @@ import pytest
 
 from fmpy import read_model_description
 
-from fmu_src.standalone_build import build_standalone_fmus, compile_sources
-from fmu_src.standalone_coupled import build_standalone_wheelrail
+from fmu_src.standalone_build import compile_sources
 from test_standalone_fmi3 import H, KINDS, OUTPUTS, SCENARIOS, Fmu3, _inputs
+from standalone_support import standalone_trio
 from wheelrail.io.scenario_files import builtin
 
 HOST3 = Path(__file__).parent / "c_host" / "host3.c"
@@ -38,9 +38,8 @@ def _cc() -> str:
 def built(tmp_path_factory) -> dict[tuple[str, str], Path]:
     out = {}
     for name in SCENARIOS:
-        folder = tmp_path_factory.mktemp("fmi3_host")
-        out[name, "Track"], out[name, "Vehicle"] = build_standalone_fmus(builtin(name), folder, "3")
-        out[name, "WheelRail"] = build_standalone_wheelrail(builtin(name), folder / "WheelRail.fmu", "3")
+        for kind, path in standalone_trio(name, tmp_path_factory.mktemp("fmi3_host"), "3").items():
+            out[name, kind] = path
     return out
 
 

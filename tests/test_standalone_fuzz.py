@@ -12,11 +12,10 @@ from pathlib import Path
 import pytest
 
 from fmi_fuzz_support import EXAMPLES, checked_statuses, run_driver
-from fmu_src.standalone_build import build_standalone_fmus, build_standalone_track
-from fmu_src.standalone_coupled import build_standalone_wheelrail
+from fmu_src.standalone_build import build_standalone_track
 from seeds import FMI_FUZZ_SEED as SEED
+from standalone_support import standalone_trio
 from test_standalone_fmus import irregular
-from wheelrail.io.scenario_files import builtin
 
 
 SCENARIOS = ("paper-fig7c-dynamic", "bogie-fig8c-dynamic")
@@ -27,10 +26,8 @@ IRREGULAR = "irregular"
 def fmus(tmp_path_factory) -> dict[tuple[str, str], Path]:
     out = {}
     for name in SCENARIOS:
-        folder = tmp_path_factory.mktemp("fuzz_sa")
-        track, vehicle = build_standalone_fmus(builtin(name), folder)
-        out[name, "Track"], out[name, "Vehicle"] = track, vehicle
-        out[name, "WheelRail"] = build_standalone_wheelrail(builtin(name), folder / "WheelRail.fmu")
+        for kind, path in standalone_trio(name, tmp_path_factory.mktemp("fuzz_sa")).items():
+            out[name, kind] = path
     folder = tmp_path_factory.mktemp("fuzz_sa_irregular")
     out[IRREGULAR, "Track"] = build_standalone_track(irregular(folder), folder / "Track.fmu")
     return out
