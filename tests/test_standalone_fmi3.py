@@ -18,10 +18,10 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
+from standalone_support import standalone_trio
 from wheelrail.cosim.interface import per_contact
 from wheelrail.model.build_record import BuildRecord, model_description_root
 from wheelrail.model.choices import FmiVersion
-from standalone_support import standalone_trio
 from wheelrail.io.scenario_files import builtin
 
 #: One wheel (the chain) and the bogie (a vehicle file, two wheels), both on the dynamic track.

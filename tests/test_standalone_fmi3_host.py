@@ -18,8 +18,8 @@ import pytest
 from fmpy import read_model_description
 
 from fmu_src.standalone_build import compile_sources
-from test_standalone_fmi3 import H, KINDS, OUTPUTS, SCENARIOS, Fmu3, _inputs
 from standalone_support import standalone_trio
+from test_standalone_fmi3 import H, KINDS, OUTPUTS, SCENARIOS, Fmu3, _inputs
 from wheelrail.io.scenario_files import builtin
 
 HOST3 = Path(__file__).parent / "c_host" / "host3.c"
