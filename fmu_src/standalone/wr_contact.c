@@ -16,6 +16,14 @@
 #define STEP_RTOL 1e-16
 #define NEAR 0.5
 #define MAX_NEWTON_N 50
+/* A function the compiler inlines wherever it is called (GCC and Clang; elsewhere, as it likes):
+ * a body called with a constant n (two wheels: a bogie) then has its loops unrolled, the same
+ * operations in the same order as the general one. */
+#if defined(__GNUC__)
+#define INLINE static inline __attribute__((always_inline))
+#else
+#define INLINE static inline
+#endif
 /* The n-wheel residual below which the forces solve the system, relative to the force scale. */
 #define RESIDUAL_RTOL 1e-14
 /* The smallest line-search factor (contact.ImplicitContacts.solve). */
@@ -49,7 +57,8 @@ double wr_implicit_contact(const WrContact *c, double d, double s) {
     return c->C_H * y * y * y;
 }
 
-int wr_solve(double *A, double *B, int n, int m) {
+/* wr_solve's body (INLINE: the Newton's two-wheel solve has n constant). */
+INLINE int solve_n(double *A, double *B, int n, int m) {
     for (int k = 0; k < n; k++) {
         int p = k;
         for (int i = k + 1; i < n; i++)
@@ -79,16 +88,22 @@ int wr_solve(double *A, double *B, int n, int m) {
     return 1;
 }
 
+/* Two wheels' Newton step (n = 2, one right-hand side) with n constant, anything else as given. */
+int wr_solve(double *A, double *B, int n, int m) {
+    return n == 2 && m == 1 ? solve_n(A, B, 2, 1) : solve_n(A, B, n, m);
+}
+
 size_t wr_contacts_scratch(int n) { return (size_t)(n * n + 6 * n + n * n); }
 
 /* Wheel i's row (contact_laws.LawDefinition.residual): R, dR/dP, dR/dxi. */
-static void row(const WrContact *c, double P, double xi, double s_ii, double *R, double *dP, double *dxi) {
+INLINE void row(const WrContact *c, double P, double xi, double s_ii, double *R, double *dP, double *dxi) {
     if (c->law == PERMANENT) { /* xi = 0, divided by the wheel's compliance: a row in N */
         *R = xi / s_ii, *dP = 0.0, *dxi = 1.0 / s_ii;
     } else if (c->law == HERTZ && !(xi > 0.0)) {
         *R = P, *dP = 1.0, *dxi = 0.0;
     } else if (c->law == HERTZ) {
-        *R = P - c->C_H * xi * sqrt(xi), *dP = 1.0, *dxi = -(1.5 * c->C_H * sqrt(xi));
+        double r = sqrt(xi); /* once for both */
+        *R = P - c->C_H * xi * r, *dP = 1.0, *dxi = -(1.5 * c->C_H * r);
     } else {
         *R = P - c->k_c * xi, *dP = 1.0, *dxi = -c->k_c;
     }
@@ -99,7 +114,7 @@ static void row(const WrContact *c, double P, double xi, double s_ii, double *R,
 static double larger(double a, double b) { return b > a ? b : a; }
 
 /* R and dR/dP of every wheel at forces P; the max |R|. */
-static double residual(const WrContact *c, int n, const double *S, const double *d, const double *P, double *R,
+INLINE double residual(const WrContact *c, int n, const double *S, const double *d, const double *P, double *R,
                        double *J) {
     double norm = 0.0;
     for (int i = 0; i < n; i++) {
@@ -114,13 +129,13 @@ static double residual(const WrContact *c, int n, const double *S, const double 
     return norm;
 }
 
-static double max_abs(const double *x, int n) {
+INLINE double max_abs(const double *x, int n) {
     double m = 0.0;
     for (int i = 0; i < n; i++) m = larger(m, fabs(x[i]));
     return m;
 }
 
-int wr_implicit_contacts(const WrContact *c, int n, const double *S, const double *d, double *P, double *scratch) {
+INLINE int contacts_n(const WrContact *c, int n, const double *S, const double *d, double *P, double *scratch) {
     double *J = scratch, *R = J + n * n, *step = R + n, *trial = step + n, *Rt = trial + n, *Jt = Rt + n;
     if (c->law != HERTZ) { /* every law affine, m_i P_i = k_i xi_i: (diag(m) + k S) P = k d */
         double m = c->law == PERMANENT ? 0.0 : 1.0, k = c->law == PERMANENT ? 1.0 : c->k_c;
@@ -129,7 +144,7 @@ int wr_implicit_contacts(const WrContact *c, int n, const double *S, const doubl
             J[i * n + i] = m + J[i * n + i];
             P[i] = k * d[i];
         }
-        return wr_solve(J, P, n, 1);
+        return solve_n(J, P, n, 1);
     }
     double scale = 0.0;
     for (int i = 0; i < n; i++) {
@@ -141,7 +156,7 @@ int wr_implicit_contacts(const WrContact *c, int n, const double *S, const doubl
     for (int it = 0; it < MAX_NEWTON_N; it++) {
         if (norm <= RESIDUAL_RTOL * larger(larger(scale, max_abs(P, n)), 1e-300)) break;
         for (int i = 0; i < n; i++) step[i] = R[i];
-        if (!wr_solve(J, step, n, 1)) return 0;
+        if (!solve_n(J, step, n, 1)) return 0;
         double lam = 1.0, norm_trial, *swap;
         int same = 1;
         for (;;) {
@@ -161,4 +176,9 @@ int wr_implicit_contacts(const WrContact *c, int n, const double *S, const doubl
         norm = norm_trial;
     }
     return 1;
+}
+
+/* Two wheels (a bogie) with n constant (INLINE), any other number with n as given. */
+int wr_implicit_contacts(const WrContact *c, int n, const double *S, const double *d, double *P, double *scratch) {
+    return n == 2 ? contacts_n(c, 2, S, d, P, scratch) : contacts_n(c, n, S, d, P, scratch);
 }
