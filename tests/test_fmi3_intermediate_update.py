@@ -152,13 +152,17 @@ def test_the_callback_sets_the_line_at_each_requested_time_only(fmus) -> None:
         u0, rate = 1e-5, 0.04  # [m], [m/s] (their units: heights up positive)
         sub.set_inputs([u0])
         seen: list[list[float]] = []
-        original = sub._set_float
+        original, original_inputs = sub._set_float, sub._set_inputs
 
         def recording(c, vr, nvr, values, n):  # noqa: ANN001  (the bare call: values is an address)
             seen.append(list((ctypes.c_double * n).from_address(values)))
             return original(c, vr, nvr, values, n)
 
-        sub._set_float = recording
+        def recording_inputs() -> int:  # set_inputs' call (hot_calls.array_call: its batch's values)
+            seen.append(list(sub._in.values))
+            return original_inputs()
+
+        sub._set_float, sub._set_inputs = recording, recording_inputs
         sub.set_input_derivatives([rate])
         sub.do_step(0.0, H_SUB)
         dt = H_SUB / 3

@@ -241,28 +241,47 @@ static int compute_outputs(Instance *in) {
     return 1;
 }
 
-WrStatus wr_get_values(Instance *in, const char *call, const unsigned rows[], size_t n, double *out, int want) {
-    int computed = -1;
-    if (!in) return WS_ERROR;
+int wr_slot(const Instance *in, unsigned row) {
+    int j = 0;
+    if (wr_vars[row].causality != WR_OUTPUT) return -1 - (int)row;
+    while (j < in->n_out && in->out_index[j] != (int)row) j++;
+    return j;
+}
+
+/* Whether values can be read now (logged if not). */
+static int readable(Instance *in, const char *call) {
     if (in->head->phase == PH_INSTANTIATED || in->head->phase == PH_CONFIG) {
         wr_say(in, WS_ERROR, "%s: not allowed before %sEnterInitializationMode", call, in->api);
-        return WS_ERROR;
+        return 0;
     }
+    return 1;
+}
+
+/* The value at a slot (wr_slot); the outputs computed once per call (*computed: -1 not yet, 1
+ * done, 0 unavailable: NaN). */
+static inline double value_at(Instance *in, int slot, int *computed) {
+    if (slot < 0) return in->values[-1 - slot];
+    if (*computed < 0) *computed = compute_outputs(in);
+    return *computed ? in->out[slot] : NAN;
+}
+
+WrStatus wr_get_values(Instance *in, const char *call, const unsigned rows[], size_t n, double *out, int want) {
+    int computed = -1;
+    if (!in || !readable(in, call)) return WS_ERROR;
     for (size_t k = 0; k < n; k++) {
         if (rows[k] >= (unsigned)wr_n_vars || wr_vars[rows[k]].type != want) {
             wr_say(in, WS_ERROR, "%s: no variable of this type with value reference %u", call, rows[k]);
             return WS_ERROR;
         }
-        const WrVar *var = &wr_vars[rows[k]];
-        if (var->causality != WR_OUTPUT) {
-            out[k] = in->values[rows[k]];
-            continue;
-        }
-        if (computed < 0) computed = compute_outputs(in);
-        int j = 0;
-        while (j < in->n_out && in->out_index[j] != (int)rows[k]) j++;
-        out[k] = computed ? in->out[j] : NAN;
+        out[k] = value_at(in, wr_slot(in, rows[k]), &computed);
     }
+    return WS_OK;
+}
+
+WrStatus wr_get_slots(Instance *in, const char *call, const int slots[], size_t n, double *out) {
+    int computed = -1;
+    if (!in || !readable(in, call)) return WS_ERROR;
+    for (size_t k = 0; k < n; k++) out[k] = value_at(in, slots[k], &computed);
     return WS_OK;
 }
 

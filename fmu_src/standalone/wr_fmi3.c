@@ -42,14 +42,16 @@ static long rows_of(Instance *in, const char *call, const fmi3ValueReference vr[
     return (long)total;
 }
 
-/* The references of the last get, or set, and their rows, validated: a master asks for the
- * same references every step, so a repeated call skips rows_of and the gathering. */
+/* The references of a recent get, or of the last set, and their rows, validated: a master asks
+ * for the same few sets of references every step (the coupling's outputs, then the recorded
+ * ones), so a repeated call skips rows_of and the gathering. */
 typedef struct {
     int valid, want, identity; /* identity: no `time` among them (the elements are the rows' values) */
     size_t n, n_values, m;     /* references, elements, rows */
-    size_t cap_vr, cap_rows;
+    size_t cap_vr, cap_rows, cap_slots;
     fmi3ValueReference *vr;
     unsigned *rows;
+    int *slots;                /* each row's place in the instance (wr_slot) */
 } Memo;
 
 /* *p grown to hold n items of `size` bytes (*cap items now); 0 (logged) if memory runs out. */
@@ -65,11 +67,16 @@ static int grow(Instance *in, const char *call, void **p, size_t *cap, size_t n,
     return 1;
 }
 
-/* The layer's buffers (in->layer): the values of one call, grown to its nValues; the memos. */
+/* Gets whose references are remembered: the last N_GETS different ones. */
+#define N_GETS 4
+
+/* The layer's buffers (in->layer): the values of one call, grown to its nValues; the memos
+ * (gets: the slot the next new one takes is `next`, round robin). */
 typedef struct {
     size_t cap;
     double *values;
-    Memo get, set;
+    Memo get[N_GETS], set;
+    int next;
 } Buffers;
 
 static Buffers *buffers(Instance *in, const char *call, size_t n) {
@@ -87,23 +94,28 @@ static inline int same_references(const Memo *mm, const fmi3ValueReference vr[],
     return 1;
 }
 
-/* memo_of's new memo (rows_of's checks, the rows gathered), or NULL (logged). */
+/* A new memo in *mm (rows_of's checks, the rows gathered), or NULL (logged). */
 static const Memo *memo_make(Instance *in, Memo *mm, const char *call, const fmi3ValueReference vr[], size_t n,
                              size_t n_values, int want) {
     mm->valid = 0;
     if (rows_of(in, call, vr, n, n_values, want) < 0) return NULL;
-    void *vr_store = mm->vr, *rows_store = mm->rows;
+    void *vr_store = mm->vr, *rows_store = mm->rows, *slots_store = mm->slots;
     int ok = grow(in, call, &vr_store, &mm->cap_vr, n, sizeof *mm->vr) &&
-             grow(in, call, &rows_store, &mm->cap_rows, n_values, sizeof *mm->rows);
+             grow(in, call, &rows_store, &mm->cap_rows, n_values, sizeof *mm->rows) &&
+             grow(in, call, &slots_store, &mm->cap_slots, n_values, sizeof *mm->slots);
     mm->vr = vr_store;
     mm->rows = rows_store;
+    mm->slots = slots_store;
     if (!ok) return NULL;
     mm->m = 0;
     mm->identity = 1;
     for (size_t k = 0; k < n; k++) {
         const Wr3Var *v = &wr3_vars[vr[k]];
         if (v->kind == WR3_ROWS)
-            for (int i = 0; i < v->count; i++) mm->rows[mm->m++] = (unsigned)(v->first + i);
+            for (int i = 0; i < v->count; i++, mm->m++) {
+                mm->rows[mm->m] = (unsigned)(v->first + i);
+                mm->slots[mm->m] = wr_slot(in, mm->rows[mm->m]);
+            }
         else
             mm->identity = 0;
     }
@@ -123,9 +135,23 @@ static inline const Memo *memo_of(Instance *in, Memo *mm, const char *call, cons
     return *hit ? mm : memo_make(in, mm, call, vr, n, n_values, want);
 }
 
+/* The memo of a get of vr[0..n-1]: a remembered one, else made now in the next slot; NULL
+ * (logged) if the references are wrong or memory runs out. */
+static const Memo *get_memo(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n,
+                            size_t n_values, int want) {
+    Buffers *b = in->layer;
+    Memo *mm = &b->get[b->next];
+    for (int k = 0; k < N_GETS; k++)
+        if (same_references(&b->get[k], vr, n, n_values, want)) return &b->get[k];
+    b->next = (b->next + 1) % N_GETS;
+    return memo_make(in, mm, call, vr, n, n_values, want);
+}
+
 static void free_layer(Instance *in) {
     Buffers *b = in ? in->layer : NULL;
-    if (b) free(b->values), free(b->get.vr), free(b->get.rows), free(b->set.vr), free(b->set.rows);
+    if (!b) return;
+    for (int k = 0; k < N_GETS; k++) free(b->get[k].vr), free(b->get[k].rows), free(b->get[k].slots);
+    free(b->values), free(b->set.vr), free(b->set.rows), free(b->set.slots);
 }
 
 /* -- instantiation ---------------------------------------------------------------------- */
@@ -223,10 +249,9 @@ static fmi3Status get_numbers(Instance *in, const char *call, const fmi3ValueRef
     const Memo *mm;
     Buffers *b;
     size_t m = 0, at = 0;
-    int hit;
-    if (!in || !(mm = memo_of(in, &((Buffers *)in->layer)->get, call, vr, n, n_values, want, &hit))) return fmi3Error;
-    if (mm->identity) return wr_get_values(in, call, mm->rows, mm->m, x, want) == WS_OK ? fmi3OK : fmi3Error;
-    if (!(b = buffers(in, call, n_values)) || wr_get_values(in, call, mm->rows, mm->m, b->values, want) != WS_OK)
+    if (!in || !(mm = get_memo(in, call, vr, n, n_values, want))) return fmi3Error;
+    if (mm->identity) return wr_get_slots(in, call, mm->slots, mm->m, x) == WS_OK ? fmi3OK : fmi3Error;
+    if (!(b = buffers(in, call, n_values)) || wr_get_slots(in, call, mm->slots, mm->m, b->values) != WS_OK)
         return fmi3Error;
     for (size_t k = 0; k < n; k++) {
         const Wr3Var *v = &wr3_vars[vr[k]];
@@ -239,15 +264,16 @@ static fmi3Status get_numbers(Instance *in, const char *call, const fmi3ValueRef
     return fmi3OK;
 }
 
-/* The master's every-step call: the references of the last get, no `time` among them, go
- * straight to the core (the memo's rows were checked when it was made); anything else the
- * long way. */
+/* The master's every-step call: the references of a remembered get, no `time` among them, go
+ * straight to the core by their slots (the memo's rows were checked when it was made); anything
+ * else the long way. */
 FMI3_Export fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 v[],
                                       size_t n_values) {
     Instance *in = c;
-    const Memo *mm = in ? &((Buffers *)in->layer)->get : NULL;
-    if (mm && mm->identity && same_references(mm, vr, n, n_values, WR_REAL))
-        return wr_get_values(in, "fmi3GetFloat64", mm->rows, mm->m, v, WR_REAL) == WS_OK ? fmi3OK : fmi3Error;
+    const Memo *get = in ? ((Buffers *)in->layer)->get : NULL;
+    for (int k = 0; get && k < N_GETS; k++)
+        if (get[k].identity && same_references(&get[k], vr, n, n_values, WR_REAL))
+            return wr_get_slots(in, "fmi3GetFloat64", get[k].slots, get[k].m, v) == WS_OK ? fmi3OK : fmi3Error;
     return get_numbers(c, "fmi3GetFloat64", vr, n, v, n_values, WR_REAL);
 }
 

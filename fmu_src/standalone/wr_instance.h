@@ -74,6 +74,12 @@ void wr_reset(Instance *in);
 /* -- values, by row of wr_vars (the FMI 2.0 value reference) ------------------------------ */
 /* rows[0..n-1] of type `want` into out (outputs computed at the current point; NaN if none). */
 WrStatus wr_get_values(Instance *in, const char *call, const unsigned rows[], size_t n, double *out, int want);
+/* Where the value of a known row is: its index among the instance's outputs (>= 0), or
+ * -1 - row (a value the instance holds: a parameter or an input). */
+int wr_slot(const Instance *in, unsigned row);
+/* wr_get_values of rows already checked, by their slots (wr_slot): a layer that checks a
+ * call's references once (FMI 3.0's memos) reads them so. */
+WrStatus wr_get_slots(Instance *in, const char *call, const int slots[], size_t n, double *out);
 /* Whether values may be set now at these rows (all known and of the type: otherwise nothing is set). */
 int wr_set_allowed(Instance *in, const char *call, const unsigned rows[], size_t n, int want);
 WrStatus wr_set_value(Instance *in, const char *call, unsigned row, double x, int want);

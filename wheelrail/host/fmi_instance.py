@@ -1,7 +1,7 @@
 """What every FMU instance of the FMU backend shares, whatever its FMI version: the extracted
 copy it is read from (:class:`ExtractedFMU`), the FMU's logged messages, the status checks
 that turn a failed call into :class:`~wheelrail.errors.FMUError` with the message the FMU
-logged, the hot calls' bare prototypes (:func:`bare_call`), and the end of the instance.
+logged, and the end of the instance (the hot calls: :mod:`wheelrail.host.hot_calls`).
 :class:`~wheelrail.host.fmpy_subsystem.FMUSubsystem`
 (FMI 2.0) and :class:`~wheelrail.host.fmpy3_subsystem.FMU3Subsystem` (FMI 3.0) build on it;
 :func:`wheelrail.host.subsystems.open_subsystem` picks the one for an FMU's ``fmiVersion``.
@@ -10,10 +10,9 @@ from __future__ import annotations
 
 import logging
 import shutil
-from ctypes import CFUNCTYPE, c_int, c_void_p, cast
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
@@ -26,15 +25,6 @@ log = logging.getLogger(__name__)
 DISCARD = 2
 #: fmi2Warning and fmi3Warning: a status above it is a failed call (as fmpy checks them).
 WARNING = 1
-
-
-def bare_call(fmu: Any, name: str, *argtypes: Any) -> Callable[..., int]:
-    """The FMU's exported function ``name`` (from fmpy's loaded library ``fmu.dll``) as a bare
-    ctypes prototype returning the status: ``argtypes`` take c_void_p for the instance and every
-    pointer, passed as the integer addresses of arrays made once.  A hot call (set the inputs,
-    doStep, get the outputs) then converts no ctypes object and skips fmpy's per-call Python
-    wrapper: 0.6 of the time per call (bench/bench_fmi3.py).  The caller checks the status."""
-    return CFUNCTYPE(c_int, *argtypes)(cast(getattr(fmu.dll, name), c_void_p).value)
 
 
 @dataclass(frozen=True)

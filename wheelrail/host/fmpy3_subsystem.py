@@ -4,7 +4,7 @@ Subsystem interface as the FMI 2.0 :class:`~wheelrail.host.fmpy_subsystem.FMUSub
 The master speaks FMI 2.0 names (``P``, ``P[2]``, ``u_rail[1]``, ``w[1]``); here each is a
 scalar or an element of an FMI 3.0 array variable (:mod:`wheelrail.host.variables`).  A batch
 of names is one fmi3SetFloat64 or fmi3GetFloat64 call over the distinct variables it touches,
-on preallocated ctypes arrays, as a bare prototype (:func:`~wheelrail.host.fmi_instance.bare_call`,
+on preallocated ctypes arrays, made from a block of its arguments (:mod:`wheelrail.host.hot_calls`,
 as doStep: fmpy's list-converting wrappers cost microseconds per call); an array input is set
 whole, so the input names must cover each input array they touch.
 
@@ -21,15 +21,16 @@ counterpart of fmi2SetRealInputDerivatives (:mod:`wheelrail.host.intermediate_up
 """
 from __future__ import annotations
 
-from ctypes import addressof, c_bool, c_double, c_size_t, c_void_p
+from ctypes import addressof, c_size_t, c_void_p
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3ValueReference
+from fmpy.fmi3 import FMU3Slave, fmi3Float64, fmi3ValueReference
 
 from ..errors import FMUError
-from .fmi_instance import WARNING, FMIInstance, bare_call
+from .fmi_instance import WARNING, FMIInstance
+from .hot_calls import array_call, bare_call, step_call
 from .input_derivatives import interpolates_inputs
 from .intermediate_update import IntermediateInputs
 from .variables import Element, NameProblem, element, whole_arrays
@@ -52,8 +53,7 @@ class _Batch:
     n_values: int
     positions: tuple[int, ...]
     identity: bool
-    vr_at: int  # the arrays' addresses, for the bare calls
-    values_at: int
+    vr_at: int  # the references' address, for an intermediate update's bare call
 
     @classmethod
     def of(cls, elements: Sequence[Element]) -> "_Batch":
@@ -66,8 +66,7 @@ class _Batch:
                 total += e.size
         positions = tuple(offsets[e.variable.valueReference] + (e.index or 0) for e in elements)
         vr, values = (fmi3ValueReference * len(offsets))(*offsets), (fmi3Float64 * total)()
-        return cls(vr, len(offsets), values, total, positions, positions == tuple(range(total)), addressof(vr),
-                   addressof(values))
+        return cls(vr, len(offsets), values, total, positions, positions == tuple(range(total)), addressof(vr))
 
 
 class FMU3Subsystem(FMIInstance):
@@ -99,27 +98,23 @@ class FMU3Subsystem(FMIInstance):
         self._instantiated = True
         self._call(self.fmu.enterInitializationMode, startTime=0.0, stopTime=stop_time)
         self._set_parameters(parameters)
-        # the hot calls: bare prototypes on arrays made once (fmi_instance.bare_call), statuses checked here
+        # the hot calls: from blocks of their arguments made once (hot_calls), statuses checked here
         self._c = self.fmu.component
-        array = (c_void_p, c_void_p, c_size_t, c_void_p, c_size_t)
-        self._set_float, self._get_float = bare_call(self.fmu, "fmi3SetFloat64", *array), \
-            bare_call(self.fmu, "fmi3GetFloat64", *array)
-        self._do_step = bare_call(self.fmu, "fmi3DoStep", c_void_p, c_double, c_double, c_bool, *[c_void_p] * 4)
+        # an intermediate update's set, from the callback's own buffer (a bare prototype)
+        self._set_float = bare_call(self.fmu, "fmi3SetFloat64", c_void_p, c_void_p, c_size_t, c_void_p, c_size_t)
         inputs = self._elements(self.input_names)
         why = whole_arrays(dict(zip(self.input_names, inputs)))
         if why is not None:
             raise FMUError(f"{self.name}: an array input is set whole: {why}")
         self._n_in = len(self.input_names)
         self._in = batch = _Batch.of(inputs)
+        self._set_inputs = array_call(self.fmu, "fmi3SetFloat64", batch.vr, batch.values, batch.n_values)
         if self.intermediate is not None:
             self.intermediate.bind(batch.values, batch.n_values, self._set_inputs_to)
-        self._out_cache: dict[tuple[str, ...], _Batch] = {}
-        # noSetFMUStatePriorToCurrentPoint: true (a rollback restores the state at the step's
-        # start, never earlier), then eventHandlingNeeded, terminateSimulation, earlyReturn and
-        # lastSuccessfulTime, returned through pointers
-        self._flags = [fmi3Boolean() for _ in range(3)]
-        self._last_time = fmi3Float64()
-        self._step_args = (True, *(addressof(f) for f in self._flags), addressof(self._last_time))
+        self._out_cache: dict[tuple[str, ...], tuple[_Batch, Any]] = {}
+        # noSetFMUStatePriorToCurrentPoint true; eventHandlingNeeded, terminateSimulation,
+        # earlyReturn and lastSuccessfulTime come back in the block
+        self._step_block, self._step = step_call(self.fmu, fmi3=True)
 
     # -- helpers ---------------------------------------------------------------------
     def _intermediate_update(self, md: Any) -> list[int] | None:
@@ -201,8 +196,13 @@ class FMU3Subsystem(FMIInstance):
     # -- Subsystem -------------------------------------------------------------------
     def set_inputs(self, values: Sequence[float]) -> None:
         batch = self._in
-        self._fill(batch.values, values, "inputs")
-        self._failed(self._set_float(self._c, batch.vr_at, batch.n_vr, batch.values_at, batch.n_values), "SetFloat64")
+        try:
+            if not batch.identity:
+                raise ValueError
+            batch.values[:] = values  # the usual layout: one value per element, in order
+        except (TypeError, ValueError):
+            self._fill(batch.values, values, "inputs")  # the other layouts; a wrong input's message
+        self._failed(self._set_inputs(), "SetFloat64")
 
     def set_input_derivatives(self, values: Sequence[float]) -> None:
         """The first time derivatives of the inputs (``input_names``, their units per second)
@@ -216,10 +216,13 @@ class FMU3Subsystem(FMIInstance):
 
     def get_outputs(self, names: Sequence[str]) -> list[float]:
         key = tuple(names)
-        batch = self._out_cache.get(key)
-        if batch is None:
-            batch = self._out_cache[key] = _Batch.of(self._elements(key))
-        self._failed(self._get_float(self._c, batch.vr_at, batch.n_vr, batch.values_at, batch.n_values), "GetFloat64")
+        cached = self._out_cache.get(key)
+        if cached is None:
+            batch = _Batch.of(self._elements(key))
+            cached = self._out_cache[key] = (batch, array_call(self.fmu, "fmi3GetFloat64", batch.vr, batch.values,
+                                                               batch.n_values))
+        batch, get = cached
+        self._failed(get(), "GetFloat64")
         if batch.identity:
             return list(batch.values)
         values = batch.values
@@ -232,16 +235,21 @@ class FMU3Subsystem(FMIInstance):
         """One fmi3DoStep; fmi3Discard (the step not taken, the FMU still at ``t``) raises
         StepRefused, any other failure, or a request to terminate, FMUError; so does a failed
         set in one of its intermediate updates (after doStep returns)."""
-        iu = self.intermediate
-        if iu is not None:
+        iu, block = self.intermediate, self._step_block
+        block.t, block.h = t, h
+        if iu is None:
+            status = self._step()
+            if status > WARNING:
+                raise self._step_failed(status, t, h)
+        else:
             iu.begin(t)
-        status = self._do_step(self._c, t, h, *self._step_args)
-        failure = None if iu is None else iu.end()
-        if status > WARNING:
-            raise self._step_failed(status, t, h) if failure is None else self._intermediate_failed(failure, t, h)
-        if failure is not None:
-            raise self._intermediate_failed(failure, t, h)
-        if self._flags[1]:
+            status = self._step()
+            failure = iu.end()
+            if status > WARNING:
+                raise self._step_failed(status, t, h) if failure is None else self._intermediate_failed(failure, t, h)
+            if failure is not None:
+                raise self._intermediate_failed(failure, t, h)
+        if block.terminate:
             raise FMUError(f"{self.name}: doStep({t}, {h}): the FMU asks to terminate the simulation: "
                            f"{self._last('')}")
 

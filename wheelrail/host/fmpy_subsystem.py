@@ -9,13 +9,11 @@ Every FMI call's status is checked: a failed call raises :class:`~wheelrail.erro
 with the message the FMU logged; an fmi2Discard from doStep (a step the FMU did not take, its
 state unchanged) raises :class:`~wheelrail.errors.StepRefused`.  The FMU is loaded and driven
 through fmpy's public API (FMU2Slave), but for the hot calls (setReal of the inputs, getReal of
-outputs, doStep): those go to the library's functions as bare prototypes on arrays made once
-(:func:`~wheelrail.host.fmi_instance.bare_call`; FMU2Slave's list-converting wrappers cost ~7 us
-per call, its ``fmi2*`` methods ~0.6 us more than the bare call).
+outputs, doStep): those go to the library's functions from blocks of their arguments made once
+(:mod:`wheelrail.host.hot_calls`; FMU2Slave's list-converting wrappers cost ~7 us per call).
 """
 from __future__ import annotations
 
-from ctypes import addressof, c_double, c_int, c_size_t, c_void_p
 from typing import Any, Mapping, Sequence
 
 from fmpy.fmi1 import FMICallException
@@ -26,12 +24,12 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
     fmi2Integer,
     fmi2Real,
-    fmi2True,
     fmi2ValueReference,
 )
 
 from ..errors import FMUError
-from .fmi_instance import WARNING, ExtractedFMU, FMIInstance, bare_call
+from .fmi_instance import WARNING, ExtractedFMU, FMIInstance
+from .hot_calls import array_call, step_call
 
 __all__ = ["ExtractedFMU", "FMUSubsystem"]
 
@@ -62,17 +60,14 @@ class FMUSubsystem(FMIInstance):
         self._call(self.fmu.enterInitializationMode)
         for name, value in parameters.items():
             self._set_parameter(name, value)
-        # the hot calls: bare prototypes on arrays made once (module docstring), statuses checked here
+        # the hot calls: from blocks of their arguments made once (module docstring), statuses checked here
         self._c = self.fmu.component
-        array = (c_void_p, c_void_p, c_size_t, c_void_p)
-        self._set_real, self._get_real = bare_call(self.fmu, "fmi2SetReal", *array), \
-            bare_call(self.fmu, "fmi2GetReal", *array)
-        self._do_step = bare_call(self.fmu, "fmi2DoStep", c_void_p, c_double, c_double, c_int)
         n_in = len(self.input_names)
         self._n_in = n_in
         self._in_vr = (fmi2ValueReference * n_in)(*(self._vr(name) for name in self.input_names))
         self._in_val = (fmi2Real * n_in)()
-        self._in_at = (addressof(self._in_vr), addressof(self._in_val))
+        self._set_inputs = array_call(self.fmu, "fmi2SetReal", self._in_vr, self._in_val, n_in)
+        self._step_block, self._step = step_call(self.fmu, fmi3=False)
         self._der_order, self._der_val = (fmi2Integer * n_in)(*([1] * n_in)), (fmi2Real * n_in)()  # input rates
         self._out_cache: dict[tuple[str, ...], tuple[Any, ...]] = {}
 
@@ -115,7 +110,7 @@ class FMUSubsystem(FMIInstance):
             plural = "s" if self._n_in != 1 else ""
             raise FMUError(
                 f"{self.name}: the inputs must be {self._n_in} number{plural}, got {list(values)!r}") from None
-        self._failed(self._set_real(self._c, self._in_at[0], self._n_in, self._in_at[1]), "SetReal")
+        self._failed(self._set_inputs(), "SetReal")
 
     def set_input_derivatives(self, values: Sequence[float]) -> None:
         """The first time derivatives of the inputs (``input_names``, their units per second)
@@ -132,9 +127,9 @@ class FMUSubsystem(FMIInstance):
         cached = self._out_cache.get(key)
         if cached is None:
             vr, val = (fmi2ValueReference * len(key))(*(self._vr(n) for n in key)), (fmi2Real * len(key))()
-            cached = self._out_cache[key] = (addressof(vr), len(key), addressof(val), val, vr)
-        vr_at, n, val_at, val, _ = cached
-        self._failed(self._get_real(self._c, vr_at, n, val_at), "GetReal")
+            cached = self._out_cache[key] = (array_call(self.fmu, "fmi2GetReal", vr, val, len(key)), val, vr)
+        get, val, _ = cached
+        self._failed(get(), "GetReal")
         return list(val)
 
     def start(self) -> None:
@@ -143,7 +138,9 @@ class FMUSubsystem(FMIInstance):
     def do_step(self, t: float, h: float) -> None:
         """One doStep; fmi2Discard (the step not taken, the FMU still at ``t``) raises
         StepRefused, any other failure FMUError."""
-        status = self._do_step(self._c, t, h, fmi2True)
+        block = self._step_block
+        block.t, block.h = t, h
+        status = self._step()
         if status > WARNING:
             raise self._step_failed(status, t, h)
 
