@@ -11,12 +11,17 @@ kind, one communication point as a master makes it: set the input(s), doStep, ge
 contact; FMI 3.0: FMU3Slave setFloat64 / doStep / getFloat64, one value reference per array.
 Through fmpy's list-taking Python methods (the column "fmpy", nothing subtracted), through
 fmpy's ``fmi2*``/``fmi3*`` methods on arrays made once ("ctypes": the FMU's own cost plus
-ctypes' and fmpy's per-call wrapper), and as the bare prototypes wheelrail's host now makes
-them (``wheelrail.host.fmi_instance.bare_call``, pointers as addresses: "bare").
+ctypes' and fmpy's per-call wrapper), as bare prototypes (``wheelrail.host.hot_calls.bare_call``,
+pointers as addresses: "bare", what wheelrail's host makes without a C compiler), and as
+wheelrail's host makes them ("host", ``wheelrail.host.hot_calls``: each call from a block of
+its arguments made once, one pointer through ctypes, whatever the FMI version).
 Mean over ``--calls`` points after a warm-up, best of 3 rounds, the two kinds
 alternating round by round; the pair's cost is the sum of its FMUs'.  Microseconds per step.
 The same points in C (bench/c/fmi_point_cost.c, compiled here with ``cc``: no Python, no
-ctypes), the row "C": what the FMUs themselves cost.  Then the same pairs through wheelrail's
+ctypes), the row "C": what the FMUs themselves cost; and "C al.", the same with each binary
+rebuilt from its FMU's sources with every function and loop aligned (ALIGNED): a change
+anywhere in the code moves where the hot loops land, which alone moves a point by up to ~8 %,
+so this row compares the two FMI layers with that taken out.  Then the same pairs through wheelrail's
 master (``run_scenario``, FMUSubsystem / FMU3Subsystem: what a ``wheelrail run --fmus standalone
 --fmi 2|3`` pays), the simulation's ``wall_s`` per step over ``--tend`` s, best of 3 runs, the
 versions alternating.
@@ -101,7 +106,7 @@ def points(path: Path, folder: Path, u: float, h: float):  # noqa: ANN201
             fmu.fmi2GetReal(fmu.component, c_vout, len(vout), c_out)
             k[0] += 1
 
-    from wheelrail.host.fmi_instance import bare_call
+    from wheelrail.host.hot_calls import array_call, bare_call, step_call
 
     at_in, at_vals, at_out, at_outs = map(addressof, (c_vin, c_in, c_vout, c_out))
     flag_at = (*(addressof(f) for f in flags), addressof(last))
@@ -128,11 +133,21 @@ def points(path: Path, folder: Path, u: float, h: float):  # noqa: ANN201
                 raise RuntimeError("a bare FMI 2.0 call failed")
             k[0] += 1
 
+    set_in = array_call(fmu, "fmi3SetFloat64" if v3 else "fmi2SetReal", c_vin, c_in, n_in)
+    get_out = array_call(fmu, "fmi3GetFloat64" if v3 else "fmi2GetReal", c_vout, c_out, n_out)
+    block, step = step_call(fmu, v3)
+
+    def hot_point() -> None:
+        block.t, block.h = k[0] * h, h
+        if set_in() > 1 or step() > 1 or get_out() > 1:
+            raise RuntimeError("an FMI call failed")
+        k[0] += 1
+
     def close() -> None:
         fmu.terminate()
         fmu.freeInstance()
 
-    return (fmpy_point, bare_point, host_point), close
+    return (fmpy_point, bare_point, host_point, hot_point), close
 
 
 def _mean_us(point, calls: int) -> float:  # noqa: ANN001
@@ -143,10 +158,11 @@ def _mean_us(point, calls: int) -> float:  # noqa: ANN001
 
 
 def compare(fmus: dict[str, Path], folder: Path, u: float, h: float, calls: int) -> dict[str, list[float]]:
-    """{"2": [fmpy, ctypes, bare], "3": [...]} best-of-ROUNDS microseconds, the kinds alternating."""
+    """{"2": [fmpy, ctypes, bare, host], "3": [...]} best-of-ROUNDS microseconds, the kinds alternating."""
     opened = {v: points(path, folder / v, u, h) for v, path in fmus.items()}
-    best = {v: [float("inf")] * 3 for v in fmus}
-    for way in range(3):
+    n_ways = len(next(iter(opened.values()))[0])
+    best = {v: [float("inf")] * n_ways for v in fmus}
+    for way in range(n_ways):
         for v, (ways, _) in opened.items():
             for _ in range(WARM_UP):
                 ways[way]()
@@ -174,8 +190,16 @@ def _refs(md) -> tuple[str, int, str, int]:  # noqa: ANN001
             ",".join(str(r) for r, _ in outs), sum(c for _, c in outs))
 
 
-def c_points(fmus: dict[str, Path], folder: Path, h: float, calls: int) -> dict[str, float]:
-    """{"2": us, "3": us} per point of each version's FMU, measured in C."""
+#: Code alignment for the row "C aligned": each function and loop on its own cache line, so that
+#: where the linker puts the hot loops (which moves with any other code) does not time them.
+ALIGNED = ("-falign-functions=64", "-falign-loops=32")
+
+
+def c_points(fmus: dict[str, Path], folder: Path, h: float, calls: int, aligned: bool = False) -> dict[str, float]:
+    """{"2": us, "3": us} per point of each version's FMU, measured in C; ``aligned``: each binary
+    rebuilt from the FMU's own sources with ALIGNED added to the build's flags."""
+    from fmu_src.standalone_compile import compile_sources
+
     import subprocess
 
     from fmpy import read_model_description
@@ -193,6 +217,8 @@ def c_points(fmus: dict[str, Path], folder: Path, h: float, calls: int) -> dict[
         platform = "linux64" if v == "2" else "x86_64-linux"
         ins, n_in, outs, n_out = _refs(md)
         lib = str(unzipped / "binaries" / platform / f"{ident}.so")
+        if aligned:
+            lib = str(compile_sources(unzipped / "sources", unzipped / f"{ident}-aligned.so", ALIGNED))
         if v == "2":
             args += ["2", lib, md.guid, (unzipped / "resources").as_uri(), ins, outs, "-"]
         else:
@@ -237,12 +263,14 @@ def main(argv: list[str] | None = None) -> int:
                 costs[fmu] = compare({v: built[v][i] for v in built}, Path(tmp, name, fmu), inputs[fmu], s.run.step,
                                      args.calls)
             for i, fmu in enumerate(("Track", "Vehicle")):
-                c_cost = c_points({v: built[v][i] for v in built}, Path(tmp, name, f"{fmu}-c"), s.run.step, args.calls)
-                for v in ("2", "3"):
-                    costs[fmu][v].append(c_cost[v])
+                for aligned in (False, True):
+                    c_cost = c_points({v: built[v][i] for v in built}, Path(tmp, name, f"{fmu}-c{int(aligned)}"),
+                                      s.run.step, args.calls, aligned)
+                    for v in ("2", "3"):
+                        costs[fmu][v].append(c_cost[v])
             costs["pair"] = {v: [a + b for a, b in zip(costs["Track"][v], costs["Vehicle"][v])] for v in ("2", "3")}
             for fmu in ("Track", "Vehicle", "pair"):
-                for j, calls in enumerate(("fmpy", "ctypes", "bare", "C")):
+                for j, calls in enumerate(("fmpy", "ctypes", "bare", "host", "C", "C al.")):
                     two, three = costs[fmu]["2"][j], costs[fmu]["3"][j]
                     print(f"{name:22} {fmu:8} {calls:6} {two:8.2f} {three:8.2f} {three / two:8.2f}", flush=True)
             costs["master"] = master_per_step(s, {v: built[v][0].parent for v in built}, args.tend)

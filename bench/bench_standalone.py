@@ -8,9 +8,11 @@ cache, the standalone pair into a temporary folder; building is not timed), then
 * **FMI per step**: per FMU and kind, one instance through fmpy with the scenario's parameters,
   the time of one communication point as a master makes it -- fmi2SetReal of the input(s),
   fmi2DoStep, fmi2GetReal of the Real outputs -- over ``--calls`` points, best of 3, in
-  microseconds, three ways: fmpy's list-taking methods ("fmpy"), its ``fmi2*`` methods on
-  arrays made once ("ctypes"), the bare prototypes wheelrail's host makes ("bare",
-  ``wheelrail.host.fmi_instance.bare_call``); the pair's cost is the sum of its two FMUs';
+  microseconds, four ways: fmpy's list-taking methods ("fmpy"), its ``fmi2*`` methods on
+  arrays made once ("ctypes"), bare ctypes prototypes ("bare", ``wheelrail.host.hot_calls.bare_call``:
+  what wheelrail's host makes without a C compiler), and the calls wheelrail's host makes
+  ("host", ``wheelrail.host.hot_calls``: each call from a block of its arguments, one pointer
+  through ctypes); the pair's cost is the sum of its two FMUs';
 * the same points timed in C (bench/c/fmi_point_cost.c, compiled here with ``cc``: no Python
   host, no ctypes; the Python FMU runs its embedded interpreter), both kinds alternating, the
   row "C": what the FMUs themselves cost per point;
@@ -58,10 +60,10 @@ def _fmu(path: Path, folder: Path, params: dict):  # noqa: ANN202
 def call_us(path: Path, folder: Path, params: dict, u: float, h: float, calls: int) -> tuple[float, ...]:
     """Best of 3 mean times [us] of set input(s) + doStep + get outputs: through fmpy's
     FMU2Slave list-taking methods, its fmi2* methods on arrays made once (the FMU's own cost plus
-    ctypes' and fmpy's wrapper), and the bare prototypes of wheelrail's host."""
+    ctypes' and fmpy's wrapper), bare prototypes, and the calls of wheelrail's host."""
     from ctypes import addressof, c_double, c_int, c_size_t, c_uint, c_void_p
 
-    from wheelrail.host.fmi_instance import bare_call
+    from wheelrail.host.hot_calls import array_call, bare_call, step_call
 
     fmu, md = _fmu(path, folder, params)
     inputs = [v.valueReference for v in md.modelVariables if v.causality == "input"]
@@ -92,8 +94,17 @@ def call_us(path: Path, folder: Path, params: dict, u: float, h: float, calls: i
                 or get2(c, at[2], len(outputs), at[3]) > 1):
             raise RuntimeError("a bare FMI call failed")
 
+    set_in = array_call(fmu, "fmi2SetReal", vr_in, val_in, len(inputs))
+    get_out = array_call(fmu, "fmi2GetReal", vr_out, val_out, len(outputs))
+    block, step = step_call(fmu, fmi3=False)
+
+    def hot_point() -> None:
+        block.t, block.h = k * h, h
+        if set_in() > 1 or step() > 1 or get_out() > 1:
+            raise RuntimeError("an FMI call failed")
+
     out = []
-    for point in (fmpy_point, bare_point, host_point):
+    for point in (fmpy_point, bare_point, host_point, hot_point):
         for _ in range(WARM_UP):
             point()
             k += 1
@@ -186,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
                                     s.run.step, args.calls)
                 for kind in pairs:
                     costs[kind][name].append(c_cost[kind])
-            for j, calls in enumerate(("fmpy", "ctypes", "bare", "C")):
+            for j, calls in enumerate(("fmpy", "ctypes", "bare", "host", "C")):
                 py, sa = costs["python"][name][j], costs["standalone"][name][j]
                 print(f"{name:8} {calls:6} {py:8.2f} {sa:11.2f} {py / sa:6.1f}", flush=True)
         walls: dict[str, float] = {}

@@ -103,8 +103,13 @@ def test_a_discarded_step_is_step_refused(fmu_dir):
 
 
 def test_the_host_uses_only_fmpys_public_api():
+    """FMUs are loaded by fmpy; the host opens no library itself but its own compiled hot calls
+    (hot_calls.py: wheelrail/host/native/fmi_calls.c from the cache)."""
     for path in (ROOT / "wheelrail" / "host").glob("*.py"):
         text = path.read_text()
+        if path.name == "hot_calls.py":
+            assert re.findall(r"CDLL\([^\n]*", text) == ['CDLL(str(cached_library(SOURCE_DIR, "fmi_calls")))']
+            text = text.replace("CDLL", "")
         for private in ("._functions", "CDLL", "calloc"):
             assert private not in text, f"{path.name} uses {private}"
         assert not re.search(r"\blibc\b", text), f"{path.name} uses libc"  # libc itself, not libcosim
