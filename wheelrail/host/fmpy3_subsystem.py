@@ -109,9 +109,10 @@ class FMU3Subsystem(FMIInstance):
         self._n_in = len(self.input_names)
         self._in = batch = _Batch.of(inputs)
         self._set_inputs = array_call(self.fmu, "fmi3SetFloat64", batch.vr, batch.values, batch.n_values)
+        self._in_values, self._in_positions = batch.values, None if batch.identity else batch.positions
         if self.intermediate is not None:
             self.intermediate.bind(batch.values, batch.n_values, self._set_inputs_to)
-        self._out_cache: dict[tuple[str, ...], tuple[_Batch, Any]] = {}
+        self._out_cache: dict[tuple[str, ...], tuple[Any, ...]] = {}
         # noSetFMUStatePriorToCurrentPoint true; eventHandlingNeeded, terminateSimulation,
         # earlyReturn and lastSuccessfulTime come back in the block
         self._step_block, self._step = step_call(self.fmu, fmi3=True)
@@ -195,13 +196,12 @@ class FMU3Subsystem(FMIInstance):
 
     # -- Subsystem -------------------------------------------------------------------
     def set_inputs(self, values: Sequence[float]) -> None:
-        batch = self._in
         try:
-            if not batch.identity:
+            if self._in_positions is not None:
                 raise ValueError
-            batch.values[:] = values  # the usual layout: one value per element, in order
+            self._in_values[:] = values  # the usual layout: one value per element, in order
         except (TypeError, ValueError):
-            self._fill(batch.values, values, "inputs")  # the other layouts; a wrong input's message
+            self._fill(self._in_values, values, "inputs")  # the other layouts; a wrong input's message
         self._failed(self._set_inputs(), "SetFloat64")
 
     def set_input_derivatives(self, values: Sequence[float]) -> None:
@@ -217,16 +217,16 @@ class FMU3Subsystem(FMIInstance):
     def get_outputs(self, names: Sequence[str]) -> list[float]:
         key = tuple(names)
         cached = self._out_cache.get(key)
-        if cached is None:
+        if cached is None:  # the call, its values, where each name's value is in them (None: in order)
             batch = _Batch.of(self._elements(key))
-            cached = self._out_cache[key] = (batch, array_call(self.fmu, "fmi3GetFloat64", batch.vr, batch.values,
-                                                               batch.n_values))
-        batch, get = cached
+            cached = self._out_cache[key] = (array_call(self.fmu, "fmi3GetFloat64", batch.vr, batch.values,
+                                                        batch.n_values), batch.values,
+                                             None if batch.identity else batch.positions, batch)
+        get, values, positions, _ = cached
         self._failed(get(), "GetFloat64")
-        if batch.identity:
-            return list(batch.values)
-        values = batch.values
-        return [values[p] for p in batch.positions]
+        if positions is None:
+            return list(values)
+        return [values[p] for p in positions]
 
     def start(self) -> None:
         self._call(self.fmu.exitInitializationMode)
