@@ -350,9 +350,10 @@ static const Memo *set_allowed(Instance *in, const char *call, const fmi3ValueRe
     return wr_set_allowed(in, call, mm->rows, hit ? 0 : mm->m, want) ? mm : NULL;
 }
 
-/* The memo's rows set to x, ints or bools (one per row, in order); the worst status. */
-static fmi3Status set_rows(Instance *in, const char *call, const Memo *mm, const double *x, const fmi3Int32 *ints,
-                           const fmi3Boolean *bools, int want) {
+/* The memo's rows set to x, ints or bools (one per row, in order); the worst status.  Inline:
+ * fmi3SetFloat64's every-step call then has x's loop alone. */
+static inline fmi3Status set_rows(Instance *in, const char *call, const Memo *mm, const double *x,
+                                  const fmi3Int32 *ints, const fmi3Boolean *bools, int want) {
     WrStatus worst = WS_OK;
     for (size_t i = 0; i < mm->m; i++) {
         double value = x ? x[i] : ints ? (double)ints[i] : (bools[i] ? 1.0 : 0.0);
