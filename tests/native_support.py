@@ -6,6 +6,11 @@
   pthread; ``sanitize`` adds :data:`fmu_src.native.compile.SANITIZER_FLAGS` (AddressSanitizer
   and UndefinedBehaviorSanitizer), so that the host can load a sanitized FMU binary.
   Skips the calling test when there is no C compiler.
+* :func:`c_compiler` -> gcc or cc on PATH (the calling test skips without one);
+  :func:`compile_sanitized` ``(sources, exe, flags)`` -> ``exe`` built with
+  :data:`fmu_src.native.compile.SANITIZER_FLAGS` (the test skips without a sanitizer runtime).
+* :func:`without_compiler` ``(module)``: a context in which ``module``'s compiled library
+  (``module._library``, built by ``module.cached_library``) finds no C compiler.
 * :func:`host_environment` -> the environment for the host: nothing Python-specific (the
   native binary is linked to libpython and knows its Python).
 * :func:`use_pythonfmu_binary` ``(fmu)`` puts pythonfmu 0.7's own export library
@@ -14,11 +19,14 @@
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import subprocess
 import zipfile
 from pathlib import Path
+from types import ModuleType
+from typing import Iterator
 
 from fmu_src.native.compile import (
     GUID_FILE,
@@ -30,13 +38,55 @@ from fmu_src.native.compile import (
 HOST_SOURCE = Path(__file__).parent / "c_host" / "host.c"
 
 
-def compile_host(folder: Path, sanitize: bool = False) -> Path:
-    """``folder/host`` (or ``host_sanitized``) compiled from :data:`HOST_SOURCE`."""
+def c_compiler() -> str:
+    """gcc or cc on PATH; skips the calling test without one."""
     cc = shutil.which("gcc") or shutil.which("cc")
     if cc is None:
         import pytest
 
         pytest.skip("no C compiler (gcc or cc)")
+    return cc
+
+
+def compile_sanitized(sources: list[str | Path], exe: Path, flags: tuple[str, ...] = ("-O1",)) -> Path:
+    """``exe`` from ``sources``: C99, warnings as errors, ``flags`` and the sanitizers; skips the
+    calling test when the compiler has no sanitizer runtime."""
+    proc = subprocess.run([c_compiler(), "-std=c99", *WARNING_FLAGS, *flags, *SANITIZER_FLAGS, "-o", str(exe),
+                           *map(str, sources)], capture_output=True, text=True, check=False)
+    if proc.returncode != 0 and ("asan" in proc.stderr or "ubsan" in proc.stderr):
+        import pytest
+
+        pytest.skip(f"no sanitizer runtime for the C compiler: {proc.stderr.strip()[:300]}")
+    assert proc.returncode == 0, proc.stderr
+    return exe
+
+
+#: What fmu_src.native.compile says without a compiler.
+NO_COMPILER = "no C compiler (sysconfig CC, cc or gcc)"
+
+
+@contextlib.contextmanager
+def without_compiler(module: ModuleType) -> Iterator[None]:
+    """``module._library`` (a functools.cache) made anew, with ``module.cached_library`` raising
+    NativeUnavailable(NO_COMPILER); as it was afterwards."""
+    from fmu_src.native.compile import NativeUnavailable
+
+    def no_compiler(*args: object, **kwargs: object) -> None:
+        raise NativeUnavailable(NO_COMPILER)
+
+    original = module.cached_library
+    module.cached_library = no_compiler
+    module._library.cache_clear()
+    try:
+        yield
+    finally:
+        module.cached_library = original
+        module._library.cache_clear()
+
+
+def compile_host(folder: Path, sanitize: bool = False) -> Path:
+    """``folder/host`` (or ``host_sanitized``) compiled from :data:`HOST_SOURCE`."""
+    cc = c_compiler()
     exe = Path(folder) / ("host_sanitized" if sanitize else "host")
     flags = [*SANITIZER_FLAGS, "-O1"] if sanitize else ["-O1"]
     proc = subprocess.run([cc, "-std=c99", *WARNING_FLAGS, *flags, "-o", str(exe), str(HOST_SOURCE), "-ldl",

@@ -8,7 +8,6 @@ results bit for bit.
 from __future__ import annotations
 
 import logging
-import shutil
 import subprocess
 from ctypes import CDLL, Structure, addressof, c_double, c_int, c_size_t, c_uint, c_void_p
 from pathlib import Path
@@ -18,8 +17,9 @@ import numpy as np
 import pytest
 
 import wheelrail.host.hot_calls as hot
-from fmu_src.native.compile import SANITIZER_FLAGS, WARNING_FLAGS, NativeUnavailable
+from fmu_src.native.compile import WARNING_FLAGS
 from fmu_src.standalone_build import build_standalone_fmus
+from native_support import NO_COMPILER, c_compiler, compile_sanitized, without_compiler
 from wheelrail.io.scenario_files import builtin
 from wheelrail.run import run_scenario
 
@@ -34,17 +34,10 @@ class FakeRecord(Structure):
                 ("t", c_double), ("h", c_double), ("offset", c_double)]
 
 
-def _cc() -> str:
-    cc = shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        pytest.skip("no C compiler")
-    return cc
-
-
 @pytest.fixture(scope="module")
 def fake_library(tmp_path_factory) -> CDLL:
     so = tmp_path_factory.mktemp("fake_fmi") / "fake_fmi.so"
-    subprocess.run([_cc(), "-std=c99", *WARNING_FLAGS, "-O2", "-fPIC", "-shared", "-o", str(so),
+    subprocess.run([c_compiler(), "-std=c99", *WARNING_FLAGS, "-O2", "-fPIC", "-shared", "-o", str(so),
                     str(C_HOST / "fake_fmi.c")], check=True)
     return CDLL(str(so))
 
@@ -98,35 +91,21 @@ def test_the_step_call_passes_t_and_h_and_returns_the_out_arguments(fake_library
 
 
 def test_the_calls_under_the_sanitizers_without_python(tmp_path: Path) -> None:
-    exe = tmp_path / "calls_host"
-    proc = subprocess.run([_cc(), "-std=c99", *WARNING_FLAGS, "-O2", *SANITIZER_FLAGS, "-I", str(hot.SOURCE_DIR),
-                           "-I", str(C_HOST), "-o", str(exe), str(C_HOST / "calls_host.c"), str(C_HOST / "fake_fmi.c"),
-                           str(hot.SOURCE_DIR / "fmi_calls.c")], capture_output=True, text=True)
-    if proc.returncode != 0 and ("asan" in proc.stderr or "ubsan" in proc.stderr):
-        pytest.skip(f"no sanitizer runtime: {proc.stderr[:300]}")
-    assert proc.returncode == 0, proc.stderr
+    exe = compile_sanitized([C_HOST / "calls_host.c", C_HOST / "fake_fmi.c", hot.SOURCE_DIR / "fmi_calls.c"],
+                            tmp_path / "calls_host", ("-O2", "-I", str(hot.SOURCE_DIR), "-I", str(C_HOST)))
     run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=60, env={"ASAN_OPTIONS": "detect_leaks=1"})
     assert run.returncode == 0 and run.stdout.strip() == "calls ok", run.stderr
 
 
-def test_without_a_compiler_the_calls_are_bare_prototypes(monkeypatch, caplog, fake_library) -> None:
-    def no_compiler(*args, **kwargs):
-        raise NativeUnavailable("no C compiler (sysconfig CC, cc or gcc)")
-
-    monkeypatch.setattr(hot, "cached_library", no_compiler)
-    hot._library.cache_clear()
-    try:
-        with caplog.at_level(logging.INFO, logger=hot.__name__):
-            assert not hot.compiled()
-            fmu, record = _fake(fake_library)
-            block, step = hot.step_call(fmu, True)
-            block.t, block.h = 1.0, 0.5
-            assert step() == 0 and record.t == 1.0 and block.last_successful_time == 1.5
-        assert [r.getMessage() for r in caplog.records].count(
-            "FMI host: the compiled hot calls are unavailable (no C compiler (sysconfig CC, cc or gcc)); "
-            "calling through ctypes prototypes") == 1
-    finally:
-        hot._library.cache_clear()
+def test_without_a_compiler_the_calls_are_bare_prototypes(caplog, fake_library) -> None:
+    with without_compiler(hot), caplog.at_level(logging.INFO, logger=hot.__name__):
+        assert not hot.compiled()
+        fmu, record = _fake(fake_library)
+        block, step = hot.step_call(fmu, True)
+        block.t, block.h = 1.0, 0.5
+        assert step() == 0 and record.t == 1.0 and block.last_successful_time == 1.5
+    assert [r.getMessage() for r in caplog.records].count(
+        f"FMI host: the compiled hot calls are unavailable ({NO_COMPILER}); calling through ctypes prototypes") == 1
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,6 @@ largest term, 1e-13 here (measured 3e-15 .. 3e-14).
 from __future__ import annotations
 
 import logging
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -19,7 +18,7 @@ import numpy as np
 import pytest
 
 import wheelrail.io.ring_recurrence as rr
-from fmu_src.native.compile import SANITIZER_FLAGS, WARNING_FLAGS, NativeUnavailable
+from native_support import NO_COMPILER, compile_sanitized, without_compiler
 from track_model.observation import PHASE_REFRESH, ModalRing, RingGrid, observe
 from track_model.offset_receptance import deflection_line, moment_line
 from track_model.params import TrackParams
@@ -90,36 +89,19 @@ def test_the_gauges_use_the_compiled_loop(compiled, monkeypatch) -> None:
     assert calls == [1] and series.w.shape == (len(scenario.run.x_obs), t.size)
 
 
-def test_without_a_compiler_the_gauges_take_numpys_loop(monkeypatch, caplog) -> None:
-    def no_compiler(*args, **kwargs):
-        raise NativeUnavailable("no C compiler (sysconfig CC, cc or gcc)")
-
-    monkeypatch.setattr(rr, "cached_library", no_compiler)
-    rr._library.cache_clear()
-    try:
-        with caplog.at_level(logging.WARNING, logger=rr.__name__):
-            assert rr.compiled_recurrence() is None
-            assert rr.compiled_recurrence() is None
-        assert [r.getMessage() for r in caplog.records].count(
-            "rail gauges: the compiled recurrence is unavailable (no C compiler (sysconfig CC, cc or gcc)); "
-            "stepping the modes in numpy") == 1
+def test_without_a_compiler_the_gauges_take_numpys_loop(caplog) -> None:
+    with without_compiler(rr), caplog.at_level(logging.WARNING, logger=rr.__name__):
+        assert rr.compiled_recurrence() is None
+        assert rr.compiled_recurrence() is None
         with pytest.raises(RuntimeError, match="unavailable"):
             rr.compiled_outputs(None, None, None, None)  # type: ignore[arg-type]
-    finally:
-        rr._library.cache_clear()
+    assert [r.getMessage() for r in caplog.records].count(
+        f"rail gauges: the compiled recurrence is unavailable ({NO_COMPILER}); stepping the modes in numpy") == 1
 
 
 def test_the_loop_under_the_sanitizers_without_python(tmp_path: Path) -> None:
-    cc = shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        pytest.skip("no C compiler")
-    exe = tmp_path / "ring_host"
     host = Path(__file__).parent / "c_host" / "ring_host.c"
-    proc = subprocess.run([cc, "-std=c99", *WARNING_FLAGS, "-O3", *SANITIZER_FLAGS, "-o", str(exe), str(host),
-                           str(rr.SOURCE_DIR / "ring_recurrence.c"), "-lm"], capture_output=True, text=True)
-    if proc.returncode != 0 and ("asan" in proc.stderr or "ubsan" in proc.stderr):
-        pytest.skip(f"no sanitizer runtime: {proc.stderr[:300]}")
-    assert proc.returncode == 0, proc.stderr
+    exe = compile_sanitized([host, rr.SOURCE_DIR / "ring_recurrence.c", "-lm"], tmp_path / "ring_host", ("-O3",))
     t, P = history(PHASE_REFRESH + 100, 2, seed=7)
     ring = ModalRing(TABLE1, 100.0, [0.0, 2.5], np.array([20.0, 21.0]), GRID)
     s0 = ring.initial(P[0], True)

@@ -7,7 +7,6 @@ results); the same life cycle under AddressSanitizer + UBSan reports nothing."""
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import zipfile
 from pathlib import Path
@@ -21,17 +20,12 @@ from fmu_src.standalone_build import compile_sources
 from standalone_support import standalone_trio
 from test_standalone_fmi3 import H, KINDS, OUTPUTS, SCENARIOS, Fmu3, _inputs
 from wheelrail.io.scenario_files import builtin
+from native_support import c_compiler
 
 HOST3 = Path(__file__).parent / "c_host" / "host3.c"
 N_STEPS = 200
 SANITIZE = ("-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-fno-sanitize-recover=undefined")
 
-
-def _cc() -> str:
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        pytest.skip("no C compiler")
-    return cc
 
 
 @pytest.fixture(scope="module")
@@ -45,8 +39,8 @@ def built(tmp_path_factory) -> dict[tuple[str, str], Path]:
 
 def _host(folder: Path, flags: tuple[str, ...] = ()) -> Path:
     exe = folder / ("host3_sanitized" if flags else "host3")
-    proc = subprocess.run([_cc(), "-std=c99", "-Wall", "-Wextra", "-Werror", "-O1", *flags, "-o", str(exe), str(HOST3),
-                           "-ldl"], capture_output=True, text=True, check=False)
+    proc = subprocess.run([c_compiler(), "-std=c99", "-Wall", "-Wextra", "-Werror", "-O1", *flags, "-o", str(exe),
+                           str(HOST3), "-ldl"], capture_output=True, text=True, check=False)
     if proc.returncode != 0 and flags:
         pytest.skip(f"no sanitizer runtime: {proc.stderr[:200]}")
     assert proc.returncode == 0, proc.stderr

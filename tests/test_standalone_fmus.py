@@ -25,6 +25,7 @@ from wheelrail.cosim.interface import per_contact
 from wheelrail.model.fmu_parameters import track_parameters, vehicle_parameters
 from wheelrail.model.scenario import Scenario
 from wheelrail.io.scenario_files import builtin, replaced
+from native_support import c_compiler
 
 SCENARIO = "paper-fig7c-dynamic"  # the dynamic track, the corrugation, Hertz contact, 3 masses
 PAIR_HOST = Path(__file__).parent / "c_host" / "pair_host.c"
@@ -75,12 +76,6 @@ def _extract(fmu: Path, where: Path) -> Path:
         z.extractall(where)
     return where
 
-
-def _cc() -> str:
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        pytest.skip("no C compiler")
-    return cc
 
 
 class Driver:
@@ -162,7 +157,7 @@ def test_string_choices_are_the_models_own() -> None:
 
 
 def test_plain_cc_over_sources_rebuilds_a_bit_identical_fmu(built, tmp_path: Path) -> None:
-    _cc()
+    c_compiler()
     folder = _extract(built["Track"], tmp_path / "rebuilt")
     binary = folder / "binaries" / "linux64" / "Track.so"
     original = binary.read_bytes()
@@ -324,8 +319,8 @@ def _pair_args(built, folder: Path, n_steps: int, out: Path, scenario: str | Sce
 
 def _pair_host(tmp_path: Path, flags: tuple[str, ...] = ()) -> Path:
     exe = tmp_path / "pair_host"
-    subprocess.run([_cc(), "-std=c11", "-Wall", "-Wextra", "-Werror", "-O1", *flags, "-o", str(exe), str(PAIR_HOST),
-                    "-ldl", "-lm"], check=True, capture_output=True, text=True)
+    subprocess.run([c_compiler(), "-std=c11", "-Wall", "-Wextra", "-Werror", "-O1", *flags, "-o", str(exe),
+                    str(PAIR_HOST), "-ldl", "-lm"], check=True, capture_output=True, text=True)
     return exe
 
 
