@@ -73,6 +73,17 @@ def test_the_array_calls_pass_every_argument(fake_library, mode, fmi3) -> None:
     assert list(values) == ([107.0, 109.25, 111.5, 100.75] if fmi3 else [107.0, 109.25, 111.5, 4.5])
 
 
+def test_an_array_call_keeps_its_arrays_alive(fake_library, mode) -> None:
+    """The block holds the arrays' addresses only; the call keeps the arrays themselves."""
+    import gc
+
+    fmu, record = _fake(fake_library)
+    get = hot.array_call(fmu, "fmi2GetReal", (c_uint * 2)(3, 4), (c_double * 2)(), 2)
+    gc.collect()
+    record.offset = 1.0
+    assert get() == 0 and list(record.vr[:2]) == [3, 4] and list(get.keep[2]) == [4.0, 5.25]
+
+
 @pytest.mark.parametrize("fmi3", [False, True])
 def test_the_step_call_passes_t_and_h_and_returns_the_out_arguments(fake_library, mode, fmi3) -> None:
     fmu, record = _fake(fake_library)

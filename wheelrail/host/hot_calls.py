@@ -86,15 +86,18 @@ def array_call(fmu: Any, name: str, vr: Array, values: Array, n_values: int) -> 
     """``name`` (fmi2SetReal, fmi2GetReal, fmi3SetFloat64 or fmi3GetFloat64) of the value
     references ``vr`` with the array ``values`` (``n_values`` of them; FMI 3.0 counts array
     elements) as a call without arguments that returns the status; fill ``values`` before a
-    set, read them after a get."""
+    set, read them after a get.  The call keeps ``vr`` and ``values`` alive."""
     block = _ArrayBlock(_address(fmu.dll, name), _instance(fmu), addressof(vr), len(vr), addressof(values), n_values)
     lib = _library()
     if lib is not None:
-        return _trampoline(lib, _ARRAY_CALLS[name], block)
-    fmi3 = name.startswith("fmi3")
-    bare = bare_call(fmu, name, c_void_p, c_void_p, c_size_t, c_void_p, *((c_size_t,) if fmi3 else ()))
-    args = (block.instance, block.vr, block.n_vr, block.values, *((block.n_values,) if fmi3 else ()))
-    return functools.partial(bare, *args)
+        call = _trampoline(lib, _ARRAY_CALLS[name], block)
+    else:
+        fmi3 = name.startswith("fmi3")
+        bare = bare_call(fmu, name, c_void_p, c_void_p, c_size_t, c_void_p, *((c_size_t,) if fmi3 else ()))
+        call = functools.partial(bare, block.instance, block.vr, block.n_vr, block.values,
+                                 *((block.n_values,) if fmi3 else ()))
+    call.keep = (block, vr, values)  # the block holds their addresses: they live as long as the call
+    return call
 
 
 def step_call(fmu: Any, fmi3: bool) -> tuple[StepBlock, Callable[[], int]]:
