@@ -38,7 +38,7 @@ DISPLAY_UNITS = {"N": ("kN", 1000.0), "m": ("mm", 0.001)}
 FMI3_TYPE = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
 C_TYPE = {"Real": "WR_REAL", "Integer": "WR_INTEGER", "Boolean": "WR_BOOLEAN", "String": "WR_STRING"}
 PLATFORM = "x86_64-linux"
-API_SOURCES = ("wr_fmi3.h", "wr_fmi3.c", "wr_fmi3_other.c")
+API_SOURCES = ("wr_fmi3.h", "wr_fmi3.c", "wr_fmi3_memo.h", "wr_fmi3_memo.c", "wr_fmi3_other.c")
 
 
 def groups(table: Sequence) -> list[tuple[str, list[int]]]:  # Sequence[CVar]

@@ -5,13 +5,15 @@
  * the per-contact variables are arrays whose elements are consecutive rows of wr_vars, sized
  * by the structural parameter n_contacts, which the build fixes (another value is fmi3Error:
  * rebuild).  No event mode, no intermediate update, no early return; the functions for
- * those are in wr_fmi3_other.c.
+ * those are in wr_fmi3_other.c.  A call's references are checked once and remembered, with
+ * their rows and places (wr_fmi3_memo.c).
  */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "wr_fmi3.h"
+#include "wr_fmi3_memo.h"
 #include "wr_instance.h"
 
 #define API "fmi3"
@@ -19,139 +21,6 @@
 static void emit(const Instance *in, WrStatus status, const char *category, const char *text) {
     fmi3LogMessageCallback logger = (fmi3LogMessageCallback)in->logger;
     logger(in->env, (fmi3Status)status, category, text);
-}
-
-/* The number of elements of the value references vr[0..n-1] of type `want`; -1 (logged) if a
- * reference is unknown, of another type, or the elements are not nValues. */
-static long rows_of(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n, size_t n_values,
-                    int want) {
-    size_t total = 0;
-    for (size_t k = 0; k < n; k++) {
-        const Wr3Var *v = vr[k] < (fmi3ValueReference)wr3_n_vars ? &wr3_vars[vr[k]] : NULL;
-        if (!v || v->type != want) {
-            wr_say(in, WS_ERROR, "%s: no variable of this type with value reference %u", call, (unsigned)vr[k]);
-            return -1;
-        }
-        total += v->kind == WR3_ROWS ? (size_t)v->count : 1;
-    }
-    if (total != n_values) {
-        wr_say(in, WS_ERROR, "%s: nValues is %g, but the value references have %g elements", call,
-               (double)n_values, (double)total);
-        return -1;
-    }
-    return (long)total;
-}
-
-/* The references of a recent get, or of the last set, and their rows, validated: a master asks
- * for the same few sets of references every step (the coupling's outputs, then the recorded
- * ones), so a repeated call skips rows_of and the gathering. */
-typedef struct {
-    int valid, want, identity; /* identity: no `time` among them (the elements are the rows' values) */
-    size_t n, n_values, m;     /* references, elements, rows */
-    size_t cap_vr, cap_rows, cap_slots;
-    fmi3ValueReference *vr;
-    unsigned *rows;
-    int *slots;                /* each row's place in the instance (wr_slot) */
-} Memo;
-
-/* *p grown to hold n items of `size` bytes (*cap items now); 0 (logged) if memory runs out. */
-static int grow(Instance *in, const char *call, void **p, size_t *cap, size_t n, size_t size) {
-    void *grown;
-    if (n <= *cap) return 1;
-    if (!(grown = realloc(*p, n * size))) {
-        wr_say(in, WS_ERROR, "%s: out of memory for %g values", call, (double)n);
-        return 0;
-    }
-    *p = grown;
-    *cap = n;
-    return 1;
-}
-
-/* Gets whose references are remembered: the last N_GETS different ones. */
-#define N_GETS 4
-
-/* The layer's buffers (in->layer): the values of one call, grown to its nValues; the memos
- * (gets: the slot the next new one takes is `next`, round robin). */
-typedef struct {
-    size_t cap;
-    double *values;
-    Memo get[N_GETS], set;
-    int next;
-} Buffers;
-
-static Buffers *buffers(Instance *in, const char *call, size_t n) {
-    Buffers *b = in->layer;
-    void *store = b->values;
-    int ok = grow(in, call, &store, &b->cap, n, sizeof *b->values);
-    b->values = store;
-    return ok ? b : NULL;
-}
-
-static inline int same_references(const Memo *mm, const fmi3ValueReference vr[], size_t n, size_t n_values, int want) {
-    if (!mm->valid || mm->want != want || mm->n != n || mm->n_values != n_values) return 0;
-    for (size_t k = 0; k < n; k++)
-        if (mm->vr[k] != vr[k]) return 0;
-    return 1;
-}
-
-/* A new memo in *mm (rows_of's checks, the rows gathered), or NULL (logged). */
-static const Memo *memo_make(Instance *in, Memo *mm, const char *call, const fmi3ValueReference vr[], size_t n,
-                             size_t n_values, int want) {
-    mm->valid = 0;
-    if (rows_of(in, call, vr, n, n_values, want) < 0) return NULL;
-    void *vr_store = mm->vr, *rows_store = mm->rows, *slots_store = mm->slots;
-    int ok = grow(in, call, &vr_store, &mm->cap_vr, n, sizeof *mm->vr) &&
-             grow(in, call, &rows_store, &mm->cap_rows, n_values, sizeof *mm->rows) &&
-             grow(in, call, &slots_store, &mm->cap_slots, n_values, sizeof *mm->slots);
-    mm->vr = vr_store;
-    mm->rows = rows_store;
-    mm->slots = slots_store;
-    if (!ok) return NULL;
-    mm->m = 0;
-    mm->identity = 1;
-    for (size_t k = 0; k < n; k++) {
-        const Wr3Var *v = &wr3_vars[vr[k]];
-        if (v->kind == WR3_ROWS)
-            for (int i = 0; i < v->count; i++, mm->m++) {
-                mm->rows[mm->m] = (unsigned)(v->first + i);
-                mm->slots[mm->m] = wr_slot(in, mm->rows[mm->m]);
-            }
-        else
-            mm->identity = 0;
-    }
-    if (n > 0) memcpy(mm->vr, vr, n * sizeof *vr);
-    mm->n = n;
-    mm->n_values = n_values;
-    mm->want = want;
-    mm->valid = 1;
-    return mm;
-}
-
-/* The memo of vr[0..n-1] (type `want`, nValues elements): the last one if the same references
- * (*hit = 1), else made now by memo_make; NULL (logged) if they are wrong or memory runs out. */
-static inline const Memo *memo_of(Instance *in, Memo *mm, const char *call, const fmi3ValueReference vr[],
-                                  size_t n, size_t n_values, int want, int *hit) {
-    *hit = same_references(mm, vr, n, n_values, want);
-    return *hit ? mm : memo_make(in, mm, call, vr, n, n_values, want);
-}
-
-/* The memo of a get of vr[0..n-1]: a remembered one, else made now in the next slot; NULL
- * (logged) if the references are wrong or memory runs out. */
-static const Memo *get_memo(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n,
-                            size_t n_values, int want) {
-    Buffers *b = in->layer;
-    Memo *mm = &b->get[b->next];
-    for (int k = 0; k < N_GETS; k++)
-        if (same_references(&b->get[k], vr, n, n_values, want)) return &b->get[k];
-    b->next = (b->next + 1) % N_GETS;
-    return memo_make(in, mm, call, vr, n, n_values, want);
-}
-
-static void free_layer(Instance *in) {
-    Buffers *b = in ? in->layer : NULL;
-    if (!b) return;
-    for (int k = 0; k < N_GETS; k++) free(b->get[k].vr), free(b->get[k].rows), free(b->get[k].slots);
-    free(b->values), free(b->set.vr), free(b->set.rows), free(b->set.slots);
 }
 
 /* -- instantiation ---------------------------------------------------------------------- */
@@ -185,9 +54,9 @@ FMI3_Export fmi3Instance fmi3InstantiateCoSimulation(
     in = wr_instantiate(&probe, call);
     if (!in) return NULL;
     in->layer = calloc(1, sizeof(Buffers));
-    if (!in->layer || !buffers(in, call, (size_t)wr_n_vars + 1)) {
+    if (!in->layer || !wr3_buffers(in, call, (size_t)wr_n_vars + 1)) {
         wr_say(&probe, WS_ERROR, "%s: out of memory", call);
-        free_layer(in);
+        wr3_free_layer(in);
         wr_free_instance(in);
         return NULL;
     }
@@ -195,7 +64,7 @@ FMI3_Export fmi3Instance fmi3InstantiateCoSimulation(
 }
 
 FMI3_Export void fmi3FreeInstance(fmi3Instance c) {
-    free_layer(c);
+    wr3_free_layer(c);
     wr_free_instance(c);
 }
 
@@ -249,9 +118,9 @@ static fmi3Status get_numbers(Instance *in, const char *call, const fmi3ValueRef
     const Memo *mm;
     Buffers *b;
     size_t m = 0, at = 0;
-    if (!in || !(mm = get_memo(in, call, vr, n, n_values, want))) return fmi3Error;
+    if (!in || !(mm = wr3_get_memo(in, call, vr, n, n_values, want))) return fmi3Error;
     if (mm->identity) return wr_get_slots(in, call, mm->slots, mm->m, x) == WS_OK ? fmi3OK : fmi3Error;
-    if (!(b = buffers(in, call, n_values)) || wr_get_slots(in, call, mm->slots, mm->m, b->values) != WS_OK)
+    if (!(b = wr3_buffers(in, call, n_values)) || wr_get_slots(in, call, mm->slots, mm->m, b->values) != WS_OK)
         return fmi3Error;
     for (size_t k = 0; k < n; k++) {
         const Wr3Var *v = &wr3_vars[vr[k]];
@@ -272,7 +141,7 @@ FMI3_Export fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference v
     Instance *in = c;
     const Memo *get = in ? ((Buffers *)in->layer)->get : NULL;
     for (int k = 0; get && k < N_GETS; k++)
-        if (get[k].identity && same_references(&get[k], vr, n, n_values, WR_REAL))
+        if (get[k].identity && wr3_same_references(&get[k], vr, n, n_values, WR_REAL))
             return wr_get_slots(in, "fmi3GetFloat64", get[k].slots, get[k].m, v) == WS_OK ? fmi3OK : fmi3Error;
     return get_numbers(c, "fmi3GetFloat64", vr, n, v, n_values, WR_REAL);
 }
@@ -283,7 +152,7 @@ static fmi3Status get_ints(Instance *in, const char *call, const fmi3ValueRefere
     double x;
     size_t at = 0;
     if (!in || get_numbers(in, call, vr, 0, &x, 0, want) != fmi3OK) return fmi3Error; /* the phase */
-    if (rows_of(in, call, vr, n, n_values, want) < 0) return fmi3Error;
+    if (wr3_rows_of(in, call, vr, n, n_values, want) < 0) return fmi3Error;
     for (size_t k = 0; k < n; k++) {
         const Wr3Var *v = &wr3_vars[vr[k]];
         for (int i = 0; i < v->count; i++, at++) {
@@ -311,7 +180,7 @@ FMI3_Export fmi3Status fmi3GetString(fmi3Instance c, const fmi3ValueReference vr
     Instance *in = c;
     double x;
     if (!in || get_numbers(in, "fmi3GetString", vr, 0, &x, 0, WR_STRING) != fmi3OK) return fmi3Error;
-    if (rows_of(in, "fmi3GetString", vr, n, n_values, WR_STRING) < 0) return fmi3Error;
+    if (wr3_rows_of(in, "fmi3GetString", vr, n, n_values, WR_STRING) < 0) return fmi3Error;
     for (size_t k = 0; k < n; k++) { /* String variables are scalars here */
         unsigned row = (unsigned)wr3_vars[vr[k]].first;
         if (wr_get_values(in, "fmi3GetString", &row, 1, &x, WR_STRING) != WS_OK) return fmi3Error;
@@ -324,7 +193,7 @@ FMI3_Export fmi3Status fmi3GetString(fmi3Instance c, const fmi3ValueReference vr
 FMI3_Export fmi3Status fmi3GetUInt64(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3UInt64 v[],
                                      size_t n_values) {
     Instance *in = c;
-    if (!in || rows_of(in, "fmi3GetUInt64", vr, n, n_values, WR_UINT64) < 0) return fmi3Error;
+    if (!in || wr3_rows_of(in, "fmi3GetUInt64", vr, n, n_values, WR_UINT64) < 0) return fmi3Error;
     for (size_t k = 0; k < n; k++) v[k] = (fmi3UInt64)wr3_n_contacts;
     return fmi3OK;
 }
@@ -337,7 +206,7 @@ static const Memo *set_allowed(Instance *in, const char *call, const fmi3ValueRe
                                size_t n_values, int want) {
     const Memo *mm;
     int hit;
-    if (!in || !(mm = memo_of(in, &((Buffers *)in->layer)->set, call, vr, n, n_values, want, &hit))) return NULL;
+    if (!in || !(mm = wr3_set_memo(in, call, vr, n, n_values, want, &hit))) return NULL;
     if (!mm->identity) {
         wr_say(in, WS_ERROR, "%s: `time` is the independent variable and cannot be set; nothing set", call);
         return NULL;
@@ -377,7 +246,7 @@ FMI3_Export fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference v
     Instance *in = c;
     const char *call = "fmi3SetFloat64";
     const Memo *mm = in ? &((Buffers *)in->layer)->set : NULL;
-    if (mm && mm->identity && in->head->phase != PH_CONFIG && same_references(mm, vr, n, n_values, WR_REAL))
+    if (mm && mm->identity && in->head->phase != PH_CONFIG && wr3_same_references(mm, vr, n, n_values, WR_REAL))
         return wr_set_allowed(in, call, mm->rows, 0, WR_REAL) ? set_rows(in, call, mm, v, NULL, NULL, WR_REAL)
                                                               : fmi3Error;
     return set_numbers(c, call, vr, n, v, NULL, NULL, n_values, WR_REAL);
@@ -411,7 +280,7 @@ FMI3_Export fmi3Status fmi3SetUInt64(fmi3Instance c, const fmi3ValueReference vr
                                      size_t n_values) {
     Instance *in = c;
     const char *call = "fmi3SetUInt64";
-    if (!in || rows_of(in, call, vr, n, n_values, WR_UINT64) < 0) return fmi3Error;
+    if (!in || wr3_rows_of(in, call, vr, n, n_values, WR_UINT64) < 0) return fmi3Error;
     if (n > 0 && !wr_phase_is(in, call, PH_CONFIG, PH_INSTANTIATED)) return fmi3Error;
     for (size_t k = 0; k < n; k++)
         if (v[k] != (fmi3UInt64)wr3_n_contacts) {
