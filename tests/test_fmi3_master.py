@@ -140,13 +140,14 @@ def test_an_array_of_the_wrong_size_is_refused_naming_both() -> None:
 
 
 # -- the CLI ------------------------------------------------------------------------------------
-def test_fmi3_without_standalone_is_one_line_exit_2(capsys, tmp_path) -> None:
-    code = main(["run", "paper-fig8c", "--fmi", "3", "--out", str(tmp_path / "o"), "--no-plot"])
+def test_fmi3_with_the_python_fmus_is_one_line_exit_2(capsys, tmp_path) -> None:
+    code = main(["run", "paper-fig8c", "--fmus", "python", "--fmi", "3", "--out", str(tmp_path / "o"), "--no-plot"])
     err = capsys.readouterr().err
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert "--fmi 3 needs --fmus standalone (the Python FMUs are FMI 2.0)" in err
     with pytest.raises(ScenarioError, match=r'`fmi` = "3" needs fmus = "standalone"'):
-        builtin("paper-fig8c").replace(fmi="3")
+        builtin("paper-fig8c").replace(fmi="3", fmus="python")
+    assert builtin("paper-fig8c").replace(fmi="3").run.fmus.value == "auto"  # the default: standalone
 
 
 # -- mixing FMI versions: another tool's vehicle with the standalone Track.fmu -------------------

@@ -24,7 +24,8 @@ from wheelrail.model.irregularities import random_profile
 
 
 def _run(s, backend: str = "direct"):
-    return wheelrail.run_scenario(s, backend=backend).result
+    """``s`` in-process, or through the Python FMUs (the in-process backend's own code: the same bits)."""
+    return wheelrail.run_scenario(s, backend=backend, fmus="python" if backend == "fmu" else None).result
 
 
 def test_the_track_feeds_the_realisation_under_each_wheel() -> None:

@@ -43,7 +43,7 @@ def test_two_contacts(tmp_path, monkeypatch) -> None:
     """bogie-like: wheelrail's two-wheel Vehicle.fmu (two_chains.toml) with P[i]/u_rail[i]."""
     s = builtin("two-wheel-fig8c").replace(tend=0.03, x_obs=[])
     track, vehicle = ensure_fmus(s)
-    own = run_scenario(s, backend="fmu").result
+    own = run_scenario(s, backend="fmu", fmu_dir=track.parent).result  # the Python pair it maps
     theirs = _as_vehicle_fmu(s, vehicle, False, positions=list(s.trailing),
                              **{"P[1]": "P[1]", "P[2]": "P[2]", "u_rail[1]": "u_rail[1]", "u_rail[2]": "u_rail[2]"})
     assert theirs.n_contacts == 2 and theirs.trailing == s.trailing

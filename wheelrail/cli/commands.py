@@ -52,9 +52,10 @@ def register(sub) -> dict[str, Callable[[argparse.Namespace], int]]:  # noqa: AN
     r.add_argument("--fmu-dir", default=None,
                    help="folder holding Track.fmu and Vehicle.fmu (checked against the scenario)")
     r.add_argument("--fmus", choices=[k.value for k in FmuKind], default=None,
-                   help="the kind of FMU of the fmu backend (default: the scenario's `fmus`, python)")
+                   help="the kind of FMU of the fmu backend (default: the scenario's `fmus`, auto: the kind "
+                        "in --fmu-dir, else standalone where a C compiler is, else python)")
     r.add_argument("--fmi", choices=[v.value for v in FmiVersion], default=None,
-                   help="the standalone FMUs' FMI version, 2.0 or 3.0 (needs --fmus standalone; default: the "
+                   help="the standalone FMUs' FMI version, 2.0 or 3.0 (3: the standalone FMUs; default: the "
                         "scenario's `fmi`, 2)")
     r.add_argument("--no-plot", action="store_true", help="skip plot.png")
     r.add_argument("--estimate-coupling-error", nargs="?", type=positive_float("--estimate-coupling-error"), const=0.0,
@@ -129,7 +130,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                      ("fmus", args.fmus), ("fmi", args.fmi))
         if v is not None
     }
-    if args.fmi == FmiVersion.FMI3.value and (args.fmus or scenario.run.fmus.value) != FmuKind.STANDALONE.value:
+    if args.fmi == FmiVersion.FMI3.value and (args.fmus or scenario.run.fmus.value) == FmuKind.PYTHON.value:
         raise ScenarioError("--fmi 3 needs --fmus standalone (the Python FMUs are FMI 2.0)", key="fmi")
     if changes:
         scenario = scenario.replace(**changes)

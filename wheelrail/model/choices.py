@@ -50,6 +50,7 @@ class Backend(Choice):
 class FmuKind(Choice):
     """Which FMUs the fmu backend runs."""
 
+    AUTO = "auto"  # the default: the kind built in --fmu-dir, else standalone where a C compiler is, else python
     PYTHON = "python"  # pythonfmu slaves: the physics in Python inside each FMU
     STANDALONE = "standalone"  # C99 and data only (fmu_src.standalone_build; no Python at run time)
 

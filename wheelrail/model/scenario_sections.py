@@ -336,11 +336,11 @@ class RunSection(_Section):
     step: float = 8e-5  # [s]: 0.6 s in 7500 steps; meets 1e-3 on all six built-ins (docs/accuracy.md)
     tend: float = 0.6
     backend: Backend = Backend.FMU
-    fmus: FmuKind = FmuKind.PYTHON  # the fmu backend's FMUs: pythonfmu's, or the standalone C ones
+    fmus: FmuKind = FmuKind.AUTO  # the fmu backend's FMUs: standalone (C) or pythonfmu's (wheelrail.host.fmu_kind)
     fmi: FmiVersion = FmiVersion.FMI2  # the standalone FMUs' FMI version (the Python FMUs are FMI 2.0)
 
     def _check(self) -> None:
-        if self.fmi is FmiVersion.FMI3 and self.fmus is not FmuKind.STANDALONE:
+        if self.fmi is FmiVersion.FMI3 and self.fmus is FmuKind.PYTHON:
             raise ScenarioError(f'scenario key `fmi` = "3" needs fmus = "standalone" (the Python FMUs are '
                                 f'FMI 2.0), got fmus = {self.fmus.value!r}', key="fmi")
         if self.fmus is FmuKind.STANDALONE and self.backend is not Backend.FMU:

@@ -126,8 +126,8 @@ def run_scenario(
     fmus: str | FmuKind | None = None,
 ) -> RunOutput:
     """Run ``scenario`` with the given backend ("fmu", "direct" or "batch"; default: the scenario's);
-    the fmu backend runs the Python FMUs or, with ``fmus="standalone"``, the C ones (default: the
-    scenario's key `fmus`).
+    the fmu backend runs the standalone (C) FMUs or, with ``fmus="python"``, the Python ones
+    (default: the scenario's key `fmus`, "auto": :mod:`wheelrail.host.fmu_kind`).
 
     The Scenario is the one validation boundary: everything below takes its (validated, cached)
     physics objects as they are."""
@@ -145,6 +145,12 @@ def run_scenario(
     check_dynamic_contacts(scenario)  # wheels the dynamic track can couple, before any FMU or fit
     if backend is Backend.BATCH:  # a batch of one (sweeps run many: wheelrail.run.batch)
         return RunOutput(scenario, run_single(scenario, progress=progress))
+    if backend is Backend.FMU:  # the kind that runs: `auto` resolved (wheelrail.host.fmu_kind)
+        from ..host.fmu_kind import resolve_kind
+
+        fmus = resolve_kind(fmus, scenario, fmu_dir)
+        if fmus is not scenario.run.fmus:
+            scenario = scenario.replace(fmus=fmus)
     if scenario.vehicle.vehicle_fmu:
         return _run_vehicle_fmu(scenario, backend, fmu_dir, progress)
     if fmus is FmuKind.STANDALONE:

@@ -125,11 +125,13 @@ def make_row(case: Case, record: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _prebuild_fmus(cases: Sequence[Case], options: SweepOptions) -> None:
-    """Build (or find, and check) the FMUs of every distinct vehicle once, before local
+    """Build (or find, and check) the Python FMUs of every distinct vehicle once, before local
     workers would race to build them; a case whose scenario is invalid is left to fail as
-    a case."""
+    a case.  A case that runs the standalone pair (``fmus``, "auto" resolved) builds its own."""
     from ..host.cache import ensure_fmus
+    from ..host.fmu_kind import resolve_kind
     from ..model.build_record import BuildRecord
+    from ..model.choices import FmuKind
     from ..io.scenario_files import from_dict
 
     seen: set[BuildRecord] = set()
@@ -139,6 +141,8 @@ def _prebuild_fmus(cases: Sequence[Case], options: SweepOptions) -> None:
         try:
             scenario = from_dict(case.scenario)
         except ScenarioError:
+            continue
+        if resolve_kind(scenario.run.fmus, scenario, options.fmu_dir) is not FmuKind.PYTHON:
             continue
         record = BuildRecord.vehicle_of(scenario)
         if record not in seen:
