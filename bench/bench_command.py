@@ -1,6 +1,6 @@
 """What a user waits for: ``wheelrail run NAME`` as a whole command, first run and again.
 
-    python bench/bench_command.py [--names NAME ...] [--backend fmu|direct]
+    python bench/bench_command.py [--names NAME ...] [--backend fmu|direct] [--fmus auto|standalone|python]
 
 Each built-in runs as a fresh ``wheelrail run`` process, first with an empty cache
 (``WHEELRAIL_CACHE`` a new folder: fits and FMU builds included), then again with that cache
@@ -23,10 +23,11 @@ from pathlib import Path
 NAMES = ("paper-fig8c-dynamic", "bogie-fig8c-dynamic", "car-fig8c-dynamic")
 
 
-def run_once(name: str, backend: str, cache: Path, out: Path) -> dict[str, float]:
+def run_once(name: str, backend: str, cache: Path, out: Path, fmus: str = "auto") -> dict[str, float]:
     env = {**os.environ, "WHEELRAIL_CACHE": str(cache)}
     start = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "wheelrail.cli", "run", name, "--backend", backend,
+    kind = ["--fmus", fmus] if backend == "fmu" else []
+    proc = subprocess.run([sys.executable, "-m", "wheelrail.cli", "run", name, "--backend", backend, *kind,
                            "--out", str(out)], env=env, capture_output=True, text=True)
     command = time.perf_counter() - start
     if proc.returncode != 0:
@@ -40,15 +41,17 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--names", nargs="*", default=list(NAMES))
     ap.add_argument("--backend", default="fmu", choices=("fmu", "direct"))
+    ap.add_argument("--fmus", default="auto", choices=("auto", "standalone", "python"),
+                    help="the fmu backend's kind of FMU (default auto, the command's default)")
     args = ap.parse_args(argv)
-    print(f"backend {args.backend}; seconds; ratios are the whole command over the warm simulation")
+    print(f"backend {args.backend} (fmus {args.fmus}); seconds; ratios are the whole command over the warm simulation")
     print(f"{'scenario':24s} {'run':5s} {'command':>8s} {'set-up':>7s} {'simul.':>7s} {'gauges':>7s} "
           f"{'write':>6s} {'ratio':>6s}")
     for name in args.names:
         with tempfile.TemporaryDirectory(prefix="wheelrail-bench-") as tmp:
             cache = Path(tmp, "cache")
-            rows = [("first", run_once(name, args.backend, cache, Path(tmp, "first"))),
-                    ("again", run_once(name, args.backend, cache, Path(tmp, "again")))]
+            rows = [("first", run_once(name, args.backend, cache, Path(tmp, "first"), args.fmus)),
+                    ("again", run_once(name, args.backend, cache, Path(tmp, "again"), args.fmus))]
         warm = rows[1][1]["simulate"]
         for label, r in rows:
             print(f"{name:24s} {label:5s} {r['command']:8.2f} {r['setup']:7.2f} {r['simulate']:7.2f} "

@@ -79,12 +79,16 @@ def test_libcosim_on_that_ssp_follows_wheelrail_run(tmp_path, monkeypatch):
     assert np.max(np.abs(chain.P - reference.P)) / base.P0 > 5 * LIBCOSIM_TOLERANCE  # measured 1.89
 
 
-def test_a_sweep_over_a_vehicle_file_scenario_builds_its_fmus(tmp_path, monkeypatch):
+@pytest.mark.parametrize("fmus", ["python", "auto"])
+def test_a_sweep_over_a_vehicle_file_scenario_builds_its_fmus(fmus, tmp_path, monkeypatch):
+    """The Python pair built once for the vehicle file (its digest in the cache), the same bits
+    as the in-process backend (1e-12: the summary's rounding); by default (auto) each case's own
+    standalone pair, within 1e-9 (the C FMUs sum in another order)."""
     monkeypatch.setenv("WHEELRAIL_CACHE", str(tmp_path / "cache"))
     sweep = tmp_path / "sweep.toml"
     sweep.write_text(
         f'scenario = "paper-fig8c"\nvehicle_file = "{RESILIENT_WHEEL_TOML}"\n'
-        'tend = 0.01\nbackend = "fmu"\n[grid]\nv = [60.0, 100.0]\n'
+        f'tend = 0.01\nbackend = "fmu"\nfmus = "{fmus}"\n[grid]\nv = [60.0, 100.0]\n'
     )
     out = tmp_path / "out"
     assert main(["sweep", str(sweep), "--out", str(out), "--workers", "1", "--no-progress"]) == 0
@@ -92,12 +96,13 @@ def test_a_sweep_over_a_vehicle_file_scenario_builds_its_fmus(tmp_path, monkeypa
 
     rows, _ = read_results(out)
     assert {r["status"] for r in rows} == {"ok"} and len({r["P_max"] for r in rows}) == 2
-    digest = BuildRecord.vehicle_of(resilient()).vehicle_digest
-    assert any(p.name.endswith(f"-V{digest}") for p in (tmp_path / "cache" / "fmus").iterdir())
+    if fmus == "python":
+        digest = BuildRecord.vehicle_of(resilient()).vehicle_digest
+        assert any(p.name.endswith(f"-V{digest}") for p in (tmp_path / "cache" / "fmus").iterdir())
     for row in rows:
         scenario = replaced(builtin("paper-fig8c"), vehicle_file=str(RESILIENT_WHEEL_TOML), tend=0.01, v=row["v"])
         direct = run_scenario(scenario, backend="direct").result
-        assert row["P_max"] == pytest.approx(float(direct.P.max()), rel=1e-12)
+        assert row["P_max"] == pytest.approx(float(direct.P.max()), rel=1e-12 if fmus == "python" else 1e-9)
 
 
 @pytest.mark.parametrize("command", ["run", "export-ssp"])
