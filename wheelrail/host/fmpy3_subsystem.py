@@ -196,12 +196,13 @@ class FMU3Subsystem(FMIInstance):
 
     # -- Subsystem -------------------------------------------------------------------
     def set_inputs(self, values: Sequence[float]) -> None:
-        try:
-            if self._in_positions is not None:
-                raise ValueError
-            self._in_values[:] = values  # the usual layout: one value per element, in order
-        except (TypeError, ValueError):
-            self._fill(self._in_values, values, "inputs")  # the other layouts; a wrong input's message
+        if self._in_positions is None:  # the usual layout: one value per element, in order
+            try:
+                self._in_values[:] = values
+            except (TypeError, ValueError):
+                self._fill(self._in_values, values, "inputs")  # raises, naming the inputs
+        else:
+            self._fill(self._in_values, values, "inputs")
         self._failed(self._set_inputs(), "SetFloat64")
 
     def set_input_derivatives(self, values: Sequence[float]) -> None:
