@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import functools
 import logging
-from ctypes import CDLL, CFUNCTYPE, Array, Structure, addressof, byref, c_bool, c_double, c_int, c_size_t, c_void_p
-from ctypes import cast
+from ctypes import (
+    CDLL, CFUNCTYPE, Array, Structure, addressof, byref, c_bool, c_double, c_int, c_size_t, c_void_p, cast,
+)
 from pathlib import Path
 from typing import Any, Callable
 
