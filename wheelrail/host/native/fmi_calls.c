@@ -2,9 +2,10 @@
  * The host's hot FMI calls (set the inputs, doStep, get the outputs), each made from one block
  * of its arguments that wheelrail.host.hot_calls fills once: Python then passes one pointer
  * through ctypes instead of four to eight converted arguments (a communication point costs 2-3
- * times less than through bare prototypes, bench/bench_fmi3.py).  Each function calls the FMU's own function, through the address
- * fmpy's loaded library gives, with the block's arguments as they are, and returns its status.
- * No state: a block belongs to one FMU instance and one call.
+ * times less than through bare prototypes, bench/bench_fmi3.py).  Each function calls the
+ * FMU's own function, through the address fmpy's loaded library gives, with the block's
+ * arguments as they are, and returns its status.  No state: a block belongs to one FMU
+ * instance and one call.
  */
 #include "fmi_calls.h"
 
