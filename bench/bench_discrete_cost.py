@@ -53,7 +53,7 @@ def coupled_per_step(name: str, backend: str, tend: float, repeat: int) -> float
     s = builtin(name).replace(tend=tend)
     best = float("inf")
     for _ in range(repeat + 1):  # the first run builds / reads the caches
-        result = run_scenario(s, backend=backend).result
+        result = run_scenario(s, backend=backend, fmus="python" if backend == "fmu" else None).result
         best = min(best, result.wall_s / (result.t.size - 1))
     return best
 

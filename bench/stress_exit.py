@@ -9,7 +9,7 @@ valgrind_exit.lifecycle), ``--jobs`` at a time, and reports per case the process
 not exit with code 0 (by code or signal) and the wall time.  A crash count is a weak
 measure (it depends on load and memory layout); valgrind_exit.py is the reliable one.
 
-``--cli N`` runs ``wheelrail run BUILTIN --backend fmu`` N times instead, in fresh
+``--cli N`` runs ``wheelrail run BUILTIN --backend fmu --fmus python`` N times instead, in fresh
 processes, cycling through every built-in (the FMUs as the CLI builds and caches them, i.e.
 wheelrail's binary; the first run of each built-in builds them), each shortened to
 ``--tend`` seconds (the exit is what is tested, not the run), and reports the runs that did
@@ -45,8 +45,9 @@ def run_once(unzipped: Path) -> tuple[int, str]:
 
 
 def cli_once(name: str, tend: float, out: Path) -> tuple[int, str]:
-    proc = subprocess.run([sys.executable, "-m", "wheelrail.cli", "run", name, "--backend", "fmu", "--tend", str(tend),
-                           "--no-plot", "--out", str(out)], capture_output=True, text=True, timeout=1800)
+    proc = subprocess.run([sys.executable, "-m", "wheelrail.cli", "run", name, "--backend", "fmu", "--fmus", "python",
+                           "--tend", str(tend), "--no-plot", "--out", str(out)], capture_output=True, text=True,
+                          timeout=1800)
     code = proc.returncode
     if code == 0:
         try:
