@@ -112,9 +112,10 @@ FMI3_Export fmi3Status fmi3Reset(fmi3Instance c) {
 /* -- getters ---------------------------------------------------------------------------- */
 /* The values of vr[0..n-1] (type `want`, nValues elements) as doubles into x[0..nValues-1]:
  * the rows of every reference in one call of the core (the outputs computed once; it checks
- * the phase), straight into x unless `time` is among them. */
-static fmi3Status get_numbers(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n, double *x,
-                              size_t n_values, int want) {
+ * the phase), straight into x unless `time` is among them.  Inline, as set_numbers: each
+ * fmi3Get* calls it with its own `want`. */
+static inline fmi3Status get_numbers(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n,
+                                     double *x, size_t n_values, int want) {
     const Memo *mm;
     Buffers *b;
     size_t m = 0, at = 0;
@@ -133,16 +134,10 @@ static fmi3Status get_numbers(Instance *in, const char *call, const fmi3ValueRef
     return fmi3OK;
 }
 
-/* The master's every-step call: the references of a remembered get, no `time` among them, go
- * straight to the core by their slots (the memo's rows were checked when it was made); anything
- * else the long way. */
+/* A master's every-step call is a remembered get without `time`: its slots straight to the core
+ * (get_numbers; the memo's rows were checked when it was made). */
 FMI3_Export fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 v[],
                                       size_t n_values) {
-    Instance *in = c;
-    const Memo *get = in ? ((Buffers *)in->layer)->get : NULL;
-    for (int k = 0; get && k < N_GETS; k++)
-        if (get[k].identity && wr3_same_references(&get[k], vr, n, n_values, WR_REAL))
-            return wr_get_slots(in, "fmi3GetFloat64", get[k].slots, get[k].m, v) == WS_OK ? fmi3OK : fmi3Error;
     return get_numbers(c, "fmi3GetFloat64", vr, n, v, n_values, WR_REAL);
 }
 
@@ -202,8 +197,8 @@ FMI3_Export fmi3Status fmi3GetUInt64(fmi3Instance c, const fmi3ValueReference vr
 /* Check the references and nValues (all known, of the type, settable now: otherwise nothing
  * is set); their memo (the rows, one per element), or NULL: refused.  The rows of a memo were
  * checked against the core's table when it was made; a repeated call checks the phase only. */
-static const Memo *set_allowed(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n,
-                               size_t n_values, int want) {
+static inline const Memo *set_allowed(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n,
+                                      size_t n_values, int want) {
     const Memo *mm;
     int hit;
     if (!in || !(mm = wr3_set_memo(in, call, vr, n, n_values, want, &hit))) return NULL;
@@ -232,24 +227,18 @@ static inline fmi3Status set_rows(Instance *in, const char *call, const Memo *mm
     return (fmi3Status)worst;
 }
 
-static fmi3Status set_numbers(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n,
-                              const double *x, const fmi3Int32 *ints, const fmi3Boolean *bools, size_t n_values,
-                              int want) {
+static inline fmi3Status set_numbers(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n,
+                                     const double *x, const fmi3Int32 *ints, const fmi3Boolean *bools,
+                                     size_t n_values, int want) {
     const Memo *mm = set_allowed(in, call, vr, n, n_values, want);
     return mm ? set_rows(in, call, mm, x, ints, bools, want) : fmi3Error;
 }
 
-/* The master's every-step call: the references of the last set (no `time` among them, not in
- * Configuration Mode) need the phase checked only; anything else the long way (set_allowed). */
+/* A master's every-step call is the last set's references again: set_allowed then checks the
+ * phase only. */
 FMI3_Export fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                       const fmi3Float64 v[], size_t n_values) {
-    Instance *in = c;
-    const char *call = "fmi3SetFloat64";
-    const Memo *mm = in ? &((Buffers *)in->layer)->set : NULL;
-    if (mm && mm->identity && in->head->phase != PH_CONFIG && wr3_same_references(mm, vr, n, n_values, WR_REAL))
-        return wr_set_allowed(in, call, mm->rows, 0, WR_REAL) ? set_rows(in, call, mm, v, NULL, NULL, WR_REAL)
-                                                              : fmi3Error;
-    return set_numbers(c, call, vr, n, v, NULL, NULL, n_values, WR_REAL);
+    return set_numbers(c, "fmi3SetFloat64", vr, n, v, NULL, NULL, n_values, WR_REAL);
 }
 
 FMI3_Export fmi3Status fmi3SetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Int32 v[],

@@ -48,9 +48,8 @@ Buffers *wr3_buffers(Instance *in, const char *call, size_t n) {
     return ok ? b : NULL;
 }
 
-/* A new memo in *mm (rows_of's checks, the rows gathered), or NULL (logged). */
-static const Memo *memo_make(Instance *in, Memo *mm, const char *call, const fmi3ValueReference vr[], size_t n,
-                             size_t n_values, int want) {
+const Memo *wr3_memo_make(Instance *in, Memo *mm, const char *call, const fmi3ValueReference vr[], size_t n,
+                          size_t n_values, int want) {
     mm->valid = 0;
     if (wr3_rows_of(in, call, vr, n, n_values, want) < 0) return NULL;
     void *vr_store = mm->vr, *rows_store = mm->rows, *slots_store = mm->slots;
@@ -79,23 +78,6 @@ static const Memo *memo_make(Instance *in, Memo *mm, const char *call, const fmi
     mm->want = want;
     mm->valid = 1;
     return mm;
-}
-
-const Memo *wr3_set_memo(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n, size_t n_values,
-                         int want, int *hit) {
-    Memo *mm = &((Buffers *)in->layer)->set;
-    *hit = wr3_same_references(mm, vr, n, n_values, want);
-    return *hit ? mm : memo_make(in, mm, call, vr, n, n_values, want);
-}
-
-const Memo *wr3_get_memo(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n, size_t n_values,
-                         int want) {
-    Buffers *b = in->layer;
-    Memo *mm = &b->get[b->next];
-    for (int k = 0; k < N_GETS; k++)
-        if (wr3_same_references(&b->get[k], vr, n, n_values, want)) return &b->get[k];
-    b->next = (b->next + 1) % N_GETS;
-    return memo_make(in, mm, call, vr, n, n_values, want);
 }
 
 void wr3_free_layer(Instance *in) {

@@ -50,14 +50,33 @@ static inline int wr3_same_references(const Memo *mm, const fmi3ValueReference v
 long wr3_rows_of(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n, size_t n_values, int want);
 /* The layer's buffers with room for n values; NULL (logged) if memory runs out. */
 Buffers *wr3_buffers(Instance *in, const char *call, size_t n);
+/* A new memo of vr[0..n-1] in *mm (wr3_rows_of's checks, the rows gathered, their slots
+ * resolved); NULL (logged) if the references are wrong or memory runs out. */
+const Memo *wr3_memo_make(Instance *in, Memo *mm, const char *call, const fmi3ValueReference vr[], size_t n,
+                          size_t n_values, int want);
+
 /* The memo of a set of vr[0..n-1] (the one set memo): *hit = 1 if it holds them already, else
- * made now; NULL (logged) if the references are wrong or memory runs out. */
-const Memo *wr3_set_memo(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n, size_t n_values,
-                         int want, int *hit);
+ * made now; NULL (logged) if the references are wrong or memory runs out.  Inline: a
+ * master's every-step set is the comparison alone. */
+static inline const Memo *wr3_set_memo(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n,
+                                       size_t n_values, int want, int *hit) {
+    Memo *mm = &((Buffers *)in->layer)->set;
+    *hit = wr3_same_references(mm, vr, n, n_values, want);
+    return *hit ? mm : wr3_memo_make(in, mm, call, vr, n, n_values, want);
+}
+
 /* The memo of a get of vr[0..n-1]: a remembered one, else made now in the next slot; NULL
- * (logged) if the references are wrong or memory runs out. */
-const Memo *wr3_get_memo(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n, size_t n_values,
-                         int want);
+ * (logged) if the references are wrong or memory runs out.  Inline, as wr3_set_memo. */
+static inline const Memo *wr3_get_memo(Instance *in, const char *call, const fmi3ValueReference vr[], size_t n,
+                                       size_t n_values, int want) {
+    Buffers *b = in->layer;
+    Memo *mm = &b->get[b->next];
+    for (int k = 0; k < N_GETS; k++)
+        if (wr3_same_references(&b->get[k], vr, n, n_values, want)) return &b->get[k];
+    b->next = (b->next + 1) % N_GETS;
+    return wr3_memo_make(in, mm, call, vr, n, n_values, want);
+}
+
 /* Free what the layer's buffers hold (not the buffers themselves). */
 void wr3_free_layer(Instance *in);
 
