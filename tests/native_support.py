@@ -9,8 +9,9 @@
 * :func:`c_compiler` -> gcc or cc on PATH (the calling test skips without one);
   :func:`compile_sanitized` ``(sources, exe, flags)`` -> ``exe`` built with
   :data:`fmu_src.native.compile.SANITIZER_FLAGS` (the test skips without a sanitizer runtime).
-* :func:`without_compiler` ``(module)``: a context in which ``module``'s compiled library
-  (``module._library``, built by ``module.cached_library``) finds no C compiler.
+* :func:`without_compiler` ``(module, finder, cache)``: a context in which ``module`` finds no C
+  compiler (its ``finder``, by default ``cached_library``, raises; its cached answer, by
+  default ``_library``, is made anew).
 * :func:`host_environment` -> the environment for the host: nothing Python-specific (the
   native binary is linked to libpython and knows its Python).
 * :func:`use_pythonfmu_binary` ``(fmu)`` puts pythonfmu 0.7's own export library
@@ -66,22 +67,23 @@ NO_COMPILER = "no C compiler (sysconfig CC, cc or gcc)"
 
 
 @contextlib.contextmanager
-def without_compiler(module: ModuleType) -> Iterator[None]:
-    """``module._library`` (a functools.cache) made anew, with ``module.cached_library`` raising
-    NativeUnavailable(NO_COMPILER); as it was afterwards."""
+def without_compiler(module: ModuleType, finder: str = "cached_library", cache: str = "_library") -> Iterator[None]:
+    """``module.<cache>`` (a functools.cache) made anew, with ``module.<finder>`` (what looks for
+    the compiler: cached_library, compiler_command) raising NativeUnavailable(NO_COMPILER); as
+    it was afterwards."""
     from fmu_src.native.compile import NativeUnavailable
 
     def no_compiler(*args: object, **kwargs: object) -> None:
         raise NativeUnavailable(NO_COMPILER)
 
-    original = module.cached_library
-    module.cached_library = no_compiler
-    module._library.cache_clear()
+    original = getattr(module, finder)
+    setattr(module, finder, no_compiler)
+    getattr(module, cache).cache_clear()
     try:
         yield
     finally:
-        module.cached_library = original
-        module._library.cache_clear()
+        setattr(module, finder, original)
+        getattr(module, cache).cache_clear()
 
 
 def compile_host(folder: Path, sanitize: bool = False) -> Path:

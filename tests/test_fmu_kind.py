@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import wheelrail.host.fmu_kind as fmu_kind
-from fmu_src.native.compile import NativeUnavailable
 from fmu_src.standalone_build import build_standalone_fmus
+from native_support import NO_COMPILER, without_compiler
 from wheelrail.cli import main
 from wheelrail.host.cache import ensure_fmus
 from wheelrail.io.scenario_files import builtin
@@ -29,14 +29,9 @@ def direct():
 
 
 @pytest.fixture
-def no_compiler(monkeypatch):
-    def missing() -> list[str]:
-        raise NativeUnavailable("no C compiler (sysconfig CC, cc or gcc)")
-
-    monkeypatch.setattr(fmu_kind, "compiler_command", missing)
-    fmu_kind._compiler.cache_clear()
-    yield
-    fmu_kind._compiler.cache_clear()
+def no_compiler():
+    with without_compiler(fmu_kind, "compiler_command", "_compiler"):
+        yield
 
 
 def test_the_default_is_auto_and_runs_the_standalone_pair(direct) -> None:
@@ -77,8 +72,7 @@ def test_without_a_compiler_auto_runs_the_python_pair(no_compiler, caplog, direc
         assert fmu_kind.resolve_kind(FmuKind.AUTO, SCENARIO, None) is FmuKind.PYTHON
     assert out.scenario.run.fmus is FmuKind.PYTHON and np.array_equal(out.result.P, direct.P)
     assert [r.getMessage() for r in caplog.records].count(
-        'fmus = "auto": no C compiler (sysconfig CC, cc or gcc) to build the standalone FMUs; running the '
-        "Python FMUs") == 1
+        f'fmus = "auto": {NO_COMPILER} to build the standalone FMUs; running the Python FMUs') == 1
 
 
 def test_an_fmi3_run_is_standalone_and_explicit_kinds_stay(no_compiler) -> None:

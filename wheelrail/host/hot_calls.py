@@ -112,12 +112,12 @@ def step_call(fmu: Any, fmi3: bool) -> tuple[StepBlock, Callable[[], int]]:
         return block, _trampoline(lib, "wr_step3" if fmi3 else "wr_step2", block)
     if not fmi3:
         bare2 = bare_call(fmu, name, c_void_p, c_double, c_double, c_int)
-        return block, lambda: bare2(block.instance, block.t, block.h, 1)
+        return block, lambda: bare2(block.instance, block.t, block.h, block.no_set_prior)
     bare3 = bare_call(fmu, name, c_void_p, c_double, c_double, c_bool, *[c_void_p] * 4)
     at = addressof(block)
     flags = tuple(at + getattr(StepBlock, f).offset
                   for f in ("event_handling_needed", "terminate", "early_return", "last_successful_time"))
-    return block, lambda: bare3(block.instance, block.t, block.h, True, *flags)
+    return block, lambda: bare3(block.instance, block.t, block.h, bool(block.no_set_prior), *flags)
 
 
 def compiled() -> bool:
