@@ -222,8 +222,8 @@ class FMU3Subsystem(FMIInstance):
             batch = _Batch.of(self._elements(key))
             cached = self._out_cache[key] = (array_call(self.fmu, "fmi3GetFloat64", batch.vr, batch.values,
                                                         batch.n_values), batch.values,
-                                             None if batch.identity else batch.positions, batch)
-        get, values, positions, _ = cached
+                                             None if batch.identity else batch.positions)
+        get, values, positions = cached
         self._failed(get(), "GetFloat64")
         if positions is None:
             return list(values)

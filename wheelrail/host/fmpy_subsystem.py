@@ -127,8 +127,8 @@ class FMUSubsystem(FMIInstance):
         cached = self._out_cache.get(key)
         if cached is None:
             vr, val = (fmi2ValueReference * len(key))(*(self._vr(n) for n in key)), (fmi2Real * len(key))()
-            cached = self._out_cache[key] = (array_call(self.fmu, "fmi2GetReal", vr, val, len(key)), val, vr)
-        get, val, _ = cached
+            cached = self._out_cache[key] = (array_call(self.fmu, "fmi2GetReal", vr, val, len(key)), val)
+        get, val = cached
         self._failed(get(), "GetReal")
         return list(val)
 
