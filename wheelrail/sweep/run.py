@@ -135,6 +135,7 @@ def _prebuild_fmus(cases: Sequence[Case], options: SweepOptions) -> None:
     from ..io.scenario_files import from_dict
 
     seen: set[BuildRecord] = set()
+    kinds: dict[tuple, FmuKind] = {}  # by (fmus, fmi), all resolve_kind reads of a scenario
     for case in cases:
         if case.scenario.get("backend") != "fmu":
             continue
@@ -142,7 +143,10 @@ def _prebuild_fmus(cases: Sequence[Case], options: SweepOptions) -> None:
             scenario = from_dict(case.scenario)
         except ScenarioError:
             continue
-        if resolve_kind(scenario.run.fmus, scenario, options.fmu_dir) is not FmuKind.PYTHON:
+        key = (scenario.run.fmus, scenario.run.fmi)
+        if key not in kinds:  # --fmu-dir's build record read once, not once per case
+            kinds[key] = resolve_kind(scenario.run.fmus, scenario, options.fmu_dir)
+        if kinds[key] is not FmuKind.PYTHON:
             continue
         record = BuildRecord.vehicle_of(scenario)
         if record not in seen:
